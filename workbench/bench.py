@@ -1,0 +1,115 @@
+"""``python -m workbench bench``: speed on this machine, as ratios against baselines run in the same process.
+
+Shared machines are noisy, so every absolute time comes with a baseline
+measured moments before in the same process (python-control's
+``forced_response`` on the same system, numpy's ``lstsq`` on the same
+regression). Each timing is the best of a few repeats.
+"""
+
+from __future__ import annotations
+
+import resource
+import time
+
+import control
+import numpy as np
+
+from . import excitation, simulation
+from .model import closed_loop
+from .vessels import CARGO
+
+
+def _best(fn, repeats: int = 3):
+    best, out = float("inf"), None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - start)
+    return best, out
+
+
+def bench_simulation() -> dict:
+    """300 000-step cargo closed loop: exact FOH simulation vs ``control.forced_response``."""
+    t = np.arange(300_000) * 0.02
+    psi_set = excitation.article_sinusoid(CARGO).setpoint(t)
+    sys = closed_loop(CARGO)
+    u = np.vstack([psi_set, np.zeros_like(t), np.zeros_like(t)])
+    t_ref, ref = _best(lambda: control.forced_response(sys, T=t, U=u).outputs[0], repeats=1)
+    t_ours, traj = _best(lambda: simulation.simulate_exact(CARGO, t, psi_set))
+    return {"steps": len(t), "ours_s": t_ours, "forced_response_s": t_ref, "speedup": t_ref / t_ours,
+            "max_abs_diff_rad": float(np.max(np.abs(traj.psi - ref)))}
+
+
+def bench_rwlssvr() -> dict:
+    """RW-LSSVR fit on 180 000 × 4 cargo regressors (the article's training set) vs a plain lstsq."""
+    from .identification.lssvr import RWLSSVR
+    from .identification.regression import regressors
+
+    t = np.arange(300_000) * 0.02
+    traj = simulation.simulate_exact(CARGO, t, excitation.article_sinusoid(CARGO).setpoint(t))
+    n = 180_000
+    rng = np.random.default_rng(0)
+    x = regressors(traj.r_dot[:n], traj.r[:n], traj.delta_dot[:n], traj.delta[:n])
+    y = traj.r_ddot[:n] + 1e-3 * np.std(traj.r_ddot[:n]) * rng.standard_normal(n)
+    xa = np.column_stack([x, np.ones(n)])
+    t_lstsq, _ = _best(lambda: np.linalg.lstsq(xa, y, rcond=None))
+    t_fit, model = _best(lambda: RWLSSVR(C=1e6).fit(x, y))
+    return {"samples": n, "fit_s": t_fit, "lstsq_s": t_lstsq, "ratio_to_lstsq": t_fit / t_lstsq,
+            "iterations": int(getattr(model, "n_iter_", -1))}
+
+
+def bench_identify() -> dict:
+    """Default identifier on 150 000 noisy samples (patrol, multisine), including uncertainty."""
+    from .identification import DEFAULT_METHOD, IdentifyOptions, identify
+    from .vessels import PATROL
+
+    exc = excitation.from_name("multisine", PATROL, seed=1)
+    sensor = simulation.SensorModel(heading_sigma_deg=0.1, rudder_sigma_deg=0.1, seed=1)
+    _, log = simulation.run(PATROL, exc, 150_000 * 0.02, dt=0.02, sensor=sensor)
+    t_id, res = _best(lambda: identify(log, DEFAULT_METHOD, IdentifyOptions(T_m=PATROL.T_m)), repeats=1)
+    return {"samples": len(log), "method": DEFAULT_METHOD, "identify_s": t_id,
+            "has_ci95": bool(res.ci95)}
+
+
+def bench_reproduce_cargo() -> dict:
+    """The whole cargo pipeline of ``reproduce`` (simulate, ESO, EKF, every method, validation)."""
+    from .reproduce import run_vessel
+
+    t_all, result = _best(lambda: run_vessel("cargo"), repeats=1)
+    t_article, _ = _best(lambda: run_vessel("cargo", method_names=["rw-lssvr"]), repeats=1)
+    return {"all_methods_s": t_all, "article_method_only_s": t_article}
+
+
+def run() -> dict:
+    sim = bench_simulation()
+    fit = bench_rwlssvr()
+    rep = bench_reproduce_cargo()
+    ident = bench_identify()
+    return {
+        "simulate_vs_forced_response": sim,
+        "rwlssvr_fit_180k_s": fit["fit_s"],
+        "rwlssvr_fit": fit,
+        "reproduce_cargo_s": rep["article_method_only_s"],
+        "reproduce_cargo": rep,
+        "identify_150k": ident,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
+
+
+def format_report(result: dict) -> str:
+    if "simulate_vs_forced_response" not in result:  # the browser benchmark's dict
+        return "\n".join(f"{k}: {v}" for k, v in result.items())
+    sim, fit, rep, ident = (result["simulate_vs_forced_response"], result["rwlssvr_fit"],
+                            result["reproduce_cargo"], result["identify_150k"])
+    return "\n".join([
+        f"simulation, {sim['steps']} steps: {sim['ours_s'] * 1e3:.1f} ms vs forced_response "
+        f"{sim['forced_response_s'] * 1e3:.0f} ms  → {sim['speedup']:.0f}× faster, max |Δψ| {sim['max_abs_diff_rad']:.2e} rad"
+        "   (target ≥ 20×, < 1e-9 rad)",
+        f"RW-LSSVR fit, {fit['samples']} × 4: {fit['fit_s'] * 1e3:.1f} ms ({fit['ratio_to_lstsq']:.2f}× one lstsq, "
+        f"{fit['iterations']} reweighting passes)   (target < 50 ms)",
+        f"reproduce cargo, article pipeline: {rep['article_method_only_s']:.2f} s; with every method "
+        f"{rep['all_methods_s']:.2f} s   (target < 3 s)",
+        f"identify ({ident['method']}), {ident['samples']} samples with uncertainty: {ident['identify_s']:.2f} s"
+        "   (target < 5 s)",
+        f"peak RSS {result['peak_rss_mb']:.0f} MB   (target < 500 MB)",
+    ])
