@@ -249,25 +249,30 @@ def fastest_period(params: NomotoParams) -> float:
     return float(2 * np.pi / np.max(np.abs(closed_loop_poles(params))))
 
 
+def _four_digits(x: float) -> float:
+    """Rounded to 4 significant digits, so printed settings reproduce the run."""
+    return float(f"{x:.4g}")
+
+
 def article_sinusoid(params: NomotoParams, amplitude_deg: float = 10.0) -> Sinusoid:
     """The article's sinusoidal set-point, with the choices it leaves open made explicit.
 
     Amplitude 10° (a moderate course change that keeps the rudder far from
     its limits), period 2π/|p_slow| where p_slow is the slowest closed-loop
-    pole (cargo ≈ 404 s, patrol ≈ 27.4 s): the heading then follows the
+    pole (cargo 404.4 s, patrol 27.43 s): the heading then follows the
     set-point with a clearly visible lag and amplitude change, so the
     response carries information about the loop's dynamics.
     """
-    return Sinusoid(amplitude_deg=amplitude_deg, period_s=round(slowest_period(params), 1))
+    return Sinusoid(amplitude_deg=amplitude_deg, period_s=_four_digits(slowest_period(params)))
 
 
 def default_excitation(params: NomotoParams, amplitude_deg: float = 10.0, seed: int = 0) -> Multisine:
     """A 4-sine set-point with periods from 2π/|p_fast| to 2π/|p_slow| of the closed loop.
 
-    Cargo: 30.5–404 s; patrol: 2.0–27.4 s. The band spans every time constant
+    Cargo: 30.54–404.4 s; patrol: 2.001–27.43 s. The band spans every time constant
     of the loop, which makes the data persistently exciting for K, T1, T2, T3.
     """
-    band = (round(fastest_period(params), 2), round(slowest_period(params), 1))
+    band = (_four_digits(fastest_period(params)), _four_digits(slowest_period(params)))
     return Multisine(amplitude_deg=amplitude_deg, n_sines=4, band_s=band, seed=seed)
 
 
@@ -302,11 +307,11 @@ def from_name(name: str, params: NomotoParams, amplitude_deg: float | None = Non
         return Multisine(amplitude, base.n_sines, (t_min, float(period_s)), seed)
     if key == "steps":
         hold = slowest_period(params) / 2 if period_s is None else period_s / 2
-        return Steps(amplitude, round(hold, 1), seed)
+        return Steps(amplitude, _four_digits(hold), seed)
     if key == "zigzag":
         return Zigzag(amplitude, amplitude)
     if key == "rudder-steps":
         # Hold long enough for the yaw rate to settle after each step.
         hold = params.T1 + params.T2 if period_s is None else period_s / 2
-        return RudderSteps(amplitude, round(hold, 2), seed)
+        return RudderSteps(amplitude, _four_digits(hold), seed)
     raise InvalidParametersError(f"unknown excitation {name!r}; choose one of {', '.join(NAMES)}")
