@@ -12,8 +12,8 @@ Cost. :class:`LooCurve` diagonalises the weighted, centred d×d moment
 matrix once, after which one candidate C costs four O(n·d) passes. The
 ABC's ~1 800 evaluations on the cargo run's 180 000 samples would still take
 seconds, so :func:`tune_C` evaluates the criterion on an evenly strided
-subsample (``max_samples``, default 10 000: one sample per 0.36 s of the
-cargo log, far denser than its 6 s fastest time constant). The penalty is
+subsample (``max_samples``, default 5 000: one sample per 0.72 s of the
+cargo log's 3600 s of training, denser than its 6 s fastest time constant). The penalty is
 rescaled so that the subsample's problem matches the full one: C on m of n
 samples is C·n/m (the data term Σ w_i e_i² grows with n, ½‖W‖² does not).
 On 50 Hz logs neighbouring samples are almost duplicates, so the
@@ -168,16 +168,21 @@ class LooCurve:
         S = Xc.T @ (Xc * self.w[:, None])
         lam, V = np.linalg.eigh(S)
         self.lam = np.maximum(lam, 0.0)
-        self.U = Xc @ V
-        self.U2 = self.U * self.U
-        self.c = self.U.T @ (self.w * self.yc)
+        U = Xc @ V
+        self.c = U.T @ (self.w * self.yc)
+        # [U, w·U²] in one matrix: one matrix product per C gives e and H_ii together
+        self._UU = np.column_stack([U, self.w[:, None] * U * U])
+        self._h0 = self.w / self.sw
+        self._d = lam.size
 
     def residuals(self, C: float) -> np.ndarray:
         """Leave-one-out residuals at C."""
         g = 1.0 / (self.lam + 1.0 / C)
-        e = self.yc - self.U @ (self.c * g)
-        h = self.w / self.sw + self.w * (self.U2 @ g)
-        return e / (1.0 - h)
+        V = np.zeros((2 * self._d, 2))
+        V[:self._d, 0] = self.c * g
+        V[self._d:, 1] = g
+        fit_h = self._UU @ V
+        return (self.yc - fit_h[:, 0]) / (1.0 - self._h0 - fit_h[:, 1])
 
     def __call__(self, C: float) -> float:
         """Weighted mean squared leave-one-out residual Σ w_i·loo_i² / Σ w_i."""
@@ -208,7 +213,7 @@ class TuneResult:
 
 
 def tune_C(X, y, weights=None, method: str = "abc", seed: int = 0, scale: bool = True,
-           max_samples: int = 10_000, bounds=C_DOMAIN, **abc_settings) -> TuneResult:
+           max_samples: int = 5_000, bounds=C_DOMAIN, **abc_settings) -> TuneResult:
     """Choose C of Eq. 23 by minimising the leave-one-out criterion.
 
     Parameters

@@ -37,7 +37,7 @@ RW-LSSVR (Eq. 21–22, 26–27):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -58,6 +58,7 @@ class Standardised:
     Z: np.ndarray
     mu: np.ndarray
     s: np.ndarray
+    _last_moments: list = field(default_factory=lambda: [None], repr=False, compare=False)
 
     @classmethod
     def of(cls, X, y, scale: bool = True) -> "Standardised":
@@ -112,7 +113,15 @@ class Standardised:
         b_std = float(ms[d] - ms[:d] @ W_std)
         W_c = s[d] * W_std / s[:d]
         e = Z @ np.append(-W_c, 1.0) - s[d] * b_std
+        self._last_moments[:] = [Gs[:d, :d]]
         return W_std, b_std, e
+
+    def condition_number(self) -> float:
+        """Condition number of the regressors (unit-normalised, weighted as in the last solve)."""
+        G = self._last_moments[0]
+        diag = np.sqrt(np.clip(np.diag(G), 1e-300, None))
+        lam = np.linalg.eigvalsh(G / np.outer(diag, diag))
+        return float(np.sqrt(lam[-1] / lam[0])) if lam[0] > 0 else float("inf")
 
     def to_original(self, W_std: np.ndarray, b_std: float) -> tuple[np.ndarray, float]:
         """(W, b) in the original units from the standardised solution."""
@@ -219,6 +228,7 @@ class LSSVR:
     coef_ : W (θ of Eq. 29 when X holds its regressors); intercept_ : b
     weights_ : w_i used in the last solve (0 for removed outliers)
     inliers_ : boolean mask of samples kept; n_iter_ : solves after the first
+    condition_number_ : of the regressors as weighted in the last solve
     residuals_ : training residuals e_i = y_i − W·x_i − b (original units)
     """
 
@@ -247,6 +257,7 @@ class LSSVR:
         self.n_iter_ = n_iter
         self.converged_ = converged
         self.coef_std_ = W
+        self.condition_number_ = std.condition_number()
 
     def predict(self, X) -> np.ndarray:
         return np.asarray(X, dtype=float) @ self.coef_ + self.intercept_
