@@ -212,12 +212,14 @@ def test_zigzag_steps_are_exact_for_the_held_command():
 def test_rudder_rate_and_angle_limits_are_respected():
     t = np.arange(int(1200 / DT)) * DT
     limits = RudderLimits(max_angle_deg=15.0, max_rate_deg_s=1.5)
-    traj = sim.simulate_nonlinear(CARGO, t, Steps(60.0, 150.0, seed=2), limits=limits)
+    traj = sim.simulate_nonlinear(CARGO, t, Steps(90.0, 150.0, seed=2), limits=limits)
     rate = np.rad2deg(np.diff(traj.delta)) / DT
     assert np.max(np.abs(rate)) <= 1.5 + 1e-9
     assert np.max(np.abs(np.rad2deg(traj.delta))) <= 15.0 + 1e-9
     assert np.sum(np.abs(rate) > 1.5 - 1e-9) > 300  # the rate limit was active (> 6 s of it)
-    assert np.max(np.abs(np.rad2deg(traj.delta))) > 14.9  # and the angle limit reached
+    # a 180° heading error asks for 21.6°: the command is clipped and the rudder settles on the limit
+    assert np.max(np.abs(np.rad2deg(traj.delta_cmd))) == pytest.approx(15.0, abs=1e-12)
+    assert np.max(np.abs(np.rad2deg(traj.delta))) > 14.9
 
 
 def test_inactive_limits_converge_to_the_exact_loop():
