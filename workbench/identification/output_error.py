@@ -1,0 +1,370 @@
+"""Prediction-error identification of the Nomoto model from measured heading and rudder.
+
+The plant is Eq. 1 (corrected, method.md §1) with a rudder offset δ0::
+
+    ψ = G(s)·(δ + δ0),   G(s) = K·(1 + T3·s) / (s·(1 + T1·s)·(1 + T2·s))
+
+driven by the *measured* rudder, so the method works for any log: closed or
+open loop, any autopilot, set-point known or not.
+
+Exact fast simulation. In partial fractions
+``G = K/s + A1/(1 + T1·s) + A2/(1 + T2·s)`` with
+``A1 = −K·T1·(T1 − T3)/(T1 − T2)``, ``A2 = K·T2·(T2 − T3)/(T1 − T2)``, so the
+heading is a sum of a trapezoidal integral and two first-order lags of the
+rudder, each simulated exactly for a piecewise-linear rudder (first-order
+hold) by a one-pole recursion (:func:`scipy.signal.lfilter`, C speed). The
+heading is *linear* in (K, K·T3, K·δ0, the initial state) for fixed T1, T2::
+
+    ψ(t) = K·[I − (T1²·m1 − T2²·m2)/(T1 − T2)] + K·T3·(T1·m1 − T2·m2)/(T1 − T2)
+           + K·δ0·t + ψ0 + e1·exp(−t/T1) + e2·exp(−t/T2)
+
+(I = ∫δ, m_i = lag of δ with time constant T_i.) The fit therefore projects
+out those six linear parameters by least squares at every trial (T1, T2)
+("variable projection"); :func:`scipy.optimize.least_squares` searches only
+T1 > T2 > 0 (log-parametrised: T2 = e^u1, T1 = T2 + e^u2) and the noise
+parameter below. This is robust (no start values for K, T3, offset or state
+are needed) and fast.
+
+Noise model. White rudder-sensor noise e_δ, integrated by the plant's K/s,
+puts a random walk K·∫e_δ into the heading residual on top of the white
+heading-sensor noise e_ψ. The residual is then ARIMA(0,1,1): its difference
+``e_ψ,k − e_ψ,k−1 + K·Δt·e_δ,k`` is an MA(1) process ``ε_k − c·ε_{k−1}``. The
+fit minimises the innovations ε = (1 − q⁻¹)/(1 − c·q⁻¹)·(ψ_meas − ψ_model)
+(the prediction-error form with a first-order noise filter; c = 1 is plain
+output error, c → 0 a pure random walk) jointly over the plant and c.
+
+Outliers. Isolated heading spikes are found before fitting by a Hampel
+filter (deviation from a 5-sample running median larger than
+max(6·σ_MAD, 0.05°)) and replaced by that median; the count is reported.
+``options.extra["outliers"] = "none"`` switches it off.
+
+Options (``IdentifyOptions.extra``): ``starts`` (number of grid starts, 6),
+``noise_model`` (True), ``outliers`` ("hampel" / "none"), ``sigma_heading``,
+``sigma_rudder`` (rad, for the Cramér–Rao bound; estimated from the data
+when absent).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.linalg import cho_factor, cho_solve
+from scipy.ndimage import median_filter
+from scipy.optimize import least_squares
+from scipy.signal import lfilter
+
+from ..errors import NotIdentifiableError
+from ..metrics import fit_percent, rmse
+from ..records import Log, split_index
+from .base import IdentificationResult, IdentifyOptions, register
+
+#: Smallest relative gap (T1 − T2)/T2 the search allows (partial fractions need T1 ≠ T2).
+MIN_GAP = 1e-3
+#: Heading deviations below this are never called outliers, rad (0.05°).
+OUTLIER_FLOOR = np.deg2rad(0.05)
+
+
+# ----------------------------------------------------------------------------- simulation
+def lag(u: np.ndarray, T: float, h: float) -> np.ndarray:
+    """Exact first-order-hold response of 1/(1 + T·s) to ``u − u[0]`` from rest."""
+    a = np.exp(-h / T)
+    beta = 1.0 - T * (1.0 - a) / h
+    return lfilter([beta, 1.0 - a - beta], [1.0, -a], u - u[0])
+
+
+def integral(u: np.ndarray, h: float) -> np.ndarray:
+    """Trapezoidal running integral (exact for a piecewise-linear u), starting at 0."""
+    out = np.empty_like(u, dtype=float)
+    out[0] = 0.0
+    np.cumsum(0.5 * h * (u[1:] + u[:-1]), out=out[1:])
+    return out
+
+
+def hold_corrected(delta: np.ndarray) -> np.ndarray:
+    """Rudder samples pre-corrected so that their first-order hold integrates like the smooth rudder.
+
+    A piecewise-linear interpolant lies above a convex signal by
+    τ(h − τ)/2·δ'' (mean h²·δ''/12) within each step, so a filter driven by
+    it is off by (h²/12)·G(δ''). Feeding δ − Δ²δ/12 cancels that term: the
+    simulation error drops from O(h²) to O(h⁴) (patrol ship, Δt = 0.02 s:
+    T2/T3 errors 0.1 % → < 0.001 %). The end samples are left unchanged.
+    """
+    out = np.array(delta, dtype=float)
+    out[1:-1] -= (delta[2:] - 2.0 * delta[1:-1] + delta[:-2]) / 12.0
+    return out
+
+
+def heading_columns(delta: np.ndarray, h: float, T1: float, T2: float) -> np.ndarray:
+    """(n, 6) columns of the heading, linear in β = [K, K·T3, K·δ0, ψ0, e1, e2].
+
+    ``delta`` is the rudder as the filters see it (see :func:`hold_corrected`).
+    """
+    n = delta.size
+    t = h * np.arange(n)
+    m1 = lag(delta, T1, h)
+    m2 = lag(delta, T2, h)
+    gap = T1 - T2
+    cols = np.empty((n, 6))
+    cols[:, 0] = integral(delta, h) - (T1 * T1 * m1 - T2 * T2 * m2) / gap
+    cols[:, 1] = (T1 * m1 - T2 * m2) / gap
+    cols[:, 2] = t
+    cols[:, 3] = 1.0
+    cols[:, 4] = np.exp(-t / T1)
+    cols[:, 5] = np.exp(-t / T2)
+    return cols
+
+
+def beta_from_physical(K, T3, delta0, psi0, e1, e2) -> np.ndarray:
+    return np.array([K, K * T3, K * delta0, psi0, e1, e2])
+
+
+def simulate_heading(K: float, T1: float, T2: float, T3: float, delta: np.ndarray, h: float,
+                     psi0: float = 0.0, delta_bias: float = 0.0) -> np.ndarray:
+    """Heading of Eq. 1 driven by the rudder ``delta`` (rad, step h), starting in steady turn.
+
+    The start is the steady state of the first rudder sample (ψ(0) = psi0,
+    r(0) = K·(δ(0) + δ0), r'(0) = 0); exact for a piecewise-linear rudder.
+    """
+    T1, T2 = (T1, T2) if T1 >= T2 else (T2, T1)
+    T1 = max(T1, T2 * (1 + MIN_GAP))
+    cols = heading_columns(hold_corrected(np.asarray(delta, dtype=float)), h, T1, T2)
+    return cols[:, :4] @ beta_from_physical(K, T3, delta_bias, psi0, 0.0, 0.0)[:4]
+
+
+def free_run_heading(psi, delta, h, K, T1, T2, T3, delta0, n_train) -> np.ndarray:
+    """Free-run heading of a fitted model over the whole log (validation, method.md §5).
+
+    K, T3, δ0 are fixed; the start heading and the two free decays are fitted
+    by least squares on the first ``n_train`` samples.
+    """
+    T1, T2 = (T1, T2) if T1 >= T2 else (T2, T1)
+    T1 = max(T1, T2 * (1 + MIN_GAP))
+    cols = heading_columns(hold_corrected(np.asarray(delta, dtype=float)), h, T1, T2)
+    forced = cols[:, :3] @ np.array([K, K * T3, K * delta0])
+    free = cols[:n_train, 3:]
+    coef, *_ = np.linalg.lstsq(free, psi[:n_train] - forced[:n_train], rcond=None)
+    return forced + cols[:, 3:] @ coef
+
+
+def whiten(x: np.ndarray, c: float) -> np.ndarray:
+    """Innovations filter (1 − q⁻¹)/(1 − c·q⁻¹) along axis 0 (identity when c = 1)."""
+    if c >= 1.0:
+        return x
+    return lfilter([1.0, -1.0], [1.0, -c], x, axis=0)
+
+
+# ----------------------------------------------------------------------------- noise statistics
+def white_noise_sigma(x: np.ndarray) -> float:
+    """Robust σ of white noise on a smooth signal from third differences (Var Δ³e = 20σ²)."""
+    d3 = np.diff(np.asarray(x, dtype=float), 3)
+    if d3.size < 10:
+        return 0.0
+    return float(1.4826 * np.median(np.abs(d3 - np.median(d3))) / np.sqrt(20.0))
+
+
+def noise_pole(sigma_heading: float, sigma_rudder: float, K: float, h: float) -> float:
+    """c of the ARIMA(0,1,1) noise model for white heading and rudder noise (see module doc)."""
+    lam = sigma_heading ** 2
+    q = (K * h * sigma_rudder) ** 2
+    if q <= 0.0:
+        return 1.0
+    if lam <= 0.0:
+        return 0.0
+    rho = q / lam
+    return float(1.0 + rho / 2.0 - np.sqrt(rho + rho * rho / 4.0))
+
+
+def hampel(x: np.ndarray, window: int = 5, n_sigma: float = 6.0, floor: float = OUTLIER_FLOOR):
+    """(cleaned copy, mask of replaced samples): isolated spikes replaced by the running median."""
+    med = median_filter(x, size=window, mode="nearest")
+    dev = x - med
+    sigma = 1.4826 * np.median(np.abs(dev - np.median(dev)))
+    bad = np.abs(dev) > max(n_sigma * sigma, floor)
+    out = x.copy()
+    out[bad] = med[bad]
+    return out, bad
+
+
+# ----------------------------------------------------------------------------- the fit
+class _Problem:
+    """Variable-projection residual over u = [log T2, log(T1 − T2), log(1 − c)]."""
+
+    def __init__(self, psi, delta, h, noise_model: bool):
+        self.psi = psi
+        self.delta = delta
+        self.h = h
+        self.noise_model = noise_model
+        self._yw = {}
+
+    @staticmethod
+    def unpack(u):
+        T2 = float(np.exp(u[0]))
+        T1 = T2 + float(np.exp(u[1]))
+        c = 1.0 - float(np.exp(u[2])) if len(u) > 2 else 1.0
+        return T1, T2, min(max(c, 0.0), 1.0)
+
+    @staticmethod
+    def pack(T1, T2, c=1.0):
+        T1 = max(T1, T2 * (1 + MIN_GAP))
+        return np.array([np.log(T2), np.log(T1 - T2), np.log(max(1.0 - c, 1e-12))])
+
+    def solve(self, T1, T2, c):
+        """(β, whitened residual, columns) at fixed T1, T2, c: linear least squares."""
+        cols = heading_columns(self.delta, self.h, T1, T2)
+        if c not in self._yw:
+            self._yw = {c: whiten(self.psi, c)}
+        yw = self._yw[c]
+        cw = np.asfortranarray(whiten(cols, c))
+        scale = np.linalg.norm(cw, axis=0)
+        scale[scale == 0] = 1.0
+        cw /= scale
+        beta = _lstsq(cw, yw)
+        beta /= scale
+        return beta, yw - (cw * scale) @ beta, cols
+
+    def residual(self, u):
+        T1, T2, c = self.unpack(u)
+        return self.solve(T1, T2, c)[1]
+
+
+def _lstsq(A, y):
+    """Least squares by the normal equations with one step of iterative refinement.
+
+    A's columns are normalised; the refinement step recovers the accuracy of
+    an orthogonal solve on these well-scaled six-column problems at a fifth
+    of the cost. Falls back to an SVD solve if the Gram matrix is singular.
+    """
+    G = A.T @ A
+    try:
+        factor = cho_factor(G, check_finite=False)
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(A, y, rcond=1e-13)[0]
+    beta = cho_solve(factor, A.T @ y, check_finite=False)
+    r = y - A @ beta
+    return beta + cho_solve(factor, A.T @ r, check_finite=False)
+
+
+def _grid_starts(T1_0, T2_0, duration, h, count):
+    """Start points: the regression's estimate, then a spread of T1 and T1/T2."""
+    starts = []
+    if T1_0 is not None:
+        starts.append((T1_0, T2_0))
+    T1_grid = np.geomspace(max(5 * h, 1e-2), max(duration / 20.0, 10 * h), max(count, 2))
+    for T1 in T1_grid:
+        for ratio in (0.05, 0.3):
+            starts.append((T1, max(T1 * ratio, 2 * h)))
+    return starts
+
+
+def fit_output_error(log: Log, options: IdentifyOptions) -> IdentificationResult:
+    """Prediction-error fit of K, T1, T2, T3, δ0 and the initial state (module docstring)."""
+    from .consistent import svf_regression  # late import: consistent imports this module
+    from . import uncertainty
+
+    started = time.perf_counter()
+    extra = options.extra
+    psi_all, delta_all, h = _checked(log)
+    warnings = []
+    n_outliers = 0
+    if extra.get("outliers", "hampel") == "hampel":
+        psi_all, bad = hampel(psi_all)
+        n_outliers = int(bad.sum())
+        delta_all, bad_d = hampel(delta_all)
+        n_outliers += int(bad_d.sum())
+    n_train = split_index(len(psi_all), options.train_fraction)
+    psi, delta = psi_all[:n_train], delta_all[:n_train]
+    delta_held = hold_corrected(delta)
+
+    # start: the consistent filtered regression when it gives a real model
+    T1_0 = T2_0 = K_0 = None
+    try:
+        K_0, T1_0, T2_0, _, _ = svf_regression(Log(log.t[:n_train], psi, delta), options)
+    except NotIdentifiableError:
+        pass
+    sig_psi = float(extra.get("sigma_heading", white_noise_sigma(psi)))
+    sig_delta = float(extra.get("sigma_rudder", white_noise_sigma(delta)))
+    noise_model = bool(extra.get("noise_model", True))
+    prob = _Problem(psi, delta_held, h, noise_model)
+    c0 = noise_pole(sig_psi, sig_delta, K_0 if K_0 is not None else 0.1, h) if noise_model else 1.0
+
+    duration = n_train * h
+    starts = _grid_starts(T1_0, T2_0, duration, h, int(extra.get("starts", 6)))
+    scored = []
+    for T1s, T2s in starts:
+        u = prob.pack(T1s, T2s, c0)
+        r = prob.residual(u)
+        scored.append((float(r @ r), u))
+    scored.sort(key=lambda s: s[0])
+    best = None
+    lower = np.array([np.log(h / 10), np.log(h * MIN_GAP), -28.0])
+    upper = np.array([np.log(1e5), np.log(1e5), 0.0 if noise_model else -27.0])
+    if not noise_model:
+        lower[2], upper[2] = -28.0, -27.0
+    for _, u0 in scored[:2]:
+        u0 = np.clip(u0, lower + 1e-9, upper - 1e-9)
+        sol = least_squares(prob.residual, u0, bounds=(lower, upper), method="trf",
+                            x_scale=1.0, diff_step=1e-7, xtol=1e-12, ftol=1e-12, gtol=1e-12,
+                            max_nfev=200)
+        if best is None or sol.cost < best.cost:
+            best = sol
+    T1, T2, c = prob.unpack(best.x)
+    beta, resid, cols = prob.solve(T1, T2, c)
+    K = float(beta[0])
+    if K == 0.0:
+        raise NotIdentifiableError("the fitted rudder gain K is exactly 0: the rudder does not move the heading")
+    T3 = float(beta[1] / K)
+    delta0 = float(beta[2] / K)
+    if T3 <= 0:
+        warnings.append(f"identified T3 = {T3:.4g} s is not positive: the zero of Eq. 1 is not "
+                        f"supported by these data")
+
+    result = IdentificationResult(method="output-error", K=K, T1=T1, T2=T2, T3=T3, bias=delta0)
+    result.settings.update({
+        "bias_unit": "rad (rudder offset δ0)", "noise_pole_c": c, "noise_model": noise_model,
+        "outliers_replaced": n_outliers, "starts_tried": len(starts), "nfev": int(best.nfev),
+        "sigma_heading_est": sig_psi, "sigma_rudder_est": sig_delta,
+        "initial_state": {"psi0": float(cols[0] @ beta), "free_e1": float(beta[4]),
+                          "free_e2": float(beta[5])},
+        "train_samples": n_train,
+    })
+    _validation(result, log.t, psi_all, delta_all, h, n_train, beta, T1, T2)
+    uncertainty.attach(result, prob, beta, T1, T2, c, sig_psi, sig_delta)
+    result.warnings = warnings + result.warnings
+    result.runtime_s = time.perf_counter() - started
+    return result
+
+
+def _checked(log: Log):
+    psi = np.asarray(log.heading, dtype=float)
+    delta = np.asarray(log.rudder, dtype=float)
+    if psi.size < 50:
+        raise NotIdentifiableError(f"the log has {psi.size} samples; at least 50 are needed")
+    if not (np.all(np.isfinite(psi)) and np.all(np.isfinite(delta))):
+        raise NotIdentifiableError("heading or rudder contains NaN or infinite values")
+    dt = np.diff(np.asarray(log.t, dtype=float))
+    h = float(np.median(dt))
+    if not h > 0 or np.max(np.abs(dt - h)) > 1e-6 * h + 1e-9:
+        raise NotIdentifiableError("the output-error fit needs a uniform time grid (resample the log)")
+    if np.ptp(delta) == 0:
+        raise NotIdentifiableError("the rudder never moves: nothing excites the heading dynamics")
+    return psi, delta, h
+
+
+def _validation(result, t, psi_all, delta_all, h, n_train, beta, T1, T2):
+    """Free-run heading simulation over the whole log, scored on the validation part (method.md §5)."""
+    cols = heading_columns(hold_corrected(delta_all), h, T1, T2)
+    sim = cols @ beta
+    val = slice(n_train, None)
+    if psi_all[val].size > 1:
+        result.metrics["heading_fit_percent"] = fit_percent(psi_all[val], sim[val])
+        result.metrics["rmse_heading_rad"] = rmse(psi_all[val], sim[val])
+        result.metrics["rmse_heading_deg"] = float(np.rad2deg(result.metrics["rmse_heading_rad"]))
+    result.series.update({"t_val": np.asarray(t)[val], "heading_val": psi_all[val],
+                          "heading_sim": sim[val]})
+
+
+@register("output-error", "prediction-error fit of heading from measured rudder: offset, "
+          "initial state, random-walk noise model, outlier filter, intervals and CRB")
+def _fit(log: Log, options: IdentifyOptions) -> IdentificationResult:
+    return fit_output_error(log, options)

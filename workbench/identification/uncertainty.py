@@ -1,0 +1,197 @@
+"""Standard errors, 95 % intervals and the Cramér–Rao bound of the Nomoto parameters.
+
+Three sources of a covariance of (K, T1, T2, T3):
+
+* :func:`attach` — the prediction-error fit (``output_error``): the Gauss–
+  Newton covariance s²·(JᵀJ)⁻¹ of the innovations at the optimum, with J the
+  Jacobian of the whitened heading prediction with respect to all fitted
+  parameters (K, T1, T2, T3, δ0, ψ0 and two free decays; the nuisance
+  parameters widen the intervals as they should) and s² the residual
+  variance.
+* :func:`attach_theta_covariance` — a covariance of θ of Eq. 29 (the IV
+  sandwich) mapped through the corrected Eq. 31 by the delta method.
+* the Cramér–Rao bound of the experiment, two forms:
+  :func:`crb_output_error` — Fisher information of the heading given the
+  rudder, with white heading noise σψ and the random walk K·∫e_δ that white
+  rudder noise σδ puts into the heading (the noise model of
+  ``output_error``), evaluated at the given parameters; it is stored in
+  ``result.settings["crb_std"]`` by :func:`attach`.
+  :func:`crb_closed_loop` — the physical limit of method.md §7: ψ and δ
+  both measured outputs of the noise-free closed loop driven by the known
+  set-point (steering gear and autopilot known), Fisher information
+  Σ Sψᵀ·Sψ/σψ² + Sδᵀ·Sδ/σδ² from the sensitivities S.
+
+T = T1 + T2 − T3 (first-order Nomoto constant) gets its interval by the
+delta method (gradient [0, 1, 1, −1]). Intervals are estimate ± 1.96·stderr;
+when an interval is wider than the value itself the parameter is reported
+as not identifiable from the log (the usual fate of T2 and T3, a near-
+cancelling pole–zero pair, on a single steady sinusoid).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .output_error import heading_columns, noise_pole, whiten
+
+NAMES = ("K", "T1", "T2", "T3")
+#: Two-sided 95 % normal quantile.
+Z95 = 1.959963984540054
+#: Relative step of the central differences in T1, T2.
+_STEP = 1e-5
+
+
+def intervals(values: dict, cov: np.ndarray):
+    """(stderr, ci95) dicts for K, T1, T2, T3 and T from their 4×4 covariance."""
+    cov = np.asarray(cov, dtype=float)
+    grad_T = np.array([0.0, 1.0, 1.0, -1.0])
+    var = list(np.diag(cov)) + [float(grad_T @ cov @ grad_T)]
+    names = NAMES + ("T",)
+    vals = [values[k] for k in NAMES] + [values["T1"] + values["T2"] - values["T3"]]
+    stderr, ci95 = {}, {}
+    for name, v, s2 in zip(names, vals, var):
+        s = float(np.sqrt(s2)) if np.isfinite(s2) and s2 >= 0 else float("inf")
+        stderr[name] = s
+        ci95[name] = [float(v - Z95 * s), float(v + Z95 * s)]
+    return stderr, ci95
+
+
+def identifiability_warnings(values: dict, ci95: dict) -> list[str]:
+    """A warning for each parameter whose 95 % interval is wider than its value."""
+    out = []
+    for name in NAMES:
+        lo, hi = ci95[name]
+        if not np.isfinite(hi - lo) or hi - lo > abs(values[name]):
+            out.append(f"{name} is not identifiable from this log: its 95 % interval "
+                       f"[{lo:.4g}, {hi:.4g}] is wider than the value {values[name]:.4g}"
+                       + (" (T2 and T3 nearly cancel; excite the ship over a band of frequencies, "
+                          "e.g. a multisine or zigzag)" if name in ("T2", "T3") else ""))
+    return out
+
+
+def _sensitivities(delta, h, K, T1, T2, T3, delta0, linear):
+    """∂ψ/∂[K, T1, T2, T3, δ0, ψ0, e1, e2] of the rudder-driven heading model (unwhitened)."""
+    cols = heading_columns(delta, h, T1, T2)
+    psi0, e1, e2 = linear
+    beta = np.array([K, K * T3, K * delta0, psi0, e1, e2])
+    D = np.empty((delta.size, 8))
+    D[:, 0] = cols[:, 0] + T3 * cols[:, 1] + delta0 * cols[:, 2]
+    for j, (a, b) in ((1, (T1, T2)), (2, (T1, T2))):
+        step = _STEP * (a if j == 1 else b)
+        plus = (a + step, b) if j == 1 else (a, b + step)
+        minus = (a - step, b) if j == 1 else (a, b - step)
+        D[:, j] = (heading_columns(delta, h, *plus) @ beta - heading_columns(delta, h, *minus) @ beta) / (2 * step)
+    D[:, 3] = K * cols[:, 1]
+    D[:, 4] = K * cols[:, 2]
+    D[:, 5:] = cols[:, 3:]
+    return D
+
+
+def _param_cov(Dw, scale2):
+    """scale2·(DwᵀDw)⁻¹ restricted to K, T1, T2, T3 (columns scaled for conditioning)."""
+    norm = np.linalg.norm(Dw, axis=0)
+    norm[norm == 0] = 1.0
+    G = (Dw / norm).T @ (Dw / norm)
+    try:
+        inv = np.linalg.pinv(G, rcond=1e-14, hermitian=True)
+    except np.linalg.LinAlgError:
+        return np.full((4, 4), np.inf)
+    cov = scale2 * inv / np.outer(norm, norm)
+    return cov[:4, :4]
+
+
+def innovation_variance(sigma_heading, sigma_rudder, K, h):
+    """(c, λ): noise pole and innovation variance of the ARIMA(0,1,1) noise model."""
+    c = noise_pole(sigma_heading, sigma_rudder, K, h)
+    if c > 0:
+        return c, sigma_heading ** 2 / c
+    return c, (K * h * sigma_rudder) ** 2
+
+
+def crb_output_error(K, T1, T2, T3, delta, h, sigma_heading, sigma_rudder, delta0=0.0,
+                     linear=(0.0, 0.0, 0.0)) -> dict:
+    """Cramér–Rao std of K, T1, T2, T3 for the heading given the rudder (module docstring).
+
+    Parameters: the model at which to evaluate, the (noise-free) rudder δ
+    (rad, step h), the sensor standard deviations (rad). Returns
+    ``{"K": σ_K, ...}`` in the parameters' units (zeros without noise).
+    """
+    delta = np.asarray(delta, dtype=float)
+    if sigma_heading <= 0 and sigma_rudder <= 0:
+        return {k: 0.0 for k in NAMES}
+    c, lam = innovation_variance(sigma_heading, sigma_rudder, K, h)
+    D = _sensitivities(delta, h, K, T1, T2, T3, delta0, linear)
+    cov = _param_cov(whiten(D, c), lam)
+    return {k: float(np.sqrt(max(cov[i, i], 0.0))) for i, k in enumerate(NAMES)}
+
+
+def attach(result, prob, beta, T1, T2, c, sigma_heading, sigma_rudder):
+    """Fill stderr, ci95, warnings and settings["crb_std"] of an output-error result."""
+    K, T3, delta0 = result.K, result.T3, result.bias
+    D = _sensitivities(prob.delta, prob.h, K, T1, T2, T3, delta0, beta[3:])
+    Dw = whiten(D, c)
+    resid = whiten(prob.psi, c) - whiten(heading_columns(prob.delta, prob.h, T1, T2), c) @ beta
+    dof = max(resid.size - D.shape[1], 1)
+    s2 = float(resid @ resid) / dof
+    cov = _param_cov(Dw, s2)
+    values = result.params()
+    result.stderr, result.ci95 = intervals(values, cov)
+    result.warnings.extend(identifiability_warnings(values, result.ci95))
+    result.settings["residual_std"] = float(np.sqrt(s2))
+    if sigma_heading > 0 or sigma_rudder > 0:
+        c_nom, lam = innovation_variance(sigma_heading, sigma_rudder, K, prob.h)
+        crb = _param_cov(whiten(D, c_nom), lam)
+        result.settings["crb_std"] = {k: float(np.sqrt(max(crb[i, i], 0.0))) for i, k in enumerate(NAMES)}
+    else:
+        result.settings["crb_std"] = {k: 0.0 for k in NAMES}
+    result.settings["crb_form"] = "heading given rudder, white σψ + rudder-noise random walk"
+
+
+def attach_theta_covariance(result, theta, cov_theta):
+    """stderr, ci95 and warnings from a covariance of θ (Eq. 29), by the delta method."""
+    from .regression import params_from_theta
+
+    theta = np.asarray(theta, dtype=float)
+    J = np.empty((4, 4))
+    for j in range(4):
+        step = 1e-6 * max(abs(theta[j]), 1e-300)
+        tp, tm = theta.copy(), theta.copy()
+        tp[j] += step
+        tm[j] -= step
+        J[:, j] = (np.array(params_from_theta(tp)) - np.array(params_from_theta(tm))) / (2 * step)
+    cov = J @ np.asarray(cov_theta) @ J.T
+    values = result.params()
+    result.stderr, result.ci95 = intervals(values, cov)
+    result.warnings.extend(identifiability_warnings(values, result.ci95))
+
+
+def crb_closed_loop(params, t, psi_set, sigma_heading, sigma_rudder, train_fraction=0.6) -> dict:
+    """Cramér–Rao std of K, T1, T2, T3: ψ and δ of the closed loop driven by ``psi_set`` (method.md §7).
+
+    Steering gear T_m and autopilot gain are taken as known; the training
+    part (first ``train_fraction`` of the samples) is the experiment.
+    """
+    from ..records import split_index
+    from ..simulation import simulate_exact
+
+    t = np.asarray(t, dtype=float)
+    n = split_index(t.size, train_fraction)
+    t, psi_set = t[:n], np.asarray(psi_set, dtype=float)[:n]
+    S_psi, S_delta = [], []
+    for name in NAMES:
+        v = getattr(params, name)
+        step = 1e-5 * abs(v)
+        up = simulate_exact(params.with_(**{name: v + step}), t, psi_set)
+        dn = simulate_exact(params.with_(**{name: v - step}), t, psi_set)
+        S_psi.append((up.psi - dn.psi) / (2 * step))
+        S_delta.append((up.delta - dn.delta) / (2 * step))
+    S_psi, S_delta = np.array(S_psi).T, np.array(S_delta).T
+    F = np.zeros((4, 4))
+    if sigma_heading > 0:
+        F += S_psi.T @ S_psi / sigma_heading ** 2
+    if sigma_rudder > 0:
+        F += S_delta.T @ S_delta / sigma_rudder ** 2
+    if not F.any():
+        return {k: 0.0 for k in NAMES}
+    cov = np.linalg.pinv(F)
+    return {k: float(np.sqrt(max(cov[i, i], 0.0))) for i, k in enumerate(NAMES)}
