@@ -10,10 +10,12 @@ Three ways to simulate, all on a uniform time grid:
   linear between samples (first-order hold, the same discretisation as
   ``control.forced_response``) but without a per-step Python loop: the FOH
   recursion is diagonalised and each mode is one first-order IIR filter
-  (``scipy.signal.lfilter``). A modal filter keeps the steady-state gain of
-  poles at z ≈ 1 − 2e-4 to ~1e-13, where a cascade of second-order
-  sections would lose ~1e-9 in its coefficients. Defective or
-  ill-conditioned modal bases fall back to a block-lifted recursion.
+  (``scipy.signal.lfilter``). Modes keep the gain of poles at z ≈ 1 − 2e-4
+  exact to rounding: on the 300 000-sample cargo run this agrees with
+  ``forced_response`` to 4e-14 rad, whereas a second-order-section cascade
+  built with ``ss2zpk``/``zpk2sos`` had a DC gain of 1.00095 and was off by
+  9e-5 rad. Defective or ill-conditioned modal bases (e.g. T1 = T2) fall
+  back to a block-lifted recursion.
 * :func:`plant_response` — Eq. 1 alone, measured rudder δ as input (FOH),
   for free-run heading prediction on validation data.
 * :func:`simulate_nonlinear` — rudder angle/rate limits, the zigzag manoeuvre
@@ -256,7 +258,9 @@ def plant_response(params: NomotoParams, t, delta, x0=None, delta_bias=0.0):
     ----------
     t : uniform time grid, s.
     delta : rudder angle, rad, one per sample.
-    x0 : initial [ψ, r, r'] (default zeros).
+    x0 : [ψ, r, r'] at t[0] with δ(t[0]) = delta[0] already acting
+        (default zeros). A rudder step at t[0] from rest therefore starts
+        from r' = K·T3·Δδ/(T1·T2), not 0.
     delta_bias : δ0 added to δ, rad.
 
     Returns
@@ -303,47 +307,56 @@ def _nonlinear_chunk(p: NomotoParams, h: float, x, kind: str, drive: np.ndarray,
     (zigzag_state = [sign, ψ0, rudder rad, threshold rad]).
     """
     held, ramp = _step_matrices(p, h)
+    # Matrix entries as local floats: the loop body is plain float arithmetic.
+    ((a00, a01, a02, a03, c0, b0), (a10, a11, a12, a13, c1, b1),
+     (a20, a21, a22, a23, c2, b2), (a30, a31, a32, a33, c3, b3)) = held
+    ((f00, f01, f02, g00, g01), (f10, f11, f12, g10, g11), (f20, f21, f22, g20, g21)) = ramp
     n = drive.size
-    out = np.empty((n, 4))
-    rate_out = np.empty(n)
-    cmd_out = np.empty(n)
+    states, rates, cmds = [], [], []
     gain, tm, sign_k = p.loop_gain, p.T_m, math.copysign(1.0, p.K)
     max_angle = limits.max_angle if limits else math.inf
     max_rate = limits.max_rate if limits else math.inf
     zig_sign, zig_psi0, zig_rudder, zig_turn = zigzag_state if zigzag_state else (1.0, 0.0, 0.0, 0.0)
     psi, r, rd, d = (float(v) for v in x)
-    drive_l, noise_l, bias_l = drive.tolist(), noise.tolist(), bias.tolist()
-    for k in range(n):
-        meas = psi + noise_l[k]
-        if kind == "heading":
-            c = gain * (drive_l[k] - meas)
-        elif kind == "rudder":
-            c = drive_l[k]
+    is_heading, is_rudder = kind == "heading", kind == "rudder"
+    for k, (drv, nz, b) in enumerate(zip(drive.tolist(), noise.tolist(), bias.tolist())):
+        if is_heading:
+            c = gain * (drv - psi - nz)
+        elif is_rudder:
+            c = drv
         else:
-            change = meas - zig_psi0
+            change = psi + nz - zig_psi0
             if zig_sign > 0 and change >= zig_turn:
                 zig_sign = -1.0
             elif zig_sign < 0 and change <= -zig_turn:
                 zig_sign = 1.0
             c = zig_sign * zig_rudder * sign_k
-        c = min(max(c, -max_angle), max_angle)
+        if c > max_angle:
+            c = max_angle
+        elif c < -max_angle:
+            c = -max_angle
         rate = (c - d) / tm
-        b = bias_l[k]
-        out[k] = psi, r, rd, d
-        cmd_out[k] = c
-        if abs(rate) <= max_rate:
-            rate_out[k] = rate
-            psi, r, rd, d = (row[0] * psi + row[1] * r + row[2] * rd + row[3] * d + row[4] * c + row[5] * b
-                             for row in held)
+        states.append((psi, r, rd, d))
+        cmds.append(c)
+        if -max_rate <= rate <= max_rate:
+            rates.append(rate)
+            psi, r, rd, d = (a00 * psi + a01 * r + a02 * rd + a03 * d + c0 * c + b0 * b,
+                             a10 * psi + a11 * r + a12 * rd + a13 * d + c1 * c + b1 * b,
+                             a20 * psi + a21 * r + a22 * rd + a23 * d + c2 * c + b2 * b,
+                             a30 * psi + a31 * r + a32 * rd + a33 * d + c3 * c + b3 * b)
         else:
-            rate = math.copysign(max_rate, rate)
+            rate = max_rate if rate > 0 else -max_rate
             d1 = d + rate * h
             if (d1 - c) * (d - c) < 0:  # the ramp reaches the command within the step
                 d1 = c
-            rate_out[k] = rate
+            rates.append(rate)
             u0, u1 = d + b, d1 + b
-            psi, r, rd = (row[0] * psi + row[1] * r + row[2] * rd + row[3] * u0 + row[4] * u1 for row in ramp)
+            psi, r, rd = (f00 * psi + f01 * r + f02 * rd + g00 * u0 + g01 * u1,
+                          f10 * psi + f11 * r + f12 * rd + g10 * u0 + g11 * u1,
+                          f20 * psi + f21 * r + f22 * rd + g20 * u0 + g21 * u1)
             d = d1
+    out = np.array(states).reshape(n, 4)
+    rate_out, cmd_out = np.array(rates), np.array(cmds)
     zig_after = (zig_sign, zig_psi0, zig_rudder, zig_turn) if zigzag_state else None
     return out, rate_out, cmd_out, np.array([psi, r, rd, d]), zig_after
 
