@@ -174,6 +174,22 @@ def test_step_simulator_rejects_unstable_params_and_keeps_state():
     assert np.max(np.abs(np.r_[first.psi, second.psi] - full.psi)) < 1e-12
 
 
+def test_step_simulator_parameter_change_continues_from_the_state():
+    """After set_params the chunk is the new loop's exact run from the old loop's state at that sample."""
+    t = np.arange(3000) * DT
+    exc = default_excitation(CARGO)
+    old = sim.simulate_exact(CARGO, t, exc.setpoint(t))
+    stepper = sim.StepSimulator(CARGO, DT, excitation=exc)
+    stepper.step(1000)
+    new_params = CARGO.with_(K=0.12, k_p=0.2)
+    stepper.set_params(new_params)
+    chunk = stepper.step(2000)
+    x_switch = [old.psi[1000], old.r[1000], old.r_dot[1000], old.delta[1000]]
+    ref = sim.simulate_exact(new_params, t[1000:], exc.setpoint(t[1000:]), x0=x_switch)
+    assert np.max(np.abs(chunk.psi - ref.psi)) < 1e-12
+    assert np.max(np.abs(chunk.delta - ref.delta)) < 1e-12
+
+
 @pytest.mark.parametrize("excitation,limits", [(Zigzag(), None), (Steps(20.0, 60.0), RudderLimits(20, 2.0)),
                                                (RudderSteps(10.0, 40.0), RudderLimits())])
 def test_step_simulator_per_sample_path_chunks_equal_one_long_run(excitation, limits):
@@ -220,6 +236,20 @@ def test_rudder_rate_and_angle_limits_are_respected():
     # a 180° heading error asks for 21.6°: the command is clipped and the rudder settles on the limit
     assert np.max(np.abs(np.rad2deg(traj.delta_cmd))) == pytest.approx(15.0, abs=1e-12)
     assert np.max(np.abs(np.rad2deg(traj.delta))) > 14.9
+
+
+def test_rate_limited_rudder_ramp_gives_the_analytic_ramp_response():
+    """δ = R·t from rest: r is R times the integral of the step response (partial fractions)."""
+    limits = RudderLimits(max_angle_deg=35.0, max_rate_deg_s=1.0)
+    t = np.arange(int(20 / DT)) * DT
+    traj = sim.simulate_nonlinear(CARGO, t, RudderSteps(10.0, 100.0), limits=limits)
+    rate = np.sign(traj.delta_cmd[0]) * np.deg2rad(1.0)
+    ramp = t <= 5.0  # (δ_c − δ)/T_m > R while |δ| < 10° − 1°/s·5 s
+    np.testing.assert_allclose(traj.delta[ramp], rate * t[ramp], atol=1e-15)
+    r_true = rate * nomoto_step(CARGO, t, 1.0)[0]
+    assert np.max(np.abs(traj.r[ramp] - r_true[ramp])) < 1e-13
+    assert np.all(np.abs(traj.delta_dot[ramp][:-1]) == pytest.approx(np.deg2rad(1.0)))
+    assert np.all(np.abs(traj.delta_dot[t > 5.1]) < np.deg2rad(1.0))
 
 
 def test_inactive_limits_converge_to_the_exact_loop():

@@ -349,6 +349,7 @@ def _nonlinear_chunk(p: NomotoParams, h: float, x, kind: str, drive: np.ndarray,
             d1 = d + rate * h
             if (d1 - c) * (d - c) < 0:  # the ramp reaches the command within the step
                 d1 = c
+                rate = (d1 - d) / h
             rates.append(rate)
             u0, u1 = d + b, d1 + b
             psi, r, rd = (f00 * psi + f01 * r + f02 * rd + g00 * u0 + g01 * u1,
