@@ -200,19 +200,22 @@ def test_step_simulator_per_sample_path_chunks_equal_one_long_run(excitation, li
     assert np.max(np.abs(joined - full.psi)) < 1e-14
 
 
-def test_zigzag_switches_at_the_heading_thresholds():
+@pytest.mark.parametrize("p", [CARGO, PATROL])
+def test_zigzag_switches_at_the_heading_thresholds(p):
     t = np.arange(int(1500 / DT)) * DT
-    traj = sim.simulate_nonlinear(CARGO, t, Zigzag(10.0, 10.0))
+    traj = sim.simulate_nonlinear(p, t, Zigzag(10.0, 10.0))
     change = np.rad2deg(traj.psi - traj.psi[0])
     cmd = np.rad2deg(traj.delta_cmd)
     switches = np.flatnonzero(np.diff(np.sign(cmd)) != 0) + 1
-    assert len(switches) >= 3 and cmd[0] == pytest.approx(10.0)
+    # the first rudder turns the ship to increasing heading, whatever the sign of K
+    assert len(switches) >= 3 and cmd[0] == pytest.approx(10.0 * np.sign(p.K))
     for i, k in enumerate(switches[:4]):
         threshold = 10.0 if i % 2 == 0 else -10.0
         # the command flips at the first sample past the threshold, not before
         assert np.sign(threshold) * change[k] >= 10.0 > np.sign(threshold) * change[k - 1]
+    # the ship keeps turning after the rudder reverses: cargo (T1 = 45 s) by degrees
     first_overshoot = change[switches[0]:switches[1]].max() - 10.0
-    assert first_overshoot > 0.5  # cargo ship: T1 = 45 s keeps turning after the rudder reverses
+    assert first_overshoot > (0.5 if p is CARGO else 0.0)
 
 
 def test_zigzag_steps_are_exact_for_the_held_command():
