@@ -34,7 +34,7 @@ from typing import Callable
 import numpy as np
 
 from ..errors import NotIdentifiableError
-from .lssvr import Standardised
+from .lssvr import Standardised, column_sums, gram
 
 #: Table 3's search domain of C.
 C_DOMAIN = (1e-2, 1e10)
@@ -163,13 +163,13 @@ class LooCurve:
         self.sw = float(self.w.sum())
         if self.sw <= 0:
             raise NotIdentifiableError("all sample weights are zero")
-        Xc = X - (self.w @ X) / self.sw
-        self.yc = y - (self.w @ y) / self.sw
-        S = Xc.T @ (Xc * self.w[:, None])
+        Xc = X - column_sums(X, self.w) / self.sw
+        self.yc = y - float(self.w @ y) / self.sw
+        S = gram(Xc, self.w)
         lam, V = np.linalg.eigh(S)
         self.lam = np.maximum(lam, 0.0)
         U = Xc @ V
-        self.c = U.T @ (self.w * self.yc)
+        self.c = column_sums(U, self.w * self.yc)
         # [U, w·U²] in one matrix: one matrix product per C gives e and H_ii together
         self._UU = np.column_stack([U, self.w[:, None] * U * U])
         self._h0 = self.w / self.sw

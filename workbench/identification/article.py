@@ -11,6 +11,18 @@ transient (20 time constants, 1/ω0 each). Step 4, validation on the rest:
 RMSE and R² of the predicted ψ''' (Eq. 32–33) and the fit % of the heading
 simulated from the measured rudder with the identified plant.
 
+What the pipeline can and cannot do (noise-free runs, ω0 = 45 rad/s):
+
+* The ESO's ψ''' estimate lags the truth by about 4/ω0 (0.09 s) while its
+  ψ', ψ'' estimates do not, which biases θ in proportion to 1/ω0: cargo
+  T2 +3.0 %, T3 +2.2 % (the article's size of error), patrol, whose T3 is
+  only 0.18 s, T2 ≈ −47 %, T3 ≈ −76 %.
+* With the article's single sinusoid only the start-up transient excites
+  all four directions of Eq. 29. The RW-LSSVR's 3σ rule and adaptive
+  weights discard exactly those samples (their residuals are the largest),
+  so ``rw-lssvr`` reports the lost excitation as NotIdentifiableError;
+  ``lssvr`` and ``ls`` keep them. A multisine avoids the problem.
+
 Registered methods:
 
 * ``rw-lssvr`` — the article: RW-LSSVR (Eq. 21–27), C by the bee colony
@@ -33,7 +45,7 @@ from ..records import Log, split_index
 from ..vessels import NomotoParams
 from .abc import tune_C
 from .base import IdentificationResult, IdentifyOptions, register
-from .lssvr import LSSVR, RWLSSVR
+from .lssvr import LSSVR, RWLSSVR, column_sums, gram, matvec
 from .regression import REGRESSOR_NAMES, params_from_theta, regressors
 
 #: Regressor symbols for messages.
@@ -54,7 +66,7 @@ def check_excitation(X: np.ndarray) -> float:
     dependence (e.g. a single sinusoid in steady state, where ψ'', ψ', δ', δ
     span only two directions) means the data cannot determine all four θ.
     """
-    Xc = X - X.mean(axis=0)
+    Xc = X - column_sums(X) / X.shape[0]
     s = np.sqrt(np.einsum("ij,ij->j", Xc, Xc) / X.shape[0])
     flat = [SYMBOLS[REGRESSOR_NAMES[j]] if j < 4 else f"column {j}"
             for j in np.flatnonzero(s <= 1e-300)]
@@ -62,8 +74,7 @@ def check_excitation(X: np.ndarray) -> float:
         raise NotIdentifiableError(
             f"regressor(s) {', '.join(flat)} are constant over the training data: no excitation "
             f"(the ship neither turns nor moves its rudder)")
-    gram = (Xc.T @ Xc) / (X.shape[0] * np.outer(s, s))
-    lam, vecs = np.linalg.eigh(gram)
+    lam, vecs = np.linalg.eigh(gram(Xc) / (X.shape[0] * np.outer(s, s)))
     cond = float(np.sqrt(lam[-1] / max(lam[0], 1e-300)))
     if not cond <= MAX_CONDITION:
         v = vecs[:, 0]
@@ -102,7 +113,8 @@ def fit_regression(X, y, method: str, options: IdentifyOptions | None = None):
     info = {"method": method, "condition_number": cond, "n_train": int(y.size)}
     if method == "ls":
         # QR least squares on standardised columns: independent of the ridge solvers
-        mu, s = X.mean(axis=0), X.std(axis=0)
+        mu = column_sums(X) / y.size
+        s = np.sqrt(np.einsum("ij,ij->j", X - mu, X - mu) / y.size)
         A = np.column_stack([(X - mu) / s, np.ones(y.size)])
         coef, *_ = np.linalg.lstsq(A, y, rcond=None)
         theta = coef[:-1] / s
@@ -159,7 +171,7 @@ def article_states(log: Log, options: IdentifyOptions) -> dict:
     """Steps 1–2: ESO states of the heading and the rudder channel, on the log's grid."""
     from ..observers.eso import bandwidth_poles, eso_estimate, eso_gains, rudder_rate
 
-    dt = log.dt
+    dt = float(log.t[1] - log.t[0]) if len(log) > 1 else log.dt  # the observers need a uniform grid
     gains = eso_gains(bandwidth_poles(options.eso_omega0))
     est = eso_estimate(log.heading, dt, gains, discretisation=options.eso_discretisation)
     rud = rudder_rate(log.rudder, dt, delta_cmd=log.rudder_cmd, T_m=options.T_m,
@@ -189,7 +201,10 @@ def identify_article(log: Log, options: IdentifyOptions, method: str) -> Identif
     started = time.perf_counter()
     n = len(log)
     split = split_index(n, options.train_fraction)
-    skip = int(np.ceil(TRANSIENT_TIME_CONSTANTS / options.eso_omega0 / log.dt))
+    dt = float(log.t[1] - log.t[0]) if n > 1 else 0.0
+    if not dt > 0:
+        raise NotIdentifiableError(f"log too short or time not increasing: {n} samples")
+    skip = int(np.ceil(TRANSIENT_TIME_CONSTANTS / options.eso_omega0 / dt))
     if split - skip < 50 or n - split < 10:
         raise NotIdentifiableError(
             f"log too short: {n} samples give {max(split - skip, 0)} training samples after the "
@@ -200,7 +215,7 @@ def identify_article(log: Log, options: IdentifyOptions, method: str) -> Identif
     theta, b, info = fit_regression(X[skip:split], y[skip:split], method, options)
     K, T1, T2, T3 = params_from_theta(theta)
 
-    y_val, y_pred = y[split:], X[split:] @ theta + b
+    y_val, y_pred = y[split:], matvec(X[split:], theta) + b
     b_delta = b / theta[3]  # the intercept as a rudder offset: θ4·δ0 = b
     heading_val = np.asarray(log.heading[split:], dtype=float)
     heading_sim = _free_run_heading((K, T1, T2, T3), b_delta, log, split, st, options.T_m)

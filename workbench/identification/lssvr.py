@@ -73,8 +73,7 @@ class Standardised:
             raise NotIdentifiableError("regressors or target contain NaN or infinite values")
         Z = np.column_stack([X, y])
         n = Z.shape[0]
-        # ones @ Z is a BLAS pass; Z.mean(axis=0) on a C-ordered array is ~8x slower
-        mu = (np.ones(n) @ Z) / n
+        mu = column_sums(Z) / n
         Z -= mu
         if scale:
             s = np.sqrt(np.einsum("ij,ij->j", Z, Z) / n)
@@ -99,20 +98,20 @@ class Standardised:
         d = Z.shape[1] - 1
         if w is None:
             sw = float(Z.shape[0])
-            m = (np.ones(Z.shape[0]) @ Z) / sw
-            G = Z.T @ Z
+            m = column_sums(Z) / sw
+            G = gram(Z)
         else:
             sw = float(w.sum())
             if sw <= 0:
                 raise NotIdentifiableError("all sample weights are zero")
-            m = (w @ Z) / sw
-            G = _weighted_gram(Z, w)
+            m = column_sums(Z, w) / sw
+            G = gram(Z, w)
         Gs = (G - sw * np.outer(m, m)) / np.outer(s, s)
         ms = m / s
         W_std = _solve_spd(Gs[:d, :d] + np.eye(d) / C, Gs[:d, d])
         b_std = float(ms[d] - ms[:d] @ W_std)
         W_c = s[d] * W_std / s[:d]
-        e = Z @ np.append(-W_c, 1.0) - s[d] * b_std
+        e = matvec(Z, np.append(-W_c, 1.0)) - s[d] * b_std
         self._last_moments[:] = [Gs[:d, :d]]
         return W_std, b_std, e
 
@@ -131,12 +130,27 @@ class Standardised:
         return W, float(b)
 
 
-def _weighted_gram(Z: np.ndarray, w: np.ndarray, block: int = 8192) -> np.ndarray:
-    """Zᵀ·diag(w)·Z in cache-sized row blocks (about 1.7x faster than one big product)."""
+# Tall-skinny products (n ~ 1e5 rows, 5 columns) are memory-bound. Multi-threaded BLAS
+# matrix-vector calls slow down ~10x when the cores are busy (the app's server thread,
+# a parallel test run), so sums and matrix-vector products use single-threaded einsum
+# and the Gram matrix is accumulated over cache-sized blocks, which BLAS runs on one thread.
+
+def column_sums(Z: np.ndarray, w: np.ndarray | None = None) -> np.ndarray:
+    """Σ_i Z_ij (or Σ_i w_i·Z_ij)."""
+    return np.einsum("ij->j", Z) if w is None else np.einsum("i,ij->j", w, Z)
+
+
+def matvec(Z: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Z·v for a tall Z."""
+    return np.einsum("ij,j->i", Z, v)
+
+
+def gram(Z: np.ndarray, w: np.ndarray | None = None, block: int = 8192) -> np.ndarray:
+    """Zᵀ·Z (or Zᵀ·diag(w)·Z), accumulated over row blocks."""
     G = np.zeros((Z.shape[1], Z.shape[1]))
     for i in range(0, Z.shape[0], block):
         z = Z[i:i + block]
-        G += (z * w[i:i + block, None]).T @ z
+        G += (z.T @ z) if w is None else (z * w[i:i + block, None]).T @ z
     return G
 
 
@@ -260,7 +274,7 @@ class LSSVR:
         self.condition_number_ = std.condition_number()
 
     def predict(self, X) -> np.ndarray:
-        return np.asarray(X, dtype=float) @ self.coef_ + self.intercept_
+        return matvec(np.asarray(X, dtype=float), self.coef_) + self.intercept_
 
 
 class RWLSSVR(LSSVR):
