@@ -95,6 +95,12 @@ def _foh(a: np.ndarray, b: np.ndarray, h: float, extra_zoh: np.ndarray | None = 
     return _FOH(phi, gamma1, b_xi, None, None, None)
 
 
+def _mix(coef: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """coef @ rows for a few long rows, by einsum's own loop: BLAS threads on
+    such skinny products are slower and, on a busy machine, far slower."""
+    return np.einsum("ij,jn->in" if coef.ndim == 2 else "j,jn->n", coef, rows)
+
+
 def _propagate(d: _FOH, u: np.ndarray, xi0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """States x[0..N−1] (n×N) for inputs u (m×N) from ξ[0] = ``xi0``, and ξ[N]."""
     if d.lam is not None:
@@ -109,25 +115,25 @@ def _propagate(d: _FOH, u: np.ndarray, xi0: np.ndarray) -> tuple[np.ndarray, np.
                 continue
             vec, b_row = d.vecs[:, i], d.b_modal[i]
             if lam.imag == 0:
-                forcing = b_row.real @ u
+                forcing = _mix(b_row.real, u)
                 eta, _ = scipy.signal.lfilter([0.0, 1.0], [1.0, -lam.real], forcing, zi=[eta0[i].real])
                 rows.append(eta)
                 back.append(vec.real)
                 end.append(vec.real * (lam.real * eta[-1] + forcing[-1]))
             else:
                 forcing = np.empty(u.shape[1], dtype=complex)
-                forcing.real = b_row.real @ u
-                forcing.imag = b_row.imag @ u
+                forcing.real = _mix(b_row.real, u)
+                forcing.imag = _mix(b_row.imag, u)
                 eta, _ = scipy.signal.lfilter([0.0, 1.0], [1.0, -lam], forcing, zi=[eta0[i]])
                 rows += [eta.real, eta.imag]
                 back += [2 * vec.real, -2 * vec.imag]
                 end.append(2 * (vec * (lam * eta[-1] + forcing[-1])).real)
-        xi = np.column_stack(back) @ np.vstack(rows)
+        xi = _mix(np.column_stack(back), np.vstack(rows))
         xi_end = np.sum(end, axis=0)
     else:
-        xi, xi_end = _block_recursion(d.phi, (d.b_xi @ u).T, xi0)
+        xi, xi_end = _block_recursion(d.phi, _mix(d.b_xi, u).T, xi0)
         xi = xi.T
-    return xi + d.gamma1 @ u, xi_end
+    return xi + _mix(d.gamma1, u), xi_end
 
 
 def _block_recursion(phi: np.ndarray, w: np.ndarray, xi0: np.ndarray):
@@ -217,7 +223,7 @@ def _initial_state(x0, size: int = 4) -> np.ndarray:
 def _exact_chunk(p, h, t, u, xi0):
     disc, c, d = _closed_loop_foh(p, h)
     x, xi_end = _propagate(disc, u, xi0)
-    y_extra = c[4:] @ x + d[4:] @ u
+    y_extra = _mix(c[4:], x) + _mix(d[4:], u)
     traj = _trajectory(p, t, x, y_extra[0], y_extra[1], y_extra[2], u[0].copy())
     return traj, xi_end, disc.gamma1
 
