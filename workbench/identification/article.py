@@ -17,11 +17,13 @@ What the pipeline can and cannot do (noise-free runs, ω0 = 45 rad/s):
   ψ', ψ'' estimates do not, which biases θ in proportion to 1/ω0: cargo
   T2 +3.0 %, T3 +2.2 % (the article's size of error), patrol, whose T3 is
   only 0.18 s, T2 ≈ −47 %, T3 ≈ −76 %.
-* With the article's single sinusoid only the start-up transient excites
-  all four directions of Eq. 29. The RW-LSSVR's 3σ rule and adaptive
-  weights discard exactly those samples (their residuals are the largest),
-  so ``rw-lssvr`` reports the lost excitation as NotIdentifiableError;
-  ``lssvr`` and ``ls`` keep them. A multisine avoids the problem.
+* With the article's single sinusoid the start-up transient carries most
+  of the excitation of Eq. 29 (the steady state spans two of its four
+  directions). The RW-LSSVR's 3σ rule and adaptive weights discard exactly
+  those samples (their residuals are the largest), so the weighted
+  regressors' condition number grows ~30× (cargo) to ~1e4× (patrol);
+  ``rw-lssvr`` warns, and raises NotIdentifiableError when it exceeds
+  ``MAX_CONDITION``. ``lssvr`` and ``ls`` keep them. A multisine avoids it.
 
 Registered methods:
 
@@ -53,7 +55,7 @@ SYMBOLS = dict(zip(REGRESSOR_NAMES, ("ψ''", "ψ'", "δ'", "δ")))
 #: Above this condition number of the standardised regressors the data do not determine θ.
 MAX_CONDITION = 1e7
 #: C of the first RW-LSSVR pass, whose weights the tuning then uses (standardised data).
-C_FIRST_PASS = 1e6
+C_FIRST_PASS = 1e10
 #: Observer time constants dropped at the start of the log.
 TRANSIENT_TIME_CONSTANTS = 20.0
 METHODS = ("ls", "lssvr", "rw-lssvr")
@@ -120,7 +122,7 @@ def fit_regression(X, y, method: str, options: IdentifyOptions | None = None):
         theta = coef[:-1] / s
         b = float(coef[-1] - theta @ mu)
         info.update(C=None, tuning=None, n_iter=0, outliers_removed=0, converged=True,
-                    inliers=np.ones(y.size, bool), weights=np.ones(y.size))
+                    inliers=np.ones(y.size, bool), weights=np.ones(y.size), condition_number_weighted=cond)
         return theta, b, info
     if method not in METHODS:
         raise NotIdentifiableError(f"unknown regression method {method!r}; choose one of {', '.join(METHODS)}")
@@ -147,7 +149,8 @@ def fit_regression(X, y, method: str, options: IdentifyOptions | None = None):
         est = RWLSSVR(C).fit(X, y)
         _check_reweighted(est)
     info.update(C=C, tuning=tuning, n_iter=int(est.n_iter_), outliers_removed=int(getattr(est, "n_outliers_", 0)),
-                converged=bool(est.converged_), inliers=est.inliers_, weights=est.weights_)
+                converged=bool(est.converged_), inliers=est.inliers_, weights=est.weights_,
+                condition_number_weighted=float(est.condition_number_))
     return np.asarray(est.coef_, dtype=float), float(est.intercept_), info
 
 
@@ -229,6 +232,10 @@ def identify_article(log: Log, options: IdentifyOptions, method: str) -> Identif
             warnings.append(f"tuned C = {info['C']:.3g} is at the edge of the search domain [1e-2, 1e10]")
     if not info["converged"]:
         warnings.append(f"RW-LSSVR weights did not converge in {info['n_iter']} iterations")
+    if info["condition_number_weighted"] > 10 * info["condition_number"]:
+        warnings.append(f"outlier removal and weights took most of the excitation: condition number "
+                        f"{info['condition_number']:.3g} of all training samples, "
+                        f"{info['condition_number_weighted']:.3g} as weighted")
     if info["outliers_removed"] > 0.05 * info["n_train"]:
         warnings.append(f"{info['outliers_removed']} of {info['n_train']} training samples removed as outliers")
     if mets["heading_fit_percent"] < 50:
@@ -241,6 +248,7 @@ def identify_article(log: Log, options: IdentifyOptions, method: str) -> Identif
         "eso_discretisation": options.eso_discretisation, "rudder_rate": st["rudder_rate_source"],
         "outliers_removed": info["outliers_removed"], "iterations": info["n_iter"],
         "converged": info["converged"], "condition_number": info["condition_number"],
+        "condition_number_weighted": info["condition_number_weighted"],
         "transient_samples_dropped": skip, "n_train": info["n_train"], "n_val": n - split,
         "train_fraction": options.train_fraction, "bias_unit": "rad/s^3",
         "bias_as_rudder_offset_rad": b_delta,
