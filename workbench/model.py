@@ -30,7 +30,7 @@ CLOSED_LOOP_INPUTS = ("psi_set", "psi_noise", "delta_bias")
 OUTPUTS = ("psi", "r", "r_dot", "delta", "r_ddot", "delta_dot", "delta_cmd")
 
 
-def _plant_rows(p: NomotoParams):
+def plant_matrices(p: NomotoParams):
     """Rows of the plant+gear dynamics, as functions of (x, δ_c, δ0).
 
     Returned as (A_x, b_cmd, b_bias): ``x' = A_x·x + b_cmd·δ_c + b_bias·δ0``.
@@ -54,7 +54,7 @@ def open_loop(p: NomotoParams) -> control.StateSpace:
 
     The autopilot is absent, so ``delta_cmd`` is the input itself.
     """
-    a, b_cmd, b_bias = _plant_rows(p)
+    a, b_cmd, b_bias = plant_matrices(p)
     b = np.column_stack([b_cmd, b_bias])
     c = np.vstack([np.eye(4), a[2], a[3], np.zeros(4)])
     d = np.zeros((7, 2))
@@ -67,7 +67,7 @@ def open_loop(p: NomotoParams) -> control.StateSpace:
 
 def closed_loop(p: NomotoParams) -> control.StateSpace:
     """Plant + gear + P autopilot, inputs ``CLOSED_LOOP_INPUTS``, outputs ``OUTPUTS``."""
-    a, b_cmd, b_bias = _plant_rows(p)
+    a, b_cmd, b_bias = plant_matrices(p)
     g = p.loop_gain
     # δ_c = g·(ψ_set − ψ − n_ψ)
     k_cmd = np.array([-g, 0.0, 0.0, 0.0])
@@ -91,7 +91,7 @@ def rudder_to_yaw_rate(p: NomotoParams) -> control.TransferFunction:
 
 def closed_loop_poles(p: NomotoParams) -> np.ndarray:
     """Eigenvalues of the closed-loop system matrix, 1/s, sorted by real part (slowest last)."""
-    a, b_cmd, _ = _plant_rows(p)
+    a, b_cmd, _ = plant_matrices(p)
     a_cl = a + np.outer(b_cmd, [-p.loop_gain, 0.0, 0.0, 0.0])
     poles = np.linalg.eigvals(a_cl)
     return poles[np.argsort(poles.real)]

@@ -291,7 +291,7 @@ def plant_response(params: NomotoParams, t, delta, x0=None, delta_bias=0.0):
 @lru_cache(maxsize=32)
 def _step_matrices(p: NomotoParams, h: float):
     """Tuples of floats for the per-sample loop (pure-Python arithmetic is faster than numpy at 4×4)."""
-    a, b_cmd, b_bias = model._plant_rows(p)
+    a, b_cmd, b_bias = model.plant_matrices(p)
     big = np.zeros((6, 6))
     big[:4, :4] = a * h
     big[:4, 4] = b_cmd * h
