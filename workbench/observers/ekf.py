@@ -222,8 +222,8 @@ def ekf_estimate(log: Log, params: NomotoParams, q: float | None = None, r_psi: 
             ekf.update(y[:, i])
             x[:, i] = ekf.x
         k, p = ekf.K, ekf.P
-    r_ddot = model.r_ddot_row @ x + model.r_ddot_input * u
-    delta_dot = model.delta_dot_row @ x + model.delta_dot_input * u
+    r_ddot = _mix(model.r_ddot_row, x) + model.r_ddot_input * u
+    delta_dot = _mix(model.delta_dot_row, x) + model.delta_dot_input * u
     settings = dict(_noise(q, q_delta, r_psi, r_delta), mode=model.mode, steady_state=steady_state, dt=dt)
     return EkfEstimate(x[0], x[1], x[2], x[3], r_ddot, delta_dot, k, p, settings)
 
@@ -238,9 +238,9 @@ def _steady_state_run(model: KalmanModel, k: np.ndarray, y: np.ndarray, u: np.nd
     n = model.phi.shape[0]
     i_kh = np.eye(n) - k @ model.h
     m = model.phi @ i_kh
-    drive = (model.phi @ k) @ y + np.outer(model.gamma0 + m @ model.gamma1, u)
+    drive = _mix(model.phi @ k, y) + np.outer(model.gamma0 + m @ model.gamma1, u)
     xi = _linear_recursion(m, drive, x0 - model.gamma1 * u[0])
-    return i_kh @ (xi + np.outer(model.gamma1, u)) + k @ y
+    return _mix(i_kh, xi + np.outer(model.gamma1, u)) + _mix(k, y)
 
 
 def _linear_recursion(m: np.ndarray, w: np.ndarray, xi0: np.ndarray) -> np.ndarray:
@@ -255,13 +255,19 @@ def _linear_recursion(m: np.ndarray, w: np.ndarray, xi0: np.ndarray) -> np.ndarr
         return xi
     inv = np.linalg.inv(vecs)
     # Real matrix products (BLAS); complex arithmetic only inside the first-order filters.
-    forcing = inv.real @ w + 1j * (inv.imag @ w)
+    forcing = _mix(inv.real, w) + 1j * _mix(inv.imag, w)
     eta0 = inv @ xi0
     eta = np.empty_like(forcing)
     for i, mode in enumerate(lam):
         # η[k] = λη[k−1] + f[k−1]: a one-sample-delayed first-order filter started at η0.
         eta[i], _ = scipy.signal.lfilter([0.0, 1.0], [1.0, -mode], forcing[i], zi=[eta0[i]])
-    return vecs.real @ eta.real - vecs.imag @ eta.imag
+    return _mix(vecs.real, eta.real) - _mix(vecs.imag, eta.imag)
+
+
+def _mix(coef: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """coef @ rows for a few long rows by einsum: threaded BLAS is slower on such skinny
+    products, and far slower on a busy machine."""
+    return np.einsum("ij,jn->in" if coef.ndim == 2 else "j,jn->n", coef, rows)
 
 
 def _foh(a: np.ndarray, b: np.ndarray, dt: float):

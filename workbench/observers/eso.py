@@ -469,7 +469,7 @@ def _svf_hold(u: np.ndarray, dt: float, omega0: float, order: int, method: str) 
     p = np.exp(-omega0 * dt)
     states = np.zeros((order, n))
     for j in range(order):
-        forcing = gamma[j] @ alpha
+        forcing = np.einsum("m,mn->n", gamma[j], alpha)   # skinny: no BLAS threads
         for i in range(j):
             forcing += phi[j, i] * states[i, :-1]
         states[j] = signal.lfilter([1.0], [1.0, -p], np.concatenate([[0.0], forcing]))
