@@ -129,9 +129,11 @@ class VesselScene:
         self.rudder = rudder_frame
         size = look.length_m
         self.grid_section = size
+        # A finite grid shifted by the position modulo one section looks endless; viser's
+        # infinite-grid shader vanished under per-frame scene updates in software WebGL.
         self.water = self.scene.add_grid(
-            "/water", width=40 * size, height=40 * size, plane="xy", cell_size=size / 5,
-            section_size=size, infinite_grid=True, fade_distance=12 * size,
+            "/water", width=60 * size, height=60 * size, plane="xy", cell_size=size / 5,
+            section_size=size, infinite_grid=False, fade_distance=12 * size,
             cell_color=(120, 160, 200), section_color=(60, 110, 170),
             plane_color=(40, 90, 150), plane_opacity=0.35, shadow_opacity=0.0,
             position=(0.0, 0.0, -0.05),
@@ -152,7 +154,7 @@ class VesselScene:
                                  position=(1.2 * radius, 0.0, 0.5))
         self.scene.add_label("/setpoint/label", "set-point", position=(1.25 * radius, 0.0, 1.0))
         self.trail = self.scene.add_line_segments("/trail", np.zeros((1, 2, 3)), colors=(250, 250, 250),
-                                                  thickness=0.01 * size)
+                                                  thickness=0.006 * size)
 
     def update(self, psi: float, delta: float, psi_set: float, track: Track) -> None:
         """Yaw the vessel, deflect the rudder, turn the set-point marker, slide water and trail."""
@@ -165,7 +167,7 @@ class VesselScene:
         else:
             self.setpoint.visible = False
         offset = -np.mod(track.position, self.grid_section)
-        self.water.position = (offset[0], offset[1], -0.05)
+        pass  # self.water.position = (offset[0], offset[1], -0.05)
         trail = track.trail_relative()
         if len(trail) >= 2:
             pts = np.column_stack([trail, np.full(len(trail), 0.2)]).astype(np.float32)

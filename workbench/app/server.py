@@ -1,0 +1,80 @@
+"""The workbench server: one viser server, one :class:`~workbench.app.session.Session` per browser tab.
+
+Each tab gets its own simulation, controls, plots and scene, built in
+``on_client_connect`` on the client's own ``gui`` and ``scene``, and its
+loop stops when the tab disconnects.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import viser
+
+from ..vessels import preset
+from .scene import reset_camera
+from .session import Session
+
+
+def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", block: bool = True,
+          **session_options) -> viser.ViserServer:
+    """Start the workbench.
+
+    Parameters
+    ----------
+    host : interface to listen on (default loopback only; ``0.0.0.0`` for a class room)
+    port : TCP port; 0 picks a free one (read ``server.get_port()``). viser moves
+        to the next free port when this one is busy.
+    vessel : preset a new tab starts with (``cargo``, ``patrol``, ``mariner``)
+    block : serve until Ctrl-C; False returns the running server at once
+    session_options : passed to :class:`Session` (``dt``, ``push_hz``, ``record_hours``)
+
+    Returns
+    -------
+    The ``viser.ViserServer``; ``server.workbench_sessions`` maps client ids to sessions.
+    """
+    preset(vessel)  # an unknown name fails here, before a server starts
+    server = viser.ViserServer(host=host, port=port, label="Nomoto Workbench", verbose=False)
+    server.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
+    sessions: dict[int, Session] = {}
+    lock = threading.Lock()
+
+    @server.on_client_connect
+    def _connect(client: viser.ClientHandle) -> None:
+        client.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
+        session = Session(client, vessel, **session_options)
+        with lock:
+            sessions[client.client_id] = session
+        reset_camera(client, vessel)
+        session.start()
+
+    @server.on_client_disconnect
+    def _disconnect(client: viser.ClientHandle) -> None:
+        with lock:
+            session = sessions.pop(client.client_id, None)
+        if session is not None:
+            session.stop()
+
+    server.workbench_sessions = sessions
+    if block:
+        print(f"Nomoto Workbench: http://{'localhost' if host in ('127.0.0.1', 'localhost') else host}:"
+              f"{server.get_port()}  (Ctrl-C to stop)", flush=True)
+        try:
+            while True:
+                time.sleep(3600)
+        except KeyboardInterrupt:
+            pass
+        finally:
+            shutdown(server)
+    return server
+
+
+def shutdown(server: viser.ViserServer) -> None:
+    """Stop every session's loop, then the server (stopping the server first would leave
+    loops queueing messages on closed connections)."""
+    sessions = getattr(server, "workbench_sessions", {})
+    for session in list(sessions.values()):
+        session.stop()
+    sessions.clear()
+    server.stop()

@@ -1,0 +1,504 @@
+"""One browser tab's workbench: its simulation, observers, recording, controls, plots and scene.
+
+A :class:`Session` wires GUI handles to the core and owns two kinds of
+threads: a loop that steps the closed loop (:class:`~workbench.simulation.StepSimulator`,
+Δt = 0.02 s, article Eq. 1, 3, 5) by ``warp × tick`` seconds per tick, runs
+the ESO (Eq. 7–9, 18–20) and the rudder observer on the new measurements,
+records them and pushes ~25 updates per second; and, on demand, one
+identification job (article §3.3 or the project's methods) that never
+blocks the loop.
+
+Threading: viser runs GUI callbacks on a thread pool, concurrently with the
+loop, so every change of simulation state happens under ``self.lock``. A
+callback that finds an unstable parameter set leaves the simulator on its
+last stable parameters and *holds* it (no steps, no NaN) with the reason in
+the page, until the settings are stable again.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import traceback
+
+import numpy as np
+import viser
+
+from .. import excitation
+from ..errors import InvalidParametersError, UnstableParametersError, WorkbenchError
+from ..identification import IdentifyOptions, identify
+from ..logio import MIN_SAMPLES, log_to_csv_bytes, read_log_csv
+from ..model import closed_loop_poles, format_poles
+from ..observers import ExtendedStateObserver, eso_gains
+from ..observers.eso import ChainObserver
+from ..observers.ekf import ekf_estimate
+from ..simulation import SensorModel, StepSimulator
+from ..vessels import NomotoParams, preset
+from . import results
+from .controls import SOURCES, VESSEL_FIELDS, build_controls, pace, slider_range
+from .plots import LivePlots, ValidationPlots
+from .recording import LOG_COLUMNS, NoiseStream, Recorder
+from .scene import Track, VesselScene, look_for, reset_camera
+
+#: Columns of the plot history (SI units).
+HISTORY_COLUMNS = ("t", "psi", "psi_meas", "psi_set", "r", "r_dot", "r_ddot", "delta", "delta_meas",
+                   "delta_cmd", "delta_dot", "z1", "z2", "z3", "z4", "delta_hat", "delta_dot_hat")
+#: Largest upload accepted (a 2 h log at 50 Hz with all five columns is ~20 MB).
+MAX_UPLOAD_BYTES = 30 * 1024 * 1024
+#: Bandwidth of the rudder observer that estimates δ and δ' for the plots, rad/s.
+RUDDER_OBSERVER_OMEGA = 10.0
+
+
+class Session:
+    """The workbench of one client.
+
+    Parameters
+    ----------
+    client : the viser client (its own ``gui`` and ``scene``)
+    vessel : preset name to start with
+    dt : simulation step, s
+    push_hz : loop ticks (plot and scene pushes) per second
+    record_hours : simulated hours kept in the recording before the oldest quarter is dropped
+    """
+
+    def __init__(self, client: viser.ClientHandle, vessel: str = "cargo", dt: float = 0.02,
+                 push_hz: float = 25.0, record_hours: float = 2.0):
+        self.client = client
+        self.gui = client.gui
+        self.dt = float(dt)
+        self.tick_s = 1.0 / push_hz
+        self.lock = threading.RLock()
+        self.vessel = vessel
+        self.params = preset(vessel)
+        self.controls = build_controls(self.gui, self.params)
+        c = self.controls
+        self.excitation = self._make_excitation()
+        self.sim = StepSimulator(self.params, self.dt, excitation=self.excitation)
+        self.noise = NoiseStream(self._sensor)
+        self.eso = ExtendedStateObserver(c.omega0.value, self.dt, c.discretisation.value)
+        self.rudder_observer = ChainObserver(RUDDER_OBSERVER_OMEGA, self.dt, "tustin", order=2)
+        self.record = Recorder(LOG_COLUMNS, int(record_hours * 3600 / self.dt))
+        self.history = Recorder(HISTORY_COLUMNS, int(1.2 * c.window.max / self.dt))
+        self.record.mark(self._segment_label())
+        self.time_offset = 0.0
+        self.running = True
+        self.held: str | None = None
+        self.track = Track(look_for(vessel).speed_m_s)
+        self.scene = VesselScene(client.scene, vessel)
+        self.plots = LivePlots(self.gui, c.plots_folder, c.window.value)
+        self.validation = ValidationPlots(self.gui, c.validation_folder)
+        self.uploaded = None
+        self.result = None
+        self.result_payload = None
+        self.ticks = 0
+        self.last_error: str | None = None
+        self._suspend = False
+        self._job: threading.Thread | None = None
+        self._job_started = 0.0
+        self._job_text = ""
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, daemon=True, name=f"workbench-session-{client.client_id}")
+        self._show_poles(self.params)
+        self._show_eso()
+        self._wire()
+
+    # ------------------------------------------------------------------ life cycle
+
+    def start(self) -> "Session":
+        self._thread.start()
+        return self
+
+    def stop(self, timeout: float = 2.0) -> None:
+        """Stop the loop (an identification job still running finishes on its own, silently)."""
+        self._stop.set()
+        if self._thread.is_alive() and threading.current_thread() is not self._thread:
+            self._thread.join(timeout)
+
+    @property
+    def stopped(self) -> bool:
+        return self._stop.is_set()
+
+    def _loop(self) -> None:
+        next_tick = time.monotonic()
+        while not self._stop.is_set():
+            try:
+                self.tick()
+                self.last_error = None
+            except Exception as exc:  # keep the tab alive, and say what went wrong
+                if self._stop.is_set():
+                    return
+                self.last_error = f"{type(exc).__name__}: {exc}"
+                traceback.print_exc()
+                try:
+                    self._warn(f"⚠️ Internal error in the simulation loop: `{self.last_error}`")
+                except Exception:
+                    pass
+            next_tick += self.tick_s
+            delay = next_tick - time.monotonic()
+            if delay < 0:
+                next_tick = time.monotonic()
+            self._stop.wait(max(delay, 0.0))
+
+    def tick(self) -> None:
+        """Advance by warp × tick seconds (unless paused or held) and push plots, scene and status."""
+        with self.lock:
+            if self.running and self.held is None:
+                self.advance(max(1, int(round(self.controls.warp.value * self.tick_s / self.dt))))
+            window = self.history.tail(int(self.plots.window_s / self.dt) + 1)
+            if self.controls.ekf.value and len(window["t"]) > 10:
+                window.update(self._ekf_window(len(window["t"])))
+            if self._stop.is_set():
+                return  # the tab is gone: nothing to push to
+            self.plots.show(window)
+            if len(self.history):
+                h = {k: self.history.last(k) for k in ("psi", "delta", "psi_set")}
+                with self.client.atomic():
+                    self.scene.update(h["psi"], h["delta"], h["psi_set"], self.track)
+            self.ticks += 1
+            if self.ticks % 6 == 0 or self._job is not None:
+                self._show_status()
+
+    def advance(self, n_steps: int) -> None:
+        """Simulate ``n_steps`` samples, measure, observe and record them."""
+        heading_error, rudder_error = self.noise.take(n_steps)
+        traj = self.sim.step(n_steps, psi_noise=heading_error)
+        psi_meas = traj.psi + heading_error
+        delta_meas = traj.delta + rudder_error
+        z = self.eso.run(psi_meas)
+        d = self.rudder_observer.run(delta_meas)
+        t = traj.t + self.time_offset
+        self.record.append({"t": t, "heading": psi_meas, "rudder": delta_meas, "rudder_cmd": traj.delta_cmd,
+                            "heading_set": traj.psi_set})
+        self.history.append({"t": t, "psi": traj.psi, "psi_meas": psi_meas, "psi_set": traj.psi_set,
+                             "r": traj.r, "r_dot": traj.r_dot, "r_ddot": traj.r_ddot, "delta": traj.delta,
+                             "delta_meas": delta_meas, "delta_cmd": traj.delta_cmd,
+                             "delta_dot": traj.delta_dot, "z1": z[:, 0], "z2": z[:, 1], "z3": z[:, 2],
+                             "z4": z[:, 3], "delta_hat": d[:, 0], "delta_dot_hat": d[:, 1]})
+        self.track.advance(traj.psi, self.dt)
+
+    def _ekf_window(self, n: int) -> dict:
+        """Kalman estimates on the plotted window, started a fifth of a window earlier to settle."""
+        warm = min(len(self.record), n + n // 5)
+        if warm < n or warm < 10:
+            return {}
+        log = self.record.to_log(len(self.record) - warm)
+        try:
+            est = ekf_estimate(log, self.params)
+        except WorkbenchError:
+            return {}
+        return {"ekf_psi": est.psi[-n:], "ekf_r": est.r[-n:], "ekf_r_dot": est.r_dot[-n:]}
+
+    # ------------------------------------------------------------------ wiring
+
+    def _wire(self) -> None:
+        c = self.controls
+        c.run.on_click(lambda _: self._toggle_run())
+        c.reset.on_click(lambda _: self.reset())
+        c.camera.on_click(lambda e: reset_camera(e.client or self.client, self.vessel))
+        c.window.on_update(lambda _: self.plots.set_window(c.window.value))
+        c.preset.on_update(lambda _: None if self._suspend else self.set_preset(c.preset.value))
+        for handle in c.vessel.values():
+            handle.on_update(lambda _: None if self._suspend else self._apply_vessel_sliders())
+        for handle in (c.excitation, c.amplitude, c.period):
+            handle.on_update(lambda _: None if self._suspend else self._apply_excitation())
+        for handle in (c.heading_noise, c.rudder_noise, c.outliers):
+            handle.on_update(lambda _: self._apply_sensors())
+        for handle in (c.eso_mode, c.omega0, c.discretisation, *c.eso_poles):
+            handle.on_update(lambda _: self._apply_eso())
+        c.identify.on_click(lambda _: self.start_identification())
+        c.download_log.on_click(lambda e: self._download_log(e.client or self.client))
+        c.download_results.on_click(lambda e: self._download_results(e.client or self.client))
+        c.upload.on_upload(lambda _: self._on_upload())
+
+    def _toggle_run(self) -> None:
+        with self.lock:
+            self.running = not self.running
+            self.controls.run.label = "Pause" if self.running else "Run"
+            self.controls.run.icon = viser.Icon.PLAYER_PAUSE if self.running else viser.Icon.PLAYER_PLAY
+        self._show_status()
+
+    def reset(self) -> None:
+        """Back to rest at t = 0; the recording keeps its clock and gains a new segment."""
+        with self.lock:
+            self.sim.reset()
+            self.sim.set_excitation(self.excitation)
+            self.eso.reset()
+            self.rudder_observer.reset()
+            if len(self.record):
+                self.time_offset = self.record.last("t") + self.dt
+            self.record.mark(self._segment_label("reset"))
+            self.track = Track(look_for(self.vessel).speed_m_s)
+
+    def set_preset(self, name: str) -> None:
+        """Switch vessel: sliders, pace and excitation follow the preset; the ship starts at rest."""
+        p = preset(name)
+        c = self.controls
+        warp, window = pace(name)
+        with self.lock:
+            self._suspend = True
+            try:
+                for field, handle in c.vessel.items():
+                    lo, hi, step = slider_range(field, getattr(p, field))
+                    handle.min, handle.max, handle.step = lo, hi, step
+                    handle.value = getattr(p, field)
+                c.warp.value = warp
+                c.window.value = window
+                c.period.value = round(excitation.slowest_period(p), 1)
+            finally:
+                self._suspend = False
+            self.vessel = name
+            self.params = p
+            self.held = None
+            self.excitation = self._make_excitation()
+            self.sim = StepSimulator(p, self.dt, excitation=self.excitation)
+            self.scene.set_vessel(name)
+            self.plots.set_window(window)
+            self.reset()
+            self._show_poles(p)
+            self._warn(None)
+
+    def _apply_vessel_sliders(self) -> None:
+        values = {field: float(h.value) for field, h in self.controls.vessel.items()}
+        with self.lock:
+            base = preset(self.vessel)
+            same = all(np.isclose(values[f], getattr(base, f)) for f, _ in VESSEL_FIELDS)
+            try:
+                candidate = NomotoParams(**values, name=self.vessel if same else f"{self.vessel} (modified)")
+            except InvalidParametersError as exc:
+                self._hold(f"⚠️ **Invalid parameters, simulation held.** {exc}")
+                return
+            self._show_poles(candidate)
+            try:
+                self.sim.set_params(candidate)
+            except UnstableParametersError as exc:
+                self._hold(f"⚠️ **Unstable closed loop, simulation held.** Poles {format_poles(exc.poles)} 1/s: "
+                           f"at least one has a non-negative real part. Lower k_p or change K, T1, T2, T3, "
+                           f"T_m to resume.")
+                return
+            self.params = candidate
+            self.held = None
+            self.record.mark(self._segment_label())
+        self._warn(None)
+
+    def _hold(self, message: str) -> None:
+        self.held = message
+        self._warn(message)
+
+    def _make_excitation(self):
+        c = self.controls
+        return excitation.from_name(c.excitation.value, self.params, amplitude_deg=c.amplitude.value,
+                                    period_s=c.period.value, seed=0)
+
+    def _apply_excitation(self) -> None:
+        with self.lock:
+            try:
+                self.excitation = self._make_excitation()
+            except InvalidParametersError as exc:
+                self._warn(f"⚠️ Excitation not changed: {exc}")
+                return
+            self.sim.set_excitation(self.excitation)
+        if self.held is None:
+            self._warn(None)
+
+    def _sensor(self, seed: int) -> SensorModel:
+        c = self.controls
+        return SensorModel(heading_sigma_deg=c.heading_noise.value, rudder_sigma_deg=c.rudder_noise.value,
+                           outlier_fraction=c.outliers.value / 100.0, seed=seed)
+
+    def _apply_sensors(self) -> None:
+        with self.lock:
+            self.noise = NoiseStream(self._sensor)
+
+    def _eso_gains_setting(self):
+        c = self.controls
+        if c.eso_mode.value == "bandwidth ω0":
+            return float(c.omega0.value)
+        return eso_gains([h.value for h in c.eso_poles])
+
+    def _apply_eso(self) -> None:
+        c = self.controls
+        bandwidth = c.eso_mode.value == "bandwidth ω0"
+        c.omega0.visible = bandwidth
+        for handle in c.eso_poles:
+            handle.visible = not bandwidth
+        with self.lock:
+            try:
+                eso = ExtendedStateObserver(self._eso_gains_setting(), self.dt, c.discretisation.value)
+            except InvalidParametersError as exc:
+                c.eso_gains.content = f"⚠️ Observer not changed: {exc}"
+                return
+            eso.reset(z0=self.eso.z)  # continue from the current estimate, no jump
+            self.eso = eso
+        self._show_eso()
+
+    # ------------------------------------------------------------------ page text
+
+    def _segment_label(self, why: str = "parameters") -> str:
+        p = self.params
+        return (f"{why}: {p.name} K={p.K:g} T1={p.T1:g} T2={p.T2:g} T3={p.T3:g} T_m={p.T_m:g} k_p={p.k_p:g}")
+
+    def _warn(self, message: str | None) -> None:
+        self.controls.warning.content = message or ""
+        self.controls.warning.visible = bool(message)
+
+    def _show_poles(self, p: NomotoParams) -> None:
+        poles = closed_loop_poles(p)
+        stable = bool(np.all(poles.real < 0))
+        self.controls.poles.content = (
+            f"**Closed-loop poles (1/s):** {format_poles(poles)} — {'stable' if stable else '**unstable**'}  \n"
+            f"Autopilot δc = {p.loop_gain:+.4g}·(ψset − ψmeas) (sign follows K)")
+
+    def _show_eso(self) -> None:
+        l1, l2, l3, l4 = self.eso.gains
+        self.controls.eso_gains.content = (
+            f"**ESO gains:** l1 = {l1:.6g}, l2 = {l2:.6g}, l3 = {l3:.6g}, l4 = {l4:.6g}  \n"
+            f"poles {format_poles(np.sort_complex(self.eso.poles))} 1/s, {self.eso.discretisation}, Δt = {self.dt:g} s")
+
+    def _show_status(self) -> None:
+        r = self.record
+        seg = (len(r) - r.segment_start()) * self.dt
+        state = "held" if self.held else ("running" if self.running else "paused")
+        parts = [f"**t = {self.sim.t:,.1f} s** · {state} · warp {self.controls.warp.value:g}×"]
+        if len(self.history):
+            psi = np.rad2deg(self.history.last("psi")) % 360
+            parts.append(f"heading {psi:.1f}° · rudder {np.rad2deg(self.history.last('delta')):+.2f}°")
+        parts.append(f"recording {len(r) * self.dt / 60:.1f} min (since last change {seg / 60:.1f} min)"
+                     + (f", oldest {r.dropped * self.dt / 60:.0f} min dropped" if r.dropped else ""))
+        self.controls.status.content = "  \n".join(parts)
+        if self._job is not None:
+            elapsed = time.monotonic() - self._job_started
+            self.controls.progress.value = float(100 * (1 - np.exp(-elapsed / 1.0)))
+            self.controls.identify_status.content = f"⏳ {self._job_text} {elapsed:.1f} s"
+
+    # ------------------------------------------------------------------ identification
+
+    def identification_input(self):
+        """(log, nominal params or None, description) for the data chosen in 'Identify from'."""
+        source = self.controls.source.value
+        with self.lock:
+            if source == SOURCES[2]:
+                if self.uploaded is None:
+                    raise WorkbenchError("no file uploaded yet: use 'Upload log CSV' in the Data tab")
+                log, name = self.uploaded
+                return log, None, f"uploaded file {name}"
+            start = self.record.segment_start() if source == SOURCES[0] else 0
+            if len(self.record) - start < MIN_SAMPLES:
+                raise WorkbenchError(f"only {len(self.record) - start} samples recorded since the last change; "
+                                     f"need at least {MIN_SAMPLES} ({MIN_SAMPLES * self.dt:g} s): let it run longer")
+            meta = {"source": "workbench recording", "vessel": self.params.name, "params": self.params.as_dict(),
+                    "excitation": self.excitation.describe(), "sensor": self._sensor(0).describe()}
+            mixed = source == SOURCES[1] and len(self.record.segments) > 1
+            what = "the whole recording" + (" (several parameter sets!)" if mixed else "")
+            return self.record.to_log(start, meta), self.params, what if source == SOURCES[1] else \
+                "the recording since the last change"
+
+    def start_identification(self) -> bool:
+        """Start an identification job unless one is running; False when none was started."""
+        c = self.controls
+        with self.lock:
+            if self._job is not None:
+                return False
+            try:
+                log, nominal, source = self.identification_input()
+            except WorkbenchError as exc:
+                c.identify_status.content = f"⚠️ {exc}"
+                return False
+            options = IdentifyOptions(eso_omega0=float(c.omega0.value), eso_discretisation=c.discretisation.value,
+                                      T_m=nominal.T_m if nominal is not None else None)
+            method = c.method.value
+            self._job_text = f"Identifying {len(log)} samples of {source} with {method}…"
+            self._job_started = time.monotonic()
+            self._job = threading.Thread(target=self._identify_job, args=(log, method, options, nominal, source),
+                                         daemon=True, name="workbench-identify")
+            c.identify.disabled = True
+            c.progress.value = 0.0
+            c.progress.visible = True
+            c.identify_status.content = f"⏳ {self._job_text}"
+            self._job.start()
+            return True
+
+    @property
+    def identifying(self) -> bool:
+        return self._job is not None
+
+    def _identify_job(self, log, method, options, nominal, source) -> None:
+        c = self.controls
+        outcome = None
+        message = None
+        try:
+            result = identify(log, method, options)
+            series = results.overlay_series(result, log, options)
+            mets = results.validation_metrics(result, series)
+            outcome = (result, series, mets)
+        except WorkbenchError as exc:
+            message = f"⚠️ **Identification failed:** {exc}"
+        except Exception as exc:  # an identifier bug must not take the session down
+            traceback.print_exc()
+            message = f"⚠️ **Identification failed with an internal error:** `{type(exc).__name__}: {exc}`"
+        if self._stop.is_set():
+            self._job = None
+            return  # the tab closed while we worked: nothing to show
+        try:
+            with self.lock:
+                if outcome is not None:
+                    result, series, mets = outcome
+                    self.result = result
+                    self.result_payload = results.results_payload(result, nominal, mets, source, log)
+                    c.results.content = results.results_markdown(result, nominal, mets, source, len(log))
+                    drawn = self.validation.show(series)
+                    c.identify_status.content = (f"✅ Done in {time.monotonic() - self._job_started:.2f} s; "
+                                                 f"overlays: {', '.join(drawn) or 'none'}")
+                    c.download_results.disabled = False
+                else:
+                    c.identify_status.content = message
+                c.progress.visible = False
+                c.identify.disabled = False
+        except Exception:
+            if not self._stop.is_set():
+                traceback.print_exc()
+        finally:
+            self._job = None
+
+    # ------------------------------------------------------------------ data in and out
+
+    def log_for_download(self):
+        with self.lock:
+            start = self.record.segment_start() if self.controls.source.value == SOURCES[0] else 0
+            meta = {"source": "workbench recording", "vessel": self.params.name}
+            return self.record.to_log(start, meta)
+
+    def _download_log(self, client) -> None:
+        log = self.log_for_download()
+        if len(log) < 2:
+            self.controls.upload_status.content = "⚠️ Nothing recorded yet."
+            return
+        name = f"nomoto_{self.vessel}_{log.t[-1] - log.t[0]:.0f}s.csv"
+        client.send_file_download(name, log_to_csv_bytes(log), save_immediately=True)
+
+    def _download_results(self, client) -> None:
+        import json
+
+        if self.result_payload is None:
+            return
+        content = json.dumps(self.result_payload, indent=2, default=str).encode()
+        client.send_file_download(f"nomoto_{self.result_payload['method']}_results.json", content,
+                                  save_immediately=True)
+
+    def _on_upload(self) -> None:
+        c = self.controls
+        file = c.upload.value
+        if len(file.content) > MAX_UPLOAD_BYTES:
+            c.upload_status.content = (f"⚠️ **{file.name} not loaded:** {len(file.content) / 2**20:.1f} MB is over "
+                                       f"the {MAX_UPLOAD_BYTES / 2**20:.0f} MB limit.")
+            return
+        try:
+            log = read_log_csv(file.content)
+        except WorkbenchError as exc:
+            c.upload_status.content = f"⚠️ **{file.name} not loaded:** {exc}"
+            return
+        with self.lock:
+            self.uploaded = (log, file.name)
+        c.upload_status.content = (f"✅ Loaded **{file.name}**: {len(log)} samples, Δt {log.dt:g} s, "
+                                   f"{log.t[-1] - log.t[0]:.1f} s. 'Identify from' is set to the upload; "
+                                   f"press **Identify** in the Identify tab.")
+        c.source.value = SOURCES[2]
