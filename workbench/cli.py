@@ -26,7 +26,7 @@ def _reproduce(args) -> int:
 
     vessels = ("cargo", "patrol") if args.vessel == "all" else (args.vessel,)
     result = reproduce.run(vessels, noise_deg=args.noise, rudder_noise_deg=args.rudder_noise,
-                           seed=args.seed, abc=not args.no_abc)
+                           seed=args.seed, abc=not args.no_abc, excitation_name=args.excitation)
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -140,6 +140,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rudder-noise", type=float, default=0.0, help="rudder noise σ, deg (default 0)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-abc", action="store_true", help="tune C by leave-one-out only (faster)")
+    p.add_argument("--excitation", default="sinusoid", choices=("sinusoid", "multisine", "steps", "zigzag"),
+                   help="set-point (default: the article's single sinusoid)")
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
     p.set_defaults(func=_reproduce)
 

@@ -69,12 +69,20 @@ def _state_scores(truth, estimates: dict, skip: int) -> dict:
 
 
 def run_vessel(name: str, *, noise_deg: float = 0.0, rudder_noise_deg: float = 0.0, seed: int = 0,
-               abc: bool = True, method_names=None) -> dict:
-    """The whole pipeline for one vessel: simulate, observe, identify with every method, validate."""
+               abc: bool = True, method_names=None, excitation_name: str = "sinusoid") -> dict:
+    """The whole pipeline for one vessel: simulate, observe, identify with every method, validate.
+
+    ``excitation_name`` ``"sinusoid"`` is the article's set-point; any other
+    name of :func:`excitation.from_name` (e.g. ``"multisine"``) shows what the
+    same methods do with a persistently exciting one.
+    """
     started = time.perf_counter()
     params = preset(name)
     poles = require_stable(params)
-    setpoint = excitation.article_sinusoid(params)
+    if excitation_name == "sinusoid":
+        setpoint = excitation.article_sinusoid(params)
+    else:
+        setpoint = excitation.from_name(excitation_name, params, seed=seed)
     sensor = simulation.SensorModel(heading_sigma_deg=noise_deg, rudder_sigma_deg=rudder_noise_deg, seed=seed)
     truth, log = simulation.run(params, setpoint, DURATION_S[name], dt=DT, sensor=sensor)
 
