@@ -319,3 +319,17 @@ def test_state_variable_filter_rejects_bad_settings():
         state_variable_filter(np.zeros(10), 0.02, 0.0)
     with pytest.raises(InvalidParametersError, match="spline"):
         state_variable_filter(np.zeros(10), 0.02, 1.0, discretisation="zoh")
+
+
+def test_reset_with_both_psi0_and_z0_starts_at_z0():
+    dt = 0.02
+    y = 0.1 + 1e-3 * np.cumsum(np.random.default_rng(5).standard_normal(400))
+    z0 = [0.1, 2e-3, 0.0, 0.0]
+    eso = ExtendedStateObserver(45.0, dt)
+    eso.reset(psi0=0.1, z0=z0)
+    got = eso.run(y)
+    want = _tustin_recursion(eso_gains(bandwidth_poles(45.0)), dt, y, z0)
+    relative = np.abs(got - want).max(axis=0) / np.abs(want).max(axis=0)
+    assert np.all(relative < 1e-9), relative
+    with pytest.raises(InvalidParametersError, match="z0"):
+        eso.reset(z0=[0.0, 1.0])

@@ -19,8 +19,9 @@ chunk from the filter state.
 
 Also here: :func:`rudder_rate` (δ' for Eq. 29, from the gear model Eq. 3 or
 a second-order observer on measured δ) and :func:`state_variable_filter`
-(one common low-pass F(s) = ω0ⁿ/(s+ω0)ⁿ with exact derivatives, which keeps
-Eq. 29 exact on filtered data when applied to ψ and δ alike).
+(one common low-pass F(s) = ω0ⁿ/(s+ω0)ⁿ and the filtered signal's
+derivatives; applied to ψ and δ alike it keeps Eq. 29 on the filtered data,
+to 1e-12–1e-6 relative with the default cubic-spline hold).
 """
 
 from __future__ import annotations
@@ -231,14 +232,30 @@ class ChainObserver:
 
         With neither argument it initialises itself at the first measurement
         of the next :meth:`run` (z1 = y[0], higher states 0: no start-up
-        spike). ``psi0`` starts it at rest at that value; ``z0`` (n values)
-        sets the estimate at the first sample of the next run exactly.
+        spike). ``psi0`` starts it at rest at that value, as if it had been
+        measured forever; ``z0`` (n values) sets the estimate at the first
+        sample of the next run exactly and takes precedence over ``psi0``.
         """
-        self._zi = None if psi0 is None else [zi * float(psi0) for zi in self._zi_unit]
-        self._last = None if psi0 is None else float(psi0)
-        self._pending_z0 = None if z0 is None else np.asarray(z0, dtype=float).reshape(self.order)
-        self._pending = None
+        self._zi, self._last, self._pending = None, None, None
+        self._pending_z0 = None
+        if z0 is not None:
+            z0 = np.asarray(z0, dtype=float).reshape(-1)
+            if z0.shape != (self.order,) or not np.all(np.isfinite(z0)):
+                raise InvalidParametersError(f"z0 must hold {self.order} finite numbers, got {z0!r}")
+            self._pending_z0 = z0
+        if psi0 is not None and z0 is None:
+            self._start_at_rest(float(psi0))
         self.z = None
+
+    def _start_at_rest(self, value: float):
+        """Filter states as after a constant input ``value`` forever; z0 as a free response on top."""
+        self._zi = [zi * value for zi in self._zi_unit]
+        self._last = value
+        if self._pending_z0 is not None:
+            rest = np.zeros(self.order)
+            rest[0] = value
+            self._pending = self._pending_z0 - rest
+            self._pending_z0 = None
 
     def run(self, y) -> np.ndarray:
         """Estimates for the chunk ``y`` as an (n, order) array, continuing from the last call."""
@@ -246,12 +263,7 @@ class ChainObserver:
         if y.size == 0:
             return np.zeros((0, self.order))
         if self._zi is None:
-            self._zi = [zi * y[0] for zi in self._zi_unit]
-            self._last = y[0]
-            if self._pending_z0 is not None:
-                rest = np.zeros(self.order)
-                rest[0] = y[0]
-                self._pending = self._pending_z0 - rest
+            self._start_at_rest(y[0])
         feed = y
         if self._delay:
             feed = np.concatenate([[self._last], y[:-1]])
@@ -264,7 +276,6 @@ class ChainObserver:
             z += free
             if not np.any(self._pending):
                 self._pending = None
-        self._pending_z0 = None
         self.z = z[-1].copy()
         return z
 
