@@ -11,11 +11,9 @@ from __future__ import annotations
 import resource
 import time
 
-import control
 import numpy as np
 
 from . import excitation, simulation
-from .model import closed_loop
 from .vessels import CARGO
 
 
@@ -30,14 +28,11 @@ def _best(fn, repeats: int = 3):
 
 def bench_simulation() -> dict:
     """300 000-step cargo closed loop: exact FOH simulation vs ``control.forced_response``."""
-    t = np.arange(300_000) * 0.02
-    psi_set = excitation.article_sinusoid(CARGO).setpoint(t)
-    sys = closed_loop(CARGO)
-    u = np.vstack([psi_set, np.zeros_like(t), np.zeros_like(t)])
-    t_ref, ref = _best(lambda: control.forced_response(sys, T=t, U=u).outputs[0], repeats=1)
-    t_ours, traj = _best(lambda: simulation.simulate_exact(CARGO, t, psi_set))
-    return {"steps": len(t), "ours_s": t_ours, "forced_response_s": t_ref, "speedup": t_ref / t_ours,
-            "max_abs_diff_rad": float(np.max(np.abs(traj.psi - ref)))}
+    cases = simulation.bench_cases(CARGO, duration_s=6000.0, dt=0.02)
+    t_ref, ref = _best(cases["forced_response"], repeats=1)
+    t_ours, psi = _best(cases["exact"])
+    return {"steps": len(psi), "ours_s": t_ours, "forced_response_s": t_ref, "speedup": t_ref / t_ours,
+            "max_abs_diff_rad": float(np.max(np.abs(psi - ref)))}
 
 
 def bench_rwlssvr() -> dict:

@@ -25,14 +25,14 @@ Three ways to simulate, all on a uniform time grid:
   (steering gear and plant discretised together) or, while the rate limit
   is active, for the resulting rudder ramp.
 
-:func:`run` picks the right one and adds the sensor model; :class:`StepSimulator`
+:func:`run` picks the right one and adds the sensor model (:mod:`workbench.sensors`); :class:`StepSimulator`
 streams chunks for the live app.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
@@ -43,6 +43,7 @@ from . import model
 from .errors import InvalidParametersError
 from .excitation import RudderLimits
 from .records import Log, Trajectory
+from .sensors import SensorModel, measure
 from .vessels import NomotoParams
 
 #: Above this condition number of the eigenvector matrix the modal filter is not trusted.
@@ -522,79 +523,7 @@ class StepSimulator:
         return traj
 
 
-# --------------------------------------------------------------------------- sensors and one entry point
-
-@dataclass(frozen=True)
-class SensorModel:
-    """Heading and rudder sensors: white Gaussian noise plus heading outlier spikes.
-
-    Attributes
-    ----------
-    heading_sigma_deg, rudder_sigma_deg : noise standard deviations, degrees.
-    outlier_fraction : share of heading samples hit by a spike (exactly
-        round(fraction·n) samples, at random positions).
-    outlier_size_deg : (min, max) spike size, degrees; random sign.
-    seed : random generator seed.
-    wrap_heading : the log's file should store heading mod 360° (the Log
-        itself stays unwrapped; this is a flag in ``Log.meta``).
-    """
-
-    heading_sigma_deg: float = 0.0
-    rudder_sigma_deg: float = 0.0
-    outlier_fraction: float = 0.0
-    outlier_size_deg: tuple[float, float] = (5.0, 20.0)
-    seed: int = 0
-    wrap_heading: bool = False
-
-    def __post_init__(self):
-        for name in ("heading_sigma_deg", "rudder_sigma_deg"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0):
-                raise InvalidParametersError(f"{name} must be a finite number ≥ 0, got {value!r}")
-        if not 0 <= self.outlier_fraction < 1:
-            raise InvalidParametersError(f"outlier_fraction must be in [0, 1), got {self.outlier_fraction!r}")
-        lo, hi = self.outlier_size_deg
-        if not 0 <= lo <= hi < np.inf:
-            raise InvalidParametersError(f"outlier_size_deg must be (min, max) with 0 ≤ min ≤ max, "
-                                         f"got {self.outlier_size_deg!r}")
-        object.__setattr__(self, "outlier_size_deg", (float(lo), float(hi)))
-
-    def draw(self, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """Heading and rudder errors for n samples, rad (same seed → same errors)."""
-        rng = np.random.default_rng(self.seed)
-        heading = np.deg2rad(self.heading_sigma_deg) * rng.standard_normal(n)
-        rudder = np.deg2rad(self.rudder_sigma_deg) * rng.standard_normal(n)
-        n_out = int(round(self.outlier_fraction * n))
-        if n_out:
-            where = rng.choice(n, size=n_out, replace=False)
-            size = rng.uniform(*self.outlier_size_deg, n_out) * rng.choice([-1.0, 1.0], n_out)
-            heading[where] += np.deg2rad(size)
-        return heading, rudder
-
-    def describe(self) -> str:
-        text = f"heading noise σ {self.heading_sigma_deg:g}°, rudder noise σ {self.rudder_sigma_deg:g}°"
-        if self.outlier_fraction:
-            lo, hi = self.outlier_size_deg
-            text += f", {100 * self.outlier_fraction:g} % heading outliers of {lo:g}–{hi:g}°"
-        return text + f" (seed {self.seed})"
-
-
-def measure(traj: Trajectory, sensor: SensorModel, errors=None) -> Log:
-    """The log the sensors record along ``traj``.
-
-    ``errors`` = (heading error, rudder error) in rad, as from
-    ``sensor.draw(len(traj))``; drawn here when None. Pass the same heading
-    error that the autopilot saw (``psi_noise``) so the log and the loop agree.
-    """
-    heading_err, rudder_err = sensor.draw(len(traj)) if errors is None else errors
-    has_set = not np.all(np.isnan(traj.psi_set))
-    meta = {"source": "simulation", "vessel": traj.params.name, "params": traj.params.as_dict(),
-            "sensor": asdict(sensor), "sensor_description": sensor.describe(),
-            "heading_wrapped": bool(sensor.wrap_heading), "dt": traj.dt}
-    return Log(t=traj.t, heading=traj.psi + heading_err, rudder=traj.delta + rudder_err,
-               rudder_cmd=traj.delta_cmd.copy(), heading_set=traj.psi_set.copy() if has_set else None,
-               meta=meta)
-
+# --------------------------------------------------------------------------- one entry point
 
 def uses_exact(excitation, limits=None, closed_loop: bool = True) -> bool:
     """True when the run is linear (closed-loop set-point, no limits) and simulated exactly."""
