@@ -61,6 +61,8 @@ from .base import IdentificationResult, IdentifyOptions, register
 
 #: Smallest relative gap (T1 − T2)/T2 the search allows (partial fractions need T1 ≠ T2).
 MIN_GAP = 1e-3
+#: Largest number of samples the multistart probes use (every q-th sample).
+PROBE_SAMPLES = 20_000
 #: Heading deviations below this are never called outliers, rad (0.05°).
 OUTLIER_FLOOR = np.deg2rad(0.05)
 
@@ -188,14 +190,21 @@ def hampel(x: np.ndarray, window: int = 5, n_sigma: float = 6.0, floor: float = 
 
 # ----------------------------------------------------------------------------- the fit
 class _Problem:
-    """Variable-projection residual over u = [log T2, log(T1 − T2), log(1 − c)]."""
+    """Variable-projection residual over u = [log T2, log(T1 − T2), log(1 − c)].
+
+    The whitening filter and the rudder lags are linear, time-invariant and
+    start from rest, so they commute: the whitened rudder, its whitened
+    integral and the whitened ramp and constant are computed once per c, and
+    a trial (T1, T2) costs two lags and two decays (four ``lfilter`` calls).
+    """
 
     def __init__(self, psi, delta, h, noise_model: bool):
         self.psi = psi
         self.delta = delta
         self.h = h
         self.noise_model = noise_model
-        self._yw = {}
+        self.t = h * np.arange(psi.size)
+        self._per_c = {}
 
     @staticmethod
     def unpack(u):
@@ -209,19 +218,42 @@ class _Problem:
         T1 = max(T1, T2 * (1 + MIN_GAP))
         return np.array([np.log(T2), np.log(T1 - T2), np.log(max(1.0 - c, 1e-12))])
 
+    def _whitened_inputs(self, c):
+        if c not in self._per_c:
+            d = self.delta
+            self._per_c = {c: (whiten(self.psi, c), whiten(d - d[0], c), whiten(integral(d, self.h), c),
+                               whiten(self.t, c), whiten(np.ones_like(self.t), c))}
+        return self._per_c[c]
+
+    def whitened_columns(self, T1, T2, c):
+        """whiten(heading_columns(δ, h, T1, T2), c), as an (n, 6) Fortran-ordered array."""
+        _, wd, wI, wt, w1 = self._whitened_inputs(c)
+        h = self.h
+        m = []
+        for T in (T1, T2):
+            a = np.exp(-h / T)
+            beta = 1.0 - T * (1.0 - a) / h
+            m.append(lfilter([beta, 1.0 - a - beta], [1.0, -a], wd))
+        gap = T1 - T2
+        cw = np.empty((self.psi.size, 6), order="F")
+        cw[:, 0] = wI - (T1 * T1 * m[0] - T2 * T2 * m[1]) / gap
+        cw[:, 1] = (T1 * m[0] - T2 * m[1]) / gap
+        cw[:, 2] = wt
+        cw[:, 3] = w1
+        cw[:, 4] = whiten(np.exp(-self.t / T1), c)
+        cw[:, 5] = whiten(np.exp(-self.t / T2), c)
+        return cw
+
     def solve(self, T1, T2, c):
-        """(β, whitened residual, columns) at fixed T1, T2, c: linear least squares."""
-        cols = heading_columns(self.delta, self.h, T1, T2)
-        if c not in self._yw:
-            self._yw = {c: whiten(self.psi, c)}
-        yw = self._yw[c]
-        cw = np.asfortranarray(whiten(cols, c))
+        """(β, whitened residual) at fixed T1, T2, c: linear least squares."""
+        yw = self._whitened_inputs(c)[0]
+        cw = self.whitened_columns(T1, T2, c)
         scale = np.linalg.norm(cw, axis=0)
         scale[scale == 0] = 1.0
         cw /= scale
         beta = _lstsq(cw, yw)
-        beta /= scale
-        return beta, yw - (cw * scale) @ beta, cols
+        resid = yw - cw @ beta
+        return beta / scale, resid
 
     def residual(self, u):
         T1, T2, c = self.unpack(u)
@@ -282,34 +314,43 @@ def fit_output_error(log: Log, options: IdentifyOptions) -> IdentificationResult
         K_0, T1_0, T2_0, _, _ = svf_regression(Log(log.t[:n_train], psi, delta), options)
     except NotIdentifiableError:
         pass
-    sig_psi = float(extra.get("sigma_heading", white_noise_sigma(psi)))
-    sig_delta = float(extra.get("sigma_rudder", white_noise_sigma(delta)))
+    sig_psi, sig_delta, sigma_source = _sensor_sigmas(log, psi, delta, extra)
     noise_model = bool(extra.get("noise_model", True))
     prob = _Problem(psi, delta_held, h, noise_model)
     c0 = noise_pole(sig_psi, sig_delta, K_0 if K_0 is not None else 0.1, h) if noise_model else 1.0
 
     duration = n_train * h
     starts = _grid_starts(T1_0, T2_0, duration, h, int(extra.get("starts", 6)))
-    scored = []
-    for T1s, T2s in starts:
-        u = prob.pack(T1s, T2s, c0)
-        r = prob.residual(u)
-        scored.append((float(r @ r), u))
-    scored.sort(key=lambda s: s[0])
-    best = None
     lower = np.array([np.log(h / 10), np.log(h * MIN_GAP), -28.0])
-    upper = np.array([np.log(1e5), np.log(1e5), 0.0 if noise_model else -27.0])
+    upper = np.array([np.log(1e5), np.log(1e5), 0.0])
     if not noise_model:
-        lower[2], upper[2] = -28.0, -27.0
-    for _, u0 in scored[:2]:
+        lower[2], upper[2] = -28.0, -27.0  # c pinned at 1 − e^−27.5 ≈ 1: plain output error
+
+    def refine(problem, u0, max_nfev):
         u0 = np.clip(u0, lower + 1e-9, upper - 1e-9)
-        sol = least_squares(prob.residual, u0, bounds=(lower, upper), method="trf",
-                            x_scale=1.0, diff_step=1e-7, xtol=1e-12, ftol=1e-12, gtol=1e-12,
-                            max_nfev=200)
-        if best is None or sol.cost < best.cost:
-            best = sol
+        return least_squares(problem.residual, u0, bounds=(lower, upper), method="trf", x_scale=1.0,
+                             diff_step=1e-7, xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=max_nfev)
+
+    # The cost has long flat valleys (T2 is weakly determined and T1 ≈ T2 is a mirror line of
+    # the model), so every start gets a short local search — on every q-th sample, at most
+    # PROBE_SAMPLES of them, which is plenty to tell the basins apart — and only the best
+    # is run to convergence on all the training data.
+    q = max(1, -(-n_train // PROBE_SAMPLES))
+    probe = prob if q == 1 else _Problem(psi[::q], hold_corrected(delta[::q]), h * q, noise_model)
+    c0_probe = c0 if q == 1 else noise_pole(sig_psi, sig_delta * np.sqrt(q), K_0 or 0.1, h * q)
+    trials = []
+    for T1s, T2s in starts:
+        sol = refine(probe, probe.pack(T1s, T2s, c0_probe), int(extra.get("probe_nfev", 5)))
+        trials.append(sol)
+    best = min(trials, key=lambda sol: sol.cost)
+    T1b, T2b, _ = probe.unpack(best.x)
+    start = prob.pack(T1b, T2b, c0)
+    final = refine(prob, start, 200)
+    best = final
+    nfev = sum(sol.nfev for sol in trials) + final.nfev
     T1, T2, c = prob.unpack(best.x)
-    beta, resid, cols = prob.solve(T1, T2, c)
+    beta, resid = prob.solve(T1, T2, c)
+    cols = heading_columns(delta_held, h, T1, T2)
     K = float(beta[0])
     if K == 0.0:
         raise NotIdentifiableError("the fitted rudder gain K is exactly 0: the rudder does not move the heading")
@@ -322,8 +363,8 @@ def fit_output_error(log: Log, options: IdentifyOptions) -> IdentificationResult
     result = IdentificationResult(method="output-error", K=K, T1=T1, T2=T2, T3=T3, bias=delta0)
     result.settings.update({
         "bias_unit": "rad (rudder offset δ0)", "noise_pole_c": c, "noise_model": noise_model,
-        "outliers_replaced": n_outliers, "starts_tried": len(starts), "nfev": int(best.nfev),
-        "sigma_heading_est": sig_psi, "sigma_rudder_est": sig_delta,
+        "outliers_replaced": n_outliers, "starts_tried": len(starts), "nfev": int(nfev),
+        "sigma_heading": sig_psi, "sigma_rudder": sig_delta, "sigma_source": sigma_source,
         "initial_state": {"psi0": float(cols[0] @ beta), "free_e1": float(beta[4]),
                           "free_e2": float(beta[5])},
         "train_samples": n_train,
@@ -333,6 +374,17 @@ def fit_output_error(log: Log, options: IdentifyOptions) -> IdentificationResult
     result.warnings = warnings + result.warnings
     result.runtime_s = time.perf_counter() - started
     return result
+
+
+def _sensor_sigmas(log: Log, psi, delta, extra):
+    """(σψ, σδ, source), rad: from the options, else the log's sensor description, else the data."""
+    if "sigma_heading" in extra and "sigma_rudder" in extra:
+        return float(extra["sigma_heading"]), float(extra["sigma_rudder"]), "options"
+    sensor = log.meta.get("sensor") if isinstance(log.meta, dict) else None
+    if isinstance(sensor, dict) and "heading_sigma_deg" in sensor and "rudder_sigma_deg" in sensor:
+        return (float(np.deg2rad(sensor["heading_sigma_deg"])), float(np.deg2rad(sensor["rudder_sigma_deg"])),
+                "log metadata")
+    return white_noise_sigma(psi), white_noise_sigma(delta), "estimated from third differences"
 
 
 def _checked(log: Log):
