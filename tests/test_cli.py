@@ -33,7 +33,7 @@ def test_simulate_then_identify_round_trip(patrol_log):
     out = json.loads(proc.stdout)
     for name in ("K", "T1", "T2", "T3"):
         assert out[name] == pytest.approx(getattr(PATROL, name), rel=1e-3), name
-    assert out["log"]["samples"] == 15001
+    assert out["log"]["samples"] == 15000  # round(300 s / 0.02 s)
 
 
 def test_identify_text_output_lists_parameters(patrol_log):
