@@ -38,7 +38,8 @@ filter (deviation from a 5-sample running median larger than
 max(6·σ_MAD, 0.05°)) and replaced by that median; the count is reported.
 ``options.extra["outliers"] = "none"`` switches it off.
 
-Options (``IdentifyOptions.extra``): ``starts`` (number of grid starts, 6),
+Options (``IdentifyOptions.extra``): ``starts`` (T1 values of the start grid, 4; two
+T2/T1 ratios each),
 ``noise_model`` (True), ``outliers`` ("hampel" / "none"), ``sigma_heading``,
 ``sigma_rudder`` (rad, for the Cramér–Rao bound; estimated from the data
 when absent).
@@ -62,7 +63,7 @@ from .base import IdentificationResult, IdentifyOptions, register
 #: Smallest relative gap (T1 − T2)/T2 the search allows (partial fractions need T1 ≠ T2).
 MIN_GAP = 1e-3
 #: Largest number of samples the multistart probes use (every q-th sample).
-PROBE_SAMPLES = 20_000
+PROBE_SAMPLES = 10_000
 #: Heading deviations below this are never called outliers, rad (0.05°).
 OUTLIER_FLOOR = np.deg2rad(0.05)
 
@@ -190,7 +191,7 @@ def hampel(x: np.ndarray, window: int = 5, n_sigma: float = 6.0, floor: float = 
 
 # ----------------------------------------------------------------------------- the fit
 class _Problem:
-    """Variable-projection residual over u = [log T2, log(T1 − T2), log(1 − c)].
+    """Variable-projection residual over u = [log T2, log(T1 − T2), logit c] (unconstrained).
 
     The whitening filter and the rudder lags are linear, time-invariant and
     start from rest, so they commute: the whitened rudder, its whitened
@@ -209,14 +210,16 @@ class _Problem:
     @staticmethod
     def unpack(u):
         T2 = float(np.exp(u[0]))
-        T1 = T2 + float(np.exp(u[1]))
-        c = 1.0 - float(np.exp(u[2])) if len(u) > 2 else 1.0
-        return T1, T2, min(max(c, 0.0), 1.0)
+        T1 = T2 + max(float(np.exp(u[1])), 1e-6 * T2)  # partial fractions need T1 ≠ T2
+        c = 1.0 / (1.0 + float(np.exp(-u[2]))) if len(u) > 2 else 1.0
+        return T1, T2, c
 
     @staticmethod
     def pack(T1, T2, c=1.0):
         T1 = max(T1, T2 * (1 + MIN_GAP))
-        return np.array([np.log(T2), np.log(T1 - T2), np.log(max(1.0 - c, 1e-12))])
+        c = min(max(c, 1e-9), 1.0 - 1e-12)
+        u = [np.log(T2), np.log(T1 - T2), np.log(c / (1.0 - c))]
+        return np.array(u)
 
     def _whitened_inputs(self, c):
         if c not in self._per_c:
@@ -320,16 +323,16 @@ def fit_output_error(log: Log, options: IdentifyOptions) -> IdentificationResult
     c0 = noise_pole(sig_psi, sig_delta, K_0 if K_0 is not None else 0.1, h) if noise_model else 1.0
 
     duration = n_train * h
-    starts = _grid_starts(T1_0, T2_0, duration, h, int(extra.get("starts", 6)))
-    lower = np.array([np.log(h / 10), np.log(h * MIN_GAP), -28.0])
-    upper = np.array([np.log(1e5), np.log(1e5), 0.0])
-    if not noise_model:
-        lower[2], upper[2] = -28.0, -27.0  # c pinned at 1 − e^−27.5 ≈ 1: plain output error
-
+    starts = _grid_starts(T1_0, T2_0, duration, h, int(extra.get("starts", 4)))
     def refine(problem, u0, max_nfev):
-        u0 = np.clip(u0, lower + 1e-9, upper - 1e-9)
-        return least_squares(problem.residual, u0, bounds=(lower, upper), method="trf", x_scale=1.0,
-                             diff_step=1e-7, xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=max_nfev)
+        if not noise_model:
+            fun = lambda v: problem.residual(np.append(v, 40.0))  # noqa: E731  (c = 1: output error)
+            sol = least_squares(fun, u0[:2], method="lm", diff_step=1e-7, xtol=1e-12, ftol=1e-12,
+                                gtol=1e-12, max_nfev=max_nfev)
+            sol.x = np.append(sol.x, 40.0)
+            return sol
+        return least_squares(problem.residual, u0, method="lm", diff_step=1e-7, xtol=1e-12,
+                             ftol=1e-12, gtol=1e-12, max_nfev=max_nfev)
 
     # The cost has long flat valleys (T2 is weakly determined and T1 ≈ T2 is a mirror line of
     # the model), so every start gets a short local search — on every q-th sample, at most
@@ -340,7 +343,7 @@ def fit_output_error(log: Log, options: IdentifyOptions) -> IdentificationResult
     c0_probe = c0 if q == 1 else noise_pole(sig_psi, sig_delta * np.sqrt(q), K_0 or 0.1, h * q)
     trials = []
     for T1s, T2s in starts:
-        sol = refine(probe, probe.pack(T1s, T2s, c0_probe), int(extra.get("probe_nfev", 5)))
+        sol = refine(probe, probe.pack(T1s, T2s, c0_probe), int(extra.get("probe_nfev", 16)))
         trials.append(sol)
     best = min(trials, key=lambda sol: sol.cost)
     T1b, T2b, _ = probe.unpack(best.x)
