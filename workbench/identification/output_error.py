@@ -209,8 +209,8 @@ class _Problem:
 
     @staticmethod
     def unpack(u):
-        T2 = float(np.exp(u[0]))
-        T1 = T2 + max(float(np.exp(u[1])), 1e-6 * T2)  # partial fractions need T1 ≠ T2
+        T2 = float(np.exp(np.clip(u[0], -30.0, 30.0)))
+        T1 = T2 + max(float(np.exp(np.clip(u[1], -30.0, 30.0))), 1e-6 * T2)  # partial fractions need T1 ≠ T2
         c = 1.0 / (1.0 + float(np.exp(-np.clip(u[2], -700.0, 700.0)))) if len(u) > 2 else 1.0
         return T1, T2, c
 

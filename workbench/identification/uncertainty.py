@@ -88,14 +88,21 @@ def _sensitivities(delta, h, K, T1, T2, T3, delta0, linear):
 
 
 def _param_cov(Dw, scale2):
-    """scale2·(DwᵀDw)⁻¹ restricted to K, T1, T2, T3 (columns scaled for conditioning)."""
+    """scale2·(DwᵀDw)⁻¹ restricted to K, T1, T2, T3 (columns scaled for conditioning).
+
+    A (near-)singular information matrix means directions the data do not
+    determine; their eigenvalues are floored at 1e-15 of the largest, so
+    those variances come out huge instead of being dropped (as a
+    pseudo-inverse would) and the interval shows the non-identifiability.
+    """
     norm = np.linalg.norm(Dw, axis=0)
     norm[norm == 0] = 1.0
     G = (Dw / norm).T @ (Dw / norm)
-    try:
-        inv = np.linalg.pinv(G, rcond=1e-14, hermitian=True)
-    except np.linalg.LinAlgError:
+    if not np.all(np.isfinite(G)):
         return np.full((4, 4), np.inf)
+    lam, V = np.linalg.eigh(G)
+    lam = np.maximum(lam, max(lam[-1], 1e-300) * 1e-15)
+    inv = (V / lam) @ V.T
     cov = scale2 * inv / np.outer(norm, norm)
     return cov[:4, :4]
 
@@ -137,6 +144,13 @@ def attach(result, prob, beta, T1, T2, c, sigma_heading, sigma_rudder):
     values = result.params()
     result.stderr, result.ci95 = intervals(values, cov)
     result.warnings.extend(identifiability_warnings(values, result.ci95))
+    if T1 - T2 < 1e-3 * T2 and not any(w.startswith("T2 ") for w in result.warnings):
+        # on the mirror line T1 = T2 the first-order sensitivity to T1 − T2 vanishes,
+        # so a linearised interval cannot show how little the data say about it
+        result.warnings.append(
+            f"T2 is not identifiable from this log: the fit put T1 and T2 at the same value "
+            f"({T1:.4g} s), where the data cannot separate the two poles (excite the ship over a "
+            f"band of frequencies, e.g. a multisine or zigzag)")
     result.settings["residual_std"] = float(np.sqrt(s2))
     if sigma_heading > 0 or sigma_rudder > 0:
         c_nom, lam = innovation_variance(sigma_heading, sigma_rudder, K, prob.h)

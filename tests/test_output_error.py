@@ -1,0 +1,121 @@
+"""Prediction-error identification (workbench.identification.output_error) on logs with a known answer."""
+
+import numpy as np
+import pytest
+
+from workbench import excitation, simulation
+from workbench.errors import NotIdentifiableError
+from workbench.identification import IdentifyOptions, identify
+from workbench.identification.output_error import hold_corrected, noise_pole, simulate_heading
+from workbench.records import Log
+from workbench.sensors import SensorModel
+from workbench.vessels import CARGO, PATROL
+
+NAMES = ("K", "T1", "T2", "T3")
+
+
+def rel_errors(result, p):
+    return {k: abs(getattr(result, k) - getattr(p, k)) / abs(getattr(p, k)) for k in NAMES}
+
+
+def patrol_log(duration=300.0, noise=0.0, outliers=0.0, seed=0, bias=0.0):
+    exc = excitation.from_name("multisine", PATROL, seed=seed)
+    sensor = SensorModel(heading_sigma_deg=noise, rudder_sigma_deg=noise, outlier_fraction=outliers, seed=seed)
+    return simulation.run(PATROL, exc, duration, 0.02, sensor=sensor, delta_bias=bias)
+
+
+def test_simulated_heading_matches_the_analytic_sinusoid_response():
+    # truth: steady-state ψ = Im(G(jω)·A·e^{jωt}) with G = K(1+T3 s)/(s(1+T1 s)(1+T2 s))
+    p, h, w, A = PATROL, 0.02, 2.0, 0.1
+    t = np.arange(30000) * h
+    delta = A * np.sin(w * t)
+    psi = simulate_heading(p.K, p.T1, p.T2, p.T3, delta, h)
+    s = 1j * w
+    G = p.K * (1 + p.T3 * s) / (s * (1 + p.T1 * s) * (1 + p.T2 * s))
+    exact = np.imag(G * A * np.exp(1j * w * t))
+    tail = slice(20000, None)  # transients (e^{-t/T1}) gone; only a constant offset remains
+    err = (psi[tail] - exact[tail]) - np.mean(psi[tail] - exact[tail])
+    assert np.max(np.abs(err)) < 1e-6 * np.max(np.abs(exact))
+
+
+def test_hold_correction_reduces_the_discretisation_error():
+    p, h, w = PATROL, 0.02, 5.0
+    t = np.arange(20000) * h
+    delta = 0.1 * np.sin(w * t)
+    s = 1j * w
+    G = p.K * (1 + p.T3 * s) / (s * (1 + p.T1 * s) * (1 + p.T2 * s))
+    exact = np.imag(G * 0.1 * np.exp(1j * w * t))
+    from workbench.identification.output_error import heading_columns
+
+    tail = slice(15000, None)
+
+    def error(d):
+        cols = heading_columns(d, h, p.T1, p.T2)
+        psi = cols[:, 0] * p.K + cols[:, 1] * p.K * p.T3
+        e = psi[tail] - exact[tail]
+        return np.max(np.abs(e - e.mean()))
+
+    assert error(hold_corrected(delta)) < 0.01 * error(delta)
+
+
+def test_noise_pole_whitens_the_arima_residual():
+    # truth: MA(1) lag-1 autocorrelation of Δv = e_k − e_{k−1} + w_k is −λ/(2λ + q) = −c/(1 + c²)
+    sig_psi, sig_delta, K, h = 1e-3, 2e-3, 0.2, 0.02
+    c = noise_pole(sig_psi, sig_delta, K, h)
+    lam, q = sig_psi ** 2, (K * h * sig_delta) ** 2
+    assert -c / (1 + c * c) == pytest.approx(-lam / (2 * lam + q), rel=1e-12)
+    assert noise_pole(sig_psi, 0.0, K, h) == 1.0 and noise_pole(0.0, sig_delta, K, h) == 0.0
+
+
+@pytest.mark.parametrize("p, duration", [(PATROL, 300.0), (CARGO, 1500.0)])
+def test_noise_free_estimate_is_exact(p, duration):
+    _, log = simulation.run(p, excitation.from_name("multisine", p), duration, 0.02)
+    result = identify(log, "output-error")
+    assert max(rel_errors(result, p).values()) < 1e-4  # 0.01 %
+    assert result.metrics["heading_fit_percent"] > 99.99
+
+
+def test_rudder_offset_and_open_loop_steps_on_wrapped_heading():
+    # an "other simulator" log: open-loop rudder steps, 1° offset, heading stored mod 360°
+    p, h = PATROL, 0.02
+    t = np.arange(15000) * h
+    cmd = excitation.RudderSteps(5.0, 8.0, seed=3).rudder_command(t)
+    traj = simulation.simulate_nonlinear(p, t, excitation.RudderSteps(5.0, 8.0, seed=3), None, None,
+                                         np.deg2rad(1.0), False, None)
+    rng = np.random.default_rng(1)
+    wrapped = np.mod(traj.psi + np.deg2rad(0.05) * rng.standard_normal(t.size), 2 * np.pi)
+    log = Log(t, np.unwrap(wrapped), traj.delta + np.deg2rad(0.1) * rng.standard_normal(t.size), rudder_cmd=cmd)
+    result = identify(log, "output-error")
+    err = rel_errors(result, p)
+    assert err["K"] < 0.01 and err["T1"] < 0.03
+    assert np.rad2deg(result.bias) == pytest.approx(1.0, abs=0.02)
+    for k in ("K", "T1"):
+        lo, hi = result.ci95[k]
+        assert lo < getattr(result, k) < hi
+
+
+def test_outlier_spikes_barely_change_the_estimate():
+    # 2 % heading spikes of 5–20°: error at most twice the outlier-free error (plus 0.05 % slack)
+    for seed in (0, 1):
+        clean = identify(patrol_log(300.0, 0.1, 0.0, seed)[1])
+        spiky = identify(patrol_log(300.0, 0.1, 0.02, seed)[1])
+        assert spiky.settings["outliers_replaced"] >= 0.02 * 15000
+        for k in ("K", "T1"):
+            e_clean = rel_errors(clean, PATROL)[k]
+            assert rel_errors(spiky, PATROL)[k] <= 2 * e_clean + 5e-4
+
+
+def test_error_shrinks_with_four_times_the_data():
+    short = [rel_errors(identify(patrol_log(150.0, 0.1, seed=s)[1]), PATROL) for s in range(4)]
+    long = [rel_errors(identify(patrol_log(600.0, 0.1, seed=s)[1]), PATROL) for s in range(4)]
+    for k in ("K", "T1"):
+        rms_short = np.sqrt(np.mean([e[k] ** 2 for e in short]))
+        rms_long = np.sqrt(np.mean([e[k] ** 2 for e in long]))
+        assert rms_long < 0.8 * rms_short
+
+
+def test_rudder_that_never_moves_is_not_identifiable():
+    t = np.arange(1000) * 0.02
+    log = Log(t, np.zeros_like(t), np.full_like(t, 0.01))
+    with pytest.raises(NotIdentifiableError, match="rudder never moves"):
+        identify(log, "output-error", IdentifyOptions())
