@@ -20,10 +20,13 @@ heading is *linear* in (K, K·T3, K·δ0, the initial state) for fixed T1, T2::
 
 (I = ∫δ, m_i = lag of δ with time constant T_i.) The fit therefore projects
 out those six linear parameters by least squares at every trial (T1, T2)
-("variable projection"); :func:`scipy.optimize.least_squares` searches only
-T1 > T2 > 0 (log-parametrised: T2 = e^u1, T1 = T2 + e^u2) and the noise
-parameter below. This is robust (no start values for K, T3, offset or state
-are needed) and fast.
+("variable projection"); :func:`scipy.optimize.least_squares`
+(Levenberg–Marquardt) searches only T1 > T2 > 0, unconstrained through
+T2 = e^u1, T1 = T2 + e^u2, and the noise parameter c = 1/(1 + e^−u3) below.
+No start values for K, T3, offset or state are needed. Starts: the
+``svf-ls`` estimate (when real) and a grid of T1 over [5Δt, duration/20]
+with T2/T1 ∈ {0.05, 0.3}; each gets a short search on a decimated copy of
+the data (≤ 10 000 samples) and the best is refined on all training data.
 
 Noise model. White rudder-sensor noise e_δ, integrated by the plant's K/s,
 puts a random walk K·∫e_δ into the heading residual on top of the white
@@ -180,7 +183,7 @@ def noise_pole(sigma_heading: float, sigma_rudder: float, K: float, h: float) ->
 
 def hampel(x: np.ndarray, window: int = 5, n_sigma: float = 6.0, floor: float = OUTLIER_FLOOR):
     """(cleaned copy, mask of replaced samples): isolated spikes replaced by the running median."""
-    med = median_filter(x, size=window, mode="nearest")
+    med = median_filter(x, size=window, mode="mirror")  # "nearest" would triple a spike at the ends
     dev = x - med
     sigma = 1.4826 * np.median(np.abs(dev - np.median(dev)))
     bad = np.abs(dev) > max(n_sigma * sigma, floor)
@@ -324,6 +327,7 @@ def fit_output_error(log: Log, options: IdentifyOptions) -> IdentificationResult
 
     duration = n_train * h
     starts = _grid_starts(T1_0, T2_0, duration, h, int(extra.get("starts", 4)))
+
     def refine(problem, u0, max_nfev):
         if not noise_model:
             fun = lambda v: problem.residual(np.append(v, 40.0))  # noqa: E731  (c = 1: output error)
@@ -349,9 +353,8 @@ def fit_output_error(log: Log, options: IdentifyOptions) -> IdentificationResult
     T1b, T2b, _ = probe.unpack(best.x)
     start = prob.pack(T1b, T2b, c0)
     final = refine(prob, start, 200)
-    best = final
     nfev = sum(sol.nfev for sol in trials) + final.nfev
-    T1, T2, c = prob.unpack(best.x)
+    T1, T2, c = prob.unpack(final.x)
     beta, resid = prob.solve(T1, T2, c)
     cols = heading_columns(delta_held, h, T1, T2)
     K = float(beta[0])
