@@ -17,7 +17,8 @@ from workbench import simulation
 from workbench.errors import InvalidParametersError, LogFormatError
 from workbench.excitation import default_excitation
 from workbench.observers.eso import (ExtendedStateObserver, bandwidth_poles, eso_estimate, eso_gains,
-                                     rudder_rate, state_variable_filter)
+                                     rudder_rate)
+from workbench.observers.svf import state_variable_filter
 from workbench.vessels import CARGO
 
 

@@ -7,8 +7,8 @@ The article's regression (Eq. 29, corrected, method.md §2)::
 takes ψ''' and ψ'', ψ' from an ESO on the heading and δ' from the rudder.
 The ESO's lag differs between target and regressors, which biases θ even on
 noise-free data (method.md §7: T2 +2.5 % at ω0 = 45). Here *every* signal
-passes through one state-variable filter F(s) = ω0⁴/(s+ω0)⁴ (exact FOH
-chain, :func:`workbench.observers.eso.state_variable_filter`): since F
+passes through one state-variable filter F(s) = ω0⁴/(s+ω0)⁴ (exact response
+to the samples' cubic spline, :func:`workbench.observers.svf.state_variable_filter`): since F
 commutes with the plant, Eq. 29 holds exactly for the filtered ψ and δ and
 their derivatives (F·ψ''' = θ1·F·ψ'' + …), whatever ω0.
 
@@ -42,11 +42,11 @@ import numpy as np
 
 from ..errors import NotIdentifiableError
 from ..metrics import r2, rmse
-from ..observers.eso import state_variable_filter
+from ..observers.svf import state_variable_filter
 from ..records import Log, split_index
 from .base import IdentificationResult, IdentifyOptions, register
 from .lssvr import LSSVR, RWLSSVR
-from .output_error import free_run_heading, hold_corrected, simulate_heading
+from .output_error import free_run_heading, simulate_heading
 from .regression import params_from_theta
 
 #: Filter settling time skipped at the start of the regression, in filter time constants 1/ω0.
@@ -62,10 +62,10 @@ def _omega_limits(h):
 
 def filtered_regression_data(psi, delta, h, omega0):
     """(X, y): X = [F·ψ'', F·ψ', F·δ', F·δ], y = F·ψ''' (Eq. 29 on filtered signals)."""
-    # The filter holds its input linearly between samples; the same O(h²) hold
-    # correction on ψ and δ keeps Eq. 29 exact to O(h⁴) on the filtered signals.
-    fp = state_variable_filter(hold_corrected(psi), h, omega0, order=4, derivatives=3)
-    fd = state_variable_filter(hold_corrected(delta), h, omega0, order=4, derivatives=3)
+    # The default cubic-spline hold already keeps Eq. 29 to ~1e-9 relative; an extra
+    # hold pre-correction (written for a linear hold) made cargo slightly worse.
+    fp = state_variable_filter(psi, h, omega0, order=4, derivatives=3)
+    fd = state_variable_filter(delta, h, omega0, order=4, derivatives=3)
     X = np.column_stack([fp[:, 2], fp[:, 1], fd[:, 1], fd[:, 0]])
     return X, fp[:, 3]
 
