@@ -63,6 +63,7 @@ class Controls:
     warp: object
     window: object
     camera: object
+    scene_rate: object
     preset: object
     vessel: dict
     poles: object
@@ -92,7 +93,7 @@ class Controls:
     plots_folder: object
 
 
-def build_controls(gui: viser.GuiApi, params: NomotoParams) -> Controls:
+def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10.0) -> Controls:
     """Add the whole panel to ``gui`` for a session that starts with ``params``."""
     warp0, window0 = pace(params.name)
     status = gui.add_markdown("Starting…")
@@ -106,6 +107,8 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams) -> Controls:
         window = gui.add_slider("Plot window (s of simulated time)", min=10.0, max=1800.0, step=10.0,
                                 initial_value=window0)
         camera = gui.add_button("Reset camera", icon=viser.Icon.CAMERA)
+        scene_rate = gui.add_slider("3D view updates per second (lower it without a GPU)", min=1, max=25, step=1,
+                                    initial_value=scene_hz)
         excitation_choice = gui.add_dropdown("Excitation", options=excitation.NAMES, initial_value="multisine")
         amplitude = gui.add_slider("Amplitude (deg: set-point, or rudder for zigzag/rudder steps)",
                                    min=1.0, max=35.0, step=0.5, initial_value=10.0)
@@ -155,7 +158,7 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams) -> Controls:
         upload_status = gui.add_markdown("CSV columns: `time_s`, `heading_deg`, `rudder_deg` "
                                          "(optional `rudder_cmd_deg`, `heading_set_deg`).")
     plots_folder = gui.add_folder("Live plots", expand_by_default=True)
-    return Controls(status, warning, run, reset, warp, window, camera, preset, vessel, poles,
+    return Controls(status, warning, run, reset, warp, window, camera, scene_rate, preset, vessel, poles,
                     excitation_choice, amplitude, period, heading_noise, rudder_noise, outliers, eso_mode,
                     omega0, eso_poles, discretisation, eso_gains, ekf, method, source, identify, progress,
                     identify_status, results, validation_folder, download_log, download_results, upload,

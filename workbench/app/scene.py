@@ -117,7 +117,7 @@ class VesselScene:
         if self.look == look:
             return
         self.look = look
-        for node in self._mesh_nodes:
+        for node in reversed(self._mesh_nodes):  # children before parents
             node.remove()
         parts, pivot = load_meshes(look.mesh)
         self._mesh_nodes = [
@@ -128,33 +128,35 @@ class VesselScene:
         self._mesh_nodes += [rudder_frame, self.scene.add_glb("/vessel/rudder/blade", parts["rudder"])]
         self.rudder = rudder_frame
         size = look.length_m
-        self.grid_section = size
-        # A finite grid shifted by the position modulo one section looks endless; viser's
-        # infinite-grid shader vanished under per-frame scene updates in software WebGL.
-        self.water = self.scene.add_grid(
-            "/water", width=60 * size, height=60 * size, plane="xy", cell_size=size / 5,
-            section_size=size, infinite_grid=False, fade_distance=12 * size,
-            cell_color=(120, 160, 200), section_color=(60, 110, 170),
-            plane_color=(40, 90, 150), plane_opacity=0.35, shadow_opacity=0.0,
-            position=(0.0, 0.0, -0.05),
-        )
+        # Water: grid lines only, shifted by the position modulo one cell so the grid looks
+        # endless. A shaded plane (or viser's grid shader) costs a full-screen fragment pass
+        # per frame, which halves the frame rate under software WebGL.
+        self.grid_section = size / 2
+        k = np.arange(-24, 25) * self.grid_section
+        reach = k[-1]
+        lines = [[[x, -reach, 0.0], [x, reach, 0.0]] for x in k] + [[[-reach, y, 0.0], [reach, y, 0.0]] for y in k]
+        self.water = self.scene.add_line_segments("/water", np.array(lines, dtype=np.float32),
+                                                  colors=(120, 170, 215), thickness=1.0, thickness_units="screen")
         radius = 0.9 * size
         ring = np.linspace(0, 2 * np.pi, 73)
         circle = np.column_stack([radius * np.sin(ring), radius * np.cos(ring), np.full_like(ring, 0.3)])
         self.scene.add_line_segments("/compass/ring", np.stack([circle[:-1], circle[1:]], axis=1),
-                                     colors=(220, 220, 230), thickness=0.004 * size)
+                                     colors=(170, 170, 185), thickness=1.5,
+                                     thickness_units="screen")
         self.scene.add_line_segments("/compass/north", np.array([[[0, radius, 0.3], [0, 1.25 * radius, 0.3]]]),
-                                     colors=(220, 40, 40), thickness=0.02 * size)
+                                     colors=(220, 40, 40), thickness=4.0,
+                                     thickness_units="screen")
         self.scene.add_label("/compass/N", "N (0°)", position=(0.0, 1.32 * radius, 0.3))
         self.scene.add_label("/compass/E", "E (90°)", position=(1.1 * radius, 0.0, 0.3))
         self.setpoint = self.scene.add_frame("/setpoint", show_axes=False)
         self.scene.add_line_segments("/setpoint/line", np.array([[[0.6 * radius, 0, 0.5], [1.2 * radius, 0, 0.5]]]),
-                                     colors=(40, 200, 90), thickness=0.02 * size)
+                                     colors=(40, 200, 90), thickness=4.0,
+                                     thickness_units="screen")
         self.scene.add_icosphere("/setpoint/tip", radius=0.03 * size, color=(40, 200, 90),
                                  position=(1.2 * radius, 0.0, 0.5))
         self.scene.add_label("/setpoint/label", "set-point", position=(1.25 * radius, 0.0, 1.0))
-        self.trail = self.scene.add_line_segments("/trail", np.zeros((1, 2, 3)), colors=(250, 250, 250),
-                                                  thickness=0.006 * size)
+        self.trail = self.scene.add_line_segments("/trail", np.zeros((1, 2, 3)), colors=(90, 90, 110),
+                                                  thickness=2.0, thickness_units="screen")
 
     def update(self, psi: float, delta: float, psi_set: float, track: Track) -> None:
         """Yaw the vessel, deflect the rudder, turn the set-point marker, slide water and trail."""
@@ -167,7 +169,7 @@ class VesselScene:
         else:
             self.setpoint.visible = False
         offset = -np.mod(track.position, self.grid_section)
-        pass  # self.water.position = (offset[0], offset[1], -0.05)
+        self.water.position = (offset[0], offset[1], 0.0)
         trail = track.trail_relative()
         if len(trail) >= 2:
             pts = np.column_stack([trail, np.full(len(trail), 0.2)]).astype(np.float32)

@@ -36,13 +36,13 @@ def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", bloc
     """
     preset(vessel)  # an unknown name fails here, before a server starts
     server = viser.ViserServer(host=host, port=port, label="Nomoto Workbench", verbose=False)
-    server.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
+    server.gui.configure_theme(control_layout="fixed", control_width="large", dark_mode=False, show_logo=False)
     sessions: dict[int, Session] = {}
     lock = threading.Lock()
 
     @server.on_client_connect
     def _connect(client: viser.ClientHandle) -> None:
-        client.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
+        client.gui.configure_theme(control_layout="fixed", control_width="large", dark_mode=False, show_logo=False)
         session = Session(client, vessel, **session_options)
         with lock:
             sessions[client.client_id] = session

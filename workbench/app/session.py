@@ -57,20 +57,23 @@ class Session:
     client : the viser client (its own ``gui`` and ``scene``)
     vessel : preset name to start with
     dt : simulation step, s
-    push_hz : loop ticks (plot and scene pushes) per second
+    push_hz : loop ticks (plot pushes) per second
+    scene_hz : 3D scene updates per second (each costs the browser a full WebGL frame,
+        ~0.1 s under software rendering, so it is kept below the plot rate)
     record_hours : simulated hours kept in the recording before the oldest quarter is dropped
     """
 
     def __init__(self, client: viser.ClientHandle, vessel: str = "cargo", dt: float = 0.02,
-                 push_hz: float = 25.0, record_hours: float = 2.0):
+                 push_hz: float = 25.0, scene_hz: float = 10.0, record_hours: float = 2.0):
         self.client = client
         self.gui = client.gui
         self.dt = float(dt)
         self.tick_s = 1.0 / push_hz
+        self.push_hz = push_hz
         self.lock = threading.RLock()
         self.vessel = vessel
         self.params = preset(vessel)
-        self.controls = build_controls(self.gui, self.params)
+        self.controls = build_controls(self.gui, self.params, scene_hz)
         c = self.controls
         self.excitation = self._make_excitation()
         self.sim = StepSimulator(self.params, self.dt, excitation=self.excitation)
@@ -97,6 +100,9 @@ class Session:
         self._job_started = 0.0
         self._job_text = ""
         self._stop = threading.Event()
+        self._wake = threading.Event()
+        self._last_advance = None
+        self._owed = 0.0  # simulation steps due but not yet taken
         self._thread = threading.Thread(target=self._loop, daemon=True, name=f"workbench-session-{client.client_id}")
         self._show_poles(self.params)
         self._show_eso()
@@ -111,6 +117,7 @@ class Session:
     def stop(self, timeout: float = 2.0) -> None:
         """Stop the loop (an identification job still running finishes on its own, silently)."""
         self._stop.set()
+        self._wake.set()
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout)
 
@@ -137,20 +144,37 @@ class Session:
             delay = next_tick - time.monotonic()
             if delay < 0:
                 next_tick = time.monotonic()
-            self._stop.wait(max(delay, 0.0))
+            # A control change wakes the loop early, so its effect is plotted without
+            # waiting for the rest of the tick.
+            if self._wake.wait(max(delay, 0.0)):
+                self._wake.clear()
+                next_tick = time.monotonic()
+
+    def poke(self) -> None:
+        """Push the next update now (called after a control changed the system)."""
+        self._wake.set()
 
     def tick(self) -> None:
         """Advance by warp × tick seconds (unless paused or held) and push plots, scene and status."""
         with self.lock:
+            now = time.monotonic()
+            # Simulated time follows wall time × warp, however late or early this tick is.
+            wall = self.tick_s if self._last_advance is None else min(now - self._last_advance, 3 * self.tick_s)
+            self._last_advance = now
             if self.running and self.held is None:
-                self.advance(max(1, int(round(self.controls.warp.value * self.tick_s / self.dt))))
+                self._owed += self.controls.warp.value * wall / self.dt
+                n = int(self._owed)
+                if n >= 1:
+                    self._owed -= n
+                    self.advance(n)
             window = self.history.tail(int(self.plots.window_s / self.dt) + 1)
             if self.controls.ekf.value and len(window["t"]) > 10:
                 window.update(self._ekf_window(len(window["t"])))
             if self._stop.is_set():
                 return  # the tab is gone: nothing to push to
             self.plots.show(window)
-            if len(self.history):
+            scene_every = max(1, int(round(self.push_hz / self.controls.scene_rate.value)))
+            if len(self.history) and self.ticks % scene_every == 0:
                 h = {k: self.history.last(k) for k in ("psi", "delta", "psi_set")}
                 with self.client.atomic():
                     self.scene.update(h["psi"], h["delta"], h["psi_set"], self.track)
@@ -217,6 +241,10 @@ class Session:
             self.controls.run.icon = viser.Icon.PLAYER_PAUSE if self.running else viser.Icon.PLAYER_PLAY
         self._show_status()
 
+    def pause(self) -> None:
+        if self.running:
+            self._toggle_run()
+
     def reset(self) -> None:
         """Back to rest at t = 0; the recording keeps its clock and gains a new segment."""
         with self.lock:
@@ -279,6 +307,7 @@ class Session:
             self.held = None
             self.record.mark(self._segment_label())
         self._warn(None)
+        self.poke()
 
     def _hold(self, message: str) -> None:
         self.held = message
@@ -299,6 +328,7 @@ class Session:
             self.sim.set_excitation(self.excitation)
         if self.held is None:
             self._warn(None)
+        self.poke()
 
     def _sensor(self, seed: int) -> SensorModel:
         c = self.controls
@@ -308,6 +338,7 @@ class Session:
     def _apply_sensors(self) -> None:
         with self.lock:
             self.noise = NoiseStream(self._sensor)
+        self.poke()
 
     def _eso_gains_setting(self):
         c = self.controls
@@ -330,6 +361,7 @@ class Session:
             eso.reset(z0=self.eso.z)  # continue from the current estimate, no jump
             self.eso = eso
         self._show_eso()
+        self.poke()
 
     # ------------------------------------------------------------------ page text
 

@@ -1,0 +1,68 @@
+"""Recorder, noise stream, track and heading convention of the app.
+
+Truths: hand-counted buffer contents, the core SensorModel's own draws, dead
+reckoning along a constant heading (x = U·t·sin ψ, y = U·t·cos ψ), and the
+compass convention (bow north at ψ = 0, east at ψ = 90°).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import viser.transforms as tf
+
+from workbench.app.recording import NoiseStream, Recorder
+from workbench.app.scene import Track, heading_to_wxyz
+from workbench.simulation import SensorModel
+
+
+def chunk(start, n):
+    t = np.arange(start, start + n, dtype=float)
+    return {"t": t, "heading": 2 * t, "rudder": -t, "rudder_cmd": None, "heading_set": t}
+
+
+def test_recorder_keeps_everything_up_to_the_cap_then_drops_the_oldest_quarter():
+    rec = Recorder(("t", "heading", "rudder", "rudder_cmd", "heading_set"), capacity=100)
+    rec.mark("first")
+    for k in range(0, 100, 10):
+        rec.append(chunk(k, 10))
+    assert len(rec) == 100 and rec.dropped == 0
+    np.testing.assert_array_equal(rec.column("t"), np.arange(100))
+    rec.mark("second")
+    rec.append(chunk(100, 10))
+    assert rec.dropped == 25 and len(rec) == 85
+    np.testing.assert_array_equal(rec.column("t"), np.arange(25, 110))
+    assert rec.segment_start() == 75  # the 'second' segment moved with the drop
+    log = rec.to_log(rec.segment_start())
+    np.testing.assert_array_equal(log.t, np.arange(100, 110))
+    assert log.rudder_cmd is None  # all NaN: not recorded
+    np.testing.assert_array_equal(log.heading_set, np.arange(100, 110))
+
+
+def test_noise_stream_is_the_sensor_model_cut_into_chunks():
+    factory = lambda seed: SensorModel(heading_sigma_deg=0.5, rudder_sigma_deg=0.2, seed=seed)  # noqa: E731
+    stream = NoiseStream(factory, block=1000)
+    parts = [stream.take(n) for n in (2, 3, 995, 400)]
+    heading = np.concatenate([p[0] for p in parts])
+    first, _ = factory(0).draw(1000)
+    second, _ = factory(1).draw(1000)
+    np.testing.assert_array_equal(heading, np.concatenate([first, second[:400]]))
+
+
+@pytest.mark.parametrize("psi_deg", [0.0, 90.0, 225.0])
+def test_track_dead_reckons_along_compass_heading(psi_deg):
+    track = Track(speed_m_s=10.0, trail_spacing_s=1.0)
+    psi = np.full(500, np.deg2rad(psi_deg))
+    track.advance(psi[:123], 0.02)
+    track.advance(psi[123:], 0.02)
+    distance = 10.0 * 500 * 0.02
+    expected = distance * np.array([np.sin(psi[0]), np.cos(psi[0])])
+    np.testing.assert_allclose(track.position, expected, atol=1e-9)
+    assert len(track.trail_relative()) == 10 + 2  # start, one point a second, current
+
+
+def test_heading_to_quaternion_follows_compass_convention():
+    bow = np.array([1.0, 0.0, 0.0])  # meshes are built bow along +x
+    for psi_deg, east_north in ((0, (0, 1)), (90, (1, 0)), (180, (0, -1)), (270, (-1, 0))):
+        rotated = tf.SO3(heading_to_wxyz(np.deg2rad(psi_deg))) @ bow
+        np.testing.assert_allclose(rotated[:2], east_north, atol=1e-12)

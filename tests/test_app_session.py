@@ -1,0 +1,171 @@
+"""Session logic against a real viser server, without a browser.
+
+A session is built on the server's shared ``gui`` and ``scene`` (what a
+client's own APIs also are) and driven by calling ``tick()`` directly, so
+the tests are deterministic. Truths: the core's own simulation of the same
+closed loop (``simulation.run``), the closed-loop poles of ``model``, and
+the nominal parameters of the presets.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import types
+
+import numpy as np
+import pytest
+import viser
+
+from workbench import excitation, simulation
+from workbench.app.controls import SOURCES
+from workbench.app.session import Session
+from workbench.logio import log_to_csv_bytes, read_log_csv
+from workbench.vessels import CARGO, PATROL
+
+
+@pytest.fixture(scope="module")
+def server():
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield srv
+    srv.stop()
+
+
+class FakeClient(types.SimpleNamespace):
+    """The parts of a ``viser.ClientHandle`` a session uses, on the server's shared APIs."""
+
+    def __init__(self, server):
+        super().__init__(gui=server.gui, scene=server.scene, client_id=0, camera=None, downloads=[])
+        self.atomic = server.atomic
+
+    def send_file_download(self, name, content, save_immediately=False):
+        self.downloads.append((name, content))
+
+
+@pytest.fixture
+def session(server):
+    s = Session(FakeClient(server), "patrol")
+    yield s
+    s.stop()
+    server.gui.reset()
+    server.scene.reset()
+
+
+def run_ticks(s: Session, n: int) -> None:
+    for _ in range(n):
+        s._last_advance = time.monotonic() - s.tick_s  # one full tick of wall time each
+        s.tick()
+
+
+def test_stream_equals_one_long_core_run(session):
+    """Chunked live stepping reproduces the core's single run of the same loop (noise-free)."""
+    run_ticks(session, 40)
+    n = len(session.record)
+    warp = session.controls.warp.value
+    assert n == pytest.approx(40 * warp * session.tick_s / session.dt, abs=2)
+    exc = excitation.from_name("multisine", PATROL, amplitude_deg=10.0,
+                               period_s=session.controls.period.value, seed=0)
+    _, log = simulation.run(PATROL, exc, n * session.dt, dt=session.dt)
+    np.testing.assert_allclose(session.record.column("heading"), log.heading[:n], atol=1e-9)
+    np.testing.assert_allclose(session.record.column("t"), log.t[:n], atol=1e-9)
+    assert np.all(np.isfinite(session.history.column("z4")))
+
+
+def test_slider_changes_running_plant_immediately(session):
+    run_ticks(session, 5)
+    session.controls.vessel["K"].value = -0.2
+    assert session.sim.params.K == pytest.approx(-0.2)
+    assert session.params.K == pytest.approx(-0.2)
+    before = len(session.record)
+    run_ticks(session, 2)
+    assert session.record.segment_start() == before  # a new segment starts at the change
+    session.controls.heading_noise.value = 1.0
+    run_ticks(session, 3)
+    recent = session.history.tail(50)
+    assert np.std(recent["psi_meas"] - recent["psi"]) == pytest.approx(np.deg2rad(1.0), rel=0.4)
+
+
+def test_unstable_setting_holds_without_nan(session):
+    run_ticks(session, 5)
+    t_before = session.sim.t
+    session.controls.vessel["k_p"].value = 50.0
+    assert session.held is not None and "Unstable" in session.held
+    assert session.controls.warning.visible and "Unstable" in session.controls.warning.content
+    assert session.sim.params.k_p == pytest.approx(PATROL.k_p)  # the simulator kept the stable set
+    run_ticks(session, 5)
+    assert session.sim.t == t_before
+    assert np.all(np.isfinite(session.history.column("psi")))
+    session.controls.vessel["k_p"].value = 1.0
+    assert session.held is None and not session.controls.warning.visible
+    run_ticks(session, 2)
+    assert session.sim.t > t_before
+
+
+def test_identify_noise_free_recovers_truth_and_refuses_a_second_job(session):
+    session.controls.warp.value = 200
+    run_ticks(session, 40)  # 40 × 8 s = 320 s of patrol data
+    assert session.start_identification()
+    assert not session.start_identification()  # one job at a time
+    deadline = time.monotonic() + 30
+    while session.identifying and time.monotonic() < deadline:
+        time.sleep(0.05)
+    result = session.result
+    assert result is not None, session.controls.identify_status.content
+    for name in ("K", "T1", "T2", "T3"):
+        assert getattr(result, name) == pytest.approx(getattr(PATROL, name), rel=1e-2)
+    assert "| K (1/s) |" in session.controls.results.content
+    assert set(session.validation.charts) == {"r_ddot", "heading"}
+    x, target, pred = session.validation.charts["heading"].handle.data
+    assert x[-1] == 0.0 and np.max(np.abs(pred - target)) < 0.05  # degrees
+    assert session.result_payload["relative_error_percent"]["K"] == pytest.approx(0.0, abs=1.0)
+
+
+def test_download_round_trip_and_bad_upload(session):
+    run_ticks(session, 20)
+    session._download_log(session.client)
+    name, content = session.client.downloads[-1]
+    assert name.endswith(".csv")
+    log = read_log_csv(content)
+    assert len(log) == len(session.record)
+    np.testing.assert_allclose(log.heading, session.record.column("heading"), atol=1e-6)
+
+    bad = b"time_s,heading_deg\n0,1\n0.02,2\n"
+    session.controls.upload._impl.value = viser.UploadedFile("bad.csv", bad)
+    session._on_upload()
+    assert "bad.csv not loaded" in session.controls.upload_status.content
+    assert "rudder" in session.controls.upload_status.content
+    assert session.uploaded is None
+
+    session.controls.upload._impl.value = viser.UploadedFile("good.csv", log_to_csv_bytes(log))
+    session._on_upload()
+    assert session.uploaded is not None and session.controls.source.value == SOURCES[2]
+
+
+def test_stop_mid_identification_leaves_no_thread_behind(server):
+    s = Session(FakeClient(server), "cargo")
+    try:
+        s.controls.warp.value = 200
+        run_ticks(s, 60)
+        s.start()
+        assert s.start_identification()
+        s.stop()  # the tab closes while the job runs
+        deadline = time.monotonic() + 30
+        while s.identifying and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not s.identifying and not s._thread.is_alive()
+        alive = [t.name for t in threading.enumerate() if t.name.startswith("workbench-")]
+        assert alive == []
+    finally:
+        s.stop()
+        server.gui.reset()
+        server.scene.reset()
+
+
+def test_preset_switch_rescales_sliders_and_restarts_at_rest(session):
+    run_ticks(session, 5)
+    session.controls.preset.value = "cargo"
+    assert session.params == CARGO
+    assert session.controls.vessel["T1"].value == pytest.approx(45.0)
+    assert session.controls.vessel["T1"].max >= 45.0 >= session.controls.vessel["T1"].min
+    assert session.sim.t == 0.0
+    assert "stable" in session.controls.poles.content
