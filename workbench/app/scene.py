@@ -143,10 +143,10 @@ class VesselScene:
         self.scene.add_line_segments("/compass/ring", np.stack([circle[:-1], circle[1:]], axis=1),
                                      colors=(170, 170, 185), thickness=1.5,
                                      thickness_units="screen")
-        self.scene.add_line_segments("/compass/north", np.array([[[0, radius, 0.3], [0, 1.25 * radius, 0.3]]]),
+        self.scene.add_line_segments("/compass/north", np.array([[[0, 1.25 * radius, 0.3], [0, 1.45 * radius, 0.3]]]),
                                      colors=(220, 40, 40), thickness=4.0,
                                      thickness_units="screen")
-        self.scene.add_label("/compass/N", "N (0°)", position=(0.0, 1.32 * radius, 0.3))
+        self.scene.add_label("/compass/N", "N (0°)", position=(0.0, 1.5 * radius, 0.3))
         self.scene.add_label("/compass/E", "E (90°)", position=(1.1 * radius, 0.0, 0.3))
         self.setpoint = self.scene.add_frame("/setpoint", show_axes=False)
         self.scene.add_line_segments("/setpoint/line", np.array([[[0.6 * radius, 0, 0.5], [1.2 * radius, 0, 0.5]]]),

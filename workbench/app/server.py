@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import threading
 import time
+import warnings
 
 import viser
 
@@ -35,14 +36,21 @@ def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", bloc
     The ``viser.ViserServer``; ``server.workbench_sessions`` maps client ids to sessions.
     """
     preset(vessel)  # an unknown name fails here, before a server starts
+    # A tab can close between a session's last push and its loop noticing; viser then warns
+    # once per undeliverable message. Nothing is lost that anybody could see.
+    warnings.filterwarnings("ignore", message="Queued a .* on a closed connection")
     server = viser.ViserServer(host=host, port=port, label="Nomoto Workbench", verbose=False)
-    server.gui.configure_theme(control_layout="fixed", control_width="large", dark_mode=False, show_logo=False)
+    # The panel docked beside the 3D view (not floating over it) also leaves fewer pixels to
+    # render, which matters under software WebGL.
+    server.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
+    server.gui.main_panel.dock_right()
     sessions: dict[int, Session] = {}
     lock = threading.Lock()
 
     @server.on_client_connect
     def _connect(client: viser.ClientHandle) -> None:
-        client.gui.configure_theme(control_layout="fixed", control_width="large", dark_mode=False, show_logo=False)
+        client.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
+        client.gui.main_panel.dock_right()
         session = Session(client, vessel, **session_options)
         with lock:
             sessions[client.client_id] = session

@@ -1,0 +1,49 @@
+"""Fixtures for the browser tests: headless Debian Chromium through Playwright, a real server.
+
+Browser tests are marked ``@pytest.mark.browser`` and skip (saying why) when
+``/usr/bin/chromium`` is absent; CI installs it. Playwright drives that
+binary directly (``playwright install`` is never needed).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+CHROMIUM = Path("/usr/bin/chromium")
+
+
+@pytest.fixture(scope="session")
+def chromium_context(tmp_path_factory):
+    """One persistent headless Chromium context for the whole browser suite."""
+    if not CHROMIUM.exists():
+        pytest.skip(f"{CHROMIUM} not found: apt-get install -y chromium (browser tests need it)")
+    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is in the test extra")
+    from workbench.app.browser_bench import launch
+
+    with sync_api.sync_playwright() as playwright:
+        context = launch(playwright, tmp_path_factory.mktemp("chromium-profile"))
+        yield context
+        context.close()
+
+
+@pytest.fixture(scope="module")
+def workbench_server():
+    """A workbench on an ephemeral loopback port (cargo preset), stopped after the module."""
+    from workbench.app import serve
+    from workbench.app.server import shutdown
+
+    server = serve(host="127.0.0.1", port=0, vessel="cargo", block=False)
+    yield server
+    shutdown(server)
+
+
+@pytest.fixture
+def workbench_page(chromium_context, workbench_server):
+    """A fresh tab (so a fresh session) on the workbench: (page, session, server)."""
+    from workbench.app.browser_bench import open_workbench
+
+    page, session = open_workbench(chromium_context, workbench_server)
+    yield page, session, workbench_server
+    page.close()

@@ -1,0 +1,132 @@
+"""End-to-end: the workbench in headless Chromium against a real server on an ephemeral port.
+
+What the browser shows is read through viser's test hooks: the rendered
+quaternion of ``/vessel`` (``__viserMutable.nodeRefFromName``) and the data a
+uPlot chart holds (``__viserTestpoints.uplots``). Truths: the session's own
+simulated state, the compass convention (yaw = π/2 − ψ), the cargo preset's
+parameters, and the CLI's ``identify`` on the downloaded file.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from workbench.app.browser_bench import (chart_data, node_wxyz, open_tab, type_value, uuid_of,
+                                         wait_for)
+from workbench.vessels import CARGO
+
+pytestmark = pytest.mark.browser
+
+
+def _yaw(wxyz) -> float:
+    w, x, y, z = wxyz
+    return 2 * np.arctan2(z, w)
+
+
+def _wrap(a):
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+def test_page_loads_and_vessel_follows_simulated_heading(workbench_page):
+    page, session, server = workbench_page
+    assert server.get_port() != 8080 and len(server.get_clients()) >= 1
+    wait_for(lambda: abs(session.history.last("psi")) > np.deg2rad(0.5), 20)
+    page.get_by_role("button", name="Pause").click()
+    wait_for(lambda: not session.running, 10)
+    psi, delta = session.history.last("psi"), session.history.last("delta")
+    expected_yaw = np.pi / 2 - psi  # compass heading, clockwise from north; bow along +x
+
+    def rendered_matches():
+        wxyz = node_wxyz(page, "/vessel")
+        return wxyz is not None and abs(_wrap(_yaw(wxyz) - expected_yaw)) < 1e-4
+
+    wait_for(rendered_matches, 10)
+    assert abs(_wrap(_yaw(node_wxyz(page, "/vessel/rudder")) - delta)) < 1e-4
+    page.get_by_role("button", name="Run", exact=True).click()
+    wait_for(lambda: abs(session.history.last("psi") - psi) > np.deg2rad(0.05), 20)
+    wait_for(lambda: abs(_wrap(_yaw(node_wxyz(page, "/vessel")) - expected_yaw)) > 1e-4, 10)
+
+
+def test_moving_a_slider_changes_the_simulation(workbench_page):
+    page, session, _ = workbench_page
+    open_tab(page, "Sensors")
+    handle = session.controls.heading_noise
+    thumb = page.locator(f"[id='{uuid_of(handle)}'] [role=slider]")
+    thumb.focus()
+    for _ in range(20):  # 20 steps of 0.01°
+        thumb.press("ArrowRight")
+    wait_for(lambda: handle.value == pytest.approx(0.2), 15)
+    uuid = session.plots.charts["heading"].uuid
+
+    def plotted_noise():
+        data = chart_data(page, uuid)
+        true, measured = np.array(data[1][-30:]), np.array(data[2][-30:])
+        return np.std(measured - true) > 0.05  # degrees, as plotted
+
+    wait_for(plotted_noise, 15)
+
+
+def test_unstable_setting_shows_warning_and_holds(workbench_page):
+    page, session, _ = workbench_page
+    open_tab(page, "Vessel")
+    type_value(page, session.controls.vessel["k_p"], 9)
+    page.get_by_text("Unstable closed loop, simulation held").wait_for(timeout=15000)
+    t_held = session.sim.t
+    page.wait_for_timeout(500)
+    assert session.sim.t == t_held
+    assert np.all(np.isfinite(session.history.column("psi")))
+    type_value(page, session.controls.vessel["k_p"], 0.12)
+    wait_for(lambda: session.held is None and session.sim.t > t_held, 15)
+
+
+def test_bad_csv_upload_shows_a_message(workbench_page):
+    page, session, _ = workbench_page
+    open_tab(page, "Data")
+    page.locator("input[type=file]").set_input_files(
+        files=[{"name": "broken.csv", "mimeType": "text/csv", "buffer": b"time_s,heading_deg\n0,1\n0.02,2\n"}])
+    page.get_by_text("broken.csv not loaded").wait_for(timeout=15000)
+    assert "rudder" in session.controls.upload_status.content
+
+
+def test_identify_overlay_table_and_download_through_cli(workbench_page, tmp_path):
+    page, session, _ = workbench_page
+    type_value(page, session.controls.warp, 200)
+    samples = int(600 / session.dt)  # ten minutes of noise-free data at 50 Hz
+    wait_for(lambda: len(session.record) - session.record.segment_start() >= samples, 60)
+    open_tab(page, "Identify")
+    page.get_by_role("button", name="Identify", exact=True).click()
+    table = page.locator("table").filter(has_text="K (1/s)")
+    table.wait_for(timeout=30000)
+
+    rows = {}
+    for row in table.locator("tr").all()[1:]:
+        cells = [c.strip() for c in row.inner_text().split("\t")]
+        rows[cells[0]] = cells
+    for label, name in (("K (1/s)", "K"), ("T1 (s)", "T1"), ("T2 (s)", "T2"), ("T3 (s)", "T3")):
+        identified = float(rows[label][2])
+        assert identified == pytest.approx(getattr(CARGO, name), rel=1e-2), rows[label]
+
+    for name in ("r_ddot", "heading"):
+        chart = session.validation.charts[name]
+        wait_for(lambda: chart_data(page, chart.uuid) is not None, 15)
+        x, target, predicted = (np.array(a) for a in chart_data(page, chart.uuid))
+        assert len(x) > 100 and x[-1] == 0.0
+        scale = np.max(np.abs(target))
+        assert np.max(np.abs(predicted - target)) < 0.05 * scale
+
+    open_tab(page, "Data")
+    with page.expect_download(timeout=30000) as info:
+        page.get_by_role("button", name="Download log CSV").click()
+    path = tmp_path / "downloaded.csv"
+    info.value.save_as(path)
+    out = subprocess.run([sys.executable, "-m", "workbench", "identify", str(path), "--json"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    for name in ("K", "T1", "T2", "T3"):
+        assert result[name] == pytest.approx(getattr(CARGO, name), rel=1e-2)
