@@ -51,22 +51,30 @@ when absent).
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 from scipy.ndimage import median_filter
-from scipy.optimize import least_squares
+from scipy.optimize import least_squares, minimize_scalar
 from scipy.signal import lfilter
+from scipy.special import expit
 
-from ..errors import NotIdentifiableError
+from ..errors import NotIdentifiableError, WorkbenchError
 from ..metrics import fit_percent, rmse
 from ..records import Log, split_index
 from .base import IdentificationResult, IdentifyOptions, register
 
-#: Smallest relative gap (T1 − T2)/T2 the search allows (partial fractions need T1 ≠ T2).
+#: Smallest relative gap (T1 − T2)/T2 the search starts from (partial fractions need T1 ≠ T2).
 MIN_GAP = 1e-3
+#: Smallest relative gap any formula sees: below it T1 is moved away from T2 (the partial
+#: fractions lose ~log10(1/gap) digits; 1e-6 keeps ~10 of 16).
+GAP_FLOOR = 1e-6
 #: Largest number of samples the multistart probes use (every q-th sample).
 PROBE_SAMPLES = 10_000
+#: A probe with (T1 − T2)/T2 below ESCAPE_GAP or T2 below ESCAPE_T2 steps is on an edge of the
+#: model set; it is retried from T1 + T2 − T3 split with these ratios T2/T1.
+ESCAPE_GAP, ESCAPE_T2, ESCAPE_RATIOS = 0.02, 2.0, (0.05, 0.15, 0.4)
 #: Heading deviations below this are never called outliers, rad (0.05°).
 OUTLIER_FLOOR = np.deg2rad(0.05)
 
@@ -101,11 +109,21 @@ def hold_corrected(delta: np.ndarray) -> np.ndarray:
     return out
 
 
+def separated(T1: float, T2: float) -> tuple[float, float]:
+    """(T1, T2) with |T1 − T2| ≥ GAP_FLOOR·T2 (T1 moved, the sign of the gap kept)."""
+    floor = GAP_FLOOR * max(abs(T2), 1e-300)
+    if abs(T1 - T2) < floor:
+        T1 = T2 - floor if T1 < T2 else T2 + floor
+    return T1, T2
+
+
 def heading_columns(delta: np.ndarray, h: float, T1: float, T2: float) -> np.ndarray:
     """(n, 6) columns of the heading, linear in β = [K, K·T3, K·δ0, ψ0, e1, e2].
 
     ``delta`` is the rudder as the filters see it (see :func:`hold_corrected`).
+    T1 ≈ T2 is guarded by :func:`separated` (the formulas divide by T1 − T2).
     """
+    T1, T2 = separated(T1, T2)
     n = delta.size
     t = h * np.arange(n)
     m1 = lag(delta, T1, h)
@@ -133,7 +151,6 @@ def simulate_heading(K: float, T1: float, T2: float, T3: float, delta: np.ndarra
     r(0) = K·(δ(0) + δ0), r'(0) = 0); exact for a piecewise-linear rudder.
     """
     T1, T2 = (T1, T2) if T1 >= T2 else (T2, T1)
-    T1 = max(T1, T2 * (1 + MIN_GAP))
     cols = heading_columns(hold_corrected(np.asarray(delta, dtype=float)), h, T1, T2)
     return cols[:, :4] @ beta_from_physical(K, T3, delta_bias, psi0, 0.0, 0.0)[:4]
 
@@ -145,7 +162,6 @@ def free_run_heading(psi, delta, h, K, T1, T2, T3, delta0, n_train) -> np.ndarra
     by least squares on the first ``n_train`` samples.
     """
     T1, T2 = (T1, T2) if T1 >= T2 else (T2, T1)
-    T1 = max(T1, T2 * (1 + MIN_GAP))
     cols = heading_columns(hold_corrected(np.asarray(delta, dtype=float)), h, T1, T2)
     forced = cols[:, :3] @ np.array([K, K * T3, K * delta0])
     free = cols[:n_train, 3:]
@@ -192,6 +208,154 @@ def hampel(x: np.ndarray, window: int = 5, n_sigma: float = 6.0, floor: float = 
     return out, bad
 
 
+# ----------------------------------------------------------------------------- steering gear
+#: Gear-model residual accepted: RMS excess over the rudder noise at most this share of σδ ...
+GEAR_EXCESS = 0.5
+#: ... plus this share of the rudder's standard deviation (the floor for noise-free logs).
+GEAR_FLOOR = 1e-5
+#: Range of T_m searched when it is fitted, in sample steps (lower) and log durations (upper).
+GEAR_RANGE = (0.05, 0.2)
+
+
+def gear_lag(cmd: np.ndarray, T_m: float, h: float, hold: str = "foh") -> np.ndarray:
+    """Response of the steering gear 1/(1 + T_m·s) (Eq. 3) to ``cmd − cmd[0]`` from rest.
+
+    ``hold`` says how the command moves between samples: ``"foh"`` linearly
+    (a continuous autopilot, the exact closed-loop simulation), ``"zoh"``
+    held (a digital autopilot or open-loop steps).
+    """
+    if hold == "foh":
+        return lag(cmd, T_m, h)
+    a = np.exp(-h / T_m)
+    return lfilter([0.0, 1.0 - a], [1.0, -a], cmd - cmd[0])
+
+
+@dataclass(frozen=True)
+class GearFit:
+    """Steering gear fitted to measured rudder δ vs command δ_c (Eq. 3, T_m·δ' = δ_c − δ).
+
+    The model rudder is ``gear_lag(δ_c) + level + decay·exp(−t/T_m)``:
+    ``level`` holds δ_c[0] and any offset of the rudder indicator,
+    ``decay`` the gear's initial state. ``rms_residual`` is the RMS of
+    measured minus model rudder, ``sigma_T_m`` the Gauss–Newton standard
+    error of T_m (0 when T_m was given).
+    """
+
+    T_m: float
+    hold: str
+    level: float
+    decay: float
+    rms_residual: float
+    sigma_T_m: float
+    T_m_source: str
+
+    def rudder(self, cmd: np.ndarray, h: float) -> np.ndarray:
+        t = h * np.arange(cmd.size)
+        return gear_lag(cmd, self.T_m, h, self.hold) + self.level + self.decay * np.exp(-t / self.T_m)
+
+    def rudder_sensitivity(self, cmd: np.ndarray, h: float) -> np.ndarray:
+        """∂(model rudder)/∂T_m (central difference; level and decay held)."""
+        step = 1e-4 * self.T_m
+        up = replace(self, T_m=self.T_m + step).rudder(cmd, h)
+        down = replace(self, T_m=self.T_m - step).rudder(cmd, h)
+        return (up - down) / (2.0 * step)
+
+
+def _gear_projection(delta, cmd, h, T_m, hold):
+    """(residual sum of squares, [level, decay]) of the gear with T_m, linear part by least squares."""
+    g = gear_lag(cmd, T_m, h, hold)
+    decay = np.exp(-h * np.arange(delta.size) / T_m)
+    y = delta - g
+    # 2×2 normal equations: the two columns are well separated (a constant and a decay)
+    A = np.array([[delta.size, decay.sum()], [decay.sum(), decay @ decay]])
+    b = np.array([y.sum(), decay @ y])
+    try:
+        coef = np.linalg.solve(A, b)
+    except np.linalg.LinAlgError:
+        coef = np.array([y.mean(), 0.0])
+    r = y - coef[0] - coef[1] * decay
+    return float(r @ r), coef
+
+
+def fit_gear(delta: np.ndarray, cmd: np.ndarray, h: float, T_m: float | None = None) -> GearFit:
+    """Fit the steering gear (T_m unless given, hold, level, initial state) to measured ``delta``.
+
+    T_m: a coarse logarithmic grid, then a bounded Brent search in log T_m
+    around the best grid point, for each hold; the hold with the smaller
+    residual wins.
+    """
+    delta = np.asarray(delta, dtype=float)
+    cmd = np.asarray(cmd, dtype=float)
+    lo, hi = GEAR_RANGE[0] * h, max(GEAR_RANGE[1] * delta.size * h, 10 * h)
+    best = None
+    for hold in ("foh", "zoh"):
+        if T_m is not None:
+            T = float(T_m)
+        else:
+            cost = lambda logT: _gear_projection(delta, cmd, h, float(np.exp(logT)), hold)[0]  # noqa: E731
+            grid = np.linspace(np.log(lo), np.log(hi), 13)
+            i = int(np.argmin([cost(v) for v in grid]))
+            sol = minimize_scalar(cost, bounds=(grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]),
+                                  method="bounded", options={"xatol": 1e-7})
+            T = float(np.exp(sol.x))
+        sse, coef = _gear_projection(delta, cmd, h, T, hold)
+        if best is None or sse < best[0]:
+            best = (sse, hold, T, coef)
+    sse, hold, T, coef = best
+    rms_res = float(np.sqrt(sse / delta.size))
+    sigma_T = 0.0
+    if T_m is None:
+        fit = GearFit(T, hold, float(coef[0]), float(coef[1]), rms_res, 0.0, "fitted")
+        d = fit.rudder_sensitivity(cmd, h)
+        d = d - d.mean()  # the level is fitted alongside
+        sigma_T = float(rms_res / max(np.linalg.norm(d), 1e-300))
+    return GearFit(T, hold, float(coef[0]), float(coef[1]), rms_res, sigma_T,
+                   "fitted" if T_m is None else "options")
+
+
+def gear_agrees(fit: GearFit, sigma_rudder: float, delta: np.ndarray) -> tuple[bool, float]:
+    """(model rudder explains the measured one up to its noise, RMS excess over the noise in rad)."""
+    excess = float(np.sqrt(max(fit.rms_residual ** 2 - sigma_rudder ** 2, 0.0)))
+    return excess <= GEAR_EXCESS * sigma_rudder + GEAR_FLOOR * float(np.std(delta)), excess
+
+
+def select_input(log: Log, delta_meas: np.ndarray, n_train: int, h: float, sigma_rudder: float,
+                 options: IdentifyOptions):
+    """The rudder that drives the model: the command through the fitted gear, or the measured one.
+
+    Returns (rudder over the whole log, label, GearFit or None, warnings).
+    ``options.extra["input"]``: ``"auto"`` (command when logged and the
+    gear explains the measured rudder), ``"measured"``, ``"command"``.
+    """
+    mode = options.extra.get("input", "auto")
+    if mode not in ("auto", "measured", "command"):
+        raise NotIdentifiableError(f"extra['input'] must be 'auto', 'measured' or 'command', got {mode!r}")
+    cmd = log.rudder_cmd
+    if mode == "measured" or (cmd is None and mode == "auto"):
+        return delta_meas, "measured rudder", None, []
+    if cmd is None:
+        raise NotIdentifiableError("extra['input'] = 'command' but the log has no rudder_cmd")
+    cmd = np.asarray(cmd, dtype=float)
+    if cmd.shape != delta_meas.shape or not np.all(np.isfinite(cmd)):
+        msg = f"rudder_cmd has {cmd.size} samples or non-finite values (rudder has {delta_meas.size})"
+        if mode == "command":
+            raise NotIdentifiableError(msg)
+        return delta_meas, "measured rudder", None, [msg + ": using the measured rudder"]
+    if options.T_m is not None and not options.T_m > 0:
+        raise NotIdentifiableError(f"options.T_m must be positive, got {options.T_m!r}")
+    fit = fit_gear(delta_meas[:n_train], cmd[:n_train], h, options.T_m)
+    ok, excess = gear_agrees(fit, sigma_rudder, delta_meas[:n_train])
+    label = f"rudder_cmd through gear (T_m={fit.T_m:.4g} s, {fit.T_m_source}, {fit.hold} command)"
+    if ok:
+        return fit.rudder(cmd, h), label, fit, []
+    why = (f"the steering-gear model T_m·δ' = δ_c − δ (T_m = {fit.T_m:.4g} s) leaves a rudder residual "
+           f"{np.rad2deg(fit.rms_residual):.3g}° RMS, {np.rad2deg(excess):.3g}° above the rudder noise "
+           f"{np.rad2deg(sigma_rudder):.3g}° (rate limit, saturation, or rudder_cmd is not the gear's input)")
+    if mode == "command":
+        return fit.rudder(cmd, h), label, fit, [why + "; using the command anyway (extra['input'] = 'command')"]
+    return delta_meas, "measured rudder", fit, [why + ": using the measured rudder"]
+
+
 # ----------------------------------------------------------------------------- the fit
 class _Problem:
     """Variable-projection residual over u = [log T2, log(T1 − T2), logit c] (unconstrained).
@@ -212,9 +376,11 @@ class _Problem:
 
     @staticmethod
     def unpack(u):
+        # a non-finite trial (a wild Levenberg–Marquardt step) maps to the range's edge, not NaN
+        u = np.nan_to_num(np.asarray(u, dtype=float), nan=0.0, posinf=30.0, neginf=-30.0)
         T2 = float(np.exp(np.clip(u[0], -30.0, 30.0)))
-        T1 = T2 + max(float(np.exp(np.clip(u[1], -30.0, 30.0))), 1e-6 * T2)  # partial fractions need T1 ≠ T2
-        c = 1.0 / (1.0 + float(np.exp(-np.clip(u[2], -700.0, 700.0)))) if len(u) > 2 else 1.0
+        T1 = T2 + max(float(np.exp(np.clip(u[1], -30.0, 30.0))), GAP_FLOOR * T2)  # partial fractions need T1 ≠ T2
+        c = float(expit(u[2])) if len(u) > 2 else 1.0  # logistic without overflow for any u
         return T1, T2, c
 
     @staticmethod
@@ -233,6 +399,7 @@ class _Problem:
 
     def whitened_columns(self, T1, T2, c):
         """whiten(heading_columns(δ, h, T1, T2), c), as an (n, 6) Fortran-ordered array."""
+        T1, T2 = separated(T1, T2)
         _, wd, wI, wt, w1 = self._whitened_inputs(c)
         h = self.h
         m = []
@@ -311,6 +478,11 @@ def fit_output_error(log: Log, options: IdentifyOptions) -> IdentificationResult
         delta_all, bad_d = hampel(delta_all)
         n_outliers += int(bad_d.sum())
     n_train = split_index(len(psi_all), options.train_fraction)
+    sig_psi, sig_meas, sigma_source = _sensor_sigmas(log, psi_all[:n_train], delta_all[:n_train], extra)
+    delta_all, input_label, gear, input_warnings = select_input(log, delta_all, n_train, h, sig_meas, options)
+    warnings.extend(input_warnings)
+    # The rudder noise that reaches the model: none when it is driven by the command.
+    sig_delta = 0.0 if input_label != "measured rudder" else sig_meas
     psi, delta = psi_all[:n_train], delta_all[:n_train]
     delta_held = hold_corrected(delta)
 
@@ -320,7 +492,6 @@ def fit_output_error(log: Log, options: IdentifyOptions) -> IdentificationResult
         K_0, T1_0, T2_0, _, _ = svf_regression(Log(log.t[:n_train], psi, delta), options)
     except NotIdentifiableError:
         pass
-    sig_psi, sig_delta, sigma_source = _sensor_sigmas(log, psi, delta, extra)
     noise_model = bool(extra.get("noise_model", True))
     prob = _Problem(psi, delta_held, h, noise_model)
     c0 = noise_pole(sig_psi, sig_delta, K_0 if K_0 is not None else 0.1, h) if noise_model else 1.0
@@ -328,12 +499,19 @@ def fit_output_error(log: Log, options: IdentifyOptions) -> IdentificationResult
     duration = n_train * h
     starts = _grid_starts(T1_0, T2_0, duration, h, int(extra.get("starts", 4)))
 
-    def refine(problem, u0, max_nfev):
-        if not noise_model:
-            fun = lambda v: problem.residual(np.append(v, 40.0))  # noqa: E731  (c = 1: output error)
+    # With no rudder noise in the model's input (the command through the gear, or a noise-free
+    # log) the a-priori noise pole is c = 1, where the logistic has no slope and finite
+    # differences in c are rounding noise: fit plain output error, then let c move only if
+    # some c < 1 lowers the innovations (for white residuals every c < 1 raises them by 2/(1 + c)).
+    fit_c = noise_model and c0 < 1.0 - 1e-9
+    C_ONE = 40.0  # logit of c = 1 to double precision
+
+    def refine(problem, u0, max_nfev, with_c):
+        if not with_c:
+            fun = lambda v: problem.residual(np.append(v, C_ONE))  # noqa: E731  (c = 1: output error)
             sol = least_squares(fun, u0[:2], method="lm", diff_step=1e-7, xtol=1e-12, ftol=1e-12,
                                 gtol=1e-12, max_nfev=max_nfev)
-            sol.x = np.append(sol.x, 40.0)
+            sol.x = np.append(sol.x, C_ONE)
             return sol
         return least_squares(problem.residual, u0, method="lm", diff_step=1e-7, xtol=1e-12,
                              ftol=1e-12, gtol=1e-12, max_nfev=max_nfev)
@@ -347,14 +525,33 @@ def fit_output_error(log: Log, options: IdentifyOptions) -> IdentificationResult
     c0_probe = c0 if q == 1 else noise_pole(sig_psi, sig_delta * np.sqrt(q), K_0 or 0.1, h * q)
     trials = []
     for T1s, T2s in starts:
-        sol = refine(probe, probe.pack(T1s, T2s, c0_probe), int(extra.get("probe_nfev", 16)))
+        sol = refine(probe, probe.pack(T1s, T2s, c0_probe), int(extra.get("probe_nfev", 16)), fit_c)
         trials.append(sol)
     best = min(trials, key=lambda sol: sol.cost)
-    T1b, T2b, _ = probe.unpack(best.x)
-    start = prob.pack(T1b, T2b, c0)
-    final = refine(prob, start, 200)
+    T1b, T2b, cb = probe.unpack(best.x)
+    if T1b - T2b < ESCAPE_GAP * T2b or T2b < ESCAPE_T2 * h:
+        # Stuck on an edge of the real-pole model set (T1 = T2, or T2 → 0), where the search loses
+        # its slope: restart from splits of the fitted first-order constant T1 + T2 − T3, which
+        # such edge models still get right.
+        beta_b = probe.solve(T1b, T2b, cb)[0]
+        T_first = T1b + T2b - beta_b[1] / beta_b[0] if beta_b[0] != 0 else 0.0
+        if T_first > 2 * h:
+            for ratio in ESCAPE_RATIOS:
+                sol = refine(probe, probe.pack(T_first, max(ratio * T_first, h), cb),
+                             int(extra.get("probe_nfev", 16)), fit_c)
+                trials.append(sol)
+            best = min(trials, key=lambda sol: sol.cost)
+            T1b, T2b, _ = probe.unpack(best.x)
+    final = refine(prob, prob.pack(T1b, T2b, c0), 200, fit_c)
     nfev = sum(sol.nfev for sol in trials) + final.nfev
     T1, T2, c = prob.unpack(final.x)
+    if noise_model and not fit_c:
+        cost = {cc: float(np.sum(prob.solve(T1, T2, cc)[1] ** 2)) for cc in (1.0, 0.999, 0.99, 0.9)}
+        c_best = min(cost, key=cost.get)
+        if c_best < 1.0:
+            final = refine(prob, prob.pack(T1, T2, c_best), 200, True)
+            nfev += final.nfev
+            T1, T2, c = prob.unpack(final.x)
     beta, resid = prob.solve(T1, T2, c)
     cols = heading_columns(delta_held, h, T1, T2)
     K = float(beta[0])
@@ -370,13 +567,24 @@ def fit_output_error(log: Log, options: IdentifyOptions) -> IdentificationResult
     result.settings.update({
         "bias_unit": "rad (rudder offset δ0)", "noise_pole_c": c, "noise_model": noise_model,
         "outliers_replaced": n_outliers, "starts_tried": len(starts), "nfev": int(nfev),
-        "sigma_heading": sig_psi, "sigma_rudder": sig_delta, "sigma_source": sigma_source,
+        "sigma_heading": sig_psi, "sigma_rudder": sig_meas, "sigma_rudder_in_model": sig_delta,
+        "sigma_source": sigma_source, "input": input_label,
+        "gear": None if gear is None else {
+            "T_m": gear.T_m, "T_m_source": gear.T_m_source, "sigma_T_m": gear.sigma_T_m,
+            "command_hold": gear.hold, "rudder_level": gear.level,
+            "rudder_residual_rms": gear.rms_residual},
         "initial_state": {"psi0": float(cols[0] @ beta), "free_e1": float(beta[4]),
                           "free_e2": float(beta[5])},
         "train_samples": n_train,
     })
     _validation(result, log.t, psi_all, delta_all, h, n_train, beta, T1, T2)
-    uncertainty.attach(result, prob, beta, T1, T2, c, sig_psi, sig_delta)
+    _r_ddot_validation(result, log, options, n_train, gear)
+    input_term = None
+    if gear is not None and input_label != "measured rudder" and gear.sigma_T_m > 0:
+        # the fitted T_m is uncertain too: its effect on the plant estimate widens the intervals
+        cmd = np.asarray(log.rudder_cmd, dtype=float)[:n_train]
+        input_term = (hold_corrected(gear.rudder_sensitivity(cmd, h)), gear.sigma_T_m)
+    uncertainty.attach(result, prob, beta, T1, T2, c, sig_psi, sig_delta, input_term=input_term)
     result.warnings = warnings + result.warnings
     result.runtime_s = time.perf_counter() - started
     return result
@@ -420,6 +628,38 @@ def _validation(result, t, psi_all, delta_all, h, n_train, beta, T1, T2):
         result.metrics["rmse_heading_deg"] = float(np.rad2deg(result.metrics["rmse_heading_rad"]))
     result.series.update({"t_val": np.asarray(t)[val], "heading_val": psi_all[val],
                           "heading_sim": sim[val]})
+
+
+def _r_ddot_validation(result, log: Log, options: IdentifyOptions, n_train: int, gear):
+    """ψ''' of the identified model (Eq. 29) vs the ESO's estimate on the validation part (Eq. 32–33).
+
+    The same target and regressors as the article's methods
+    (:func:`workbench.identification.article.article_states`: ESO at
+    ``options.eso_omega0``, δ' from the gear when δ_c and T_m are known, a
+    fitted T_m counting as known), so Table 6 compares like with like.
+    """
+    from .. import metrics
+    from .article import article_states
+    from .regression import regressors, theta_from_params
+
+    if len(log) - n_train < 2:
+        return
+    if gear is not None and options.T_m is None:
+        options = replace(options, T_m=gear.T_m)
+    try:
+        states = article_states(log, options)
+        theta = theta_from_params(result.K, result.T1, result.T2, result.T3)
+    except WorkbenchError as exc:
+        result.warnings.append(f"no ψ''' validation for this log: {exc}")
+        return
+    X = regressors(states["r_dot"], states["r"], states["delta_dot"], states["delta"])[n_train:]
+    target = states["r_ddot"][n_train:]
+    pred = X @ theta + theta[3] * result.bias  # the rudder offset as the intercept b = θ4·δ0
+    result.metrics["rmse_r_ddot"] = metrics.rmse(target, pred)
+    result.metrics["r2_r_ddot"] = metrics.r2(target, pred)
+    result.settings["r_ddot_validation"] = {"eso_omega0": options.eso_omega0,
+                                            "rudder_rate": states["rudder_rate_source"]}
+    result.series.update({"r_ddot_target": target, "r_ddot_pred": pred})
 
 
 @register("output-error", "prediction-error fit of heading from measured rudder: offset, "

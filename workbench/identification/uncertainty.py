@@ -37,6 +37,8 @@ from .output_error import heading_columns, noise_pole, whiten
 NAMES = ("K", "T1", "T2", "T3")
 #: Two-sided 95 % normal quantile.
 Z95 = 1.959963984540054
+#: Relative eigenvalue below which a direction of the lagged rudder vectors is not excited.
+RANK_TOLERANCE = 1e-4
 #: Relative step of the central differences in T1, T2.
 _STEP = 1e-5
 
@@ -67,6 +69,34 @@ def identifiability_warnings(values: dict, ci95: dict) -> list[str]:
                        + (" (T2 and T3 nearly cancel; excite the ship over a band of frequencies, "
                           "e.g. a multisine or zigzag)" if name in ("T2", "T3") else ""))
     return out
+
+
+def excitation_rank(delta, h: float, sigma: float = 0.0) -> tuple[int, float]:
+    """(number of independent directions, up to 4, of lagged rudder vectors; dominant frequency, Hz).
+
+    Four real parameters of a rational G(s) need an input persistently
+    exciting of order 4, i.e. at least two frequencies: the 4×4 covariance of
+    [δ(t), δ(t − L), δ(t − 2L), δ(t − 3L)] (L an eighth of the dominant
+    period, each column centred) has rank 2 for one sinusoid (a start-up
+    transient adds a third direction). Eigenvalues below RANK_TOLERANCE of
+    the largest, after removing the white-noise floor σ², do not count.
+    """
+    u = np.asarray(delta, dtype=float)
+    u = u - u.mean()
+    spectrum = np.abs(np.fft.rfft(u))
+    spectrum[0] = 0.0
+    k = int(np.argmax(spectrum))
+    if k == 0 or not spectrum[k] > 0:
+        return 0, 0.0
+    f0 = k / (u.size * h)
+    lag = max(1, int(round(1.0 / (8.0 * f0 * h))))
+    m = u.size - 3 * lag
+    if m < 10:
+        return 4, f0
+    X = np.column_stack([u[3 * lag - j * lag:3 * lag - j * lag + m] for j in range(4)])
+    X -= X.mean(axis=0)
+    lam = np.sort(np.linalg.eigvalsh(X.T @ X / m))[::-1] - sigma ** 2
+    return int(np.sum(lam > RANK_TOLERANCE * lam[0])), f0
 
 
 def _sensitivities(delta, h, K, T1, T2, T3, delta0, linear):
@@ -132,8 +162,34 @@ def crb_output_error(K, T1, T2, T3, delta, h, sigma_heading, sigma_rudder, delta
     return {k: float(np.sqrt(max(cov[i, i], 0.0))) for i, k in enumerate(NAMES)}
 
 
-def attach(result, prob, beta, T1, T2, c, sigma_heading, sigma_rudder):
-    """Fill stderr, ci95, warnings and settings["crb_std"] of an output-error result."""
+def _input_covariance(Dw, c, input_term, K, T3, T1, T2, h):
+    """4×4 covariance of K, T1, T2, T3 caused by an uncertain parameter of the model's input.
+
+    ``input_term`` = (∂δ/∂p over the training samples, σ_p), e.g. p = the
+    fitted steering-gear T_m. A change dp moves the model heading by
+    G·(∂δ/∂p)·dp; the least-squares fit absorbs its projection on the
+    sensitivities, so the estimate moves by g·dp with g = (DᵀD)⁻¹Dᵀ·w(G·∂δ/∂p).
+    """
+    d_delta, sigma_p = input_term
+    cols = heading_columns(np.asarray(d_delta, dtype=float), h, T1, T2)
+    d_psi = whiten(K * (cols[:, 0] + T3 * cols[:, 1]), c)
+    norm = np.linalg.norm(Dw, axis=0)
+    norm[norm == 0] = 1.0
+    A = Dw / norm
+    lam, V = np.linalg.eigh(A.T @ A)
+    lam = np.maximum(lam, max(lam[-1], 1e-300) * 1e-15)
+    g = ((V / lam) @ V.T @ (A.T @ d_psi)) / norm
+    return np.outer(g[:4], g[:4]) * sigma_p ** 2
+
+
+def attach(result, prob, beta, T1, T2, c, sigma_heading, sigma_rudder, input_term=None):
+    """Fill stderr, ci95, warnings and settings["crb_std"] of an output-error result.
+
+    ``sigma_rudder`` is the noise of the rudder *that drives the model*
+    (0 when it is the logged command through the steering gear);
+    ``input_term`` = (∂δ/∂T_m, σ_T_m) adds the uncertainty of a fitted gear
+    time constant to the intervals and the bound (:func:`_input_covariance`).
+    """
     K, T3, delta0 = result.K, result.T3, result.bias
     D = _sensitivities(prob.delta, prob.h, K, T1, T2, T3, delta0, beta[3:])
     Dw = whiten(D, c)
@@ -141,6 +197,10 @@ def attach(result, prob, beta, T1, T2, c, sigma_heading, sigma_rudder):
     dof = max(resid.size - D.shape[1], 1)
     s2 = float(resid @ resid) / dof
     cov = _param_cov(Dw, s2)
+    cov_input = np.zeros((4, 4))
+    if input_term is not None:
+        cov_input = _input_covariance(Dw, c, input_term, K, T3, T1, T2, prob.h)
+        cov = cov + cov_input
     values = result.params()
     result.stderr, result.ci95 = intervals(values, cov)
     result.warnings.extend(identifiability_warnings(values, result.ci95))
@@ -151,14 +211,29 @@ def attach(result, prob, beta, T1, T2, c, sigma_heading, sigma_rudder):
             f"T2 is not identifiable from this log: the fit put T1 and T2 at the same value "
             f"({T1:.4g} s), where the data cannot separate the two poles (excite the ship over a "
             f"band of frequencies, e.g. a multisine or zigzag)")
+    rank, f0 = excitation_rank(prob.delta, prob.h, sigma_rudder)
+    result.settings["excitation_rank"] = rank
+    if rank <= 2:
+        # one frequency: the local intervals cannot show it, at a degenerate optimum they can look tight
+        for name in ("T2", "T3"):
+            if not any(w.startswith(f"{name} is not identifiable") for w in result.warnings):
+                result.warnings.append(
+                    f"{name} is not identifiable from this log: the rudder moves at essentially one "
+                    f"frequency ({f0:.3g} Hz; {rank} of the 4 directions the four parameters need), so "
+                    f"K, T1, T2, T3 are not all determined (excite the ship over a band of frequencies, "
+                    f"e.g. a multisine or zigzag)")
     result.settings["residual_std"] = float(np.sqrt(s2))
     if sigma_heading > 0 or sigma_rudder > 0:
         c_nom, lam = innovation_variance(sigma_heading, sigma_rudder, K, prob.h)
-        crb = _param_cov(whiten(D, c_nom), lam)
+        crb = _param_cov(whiten(D, c_nom), lam) + cov_input
         result.settings["crb_std"] = {k: float(np.sqrt(max(crb[i, i], 0.0))) for i, k in enumerate(NAMES)}
     else:
         result.settings["crb_std"] = {k: 0.0 for k in NAMES}
-    result.settings["crb_form"] = "heading given rudder, white σψ + rudder-noise random walk"
+    if sigma_rudder > 0:
+        result.settings["crb_form"] = "heading given rudder, white σψ + rudder-noise random walk"
+    else:
+        result.settings["crb_form"] = ("heading given a noise-free rudder (the command through the gear), "
+                                       "white σψ" + (" + fitted-T_m term" if input_term is not None else ""))
 
 
 def attach_theta_covariance(result, theta, cov_theta):
