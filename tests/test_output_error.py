@@ -119,3 +119,109 @@ def test_rudder_that_never_moves_is_not_identifiable():
     log = Log(t, np.zeros_like(t), np.full_like(t, 0.01))
     with pytest.raises(NotIdentifiableError, match="rudder never moves"):
         identify(log, "output-error", IdentifyOptions())
+
+
+# ----------------------------------------------------------------------------- rudder command input
+def rudder_steps_log(limits=None, noise=0.0, seed=3, n=15000):
+    p, h = PATROL, 0.02
+    t = np.arange(n) * h
+    steps = excitation.RudderSteps(5.0, 8.0, seed=seed)
+    traj = simulation.simulate_nonlinear(p, t, steps, limits, None, 0.0, False, None)
+    rng = np.random.default_rng(seed)
+    e = np.deg2rad(noise)
+    return traj, Log(t, traj.psi + e * rng.standard_normal(n), traj.delta + e * rng.standard_normal(n),
+                     rudder_cmd=traj.delta_cmd)
+
+
+def test_gear_fit_recovers_t_m_and_the_hold_of_the_command():
+    from workbench.identification.output_error import fit_gear
+
+    # digital (held) open-loop command, noise-free: the zero-order-hold gear is exact
+    traj, log = rudder_steps_log()
+    held = fit_gear(log.rudder, log.rudder_cmd, 0.02)
+    assert held.hold == "zoh" and held.T_m == pytest.approx(PATROL.T_m, rel=1e-6)
+    assert held.rms_residual < 1e-9
+    # exact closed loop (continuous autopilot) with 0.1° rudder noise: first-order hold, T_m within 4σ
+    traj, log = patrol_log(300.0, 0.1, seed=4)
+    fit = fit_gear(log.rudder, log.rudder_cmd, 0.02)
+    assert fit.hold == "foh"
+    assert abs(fit.T_m - PATROL.T_m) < 4 * fit.sigma_T_m and fit.sigma_T_m < 0.01
+    assert fit.rms_residual == pytest.approx(np.deg2rad(0.1), rel=0.05)  # the residual is the sensor noise
+    err = fit.rudder(log.rudder_cmd, 0.02) - traj.delta
+    assert np.sqrt(np.mean(err ** 2)) < 0.05 * np.deg2rad(0.1)
+    assert np.max(np.abs(err[500:])) < 0.05 * np.deg2rad(0.1)  # after the fitted start (10 T_m)
+
+
+def test_command_input_reaches_the_heading_only_bound():
+    # truth for the spread: the Cramér–Rao bound of the heading given the *noise-free* rudder
+    from workbench.identification.uncertainty import crb_output_error
+
+    traj, log = patrol_log(300.0, 0.1, seed=2)
+    r = identify(log)
+    assert r.settings["input"].startswith("rudder_cmd through gear")
+    assert r.settings["sigma_rudder_in_model"] == 0.0
+    n = r.settings["train_samples"]
+    crb = crb_output_error(PATROL.K, PATROL.T1, PATROL.T2, PATROL.T3, traj.delta[:n], 0.02, np.deg2rad(0.1), 0.0)
+    for k in ("K", "T1"):
+        assert r.stderr[k] == pytest.approx(crb[k], rel=0.3)
+        assert r.settings["crb_std"][k] == pytest.approx(crb[k], rel=0.3)
+    measured = identify(log, "output-error", IdentifyOptions(extra={"input": "measured"}))
+    assert measured.settings["input"] == "measured rudder" and measured.settings["gear"] is None
+
+
+def test_rate_limited_gear_falls_back_to_the_measured_rudder():
+    from workbench.excitation import RudderLimits
+
+    _, log = rudder_steps_log(RudderLimits(35.0, 2.3), noise=0.1)
+    r = identify(log)
+    assert r.settings["input"] == "measured rudder"
+    assert any("steering-gear model" in w and "measured rudder" in w for w in r.warnings)
+    forced = identify(log, "output-error", IdentifyOptions(extra={"input": "command"}))
+    assert forced.settings["input"].startswith("rudder_cmd through gear")
+    assert any("using the command anyway" in w for w in forced.warnings)
+    # the fallback still identifies the plant from the measured rudder
+    assert rel_errors(r, PATROL)["K"] < 0.01
+
+
+def test_input_option_is_checked():
+    t = np.arange(1000) * 0.02
+    log = Log(t, 0.01 * np.sin(t), 0.01 * np.cos(t))
+    with pytest.raises(NotIdentifiableError, match="no rudder_cmd"):
+        identify(log, "output-error", IdentifyOptions(extra={"input": "command"}))
+    with pytest.raises(NotIdentifiableError, match="'auto', 'measured' or 'command'"):
+        identify(log, "output-error", IdentifyOptions(extra={"input": "gear"}))
+
+
+# ----------------------------------------------------------------------------- ψ''' validation, numerics
+def test_r_ddot_validation_uses_the_article_target():
+    from workbench.observers.eso import bandwidth_poles, eso_estimate, eso_gains
+
+    p = CARGO
+    _, log = simulation.run(p, excitation.from_name("multisine", p), 1500.0, 0.02)
+    r = identify(log)
+    n = r.settings["train_samples"]
+    target = eso_estimate(log.heading, 0.02, eso_gains(bandwidth_poles(45.0))).r_ddot[n:]
+    assert np.array_equal(r.series["r_ddot_target"], target)
+    for key in ("t_val", "heading_val", "heading_sim", "r_ddot_pred"):
+        assert r.series[key].shape == target.shape
+    # noise-free and exact parameters: only the ESO's own lag separates prediction and target
+    assert r.metrics["r2_r_ddot"] > 0.999
+    assert r.metrics["rmse_r_ddot"] < 0.03 * np.std(target)
+
+
+def test_extreme_search_points_give_finite_numbers_without_warnings():
+    import warnings
+
+    from workbench.identification.output_error import _Problem, heading_columns
+
+    delta = 0.05 * np.sin(0.3 * np.arange(2000) * 0.02)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for u in ([0.0, -1e308, -1e4], [1e308, 1e308, 1e4], [np.nan, -np.inf, np.inf]):
+            T1, T2, c = _Problem.unpack(np.array(u))
+            assert np.isfinite([T1, T2, c]).all() and T1 > T2 > 0 and 0.0 <= c <= 1.0
+        cols = heading_columns(delta, 0.02, 3.0, 3.0)  # the mirror line T1 = T2
+        assert np.isfinite(cols).all()
+    # and the guarded columns equal the confluent limit (T1 → T2) to ~1e-6 of their size
+    near = heading_columns(delta, 0.02, 3.0 * (1 + 1e-4), 3.0)
+    assert np.max(np.abs(cols[:, :2] - near[:, :2])) < 1e-3 * np.max(np.abs(near[:, :2]))

@@ -74,3 +74,33 @@ def test_output_error_bound_matches_the_fitted_standard_errors():
     for k in ("K", "T1"):
         assert r.stderr[k] == pytest.approx(crb[k], rel=0.3)
         assert r.settings["crb_std"][k] == pytest.approx(crb[k], rel=0.3)
+
+
+def test_excitation_rank_counts_frequencies():
+    # truth: lagged copies of one sinusoid span 2 directions, of two sinusoids 4
+    from workbench.identification.uncertainty import excitation_rank
+
+    t = np.arange(20000) * 0.02
+    one = 0.1 * np.sin(0.5 * t) + 0.02
+    two = one + 0.05 * np.sin(1.7 * t + 1.0)
+    assert excitation_rank(one, 0.02)[0] == 2
+    assert excitation_rank(two, 0.02)[0] == 4
+    noisy = one + np.deg2rad(0.1) * np.random.default_rng(0).standard_normal(t.size)
+    assert excitation_rank(noisy, 0.02, np.deg2rad(0.1))[0] == 2  # the noise floor is removed
+    assert excitation_rank(one, 0.02)[1] == pytest.approx(0.5 / (2 * np.pi), rel=0.01)
+
+
+def test_fitted_gear_time_constant_term_matches_refits():
+    # second route: refit with T_m given at T̂m ± σ_Tm; the estimate's shift is the attached term
+    exc = excitation.from_name("multisine", PATROL, seed=3)
+    _, log = simulation.run(PATROL, exc, 300.0, 0.02, sensor=SensorModel(0.1, 0.1, seed=3))
+    fitted = identify(log, "output-error")
+    gear = fitted.settings["gear"]
+    assert gear["T_m_source"] == "fitted" and gear["T_m"] == pytest.approx(PATROL.T_m, abs=4 * gear["sigma_T_m"])
+    T_m, s = gear["T_m"], gear["sigma_T_m"]
+    known, up, down = (identify(log, "output-error", IdentifyOptions(T_m=T_m + d)) for d in (0.0, s, -s))
+    assert known.settings["gear"]["sigma_T_m"] == 0.0
+    for k in ("T2", "T3"):
+        shift = abs(getattr(up, k) - getattr(down, k)) / 2
+        attached = np.sqrt(fitted.stderr[k] ** 2 - known.stderr[k] ** 2)
+        assert attached == pytest.approx(shift, rel=0.2)
