@@ -69,6 +69,23 @@ def decimate_index(n: int, max_points: int) -> np.ndarray:
     return np.arange(n - 1, -1, -stride)[::-1]
 
 
+def _engineering_exponent(columns, current: int = 0) -> int:
+    """Exponent e (a multiple of 3) so that the peak × 10^-e reads well on an axis.
+
+    Keeps ``current`` while the scaled peak stays in [0.01, 10⁴) (no flicker
+    between rebuilds); otherwise 0 if the raw peak is in that range, else the
+    exponent that brings the peak into [1, 1000).
+    """
+    peak = max((np.nanmax(np.abs(c)) for c in columns if np.any(np.isfinite(c))), default=0.0)
+    if not np.isfinite(peak) or peak == 0:
+        return current
+    if 1e-2 <= peak * 10.0 ** -current < 1e4:
+        return current
+    if 1e-2 <= peak < 1e4:
+        return 0
+    return int(3 * np.floor(np.log10(peak) / 3))
+
+
 def _usable(column) -> bool:
     return column is not None and len(column) > 0 and np.isfinite(column[0])
 
@@ -85,6 +102,7 @@ class Chart:
         self.handle = None
         self.keys: tuple = ()
         self.order = None
+        self.exponent = 0  # values shown x 10^-exponent, so tiny third derivatives get readable ticks
 
     def _build(self, keys: tuple, x, columns) -> None:
         series = [{"label": "t − t_now (s)"}]
@@ -101,7 +119,8 @@ class Chart:
             self.handle = self.gui.add_uplot(
                 data=(x, *columns), series=tuple(series), title=self.spec.title,
                 scales={"x": {"time": False, "range": [-self.window_s, 0.0]}, "y": {"auto": True}},
-                axes=({"label": "t − t_now (s)"}, {"label": self.spec.unit}),
+                axes=({"label": "t − t_now (s)"},
+                      {"label": self.spec.unit if not self.exponent else f"{self.spec.unit} × 1e{self.exponent}"}),
                 legend={"show": True}, cursor={"show": True}, height=self.height, order=self.order)
         self.keys = keys
 
@@ -111,6 +130,12 @@ class Chart:
         if not keys or len(x) < 2:
             return
         columns = [np.asarray(data[k], dtype=float) * scale for k in keys]
+        exponent = _engineering_exponent(columns, self.exponent)
+        if exponent != self.exponent:
+            self.exponent = exponent
+            self.keys = ()
+        if self.exponent:
+            columns = [c * 10.0 ** -self.exponent for c in columns]
         if keys != self.keys or self.handle is None:
             self._build(keys, x, columns)
         else:

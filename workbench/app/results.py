@@ -92,7 +92,7 @@ def results_markdown(result: IdentificationResult, nominal: NomotoParams | None,
         nominal_value = _fmt(_value(nominal, name)) if nominal is not None else "—"
         error = f"{errors[name]:+.3g} %" if name in errors else "—"
         interval = ci.get(name)
-        interval = f"{interval[0]:.5g} … {interval[1]:.5g}" if interval is not None else "—"
+        interval = f"{interval[0]:.6g} … {interval[1]:.6g}" if interval is not None else "—"
         lines.append(f"| {label} | {nominal_value} | {_fmt(_value(result, name))} | {error} | {interval} |")
     lines.append("")
     parts = []
@@ -105,7 +105,7 @@ def results_markdown(result: IdentificationResult, nominal: NomotoParams | None,
     if parts:
         lines.append("Validation: " + " · ".join(parts))
     for warning in result.warnings or []:
-        lines.append(f"\n⚠️ {warning}")
+        lines.append(f"\n**Warning:** {warning}")
     return "\n".join(lines)
 
 

@@ -137,7 +137,7 @@ class Session:
                 self.last_error = f"{type(exc).__name__}: {exc}"
                 traceback.print_exc()
                 try:
-                    self._warn(f"⚠️ Internal error in the simulation loop: `{self.last_error}`")
+                    self._warn(f"**Warning:** internal error in the simulation loop: `{self.last_error}`")
                 except Exception:
                     pass
             next_tick += self.tick_s
@@ -293,13 +293,13 @@ class Session:
             try:
                 candidate = NomotoParams(**values, name=self.vessel if same else f"{self.vessel} (modified)")
             except InvalidParametersError as exc:
-                self._hold(f"⚠️ **Invalid parameters, simulation held.** {exc}")
+                self._hold(f"**Invalid parameters, simulation held.** {exc}")
                 return
             self._show_poles(candidate)
             try:
                 self.sim.set_params(candidate)
             except UnstableParametersError as exc:
-                self._hold(f"⚠️ **Unstable closed loop, simulation held.** Poles {format_poles(exc.poles)} 1/s: "
+                self._hold(f"**Unstable closed loop, simulation held.** Poles {format_poles(exc.poles)} 1/s: "
                            f"at least one has a non-negative real part. Lower k_p or change K, T1, T2, T3, "
                            f"T_m to resume.")
                 return
@@ -323,7 +323,7 @@ class Session:
             try:
                 self.excitation = self._make_excitation()
             except InvalidParametersError as exc:
-                self._warn(f"⚠️ Excitation not changed: {exc}")
+                self._warn(f"**Excitation not changed:** {exc}")
                 return
             self.sim.set_excitation(self.excitation)
         if self.held is None:
@@ -356,7 +356,7 @@ class Session:
             try:
                 eso = ExtendedStateObserver(self._eso_gains_setting(), self.dt, c.discretisation.value)
             except InvalidParametersError as exc:
-                c.eso_gains.content = f"⚠️ Observer not changed: {exc}"
+                c.eso_gains.content = f"**Observer not changed:** {exc}"
                 return
             eso.reset(z0=self.eso.z)  # continue from the current estimate, no jump
             self.eso = eso
@@ -400,7 +400,7 @@ class Session:
         if self._job is not None:
             elapsed = time.monotonic() - self._job_started
             self.controls.progress.value = float(100 * (1 - np.exp(-elapsed / 1.0)))
-            self.controls.identify_status.content = f"⏳ {self._job_text} {elapsed:.1f} s"
+            self.controls.identify_status.content = f"**Working:** {self._job_text} {elapsed:.1f} s"
 
     # ------------------------------------------------------------------ identification
 
@@ -433,7 +433,7 @@ class Session:
             try:
                 log, nominal, source = self.identification_input()
             except WorkbenchError as exc:
-                c.identify_status.content = f"⚠️ {exc}"
+                c.identify_status.content = f"**Cannot identify:** {exc}"
                 return False
             options = IdentifyOptions(eso_omega0=float(c.omega0.value), eso_discretisation=c.discretisation.value,
                                       T_m=nominal.T_m if nominal is not None else None)
@@ -445,7 +445,7 @@ class Session:
             c.identify.disabled = True
             c.progress.value = 0.0
             c.progress.visible = True
-            c.identify_status.content = f"⏳ {self._job_text}"
+            c.identify_status.content = f"**Working:** {self._job_text}"
             self._job.start()
             return True
 
@@ -463,10 +463,10 @@ class Session:
             mets = results.validation_metrics(result, series)
             outcome = (result, series, mets)
         except WorkbenchError as exc:
-            message = f"⚠️ **Identification failed:** {exc}"
+            message = f"**Identification failed:** {exc}"
         except Exception as exc:  # an identifier bug must not take the session down
             traceback.print_exc()
-            message = f"⚠️ **Identification failed with an internal error:** `{type(exc).__name__}: {exc}`"
+            message = f"**Identification failed with an internal error:** `{type(exc).__name__}: {exc}`"
         if self._stop.is_set():
             self._job = None
             return  # the tab closed while we worked: nothing to show
@@ -478,7 +478,7 @@ class Session:
                     self.result_payload = results.results_payload(result, nominal, mets, source, log)
                     c.results.content = results.results_markdown(result, nominal, mets, source, len(log))
                     drawn = self.validation.show(series)
-                    c.identify_status.content = (f"✅ Done in {time.monotonic() - self._job_started:.2f} s; "
+                    c.identify_status.content = (f"**Done** in {time.monotonic() - self._job_started:.2f} s; "
                                                  f"overlays: {', '.join(drawn) or 'none'}")
                     c.download_results.disabled = False
                 else:
@@ -502,7 +502,7 @@ class Session:
     def _download_log(self, client) -> None:
         log = self.log_for_download()
         if len(log) < 2:
-            self.controls.upload_status.content = "⚠️ Nothing recorded yet."
+            self.controls.upload_status.content = "**Nothing recorded yet.**"
             return
         name = f"nomoto_{self.vessel}_{log.t[-1] - log.t[0]:.0f}s.csv"
         client.send_file_download(name, log_to_csv_bytes(log), save_immediately=True)
@@ -520,17 +520,17 @@ class Session:
         c = self.controls
         file = c.upload.value
         if len(file.content) > MAX_UPLOAD_BYTES:
-            c.upload_status.content = (f"⚠️ **{file.name} not loaded:** {len(file.content) / 2**20:.1f} MB is over "
+            c.upload_status.content = (f"**{file.name} not loaded:** {len(file.content) / 2**20:.1f} MB is over "
                                        f"the {MAX_UPLOAD_BYTES / 2**20:.0f} MB limit.")
             return
         try:
             log = read_log_csv(file.content)
         except WorkbenchError as exc:
-            c.upload_status.content = f"⚠️ **{file.name} not loaded:** {exc}"
+            c.upload_status.content = f"**{file.name} not loaded:** {exc}"
             return
         with self.lock:
             self.uploaded = (log, file.name)
-        c.upload_status.content = (f"✅ Loaded **{file.name}**: {len(log)} samples, Δt {log.dt:g} s, "
+        c.upload_status.content = (f"Loaded **{file.name}**: {len(log)} samples, Δt {log.dt:g} s, "
                                    f"{log.t[-1] - log.t[0]:.1f} s. 'Identify from' is set to the upload; "
                                    f"press **Identify** in the Identify tab.")
         c.source.value = SOURCES[2]
