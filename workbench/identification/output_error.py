@@ -4,8 +4,23 @@ The plant is Eq. 1 (corrected, method.md §1) with a rudder offset δ0::
 
     ψ = G(s)·(δ + δ0),   G(s) = K·(1 + T3·s) / (s·(1 + T1·s)·(1 + T2·s))
 
-driven by the *measured* rudder, so the method works for any log: closed or
+driven by a rudder signal δ, so the method works for any log: closed or
 open loop, any autopilot, set-point known or not.
+
+Input. The measured rudder carries sensor noise that the plant's K/s
+integrates into a heading random walk (an errors-in-variables problem).
+When the log also records the rudder command δ_c (the autopilot's output,
+exact), the model is driven by the steering gear's response to it instead,
+Eq. 3 (corrected): T_m·δ' = δ_c − δ. T_m (``options.T_m``, else fitted:
+least squares of the exact gear response to δ_c against the measured δ,
+with a rudder level and the gear's initial state as linear parameters),
+and the command's hold (first-order for a continuous autopilot, zero-order
+for a digital one or open-loop steps; the smaller residual wins) come from
+the training part. The gear rudder is used only if it explains the
+measured one up to its noise (RMS excess ≤ 0.5·σδ + 1e-5·std δ); a rate-
+limited or saturated gear, or a "command" that is something else, falls
+back to the measured rudder with a warning. ``settings["input"]`` says
+which was used, ``settings["gear"]`` what was fitted.
 
 Exact fast simulation. In partial fractions
 ``G = K/s + A1/(1 + T1·s) + A2/(1 + T2·s)`` with
@@ -18,15 +33,18 @@ heading is *linear* in (K, K·T3, K·δ0, the initial state) for fixed T1, T2::
     ψ(t) = K·[I − (T1²·m1 − T2²·m2)/(T1 − T2)] + K·T3·(T1·m1 − T2·m2)/(T1 − T2)
            + K·δ0·t + ψ0 + e1·exp(−t/T1) + e2·exp(−t/T2)
 
-(I = ∫δ, m_i = lag of δ with time constant T_i.) The fit therefore projects
-out those six linear parameters by least squares at every trial (T1, T2)
-("variable projection"); :func:`scipy.optimize.least_squares`
-(Levenberg–Marquardt) searches only T1 > T2 > 0, unconstrained through
-T2 = e^u1, T1 = T2 + e^u2, and the noise parameter c = 1/(1 + e^−u3) below.
-No start values for K, T3, offset or state are needed. Starts: the
-``svf-ls`` estimate (when real) and a grid of T1 over [5Δt, duration/20]
-with T2/T1 ∈ {0.05, 0.3}; each gets a short search on a decimated copy of
-the data (≤ 10 000 samples) and the best is refined on all training data.
+(I = ∫δ, m_i = lag of δ with time constant T_i; |T1 − T2| is kept ≥ 1e-6·T2.)
+The fit therefore projects out those six linear parameters by least
+squares at every trial (T1, T2) ("variable projection");
+:func:`scipy.optimize.least_squares` (Levenberg–Marquardt) searches only
+T1 > T2 > 0, unconstrained through T2 = e^u1, T1 = T2 + e^u2, and the noise
+parameter c = logistic(u3) below. No start values for K, T3, offset or
+state are needed. Starts: the ``svf-ls`` estimate (when real) and a grid of
+T1 over [5Δt, duration/20] with T2/T1 ∈ {0.05, 0.3}; each gets a short
+search on a decimated copy of the data (≤ 10 000 samples) and the best is
+refined on all training data. A best probe stuck on an edge of the model
+set (T1 = T2, or T2 below two samples) is retried from splits of its
+first-order constant T1 + T2 − T3.
 
 Noise model. White rudder-sensor noise e_δ, integrated by the plant's K/s,
 puts a random walk K·∫e_δ into the heading residual on top of the white
@@ -34,18 +52,29 @@ heading-sensor noise e_ψ. The residual is then ARIMA(0,1,1): its difference
 ``e_ψ,k − e_ψ,k−1 + K·Δt·e_δ,k`` is an MA(1) process ``ε_k − c·ε_{k−1}``. The
 fit minimises the innovations ε = (1 − q⁻¹)/(1 − c·q⁻¹)·(ψ_meas − ψ_model)
 (the prediction-error form with a first-order noise filter; c = 1 is plain
-output error, c → 0 a pure random walk) jointly over the plant and c.
+output error, c → 0 a pure random walk) jointly over the plant and c. With
+a noise-free input (the command through the gear) the a-priori c is 1:
+plain output error, after which c < 1 is tried and kept only if it lowers
+the innovations (some unmodelled drift).
 
 Outliers. Isolated heading spikes are found before fitting by a Hampel
 filter (deviation from a 5-sample running median larger than
 max(6·σ_MAD, 0.05°)) and replaced by that median; the count is reported.
 ``options.extra["outliers"] = "none"`` switches it off.
 
-Options (``IdentifyOptions.extra``): ``starts`` (T1 values of the start grid, 4; two
-T2/T1 ratios each),
-``noise_model`` (True), ``outliers`` ("hampel" / "none"), ``sigma_heading``,
-``sigma_rudder`` (rad, for the Cramér–Rao bound; estimated from the data
-when absent).
+Validation (article Step 4, Eq. 32–33, method.md §5): fit % and RMSE of
+the free-run heading on the validation part, and RMSE and R² of the
+model's ψ''' (Eq. 29 with the identified θ on the ESO states, the article
+methods' target), with the series ``t_val``, ``heading_val``,
+``heading_sim``, ``r_ddot_target``, ``r_ddot_pred``.
+
+Options (``IdentifyOptions.extra``): ``input`` ("auto": the command when
+logged and consistent, "measured", "command": the command even if the gear
+does not explain the measured rudder), ``starts`` (T1 values of the start
+grid, 4; two T2/T1 ratios each), ``noise_model`` (True), ``outliers``
+("hampel" / "none"), ``sigma_heading``, ``sigma_rudder`` (rad, for the
+Cramér–Rao bound and the gear check; from the log's sensor description or
+estimated from the data when absent).
 """
 
 from __future__ import annotations

@@ -7,7 +7,8 @@ Three sources of a covariance of (K, T1, T2, T3):
   Jacobian of the whitened heading prediction with respect to all fitted
   parameters (K, T1, T2, T3, δ0, ψ0 and two free decays; the nuisance
   parameters widen the intervals as they should) and s² the residual
-  variance.
+  variance, plus the effect of a fitted steering-gear T_m when the model is
+  driven by the rudder command (:func:`_input_covariance`).
 * :func:`attach_theta_covariance` — a covariance of θ of Eq. 29 (the IV
   sandwich) mapped through the corrected Eq. 31 by the delta method.
 * the Cramér–Rao bound of the experiment, two forms:
@@ -15,11 +16,16 @@ Three sources of a covariance of (K, T1, T2, T3):
   rudder, with white heading noise σψ and the random walk K·∫e_δ that white
   rudder noise σδ puts into the heading (the noise model of
   ``output_error``), evaluated at the given parameters; it is stored in
-  ``result.settings["crb_std"]`` by :func:`attach`.
+  ``result.settings["crb_std"]`` by :func:`attach` for the input the fit
+  used (σδ = 0 for the command through the gear).
   :func:`crb_closed_loop` — the physical limit of method.md §7: ψ and δ
   both measured outputs of the noise-free closed loop driven by the known
   set-point (steering gear and autopilot known), Fisher information
   Σ Sψᵀ·Sψ/σψ² + Sδᵀ·Sδ/σδ² from the sensitivities S.
+
+A rudder that moves at essentially one frequency (:func:`excitation_rank`)
+determines only two of the four parameters whatever the local intervals
+say; T2 and T3 are then reported as not identifiable.
 
 T = T1 + T2 − T3 (first-order Nomoto constant) gets its interval by the
 delta method (gradient [0, 1, 1, −1]). Intervals are estimate ± 1.96·stderr;
