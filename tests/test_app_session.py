@@ -169,3 +169,20 @@ def test_preset_switch_rescales_sliders_and_restarts_at_rest(session):
     assert session.controls.vessel["T1"].max >= 45.0 >= session.controls.vessel["T1"].min
     assert session.sim.t == 0.0
     assert "stable" in session.controls.poles.content
+
+
+def test_ekf_toggle_adds_a_kalman_series_close_to_the_truth(session):
+    run_ticks(session, 30)
+    assert "ekf_psi" not in session.plots.charts["heading"].keys
+    session.controls.ekf.value = True
+    run_ticks(session, 2)
+    chart = session.plots.charts["heading"]
+    assert "ekf_psi" in chart.keys
+    data = dict(zip(("x",) + chart.keys, chart.handle.data))
+    ekf, psi = data["ekf_psi"], data["psi"]
+    shown = np.isfinite(ekf)
+    # The filter reruns a few times a second; samples after its last run are not drawn yet.
+    first_gap = len(shown) if shown.all() else int(np.argmin(shown))
+    assert shown[0] and not shown[first_gap:].any()  # NaN only at the end, never at index 0
+    settled = np.arange(len(ekf)) > len(ekf) // 2
+    assert np.max(np.abs(ekf - psi)[settled & shown]) < 0.05  # degrees, noise-free

@@ -47,6 +47,8 @@ HISTORY_COLUMNS = ("t", "psi", "psi_meas", "psi_set", "r", "r_dot", "r_ddot", "d
 MAX_UPLOAD_BYTES = 30 * 1024 * 1024
 #: Bandwidth of the rudder observer that estimates δ and δ' for the plots, rad/s.
 RUDDER_OBSERVER_OMEGA = 10.0
+#: Reruns of the Kalman filter over the plotted window per second, when shown.
+EKF_HZ = 4.0
 
 
 class Session:
@@ -103,6 +105,7 @@ class Session:
         self._wake = threading.Event()
         self._last_advance = None
         self._owed = 0.0  # simulation steps due but not yet taken
+        self._ekf = None  # (absolute end index, estimates, tick) of the last Kalman run
         self._thread = threading.Thread(target=self._loop, daemon=True, name=f"workbench-session-{client.client_id}")
         self._show_poles(self.params)
         self._show_eso()
@@ -201,16 +204,34 @@ class Session:
         self.track.advance(traj.psi, self.dt)
 
     def _ekf_window(self, n: int) -> dict:
-        """Kalman estimates on the plotted window, started a fifth of a window earlier to settle."""
-        warm = min(len(self.record), n + n // 5)
-        if warm < n or warm < 10:
-            return {}
-        log = self.record.to_log(len(self.record) - warm)
-        try:
-            est = ekf_estimate(log, self.params)
-        except WorkbenchError:
-            return {}
-        return {"ekf_psi": est.psi[-n:], "ekf_r": est.r[-n:], "ekf_r_dot": est.r_dot[-n:]}
+        """Kalman estimates on the last ``n`` samples.
+
+        The filter reruns over the plotted window (plus a fifth to settle) at
+        most :data:`EKF_HZ` times a second, not every tick: a 36 000-sample run
+        costs ~14 ms. Samples newer than the last run are NaN at the end of the
+        series, which the chart leaves undrawn.
+        """
+        end = self.record.dropped + len(self.record)  # absolute index after the newest sample
+        due = self._ekf is None or self.ticks - self._ekf[2] >= max(1, round(self.push_hz / EKF_HZ))
+        if due:
+            warm = min(len(self.record), n + n // 5)
+            if warm < 10:
+                return {}
+            try:
+                est = ekf_estimate(self.record.to_log(len(self.record) - warm), self.params)
+            except WorkbenchError:
+                return {}
+            self._ekf = (end, {"ekf_psi": est.psi, "ekf_r": est.r, "ekf_r_dot": est.r_dot}, self.ticks)
+        ekf_end, series, _ = self._ekf
+        out = {}
+        for key, values in series.items():
+            column = np.full(n, np.nan)
+            lag = end - ekf_end  # samples recorded since the filter last ran
+            keep = max(0, min(n - lag, len(values)))
+            if keep:
+                column[n - lag - keep:n - lag] = values[len(values) - keep:]
+            out[key] = column
+        return out
 
     # ------------------------------------------------------------------ wiring
 
