@@ -134,7 +134,7 @@ def rudder_steps_log(limits=None, noise=0.0, seed=3, n=15000):
 
 
 def test_gear_fit_recovers_t_m_and_the_hold_of_the_command():
-    from workbench.identification.output_error import fit_gear
+    from workbench.identification.gear import fit_gear
 
     # digital (held) open-loop command, noise-free: the zero-order-hold gear is exact
     traj, log = rudder_steps_log()
