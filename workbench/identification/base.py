@@ -136,3 +136,25 @@ def get(name: str) -> Identifier:
         raise NotIdentifiableError(
             f"unknown identification method {name!r}; choose one of {', '.join(_REGISTRY)}"
         ) from None
+
+
+def log_arrays(log: Log, min_samples: int = 100) -> tuple[np.ndarray, np.ndarray, float]:
+    """(heading, rudder, Δt) of a log every identifier can use, or a specific NotIdentifiableError.
+
+    Checks what all methods need: enough samples, finite values, a uniform
+    time grid (:func:`workbench.logio.read_log_csv` resamples jittered logs)
+    and a rudder that moves.
+    """
+    psi = np.asarray(log.heading, dtype=float)
+    delta = np.asarray(log.rudder, dtype=float)
+    if psi.size < min_samples:
+        raise NotIdentifiableError(f"the log has {psi.size} samples; at least {min_samples} are needed")
+    if not (np.all(np.isfinite(psi)) and np.all(np.isfinite(delta))):
+        raise NotIdentifiableError("heading or rudder contains NaN or infinite values")
+    steps = np.diff(np.asarray(log.t, dtype=float))
+    h = float(np.median(steps))
+    if not h > 0 or np.max(np.abs(steps - h)) > 1e-6 * h + 1e-9:
+        raise NotIdentifiableError("identification needs a uniform time grid (resample the log)")
+    if np.ptp(delta) == 0:
+        raise NotIdentifiableError("the rudder never moves: nothing excites the heading dynamics")
+    return psi, delta, h

@@ -44,7 +44,7 @@ from ..errors import NotIdentifiableError
 from ..metrics import r2, rmse
 from ..observers.svf import state_variable_filter
 from ..records import Log, split_index
-from .base import IdentificationResult, IdentifyOptions, register
+from .base import IdentificationResult, IdentifyOptions, log_arrays, register
 from .lssvr import LSSVR, RWLSSVR
 from .output_error import free_run_heading, simulate_heading
 from .regression import params_from_theta
@@ -88,16 +88,6 @@ def _ls(X, y):
     return coef[:4], float(coef[4])
 
 
-def _arrays(log: Log):
-    psi = np.asarray(log.heading, dtype=float)
-    delta = np.asarray(log.rudder, dtype=float)
-    if psi.size < 100:
-        raise NotIdentifiableError(f"the log has {psi.size} samples; at least 100 are needed")
-    if not (np.all(np.isfinite(psi)) and np.all(np.isfinite(delta))):
-        raise NotIdentifiableError("heading or rudder contains NaN or infinite values")
-    return psi, delta, log.dt
-
-
 def _auto_omega(options, fit_once, h):
     """ω0 from the options, else 1 rad/s then 1/T2 of that estimate."""
     given = options.extra.get("svf_omega0")
@@ -115,7 +105,7 @@ def _auto_omega(options, fit_once, h):
 
 def svf_regression(log: Log, options: IdentifyOptions, method: str = "ls"):
     """(K, T1, T2, T3, b) by regression on the filtered signals of the whole ``log``."""
-    psi, delta, h = _arrays(log)
+    psi, delta, h = log_arrays(log)
 
     def fit_once(omega0):
         X, y = filtered_regression_data(psi, delta, h, omega0)
@@ -167,7 +157,7 @@ def _finish(result, log, psi, delta, h, X, y, theta, b, n_train, k):
 
 def _fit_svf(log: Log, options: IdentifyOptions, method: str) -> IdentificationResult:
     started = time.perf_counter()
-    psi, delta, h = _arrays(log)
+    psi, delta, h = log_arrays(log)
     n_train = split_index(psi.size, options.train_fraction)
     cache = {}
 
@@ -259,7 +249,7 @@ def fit_svf_iv(log: Log, options: IdentifyOptions) -> IdentificationResult:
     from . import uncertainty
 
     started = time.perf_counter()
-    psi, delta, h = _arrays(log)
+    psi, delta, h = log_arrays(log)
     n_train = split_index(psi.size, options.train_fraction)
     delta_hat, source = noise_free_rudder(log.slice(0, psi.size))
     warnings = []

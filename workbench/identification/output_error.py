@@ -92,7 +92,7 @@ from scipy.special import expit
 from ..errors import NotIdentifiableError, WorkbenchError
 from ..metrics import fit_percent, rmse
 from ..records import Log, split_index
-from .base import IdentificationResult, IdentifyOptions, register
+from .base import IdentificationResult, IdentifyOptions, log_arrays, register
 from .gear import lag, select_input
 
 #: Smallest relative gap (T1 − T2)/T2 the search starts from (partial fractions need T1 ≠ T2).
@@ -344,7 +344,7 @@ def fit_output_error(log: Log, options: IdentifyOptions) -> IdentificationResult
 
     started = time.perf_counter()
     extra = options.extra
-    psi_all, delta_all, h = _checked(log)
+    psi_all, delta_all, h = log_arrays(log, min_samples=50)
     warnings = []
     n_outliers = 0
     if extra.get("outliers", "hampel") == "hampel":
@@ -474,22 +474,6 @@ def _sensor_sigmas(log: Log, psi, delta, extra):
         return (float(np.deg2rad(sensor["heading_sigma_deg"])), float(np.deg2rad(sensor["rudder_sigma_deg"])),
                 "log metadata")
     return white_noise_sigma(psi), white_noise_sigma(delta), "estimated from third differences"
-
-
-def _checked(log: Log):
-    psi = np.asarray(log.heading, dtype=float)
-    delta = np.asarray(log.rudder, dtype=float)
-    if psi.size < 50:
-        raise NotIdentifiableError(f"the log has {psi.size} samples; at least 50 are needed")
-    if not (np.all(np.isfinite(psi)) and np.all(np.isfinite(delta))):
-        raise NotIdentifiableError("heading or rudder contains NaN or infinite values")
-    dt = np.diff(np.asarray(log.t, dtype=float))
-    h = float(np.median(dt))
-    if not h > 0 or np.max(np.abs(dt - h)) > 1e-6 * h + 1e-9:
-        raise NotIdentifiableError("the output-error fit needs a uniform time grid (resample the log)")
-    if np.ptp(delta) == 0:
-        raise NotIdentifiableError("the rudder never moves: nothing excites the heading dynamics")
-    return psi, delta, h
 
 
 def _validation(result, t, psi_all, delta_all, h, n_train, beta, T1, T2):
