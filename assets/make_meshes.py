@@ -81,14 +81,17 @@ def hull_mesh(shape: HullShape, n_stations: int = 48, n_section: int = 16) -> tr
             c, d = a + m, b + m
             faces += [[a, c, b], [b, c, d]]
     # Caps: fan from each end ring's centroid.
-    for i, flip in ((0, True), (n_stations - 1, False)):
+    for i, flip in ((0, False), (n_stations - 1, True)):
         centre = len(vertices)
         vertices = np.vstack([vertices, rings[i].mean(axis=0)])
         for j in range(m):
             a, b = i * m + j, i * m + (j + 1) % m
             faces.append([centre, b, a] if flip else [centre, a, b])
     mesh = trimesh.Trimesh(vertices, np.array(faces), process=True)
-    mesh.fix_normals()
+    # The rings and caps are wound consistently by construction; only the overall
+    # orientation may be inside-out (trimesh's fix_normals would need networkx).
+    if mesh.volume < 0:
+        mesh.invert()
     return mesh
 
 

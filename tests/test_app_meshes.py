@@ -23,7 +23,7 @@ def test_generator_builds_closed_hulls_of_the_stated_size():
         parts = build()
         hull = parts["hull"].to_geometry()
         shape = parts["shape"]
-        assert hull.is_watertight
+        assert hull.is_watertight and hull.is_winding_consistent and hull.volume > 0  # closed, outward
         (x0, y0, _), (x1, y1, _) = hull.bounds
         assert x1 - x0 == pytest.approx(shape["length_m"])
         assert y1 - y0 == pytest.approx(shape["beam_m"], rel=0.01)
