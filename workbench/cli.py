@@ -81,6 +81,11 @@ def _format_identification(out: dict) -> str:
     for name, unit in (("K", "1/s"), ("T1", "s"), ("T2", "s"), ("T3", "s"), ("T", "s")):
         interval = f"   95 % [{ci[name][0]:.6g}, {ci[name][1]:.6g}]" if name in ci else ""
         lines.append(f"  {name:<3} = {out[name]:<12.6g} {unit}{interval}")
+    settings = out.get("settings") or {}
+    if str(settings.get("bias_unit", "")).startswith("rad"):
+        lines.append(f"  rudder offset δ0 = {out['bias'] * 180 / 3.141592653589793:.4g}°")
+    if "input" in settings:
+        lines.append(f"  input: {settings['input']}")
     for key, value in (out.get("metrics") or {}).items():
         lines.append(f"  {key} = {value:.6g}" if isinstance(value, float) else f"  {key} = {value}")
     for warning in out.get("warnings") or []:
