@@ -119,8 +119,13 @@ def test_identify_overlay_table_and_download_through_cli(workbench_page, tmp_pat
         scale = np.max(np.abs(target))
         assert np.max(np.abs(predicted - target)) < 0.05 * scale
 
+    # Pause first, as a user saving a run would: at 200× the recording (and the file)
+    # grows by 10 000 samples a second, and the streaming competes with the download.
+    open_tab(page, "Run")
+    page.get_by_role("button", name="Pause").click()
+    wait_for(lambda: not session.running, 10)
     open_tab(page, "Data")
-    with page.expect_download(timeout=30000) as info:
+    with page.expect_download(timeout=60000) as info:
         page.get_by_role("button", name="Download log CSV").click()
     path = tmp_path / "downloaded.csv"
     info.value.save_as(path)
