@@ -135,3 +135,36 @@ def test_identify_overlay_table_and_download_through_cli(workbench_page, tmp_pat
     result = json.loads(out.stdout)
     for name in ("K", "T1", "T2", "T3"):
         assert result[name] == pytest.approx(getattr(CARGO, name), rel=1e-2)
+
+
+def test_tabs_are_independent_and_closing_one_mid_identification_is_harmless(chromium_context,
+                                                                          workbench_server):
+    from workbench.app.browser_bench import open_workbench
+
+    page_a, session_a = open_workbench(chromium_context, workbench_server)
+    page_b, session_b = open_workbench(chromium_context, workbench_server)
+    assert session_a is not session_b
+    # A slider in tab A changes A's plant only.
+    open_tab(page_a, "Vessel")
+    type_value(page_a, session_a.controls.vessel["K"], 0.2)
+    wait_for(lambda: session_a.params.K == pytest.approx(0.2), 15)
+    assert session_b.params.K == pytest.approx(CARGO.K)
+
+    # Tab A starts an identification and closes while it runs.
+    open_tab(page_a, "Run")
+    type_value(page_a, session_a.controls.warp, 200)
+    wait_for(lambda: len(session_a.record) - session_a.record.segment_start() > 20_000, 60)
+    open_tab(page_a, "Identify")
+    page_a.get_by_role("button", name="Identify", exact=True).click()
+    wait_for(lambda: session_a._job is not None, 10)
+    page_a.close()
+    wait_for(lambda: session_a not in workbench_server.workbench_sessions.values(), 20)
+    wait_for(lambda: session_a._job is None, 60)  # the job ends; nothing waits on the closed tab
+
+    # Tab B keeps streaming, and a new tab still gets a working session.
+    t_b = session_b.sim.t
+    wait_for(lambda: session_b.sim.t > t_b + 1.0, 15)
+    page_c, session_c = open_workbench(chromium_context, workbench_server)
+    wait_for(lambda: chart_data(page_c, session_c.plots.charts["heading"].uuid) is not None, 20)
+    page_b.close()
+    page_c.close()
