@@ -45,7 +45,8 @@ def bench_rwlssvr() -> dict:
     n = 180_000
     rng = np.random.default_rng(0)
     x = regressors(traj.r_dot[:n], traj.r[:n], traj.delta_dot[:n], traj.delta[:n])
-    y = traj.r_ddot[:n] + 1e-3 * np.std(traj.r_ddot[:n]) * rng.standard_normal(n)
+    # equation noise of 5 % of the target makes the reweighting iterate (7–11 passes), as real data do
+    y = traj.r_ddot[:n] + 0.05 * np.std(traj.r_ddot[:n]) * rng.standard_normal(n)
     xa = np.column_stack([x, np.ones(n)])
     t_lstsq, _ = _best(lambda: np.linalg.lstsq(xa, y, rcond=None))
     t_fit, model = _best(lambda: RWLSSVR(C=1e6).fit(x, y))
