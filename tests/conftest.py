@@ -29,12 +29,14 @@ def chromium_context(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def workbench_server():
-    """A workbench on an ephemeral loopback port (cargo preset), stopped after the module."""
+def workbench_server(tmp_path_factory):
+    """A workbench on an ephemeral loopback port (cargo preset), stopped after the module;
+    closed tabs' recordings go to a temporary folder (``server.workbench_recordings``)."""
     from workbench.app import serve
     from workbench.app.server import shutdown
 
-    server = serve(host="127.0.0.1", port=0, vessel="cargo", block=False)
+    server = serve(host="127.0.0.1", port=0, vessel="cargo", block=False,
+                   recordings=tmp_path_factory.mktemp("recordings"))
     yield server
     shutdown(server)
 

@@ -18,6 +18,7 @@ import pytest
 
 from workbench.app.browser_bench import (chart_data, node_wxyz, open_tab, type_value, uuid_of,
                                          wait_for)
+from workbench.logio import read_log_csv
 from workbench.vessels import CARGO
 
 pytestmark = pytest.mark.browser
@@ -160,6 +161,10 @@ def test_tabs_are_independent_and_closing_one_mid_identification_is_harmless(chr
     page_a.close()
     wait_for(lambda: session_a not in workbench_server.workbench_sessions.values(), 20)
     wait_for(lambda: session_a._job is None, 60)  # the job ends; nothing waits on the closed tab
+    # ... and what tab A recorded is on disk, readable as a log.
+    saved = list(workbench_server.workbench_recordings.glob(f"*_tab{session_a.client.client_id}.csv"))
+    assert len(saved) == 1
+    assert len(read_log_csv(saved[0])) == len(session_a.record) >= 20_000
 
     # Tab B keeps streaming, and a new tab still gets a working session.
     t_b = session_b.sim.t

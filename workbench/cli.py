@@ -17,7 +17,9 @@ from .errors import WorkbenchError
 def _serve(args) -> int:
     from .app import serve
 
-    serve(host=args.host, port=args.port, vessel=args.vessel, block=True)
+    saving = {"recordings": None} if args.no_save else {} if args.recordings is None else {
+        "recordings": args.recordings}
+    serve(host=args.host, port=args.port, vessel=args.vessel, block=True, **saving)
     return 0
 
 
@@ -135,6 +137,10 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
         p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 = any free port)")
         p.add_argument("--vessel", default="cargo", help="initial preset: cargo, patrol or mariner")
+        p.add_argument("--recordings", default=None,
+                       help="folder where a closed tab's recording is saved as CSV "
+                            "(default ~/.nomoto-workbench/recordings)")
+        p.add_argument("--no-save", action="store_true", help="do not save closed tabs' recordings")
         p.set_defaults(func=_serve)
 
     serve_args(sub.add_parser("serve", help="start the browser workbench"))
