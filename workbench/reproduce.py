@@ -61,8 +61,6 @@ def _state_scores(truth, estimates: dict, skip: int) -> dict:
     """RMSE and R² of each estimated state against the simulated truth (Table 4)."""
     out = {}
     for name, est in estimates.items():
-        if est is None:
-            continue
         y, yhat = getattr(truth, name)[skip:], np.asarray(est)[skip:]
         out[name] = {"rmse": metrics.rmse(y, yhat), "r2": metrics.r2(y, yhat)}
     return out
@@ -88,12 +86,13 @@ def run_vessel(name: str, *, noise_deg: float = 0.0, rudder_noise_deg: float = 0
 
     # Table 4: observers on the whole record, scored after the ESO start-up (1 s).
     skip = int(round(1.0 / DT))
-    eso = eso_estimate(log.heading, DT, eso_gains(bandwidth_poles(OMEGA0)), discretisation="tustin")
+    gains = eso_gains(bandwidth_poles(OMEGA0))
+    eso = eso_estimate(log.heading, DT, gains, discretisation="tustin")
     ekf = ekf_estimate(log, params)
     states = {
         "eso": _state_scores(truth, {"psi": eso.psi, "r": eso.r, "r_dot": eso.r_dot, "r_ddot": eso.r_ddot}, skip),
-        "ekf": _state_scores(truth, {"psi": ekf.psi, "r": ekf.r, "r_dot": ekf.r_dot,
-                                      "delta": getattr(ekf, "delta", None)}, skip),
+        "ekf": _state_scores(truth, {"psi": ekf.psi, "r": ekf.r, "r_dot": ekf.r_dot, "delta": ekf.delta},
+                             skip),
     }
 
     options = IdentifyOptions(eso_omega0=OMEGA0, T_m=params.T_m, seed=seed, abc=abc)
@@ -114,7 +113,7 @@ def run_vessel(name: str, *, noise_deg: float = 0.0, rudder_noise_deg: float = 0
         "excitation": setpoint.describe(),
         "duration_s": DURATION_S[name], "dt_s": DT, "samples": len(log),
         "noise_deg": {"heading": noise_deg, "rudder": rudder_noise_deg},
-        "eso": {"omega0": OMEGA0, "gains": eso_gains(bandwidth_poles(OMEGA0)).tolist(), "discretisation": "tustin"},
+        "eso": {"omega0": OMEGA0, "gains": gains.tolist(), "discretisation": "tustin"},
         "states": states,
         "methods": results,
         "article": {"table4": ARTICLE_TABLE4[name], "table5": ARTICLE_TABLE5[name],
