@@ -67,6 +67,13 @@ def bench_identify() -> dict:
             "has_ci95": bool(res.ci95)}
 
 
+def bench_observers() -> dict:
+    """Each observer and filter over one 300 000-sample noisy cargo log, s (best of 3)."""
+    from .observers import bench_cases
+
+    return {name: _best(case)[0] for name, case in bench_cases().items()}
+
+
 def bench_reproduce_cargo() -> dict:
     """The whole cargo pipeline of ``reproduce`` (simulate, ESO, EKF, every method, validation)."""
     from .reproduce import run_vessel
@@ -81,6 +88,7 @@ def run() -> dict:
     fit = bench_rwlssvr()
     rep = bench_reproduce_cargo()
     ident = bench_identify()
+    observers = bench_observers()
     return {
         "simulate_vs_forced_response": sim,
         "rwlssvr_fit_180k_s": fit["fit_s"],
@@ -88,6 +96,7 @@ def run() -> dict:
         "reproduce_cargo_s": rep["article_method_only_s"],
         "reproduce_cargo": rep,
         "identify_150k": ident,
+        "observers_300k_s": observers,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
 
@@ -107,5 +116,7 @@ def format_report(result: dict) -> str:
         f"{rep['all_methods_s']:.2f} s   (target < 3 s)",
         f"identify ({ident['method']}), {ident['samples']} samples with uncertainty: {ident['identify_s']:.2f} s"
         "   (target < 5 s)",
+        "observers, 300000 samples: " + ", ".join(f"{k} {v * 1e3:.0f} ms"
+                                                   for k, v in result["observers_300k_s"].items()),
         f"peak RSS {result['peak_rss_mb']:.0f} MB   (target < 500 MB)",
     ])
