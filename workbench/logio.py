@@ -10,8 +10,13 @@ Schema (one header row, comma separated, one sample per row)::
     heading_set_deg | _rad       optional, heading set-point
 
 Other columns are ignored. Empty lines and lines starting with ``#`` are
-skipped. Every problem raises :class:`~workbench.errors.LogFormatError`
-naming the column and the line (1-based, as an editor shows it).
+skipped; line ends may be LF, CRLF or CR alone, whatever the source (a path,
+an upload's bytes or text). Physically impossible values (|heading| > 1e6°,
+|rudder| > 90°, a median time step outside 1e-4–10 s, |time_s| > 1e10 s)
+are refused. Every problem raises :class:`~workbench.errors.LogFormatError`
+naming the column and the line (1-based, as an editor shows it) and quoting,
+cut short, whatever it echoes from the file; problems with the file itself
+raise its subclass :class:`~workbench.errors.LogFileError`.
 """
 
 from __future__ import annotations
@@ -19,114 +24,89 @@ from __future__ import annotations
 import csv
 import io
 import os
+import stat
 from pathlib import Path
 
 import numpy as np
 
-from .errors import LogFormatError
+from .errors import LogFileError, LogFormatError, quoted, shown_name
+from .logtable import MAX_ABS_HEADING_DEG, MAX_ABS_RUDDER_DEG, MAX_ABS_TIME_S, Column, check_time, \
+    parse_numeric_block
 from .records import Log
 
 #: Fewest samples any identifier can work with (four parameters, an intercept
 #: and the observer's start-up transient need far more than this).
 MIN_SAMPLES = 200
+#: Largest upload the browser workbench accepts, bytes (about 2.7 h at 50 Hz).
+UPLOAD_LIMIT_BYTES = 30 * 2**20
+#: Largest file :func:`read_log_csv` reads by default, bytes (about a day at 50 Hz).
+MAX_LOG_BYTES = 512 * 2**20
+#: Most header cells accepted: a log with more is not a heading/rudder log.
+MAX_COLUMNS = 1000
 
+_NUMBER_START = frozenset("0123456789+-.")
 _REQUIRED = ("heading", "rudder")
 _OPTIONAL = ("rudder_cmd", "heading_set")
+_LIMITS_DEG = {"heading": MAX_ABS_HEADING_DEG, "heading_set": MAX_ABS_HEADING_DEG,
+               "rudder": MAX_ABS_RUDDER_DEG, "rudder_cmd": MAX_ABS_RUDDER_DEG}
 
 
-def _open_text(source) -> tuple[str, str]:
-    """(text, name) from a path, bytes or a str that holds CSV text."""
-    if isinstance(source, (bytes, bytearray)):
-        try:
-            return bytes(source).decode("utf-8-sig"), "<upload>"
-        except UnicodeDecodeError as exc:
-            raise LogFormatError(f"file is not UTF-8 text (byte {exc.start}): is it really a CSV?") from None
-    if isinstance(source, os.PathLike) or (isinstance(source, str) and "\n" not in source):
-        path = Path(source)
-        try:
-            return path.read_text(encoding="utf-8-sig"), str(path)
-        except FileNotFoundError:
-            raise LogFormatError(f"{path}: no such file") from None
-        except UnicodeDecodeError:
-            raise LogFormatError(f"{path}: not UTF-8 text: is it really a CSV?") from None
-    return str(source), "<text>"
+def check_log_size(n_bytes: int, *, limit_bytes: int = UPLOAD_LIMIT_BYTES, name: str = "the log") -> None:
+    """Refuse a log of ``n_bytes`` over ``limit_bytes`` before any of it is parsed.
+
+    The app calls this with an upload's announced size; :func:`read_log_csv`
+    calls it with a file's size and again with the bytes actually read.
+    Raises :class:`~workbench.errors.LogFileError`.
+    """
+    if n_bytes > limit_bytes:
+        raise LogFileError(f"{shown_name(name)} is {n_bytes / 2**20:.1f} MB, over the "
+                           f"{limit_bytes / 2**20:.0f} MB limit")
 
 
-def _column(header: list[str], base: str, name: str, required: bool):
-    """Index and scale to radians of ``base_deg`` / ``base_rad``."""
-    found = [(h, i) for i, h in enumerate(header) if h in (f"{base}_deg", f"{base}_rad")]
-    if len(found) > 1:
-        raise LogFormatError(f"{name}: both {base}_deg and {base}_rad are present; keep one")
-    if not found:
-        if required:
-            raise LogFormatError(
-                f"{name}: missing column {base}_deg (or {base}_rad); header is: {', '.join(header)}"
-            )
-        return None, None
-    h, i = found[0]
-    return i, (np.pi / 180.0 if h.endswith("_deg") else 1.0)
-
-
-def read_log_csv(source, *, min_samples: int = MIN_SAMPLES) -> Log:
+def read_log_csv(source, *, min_samples: int = MIN_SAMPLES, max_bytes: int = MAX_LOG_BYTES,
+                 name: str | None = None) -> Log:
     """Read and validate a log; headings are unwrapped, angles converted to rad.
 
     Parameters
     ----------
     source : path, bytes (an upload) or CSV text
     min_samples : fewest data rows accepted
+    max_bytes : largest file or upload accepted (:data:`UPLOAD_LIMIT_BYTES` for uploads)
+    name : what messages call the log (default: the path, ``<upload>`` or ``<text>``)
     """
-    text, name = _open_text(source)
-    rows, lines = [], []
-    for lineno, row in enumerate(csv.reader(io.StringIO(text)), start=1):
-        if not row or not "".join(row).strip() or row[0].lstrip().startswith("#"):
-            continue
-        rows.append([c.strip() for c in row])
-        lines.append(lineno)
-    if not rows:
-        raise LogFormatError(f"{name}: file is empty")
-    header = [h.lower() for h in rows[0]]
-    if "time_s" not in header:
-        raise LogFormatError(f"{name}: missing column time_s; header is: {', '.join(rows[0])}")
-    cols = {"time": (header.index("time_s"), 1.0)}
+    text, where = _read_source(source, max_bytes, name)
+    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+    # A line that starts like a number holds data; only the others need a closer look.
+    numbers = [i for i, line in enumerate(lines, start=1)
+               if line[:1] in _NUMBER_START or (line.strip(" \t,") and not line.lstrip().startswith("#"))]
+    if not numbers:
+        raise LogFormatError(f"{where}: file is empty (no header line)")
+    header_line = numbers[0]
+    cells = _header_cells(lines[header_line - 1], header_line, where)
+    header = [c.strip().lower() for c in cells]
+    columns = [Column("time", "time_s", _find(header, cells, ("time_s",), header_line, where, True), 1.0,
+                      MAX_ABS_TIME_S)]
     for base in _REQUIRED + _OPTIONAL:
-        idx, scale = _column(header, base, name, base in _REQUIRED)
-        if idx is not None:
-            cols[base] = (idx, scale)
-    data, data_lines = rows[1:], lines[1:]
-    if len(data) < min_samples:
-        raise LogFormatError(f"{name}: {len(data)} data rows; at least {min_samples} are needed")
-
-    arrays = {}
-    for key, (idx, scale) in cols.items():
-        values = np.empty(len(data))
-        for k, row in enumerate(data):
-            cell = row[idx] if idx < len(row) else ""
-            try:
-                values[k] = float(cell)
-            except ValueError:
-                what = "is empty" if cell == "" else f"is not a number: {cell!r}"
-                raise LogFormatError(f"{name}: line {data_lines[k]}, column {header[idx]} {what}") from None
-            if not np.isfinite(values[k]):
-                raise LogFormatError(f"{name}: line {data_lines[k]}, column {header[idx]} is {cell!r}")
-        arrays[key] = values * scale
+        index = _find(header, cells, (f"{base}_deg", f"{base}_rad"), header_line, where, base in _REQUIRED)
+        if index is not None:
+            scale = np.pi / 180.0 if header[index].endswith("_deg") else 1.0
+            columns.append(Column(base, header[index], index, scale, np.deg2rad(_LIMITS_DEG[base])))
+    data_lines = numbers[1:]
+    if len(data_lines) < min_samples:
+        held = f"lines {data_lines[0]}–{data_lines[-1]} hold data" if data_lines else \
+            f"only the header, line {header_line}"
+        raise LogFormatError(f"{where}: {len(data_lines)} data rows; at least {min_samples} are needed ({held})")
+    if data_lines[-1] - data_lines[0] == len(data_lines) - 1:  # no comment or blank line among the data
+        rows = lines[data_lines[0] - 1: data_lines[-1]]
+    else:
+        rows = [lines[i - 1] for i in data_lines]
+    del lines
+    arrays = parse_numeric_block(rows, data_lines, columns, len(cells), where)
+    del rows
 
     t = arrays["time"]
-    steps = np.diff(t)
-    bad = np.flatnonzero(steps <= 0)
-    if bad.size:
-        k = bad[0] + 1
-        raise LogFormatError(
-            f"{name}: line {data_lines[k]}: time_s {t[k]:g} does not increase (previous {t[k - 1]:g})"
-        )
-    dt = float(np.median(steps))
-    gap = np.flatnonzero(steps > 5 * dt)
-    if gap.size:
-        k = gap[0] + 1
-        raise LogFormatError(
-            f"{name}: line {data_lines[k]}: gap of {steps[k - 1]:g} s in time_s (median step {dt:g} s); "
-            "split the log at the gap"
-        )
-    meta = {"source": name}
+    steps, dt = check_time(t, data_lines, where)
+    meta = {"source": where}
     heading = np.unwrap(arrays["heading"])
     if np.ptp(steps) > 1e-6 * dt:
         # Identifiers assume a uniform grid; small logger jitter is resampled away.
@@ -140,6 +120,87 @@ def read_log_csv(source, *, min_samples: int = MIN_SAMPLES) -> Log:
         t=t, heading=heading, rudder=arrays["rudder"],
         rudder_cmd=arrays.get("rudder_cmd"), heading_set=arrays.get("heading_set"), meta=meta,
     )
+
+
+def _read_source(source, max_bytes: int, name: str | None) -> tuple[str, str]:
+    """(text, name for messages) from a path, bytes or a str that holds CSV text."""
+    if isinstance(source, (bytes, bytearray, memoryview)):
+        where = shown_name(name or "<upload>")
+        check_log_size(len(source), limit_bytes=max_bytes, name=where)
+        return _decode(bytes(source), where), where
+    if isinstance(source, os.PathLike) or (isinstance(source, str) and not {"\n", "\r"} & set(source)):
+        path = Path(source)
+        where = shown_name(name or path)
+        return _decode(_read_file(path, max_bytes, where), where), where
+    text = str(source)
+    where = shown_name(name or "<text>")
+    check_log_size(len(text), limit_bytes=max_bytes, name=where)
+    return text, where
+
+
+def _read_file(path: Path, max_bytes: int, where: str) -> bytes:
+    try:
+        info = path.stat()
+        if stat.S_ISDIR(info.st_mode):
+            raise LogFileError(f"{where}: is a directory, not a CSV log")
+        if stat.S_ISREG(info.st_mode):
+            check_log_size(info.st_size, limit_bytes=max_bytes, name=where)
+        with open(path, "rb") as fh:
+            data = fh.read(max_bytes + 1)  # a device or pipe has no size to check beforehand
+    except OSError as exc:
+        raise LogFileError(f"{where}: cannot read it: {_os_reason(exc)}") from None
+    check_log_size(len(data), limit_bytes=max_bytes, name=where)
+    return data
+
+
+def _os_reason(exc: OSError) -> str:
+    if isinstance(exc, FileNotFoundError):
+        return "no such file"
+    if isinstance(exc, PermissionError):
+        return "permission denied"
+    return (exc.strerror or type(exc).__name__).lower()
+
+
+def _decode(data: bytes, where: str) -> str:
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        before = data[: exc.start].replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+        line = before.count(b"\n") + 1
+        raise LogFormatError(f"{where}: line {line}: not UTF-8 text (byte {exc.start}); "
+                             "is it really a CSV log?") from None
+
+
+def _header_cells(line: str, number: int, where: str) -> list[str]:
+    try:
+        cells = next(csv.reader([line], strict=True))
+    except csv.Error as exc:
+        raise LogFormatError(f"{where}: line {number}: the header cannot be read as CSV ({exc})") from None
+    if len(cells) > MAX_COLUMNS:
+        raise LogFormatError(f"{where}: line {number}: the header has {len(cells)} cells; "
+                             f"a log has at most {MAX_COLUMNS} columns")
+    return cells
+
+
+def _find(header: list[str], cells: list[str], names: tuple[str, ...], line: int, where: str,
+          required: bool) -> int | None:
+    """Index of the one header cell among ``names``, or None when absent and optional."""
+    found = [i for i, h in enumerate(header) if h in names]
+    if len(found) > 1:
+        which = " and ".join(f"{header[i]} (column {i + 1})" for i in found[:3])
+        raise LogFormatError(f"{where}: line {line}: the header has {which}; keep one")
+    if found:
+        return found[0]
+    if not required:
+        return None
+    wanted = " (or ".join(names) + ")" * (len(names) - 1)
+    raise LogFormatError(f"{where}: line {line}: missing column {wanted}; header is: {_header_text(cells)}")
+
+
+def _header_text(cells: list[str]) -> str:
+    shown = ", ".join(c.strip() if c.strip().isprintable() and len(c.strip()) <= 24 else quoted(c.strip(), 24)
+                      for c in cells[:8])
+    return shown + (f", … ({len(cells)} columns)" if len(cells) > 8 else "")
 
 
 def write_log_csv(log: Log, target, *, wrap_heading: bool = False) -> None:
@@ -159,8 +220,13 @@ def write_log_csv(log: Log, target, *, wrap_heading: bool = False) -> None:
     table = np.column_stack(list(columns.values()))
     header = ",".join(columns)
     if isinstance(target, (str, os.PathLike)):
-        with open(target, "w", newline="") as fh:
-            np.savetxt(fh, table, delimiter=",", header=header, comments="", fmt="%.12g")
+        try:
+            with open(target, "w", newline="") as fh:
+                np.savetxt(fh, table, delimiter=",", header=header, comments="", fmt="%.12g")
+        except IsADirectoryError:
+            raise LogFileError(f"{shown_name(target)}: is a directory; give a file name") from None
+        except OSError as exc:
+            raise LogFileError(f"{shown_name(target)}: cannot write it: {_os_reason(exc)}") from None
     else:
         np.savetxt(target, table, delimiter=",", header=header, comments="", fmt="%.12g")
 
