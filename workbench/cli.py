@@ -2,16 +2,25 @@
 
 With no command the browser workbench starts on 127.0.0.1:8080. Every error
 a user can cause ends with one line ``error: ...`` on stderr and exit
-status 2, never a traceback.
+status 2, never a traceback; JSON output is strict (:mod:`workbench.jsonsafe`);
+a reader that goes away (``| head``) ends the command quietly with status 141.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import math
+import os
 import sys
 
-from .errors import WorkbenchError
+from . import jsonsafe
+from .errors import InvalidParametersError, WorkbenchError, one_line
+
+#: Fewest samples the fit and the validation part of a log may each have.
+MIN_TRAIN_SAMPLES = 100
+MIN_VALIDATION_SAMPLES = 50
+#: ESO bandwidths accepted by ``--omega0``, rad/s.
+OMEGA0_RANGE = (0.01, 1.0e4)
 
 
 def _serve(args) -> int:
@@ -30,7 +39,7 @@ def _reproduce(args) -> int:
     result = reproduce.run(vessels, noise_deg=args.noise, rudder_noise_deg=args.rudder_noise,
                            seed=args.seed, abc=not args.no_abc, excitation_name=args.excitation)
     if args.json:
-        print(json.dumps(result, indent=2))
+        print(jsonsafe.dumps(result))
     else:
         print(reproduce.format_report(result))
     return 0
@@ -65,13 +74,14 @@ def _identify(args) -> int:
     from .logio import read_log_csv
 
     log = read_log_csv(args.log)
+    check_train_split(len(log), args.train_fraction)
     options = IdentifyOptions(train_fraction=args.train_fraction, eso_omega0=args.omega0,
                               T_m=args.T_m, seed=args.seed, abc=not args.no_abc)
     result = identify(log, args.method, options)
     out = result.to_json()
     out["log"] = {"path": str(args.log), "samples": len(log), "dt_s": log.dt, **log.meta}
     if args.json:
-        print(json.dumps(out, indent=2, default=str))
+        print(jsonsafe.dumps(out))
     else:
         print(_format_identification(out))
     return 0
@@ -101,7 +111,7 @@ def _compare(args) -> int:
     result = compare.run_comparison(seeds=range(args.seeds), quick=args.quick)
     if args.plot:
         compare.write_plot(result, args.plot)
-    print(json.dumps(result, indent=2, default=str) if args.json else compare.format_table(result))
+    print(jsonsafe.dumps(result) if args.json else compare.format_table(result))
     return 0
 
 
@@ -115,7 +125,7 @@ def _bench(args) -> int:
 
         result = bench.run()
     if args.json:
-        print(json.dumps(result, indent=2))
+        print(jsonsafe.dumps(result))
     else:
         from .bench import format_report
 
@@ -126,7 +136,7 @@ def _bench(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from .identification import DEFAULT_METHOD
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="python -m workbench",
         description="Nomoto Workbench: ship heading dynamics, observers and identification. "
         "Without a command, starts the browser workbench on 127.0.0.1:8080.",
@@ -178,9 +188,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("identify", help="identify K, T1, T2, T3 from a CSV log")
     p.add_argument("log", help="CSV: time_s, heading_deg|heading_rad, rudder_deg|rudder_rad[, rudder_cmd_deg, heading_set_deg]")
     p.add_argument("--method", default=DEFAULT_METHOD, help=f"identifier (default {DEFAULT_METHOD}); see --list-methods")
-    p.add_argument("--train-fraction", type=float, default=0.6)
-    p.add_argument("--omega0", type=float, default=45.0, help="ESO bandwidth, rad/s (ESO-based methods)")
-    p.add_argument("--T_m", type=float, default=None, help="steering-gear time constant, s, if known")
+    p.add_argument("--train-fraction", type=_train_fraction, default=0.6,
+                   help="first fraction of the log used to fit, the rest validates (0 < f < 1; default 0.6)")
+    p.add_argument("--omega0", type=_omega0, default=45.0,
+                   help=f"ESO bandwidth, rad/s, {OMEGA0_RANGE[0]:g}–{OMEGA0_RANGE[1]:g} (ESO-based methods)")
+    p.add_argument("--T_m", type=_positive_seconds, default=None, help="steering-gear time constant, s, if known")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-abc", action="store_true", help="tune C by leave-one-out only")
     p.add_argument("--json", action="store_true")
@@ -210,15 +222,93 @@ def _methods(args) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse whose usage errors are one ``error: ...`` line (and where help is), status 2."""
+
+    def error(self, message):
+        print(f"error: {one_line(f'{message} (see {self.prog} --help)')}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return value
+
+
+def _train_fraction(text: str) -> float:
+    value = _finite_float(text)
+    if not 0.0 < value < 1.0:
+        raise argparse.ArgumentTypeError(f"must be between 0 and 1 (both excluded: the rest of the log "
+                                         f"validates the fit), got {text!r}")
+    return value
+
+
+def _omega0(text: str) -> float:
+    value = _finite_float(text)
+    lo, hi = OMEGA0_RANGE
+    if not lo <= value <= hi:
+        raise argparse.ArgumentTypeError(f"ESO bandwidth must be {lo:g}–{hi:g} rad/s, got {text!r}")
+    return value
+
+
+def _positive_seconds(text: str) -> float:
+    value = _finite_float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be a positive time in seconds, got {text!r}")
+    return value
+
+
+def check_train_split(n_samples: int, train_fraction: float) -> None:
+    """Refuse a ``--train-fraction`` that leaves too few samples to fit or to validate."""
+    from .records import split_index
+
+    n_train = split_index(n_samples, train_fraction)
+    n_validation = n_samples - n_train
+    if n_train < MIN_TRAIN_SAMPLES or n_validation < MIN_VALIDATION_SAMPLES:
+        raise InvalidParametersError(
+            f"--train-fraction {train_fraction:g} splits the log's {n_samples} samples into {n_train} to fit "
+            f"and {n_validation} to validate; at least {MIN_TRAIN_SAMPLES} to fit and {MIN_VALIDATION_SAMPLES} "
+            "to validate are needed")
+
+
+def _quiet_stdout() -> None:
+    """Point stdout at /dev/null so the interpreter's final flush cannot fail a second time."""
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+
+
 def main(argv=None) -> int:
+    """Run one command; the exit status is 0, 2 (an error the user can fix), 130 (Ctrl-C),
+    141 (the reader of stdout went away) or 1 (a bug, reported in one line as well)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or (argv[0].startswith("-") and argv[0] not in ("-h", "--help")):
         argv = ["serve", *argv]  # `python -m workbench [--host ...]` starts the workbench
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
+        status = args.func(args)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
+        return status
     except WorkbenchError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {one_line(exc)}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        _quiet_stdout()
+        return 141
     except KeyboardInterrupt:
         return 130
+    except MemoryError:
+        print("error: out of memory (is the log far larger than a day of data?)", file=sys.stderr)
+        return 2
+    except Exception as exc:  # noqa: BLE001 - a bug: still one line, but a status of its own
+        if os.environ.get("WORKBENCH_TRACEBACK"):
+            raise
+        print(f"error: {one_line(f'internal error, please report it: {type(exc).__name__}: {exc}')}",
+              file=sys.stderr)
+        return 1
