@@ -21,6 +21,7 @@ raise its subclass :class:`~workbench.errors.LogFileError`.
 
 from __future__ import annotations
 
+import codecs
 import csv
 import io
 import os
@@ -59,8 +60,11 @@ def check_log_size(n_bytes: int, *, limit_bytes: int = UPLOAD_LIMIT_BYTES, name:
     Raises :class:`~workbench.errors.LogFileError`.
     """
     if n_bytes > limit_bytes:
-        raise LogFileError(f"{shown_name(name)} is {n_bytes / 2**20:.1f} MB, over the "
-                           f"{limit_bytes / 2**20:.0f} MB limit")
+        raise LogFileError(f"{shown_name(name)} is {_size(n_bytes)}, over the {_size(limit_bytes)} limit")
+
+
+def _size(n_bytes: int) -> str:
+    return f"{n_bytes / 2**20:.3g} MB" if n_bytes >= 2**20 else f"{n_bytes} bytes"
 
 
 def read_log_csv(source, *, min_samples: int = MIN_SAMPLES, max_bytes: int = MAX_LOG_BYTES,
@@ -149,7 +153,8 @@ def _read_file(path: Path, max_bytes: int, where: str) -> bytes:
             data = fh.read(max_bytes + 1)  # a device or pipe has no size to check beforehand
     except OSError as exc:
         raise LogFileError(f"{where}: cannot read it: {_os_reason(exc)}") from None
-    check_log_size(len(data), limit_bytes=max_bytes, name=where)
+    if len(data) > max_bytes:
+        raise LogFileError(f"{where} holds more than {_size(max_bytes)}, over the limit")
     return data
 
 
@@ -162,12 +167,14 @@ def _os_reason(exc: OSError) -> str:
 
 
 def _decode(data: bytes, where: str) -> str:
+    """UTF-8 (with or without a byte-order mark), or UTF-16 when a byte-order mark says so."""
+    encoding = "utf-16" if data[:2] in (codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE) else "utf-8-sig"
     try:
-        return data.decode("utf-8-sig")
+        return data.decode(encoding)
     except UnicodeDecodeError as exc:
         before = data[: exc.start].replace(b"\r\n", b"\n").replace(b"\r", b"\n")
         line = before.count(b"\n") + 1
-        raise LogFormatError(f"{where}: line {line}: not UTF-8 text (byte {exc.start}); "
+        raise LogFormatError(f"{where}: line {line}: not UTF-8 or UTF-16 text (byte {exc.start}); "
                              "is it really a CSV log?") from None
 
 
