@@ -58,6 +58,10 @@ def base_logs():
     return logs
 
 
+def _pick(options: list[str], rng) -> str:
+    return options[int(rng.integers(len(options)))]  # (rng.choice would copy the list into an array)
+
+
 def _numeric(cols: dict, rng) -> str:
     """Distort the numbers (still a well-formed file); returns what was done."""
     n = len(cols["time_s"])
@@ -133,7 +137,7 @@ def _text(rows: list[list[str]], rng) -> str:
     choice = int(rng.integers(14))
     if choice <= 3:
         j = int(rng.integers(len(rows[k])))
-        rows[k][j] = str(rng.choice(HOSTILE_CELLS))
+        rows[k][j] = _pick(HOSTILE_CELLS, rng)
         return f"cell {k + 1}:{j + 1} = {rows[k][j][:20]!r}"
     if choice == 4:
         del rows[k]
@@ -148,11 +152,11 @@ def _text(rows: list[list[str]], rng) -> str:
         rows[k] = rows[k][: int(rng.integers(len(rows[k])))]
         return f"short line {k + 1}"
     if choice == 8:
-        rows.insert(k, [str(rng.choice(["", "# comment", "#" + "c" * 200_000, ",,,", "   "]))])
+        rows.insert(k, [_pick(["", "# comment", "#" + "c" * 200_000, ",,,", "   "], rng)])
         return f"blank or comment at {k + 1}"
     if choice == 9:
         j = int(rng.integers(len(rows[0])))
-        rows[0][j] = str(rng.choice(HEADER_NAMES))
+        rows[0][j] = _pick(HEADER_NAMES, rng)
         return f"header cell {j + 1} = {rows[0][j][:20]!r}"
     if choice == 10:
         del rows[0]
@@ -190,20 +194,24 @@ def _bytes(data: bytes, rng) -> tuple[bytes, str]:
     return data.replace(b"\n", b"\r", int(rng.integers(1, 50))), "mixed ends"
 
 
-def case(k: int, seed: int = 0) -> tuple[bytes, str]:
-    """(bytes of hostile log ``k``, what was done to it)."""
-    rng = np.random.default_rng([seed, k])
+def case(k: int, seed: int = 0, gentle: bool = False) -> tuple[bytes, str]:
+    """(bytes of hostile log ``k``, what was done to it).
+
+    ``gentle`` cases mostly distort the numbers and seldom break the text, so
+    that most of them reach the identifiers.
+    """
+    rng = np.random.default_rng([seed, k, gentle])
     base = base_logs()[int(rng.integers(2))]
     cols = {name: np.array(v, dtype=float) for name, v in base.items()}
     done = []
-    if rng.random() < 0.4:
+    if rng.random() < (0.8 if gentle else 0.4):
         done.append(_numeric(cols, rng))
     rows, dialect = _render(cols, rng)
     done.append(dialect)
-    for _ in range(int(rng.choice([0, 1, 1, 2, 3]))):
+    for _ in range(int(rng.choice([0, 0, 0, 1] if gentle else [0, 1, 1, 2, 3]))):
         done.append(_text(rows, rng))
     data = ("\n".join(",".join(row) for row in rows) + "\n").encode("utf-8", "surrogatepass")
-    if rng.random() < 0.2:
+    if rng.random() < (0.05 if gentle else 0.2):
         data, what = _bytes(data, rng)
         done.append(what)
     return data, "; ".join(done)

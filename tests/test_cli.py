@@ -81,3 +81,151 @@ def test_every_command_has_help():
     for command in ("serve", "reproduce", "simulate", "identify", "compare", "bench"):
         proc = run_cli(command, "--help", timeout=60)
         assert proc.returncode == 0 and "usage:" in proc.stdout, command
+
+
+# --- in process: cli.main with argv, stdout and stderr captured --------------------------------
+
+def run_main(*argv, monkeypatch=None):
+    """(status, stdout, stderr) of cli.main(argv) in this process."""
+    import contextlib
+    import io
+
+    from workbench import cli
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            status = cli.main(list(argv))
+        except SystemExit as exc:
+            status = exc.code
+    return status, out.getvalue(), err.getvalue()
+
+
+def assert_one_error_line(err, *fragments):
+    assert err.startswith("error: ") and err.count("\n") == 1, repr(err)
+    line = err.rstrip("\n")
+    assert line.isprintable() and len(line) <= 300, repr(line)
+    for fragment in fragments:
+        assert fragment in line, (fragment, line)
+
+
+@pytest.mark.parametrize("value, message", [
+    ("0", "must be between 0 and 1"), ("1", "must be between 0 and 1"), ("1.5", "must be between 0 and 1"),
+    ("-0.5", "must be between 0 and 1"), ("nan", "must be a finite number"), ("inf", "must be a finite number"),
+    ("0.6x", "not a number: '0.6x'"),
+])
+def test_train_fraction_outside_the_open_unit_interval_is_refused(patrol_log, value, message):
+    status, out, err = run_main("identify", str(patrol_log), "--train-fraction", value)
+    assert status == 2 and out == ""
+    assert_one_error_line(err, "argument --train-fraction", message)
+
+
+@pytest.mark.parametrize("value", ["0.001", "0.999"])
+def test_train_fraction_must_leave_room_to_fit_and_to_validate(patrol_log, value):
+    status, _, err = run_main("identify", str(patrol_log), "--train-fraction", value, "--method", "ls")
+    assert status == 2
+    assert_one_error_line(err, f"--train-fraction {value} splits the log's 15000 samples", "at least 100 to fit")
+
+
+@pytest.mark.parametrize("value", ["1e-9", "0", "-5", "nan", "1e9"])
+def test_omega0_outside_its_range_is_refused(patrol_log, value):
+    status, _, err = run_main("identify", str(patrol_log), "--omega0", value, "--method", "rw-lssvr")
+    assert status == 2
+    assert_one_error_line(err, "argument --omega0")
+
+
+def test_identify_on_a_directory_a_missing_file_or_a_hostile_name(tmp_path):
+    for path, message in ((tmp_path, "is a directory, not a CSV log"),
+                          (tmp_path / "nope.csv", "nope.csv: cannot read it: no such file"),
+                          (tmp_path / "a\nb\x1b[2J.csv", r"a\nb\x1b[2J.csv': cannot read it: no such file")):
+        status, _, err = run_main("identify", str(path))
+        assert status == 2
+        assert_one_error_line(err, message)
+
+
+def test_simulate_into_a_directory_is_refused(tmp_path):
+    status, _, err = run_main("simulate", "--vessel", "patrol", "--duration", "10", "--out", str(tmp_path))
+    assert status == 2
+    assert_one_error_line(err, "is a directory; give a file name")
+
+
+def test_usage_errors_are_one_line_too():
+    status, _, err = run_main("identify")
+    assert status == 2
+    assert_one_error_line(err, "the following arguments are required: log", "identify --help")
+    status, _, err = run_main("reproduce", "--vessel", "\x1b[31mred")
+    assert status == 2
+    assert_one_error_line(err, r"'\x1b[31mred'")
+
+
+def test_a_long_hostile_header_gives_a_short_error(tmp_path):
+    path = tmp_path / "wide.csv"
+    path.write_text("time_s,heading_deg,\x1b]0;pwned\x07" + "r" * 9_000_000 + "\n" + "1,2,3\n" * 300)
+    status, _, err = run_main("identify", str(path))
+    assert status == 2
+    assert_one_error_line(err, "line 1")
+
+
+class _FakeResult:
+    """What an identifier returns, with the non-finite values a degenerate log produces."""
+
+    def to_dict(self):
+        return {"method": "fake", "K": 0.09, "T1": 45.0, "T2": float("inf"), "T3": float("nan"), "T": float("nan"),
+                "bias": 0.0, "ci95": {"K": (0.08, float("inf"))}, "metrics": {"heading_fit_percent": float("nan")},
+                "warnings": [], "settings": {}}
+
+    to_json = to_dict
+
+
+def test_identify_json_is_strict_with_null_and_the_reason(patrol_log, monkeypatch):
+    import workbench.identification as identification
+
+    monkeypatch.setattr(identification, "identify", lambda log, method, options: _FakeResult())
+    status, out, err = run_main("identify", str(patrol_log), "--json")
+    assert status == 0, err
+
+    def refuse(constant):
+        raise AssertionError(f"{constant} in the JSON output")
+
+    back = json.loads(out, parse_constant=refuse)
+    assert back["T2"] is None and back["ci95"]["K"] == [0.08, None]
+    assert back["non_finite"]["T2"] == "Infinity" and back["non_finite"]["metrics.heading_fit_percent"] == "NaN"
+
+
+def test_a_bug_is_reported_in_one_line_with_its_own_status(patrol_log, monkeypatch):
+    import workbench.identification as identification
+
+    def broken(log, method, options):
+        raise ValueError("Residuals are not finite in the initial point\nsecond line")
+
+    monkeypatch.setattr(identification, "identify", broken)
+    status, _, err = run_main("identify", str(patrol_log))
+    assert status == 1
+    assert_one_error_line(err, "internal error, please report it: ValueError: Residuals are not finite",
+                          r"\nsecond line")
+
+
+def test_a_closed_pipe_ends_quietly_in_process(patrol_log, monkeypatch):
+    import io
+
+    class ClosedPipe(io.StringIO):
+        def write(self, text):
+            raise BrokenPipeError(32, "Broken pipe")
+
+    import contextlib
+
+    from workbench import cli
+
+    err = io.StringIO()
+    with contextlib.redirect_stdout(ClosedPipe()), contextlib.redirect_stderr(err):
+        status = cli.main(["methods"])
+    assert status == 141 and err.getvalue() == ""
+
+
+def test_json_into_a_closed_pipe_ends_quietly(patrol_log):
+    # `identify --json | head -1` with the reader gone before the first write
+    proc = subprocess.Popen([sys.executable, "-m", "workbench", "identify", str(patrol_log), "--json",
+                             "--method", "ls"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 141 and err == b"", err

@@ -12,6 +12,7 @@ import argparse
 import math
 import os
 import sys
+from pathlib import Path
 
 from . import jsonsafe
 from .errors import InvalidParametersError, WorkbenchError, one_line
@@ -186,7 +187,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_simulate)
 
     p = sub.add_parser("identify", help="identify K, T1, T2, T3 from a CSV log")
-    p.add_argument("log", help="CSV: time_s, heading_deg|heading_rad, rudder_deg|rudder_rad[, rudder_cmd_deg, heading_set_deg]")
+    p.add_argument("log", type=Path, help="CSV: time_s, heading_deg|heading_rad, rudder_deg|rudder_rad[, rudder_cmd_deg, heading_set_deg]")
     p.add_argument("--method", default=DEFAULT_METHOD, help=f"identifier (default {DEFAULT_METHOD}); see --list-methods")
     p.add_argument("--train-fraction", type=_train_fraction, default=0.6,
                    help="first fraction of the log used to fit, the rest validates (0 < f < 1; default 0.6)")

@@ -153,6 +153,8 @@ def _read_file(path: Path, max_bytes: int, where: str) -> bytes:
             data = fh.read(max_bytes + 1)  # a device or pipe has no size to check beforehand
     except OSError as exc:
         raise LogFileError(f"{where}: cannot read it: {_os_reason(exc)}") from None
+    except ValueError:  # pathlib refuses a name with a NUL character
+        raise LogFileError(f"{where}: cannot read it: not a valid file name") from None
     if len(data) > max_bytes:
         raise LogFileError(f"{where} holds more than {_size(max_bytes)}, over the limit")
     return data
