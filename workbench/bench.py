@@ -83,7 +83,22 @@ def bench_reproduce_cargo() -> dict:
     return {"all_methods_s": t_all, "article_method_only_s": t_article}
 
 
+def bench_read_log() -> dict:
+    """Reading a 2 h 50 Hz log (360 000 rows, from memory): read_log_csv vs a bare np.loadtxt."""
+    from .logio import bench_cases
+
+    exc = excitation.from_name("multisine", CARGO, seed=1)
+    sensor = simulation.SensorModel(heading_sigma_deg=0.1, rudder_sigma_deg=0.1, seed=1)
+    _, log = simulation.run(CARGO, exc, 7200.0, dt=0.02, sensor=sensor)
+    cases = bench_cases(log)
+    t_read, read = _best(cases["read_log_csv"])
+    t_loadtxt, _ = _best(cases["np.loadtxt"])
+    return {"rows": len(read), "megabytes": cases["bytes"] / 2**20, "read_log_csv_s": t_read,
+            "loadtxt_s": t_loadtxt, "ratio_to_loadtxt": t_read / t_loadtxt}
+
+
 def run() -> dict:
+    read = bench_read_log()
     sim = bench_simulation()
     fit = bench_rwlssvr()
     rep = bench_reproduce_cargo()
@@ -97,6 +112,7 @@ def run() -> dict:
         "reproduce_cargo": rep,
         "identify_150k": ident,
         "observers_300k_s": observers,
+        "read_log_2h": read,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
 
@@ -118,5 +134,8 @@ def format_report(result: dict) -> str:
         "   (target < 5 s)",
         "observers, 300000 samples: " + ", ".join(f"{k} {v * 1e3:.0f} ms"
                                                    for k, v in result["observers_300k_s"].items()),
+        f"read a 2 h 50 Hz log ({result['read_log_2h']['rows']} rows, {result['read_log_2h']['megabytes']:.0f} MB): "
+        f"{result['read_log_2h']['read_log_csv_s']:.2f} s ({result['read_log_2h']['ratio_to_loadtxt']:.1f}× a bare "
+        "np.loadtxt of it)",
         f"peak RSS {result['peak_rss_mb']:.0f} MB   (target < 500 MB)",
     ])
