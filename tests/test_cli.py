@@ -229,3 +229,14 @@ def test_json_into_a_closed_pipe_ends_quietly(patrol_log):
     proc.stdout.close()
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 141 and err == b"", err
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--port", "99999"), "argument --port: a port is 0–65535, got '99999'"),  # was a traceback in a thread
+    (("--port", "x"), "argument --port: not a port number: 'x'"),
+    (("--host", "256.1.1.1"), "argument --host: not an address or a known host name: '256.1.1.1'"),
+])
+def test_serve_refuses_a_bad_address_before_starting(args, message):
+    status, _, err = run_main(*args)  # no command: serve
+    assert status == 2
+    assert_one_error_line(err, message)

@@ -145,8 +145,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command")
 
     def serve_args(p):
-        p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
-        p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 = any free port)")
+        p.add_argument("--host", type=_host, default="127.0.0.1", help="address to bind (default 127.0.0.1)")
+        p.add_argument("--port", type=_port, default=8080, help="port (default 8080; 0 = any free port)")
         p.add_argument("--vessel", default="cargo", help="initial preset: cargo, patrol or mariner")
         p.add_argument("--recordings", default=None,
                        help="folder where a closed tab's recording is saved as CSV "
@@ -262,6 +262,26 @@ def _positive_seconds(text: str) -> float:
     if not value > 0:
         raise argparse.ArgumentTypeError(f"must be a positive time in seconds, got {text!r}")
     return value
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a port number: {text!r}") from None
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"a port is 0–65535, got {text!r}")
+    return value
+
+
+def _host(text: str) -> str:
+    import socket
+
+    try:
+        socket.getaddrinfo(text, None)
+    except (OSError, UnicodeError):
+        raise argparse.ArgumentTypeError(f"not an address or a known host name: {text!r}") from None
+    return text
 
 
 def check_train_split(n_samples: int, train_fraction: float) -> None:
