@@ -8,20 +8,13 @@ a reader that goes away (``| head``) ends the command quietly with status 141.
 
 from __future__ import annotations
 
-import argparse
-import math
 import os
 import sys
 from pathlib import Path
 
-from . import jsonsafe
-from .errors import InvalidParametersError, WorkbenchError, one_line
-
-#: Fewest samples the fit and the validation part of a log may each have.
-MIN_TRAIN_SAMPLES = 100
-MIN_VALIDATION_SAMPLES = 50
-#: ESO bandwidths accepted by ``--omega0``, rad/s.
-OMEGA0_RANGE = (0.01, 1.0e4)
+from . import cli_args, jsonsafe
+from .cli_args import OMEGA0_RANGE, Parser, check_train_split
+from .errors import WorkbenchError, one_line
 
 
 def _serve(args) -> int:
@@ -134,10 +127,10 @@ def _bench(args) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> Parser:
     from .identification import DEFAULT_METHOD
 
-    parser = _Parser(
+    parser = Parser(
         prog="python -m workbench",
         description="Nomoto Workbench: ship heading dynamics, observers and identification. "
         "Without a command, starts the browser workbench on 127.0.0.1:8080.",
@@ -145,8 +138,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command")
 
     def serve_args(p):
-        p.add_argument("--host", type=_host, default="127.0.0.1", help="address to bind (default 127.0.0.1)")
-        p.add_argument("--port", type=_port, default=8080, help="port (default 8080; 0 = any free port)")
+        p.add_argument("--host", type=cli_args.host, default="127.0.0.1", help="address to bind (default 127.0.0.1)")
+        p.add_argument("--port", type=cli_args.port, default=8080, help="port (default 8080; 0 = any free port)")
         p.add_argument("--vessel", default="cargo", help="initial preset: cargo, patrol or mariner")
         p.add_argument("--recordings", default=None,
                        help="folder where a closed tab's recording is saved as CSV "
@@ -189,11 +182,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("identify", help="identify K, T1, T2, T3 from a CSV log")
     p.add_argument("log", type=Path, help="CSV: time_s, heading_deg|heading_rad, rudder_deg|rudder_rad[, rudder_cmd_deg, heading_set_deg]")
     p.add_argument("--method", default=DEFAULT_METHOD, help=f"identifier (default {DEFAULT_METHOD}); see --list-methods")
-    p.add_argument("--train-fraction", type=_train_fraction, default=0.6,
+    p.add_argument("--train-fraction", type=cli_args.train_fraction, default=0.6,
                    help="first fraction of the log used to fit, the rest validates (0 < f < 1; default 0.6)")
-    p.add_argument("--omega0", type=_omega0, default=45.0,
+    p.add_argument("--omega0", type=cli_args.omega0, default=45.0,
                    help=f"ESO bandwidth, rad/s, {OMEGA0_RANGE[0]:g}–{OMEGA0_RANGE[1]:g} (ESO-based methods)")
-    p.add_argument("--T_m", type=_positive_seconds, default=None, help="steering-gear time constant, s, if known")
+    p.add_argument("--T_m", type=cli_args.positive_seconds, default=None, help="steering-gear time constant, s, if known")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-abc", action="store_true", help="tune C by leave-one-out only")
     p.add_argument("--json", action="store_true")
@@ -223,88 +216,6 @@ def _methods(args) -> int:
     return 0
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse whose usage errors are one ``error: ...`` line (and where help is), status 2."""
-
-    def error(self, message):
-        print(f"error: {one_line(f'{message} (see {self.prog} --help)')}", file=sys.stderr)
-        raise SystemExit(2)
-
-
-def _finite_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
-    return value
-
-
-def _train_fraction(text: str) -> float:
-    value = _finite_float(text)
-    if not 0.0 < value < 1.0:
-        raise argparse.ArgumentTypeError(f"must be between 0 and 1 (both excluded: the rest of the log "
-                                         f"validates the fit), got {text!r}")
-    return value
-
-
-def _omega0(text: str) -> float:
-    value = _finite_float(text)
-    lo, hi = OMEGA0_RANGE
-    if not lo <= value <= hi:
-        raise argparse.ArgumentTypeError(f"ESO bandwidth must be {lo:g}–{hi:g} rad/s, got {text!r}")
-    return value
-
-
-def _positive_seconds(text: str) -> float:
-    value = _finite_float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be a positive time in seconds, got {text!r}")
-    return value
-
-
-def _port(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a port number: {text!r}") from None
-    if not 0 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"a port is 0–65535, got {text!r}")
-    return value
-
-
-def _host(text: str) -> str:
-    import socket
-
-    try:
-        socket.getaddrinfo(text, None)
-    except (OSError, UnicodeError):
-        raise argparse.ArgumentTypeError(f"not an address or a known host name: {text!r}") from None
-    return text
-
-
-def check_train_split(n_samples: int, train_fraction: float) -> None:
-    """Refuse a ``--train-fraction`` that leaves too few samples to fit or to validate."""
-    from .records import split_index
-
-    n_train = split_index(n_samples, train_fraction)
-    n_validation = n_samples - n_train
-    if n_train < MIN_TRAIN_SAMPLES or n_validation < MIN_VALIDATION_SAMPLES:
-        raise InvalidParametersError(
-            f"--train-fraction {train_fraction:g} splits the log's {n_samples} samples into {n_train} to fit "
-            f"and {n_validation} to validate; at least {MIN_TRAIN_SAMPLES} to fit and {MIN_VALIDATION_SAMPLES} "
-            "to validate are needed")
-
-
-def _quiet_stdout() -> None:
-    """Point stdout at /dev/null so the interpreter's final flush cannot fail a second time."""
-    try:
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-    except (OSError, ValueError):
-        pass
-
-
 def main(argv=None) -> int:
     """Run one command; the exit status is 0, 2 (an error the user can fix), 130 (Ctrl-C),
     141 (the reader of stdout went away) or 1 (a bug, reported in one line as well)."""
@@ -320,7 +231,7 @@ def main(argv=None) -> int:
         print(f"error: {one_line(exc)}", file=sys.stderr)
         return 2
     except BrokenPipeError:
-        _quiet_stdout()
+        cli_args.quiet_stdout()
         return 141
     except KeyboardInterrupt:
         return 130
