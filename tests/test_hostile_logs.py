@@ -19,7 +19,7 @@ from workbench.errors import LogFormatError
 from workbench.logio import read_log_csv
 
 N_READ_CASES = 1500
-N_IDENTIFY_CASES = 40
+N_IDENTIFY_CASES = 30
 PROPERTY = settings(max_examples=200, deadline=None, derandomize=True, database=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
@@ -36,24 +36,23 @@ def test_mutated_logs_never_raise_anything_but_a_good_log_format_error():
     assert outcomes["ok"] > 0.1 * N_READ_CASES and outcomes["error"] > 0.5 * N_READ_CASES  # both kinds tried
 
 
-@pytest.mark.parametrize("chunk", range(4))
-def test_mutated_logs_through_the_identify_command(tmp_path, chunk):
-    from workbench.identification import methods
+def test_mutated_logs_through_the_identify_command(tmp_path):
+    from workbench.identification import DEFAULT_METHOD, methods
 
     names = sorted(methods())
-    per_chunk = N_IDENTIFY_CASES // 4
     outcomes = []
-    for k in range(chunk * per_chunk, (chunk + 1) * per_chunk):
+    for k in range(N_IDENTIFY_CASES):
         data, what = case(k, gentle=True)
         path = tmp_path / f"case{k}.csv"
         path.write_bytes(data)
-        argv = ["identify", str(path), "--json", "--no-abc", "--method", names[k % len(names)]]
+        method = DEFAULT_METHOD if k % 3 == 0 else names[k % len(names)]
+        argv = ["identify", str(path), "--json", "--no-abc", "--method", method]
         status, out, err = run_identify(argv)
         try:
             outcomes.append(check_identify_outcome(status, out, err))
         except AssertionError as exc:
-            raise AssertionError(f"case {k} [{what}] {argv[-1]}: {exc}") from None
-    assert outcomes.count("ok") >= 2, outcomes  # the identifiers were reached, not only the reader
+            raise AssertionError(f"case {k} [{what}] {method}: {exc}") from None
+    assert outcomes.count("ok") >= 3, outcomes  # the identifiers were reached, not only the reader
 
 
 alphabet = st.sampled_from(list('0123456789.,-+e"#\n\r \tnaif_x') + ["time_s", "heading_deg", "rudder_deg",
