@@ -133,6 +133,9 @@ def _render(cols: dict, rng) -> tuple[list[list[str]], str]:
 def _text(rows: list[list[str]], rng) -> str:
     """One damaging edit of the cells, the lines or the header."""
     n = len(rows)
+    if n < 2:  # an earlier edit left only the header (or nothing)
+        rows.append(["1", "2", "3"])
+        return "one data line added"
     k = int(rng.integers(1, n))
     choice = int(rng.integers(14))
     if choice <= 3:
@@ -292,7 +295,9 @@ def main(n: int, seed: int = 0) -> int:
             failures.append((k, what, f"{type(exc).__name__}: {str(exc)[:200]}"))
         slowest.append((time.perf_counter() - t0, k, what))
     slowest.sort(reverse=True)
-    print(f"{n} cases (seed {seed}) in {time.perf_counter() - started:.1f} s: {outcomes['ok']} read, "
+    reading = sum(seconds for seconds, _, _ in slowest)
+    print(f"{n} cases (seed {seed}) in {time.perf_counter() - started:.1f} s ({reading:.1f} s reading them): "
+          f"{outcomes['ok']} read, "
           f"{outcomes['error']} refused with a good message, {len(failures)} failures")
     for k, what, message in failures[:30]:
         print(f"  case {k} [{what}]: {message}")
