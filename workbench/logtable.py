@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import csv
 import itertools
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -34,11 +35,24 @@ MAX_ABS_TIME_S = 1.0e10
 DT_RANGE_S = (1.0e-4, 10.0)
 
 
+@dataclass(frozen=True)
 class Column:
-    """One column the reader needs: its header name, index, scale to SI and limit in SI."""
+    """One column the reader needs.
 
-    def __init__(self, key: str, name: str, index: int, scale: float, limit: float):
-        self.key, self.name, self.index, self.scale, self.limit = key, name, index, scale, limit
+    Attributes
+    ----------
+    key : the :class:`~workbench.records.Log` field it fills (``time``, ``heading``, ...)
+    name : its header cell, lower case (``heading_deg``)
+    index : 0-based position in the row
+    scale : factor to SI (π/180 for degrees)
+    limit : largest magnitude accepted, SI
+    """
+
+    key: str
+    name: str
+    index: int
+    scale: float
+    limit: float
 
 
 def parse_numeric_block(rows: list[str], line_numbers: list[int], columns: list[Column],
