@@ -236,7 +236,7 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         return 130
     except MemoryError:
-        print("error: out of memory (is the log far larger than a day of data?)", file=sys.stderr)
+        print("error: out of memory: try a shorter log", file=sys.stderr)
         return 2
     except Exception as exc:  # noqa: BLE001 - a bug: still one line, but a status of its own
         if os.environ.get("WORKBENCH_TRACEBACK"):

@@ -40,8 +40,9 @@ from .records import Log
 MIN_SAMPLES = 200
 #: Largest upload the browser workbench accepts, bytes (about 2.7 h at 50 Hz).
 UPLOAD_LIMIT_BYTES = 30 * 2**20
-#: Largest file :func:`read_log_csv` reads by default, bytes (about a day at 50 Hz).
-MAX_LOG_BYTES = 512 * 2**20
+#: Largest file :func:`read_log_csv` reads by default, bytes (about 22 h at 50 Hz; reading
+#: takes about five times the file size in memory).
+MAX_LOG_BYTES = 256 * 2**20
 #: Most header cells accepted: a log with more is not a heading/rudder log.
 MAX_COLUMNS = 1000
 
