@@ -34,7 +34,7 @@ def dumps(obj, *, indent: int | None = 2) -> str:
     value, replaced = to_jsonable(obj)
     if replaced and isinstance(value, dict):
         value[NON_FINITE_KEY] = replaced
-    return json.dumps(value, indent=indent, allow_nan=False, ensure_ascii=False)
+    return json.dumps(value, indent=indent, allow_nan=False)
 
 
 def _child(path: str, key) -> str:
