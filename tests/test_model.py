@@ -76,3 +76,46 @@ def test_preset_lookup():
     assert preset("Cargo") is CARGO
     with pytest.raises(InvalidParametersError, match="unknown vessel 'ferry'"):
         preset("ferry")
+
+
+@pytest.mark.parametrize("p", [CARGO, PATROL, MARINER], ids=lambda p: p.name)
+def test_r_ddot_is_the_state_space_row_of_eq1(p):
+    """Truth: the r'' output of the python-control open-loop system at random states and inputs."""
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(4, 20)) * [[0.3], [0.01], [0.001], [0.2]]
+    cmd, bias = rng.normal(size=20) * 0.2, rng.normal(size=20) * 0.05
+    sys = model.open_loop(p)
+    y = np.asarray(sys.C) @ x + np.asarray(sys.D) @ np.vstack([cmd, bias])
+    delta_dot = (cmd - x[3]) / p.T_m
+    np.testing.assert_allclose(model.r_ddot(p, x[1], x[2], x[3], delta_dot, bias), y[4], rtol=1e-12, atol=1e-15)
+
+
+def test_manoeuvring_term_and_its_linearisation():
+    """Truth: H(r) = n1·r + n3·r³ by hand; the linear systems use H'(0) = n1."""
+    p = CARGO.with_(n1=-0.5, n3=400.0)
+    assert model.manoeuvring_term(p, 0.01) == pytest.approx(-0.005 + 400.0 * 1e-6)
+    assert not p.is_linear and CARGO.is_linear
+    tt = p.T1 * p.T2
+    assert model.plant_matrices(p)[0][2, 1] == pytest.approx(-p.n1 / tt)
+    # Open-loop poles of a directionally unstable ship: one in the right half plane.
+    den = model.rudder_to_yaw_rate(p).den[0][0]
+    assert np.max(np.roots(den).real) > 0
+    with pytest.raises(InvalidParametersError, match="n3"):
+        CARGO.with_(n3=-1.0)
+
+
+def test_particulars_and_nondimensional_constants():
+    """Truth: K' = K·L/U, T' = T·U/L by hand; SOLAS II-1 Reg. 29 gives 65° in 28 s."""
+    from workbench.vessels import PARTICULARS, particulars
+
+    cargo = particulars("cargo (modified)")
+    assert cargo is PARTICULARS["cargo"]
+    assert np.rad2deg(cargo.rudder_rate_limit) == pytest.approx(65 / 28)
+    assert np.rad2deg(cargo.rudder_limit) == pytest.approx(35.0)
+    nd = cargo.nondimensional(CARGO)
+    assert nd["K'"] == pytest.approx(0.09 * 150 / (15 * 0.5144))
+    assert nd["T'"] == pytest.approx(41.0 * 15 * 0.5144 / 150)
+    assert particulars("mariner").length_m == pytest.approx(160.93)
+    assert np.rad2deg(particulars("patrol").rudder_rate_limit) > 3 * 65 / 28
+    with pytest.raises(InvalidParametersError, match="particulars"):
+        particulars("tanker")

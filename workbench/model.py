@@ -1,12 +1,17 @@
-"""Linear models of the steering loop as python-control systems (article Eq. 1, 3, 5).
+"""The steering loop's equations: Eq. 1 for r'' and its linear python-control systems (Eq. 1, 3, 5).
 
 State ``x = [ψ, r, r', δ]`` (rad, rad/s, rad/s², rad), with the Nomoto plant
-(Eq. 1, corrected, method.md §1)::
+(Eq. 1, corrected, method.md §1, with the optional Norrbin/Bech manoeuvring
+term H)::
 
-    T1·T2·r'' + (T1+T2)·r' + r = K·(δ + δ0 + T3·δ')
+    T1·T2·r'' + (T1+T2)·r' + H(r) = K·(δ + δ0 + T3·δ'),    H(r) = n1·r + n3·r³
 
-the steering gear (Eq. 3) ``T_m·δ' = δ_c − δ`` and, in closed loop, the
-autopilot (Eq. 5) ``δ_c = sign(K)·k_p·(ψ_set − (ψ + n_ψ))``.
+H(r) = r (n1 = 1, n3 = 0) is the article's linear model. This is Norrbin's
+normalisation; Bech's form writes K·H_B(r) with H_B = H/K, the inverse of
+the steady spiral curve δ = H(r)/K. :func:`r_ddot` is the one place Eq. 1 is
+solved for r''; the linear systems below linearise H about r = 0 (slope n1),
+which is exact for the linear model. Then the steering gear (Eq. 3)
+``T_m·δ' = δ_c − δ`` and, in closed loop, the autopilot (Eq. 5) ``δ_c = sign(K)·k_p·(ψ_set − (ψ + n_ψ))``.
 
 Closed-loop inputs ``u = [ψ_set, n_ψ, δ0]``: the heading set-point, the
 heading-sensor error the autopilot sees, and a rudder bias (a constant yaw
@@ -30,17 +35,33 @@ CLOSED_LOOP_INPUTS = ("psi_set", "psi_noise", "delta_bias")
 OUTPUTS = ("psi", "r", "r_dot", "delta", "r_ddot", "delta_dot", "delta_cmd")
 
 
+def manoeuvring_term(p: NomotoParams, r):
+    """H(r) = n1·r + n3·r³, rad/s (Norrbin; H(r) = r for the linear model)."""
+    return p.n1 * r + p.n3 * r * r * r
+
+
+def r_ddot(p: NomotoParams, r, r_dot, delta, delta_dot, delta_bias=0.0):
+    """Eq. 1 solved for r'' (= ψ'''), rad/s³, for scalars or arrays.
+
+    r'' = [K·(δ + δ0 + T3·δ') − H(r) − (T1+T2)·r'] / (T1·T2), with δ0 the
+    rudder-equivalent disturbance (a yaw moment divided by the rudder's).
+    """
+    return (p.K * (delta + delta_bias + p.T3 * delta_dot) - manoeuvring_term(p, r)
+            - (p.T1 + p.T2) * r_dot) / (p.T1 * p.T2)
+
+
 def plant_matrices(p: NomotoParams):
     """Rows of the plant+gear dynamics, as functions of (x, δ_c, δ0).
 
-    Returned as (A_x, b_cmd, b_bias): ``x' = A_x·x + b_cmd·δ_c + b_bias·δ0``.
+    Returned as (A_x, b_cmd, b_bias): ``x' = A_x·x + b_cmd·δ_c + b_bias·δ0``,
+    H linearised about r = 0 (H'(0) = n1).
     """
     tt = p.T1 * p.T2
     a = np.zeros((4, 4))
     a[0, 1] = 1.0
     a[1, 2] = 1.0
-    # r'' = [K·δ + K·T3·(δ_c − δ)/T_m + K·δ0 − r − (T1+T2)·r'] / (T1·T2)
-    a[2, 1] = -1.0 / tt
+    # r'' = [K·δ + K·T3·(δ_c − δ)/T_m + K·δ0 − n1·r − (T1+T2)·r'] / (T1·T2)
+    a[2, 1] = -p.n1 / tt
     a[2, 2] = -(p.T1 + p.T2) / tt
     a[2, 3] = p.K * (1.0 - p.T3 / p.T_m) / tt
     a[3, 3] = -1.0 / p.T_m
@@ -83,9 +104,12 @@ def closed_loop(p: NomotoParams) -> control.StateSpace:
 
 
 def rudder_to_yaw_rate(p: NomotoParams) -> control.TransferFunction:
-    """Eq. 1 as a transfer function r/δ = K·(1 + T3·s) / ((1 + T1·s)(1 + T2·s))."""
+    """Eq. 1 as a transfer function r/δ = K·(1 + T3·s) / (T1·T2·s² + (T1+T2)·s + n1).
+
+    For the linear model (n1 = 1) the denominator is (1 + T1·s)(1 + T2·s).
+    """
     num = [p.K * p.T3, p.K]
-    den = [p.T1 * p.T2, p.T1 + p.T2, 1.0]
+    den = [p.T1 * p.T2, p.T1 + p.T2, p.n1]
     return control.tf(num, den, inputs="delta", outputs="r", name=f"{p.name}_nomoto")
 
 

@@ -200,7 +200,7 @@ def _closed_loop_foh(p: NomotoParams, h: float):
 def _plant_foh(p: NomotoParams, h: float) -> _FOH:
     """State [ψ, r, r'], input δ + δ0 (FOH) and its rate δ' (piecewise constant)."""
     tt = p.T1 * p.T2
-    a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0 / tt, -(p.T1 + p.T2) / tt]])
+    a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, -p.n1 / tt, -(p.T1 + p.T2) / tt]])
     b = np.array([[0.0], [0.0], [p.K / tt]])
     return _foh(a, b, h, extra_zoh=b * p.T3)
 
@@ -281,9 +281,7 @@ def plant_response(params: NomotoParams, t, delta, x0=None, delta_bias=0.0):
     xi0 = _initial_state(x0, 3) - disc.gamma1 @ u[:, 0]
     x, _ = _propagate(disc, u, xi0)
     psi, r, r_dot = x
-    tt = params.T1 * params.T2
-    delta_rate = np.gradient(u[0], h)
-    r_ddot = (params.K * (u[0] + params.T3 * delta_rate) - r - (params.T1 + params.T2) * r_dot) / tt
+    r_ddot = model.r_ddot(params, r, r_dot, u[0], np.gradient(u[0], h))
     return psi.copy(), r.copy(), r_dot.copy(), r_ddot
 
 
@@ -370,8 +368,7 @@ def _nonlinear_chunk(p: NomotoParams, h: float, x, kind: str, drive: np.ndarray,
 
 
 def _nonlinear_traj(p, t, out, rate, cmd, bias, psi_set) -> Trajectory:
-    tt = p.T1 * p.T2
-    r_ddot = (p.K * (out[:, 3] + bias + p.T3 * rate) - out[:, 1] - (p.T1 + p.T2) * out[:, 2]) / tt
+    r_ddot = model.r_ddot(p, out[:, 1], out[:, 2], out[:, 3], rate, bias)
     return _trajectory(p, t, out.T, r_ddot, rate, cmd, psi_set)
 
 

@@ -2,7 +2,9 @@
 
 Symbols follow the article (Zhu et al. 2022, Eq. 1, 3, 5 and Table 3):
 
-* Eq. 1 (corrected): ``T1·T2·r'' + (T1+T2)·r' + r = K·(δ + T3·δ')`` with r = ψ'.
+* Eq. 1 (corrected): ``T1·T2·r'' + (T1+T2)·r' + H(r) = K·(δ + T3·δ')`` with r = ψ'
+  and H(r) = n1·r + n3·r³ (linear, the article's model: n1 = 1, n3 = 0; the
+  Norrbin/Bech manoeuvring term otherwise, see :mod:`workbench.model`).
 * Eq. 3 (corrected sign): steering gear ``T_m·δ' = δ_c − δ``.
 * Eq. 5: autopilot ``δ_c = s·k_p·(ψ_set − ψ_measured)`` where ``s = sign(K)``.
 
@@ -42,6 +44,12 @@ class NomotoParams:
         heading error; the applied gain is ``sign(K)·k_p``.
     name : str
         Display name.
+    n1 : float
+        Linear coefficient of the manoeuvring term H(r) = n1·r + n3·r³
+        (dimensionless; 1 for the linear model, < 0 for a directionally
+        unstable ship).
+    n3 : float
+        Cubic coefficient of H(r), s² (≥ 0; 0 for the linear model).
     """
 
     K: float
@@ -51,9 +59,11 @@ class NomotoParams:
     T_m: float
     k_p: float
     name: str = "custom"
+    n1: float = 1.0
+    n3: float = 0.0
 
     def __post_init__(self):
-        for field in ("K", "T1", "T2", "T3", "T_m", "k_p"):
+        for field in ("K", "T1", "T2", "T3", "T_m", "k_p", "n1", "n3"):
             value = getattr(self, field)
             if not np.isfinite(value):
                 raise InvalidParametersError(f"{field} must be a finite number, got {value!r}")
@@ -68,6 +78,15 @@ class NomotoParams:
             raise InvalidParametersError(
                 f"k_p is a gain magnitude (the loop sign follows sign(K)); got {self.k_p!r}"
             )
+        if self.n3 < 0:
+            raise InvalidParametersError(
+                f"n3 must be ≥ 0 s² (a negative cubic term makes every large turn diverge), got {self.n3!r}"
+            )
+
+    @property
+    def is_linear(self) -> bool:
+        """True for the article's linear model, H(r) = r."""
+        return self.n1 == 1.0 and self.n3 == 0.0
 
     @property
     def loop_gain(self) -> float:
@@ -112,6 +131,75 @@ PATROL = NomotoParams(K=-0.1724, T1=2.0875, T2=0.3179, T3=0.1830, T_m=1.0, k_p=0
 MARINER = NomotoParams(K=0.185, T1=118.0, T2=7.8, T3=18.5, T_m=5.0, k_p=0.1, name="mariner")
 
 PRESETS: dict[str, NomotoParams] = {p.name: p for p in (CARGO, PATROL, MARINER)}
+
+
+@dataclass(frozen=True)
+class Particulars:
+    """What a preset is besides its Nomoto constants: size, speed and steering gear.
+
+    Attributes (SI)
+    ----------
+    length_m : length between perpendiculars L, m
+    speed_mps : forward speed U, m/s (constant: the Nomoto model assumes it)
+    rudder_limit : rudder angle limit, rad (±)
+    rudder_rate_limit : steering-gear rate limit, rad/s (±)
+    source : where each value comes from
+    """
+
+    length_m: float
+    speed_mps: float
+    rudder_limit: float
+    rudder_rate_limit: float
+    source: str = ""
+
+    def __post_init__(self):
+        for field in ("length_m", "speed_mps", "rudder_limit", "rudder_rate_limit"):
+            value = getattr(self, field)
+            if not (np.isfinite(value) and value > 0):
+                raise InvalidParametersError(f"{field} must be a positive finite number, got {value!r}")
+
+    def nondimensional(self, p: NomotoParams) -> dict:
+        """K' = K·L/U and T' = T·U/L for T1, T2, T3 and T = T1 + T2 − T3 (the ship-length scaling)."""
+        scale = self.speed_mps / self.length_m
+        return {"K'": p.K / scale, "T1'": p.T1 * scale, "T2'": p.T2 * scale, "T3'": p.T3 * scale,
+                "T'": p.T_first_order * scale}
+
+
+#: SOLAS II-1 Reg. 29.3.2: the main steering gear must put the rudder from 35°
+#: on one side to 30° on the other in at most 28 s, i.e. 65°/28 s ≈ 2.3°/s.
+SOLAS_RATE_DEG_S = 65.0 / 28.0
+#: Hard-over angle of a conventional rudder (SOLAS II-1 Reg. 29.3.2's 35°).
+RUDDER_LIMIT_DEG = 35.0
+
+PARTICULARS: dict[str, Particulars] = {
+    # The article (and Nomoto & Taguchi 1957) give no size or speed for the
+    # cargo ship; 150 m at 15 kn is a typical general cargo ship and gives
+    # K' = 1.75, T' = 2.1, inside the usual range for cargo ships (K' 1–3, T' 1–4).
+    "cargo": Particulars(150.0, 15 * 0.5144, np.deg2rad(RUDDER_LIMIT_DEG), np.deg2rad(SOLAS_RATE_DEG_S),
+                         "L, U assumed (typical general cargo ship, 15 kn); 35° and 65°/28 s from SOLAS II-1 Reg. 29"),
+    # Carrillo & Contreras (2018) give no particulars in the article's use;
+    # a 30 m river patrol boat at 25 kn. High-speed craft are outside SOLAS
+    # II-1 Reg. 29 (the HSC Code sets no rate); 10°/s, hard over to hard over
+    # in 7 s, is a fast electro-hydraulic gear and lets the article's T_m = 1 s
+    # gear move freely for commands under 10°.
+    "patrol": Particulars(30.0, 25 * 0.5144, np.deg2rad(RUDDER_LIMIT_DEG), np.deg2rad(10.0),
+                          "L, U assumed (30 m river patrol boat, 25 kn); 35°; 10°/s assumed fast-craft gear"),
+    # Fossen's handbook / MSS mariner.m (Chislett & Strøm-Tejsen 1965):
+    # L = 160.93 m, U = 15 kn = 7.7175 m/s.
+    "mariner": Particulars(160.93, 7.7175, np.deg2rad(RUDDER_LIMIT_DEG), np.deg2rad(SOLAS_RATE_DEG_S),
+                           "L, U of the Mariner class ship (Fossen's handbook); 35° and 65°/28 s from SOLAS II-1 Reg. 29"),
+}
+
+
+def particulars(name: str) -> Particulars:
+    """Length, speed and gear limits of the preset ``name``; a modified preset keeps its base's."""
+    key = name.lower().split(" (")[0]
+    try:
+        return PARTICULARS[key]
+    except KeyError:
+        raise InvalidParametersError(
+            f"no particulars for vessel {name!r}; choose one of {', '.join(PARTICULARS)}"
+        ) from None
 
 
 def preset(name: str) -> NomotoParams:
