@@ -6,7 +6,7 @@ import control
 import numpy as np
 import pytest
 
-from workbench import model
+from workbench import discrete, model
 from workbench import simulation as sim
 from workbench.errors import InvalidParametersError, UnstableParametersError
 from workbench.excitation import Multisine, RudderLimits, RudderSteps, Steps, Zigzag, default_excitation
@@ -127,8 +127,10 @@ def test_block_fallback_equals_modal_filter():
     disc, _, _ = sim._closed_loop_foh(CARGO, DT)
     t = np.arange(10_007) * DT
     u = np.vstack([default_excitation(CARGO).setpoint(t), np.zeros_like(t), np.full(t.size, 0.01)])
-    x_modal, end_modal = sim._propagate(disc, u, np.array([0.1, 0, 0, 0]))
-    x_block, end_block = sim._propagate(dataclasses.replace(disc, lam=None), u, np.array([0.1, 0, 0, 0]))
+    x_modal, end_modal = discrete.propagate(disc, u, np.array([0.1, 0, 0, 0]))
+    assert disc.recursion.modes is not None
+    blocked = dataclasses.replace(disc, recursion=dataclasses.replace(disc.recursion, modes=None))
+    x_block, end_block = discrete.propagate(blocked, u, np.array([0.1, 0, 0, 0]))
     assert np.max(np.abs(x_modal - x_block)) < 1e-12
     assert np.max(np.abs(end_modal - end_block)) < 1e-12
 

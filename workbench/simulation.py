@@ -37,135 +37,14 @@ from functools import lru_cache
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 
 from . import model
+from .discrete import FOH, foh, mix, propagate
 from .errors import InvalidParametersError
 from .excitation import RudderLimits
 from .records import Log, Trajectory
 from .sensors import SensorModel, measure
 from .vessels import NomotoParams
-
-#: Above this condition number of the eigenvector matrix the modal filter is not trusted.
-_MAX_MODAL_CONDITION = 1e6
-#: Block length of the block-lifted fallback recursion.
-_BLOCK = 32
-
-
-# --------------------------------------------------------------------------- FOH engine
-
-@dataclass(frozen=True)
-class _FOH:
-    """x[k+1] = Φ·x[k] + Γ0·u[k] + Γ1·u[k+1]; with ξ = x − Γ1·u: ξ[k+1] = Φ·ξ[k] + Bξ·u[k]."""
-
-    phi: np.ndarray
-    gamma1: np.ndarray
-    b_xi: np.ndarray
-    lam: np.ndarray | None  # modal poles e^{p·h}, or None for the block fallback
-    vecs: np.ndarray | None
-    b_modal: np.ndarray | None  # V⁻¹·Bξ
-
-
-def _foh(a: np.ndarray, b: np.ndarray, h: float, extra_zoh: np.ndarray | None = None) -> _FOH:
-    """Exact FOH discretisation of ``x' = A·x + B·u`` with step ``h``.
-
-    ``extra_zoh`` (n×m) is an input matrix driven by u' (piecewise constant
-    under FOH: (u[k+1] − u[k])/h), used for the δ' term of Eq. 1.
-    """
-    n, m = b.shape
-    big = np.zeros((n + 2 * m, n + 2 * m))
-    big[:n, :n] = a * h
-    big[:n, n:n + m] = b * h
-    big[n:n + m, n + m:] = np.eye(m)
-    e = scipy.linalg.expm(big)
-    phi = e[:n, :n]
-    gamma_a = e[:n, n:n + m]
-    gamma1 = e[:n, n + m:]
-    gamma0 = gamma_a - gamma1
-    if extra_zoh is not None:
-        big_z = np.zeros((n + m, n + m))
-        big_z[:n, :n] = a * h
-        big_z[:n, n:] = extra_zoh * h
-        gamma_z = scipy.linalg.expm(big_z)[:n, n:]
-        gamma0 = gamma0 - gamma_z / h
-        gamma1 = gamma1 + gamma_z / h
-    b_xi = gamma0 + phi @ gamma1
-    poles, vecs = np.linalg.eig(a)
-    if np.linalg.cond(vecs) < _MAX_MODAL_CONDITION:
-        return _FOH(phi, gamma1, b_xi, np.exp(poles * h), vecs, np.linalg.solve(vecs, b_xi))
-    return _FOH(phi, gamma1, b_xi, None, None, None)
-
-
-def _mix(coef: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """coef @ rows for a few long rows, by einsum's own loop: BLAS threads on
-    such skinny products are slower and, on a busy machine, far slower."""
-    return np.einsum("ij,jn->in" if coef.ndim == 2 else "j,jn->n", coef, rows)
-
-
-def _propagate(d: _FOH, u: np.ndarray, xi0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """States x[0..N−1] (n×N) for inputs u (m×N) from ξ[0] = ``xi0``, and ξ[N]."""
-    if d.lam is not None:
-        # One first-order filter per real pole and per conjugate pair (the
-        # pair's other mode is the conjugate: it contributes 2·Re(v·η)).
-        # Modal outputs are stacked as real rows [η | Re η, Im η] and mapped
-        # back to states by one real matrix product.
-        eta0 = np.linalg.solve(d.vecs, xi0.astype(complex))
-        rows, back, end = [], [], []
-        for i, lam in enumerate(d.lam):
-            if lam.imag < 0:
-                continue
-            vec, b_row = d.vecs[:, i], d.b_modal[i]
-            if lam.imag == 0:
-                forcing = _mix(b_row.real, u)
-                eta, _ = scipy.signal.lfilter([0.0, 1.0], [1.0, -lam.real], forcing, zi=[eta0[i].real])
-                rows.append(eta)
-                back.append(vec.real)
-                end.append(vec.real * (lam.real * eta[-1] + forcing[-1]))
-            else:
-                forcing = np.empty(u.shape[1], dtype=complex)
-                forcing.real = _mix(b_row.real, u)
-                forcing.imag = _mix(b_row.imag, u)
-                eta, _ = scipy.signal.lfilter([0.0, 1.0], [1.0, -lam], forcing, zi=[eta0[i]])
-                rows += [eta.real, eta.imag]
-                back += [2 * vec.real, -2 * vec.imag]
-                end.append(2 * (vec * (lam * eta[-1] + forcing[-1])).real)
-        xi = _mix(np.column_stack(back), np.vstack(rows))
-        xi_end = np.sum(end, axis=0)
-    else:
-        xi, xi_end = _block_recursion(d.phi, _mix(d.b_xi, u).T, xi0)
-        xi = xi.T
-    return xi + _mix(d.gamma1, u), xi_end
-
-
-def _block_recursion(phi: np.ndarray, w: np.ndarray, xi0: np.ndarray):
-    """ξ[k+1] = Φ·ξ[k] + w[k] without eigenvectors, _BLOCK samples per matrix product."""
-    n_steps, n = w.shape
-    n_blocks = -(-n_steps // _BLOCK)
-    wb = np.zeros((n_blocks * _BLOCK, n))
-    wb[:n_steps] = w
-    wb = wb.reshape(n_blocks, _BLOCK * n)
-    powers = [np.eye(n)]
-    for _ in range(_BLOCK):
-        powers.append(phi @ powers[-1])
-    # Within a block: ξ[j] = Φ^j·ξ[0] + Σ_{i<j} Φ^{j−1−i}·w[i].
-    inside = np.zeros((_BLOCK * n, _BLOCK * n))
-    for j in range(1, _BLOCK):
-        for i in range(j):
-            inside[j * n:(j + 1) * n, i * n:(i + 1) * n] = powers[j - 1 - i]
-    to_end = np.hstack([powers[_BLOCK - 1 - i] for i in range(_BLOCK)])
-    forced = (wb @ inside.T).reshape(n_blocks, _BLOCK, n)
-    ends = wb @ to_end.T
-    starts = np.empty((n_blocks + 1, n))
-    starts[0] = xi0
-    phi_block = powers[_BLOCK]
-    for b in range(n_blocks):
-        starts[b + 1] = phi_block @ starts[b] + ends[b]
-    free = np.einsum("jkl,bl->bjk", np.array(powers[:_BLOCK]), starts[:-1])
-    xi = (free + forced).reshape(-1, n)
-    if n_steps == n_blocks * _BLOCK:
-        return xi, starts[-1]
-    return xi[:n_steps], phi @ xi[n_steps - 1] + w[-1]
-
 
 # --------------------------------------------------------------------------- helpers
 
@@ -193,16 +72,16 @@ def _series(name: str, value, n: int) -> np.ndarray:
 @lru_cache(maxsize=32)
 def _closed_loop_foh(p: NomotoParams, h: float):
     sys = model.closed_loop(p)
-    return _foh(sys.A, sys.B, h), np.asarray(sys.C), np.asarray(sys.D)
+    return foh(sys.A, sys.B, h), np.asarray(sys.C), np.asarray(sys.D)
 
 
 @lru_cache(maxsize=32)
-def _plant_foh(p: NomotoParams, h: float) -> _FOH:
+def _plant_foh(p: NomotoParams, h: float) -> FOH:
     """State [ψ, r, r'], input δ + δ0 (FOH) and its rate δ' (piecewise constant)."""
     tt = p.T1 * p.T2
     a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, -p.n1 / tt, -(p.T1 + p.T2) / tt]])
     b = np.array([[0.0], [0.0], [p.K / tt]])
-    return _foh(a, b, h, extra_zoh=b * p.T3)
+    return foh(a, b, h, extra_zoh=b * p.T3)
 
 
 def _trajectory(p, t, x, r_ddot, delta_dot, delta_cmd, psi_set) -> Trajectory:
@@ -223,8 +102,8 @@ def _initial_state(x0, size: int = 4) -> np.ndarray:
 
 def _exact_chunk(p, h, t, u, xi0):
     disc, c, d = _closed_loop_foh(p, h)
-    x, xi_end = _propagate(disc, u, xi0)
-    y_extra = _mix(c[4:], x) + _mix(d[4:], u)
+    x, xi_end = propagate(disc, u, xi0)
+    y_extra = mix(c[4:], x) + mix(d[4:], u)
     traj = _trajectory(p, t, x, y_extra[0], y_extra[1], y_extra[2], u[0].copy())
     return traj, xi_end, disc.gamma1
 
@@ -279,7 +158,7 @@ def plant_response(params: NomotoParams, t, delta, x0=None, delta_bias=0.0):
     u = (_series("delta", delta, t.size) + _series("delta_bias", delta_bias, t.size))[None, :]
     disc = _plant_foh(params, h)
     xi0 = _initial_state(x0, 3) - disc.gamma1 @ u[:, 0]
-    x, _ = _propagate(disc, u, xi0)
+    x, _ = propagate(disc, u, xi0)
     psi, r, r_dot = x
     r_ddot = model.r_ddot(params, r, r_dot, u[0], np.gradient(u[0], h))
     return psi.copy(), r.copy(), r_dot.copy(), r_ddot
@@ -299,8 +178,7 @@ def _step_matrices(p: NomotoParams, h: float):
     held = tuple(tuple(row) for row in np.hstack([e[:4, :4], e[:4, 4:6]]))
     ramp = _plant_foh(p, h)
     # Ramp step of the plant: x3[k+1] = Φ3·x3 + Γ0'·u[k] + Γ1'·u[k+1], u = δ + δ0.
-    gamma0 = ramp.b_xi - ramp.phi @ ramp.gamma1
-    ramp_rows = tuple(tuple(row) for row in np.hstack([ramp.phi, gamma0, ramp.gamma1]))
+    ramp_rows = tuple(tuple(row) for row in np.hstack([ramp.phi, ramp.gamma0, ramp.gamma1]))
     return held, ramp_rows
 
 

@@ -26,7 +26,8 @@ the discrete covariance Qd exactly (Van Loan's matrix exponential).
 
 :func:`ekf_estimate` runs the steady-state filter (gain from the discrete
 algebraic Riccati equation) as a linear recursion, one first-order IIR filter
-per mode of the closed-loop filter matrix, so 300 000 samples take
+per mode of the closed-loop filter matrix (:mod:`workbench.discrete`, shared
+with the simulator, as is the first-order-hold discretisation), so 300 000 samples take
 milliseconds; ``steady_state=False`` runs the time-varying textbook loop.
 """
 
@@ -36,8 +37,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 
+from ..discrete import foh, make_recursion, mix, run
 from ..errors import InvalidParametersError, LogFormatError
 from ..model import open_loop
 from ..records import Log
@@ -51,10 +52,6 @@ DEFAULT_NOISE = {
     "r_psi": np.deg2rad(0.05) ** 2,
     "r_delta": np.deg2rad(0.1) ** 2,
 }
-#: Above this condition number of the eigenvector matrix the modal recursion is not trusted.
-_MAX_MODAL_CONDITION = 1e8
-
-
 @dataclass(frozen=True)
 class KalmanModel:
     """Discrete model x[k+1] = Φ·x[k] + Γ0·u[k] + Γ1·u[k+1] + w[k], y[k] = H·x[k] + v[k]."""
@@ -101,7 +98,8 @@ def kalman_model(params: NomotoParams, dt: float, *, with_command: bool = True, 
         delta_dot_row, delta_dot_input = np.eye(5)[4], 0.0
         mode = "rudder_rate"
     n = a.shape[0]
-    phi, gamma0, gamma1 = _foh(a, b, dt)
+    disc = foh(a, b[:, None], dt)
+    phi, gamma0, gamma1 = disc.phi, disc.gamma0[:, 0], disc.gamma1[:, 0]
     qc = np.diag([noise["q"], noise["q_delta"]])
     # Van Loan: expm([[−A, G Qc Gᵀ], [0, Aᵀ]]·dt) holds Φ⁻¹·Qd in its upper right block.
     van = np.zeros((2 * n, 2 * n))
@@ -222,8 +220,8 @@ def ekf_estimate(log: Log, params: NomotoParams, q: float | None = None, r_psi: 
             ekf.update(y[:, i])
             x[:, i] = ekf.x
         k, p = ekf.K, ekf.P
-    r_ddot = _mix(model.r_ddot_row, x) + model.r_ddot_input * u
-    delta_dot = _mix(model.delta_dot_row, x) + model.delta_dot_input * u
+    r_ddot = mix(model.r_ddot_row, x) + model.r_ddot_input * u
+    delta_dot = mix(model.delta_dot_row, x) + model.delta_dot_input * u
     settings = dict(_noise(q, q_delta, r_psi, r_delta), mode=model.mode, steady_state=steady_state, dt=dt)
     return EkfEstimate(x[0], x[1], x[2], x[3], r_ddot, delta_dot, k, p, settings)
 
@@ -238,48 +236,10 @@ def _steady_state_run(model: KalmanModel, k: np.ndarray, y: np.ndarray, u: np.nd
     n = model.phi.shape[0]
     i_kh = np.eye(n) - k @ model.h
     m = model.phi @ i_kh
-    drive = _mix(model.phi @ k, y) + np.outer(model.gamma0 + m @ model.gamma1, u)
-    xi = _linear_recursion(m, drive, x0 - model.gamma1 * u[0])
-    return _mix(i_kh, xi + np.outer(model.gamma1, u)) + _mix(k, y)
-
-
-def _linear_recursion(m: np.ndarray, w: np.ndarray, xi0: np.ndarray) -> np.ndarray:
-    """ξ[0] = xi0, ξ[k+1] = M·ξ[k] + w[:, k]; returns ξ as n×N, one IIR filter per mode of M."""
-    lam, vecs = np.linalg.eig(m)
-    n_samples = w.shape[1]
-    if np.linalg.cond(vecs) > _MAX_MODAL_CONDITION:
-        xi = np.empty((m.shape[0], n_samples))
-        xi[:, 0] = xi0
-        for i in range(1, n_samples):     # rare: a defective filter matrix
-            xi[:, i] = m @ xi[:, i - 1] + w[:, i - 1]
-        return xi
-    inv = np.linalg.inv(vecs)
-    # Real matrix products (BLAS); complex arithmetic only inside the first-order filters.
-    forcing = _mix(inv.real, w) + 1j * _mix(inv.imag, w)
-    eta0 = inv @ xi0
-    eta = np.empty_like(forcing)
-    for i, mode in enumerate(lam):
-        # η[k] = λη[k−1] + f[k−1]: a one-sample-delayed first-order filter started at η0.
-        eta[i], _ = scipy.signal.lfilter([0.0, 1.0], [1.0, -mode], forcing[i], zi=[eta0[i]])
-    return _mix(vecs.real, eta.real) - _mix(vecs.imag, eta.imag)
-
-
-def _mix(coef: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """coef @ rows for a few long rows by einsum: threaded BLAS is slower on such skinny
-    products, and far slower on a busy machine."""
-    return np.einsum("ij,jn->in" if coef.ndim == 2 else "j,jn->n", coef, rows)
-
-
-def _foh(a: np.ndarray, b: np.ndarray, dt: float):
-    """Φ, Γ0, Γ1 of x[k+1] = Φx[k] + Γ0u[k] + Γ1u[k+1] for an input linear between samples."""
-    n = a.shape[0]
-    big = np.zeros((n + 2, n + 2))
-    big[:n, :n] = a * dt
-    big[:n, n] = b * dt
-    big[n, n + 1] = 1.0
-    e = scipy.linalg.expm(big)
-    gamma1 = e[:n, n + 1]
-    return e[:n, :n], e[:n, n] - gamma1, gamma1
+    # One recursion with input [y; u]: ξ[k+1] = M·ξ[k] + [Φ·K, Γ0 + M·Γ1]·[y[k]; u[k]].
+    rec = make_recursion(m, np.column_stack([model.phi @ k, model.gamma0 + m @ model.gamma1]))
+    xi, _ = run(rec, np.vstack([y, u]), x0 - model.gamma1 * u[0])
+    return mix(i_kh, xi + np.outer(model.gamma1, u)) + mix(k, y)
 
 
 def _wide_prior(model: KalmanModel, n: int) -> np.ndarray:
