@@ -6,7 +6,7 @@ import control
 import numpy as np
 import pytest
 
-from workbench import discrete, model
+from workbench import discrete, exact, model
 from workbench import simulation as sim
 from workbench.errors import InvalidParametersError, UnstableParametersError
 from workbench.excitation import Multisine, RudderLimits, RudderSteps, Steps, Zigzag, default_excitation
@@ -124,7 +124,7 @@ def test_plant_response_reproduces_the_closed_loop_heading():
 
 
 def test_block_fallback_equals_modal_filter():
-    disc, _, _ = sim._closed_loop_foh(CARGO, DT)
+    disc, _, _ = exact._closed_loop_foh(CARGO, DT)
     t = np.arange(10_007) * DT
     u = np.vstack([default_excitation(CARGO).setpoint(t), np.zeros_like(t), np.full(t.size, 0.01)])
     x_modal, end_modal = discrete.propagate(disc, u, np.array([0.1, 0, 0, 0]))

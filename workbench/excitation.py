@@ -31,6 +31,7 @@ import numpy as np
 
 from .errors import InvalidParametersError
 from .model import closed_loop_poles
+from .steering import RudderLimits  # noqa: F401  (re-exported: it lived here first)
 from .vessels import NomotoParams
 
 #: Length of the blocks of random signs behind :class:`Steps` and :class:`RudderSteps`.
@@ -207,36 +208,6 @@ class RudderSteps:
 
 
 Excitation = Sinusoid | Multisine | Steps | Zigzag | RudderSteps
-
-
-@dataclass(frozen=True)
-class RudderLimits:
-    """Rudder angle and rate limits of the steering gear (off unless passed to a simulator).
-
-    The command is clipped to ±``max_angle_deg`` and the gear's rate to
-    ±``max_rate_deg_s`` (2.3°/s is the classic IMO requirement: 35° to 30°
-    on the other side in 28 s).
-    """
-
-    max_angle_deg: float = 35.0
-    max_rate_deg_s: float = 2.3
-
-    def __post_init__(self):
-        _positive("max_angle_deg", self.max_angle_deg)
-        _positive("max_rate_deg_s", self.max_rate_deg_s)
-
-    @property
-    def max_angle(self) -> float:
-        """Angle limit, rad."""
-        return float(np.deg2rad(self.max_angle_deg))
-
-    @property
-    def max_rate(self) -> float:
-        """Rate limit, rad/s."""
-        return float(np.deg2rad(self.max_rate_deg_s))
-
-    def describe(self) -> str:
-        return f"rudder limits ±{self.max_angle_deg:g}°, ±{self.max_rate_deg_s:g}°/s"
 
 
 def slowest_period(params: NomotoParams) -> float:

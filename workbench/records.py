@@ -31,6 +31,22 @@ class Trajectory:
     delta_cmd : commanded rudder δ_c, rad
     psi_set : heading set-point ψ_set, rad (NaN where none, e.g. zigzag)
     params : the vessel that produced it
+
+    Optional (None when the simulator that made it does not model them):
+
+    delta_env : rudder-equivalent yaw disturbance δ_e acting in Eq. 1 (wind,
+        current, gusts and any rudder bias δ0), rad
+    disturbance : the true lumped disturbance, rad/s³: the part of ψ''' the
+        linear rudder model does not explain,
+        ``ψ''' − (θ1·r' + θ2·r + θ3·δ' + θ4·δ) = [K·δ_e + r − H(r)]/(T1·T2)``
+        (:func:`workbench.model.unexplained_yaw`). The ESO's fourth state z4
+        estimates ψ''' itself; z4 − θ·[z3, z2, δ', δ] estimates this.
+    wave_psi : first-order wave-induced heading ψ_w, rad; the compass
+        measures ψ + ψ_w (the ship's ψ above does not contain it)
+    north, east : position, m (from heading and forward speed)
+    saturated : the rudder command was clipped at the angle limit
+    rate_limited : the rudder moved at the rate limit
+    diverged : the simulation stopped because a state left its physical range
     """
 
     t: np.ndarray
@@ -43,6 +59,14 @@ class Trajectory:
     delta_cmd: np.ndarray
     psi_set: np.ndarray
     params: NomotoParams
+    delta_env: np.ndarray | None = None
+    disturbance: np.ndarray | None = None
+    wave_psi: np.ndarray | None = None
+    north: np.ndarray | None = None
+    east: np.ndarray | None = None
+    saturated: np.ndarray | None = None
+    rate_limited: np.ndarray | None = None
+    diverged: np.ndarray | None = None
 
     @property
     def dt(self) -> float:

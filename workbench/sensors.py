@@ -1,6 +1,7 @@
 """Sensor model: what a gyro compass and a rudder angle indicator record.
 
-White Gaussian noise on heading and rudder (σ in degrees, the article's
+The compass sees the ship's heading plus any wave-induced yaw
+(:mod:`workbench.environment`). White Gaussian noise on heading and rudder (σ in degrees, the article's
 "simulated disturbances using a Gaussian distribution", §4.1) and optional
 heading outlier spikes, all seeded. The same heading error is fed to the
 autopilot (Eq. 5 uses the *measured* heading) and written to the log.
@@ -79,10 +80,12 @@ def measure(traj: Trajectory, sensor: SensorModel, errors=None) -> Log:
     error that the autopilot saw (``psi_noise``) so the log and the loop agree.
     """
     heading_err, rudder_err = sensor.draw(len(traj)) if errors is None else errors
+    # The compass measures the ship's heading plus the wave-induced yaw ψ_w.
+    heading = traj.psi if traj.wave_psi is None else traj.psi + traj.wave_psi
     has_set = not np.all(np.isnan(traj.psi_set))
     meta = {"source": "simulation", "vessel": traj.params.name, "params": traj.params.as_dict(),
             "sensor": asdict(sensor), "sensor_description": sensor.describe(),
             "heading_wrapped": bool(sensor.wrap_heading), "dt": traj.dt}
-    return Log(t=traj.t, heading=traj.psi + heading_err, rudder=traj.delta + rudder_err,
+    return Log(t=traj.t, heading=heading + heading_err, rudder=traj.delta + rudder_err,
                rudder_cmd=traj.delta_cmd.copy(), heading_set=traj.psi_set.copy() if has_set else None,
                meta=meta)
