@@ -46,12 +46,15 @@ class Autopilot:
     k_d : derivative gain, s (rad of rudder per rad/s of yaw rate)
     k_i : integral gain, 1/s (rad of rudder per rad·s of heading error)
     T_f : derivative filter time constant, s
+    tracking_s : anti-windup tracking time T_t, s (None: √(T_i·T_d), or T_i
+        without derivative action; ``math.inf`` switches anti-windup off)
     """
 
     kind: str = "p"
     k_d: float = 0.0
     k_i: float = 0.0
     T_f: float = 1.0
+    tracking_s: float | None = None
 
     def __post_init__(self):
         kind = str(self.kind).lower()
@@ -64,6 +67,8 @@ class Autopilot:
                 raise InvalidParametersError(f"{name} must be a finite gain ≥ 0, got {value!r}")
         if not (np.isfinite(self.T_f) and self.T_f > 0):
             raise InvalidParametersError(f"T_f must be a positive time constant in seconds, got {self.T_f!r}")
+        if self.tracking_s is not None and not self.tracking_s > 0:
+            raise InvalidParametersError(f"tracking_s must be a positive time in seconds, got {self.tracking_s!r}")
 
     @property
     def has_derivative(self) -> bool:
@@ -77,6 +82,8 @@ class Autopilot:
         """Anti-windup tracking time T_t = √(T_i·T_d), or T_i without derivative action, s."""
         if not self.has_integral or self.k_i == 0:
             return math.inf
+        if self.tracking_s is not None:
+            return float(self.tracking_s)
         t_i = k_p / self.k_i if k_p > 0 else 1.0 / self.k_i
         if self.has_derivative and self.k_d > 0 and k_p > 0:
             return math.sqrt(t_i * self.k_d / k_p)
@@ -94,15 +101,22 @@ class Autopilot:
 P = Autopilot()
 
 
-def suggested(params: NomotoParams, kind: str) -> Autopilot:
-    """Gains a course would start from: k_d = k_p·T2·2 (lead on the fast pole's scale),
-    k_i = k_p/(10·T), T_f = T2/5 (T = T1 + T2 − T3); the vessel's k_p stays."""
+def suggested(params: NomotoParams, kind: str, damping: float = 0.8) -> Autopilot:
+    """Gains a course starts from, by pole placement on the first-order Nomoto model.
+
+    With T·r' + r = K·δ (T = T1 + T2 − T3) and δ = s·(k_p·e − k_d·r) the heading
+    loop is ``T·ψ'' + (1 + |K|·k_d)·ψ' + |K|·k_p·ψ = |K|·k_p·ψ_set``, so
+    ω_n = √(|K|·k_p/T) and k_d = (2ζ·√(T·|K|·k_p) − 1)/|K| gives damping ζ
+    (0 when the P loop is already that damped). k_i = k_p·ω_n/10 (an
+    integral ten times slower than the loop), T_f = T2/5. The vessel's k_p stays.
+    """
     kind = kind.lower()
     if kind == "p":
         return P
-    t = max(params.T_first_order, params.T2)
-    k_d = 2.0 * params.k_p * params.T2 if kind in ("pd", "pid") else 0.0
-    k_i = params.k_p / (10.0 * t) if kind == "pid" else 0.0
+    t, k = max(params.T_first_order, params.T2), abs(params.K)
+    omega_n = math.sqrt(k * params.k_p / t)
+    k_d = max(0.0, (2 * damping * math.sqrt(t * k * params.k_p) - 1.0) / k)
+    k_i = params.k_p * omega_n / 10.0 if kind == "pid" else 0.0
     return Autopilot(kind, k_d=k_d, k_i=k_i, T_f=params.T2 / 5.0)
 
 
