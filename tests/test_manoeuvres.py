@@ -1,0 +1,84 @@
+"""Manoeuvres: steady turn of the linear model, zigzag overshoots against python-control, IMO limits."""
+
+import control
+import numpy as np
+import pytest
+
+from workbench import manoeuvres as mn
+from workbench import model
+from workbench.steering import RudderLimits
+from workbench.streaming import StepSimulator
+from workbench.vessels import CARGO, PARTICULARS, PATROL, Particulars
+
+
+@pytest.mark.parametrize("p", [CARGO, PATROL], ids=lambda p: p.name)
+def test_steady_turn_has_r_equal_k_delta_and_radius_u_over_r(p):
+    """Truth: Eq. 1 at rest, r = K·δ, and a circle of radius U/r traced by the track."""
+    part = PARTICULARS[p.name]
+    traj, m = mn.run_manoeuvre("turning", p, part, RudderLimits(35.0, np.rad2deg(part.rudder_rate_limit)))
+    r_steady = p.K * np.deg2rad(35.0)
+    assert traj.r[-1] == pytest.approx(r_steady, rel=1e-6)
+    radius = part.speed_mps / abs(r_steady)
+    assert m.steady_radius_m == pytest.approx(radius, rel=1e-5)
+    # The last full circle of the track: every point at U/r from its centre.
+    period = 2 * np.pi / abs(r_steady)
+    last = traj.t > traj.t[-1] - period
+    centre = np.array([traj.north[last].mean(), traj.east[last].mean()])
+    distance = np.hypot(traj.north[last] - centre[0], traj.east[last] - centre[1])
+    np.testing.assert_allclose(distance, radius, rtol=2e-3)
+    assert m.advance_m > 0 and m.tactical_diameter_m > 2 * radius * 0.9
+
+
+@pytest.mark.parametrize("p", [CARGO, PATROL], ids=lambda p: p.name)
+def test_zigzag_overshoots_match_python_control_with_bisected_switching(p):
+    """Truth: python-control's forced_response of the linear, unlimited plant + gear, each
+    execute found by bisection on the continuous response (no sampling of the switching)."""
+    rudder = threshold = np.deg2rad(10.0)
+    sys = model.open_loop(p)
+    # Reference overshoots: after execute k the heading keeps turning; its extreme before the
+    # next execute minus the threshold.
+    x = np.zeros(4)
+    sign, overshoots = 1.0, []
+    for k in range(3):
+        cmd = sign * rudder * np.sign(p.K)
+        grid = np.arange(0.0, 20 * (p.T1 + p.T2), (p.T1 + p.T2) / 1000)
+        u = np.vstack([np.full(grid.size, cmd), np.zeros(grid.size)])
+        res = control.forced_response(sys, T=grid, U=u, X0=x, return_x=True)
+        psi = res.outputs[0]
+        if k:
+            # the heading still moves the old way after the execute: its extreme is the overshoot
+            back = np.flatnonzero(sign * psi >= threshold)
+            overshoots.append(np.rad2deg(np.max(-sign * psi[: back[0]]) - threshold))
+        crossed = np.flatnonzero(sign * psi >= threshold)[0]
+        lo, hi = grid[crossed - 1], grid[crossed]
+        for _ in range(24):
+            mid = 0.5 * (lo + hi)
+            out = control.forced_response(sys, T=np.array([0.0, mid]), U=np.array([[cmd, cmd], [0, 0]]), X0=x)
+            lo, hi = (lo, mid) if sign * out.outputs[0, -1] >= threshold else (mid, hi)
+        x = control.forced_response(sys, T=np.array([0.0, hi]), U=np.array([[cmd, cmd], [0, 0]]), X0=x,
+                                    return_x=True).states[:, -1]
+        sign = -sign
+    dt = 0.005 if p is PATROL else 0.01
+    traj = StepSimulator(p, dt, excitation=mn.excitation_for("zigzag10")).step(
+        int(mn.duration_for("zigzag10", p) / dt))
+    ours = mn.zigzag_measures(traj.t, traj.psi, 10.0, 10.0)
+    tolerance = np.rad2deg(abs(p.K) * rudder * dt) * 2
+    assert ours.first_overshoot_deg == pytest.approx(overshoots[0], abs=tolerance)
+    assert ours.second_overshoot_deg == pytest.approx(overshoots[1], abs=tolerance)
+
+
+def test_imo_limits_follow_length_over_speed():
+    """Truth: MSC.137(76) by hand, for L/U below 10 s, between, and above 30 s."""
+    m = mn.ZigzagMeasures(10.0, 10.0, 12.0, 30.0, 30.0, 90.0, 300.0)
+    short = {c.name: c.limit for c in mn.zigzag_criteria(m, Particulars(50.0, 10.0, 0.6, 0.04))}
+    middle = {c.name: c.limit for c in mn.zigzag_criteria(m, Particulars(200.0, 10.0, 0.6, 0.04))}
+    long = {c.name: c.limit for c in mn.zigzag_criteria(m, Particulars(400.0, 10.0, 0.6, 0.04))}
+    assert short["10/10 first overshoot"] == 10 and short["10/10 second overshoot"] == 25
+    assert middle["10/10 first overshoot"] == 15 and middle["10/10 second overshoot"] == 32.5
+    assert long["10/10 first overshoot"] == 20 and long["10/10 second overshoot"] == 40
+    assert middle["initial turning: distance to the first execute"] == 500
+    twenty = mn.zigzag_criteria(mn.ZigzagMeasures(20.0, 20.0, 26.0, 1, 1, 1, 1), PARTICULARS["cargo"])
+    assert [c.passed for c in twenty] == [False] and twenty[0].limit == 25
+    turning = mn.turning_criteria(mn.TurningMeasures(35.0, 600.0, 300.0, 800.0, 200.0, 1, 1),
+                                  PARTICULARS["cargo"])
+    assert [c.passed for c in turning] == [True, False]
