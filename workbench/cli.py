@@ -37,26 +37,79 @@ def _reproduce(args) -> int:
 
 
 def _simulate(args) -> int:
-    from . import excitation, simulation
+    import io
+
+    import numpy as np
+
+    from . import autopilot, excitation, manoeuvres, simulation
+    from .environment import Environment
+    from .errors import InvalidParametersError
     from .logio import write_log_csv
-    from .model import require_stable
-    from .vessels import preset
+    from .records import true_columns
+    from .steering import RudderLimits
+    from .vessels import particulars, preset
 
     params = preset(args.vessel)
     overrides = {k: getattr(args, k) for k in ("K", "T1", "T2", "T3", "T_m", "k_p") if getattr(args, k) is not None}
+    if args.nonlinear is not None:
+        try:
+            n1, n3 = (float(v) for v in args.nonlinear.split(","))
+        except ValueError:
+            raise InvalidParametersError(f"--nonlinear takes n1,n3 (two numbers), got {args.nonlinear!r}") from None
+        overrides.update(n1=n1, n3=n3)
     if overrides:
         params = params.with_(**overrides, name=f"{params.name} (modified)")
-    require_stable(params)
-    exc = excitation.from_name(args.excitation, params, amplitude_deg=args.amplitude,
-                               period_s=args.period, seed=args.seed)
-    duration = args.duration if args.duration is not None else (6000.0 if params.T1 > 10 else 900.0)
+    part = particulars(params.name)
+    limits = None if args.no_limits else RudderLimits(
+        float(np.rad2deg(part.rudder_limit)) if args.rudder_limit is None else args.rudder_limit,
+        float(np.rad2deg(part.rudder_rate_limit)) if args.rate_limit is None else args.rate_limit)
+    base = autopilot.suggested(params, args.controller)
+    pilot = autopilot.Autopilot(args.controller, k_d=base.k_d if args.k_d is None else args.k_d,
+                                k_i=base.k_i if args.k_i is None else args.k_i,
+                                T_f=base.T_f if args.T_f is None else args.T_f)
+    environment = Environment(offset_deg=args.disturbance, variation_deg=args.disturbance_variation,
+                              variation_period_s=args.disturbance_period, gust_deg=args.gusts,
+                              gust_time_s=args.gust_time, wave_std_deg=args.waves,
+                              wave_frequency=args.wave_frequency, wave_damping=args.wave_damping, seed=args.seed)
+    if args.manoeuvre:
+        exc = manoeuvres.excitation_for(args.manoeuvre, limits)
+        default_duration = manoeuvres.duration_for(args.manoeuvre, params)
+    else:
+        exc = excitation.from_name(args.excitation, params, amplitude_deg=args.amplitude,
+                                   period_s=args.period, seed=args.seed)
+        default_duration = 6000.0 if params.T1 > 10 else 900.0
+    duration = args.duration if args.duration is not None else default_duration
+    if exc.kind == "heading" and not args.allow_unstable:  # open-loop manoeuvres have no autopilot
+        autopilot.require_stable(params, pilot)
+    speed = part.speed_mps if args.speed is None else args.speed
     sensor = simulation.SensorModel(heading_sigma_deg=args.noise, rudder_sigma_deg=args.rudder_noise,
                                     outlier_fraction=args.outliers, seed=args.seed)
-    _, log = simulation.run(params, exc, duration, dt=args.dt, sensor=sensor,
-                            delta_bias=float(args.rudder_offset) * 3.141592653589793 / 180.0)
-    write_log_csv(log, args.out, wrap_heading=args.wrap)
+    traj, log = simulation.run(params, exc, duration, dt=args.dt, sensor=sensor, limits=limits,
+                               delta_bias=float(np.deg2rad(args.rudder_offset)), autopilot=pilot,
+                               environment=environment, speed=speed, allow_unstable=args.allow_unstable)
+    if args.extra_columns:
+        # The log's own columns, then the truth beside them (readers ignore unknown columns).
+        buf = io.StringIO()
+        write_log_csv(log, buf, wrap_heading=args.wrap)
+        extra = true_columns(traj)
+        rows = buf.getvalue().splitlines()
+        table = np.column_stack(list(extra.values()))
+        with open(args.out, "w", newline="") as fh:
+            fh.write(rows[0] + "," + ",".join(extra) + "\n")
+            for line, values in zip(rows[1:], table):
+                fh.write(line + "," + ",".join(f"{v:.12g}" for v in values) + "\n")
+    else:
+        write_log_csv(log, args.out, wrap_heading=args.wrap)
     print(f"wrote {len(log)} samples ({duration:g} s at {args.dt:g} s) of {params.name} "
-          f"under {exc.describe()} to {args.out}", file=sys.stderr)
+          f"under {exc.describe()}, {limits.describe() if limits else 'unlimited rudder'}, "
+          f"{pilot.describe(params.k_p)}, {environment.describe()} to {args.out}", file=sys.stderr)
+    if traj.diverged is not None and traj.diverged.any():
+        print("warning: the simulation stopped early: a state left its physical range (unstable loop)",
+              file=sys.stderr)
+    if args.manoeuvre:
+        measures = manoeuvres.measure(args.manoeuvre, traj, part)
+        for line in manoeuvres.report_lines(measures):
+            print(line, file=sys.stderr)
     return 0
 
 
@@ -173,6 +226,36 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--period", type=float, default=None, help="s")
     p.add_argument("--wrap", action="store_true", help="write compass heading wrapped to [0, 360)")
     p.add_argument("--out", required=True, help="CSV file to write")
+    g = p.add_argument_group("steering gear (on by default, the vessel's limits)")
+    g.add_argument("--rudder-limit", type=float, default=None, help="rudder angle limit, deg (default 35)")
+    g.add_argument("--rate-limit", type=float, default=None,
+                   help="rudder rate limit, deg/s (default: 2.3 cargo/mariner, 10 patrol)")
+    g.add_argument("--no-limits", action="store_true", help="the article's unlimited gear")
+    g = p.add_argument_group("autopilot")
+    g.add_argument("--controller", default="p", choices=("p", "pd", "pid"), help="default p (the article's)")
+    g.add_argument("--k-d", dest="k_d", type=float, default=None, help="derivative gain, s (default: ζ = 0.8 design)")
+    g.add_argument("--k-i", dest="k_i", type=float, default=None, help="integral gain, 1/s (default: k_p·ω_n/10)")
+    g.add_argument("--T-f", dest="T_f", type=float, default=None, help="derivative filter time, s (default T2/5)")
+    g.add_argument("--allow-unstable", action="store_true",
+                   help="simulate an unstable loop (bounded by the limits) instead of refusing it")
+    g = p.add_argument_group("environment")
+    g.add_argument("--disturbance", type=float, default=0.0, help="constant yaw disturbance, deg rudder-equivalent")
+    g.add_argument("--disturbance-variation", type=float, default=0.0, help="its slow sinusoidal part, deg")
+    g.add_argument("--disturbance-period", type=float, default=600.0, help="period of the slow part, s")
+    g.add_argument("--gusts", type=float, default=0.0, help="wind-gust σ, deg rudder-equivalent")
+    g.add_argument("--gust-time", type=float, default=20.0, help="gust correlation time, s")
+    g.add_argument("--waves", type=float, default=0.0, help="wave-induced heading σ, deg (added to the compass)")
+    g.add_argument("--wave-frequency", type=float, default=0.8, help="wave peak frequency ω0, rad/s")
+    g.add_argument("--wave-damping", type=float, default=0.1, help="wave response damping λ")
+    g = p.add_argument_group("ship and manoeuvre")
+    g.add_argument("--nonlinear", default=None, metavar="N1,N3",
+                   help="manoeuvring term H(r) = n1·r + n3·r³ (n1 < 0: directionally unstable; n3 in s²); "
+                        "write --nonlinear=-0.3,500 when n1 is negative")
+    g.add_argument("--speed", type=float, default=None, help="forward speed, m/s (default: the vessel's)")
+    g.add_argument("--manoeuvre", default=None, choices=("zigzag10", "zigzag20", "turning"),
+                   help="a standard manoeuvre instead of --excitation; prints its measures and the IMO criteria")
+    g.add_argument("--extra-columns", action="store_true",
+                   help="also write the true states, disturbance, wave yaw, position and gear flags")
     p.set_defaults(func=_simulate)
 
     p = sub.add_parser("identify", help="identify K, T1, T2, T3 from a CSV log")

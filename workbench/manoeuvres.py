@@ -204,16 +204,38 @@ def duration_for(name: str, params: NomotoParams) -> float:
     return float(max(60.0, 20.0 * t))
 
 
+def measure(name: str, traj: Trajectory, part: Particulars):
+    """The measures (with their IMO criteria) of manoeuvre ``name`` simulated as ``traj`` from t[0]."""
+    key = name.lower()
+    if key.startswith("zigzag"):
+        exc = excitation_for(key)
+        m = zigzag_measures(traj.t, traj.psi, exc.rudder_deg, exc.heading_deg, part.speed_mps)
+        return ZigzagMeasures(**{**m.__dict__, "criteria": zigzag_criteria(m, part)})
+    if traj.north is None:
+        raise InvalidParametersError("a turning circle needs the position: simulate with a speed")
+    rudder = float(np.rad2deg(np.max(np.abs(traj.delta_cmd))))
+    m = turning_measures(traj.t, traj.psi, traj.north, traj.east, traj.r, part.speed_mps, rudder)
+    return TurningMeasures(**{**m.__dict__, "criteria": turning_criteria(m, part)})
+
+
+def report_lines(m) -> list[str]:
+    """Measures and criteria as printable lines."""
+    if isinstance(m, ZigzagMeasures):
+        lines = [f"{m.rudder_deg:g}/{m.heading_deg:g} zigzag: first overshoot {m.first_overshoot_deg:.3g}°, "
+                 f"second overshoot {m.second_overshoot_deg:.3g}°, first execute at {m.time_to_first_execute_s:.4g} s "
+                 f"({m.distance_to_first_execute_m:.4g} m), second execute at {m.time_to_second_execute_s:.4g} s"]
+    else:
+        lines = [f"turning circle ({m.rudder_deg:g}° rudder): advance {m.advance_m:.4g} m, transfer "
+                 f"{m.transfer_m:.4g} m, tactical diameter {m.tactical_diameter_m:.4g} m, steady turning "
+                 f"radius {m.steady_radius_m:.4g} m"]
+    return lines + ["  " + c.describe() for c in m.criteria]
+
+
 def run_manoeuvre(name: str, params: NomotoParams, part: Particulars, limits: RudderLimits | None,
                   dt: float = 0.05, duration_s: float | None = None) -> tuple[Trajectory, object]:
     """Simulate a manoeuvre from rest on course 0 and measure it (measures carry their criteria)."""
     exc = excitation_for(name, limits)
     duration = duration_for(name, params) if duration_s is None else float(duration_s)
-    n = int(round(duration / dt))
     sim = StepSimulator(params, dt, excitation=exc, limits=limits, speed=part.speed_mps, allow_unstable=True)
-    traj = sim.step(n)
-    if exc.kind == "zigzag":
-        m = zigzag_measures(traj.t, traj.psi, exc.rudder_deg, exc.heading_deg, part.speed_mps)
-        return traj, ZigzagMeasures(**{**m.__dict__, "criteria": zigzag_criteria(m, part)})
-    m = turning_measures(traj.t, traj.psi, traj.north, traj.east, traj.r, part.speed_mps, exc.rudder_deg)
-    return traj, TurningMeasures(**{**m.__dict__, "criteria": turning_criteria(m, part)})
+    traj = sim.step(int(round(duration / dt)))
+    return traj, measure(name, traj, part)

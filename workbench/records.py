@@ -115,3 +115,26 @@ class Log:
 def split_index(n: int, train_fraction: float = 0.6) -> int:
     """Index of the first validation sample for the article's 60/40 split (Step 4)."""
     return int(round(n * train_fraction))
+
+
+def true_columns(traj: Trajectory) -> dict[str, np.ndarray]:
+    """The simulator's truth as extra log columns, in degrees (this edge) and metres.
+
+    ``true_heading_deg`` etc. are the ship's states (without wave yaw or sensor
+    error), ``delta_env_deg`` the rudder-equivalent disturbance, ``disturbance_deg_s3``
+    the lumped disturbance, ``wave_heading_deg`` ψ_w, ``north_m``/``east_m`` the
+    position and ``saturated``/``rate_limited`` the gear flags (0/1). Columns
+    the trajectory does not carry are left out.
+    """
+    deg = np.rad2deg
+    out = {"true_heading_deg": deg(traj.psi), "true_yaw_rate_deg_s": deg(traj.r),
+           "true_yaw_accel_deg_s2": deg(traj.r_dot), "true_yaw_jerk_deg_s3": deg(traj.r_ddot),
+           "true_rudder_deg": deg(traj.delta), "true_rudder_rate_deg_s": deg(traj.delta_dot)}
+    optional = {"delta_env_deg": (traj.delta_env, deg), "disturbance_deg_s3": (traj.disturbance, deg),
+                "wave_heading_deg": (traj.wave_psi, deg), "north_m": (traj.north, None),
+                "east_m": (traj.east, None), "saturated": (traj.saturated, None),
+                "rate_limited": (traj.rate_limited, None)}
+    for name, (values, convert) in optional.items():
+        if values is not None:
+            out[name] = convert(values) if convert else np.asarray(values, dtype=float)
+    return out
