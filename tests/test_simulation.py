@@ -257,16 +257,34 @@ def test_rate_limited_rudder_ramp_gives_the_analytic_ramp_response():
     assert np.all(np.abs(traj.delta_dot[t > 5.1]) < np.deg2rad(1.0))
 
 
-def test_inactive_limits_converge_to_the_exact_loop():
-    """With limits never reached, the digital autopilot differs from the continuous one by O(Δt)."""
-    exc = default_excitation(CARGO)
-    errors = []
-    for dt in (0.04, 0.02):
-        t = np.arange(int(600 / dt)) * dt
-        held = sim.simulate_nonlinear(CARGO, t, exc, limits=RudderLimits(90.0, 90.0))
-        errors.append(np.max(np.abs(held.psi - sim.simulate_exact(CARGO, t, exc.setpoint(t)).psi)))
-    assert errors[1] < 1e-4
-    assert errors[0] / errors[1] == pytest.approx(2.0, rel=0.1)
+@pytest.mark.parametrize("p", [CARGO, PATROL], ids=lambda p: p.name)
+def test_limits_that_never_bind_change_nothing(p):
+    """Truth: the exact FOH loop; inside its limits the P loop is stepped by the same recursion,
+    in one run or in chunks (the limit check must not depend on the chunking)."""
+    exc = default_excitation(p)
+    t = np.arange(20000) * DT
+    exact = sim.simulate_exact(p, t, exc.setpoint(t))
+    limited = sim.simulate_nonlinear(p, t, exc, limits=RudderLimits(90.0, 90.0))
+    assert np.max(np.abs(limited.psi - exact.psi)) < 1e-12
+    assert np.max(np.abs(limited.delta - exact.delta)) < 1e-12
+    stream = sim.StepSimulator(p, DT, excitation=exc, limits=RudderLimits(90.0, 90.0))
+    chunks = np.concatenate([stream.step(n).psi for n in (1, 4999, 7000, 8000)])
+    assert np.max(np.abs(chunks - exact.psi)) < 1e-12
+
+
+def test_a_limit_reached_within_an_analog_step_is_taken_again_held_whatever_the_chunking():
+    """A 180° set-point jump inside one sample: the rate limit holds at every step, and chunks
+    that split the jump's samples equal one long run."""
+    t = np.arange(int(400 / DT)) * DT
+    exc = Steps(90.0, 150.0, seed=2)
+    limits = RudderLimits(max_angle_deg=15.0, max_rate_deg_s=1.5)
+    whole = sim.simulate_nonlinear(CARGO, t, exc, limits=limits)
+    jumps = np.flatnonzero(np.diff(exc.setpoint(t)) != 0)
+    stream = sim.StepSimulator(CARGO, DT, excitation=exc, limits=limits)
+    sizes = np.diff(np.concatenate([[0], jumps + 1, [t.size]]))
+    chunked = np.concatenate([stream.step(int(n)).delta for n in sizes if n])
+    np.testing.assert_allclose(chunked, whole.delta, rtol=0, atol=1e-13)
+    assert np.max(np.abs(np.diff(whole.delta))) <= np.deg2rad(1.5) * DT * (1 + 1e-9)
 
 
 def test_sensor_noise_statistics_and_seed():

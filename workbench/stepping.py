@@ -4,15 +4,22 @@ Implements Eq. 1 (with H(r) = n1·r + n3·r³, :func:`workbench.model.r_ddot`),
 Eq. 3 with the limits of :mod:`workbench.steering`, and the autopilots of
 :mod:`workbench.autopilot` (or the zigzag logic, or an open-loop command).
 
-The autopilot is digital: at each sample k it reads the measured heading
-ψ[k] + n[k] (sensor error and wave-induced yaw), computes δ_c[k], clips it at
-the angle limit and holds it over the step, as is the rudder-equivalent
-disturbance δ_e[k]. The step to k+1 is then integrated by
+At each sample k the autopilot reads the measured heading ψ[k] + n[k]
+(sensor error and wave-induced yaw) and computes δ_c[k]; the set-point, the
+measurement error and the rudder-equivalent disturbance δ_e[k] are held over
+the step. The step to k+1 is then integrated by
 
-* the **exact** solution for the held command when H is linear (the gear
-  and plant discretised together by one matrix exponential), or, while the
-  rate limit is active, the exact response to the resulting rudder ramp —
-  so a rate-limited step is a ramp of exactly the limit slope;
+* for the linear model with the P autopilot inside the gear's limits, the
+  **exact** step of the loop closed continuously (as in the exact path, so
+  limits that never bind change nothing). Its inputs are linear between
+  samples; the chunk's last step needs the next chunk's first input, so it
+  ends ``foh_pending`` and the caller adds Γ1·u[n];
+* for the linear model otherwise, the **exact** solution for the command
+  δ_c[k] clipped and held over the step (digital PD/PID, zigzag, open-loop
+  commands, a saturated P loop; gear and plant discretised together by one
+  matrix exponential), or, while the rate limit is active, the exact
+  response to the resulting rudder ramp — so a rate-limited step is a ramp
+  of exactly the limit slope;
 * **classical RK4** with δ_c and δ_e held, when H is nonlinear (n1 ≠ 1 or
   n3 ≠ 0): the gear rate ``clip((δ_c − δ)/T_m, ±δ'_max)`` is evaluated in
   every stage. Global error O(Δt⁴) while the rate limit is not switching
@@ -34,7 +41,7 @@ import scipy.linalg
 
 from . import model
 from .autopilot import P, Autopilot
-from .exact import _plant_foh
+from .exact import _closed_loop_foh, _plant_foh
 from .steering import RudderLimits
 from .vessels import NomotoParams
 
@@ -71,10 +78,12 @@ class Chunk:
     saturated: np.ndarray
     rate_limited: np.ndarray
     diverged: np.ndarray
-    x_end: np.ndarray
+    x_end: np.ndarray        # state after the chunk, less Γ1·u[n] when ``foh_pending``
     controller: ControllerState
     zigzag: Zigzag | None
     diverged_reason: str | None
+    foh_pending: bool = False
+    analog_step: tuple | None = None  # (x, δ_c, δ_e) of the last step when it was an analog P step
 
 
 @lru_cache(maxsize=32)
@@ -90,7 +99,11 @@ def _step_matrices(p: NomotoParams, h: float):
     ramp = _plant_foh(p, h)
     # Ramp step of the plant: x3[k+1] = Φ3·x3 + Γ0'·u[k] + Γ1'·u[k+1], u = δ + δ0.
     ramp_rows = tuple(tuple(row) for row in np.hstack([ramp.phi, ramp.gamma0, ramp.gamma1]))
-    return held, ramp_rows
+    # The P loop closed continuously, inputs [ψ_set, n, δ0] linear between samples (FOH), as
+    # in the exact path: x[k+1] = Φ·x[k] + Γ0·u[k] + Γ1·u[k+1].
+    loop = _closed_loop_foh(p, h)[0]
+    closed = tuple(tuple(row) for row in np.hstack([loop.phi, loop.gamma0, loop.gamma1]))
+    return held, ramp_rows, closed
 
 
 def _out_of_range(psi, r, rd, d) -> str:
@@ -100,15 +113,19 @@ def _out_of_range(psi, r, rd, d) -> str:
 
 def run_chunk(p: NomotoParams, h: float, x, kind: str, drive: np.ndarray, seen: np.ndarray,
               bias: np.ndarray, limits: RudderLimits | None, autopilot: Autopilot = P,
-              controller: ControllerState = ControllerState(), zigzag: Zigzag | None = None) -> Chunk:
+              controller: ControllerState = ControllerState(), zigzag: Zigzag | None = None,
+              analog_step: tuple | None = None) -> Chunk:
     """Simulate ``drive.size`` samples from state ``x`` (see the module docstring).
 
     kind: ``"heading"`` (drive = ψ_set, the autopilot closes the loop),
     ``"rudder"`` (drive = δ_c, open loop) or ``"zigzag"``. ``seen`` is what
     the autopilot or zigzag logic sees on top of ψ (sensor error + wave yaw);
-    ``bias`` the rudder-equivalent disturbance δ_e, rad.
+    ``bias`` the rudder-equivalent disturbance δ_e, rad. ``analog_step`` is
+    the previous chunk's ``analog_step``: the analog P step that led to ``x``,
+    taken again with the command held if ``x`` turns out to be beyond a limit.
     """
-    held, ramp = _step_matrices(p, h)
+    held, ramp, closed = _step_matrices(p, h)
+    q0, q1, q2, q3 = closed
     ((a00, a01, a02, a03, c0, b0), (a10, a11, a12, a13, c1, b1),
      (a20, a21, a22, a23, c2, b2), (a30, a31, a32, a33, c3, b3)) = held
     ((f00, f01, f02, g00, g01), (f10, f11, f12, g10, g11), (f20, f21, f22, g20, g21)) = ramp
@@ -118,6 +135,7 @@ def run_chunk(p: NomotoParams, h: float, x, kind: str, drive: np.ndarray, seen: 
     gain = sign_k * p.k_p
     K, T3, tt, t12, n1, n3 = p.K, p.T3, p.T1 * p.T2, p.T1 + p.T2, p.n1, p.n3
     linear = p.is_linear
+    analog_p = linear and kind == "heading" and not autopilot.has_derivative and not autopilot.has_integral
     max_angle = limits.max_angle if limits else math.inf
     max_rate = limits.max_rate if limits else math.inf
     use_d, use_i = autopilot.has_derivative, autopilot.has_integral
@@ -139,7 +157,31 @@ def run_chunk(p: NomotoParams, h: float, x, kind: str, drive: np.ndarray, seen: 
             rate_ = -max_rate
         return rd_, (K * (d_ + b_ + T3 * rate_) - n1 * r_ - n3 * r_ * r_ * r_ - t12 * rd_) / tt, rate_
 
-    for drv, nz, b in zip(drive.tolist(), seen.tolist(), bias.tolist()):
+    drives, seens, biases = drive.tolist(), seen.tolist(), bias.tolist()
+    pending = False  # the last step still lacks its Γ1·u[n] term (added by the caller)
+
+    def foh_row(q, psi_, r_, rd_, d_, drv_, nz_, b_, drv1, nz1, b1):
+        return (q[0] * psi_ + q[1] * r_ + q[2] * rd_ + q[3] * d_ + q[4] * drv_ + q[5] * nz_ + q[6] * b_
+                + q[7] * drv1 + q[8] * nz1 + q[9] * b1)
+
+    def held_step(psi_, r_, rd_, d_, c_, b_):
+        return (a00 * psi_ + a01 * r_ + a02 * rd_ + a03 * d_ + c0 * c_ + b0 * b_,
+                a10 * psi_ + a11 * r_ + a12 * rd_ + a13 * d_ + c1 * c_ + b1 * b_,
+                a20 * psi_ + a21 * r_ + a22 * rd_ + a23 * d_ + c2 * c_ + b2 * b_,
+                a30 * psi_ + a31 * r_ + a32 * rd_ + a33 * d_ + c3 * c_ + b3 * b_)
+
+    prev = analog_step if analog_p else None
+    for k in range(n):
+        drv, nz, b = drives[k], seens[k], biases[k]
+        if prev is not None:
+            # The analog step into this sample assumed the gear stayed inside its limits; if the
+            # command here is beyond one, the limit bound within that step: take it again with
+            # the previous command held (the same decision whatever the chunking).
+            c = gain * (drv - psi - nz)
+            c_clip = max(-max_angle, min(max_angle, c))
+            if c != c_clip or abs(c_clip - d) > max_rate * tm:
+                psi, r, rd, d = held_step(*prev)
+            prev = None
         meas = psi + nz
         if is_heading:
             u = gain * (drv - meas)
@@ -186,12 +228,20 @@ def run_chunk(p: NomotoParams, h: float, x, kind: str, drive: np.ndarray, seen: 
             rd += h / 6 * (k1rd + 2 * k2rd + 2 * k3rd + k4rd)
             d += h / 6 * (k1d + 2 * k2d + 2 * k3d + k4d)
             rates.append(rate)
+        elif analog_p and not (limited or sat):
+            # Inside the gear's limits the P loop is linear: the exact step of the loop closed
+            # continuously, as the exact path has it (limits that never bind change nothing).
+            rates.append(rate)
+            prev = (psi, r, rd, d, c, b)
+            if k + 1 < n:
+                nxt = (drives[k + 1], seens[k + 1], biases[k + 1])
+            else:
+                nxt, pending = (0.0, 0.0, 0.0), True
+            psi, r, rd, d = (foh_row(q0, psi, r, rd, d, drv, nz, b, *nxt), foh_row(q1, psi, r, rd, d, drv, nz, b, *nxt),
+                             foh_row(q2, psi, r, rd, d, drv, nz, b, *nxt), foh_row(q3, psi, r, rd, d, drv, nz, b, *nxt))
         elif not limited:
             rates.append(rate)
-            psi, r, rd, d = (a00 * psi + a01 * r + a02 * rd + a03 * d + c0 * c + b0 * b,
-                             a10 * psi + a11 * r + a12 * rd + a13 * d + c1 * c + b1 * b,
-                             a20 * psi + a21 * r + a22 * rd + a23 * d + c2 * c + b2 * b,
-                             a30 * psi + a31 * r + a32 * rd + a33 * d + c3 * c + b3 * b)
+            psi, r, rd, d = held_step(psi, r, rd, d, c, b)
         else:
             d1 = d + rate * h
             if (d1 - c) * (d - c) < 0:  # the ramp reaches the command within the step
@@ -219,4 +269,5 @@ def run_chunk(p: NomotoParams, h: float, x, kind: str, drive: np.ndarray, seen: 
     return Chunk(np.array(states).reshape(n, 4), np.array(rates), np.array(cmds), np.array(sats, dtype=bool),
                  np.array(rlims, dtype=bool), diverged, np.array([psi, r, rd, d]),
                  ControllerState(integral, deriv, last_meas),
-                 replace(zig, sign=zig_sign) if zigzag else None, reason)
+                 replace(zig, sign=zig_sign) if zigzag else None, reason, pending and not reason,
+                 prev if pending and not reason else None)

@@ -154,6 +154,7 @@ class StepSimulator:
         self._pos = (0.0, 0.0)
         self._last_psi = None
         self._diverged = None
+        self._analog_step = None
 
     def set_params(self, params: NomotoParams) -> None:
         """Switch vessel parameters from the next sample on.
@@ -163,12 +164,14 @@ class StepSimulator:
         """
         self._check(params, self.autopilot)
         self._params = params
+        self._analog_step = None
 
     def set_autopilot(self, autopilot: ap.Autopilot) -> None:
         """Change the controller (its integral and derivative memory start from zero)."""
         self._check(self._params, autopilot)
         self.autopilot = autopilot
         self._controller = ControllerState()
+        self._analog_step = None
 
     def set_allow_unstable(self, allow: bool) -> None:
         """Allow (or refuse again) an unstable loop; refusing raises if the current one is unstable."""
@@ -235,6 +238,7 @@ class StepSimulator:
             gamma1 = _closed_loop_foh(p, h)[0].gamma1
             xi0 = self._xi + (self._g_ref - gamma1) @ u_now
             traj, self._xi, self._g_ref = exact_chunk(p, h, t, u, xi0)
+            self._analog_step = None
             self._last_u = u[:, -1].copy()
             sat = rlim = div = flags
         else:
@@ -243,12 +247,13 @@ class StepSimulator:
                 self._zigzag = Zigzag(1.0, float(x[0]), np.deg2rad(self.excitation.rudder_deg),
                                       np.deg2rad(self.excitation.heading_deg))
             out = run_chunk(p, h, x, kind, drive, seen, delta_env, self.limits, self.autopilot,
-                            self._controller, self._zigzag if kind == "zigzag" else None)
+                            self._controller, self._zigzag if kind == "zigzag" else None, self._analog_step)
+            self._analog_step = out.analog_step
             self._controller = out.controller
             if kind == "zigzag":
                 self._zigzag = out.zigzag
             self._xi = out.x_end
-            self._g_ref = np.zeros((4, 3))
+            self._g_ref = _closed_loop_foh(p, h)[0].gamma1 if out.foh_pending else np.zeros((4, 3))
             self._last_u = np.array([drive[-1] if kind == "heading" else set_now, seen[-1], delta_env[-1]])
             self._diverged = out.diverged_reason
             states, rate, cmd = out.states, out.rate, out.cmd
