@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
 from workbench import autopilot as ap
 from workbench import model
@@ -21,22 +22,39 @@ def _open_loop_step(p, h, t_end, rudder, limits=None):
     return run_chunk(p, h, np.zeros(4), "rudder", np.full(n, rudder), zeros, zeros, limits)
 
 
-def test_rk4_error_is_fourth_order_in_the_step():
-    """Truth: the same RK4 at Δt/16 (nonlinear Eq. 1, smooth held command); halving Δt divides
-    the error at the common samples by about 2⁴ = 16."""
-    p, t_end, rudder = UNSTABLE_SHIP, 60.0, np.deg2rad(15.0)
-    ref = _open_loop_step(p, 0.4 / 16, t_end, rudder).states
+def _reference(p, t, rudder):
+    """Eq. 1 with H(r) and gear Eq. 3 for a constant command, by scipy's DOP853 at rtol 1e-12."""
+    def rhs(_, x):
+        rate = (rudder - x[3]) / p.T_m
+        return [x[1], x[2], model.r_ddot(p, x[1], x[2], x[3], rate), rate]
+
+    return solve_ivp(rhs, (0.0, t[-1]), np.zeros(4), method="DOP853", t_eval=t, rtol=1e-12, atol=1e-15).y
+
+
+def test_cubic_term_error_is_second_order_in_the_step():
+    """Truth: a high-order adaptive solver (independent of the stepper). The cubic residual is
+    integrated by exponential Adams–Bashforth 2, so halving Δt divides the error by about 4."""
+    p, t_end, rudder = UNSTABLE_SHIP, 120.0, np.deg2rad(15.0)
     errors = []
-    for h in (0.4, 0.2, 0.1):
-        states = _open_loop_step(p, h, t_end, rudder).states
-        every = int(round(h / (0.4 / 16)))
-        errors.append(np.max(np.abs(states[:, 1] - ref[::every, 1])))
+    for h in (0.4, 0.2, 0.1, 0.05):
+        out = _open_loop_step(p, h, t_end, rudder)
+        t = np.arange(out.states.shape[0]) * h
+        ref = _reference(p, t, rudder)
+        errors.append(np.max(np.abs(out.states[:, 1] - ref[1])))
     ratios = np.array(errors[:-1]) / np.array(errors[1:])
-    assert np.all((ratios > 12) & (ratios < 20)), ratios
-    assert errors[-1] < 1e-8
+    assert np.all((ratios > 3.5) & (ratios < 4.6)), ratios
+    assert errors[-1] < 1e-6 * np.max(np.abs(ref[1]))
 
 
-@pytest.mark.parametrize("p", [CARGO, UNSTABLE_SHIP], ids=["linear exact", "nonlinear RK4"])
+def test_linear_term_with_any_slope_is_exact():
+    """Truth: the same solver; with n3 = 0 the step is the matrix exponential, exact for any n1."""
+    p = CARGO.with_(n1=-0.3, name="directionally unstable")
+    out = _open_loop_step(p, 0.5, 80.0, np.deg2rad(5.0))
+    ref = _reference(p, np.arange(out.states.shape[0]) * 0.5, np.deg2rad(5.0))
+    np.testing.assert_allclose(out.states.T, ref, rtol=1e-9, atol=1e-13)
+
+
+@pytest.mark.parametrize("p", [CARGO, UNSTABLE_SHIP], ids=["linear", "cubic"])
 def test_rate_limited_step_is_a_ramp_of_exactly_the_limit_slope(p):
     """Truth: the limit itself, δ(t) = δ'_max·t while the gear's own rate (δ_c − δ)/T_m exceeds it."""
     limits = RudderLimits(35.0, 2.3)

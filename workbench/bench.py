@@ -74,6 +74,39 @@ def bench_observers() -> dict:
     return {name: _best(case)[0] for name, case in bench_cases().items()}
 
 
+def bench_streaming(simulated_s: float = 200.0) -> dict:
+    """The live app's stream (cargo, Δt = 0.02 s, 25 chunks per wall second): every option on
+    (rudder limits, PID, cubic manoeuvring term, disturbance, gusts, waves, position) against
+    the plain linear P stream, in ms per simulated second, for the chunk sizes of time warps
+    1×, 10× and 100× (2, 20 and 200 samples per chunk)."""
+    from . import autopilot
+    from .environment import Environment
+    from .steering import vessel_limits
+    from .streaming import StepSimulator
+
+    exc = excitation.default_excitation(CARGO)
+    environment = Environment(offset_deg=2.0, variation_deg=1.0, gust_deg=1.0, wave_std_deg=0.5, seed=1)
+    everything = dict(limits=vessel_limits("cargo"), autopilot=autopilot.suggested(CARGO, "pid"),
+                      environment=environment)
+    out = {}
+    for warp in (1, 10, 100):
+        n = 2 * warp
+        calls = max(1, int(simulated_s / (n * 0.02)))
+        noise = np.zeros(n)
+        costs = {}
+        for name, params, options in (("plain", CARGO, {}),
+                                      ("every_option", CARGO.with_(n1=0.8, n3=100.0), everything)):
+            def stream(params=params, options=options):
+                sim = StepSimulator(params, 0.02, excitation=exc, **options)
+                for _ in range(calls):
+                    sim.step(n, psi_noise=noise)
+            costs[name] = _best(stream)[0] / (calls * n * 0.02) * 1e3
+        out[f"warp_{warp}"] = {"samples_per_chunk": n, "plain_ms_per_sim_s": costs["plain"],
+                               "every_option_ms_per_sim_s": costs["every_option"],
+                               "ratio": costs["every_option"] / costs["plain"]}
+    return out
+
+
 def bench_reproduce_cargo() -> dict:
     """The whole cargo pipeline of ``reproduce`` (simulate, ESO, EKF, every method, validation)."""
     from .reproduce import run_vessel
@@ -89,6 +122,7 @@ def run() -> dict:
     rep = bench_reproduce_cargo()
     ident = bench_identify()
     observers = bench_observers()
+    streaming = bench_streaming()
     return {
         "simulate_vs_forced_response": sim,
         "rwlssvr_fit_180k_s": fit["fit_s"],
@@ -97,6 +131,7 @@ def run() -> dict:
         "reproduce_cargo": rep,
         "identify_150k": ident,
         "observers_300k_s": observers,
+        "streaming": streaming,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
 
@@ -118,5 +153,8 @@ def format_report(result: dict) -> str:
         "   (target < 5 s)",
         "observers, 300000 samples: " + ", ".join(f"{k} {v * 1e3:.0f} ms"
                                                    for k, v in result["observers_300k_s"].items()),
+        "live stream, every option on vs plain linear, per simulated second: " + ", ".join(
+            f"warp {key[5:]}× {v['every_option_ms_per_sim_s']:.2f} vs {v['plain_ms_per_sim_s']:.2f} ms "
+            f"({v['ratio']:.2f}×)" for key, v in result.get("streaming", {}).items()) + "   (target ≤ 2×)",
         f"peak RSS {result['peak_rss_mb']:.0f} MB   (target < 500 MB)",
     ])

@@ -140,6 +140,10 @@ def _wave_discrete(omega0: float, damping: float, heading_std: float, dt: float)
     return phi, root, p_inf
 
 
+#: Chunks up to this many samples are filtered by a plain loop (cheaper than set-up of a vectorised filter).
+_SHORT = 64
+
+
 class EnvironmentStream:
     """Rudder-equivalent disturbance δ_e and wave heading ψ_w, chunk by chunk, rad."""
 
@@ -185,11 +189,28 @@ class EnvironmentStream:
             a = self._gust_a
             drive = math.radians(env.gust_deg) * math.sqrt(1.0 - a * a) * self._rng_gust.standard_normal(n)
             # b[0] = current state; b[k+1] = a·b[k] + drive[k]
-            gust, _ = lfilter([0.0, 1.0], [1.0, -a], drive, zi=[self._gust])
-            self._gust = a * gust[-1] + drive[-1]
+            if n > _SHORT:
+                gust, _ = lfilter([0.0, 1.0], [1.0, -a], drive, zi=[self._gust])
+                self._gust = a * gust[-1] + drive[-1]
+            else:  # a live stream's few samples: a plain loop costs less than lfilter's set-up
+                g, values = self._gust, []
+                for w in drive.tolist():
+                    values.append(g)
+                    g = a * g + w
+                self._gust, gust = g, np.array(values)
             delta_e += gust
         if self._wave is None:
             return delta_e, np.zeros(n)
-        nu = self._rng_wave.standard_normal((n, 2)).T
-        xi, self._wave_state = run(self._wave, nu, self._wave_state)
-        return delta_e, xi[1].copy()
+        nu = self._rng_wave.standard_normal((n, 2))
+        if n > _SHORT:
+            xi, self._wave_state = run(self._wave, nu.T, self._wave_state)
+            return delta_e, xi[1].copy()
+        (p00, p01), (p10, p11) = self._wave.m.tolist()
+        (l00, l01), (l10, l11) = self._wave.b.tolist()
+        x0, x1 = self._wave_state.tolist()
+        values = []
+        for v0, v1 in nu.tolist():
+            values.append(x1)
+            x0, x1 = p00 * x0 + p01 * x1 + l00 * v0 + l01 * v1, p10 * x0 + p11 * x1 + l10 * v0 + l11 * v1
+        self._wave_state = np.array([x0, x1])
+        return delta_e, np.array(values)

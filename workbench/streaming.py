@@ -155,6 +155,7 @@ class StepSimulator:
         self._last_psi = None
         self._diverged = None
         self._analog_step = None
+        self._residual = None
 
     def set_params(self, params: NomotoParams) -> None:
         """Switch vessel parameters from the next sample on.
@@ -232,13 +233,13 @@ class StepSimulator:
             states, rate, cmd = np.tile(x, (n, 1)), np.zeros(n), np.full(n, x[3])
             sat, rlim, div = flags, flags, np.ones(n, dtype=bool)
             traj = None
-        elif (kind == "heading" and self.limits is None and self.autopilot.kind == "p" and p.is_linear
+        elif (kind == "heading" and self.limits is None and self.autopilot.kind == "p" and p.n3 == 0
               and self._stable):
             u = np.vstack([drive, seen, delta_env])
             gamma1 = _closed_loop_foh(p, h)[0].gamma1
             xi0 = self._xi + (self._g_ref - gamma1) @ u_now
             traj, self._xi, self._g_ref = exact_chunk(p, h, t, u, xi0)
-            self._analog_step = None
+            self._analog_step = self._residual = None
             self._last_u = u[:, -1].copy()
             sat = rlim = div = flags
         else:
@@ -247,8 +248,9 @@ class StepSimulator:
                 self._zigzag = Zigzag(1.0, float(x[0]), np.deg2rad(self.excitation.rudder_deg),
                                       np.deg2rad(self.excitation.heading_deg))
             out = run_chunk(p, h, x, kind, drive, seen, delta_env, self.limits, self.autopilot,
-                            self._controller, self._zigzag if kind == "zigzag" else None, self._analog_step)
-            self._analog_step = out.analog_step
+                            self._controller, self._zigzag if kind == "zigzag" else None, self._analog_step,
+                            self._residual)
+            self._analog_step, self._residual = out.analog_step, out.residual
             self._controller = out.controller
             if kind == "zigzag":
                 self._zigzag = out.zigzag
