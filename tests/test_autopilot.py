@@ -36,6 +36,7 @@ def test_p_poles_are_the_models(p):
 
 @pytest.mark.parametrize("p", [CARGO, PATROL, MARINER], ids=lambda p: p.name)
 @pytest.mark.parametrize("kind", ["pd", "pid"])
+@pytest.mark.filterwarnings("ignore:Badly conditioned filter coefficients")
 def test_pd_pid_poles_match_a_feedback_interconnection(p, kind):
     """Truth: poles of control.feedback(C·G, 1), C the textbook PID with filtered derivative."""
     a = ap.suggested(p, kind)

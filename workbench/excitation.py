@@ -32,15 +32,11 @@ import numpy as np
 from .errors import InvalidParametersError
 from .model import closed_loop_poles
 from .steering import RudderLimits  # noqa: F401  (re-exported: it lived here first)
+from .steering import require_positive as _positive
 from .vessels import NomotoParams
 
 #: Length of the blocks of random signs behind :class:`Steps` and :class:`RudderSteps`.
 _SIGN_BLOCK = 1024
-
-
-def _positive(name: str, value: float) -> None:
-    if not (np.isfinite(value) and value > 0):
-        raise InvalidParametersError(f"{name} must be a positive finite number, got {value!r}")
 
 
 def _random_signs(seed: int, index: np.ndarray) -> np.ndarray:

@@ -161,12 +161,8 @@ def unexplained_yaw(p: NomotoParams, r_ddot_value, r_dot, r, delta, delta_dot):
     return r_ddot_value - (th[0] * r_dot + th[1] * r + th[2] * delta_dot + th[3] * delta)
 
 
-def unexplained_yaw(p: NomotoParams, r_ddot_value, r_dot, r, delta, delta_dot):
-    """ψ''' − (θ1·r' + θ2·r + θ3·δ' + θ4·δ): what the linear rudder model of Eq. 29 leaves over, rad/s³.
 
-    On the true states this is the lumped disturbance [K·δ_e + r − H(r)]/(T1·T2)
-    (a yaw disturbance δ_e and the nonlinear manoeuvring term); on an ESO's
-    [z4, z3, z2] and the rudder it is the observer's estimate of it.
-    """
-    th = p.theta
-    return r_ddot_value - (th[0] * r_dot + th[1] * r + th[2] * delta_dot + th[3] * delta)
+def lumped_disturbance(p: NomotoParams, r, delta_env):
+    """The true lumped disturbance [K·δ_e + r − H(r)]/(T1·T2), rad/s³, from the yaw rate and the
+    rudder-equivalent disturbance δ_e (equal to :func:`unexplained_yaw` on the true states)."""
+    return (p.K * delta_env + r - manoeuvring_term(p, r)) / (p.T1 * p.T2)

@@ -21,7 +21,8 @@ from .errors import InvalidParametersError
 from .vessels import particulars
 
 
-def _positive(name: str, value: float) -> None:
+def require_positive(name: str, value: float) -> None:
+    """InvalidParametersError unless ``value`` is a positive finite number."""
     if not (np.isfinite(value) and value > 0):
         raise InvalidParametersError(f"{name} must be a positive finite number, got {value!r}")
 
@@ -39,8 +40,8 @@ class RudderLimits:
     max_rate_deg_s: float = 2.3
 
     def __post_init__(self):
-        _positive("max_angle_deg", self.max_angle_deg)
-        _positive("max_rate_deg_s", self.max_rate_deg_s)
+        require_positive("max_angle_deg", self.max_angle_deg)
+        require_positive("max_rate_deg_s", self.max_rate_deg_s)
 
     @property
     def max_angle(self) -> float:

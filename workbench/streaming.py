@@ -30,12 +30,7 @@ from .kinematics import track
 from .records import Trajectory
 from .stepping import ControllerState, Zigzag, run_chunk
 from .steering import RudderLimits
-from .vessels import NomotoParams, PARTICULARS
-
-
-def lumped_disturbance(p: NomotoParams, r, delta_env) -> np.ndarray:
-    """The true lumped disturbance [K·δ_e + r − H(r)]/(T1·T2), rad/s³ (see :class:`~workbench.records.Trajectory`)."""
-    return (p.K * delta_env + r - (p.n1 * r + p.n3 * r ** 3)) / (p.T1 * p.T2)
+from .vessels import NomotoParams, particulars
 
 
 def drive_of(excitation, t, closed_loop: bool):
@@ -50,8 +45,10 @@ def drive_of(excitation, t, closed_loop: bool):
 
 
 def _default_speed(params: NomotoParams) -> float:
-    base = params.name.lower().split(" (")[0]
-    return PARTICULARS[base].speed_mps if base in PARTICULARS else 0.0
+    try:
+        return particulars(params.name).speed_mps
+    except InvalidParametersError:  # a custom vessel: no particulars, it turns on the spot
+        return 0.0
 
 
 class StepSimulator:
@@ -268,7 +265,7 @@ class StepSimulator:
         north, east = track(traj.psi, h, self.speed, self._pos, self._last_psi)
         self._pos, self._last_psi = (float(north[-1]), float(east[-1])), float(traj.psi[-1])
         self._k += n
-        return _with_extras(traj, delta_env=delta_env, disturbance=lumped_disturbance(p, traj.r, delta_env),
+        return _with_extras(traj, delta_env=delta_env, disturbance=model.lumped_disturbance(p, traj.r, delta_env),
                             wave_psi=wave, north=north, east=east, saturated=sat, rate_limited=rlim,
                             diverged=div)
 
