@@ -14,7 +14,8 @@ def _simulate(tmp_path, capsys, *args):
 
 
 def test_zigzag_manoeuvre_prints_its_measures_and_the_truth_columns_read_back(tmp_path, capsys):
-    code, out, err = _simulate(tmp_path, capsys, "--vessel", "cargo", "--manoeuvre", "zigzag10", "--extra-columns", "--duration", "300",
+    code, out, err = _simulate(tmp_path, capsys, "--vessel", "cargo", "--manoeuvre", "zigzag10", "--extra-columns",
+                               "--duration", "300",
                                "--dt", "0.05")
     assert code == 0, err
     assert "10/10 zigzag: first overshoot" in err and "IMO ≤ 14.7 °" in err

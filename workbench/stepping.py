@@ -164,6 +164,10 @@ def run_chunk(p: NomotoParams, h: float, x, kind: str, drive: np.ndarray, seen: 
     res = res_next = 0.0
     res_prev = residual
     prev = analog_step if analog_p else None
+    # Bound methods and bounds as locals: the loop body runs once per sample.
+    add_state, add_cmd, add_sat, add_rlim, add_rate = (states.append, cmds.append, sats.append, rlims.append,
+                                                       rates.append)
+    r_max, d_max, rd_max, psi_max = R_MAX, DELTA_MAX, R_DOT_MAX, PSI_MAX
 
     for k, drv, nz, b in zip(range(n), drives, seens, biases):
         if prev is not None:
@@ -209,15 +213,15 @@ def run_chunk(p: NomotoParams, h: float, x, kind: str, drive: np.ndarray, seen: 
         if use_i and is_heading:
             integral += h * (sign_k * k_i * (drv - meas) + (c - u) / t_t)
         rate = (c - d) / tm
-        states.append((psi, r, rd, d))
-        cmds.append(c)
-        sats.append(sat)
+        add_state((psi, r, rd, d))
+        add_cmd(c)
+        add_sat(sat)
         limited = not (-max_rate <= rate <= max_rate)
-        rlims.append(limited)
+        add_rlim(limited)
         if analog_p and not (limited or sat):
             # Inside the gear's limits the P loop is linear: the exact step of the loop closed
             # continuously, as the exact path has it (limits that never bind change nothing).
-            rates.append(rate)
+            add_rate(rate)
             prev = (psi, r, rd, d, c, b, res, res_next)
             if k + 1 < n:
                 s1, e1 = drives[k + 1], seens[k + 1]
@@ -231,7 +235,7 @@ def run_chunk(p: NomotoParams, h: float, x, kind: str, drive: np.ndarray, seen: 
                 q20 * psi + q21 * r + q22 * rd + q23 * d + q24 * drv + q25 * nz + q26 * w0 + q27 * s1 + q28 * e1 + q29 * w1,
                 q30 * psi + q31 * r + q32 * rd + q33 * d + q34 * drv + q35 * nz + q36 * w0 + q37 * s1 + q38 * e1 + q39 * w1)
         elif not limited:
-            rates.append(rate)
+            add_rate(rate)
             psi, r, rd, d = (a00 * psi + a01 * r + a02 * rd + a03 * d + c0 * c + b0 * b + m00 * res + m01 * res_next,
                              a10 * psi + a11 * r + a12 * rd + a13 * d + c1 * c + b1 * b + m10 * res + m11 * res_next,
                              a20 * psi + a21 * r + a22 * rd + a23 * d + c2 * c + b2 * b + m20 * res + m21 * res_next,
@@ -242,14 +246,14 @@ def run_chunk(p: NomotoParams, h: float, x, kind: str, drive: np.ndarray, seen: 
             if (d1 - c) * (d - c) < 0:  # the ramp reaches the command within the step
                 d1 = c
                 rate = (d1 - d) / h
-            rates.append(rate)
+            add_rate(rate)
             u0, u1 = d + b + res, d1 + b + res_next
             psi, r, rd = (f00 * psi + f01 * r + f02 * rd + g00 * u0 + g01 * u1,
                           f10 * psi + f11 * r + f12 * rd + g10 * u0 + g11 * u1,
                           f20 * psi + f21 * r + f22 * rd + g20 * u0 + g21 * u1)
             d = d1
-        if not (-R_MAX <= r <= R_MAX and -DELTA_MAX <= d <= DELTA_MAX and -R_DOT_MAX <= rd <= R_DOT_MAX
-                and -PSI_MAX <= psi <= PSI_MAX):
+        if not (-r_max <= r <= r_max and -d_max <= d <= d_max and -rd_max <= rd <= rd_max
+                and -psi_max <= psi <= psi_max):
             reason = _out_of_range(psi, r, rd, d)
             psi, r, rd, d = states[-1]
             break

@@ -187,7 +187,8 @@ PARTICULARS: dict[str, Particulars] = {
     # Fossen's handbook / MSS mariner.m (Chislett & Strøm-Tejsen 1965):
     # L = 160.93 m, U = 15 kn = 7.7175 m/s.
     "mariner": Particulars(160.93, 7.7175, np.deg2rad(RUDDER_LIMIT_DEG), np.deg2rad(SOLAS_RATE_DEG_S),
-                           "L, U of the Mariner class ship (Fossen's handbook); 35° and 65°/28 s from SOLAS II-1 Reg. 29"),
+                           "L, U of the Mariner class ship (Fossen's handbook); 35° and 65°/28 s "
+                           "from SOLAS II-1 Reg. 29"),
 }
 
 
