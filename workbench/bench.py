@@ -75,10 +75,11 @@ def bench_observers() -> dict:
 
 
 def bench_streaming(simulated_s: float = 200.0) -> dict:
-    """The live app's stream (cargo, Δt = 0.02 s, 25 chunks per wall second): every option on
-    (rudder limits, PID, cubic manoeuvring term, disturbance, gusts, waves, position) against
-    the plain linear P stream, in ms per simulated second, for the chunk sizes of time warps
-    1×, 10× and 100× (2, 20 and 200 samples per chunk)."""
+    """The live app's stream (cargo, Δt = 0.02 s, 25 chunks per wall second) against the plain
+    linear P stream, in ms per simulated second, for the chunk sizes of time warps 1×, 10× and
+    100× (2, 20 and 200 samples per chunk): every option on (rudder limits, PID, cubic
+    manoeuvring term, disturbance, gusts, waves, position), and the P loop with gear limits
+    and the same environment (the limits seldom bind, so most chunks run vectorised)."""
     from . import autopilot
     from .environment import Environment
     from .steering import vessel_limits
@@ -94,8 +95,10 @@ def bench_streaming(simulated_s: float = 200.0) -> dict:
         calls = max(1, int(simulated_s / (n * 0.02)))
         noise = np.zeros(n)
         costs = {}
+        p_limited = dict(limits=everything["limits"], environment=environment)
         for name, params, options in (("plain", CARGO, {}),
-                                      ("every_option", CARGO.with_(n1=0.8, n3=100.0), everything)):
+                                      ("every_option", CARGO.with_(n1=0.8, n3=100.0), everything),
+                                      ("p_limits_environment", CARGO, p_limited)):
             def stream(params=params, options=options):
                 sim = StepSimulator(params, 0.02, excitation=exc, **options)
                 for _ in range(calls):
@@ -103,7 +106,9 @@ def bench_streaming(simulated_s: float = 200.0) -> dict:
             costs[name] = _best(stream)[0] / (calls * n * 0.02) * 1e3
         out[f"warp_{warp}"] = {"samples_per_chunk": n, "plain_ms_per_sim_s": costs["plain"],
                                "every_option_ms_per_sim_s": costs["every_option"],
-                               "ratio": costs["every_option"] / costs["plain"]}
+                               "ratio": costs["every_option"] / costs["plain"],
+                               "p_limits_environment_ms_per_sim_s": costs["p_limits_environment"],
+                               "p_limits_environment_ratio": costs["p_limits_environment"] / costs["plain"]}
     return out
 
 
@@ -155,6 +160,7 @@ def format_report(result: dict) -> str:
                                                    for k, v in result["observers_300k_s"].items()),
         "live stream, every option on vs plain linear, per simulated second: " + ", ".join(
             f"warp {key[5:]}× {v['every_option_ms_per_sim_s']:.2f} vs {v['plain_ms_per_sim_s']:.2f} ms "
-            f"({v['ratio']:.2f}×)" for key, v in result.get("streaming", {}).items()) + "   (target ≤ 2×)",
+            f"({v['ratio']:.2f}×; P with limits and environment {v['p_limits_environment_ratio']:.2f}×)"
+            for key, v in result.get("streaming", {}).items()) + "   (target ≤ 2×)",
         f"peak RSS {result['peak_rss_mb']:.0f} MB   (target < 500 MB)",
     ])

@@ -141,7 +141,7 @@ def _wave_discrete(omega0: float, damping: float, heading_std: float, dt: float)
 
 
 #: Chunks up to this many samples are filtered by a plain loop (cheaper than set-up of a vectorised filter).
-_SHORT = 64
+_SHORT = 1024
 
 
 class EnvironmentStream:

@@ -197,6 +197,26 @@ class StepSimulator:
 
     # ------------------------------------------------------------------ stepping
 
+    def _try_exact(self, kind, t, drive, seen, delta_env, u_now) -> Trajectory | None:
+        """The chunk by the vectorised exact path when that is what the per-sample loop would
+        compute too: the linear (n3 = 0), stable P loop with the gear inside its limits throughout.
+        None when it does not apply (then the per-sample loop runs the chunk)."""
+        p, h = self._params, self.dt
+        if not (kind == "heading" and self.autopilot.kind == "p" and p.n3 == 0 and self._stable):
+            return None
+        u = np.vstack([drive, seen, delta_env])
+        gamma1 = _closed_loop_foh(p, h)[0].gamma1
+        xi0 = self._xi + (self._g_ref - gamma1) @ u_now
+        traj, xi_end, g_ref = exact_chunk(p, h, t, u, xi0)
+        if not _inside_limits(traj, self.limits):
+            return None
+        self._xi, self._g_ref, self._last_u = xi_end, g_ref, u[:, -1].copy()
+        self._residual = None
+        # What the per-sample loop keeps of its last analog step, should the next chunk need it.
+        self._analog_step = (float(traj.psi[-1]), float(traj.r[-1]), float(traj.r_dot[-1]), float(traj.delta[-1]),
+                             float(traj.delta_cmd[-1]), float(delta_env[-1]), 0.0, 0.0) if self.limits else None
+        return traj
+
     def step(self, n_steps: int, psi_set=None, psi_noise=None, delta_bias=0.0) -> Trajectory:
         """Simulate the next ``n_steps`` samples.
 
@@ -230,14 +250,8 @@ class StepSimulator:
             states, rate, cmd = np.tile(x, (n, 1)), np.zeros(n), np.full(n, x[3])
             sat, rlim, div = flags, flags, np.ones(n, dtype=bool)
             traj = None
-        elif (kind == "heading" and self.limits is None and self.autopilot.kind == "p" and p.n3 == 0
-              and self._stable):
-            u = np.vstack([drive, seen, delta_env])
-            gamma1 = _closed_loop_foh(p, h)[0].gamma1
-            xi0 = self._xi + (self._g_ref - gamma1) @ u_now
-            traj, self._xi, self._g_ref = exact_chunk(p, h, t, u, xi0)
-            self._analog_step = self._residual = None
-            self._last_u = u[:, -1].copy()
+        elif (exact := self._try_exact(kind, t, drive, seen, delta_env, u_now)) is not None:
+            traj = exact
             sat = rlim = div = flags
         else:
             x = self._xi + self._g_ref @ u_now
@@ -268,6 +282,17 @@ class StepSimulator:
         return _with_extras(traj, delta_env=delta_env, disturbance=model.lumped_disturbance(p, traj.r, delta_env),
                             wave_psi=wave, north=north, east=east, saturated=sat, rate_limited=rlim,
                             diverged=div)
+
+
+def _inside_limits(traj: Trajectory, limits: RudderLimits | None) -> bool:
+    """True when the P command and the gear rate stay inside the limits at every sample (the
+    per-sample loop's own test, so accepting the exact chunk changes nothing)."""
+    if limits is None:
+        return True
+    cmd = traj.delta_cmd
+    if np.max(np.abs(cmd)) > limits.max_angle:
+        return False
+    return bool(np.max(np.abs(cmd - traj.delta)) <= limits.max_rate * traj.params.T_m)
 
 
 def _r_ddot(p, states, rate, delta_env):
