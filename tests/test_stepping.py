@@ -136,3 +136,28 @@ def test_lumped_disturbance_is_what_the_linear_rudder_model_leaves_over():
     left = model.unexplained_yaw(p, traj.r_ddot, traj.r_dot, traj.r, traj.delta, traj.delta_dot)
     np.testing.assert_allclose(left, traj.disturbance, rtol=1e-9, atol=1e-12)
     assert np.std(traj.disturbance) > 0
+
+
+def test_vectorised_chunks_inside_the_limits_equal_the_per_sample_loop():
+    """Truth: the per-sample loop over the whole grid (run_chunk alone). The stream takes chunks
+    whose gear stays inside its limits by the vectorised exact path, the others per sample."""
+    p, h = CARGO, 0.05
+    env = Environment(offset_deg=1.0, gust_deg=0.5, wave_std_deg=0.3, seed=8)
+    limits = RudderLimits(35.0, 2.3)
+    exc = Steps(90.0, 150.0, seed=3)
+    sim = StepSimulator(p, h, excitation=exc, limits=limits, environment=env)
+    sizes = [7, 193, 800] * 12
+    chunks = [sim.step(k) for k in sizes if k]
+    psi = np.concatenate([c.psi for c in chunks])
+    t = np.arange(psi.size) * h
+    delta_env, wave = _env_series(env, h, t)
+    loop = run_chunk(p, h, np.zeros(4), "heading", exc.setpoint(t), wave, delta_env, limits)
+    np.testing.assert_allclose(psi, loop.states[:, 0], rtol=0, atol=1e-10)
+    flags = np.concatenate([c.rate_limited for c in chunks])
+    assert flags.any() and not flags.all()
+
+
+def _env_series(env, h, t):
+    from workbench.environment import EnvironmentStream
+
+    return EnvironmentStream(env, h).take(t)
