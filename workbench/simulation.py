@@ -96,7 +96,8 @@ def run(params: NomotoParams, excitation, duration_s: float, dt: float = 0.02,
                     delta_bias=float(delta_bias), closed_loop=bool(closed_loop and excitation.kind == "heading"),
                     autopilot=autopilot.describe(params.k_p), environment=environment.describe(),
                     duration_s=float(duration_s),
-                    simulation="exact FOH" if exact else "per-sample (digital autopilot)")
+                    simulation="exact FOH" if exact else
+                    "per-sample (exact linear steps; limits, PD/PID, zigzag held per sample; AB2 cubic term)")
     return traj, log
 
 
