@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 
 from workbench import excitation, simulation
-from workbench.errors import NotIdentifiableError
-from workbench.identification import IdentifyOptions, identify
-from workbench.identification.output_error import hold_corrected, noise_pole, simulate_heading
+from workbench.errors import InvalidParametersError, NotIdentifiableError
+from workbench.identification import IdentifyOptions, OutputErrorOptions, identify
+from workbench.identification.noise import noise_pole
+from workbench.identification.response import hold_corrected, simulate_heading
 from workbench.records import Log
 from workbench.sensors import SensorModel
 from workbench.vessels import CARGO, PATROL
@@ -45,7 +46,7 @@ def test_hold_correction_reduces_the_discretisation_error():
     s = 1j * w
     G = p.K * (1 + p.T3 * s) / (s * (1 + p.T1 * s) * (1 + p.T2 * s))
     exact = np.imag(G * 0.1 * np.exp(1j * w * t))
-    from workbench.identification.output_error import heading_columns
+    from workbench.identification.response import heading_columns
 
     tail = slice(15000, None)
 
@@ -72,7 +73,10 @@ def test_noise_free_estimate_is_exact(p, duration):
     _, log = simulation.run(p, excitation.from_name("multisine", p), duration, 0.02)
     result = identify(log, "output-error")
     assert max(rel_errors(result, p).values()) < 1e-4  # 0.01 %
-    assert result.metrics["heading_fit_percent"] > 99.99
+    # the held-out free run starts from the state read from the data (a local cubic fit), not a
+    # fitted one, so only that estimate's small error separates it from the log
+    assert result.metrics["heading_fit_percent"] > 99.5
+    assert result.metrics["heading_fit_whole_percent"] > 99.5
 
 
 def test_rudder_offset_and_open_loop_steps_on_wrapped_heading():
@@ -88,7 +92,7 @@ def test_rudder_offset_and_open_loop_steps_on_wrapped_heading():
     result = identify(log, "output-error")
     err = rel_errors(result, p)
     assert err["K"] < 0.01 and err["T1"] < 0.03
-    assert np.rad2deg(result.bias) == pytest.approx(1.0, abs=0.02)
+    assert result.intercept is None and np.rad2deg(result.rudder_offset) == pytest.approx(1.0, abs=0.02)
     for k in ("K", "T1"):
         lo, hi = result.ci95[k]
         assert lo < getattr(result, k) < hi
@@ -97,8 +101,8 @@ def test_rudder_offset_and_open_loop_steps_on_wrapped_heading():
 def test_outlier_spikes_barely_change_the_estimate():
     # 2 % heading spikes of 5–20°: error at most twice the outlier-free error (plus 0.05 % slack)
     for seed in (0, 1):
-        clean = identify(patrol_log(300.0, 0.1, 0.0, seed)[1])
-        spiky = identify(patrol_log(300.0, 0.1, 0.02, seed)[1])
+        clean = identify(patrol_log(300.0, 0.1, 0.0, seed)[1], "output-error")
+        spiky = identify(patrol_log(300.0, 0.1, 0.02, seed)[1], "output-error")
         assert spiky.settings["outliers_replaced"] >= 0.02 * 15000
         for k in ("K", "T1"):
             e_clean = rel_errors(clean, PATROL)[k]
@@ -106,8 +110,8 @@ def test_outlier_spikes_barely_change_the_estimate():
 
 
 def test_error_shrinks_with_four_times_the_data():
-    short = [rel_errors(identify(patrol_log(150.0, 0.1, seed=s)[1]), PATROL) for s in range(4)]
-    long = [rel_errors(identify(patrol_log(600.0, 0.1, seed=s)[1]), PATROL) for s in range(4)]
+    short = [rel_errors(identify(patrol_log(150.0, 0.1, seed=s)[1], "output-error"), PATROL) for s in range(4)]
+    long = [rel_errors(identify(patrol_log(600.0, 0.1, seed=s)[1], "output-error"), PATROL) for s in range(4)]
     for k in ("K", "T1"):
         rms_short = np.sqrt(np.mean([e[k] ** 2 for e in short]))
         rms_long = np.sqrt(np.mean([e[k] ** 2 for e in long]))
@@ -157,7 +161,7 @@ def test_command_input_reaches_the_heading_only_bound():
     from workbench.identification.uncertainty import crb_output_error
 
     traj, log = patrol_log(300.0, 0.1, seed=2)
-    r = identify(log)
+    r = identify(log, "output-error")
     assert r.settings["input"].startswith("rudder_cmd through gear")
     assert r.settings["sigma_rudder_in_model"] == 0.0
     n = r.settings["train_samples"]
@@ -165,7 +169,7 @@ def test_command_input_reaches_the_heading_only_bound():
     for k in ("K", "T1"):
         assert r.stderr[k] == pytest.approx(crb[k], rel=0.3)
         assert r.settings["crb_std"][k] == pytest.approx(crb[k], rel=0.3)
-    measured = identify(log, "output-error", IdentifyOptions(extra={"input": "measured"}))
+    measured = identify(log, "output-error", IdentifyOptions(output_error=OutputErrorOptions(input="measured")))
     assert measured.settings["input"] == "measured rudder" and measured.settings["gear"] is None
 
 
@@ -173,10 +177,10 @@ def test_rate_limited_gear_falls_back_to_the_measured_rudder():
     from workbench.excitation import RudderLimits
 
     _, log = rudder_steps_log(RudderLimits(35.0, 2.3), noise=0.1)
-    r = identify(log)
+    r = identify(log, "output-error")
     assert r.settings["input"] == "measured rudder"
     assert any("steering-gear model" in w and "measured rudder" in w for w in r.warnings)
-    forced = identify(log, "output-error", IdentifyOptions(extra={"input": "command"}))
+    forced = identify(log, "output-error", IdentifyOptions(output_error=OutputErrorOptions(input="command")))
     assert forced.settings["input"].startswith("rudder_cmd through gear")
     assert any("using the command anyway" in w for w in forced.warnings)
     # the fallback still identifies the plant from the measured rudder
@@ -187,9 +191,11 @@ def test_input_option_is_checked():
     t = np.arange(1000) * 0.02
     log = Log(t, 0.01 * np.sin(t), 0.01 * np.cos(t))
     with pytest.raises(NotIdentifiableError, match="no rudder_cmd"):
-        identify(log, "output-error", IdentifyOptions(extra={"input": "command"}))
-    with pytest.raises(NotIdentifiableError, match="'auto', 'measured' or 'command'"):
-        identify(log, "output-error", IdentifyOptions(extra={"input": "gear"}))
+        identify(log, "output-error", IdentifyOptions(output_error=OutputErrorOptions(input="command")))
+    with pytest.raises(InvalidParametersError, match="'auto', 'measured', 'command'"):
+        OutputErrorOptions(input="gear")
+    with pytest.raises(TypeError):
+        IdentifyOptions(extra={"input": "measured"})  # a misspelt or retired setting is never ignored
 
 
 # ----------------------------------------------------------------------------- ψ''' validation, numerics
@@ -198,7 +204,7 @@ def test_r_ddot_validation_uses_the_article_target():
 
     p = CARGO
     _, log = simulation.run(p, excitation.from_name("multisine", p), 1500.0, 0.02)
-    r = identify(log)
+    r = identify(log, "output-error")
     n = r.settings["train_samples"]
     target = eso_estimate(log.heading, 0.02, eso_gains(bandwidth_poles(45.0))).r_ddot[n:]
     assert np.array_equal(r.series["r_ddot_target"], target)
@@ -212,7 +218,8 @@ def test_r_ddot_validation_uses_the_article_target():
 def test_extreme_search_points_give_finite_numbers_without_warnings():
     import warnings
 
-    from workbench.identification.output_error import _Problem, heading_columns
+    from workbench.identification.output_error import _Problem
+    from workbench.identification.response import heading_columns
 
     delta = 0.05 * np.sin(0.3 * np.arange(2000) * 0.02)
     with warnings.catch_warnings():

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from workbench import excitation, simulation
-from workbench.identification import IdentifyOptions, identify
+from workbench.identification import IdentifyOptions, OutputErrorOptions, identify
 from workbench.identification.uncertainty import crb_closed_loop, crb_output_error, intervals
 from workbench.sensors import SensorModel
 from workbench.vessels import PATROL
@@ -28,7 +28,7 @@ def test_interval_coverage_near_95_percent_over_seeds():
     for seed in range(40):
         exc = excitation.from_name("multisine", PATROL, seed=seed)
         _, log = simulation.run(PATROL, exc, 120.0, 0.02, sensor=SensorModel(0.1, 0.1, seed=500 + seed))
-        r = identify(log, "output-error", IdentifyOptions(extra={"starts": 2}))
+        r = identify(log, "output-error", IdentifyOptions(output_error=OutputErrorOptions(starts=2)))
         for k in NAMES:
             lo, hi = r.ci95[k]
             hits[k] += lo <= getattr(PATROL, k) <= hi

@@ -92,6 +92,8 @@ def read_log_csv(source, *, min_samples: int = MIN_SAMPLES) -> Log:
         idx, scale = _column(header, base, name, base in _REQUIRED)
         if idx is not None:
             cols[base] = (idx, scale)
+    if "speed_mps" in header:
+        cols["speed"] = (header.index("speed_mps"), 1.0)
     data, data_lines = rows[1:], lines[1:]
     if len(data) < min_samples:
         raise LogFormatError(f"{name}: {len(data)} data rows; at least {min_samples} are needed")
@@ -139,6 +141,7 @@ def read_log_csv(source, *, min_samples: int = MIN_SAMPLES) -> Log:
     return Log(
         t=t, heading=heading, rudder=arrays["rudder"],
         rudder_cmd=arrays.get("rudder_cmd"), heading_set=arrays.get("heading_set"), meta=meta,
+        speed=arrays.get("speed"),
     )
 
 

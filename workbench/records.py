@@ -64,6 +64,7 @@ class Log:
     rudder_cmd : commanded rudder, rad, or None
     heading_set : heading set-point, rad, or None
     meta : free-form description (source, vessel, sensor settings)
+    speed : ship speed through the water, m/s, or None
     """
 
     t: np.ndarray
@@ -72,6 +73,7 @@ class Log:
     rudder_cmd: np.ndarray | None = None
     heading_set: np.ndarray | None = None
     meta: dict = field(default_factory=dict)
+    speed: np.ndarray | None = None
 
     @property
     def dt(self) -> float:
@@ -85,7 +87,7 @@ class Log:
         """Samples ``start:stop`` as a new log."""
         cut = lambda a: None if a is None else a[start:stop]  # noqa: E731
         return Log(self.t[start:stop], self.heading[start:stop], self.rudder[start:stop],
-                   cut(self.rudder_cmd), cut(self.heading_set), dict(self.meta))
+                   cut(self.rudder_cmd), cut(self.heading_set), dict(self.meta), cut(self.speed))
 
 
 def split_index(n: int, train_fraction: float = 0.6) -> int:

@@ -47,7 +47,8 @@ def overlay_series(result: IdentificationResult, log: Log, options: IdentifyOpti
     split = split_index(len(log), options.train_fraction)
     if "t_val" not in series:
         series["t_val"] = log.t[split:]
-    if "r_ddot_pred" not in series or "r_ddot_target" not in series:
+    if ("r_ddot_pred" not in series or "r_ddot_target" not in series) and result.structure == "second-order" \
+            and result.T2 > 0:
         params = NomotoParams(result.K, result.T1, result.T2, result.T3, T_m=1.0, k_p=0.0, name="identified")
         # Whole log from its start, so the validation part carries no start-up transient of its own.
         _, _, _, r_ddot_model = plant_response(params, log.t, log.rudder, delta_bias=_rudder_offset(result))

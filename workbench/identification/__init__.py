@@ -1,23 +1,70 @@
-"""Identification of K, T1, T2, T3 from heading/rudder logs (article §3.3, Eq. 21–31).
+"""Identification of the Nomoto model from heading/rudder logs (article §3.3, Eq. 21–31, and beyond).
 
-Modules:
+Modules, bottom up (no module imports one above it):
 
+* ``response`` — the rudder-driven heading of the linear models (Eq. 1 in partial fractions)
+* ``noise`` — sensor σ, outliers, the heading noise model, whiteness
+* ``structures`` — first-order, second-order and nonlinear (Norrbin) models that simulate themselves
+* ``result`` / ``options`` — the typed result and settings
 * ``regression`` — Eq. 29 regressors and the θ ↔ (K, T1, T2, T3) map (Eq. 31, corrected)
-* ``lssvr`` — LS-SVR / RW-LSSVR in the primal (Eq. 21–28, 30), the dual KKT check
-* ``abc`` — artificial bee colony and leave-one-out tuning of C (Table 3)
+* ``lssvr``, ``abc`` — LS-SVR / RW-LSSVR in the primal (Eq. 21–28, 30), bee colony (Table 3)
 * ``article`` — the article's pipeline: ESO states → (RW-)LSSVR, plus least squares
-* ``consistent`` / ``output_error`` / ``uncertainty`` — estimators beyond the article
+* ``consistent`` — Eq. 29 on state-variable-filtered signals, instrumental variables
+* ``uncertainty``, ``validation``, ``gear``, ``prepare``, ``manoeuvre`` — shared steps
+* ``first_order``, ``nonlinear``, ``output_error`` — heading fits per structure
+* ``selection`` — the simplest structure the data support (``auto``)
 
 Use :func:`identify` with a method name from :func:`methods`.
 """
 
 from __future__ import annotations
 
-from .base import IdentificationResult, IdentifyOptions, get, methods, register  # noqa: F401
+from ..errors import NotIdentifiableError
+from . import article, consistent, heading_fits
+from .options import STRUCTURES, IdentifyOptions, OutputErrorOptions, RegressionOptions  # noqa: F401
+from .result import IdentificationResult, Overlay  # noqa: F401
+from .structures import FirstOrderModel, NonlinearModel, SecondOrderModel  # noqa: F401
 
-DEFAULT_METHOD = "output-error"
+DEFAULT_METHOD = "auto"
+
+#: name → (identifier, one-line summary); the registry, written out.
+_METHODS = {
+    "auto": (heading_fits.fit_auto, "fits first-order, nonlinear and second-order models to the heading and "
+             "reports the simplest the held-out data support, and why"),
+    "first-order": (heading_fits.fit_first_order_method, "first-order Nomoto K, T (K/T and 1/T, regular at "
+                    "the integrator limit) from the heading, initial state measured"),
+    "nonlinear": (heading_fits.fit_nonlinear_method, "Norrbin nonlinear Nomoto T·r' + n1·r + n3·r³ = K·δ "
+                  "(directionally unstable ships allowed)"),
+    "output-error": (heading_fits.fit_second_order_method, "second-order Nomoto K, T1, T2, T3: prediction-"
+                     "error fit of heading from rudder, noise model, outlier filter, intervals and CRB"),
+    "rw-lssvr": (article.identify_rw_lssvr, "article: ESO states + robust weighted LS-SVR, C by artificial "
+                 "bee colony"),
+    "lssvr": (article.identify_lssvr, "article baseline: ESO states + plain LS-SVR, C by artificial bee colony"),
+    "ls": (article.identify_ls, "ESO states + ordinary least squares with intercept"),
+    "svf-ls": (consistent.fit_svf_ls, "least squares on Eq. 29 with every signal through one state-variable "
+               "filter"),
+    "svf-lssvr": (consistent.fit_svf_lssvr, "the article's LS-SVR on state-variable-filtered regressors"),
+    "svf-rw-lssvr": (consistent.fit_svf_rw_lssvr, "the article's RW-LSSVR on state-variable-filtered "
+                     "regressors"),
+    "svf-iv": (consistent.fit_svf_iv, "iterated instrumental variables on filtered Eq. 29, instruments from "
+               "a noise-free auxiliary model run (consistent under sensor noise)"),
+}
 
 
-def identify(log, method: str = DEFAULT_METHOD, options: IdentifyOptions | None = None):
-    """Identify the Nomoto parameters of ``log`` with the named method."""
+def methods() -> dict[str, str]:
+    """Method names and one-line summaries."""
+    return {name: summary for name, (_, summary) in _METHODS.items()}
+
+
+def get(name: str):
+    """The identifier ``fit(log, options) -> IdentificationResult`` registered as ``name``."""
+    try:
+        return _METHODS[name][0]
+    except (KeyError, TypeError):
+        raise NotIdentifiableError(
+            f"unknown identification method {name!r}; choose one of {', '.join(_METHODS)}") from None
+
+
+def identify(log, method: str = DEFAULT_METHOD, options: IdentifyOptions | None = None) -> IdentificationResult:
+    """Identify the Nomoto model of ``log`` with the named method."""
     return get(method)(log, options or IdentifyOptions())

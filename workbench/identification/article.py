@@ -44,9 +44,11 @@ import numpy as np
 from .. import metrics
 from ..errors import NotIdentifiableError
 from ..records import Log, split_index
-from ..vessels import NomotoParams
 from .abc import tune_C
-from .base import IdentificationResult, IdentifyOptions, register
+from .options import IdentifyOptions
+from .result import IdentificationResult
+from .structures import SecondOrderModel
+from .validation import validate
 from .lssvr import LSSVR, RWLSSVR, column_sums, gram, matvec
 from .regression import REGRESSOR_NAMES, params_from_theta, regressors
 
@@ -73,9 +75,12 @@ def check_excitation(X: np.ndarray) -> float:
     flat = [SYMBOLS[REGRESSOR_NAMES[j]] if j < 4 else f"column {j}"
             for j in np.flatnonzero(s <= 1e-300)]
     if flat:
+        moving = [s for j, s in enumerate(("ψ''", "ψ'", "δ'", "δ")) if j < X.shape[1] and s not in flat]
         raise NotIdentifiableError(
-            f"regressor(s) {', '.join(flat)} are constant over the training data: no excitation "
-            f"(the ship neither turns nor moves its rudder)")
+            f"regressor(s) {', '.join(flat)} are constant over the training data "
+            f"({', '.join(moving) or 'nothing'} vary): Eq. 29 cannot separate their coefficients; "
+            + ("the rudder must move during the training part" if any(s.startswith("δ") for s in flat)
+               else "the yaw rate must change during the training part"))
     lam, vecs = np.linalg.eigh(gram(Xc) / (X.shape[0] * np.outer(s, s)))
     cond = float(np.sqrt(lam[-1] / max(lam[0], 1e-300)))
     if not cond <= MAX_CONDITION:
@@ -98,7 +103,7 @@ def fit_regression(X, y, method: str, options: IdentifyOptions | None = None):
     X : (n, d) regressors (Eq. 29: ``regressors(ψ'', ψ', δ', δ)``); y : target ψ'''
     method : ``"ls"``, ``"lssvr"`` or ``"rw-lssvr"``
     options : ``abc`` (bee colony, else a leave-one-out grid), ``seed``, and in
-        ``extra``: ``"C"`` (fixed C, no tuning), ``"max_tuning_samples"``
+        ``regression``: ``C`` (fixed C, no tuning), ``max_tuning_samples``
 
     Returns
     -------
@@ -126,8 +131,8 @@ def fit_regression(X, y, method: str, options: IdentifyOptions | None = None):
         return theta, b, info
     if method not in METHODS:
         raise NotIdentifiableError(f"unknown regression method {method!r}; choose one of {', '.join(METHODS)}")
-    fixed_C = options.extra.get("C")
-    max_samples = int(options.extra.get("max_tuning_samples", 5_000))
+    fixed_C = options.regression.C
+    max_samples = options.regression.max_tuning_samples
     tuning_method = "abc" if options.abc else "loo-grid"
 
     def tune(weights=None):
@@ -188,17 +193,6 @@ def article_states(log: Log, options: IdentifyOptions) -> dict:
             "eso_gains": gains}
 
 
-def _free_run_heading(theta_params, b_delta, log: Log, start: int, states: dict, T_m: float | None):
-    """Heading simulated from the measured rudder over ``log[start:]`` with the identified plant."""
-    from ..simulation import plant_response
-
-    K, T1, T2, T3 = theta_params
-    plant = NomotoParams(K=K, T1=T1, T2=T2, T3=T3, T_m=T_m or 1.0, k_p=0.0, name="identified")
-    x0 = [states["psi"][start], states["r"][start], states["r_dot"][start]]
-    psi, *_ = plant_response(plant, log.t[start:], log.rudder[start:], x0=x0, delta_bias=b_delta)
-    return psi
-
-
 def identify_article(log: Log, options: IdentifyOptions, method: str) -> IdentificationResult:
     """Steps 1–4 of the article with the regression solver ``method``."""
     started = time.perf_counter()
@@ -220,13 +214,15 @@ def identify_article(log: Log, options: IdentifyOptions, method: str) -> Identif
 
     y_val, y_pred = y[split:], matvec(X[split:], theta) + b
     b_delta = b / theta[3]  # the intercept as a rudder offset: θ4·δ0 = b
-    heading_val = np.asarray(log.heading[split:], dtype=float)
-    heading_sim = _free_run_heading((K, T1, T2, T3), b_delta, log, split, st, options.T_m)
-    mets = {"rmse_r_ddot": metrics.rmse(y_val, y_pred), "r2_r_ddot": metrics.r2(y_val, y_pred),
-            "heading_fit_percent": metrics.fit_percent(heading_val, heading_sim),
-            "rmse_heading_rad": metrics.rmse(heading_val, heading_sim)}
+    result = IdentificationResult(method=method, model=SecondOrderModel(K, T1, T2, T3, rudder_offset=b_delta),
+                                  intercept=float(b), theta=np.asarray(theta, dtype=float))
+    mets = result.metrics
+    mets.update(rmse_r_ddot=metrics.rmse(y_val, y_pred), r2_r_ddot=metrics.r2(y_val, y_pred))
+    resid = y[skip:split] - (matvec(X[skip:split], theta) + b)
+    validate(result, log.t, np.asarray(log.heading, dtype=float), np.asarray(log.rudder, dtype=float), split,
+             residual=resid, r_ddot=(y_val, y_pred, "ψ''' of the model (Eq. 29) vs the ESO's", split))
 
-    warnings = []
+    warnings = result.warnings
     if info["C"] is not None and info["tuning"] is not None:
         if info["C"] >= 0.5e10 or info["C"] <= 2e-2:
             warnings.append(f"tuned C = {info['C']:.3g} is at the edge of the search domain [1e-2, 1e10]")
@@ -250,26 +246,20 @@ def identify_article(log: Log, options: IdentifyOptions, method: str) -> Identif
         "converged": info["converged"], "condition_number": info["condition_number"],
         "condition_number_weighted": info["condition_number_weighted"],
         "transient_samples_dropped": skip, "n_train": info["n_train"], "n_val": n - split,
-        "train_fraction": options.train_fraction, "bias_unit": "rad/s^3",
-        "bias_as_rudder_offset_rad": b_delta,
+        "train_fraction": options.train_fraction, "intercept_as_rudder_offset_rad": b_delta,
     }
-    series = {"t_val": log.t[split:], "r_ddot_target": y_val, "r_ddot_pred": y_pred,
-              "heading_val": heading_val, "heading_sim": heading_sim}
-    return IdentificationResult(method=method, K=K, T1=T1, T2=T2, T3=T3, bias=b, theta=theta,
-                                settings=settings, metrics=mets, warnings=warnings, series=series,
-                                runtime_s=time.perf_counter() - started)
+    result.settings.update(settings)
+    result.runtime_s = time.perf_counter() - started
+    return result
 
 
-@register("rw-lssvr", "article: ESO states + robust weighted LS-SVR, C by artificial bee colony")
 def identify_rw_lssvr(log: Log, options: IdentifyOptions) -> IdentificationResult:
     return identify_article(log, options, "rw-lssvr")
 
 
-@register("lssvr", "article baseline: ESO states + plain LS-SVR, C by artificial bee colony")
 def identify_lssvr(log: Log, options: IdentifyOptions) -> IdentificationResult:
     return identify_article(log, options, "lssvr")
 
 
-@register("ls", "ESO states + ordinary least squares with intercept")
 def identify_ls(log: Log, options: IdentifyOptions) -> IdentificationResult:
     return identify_article(log, options, "ls")

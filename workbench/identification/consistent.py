@@ -30,7 +30,7 @@ Methods registered here:
   covariance is the IV sandwich with batch-means (HAC) middle term, so the
   filter's coloured residual is accounted for.
 
-ω0 (``options.extra["svf_omega0"]``, rad/s): default is adaptive — 1 rad/s
+ω0 (``options.regression.svf_omega0``, rad/s): default is adaptive — 1 rad/s
 first, then 1/T2 of that first estimate (clipped to [0.02, 0.06/Δt]).
 """
 
@@ -44,10 +44,14 @@ from ..errors import NotIdentifiableError
 from ..metrics import r2, rmse
 from ..observers.svf import state_variable_filter
 from ..records import Log, split_index
-from .base import IdentificationResult, IdentifyOptions, log_arrays, register
+from .base import log_arrays
 from .lssvr import LSSVR, RWLSSVR
-from .output_error import free_run_heading, simulate_heading
+from .options import IdentifyOptions
 from .regression import params_from_theta
+from .response import lag, simulate_heading
+from .result import IdentificationResult
+from .structures import SecondOrderModel
+from .validation import validate
 
 #: Filter settling time skipped at the start of the regression, in filter time constants 1/ω0.
 SETTLE = 12.0
@@ -90,7 +94,7 @@ def _ls(X, y):
 
 def _auto_omega(options, fit_once, h):
     """ω0 from the options, else 1 rad/s then 1/T2 of that estimate."""
-    given = options.extra.get("svf_omega0")
+    given = options.regression.svf_omega0
     if given is not None:
         return float(given), fit_once(float(given))
     lo, hi = _omega_limits(h)
@@ -124,7 +128,7 @@ def _regress(X, y, method, options):
         return theta, b, {}
     from .abc import tune_C
 
-    C = options.extra.get("C")
+    C = options.regression.C
     if C is None:
         tuned = tune_C(X, y, method="abc" if options.abc else "loo-grid", seed=options.seed)
         C = tuned.C
@@ -142,16 +146,9 @@ def _finish(result, log, psi, delta, h, X, y, theta, b, n_train, k):
     if y[val].size > 1:
         result.metrics["rmse_r_ddot"] = rmse(y[val], pred[val])
         result.metrics["r2_r_ddot"] = r2(y[val], pred[val])
-    delta0 = b / theta[3] if theta[3] != 0 else 0.0
-    sim = free_run_heading(psi, delta, h, result.K, result.T1, result.T2, result.T3, delta0, n_train)
-    from ..metrics import fit_percent
-
-    if psi[val].size > 1:
-        result.metrics["heading_fit_percent"] = fit_percent(psi[val], sim[val])
-        result.metrics["rmse_heading_deg"] = float(np.rad2deg(rmse(psi[val], sim[val])))
-    t = np.asarray(log.t)
-    result.series.update({"t_val": t[val], "r_ddot_target": y[val], "r_ddot_pred": pred[val],
-                          "heading_val": psi[val], "heading_sim": sim[val]})
+    resid = y[k:n_train] - pred[k:n_train]
+    validate(result, log.t, psi, delta, n_train, residual=resid,
+             r_ddot=(y[val], pred[val], "F·ψ''' of the model (Eq. 29) vs the filtered heading's", n_train))
     result.settings.update(train_samples=n_train, settle_samples_skipped=k)
 
 
@@ -172,27 +169,31 @@ def _fit_svf(log: Log, options: IdentifyOptions, method: str) -> IdentificationR
     X, y, k = cache[omega0]
     theta, b, settings = _regress(X[k:n_train], y[k:n_train], method, options)
     K, T1, T2, T3 = params_from_theta(theta)
-    result = IdentificationResult(method=f"svf-{method}", K=K, T1=T1, T2=T2, T3=T3, bias=b,
-                                  theta=np.asarray(theta))
-    result.settings.update(settings, svf_omega0=omega0, bias_unit="rad/s³ (intercept b of Eq. 23)")
+    result = _regression_result(f"svf-{method}", K, T1, T2, T3, theta, b)
+    result.settings.update(settings, svf_omega0=omega0)
     _finish(result, log, psi, delta, h, X, y, theta, b, n_train, k)
     result.runtime_s = time.perf_counter() - started
     return result
 
 
-@register("svf-ls", "least squares on Eq. 29 with every signal through one state-variable filter")
-def _svf_ls(log, options):
+def fit_svf_ls(log, options):
     return _fit_svf(log, options, "ls")
 
 
-@register("svf-lssvr", "the article's LS-SVR on state-variable-filtered regressors (consistent lag)")
-def _svf_lssvr(log, options):
+def fit_svf_lssvr(log, options):
     return _fit_svf(log, options, "lssvr")
 
 
-@register("svf-rw-lssvr", "the article's RW-LSSVR on state-variable-filtered regressors (consistent lag)")
-def _svf_rw_lssvr(log, options):
+def fit_svf_rw_lssvr(log, options):
     return _fit_svf(log, options, "rw-lssvr")
+
+
+def _regression_result(method, K, T1, T2, T3, theta, b):
+    """A result of a regression of Eq. 29: the intercept b (rad/s³) is the method's own estimate; the
+    model simulates it as the equivalent rudder offset b/θ4."""
+    offset = b / theta[3] if theta[3] != 0 else 0.0
+    return IdentificationResult(method=method, model=SecondOrderModel(K, T1, T2, T3, rudder_offset=offset),
+                                intercept=float(b), theta=np.asarray(theta, dtype=float))
 
 
 # ----------------------------------------------------------------------------- instrumental variables
@@ -213,8 +214,6 @@ def noise_free_rudder(log: Log, n_lags: int = 12):
     a constant. Noise on ψ and δ is uncorrelated with the basis, so the
     projection is (asymptotically) the noise-free rudder.
     """
-    from .output_error import lag
-
     delta = np.asarray(log.rudder, dtype=float)
     s, source = _external_signal(log)
     if s is None:
@@ -242,8 +241,6 @@ def _iv_covariance(Z, X, e, block):
     return A @ S @ A.T
 
 
-@register("svf-iv", "iterated instrumental variables on filtered Eq. 29, instruments from a noise-free "
-          "auxiliary model run (consistent under sensor noise)")
 def fit_svf_iv(log: Log, options: IdentifyOptions) -> IdentificationResult:
     """SRIVC-style iterated IV estimate of (K, T1, T2, T3) with its covariance (module docstring)."""
     from . import uncertainty
@@ -257,7 +254,8 @@ def fit_svf_iv(log: Log, options: IdentifyOptions) -> IdentificationResult:
         warnings.append("no heading set-point or rudder command in the log: the instruments use the "
                         "measured rudder, so rudder-sensor noise is not fully removed")
     lo, hi = _omega_limits(h)
-    omega0 = float(options.extra.get("svf_omega0", np.clip(1.0, lo, hi)))
+    given = options.regression.svf_omega0
+    omega0 = float(given if given is not None else np.clip(1.0, lo, hi))
     # start: least squares at the same ω0 (biased by noise; only a start)
     X, y = filtered_regression_data(psi, delta, h, omega0)
     k = _skip(h, omega0, n_train)
@@ -265,8 +263,8 @@ def fit_svf_iv(log: Log, options: IdentifyOptions) -> IdentificationResult:
     start = _start_params(theta)
     K, T1, T2, T3 = start
     iterations = 0
-    for iterations in range(1, int(options.extra.get("iv_iterations", 8)) + 1):
-        if "svf_omega0" not in options.extra:
+    for iterations in range(1, options.regression.iv_iterations + 1):
+        if given is None:
             new = float(np.clip(1.0 / T2, lo, hi))
             if abs(new / omega0 - 1) > 0.05:
                 omega0 = new
@@ -291,9 +289,9 @@ def fit_svf_iv(log: Log, options: IdentifyOptions) -> IdentificationResult:
     resid = y[k:n_train] - A @ coef
     block = max(1, int(np.ceil(20.0 / omega0 / h)))
     cov = _iv_covariance(Z, A, resid, block)
-    result = IdentificationResult(method="svf-iv", K=K, T1=T1, T2=T2, T3=T3, bias=b, theta=theta)
+    result = _regression_result("svf-iv", K, T1, T2, T3, theta, b)
     result.settings.update(svf_omega0=omega0, iterations=iterations, instrument_source=source,
-                           bias_unit="rad/s³ (intercept b of Eq. 29)", hac_block_samples=block)
+                           hac_block_samples=block)
     _finish(result, log, psi, delta, h, X, y, theta, b, n_train, k)
     uncertainty.attach_theta_covariance(result, theta, cov[:4, :4])
     result.warnings = warnings + result.warnings

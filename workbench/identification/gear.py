@@ -18,14 +18,8 @@ from scipy.signal import lfilter
 
 from ..errors import NotIdentifiableError
 from ..records import Log
-from .base import IdentifyOptions
-
-def lag(u: np.ndarray, T: float, h: float) -> np.ndarray:
-    """Exact first-order-hold response of 1/(1 + T·s) to ``u − u[0]`` from rest."""
-    a = np.exp(-h / T)
-    beta = 1.0 - T * (1.0 - a) / h
-    return lfilter([beta, 1.0 - a - beta], [1.0, -a], u - u[0])
-
+from .options import IdentifyOptions
+from .response import lag
 
 #: Gear-model residual accepted: RMS excess over the rudder noise at most this share of σδ ...
 GEAR_EXCESS = 0.5
@@ -142,17 +136,15 @@ def select_input(log: Log, delta_meas: np.ndarray, n_train: int, h: float, sigma
     """The rudder that drives the model: the command through the fitted gear, or the measured one.
 
     Returns (rudder over the whole log, label, GearFit or None, warnings).
-    ``options.extra["input"]``: ``"auto"`` (command when logged and the
+    ``options.output_error.input``: ``"auto"`` (command when logged and the
     gear explains the measured rudder), ``"measured"``, ``"command"``.
     """
-    mode = options.extra.get("input", "auto")
-    if mode not in ("auto", "measured", "command"):
-        raise NotIdentifiableError(f"extra['input'] must be 'auto', 'measured' or 'command', got {mode!r}")
+    mode = options.output_error.input
     cmd = log.rudder_cmd
     if mode == "measured" or (cmd is None and mode == "auto"):
         return delta_meas, "measured rudder", None, []
     if cmd is None:
-        raise NotIdentifiableError("extra['input'] = 'command' but the log has no rudder_cmd")
+        raise NotIdentifiableError("output_error.input = 'command' but the log has no rudder_cmd")
     cmd = np.asarray(cmd, dtype=float)
     if cmd.shape != delta_meas.shape or not np.all(np.isfinite(cmd)):
         msg = f"rudder_cmd has {cmd.size} samples or non-finite values (rudder has {delta_meas.size})"
@@ -170,5 +162,5 @@ def select_input(log: Log, delta_meas: np.ndarray, n_train: int, h: float, sigma
            f"{np.rad2deg(fit.rms_residual):.3g}° RMS, {np.rad2deg(excess):.3g}° above the rudder noise "
            f"{np.rad2deg(sigma_rudder):.3g}° (rate limit, saturation, or rudder_cmd is not the gear's input)")
     if mode == "command":
-        return fit.rudder(cmd, h), label, fit, [why + "; using the command anyway (extra['input'] = 'command')"]
+        return fit.rudder(cmd, h), label, fit, [why + "; using the command anyway (output_error.input = 'command')"]
     return delta_meas, "measured rudder", fit, [why + ": using the measured rudder"]

@@ -57,181 +57,60 @@ a noise-free input (the command through the gear) the a-priori c is 1:
 plain output error, after which c < 1 is tried and kept only if it lowers
 the innovations (some unmodelled drift).
 
-Outliers. Isolated heading spikes are found before fitting by a Hampel
-filter (deviation from a 5-sample running median larger than
-max(6·σ_MAD, 0.05°)) and replaced by that median; the count is reported.
-``options.extra["outliers"] = "none"`` switches it off.
+Outliers: isolated spikes are replaced before fitting
+(:func:`workbench.identification.noise.hampel`); the count is reported.
 
-Validation (article Step 4, Eq. 32–33, method.md §5): fit % and RMSE of
-the free-run heading on the validation part, and RMSE and R² of the
-model's ψ''' (Eq. 29 with the identified θ on the ESO states, the article
-methods' target), with the series ``t_val``, ``heading_val``,
-``heading_sim``, ``r_ddot_target``, ``r_ddot_pred``.
+The integrator limit. A nearly marginally stable ship in a zigzag
+determines K/T1 and the first-order T, not K and T1 apart. T1 − T2 is
+searched below ``T1_CAP`` training durations (a smooth bound), the starts
+include the first-order fit's T, and when T1 exceeds the training duration
+the result says that only K/T1 (with its interval), T2 and T3 are
+determined. A sign of K/T1 that disagrees with the first-order fit is a
+loud warning.
 
-Options (``IdentifyOptions.extra``): ``input`` ("auto": the command when
-logged and consistent, "measured", "command": the command even if the gear
-does not explain the measured rudder), ``starts`` (T1 values of the start
-grid, 4; two T2/T1 ratios each), ``noise_model`` (True), ``outliers``
-("hampel" / "none"), ``sigma_heading``, ``sigma_rudder`` (rad, for the
-Cramér–Rao bound and the gear check; from the log's sensor description or
-estimated from the data when absent).
+Validation (method.md §5, :mod:`workbench.identification.validation`): free
+runs from the initial state measured in the first seconds; the model's ψ'''
+against the article's ESO target (Eq. 32–33) only when T2 is resolved
+(≥ 2 samples) and T1 lies within the data.
+
+Options: :class:`~workbench.identification.options.OutputErrorOptions`
+(input, starts, probe_nfev, noise_model, outliers) and σψ, σδ of
+:class:`~workbench.identification.options.IdentifyOptions` (rad, for the
+Cramér–Rao bound and the gear check; estimated from the data when absent).
 """
 
 from __future__ import annotations
 
-import time
 from dataclasses import replace
 
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
-from scipy.ndimage import median_filter
 from scipy.optimize import least_squares
 from scipy.signal import lfilter
 from scipy.special import expit
 
 from ..errors import NotIdentifiableError, WorkbenchError
-from ..metrics import fit_percent, rmse
-from ..records import Log, split_index
-from .base import IdentificationResult, IdentifyOptions, log_arrays, register
-from .gear import lag, select_input
+from ..records import Log
+from . import uncertainty
+from .consistent import svf_regression
+from .noise import noise_pole
+from .response import GAP_FLOOR, heading_columns, hold_corrected, integral, separated, whiten
+from .prepare import LogData
+from .result import IdentificationResult
+from .structures import SecondOrderModel
+from .validation import validate
 
 #: Smallest relative gap (T1 − T2)/T2 the search starts from (partial fractions need T1 ≠ T2).
 MIN_GAP = 1e-3
-#: Smallest relative gap any formula sees: below it T1 is moved away from T2 (the partial
-#: fractions lose ~log10(1/gap) digits; 1e-6 keeps ~10 of 16).
-GAP_FLOOR = 1e-6
 #: Largest number of samples the multistart probes use (every q-th sample).
 PROBE_SAMPLES = 10_000
 #: A probe with (T1 − T2)/T2 below ESCAPE_GAP or T2 below ESCAPE_T2 steps is on an edge of the
 #: model set; it is retried from T1 + T2 − T3 split with these ratios T2/T1.
 ESCAPE_GAP, ESCAPE_T2, ESCAPE_RATIOS = 0.02, 2.0, (0.05, 0.15, 0.4)
-#: Heading deviations below this are never called outliers, rad (0.05°).
-OUTLIER_FLOOR = np.deg2rad(0.05)
+#: T1 − T2 is searched below this many training durations (smoothly bounded).
+T1_CAP = 20.0
 
 
-# ----------------------------------------------------------------------------- simulation
-def integral(u: np.ndarray, h: float) -> np.ndarray:
-    """Trapezoidal running integral (exact for a piecewise-linear u), starting at 0."""
-    out = np.empty_like(u, dtype=float)
-    out[0] = 0.0
-    np.cumsum(0.5 * h * (u[1:] + u[:-1]), out=out[1:])
-    return out
-
-
-def hold_corrected(delta: np.ndarray) -> np.ndarray:
-    """Rudder samples pre-corrected so that their first-order hold integrates like the smooth rudder.
-
-    A piecewise-linear interpolant lies above a convex signal by
-    τ(h − τ)/2·δ'' (mean h²·δ''/12) within each step, so a filter driven by
-    it is off by (h²/12)·G(δ''). Feeding δ − Δ²δ/12 cancels that term: the
-    simulation error drops from O(h²) to O(h⁴) (patrol ship, Δt = 0.02 s:
-    T2/T3 errors 0.1 % → < 0.001 %). The end samples are left unchanged.
-    """
-    out = np.array(delta, dtype=float)
-    out[1:-1] -= (delta[2:] - 2.0 * delta[1:-1] + delta[:-2]) / 12.0
-    return out
-
-
-def separated(T1: float, T2: float) -> tuple[float, float]:
-    """(T1, T2) with |T1 − T2| ≥ GAP_FLOOR·T2 (T1 moved, the sign of the gap kept)."""
-    floor = GAP_FLOOR * max(abs(T2), 1e-300)
-    if abs(T1 - T2) < floor:
-        T1 = T2 - floor if T1 < T2 else T2 + floor
-    return T1, T2
-
-
-def heading_columns(delta: np.ndarray, h: float, T1: float, T2: float) -> np.ndarray:
-    """(n, 6) columns of the heading, linear in β = [K, K·T3, K·δ0, ψ0, e1, e2].
-
-    ``delta`` is the rudder as the filters see it (see :func:`hold_corrected`).
-    T1 ≈ T2 is guarded by :func:`separated` (the formulas divide by T1 − T2).
-    """
-    T1, T2 = separated(T1, T2)
-    n = delta.size
-    t = h * np.arange(n)
-    m1 = lag(delta, T1, h)
-    m2 = lag(delta, T2, h)
-    gap = T1 - T2
-    cols = np.empty((n, 6))
-    cols[:, 0] = integral(delta, h) - (T1 * T1 * m1 - T2 * T2 * m2) / gap
-    cols[:, 1] = (T1 * m1 - T2 * m2) / gap
-    cols[:, 2] = t
-    cols[:, 3] = 1.0
-    cols[:, 4] = np.exp(-t / T1)
-    cols[:, 5] = np.exp(-t / T2)
-    return cols
-
-
-def beta_from_physical(K, T3, delta0, psi0, e1, e2) -> np.ndarray:
-    return np.array([K, K * T3, K * delta0, psi0, e1, e2])
-
-
-def simulate_heading(K: float, T1: float, T2: float, T3: float, delta: np.ndarray, h: float,
-                     psi0: float = 0.0, delta_bias: float = 0.0) -> np.ndarray:
-    """Heading of Eq. 1 driven by the rudder ``delta`` (rad, step h), starting in steady turn.
-
-    The start is the steady state of the first rudder sample (ψ(0) = psi0,
-    r(0) = K·(δ(0) + δ0), r'(0) = 0); exact for a piecewise-linear rudder.
-    """
-    T1, T2 = (T1, T2) if T1 >= T2 else (T2, T1)
-    cols = heading_columns(hold_corrected(np.asarray(delta, dtype=float)), h, T1, T2)
-    return cols[:, :4] @ beta_from_physical(K, T3, delta_bias, psi0, 0.0, 0.0)[:4]
-
-
-def free_run_heading(psi, delta, h, K, T1, T2, T3, delta0, n_train) -> np.ndarray:
-    """Free-run heading of a fitted model over the whole log (validation, method.md §5).
-
-    K, T3, δ0 are fixed; the start heading and the two free decays are fitted
-    by least squares on the first ``n_train`` samples.
-    """
-    T1, T2 = (T1, T2) if T1 >= T2 else (T2, T1)
-    cols = heading_columns(hold_corrected(np.asarray(delta, dtype=float)), h, T1, T2)
-    forced = cols[:, :3] @ np.array([K, K * T3, K * delta0])
-    free = cols[:n_train, 3:]
-    coef, *_ = np.linalg.lstsq(free, psi[:n_train] - forced[:n_train], rcond=None)
-    return forced + cols[:, 3:] @ coef
-
-
-def whiten(x: np.ndarray, c: float) -> np.ndarray:
-    """Innovations filter (1 − q⁻¹)/(1 − c·q⁻¹) along axis 0 (identity when c = 1)."""
-    if c >= 1.0:
-        return x
-    return lfilter([1.0, -1.0], [1.0, -c], x, axis=0)
-
-
-# ----------------------------------------------------------------------------- noise statistics
-def white_noise_sigma(x: np.ndarray) -> float:
-    """Robust σ of white noise on a smooth signal from third differences (Var Δ³e = 20σ²)."""
-    d3 = np.diff(np.asarray(x, dtype=float), 3)
-    if d3.size < 10:
-        return 0.0
-    return float(1.4826 * np.median(np.abs(d3 - np.median(d3))) / np.sqrt(20.0))
-
-
-def noise_pole(sigma_heading: float, sigma_rudder: float, K: float, h: float) -> float:
-    """c of the ARIMA(0,1,1) noise model for white heading and rudder noise (see module doc)."""
-    lam = sigma_heading ** 2
-    q = (K * h * sigma_rudder) ** 2
-    if q <= 0.0:
-        return 1.0
-    if lam <= 0.0:
-        return 0.0
-    rho = q / lam
-    return float(1.0 + rho / 2.0 - np.sqrt(rho + rho * rho / 4.0))
-
-
-def hampel(x: np.ndarray, window: int = 5, n_sigma: float = 6.0, floor: float = OUTLIER_FLOOR):
-    """(cleaned copy, mask of replaced samples): isolated spikes replaced by the running median."""
-    med = median_filter(x, size=window, mode="mirror")  # "nearest" would triple a spike at the ends
-    dev = x - med
-    sigma = 1.4826 * np.median(np.abs(dev - np.median(dev)))
-    bad = np.abs(dev) > max(n_sigma * sigma, floor)
-    out = x.copy()
-    out[bad] = med[bad]
-    return out, bad
-
-
-# ----------------------------------------------------------------------------- the fit
 class _Problem:
     """Variable-projection residual over u = [log T2, log(T1 − T2), logit c] (unconstrained).
 
@@ -241,7 +120,8 @@ class _Problem:
     a trial (T1, T2) costs two lags and two decays (four ``lfilter`` calls).
     """
 
-    def __init__(self, psi, delta, h, noise_model: bool):
+    def __init__(self, psi, delta, h, noise_model: bool, cap: float = np.inf):
+        self.cap = cap
         self.psi = psi
         self.delta = delta
         self.h = h
@@ -250,20 +130,25 @@ class _Problem:
         self._per_c = {}
 
     @staticmethod
-    def unpack(u):
+    def unpack(u, cap: float = np.inf):
         # a non-finite trial (a wild Levenberg–Marquardt step) maps to the range's edge, not NaN
         u = np.nan_to_num(np.asarray(u, dtype=float), nan=0.0, posinf=30.0, neginf=-30.0)
         T2 = float(np.exp(np.clip(u[0], -30.0, 30.0)))
-        T1 = T2 + max(float(np.exp(np.clip(u[1], -30.0, 30.0))), GAP_FLOOR * T2)  # partial fractions need T1 ≠ T2
+        gap = float(np.exp(np.clip(u[1], -30.0, 30.0)))
+        if np.isfinite(cap):
+            gap = -cap * float(np.expm1(-gap / cap))  # ≈ gap below the cap, never above it
+        T1 = T2 + max(gap, GAP_FLOOR * T2)  # partial fractions need T1 ≠ T2
         c = float(expit(u[2])) if len(u) > 2 else 1.0  # logistic without overflow for any u
         return T1, T2, c
 
     @staticmethod
-    def pack(T1, T2, c=1.0):
+    def pack(T1, T2, c=1.0, cap: float = np.inf):
         T1 = max(T1, T2 * (1 + MIN_GAP))
         c = min(max(c, 1e-9), 1.0 - 1e-12)
-        u = [np.log(T2), np.log(T1 - T2), np.log(c / (1.0 - c))]
-        return np.array(u)
+        gap = T1 - T2
+        if np.isfinite(cap):
+            gap = -cap * np.log1p(-min(gap / cap, 1.0 - 1e-9))
+        return np.array([np.log(T2), np.log(gap), np.log(c / (1.0 - c))])
 
     def _whitened_inputs(self, c):
         if c not in self._per_c:
@@ -304,7 +189,7 @@ class _Problem:
         return beta / scale, resid
 
     def residual(self, u):
-        T1, T2, c = self.unpack(u)
+        T1, T2, c = self.unpack(u, self.cap)
         return self.solve(T1, T2, c)[1]
 
 
@@ -325,9 +210,11 @@ def _lstsq(A, y):
     return beta + cho_solve(factor, A.T @ r, check_finite=False)
 
 
-def _grid_starts(T1_0, T2_0, duration, h, count):
-    """Start points: the regression's estimate, then a spread of T1 and T1/T2."""
+def _grid_starts(T1_0, T2_0, duration, h, count, T_first=None):
+    """Start points: the first-order fit's T, the regression's estimate, then a spread of T1 and T1/T2."""
     starts = []
+    if T_first is not None and 2 * h < T_first < T1_CAP * duration:
+        starts += [(T_first, max(0.05 * T_first, 2 * h)), (T_first, max(0.2 * T_first, 2 * h))]
     if T1_0 is not None:
         starts.append((T1_0, T2_0))
     T1_grid = np.geomspace(max(5 * h, 1e-2), max(duration / 20.0, 10 * h), max(count, 2))
@@ -337,48 +224,13 @@ def _grid_starts(T1_0, T2_0, duration, h, count):
     return starts
 
 
-def fit_output_error(log: Log, options: IdentifyOptions) -> IdentificationResult:
-    """Prediction-error fit of K, T1, T2, T3, δ0 and the initial state (module docstring)."""
-    from .consistent import svf_regression  # late import: consistent imports this module
-    from . import uncertainty
-
-    started = time.perf_counter()
-    extra = options.extra
-    psi_all, delta_all, h = log_arrays(log, min_samples=50)
-    warnings = []
-    n_outliers = 0
-    if extra.get("outliers", "hampel") == "hampel":
-        psi_all, bad = hampel(psi_all)
-        n_outliers = int(bad.sum())
-        delta_all, bad_d = hampel(delta_all)
-        n_outliers += int(bad_d.sum())
-    n_train = split_index(len(psi_all), options.train_fraction)
-    sig_psi, sig_meas, sigma_source = _sensor_sigmas(log, psi_all[:n_train], delta_all[:n_train], extra)
-    delta_all, input_label, gear, input_warnings = select_input(log, delta_all, n_train, h, sig_meas, options)
-    warnings.extend(input_warnings)
-    # The rudder noise that reaches the model: none when it is driven by the command.
-    sig_delta = 0.0 if input_label != "measured rudder" else sig_meas
-    psi, delta = psi_all[:n_train], delta_all[:n_train]
-    delta_held = hold_corrected(delta)
-
-    # start: the consistent filtered regression when it gives a real model
-    T1_0 = T2_0 = K_0 = None
-    try:
-        K_0, T1_0, T2_0, _, _ = svf_regression(Log(log.t[:n_train], psi, delta), options)
-    except NotIdentifiableError:
-        pass
-    noise_model = bool(extra.get("noise_model", True))
-    prob = _Problem(psi, delta_held, h, noise_model)
-    c0 = noise_pole(sig_psi, sig_delta, K_0 if K_0 is not None else 0.1, h) if noise_model else 1.0
-
-    duration = n_train * h
-    starts = _grid_starts(T1_0, T2_0, duration, h, int(extra.get("starts", 4)))
-
-    # With no rudder noise in the model's input (the command through the gear, or a noise-free
-    # log) the a-priori noise pole is c = 1, where the logistic has no slope and finite
-    # differences in c are rounding noise: fit plain output error, then let c move only if
-    # some c < 1 lowers the innovations (for white residuals every c < 1 raises them by 2/(1 + c)).
-    fit_c = noise_model and c0 < 1.0 - 1e-9
+def _search(D: LogData, options, c0, starts, cap):
+    """(T1, T2, c, nfev, problem) of the best start refined on all training data."""
+    oe = options.output_error
+    n_train, h = D.n_train, D.h
+    psi, delta_held = D.psi[:n_train], hold_corrected(D.delta[:n_train])
+    prob = _Problem(psi, delta_held, h, oe.noise_model, cap)
+    fit_c = oe.noise_model and c0 < 1.0 - 1e-9
     C_ONE = 40.0  # logit of c = 1 to double precision
 
     def refine(problem, u0, max_nfev, with_c):
@@ -393,135 +245,143 @@ def fit_output_error(log: Log, options: IdentifyOptions) -> IdentificationResult
 
     # The cost has long flat valleys (T2 is weakly determined and T1 ≈ T2 is a mirror line of
     # the model), so every start gets a short local search — on every q-th sample, at most
-    # PROBE_SAMPLES of them, which is plenty to tell the basins apart — and only the best
-    # is run to convergence on all the training data.
+    # PROBE_SAMPLES of them — and only the best is run to convergence on all the training data.
     q = max(1, -(-n_train // PROBE_SAMPLES))
-    probe = prob if q == 1 else _Problem(psi[::q], hold_corrected(delta[::q]), h * q, noise_model)
-    c0_probe = c0 if q == 1 else noise_pole(sig_psi, sig_delta * np.sqrt(q), K_0 or 0.1, h * q)
-    trials = []
-    for T1s, T2s in starts:
-        sol = refine(probe, probe.pack(T1s, T2s, c0_probe), int(extra.get("probe_nfev", 16)), fit_c)
-        trials.append(sol)
+    probe = prob if q == 1 else _Problem(psi[::q], hold_corrected(D.delta[:n_train:q]), h * q, oe.noise_model, cap)
+    c0_probe = c0 if q == 1 else noise_pole(D.sigma_heading, D.sigma_rudder_in_model * np.sqrt(q), 0.1, h * q)
+    trials = [refine(probe, probe.pack(T1s, T2s, c0_probe, cap), oe.probe_nfev, fit_c) for T1s, T2s in starts]
     best = min(trials, key=lambda sol: sol.cost)
-    T1b, T2b, cb = probe.unpack(best.x)
+    T1b, T2b, cb = probe.unpack(best.x, cap)
     if T1b - T2b < ESCAPE_GAP * T2b or T2b < ESCAPE_T2 * h:
         # Stuck on an edge of the real-pole model set (T1 = T2, or T2 → 0), where the search loses
-        # its slope: restart from splits of the fitted first-order constant T1 + T2 − T3, which
-        # such edge models still get right.
+        # its slope: restart from splits of the fitted first-order constant T1 + T2 − T3.
         beta_b = probe.solve(T1b, T2b, cb)[0]
         T_first = T1b + T2b - beta_b[1] / beta_b[0] if beta_b[0] != 0 else 0.0
         if T_first > 2 * h:
             for ratio in ESCAPE_RATIOS:
-                sol = refine(probe, probe.pack(T_first, max(ratio * T_first, h), cb),
-                             int(extra.get("probe_nfev", 16)), fit_c)
-                trials.append(sol)
+                trials.append(refine(probe, probe.pack(T_first, max(ratio * T_first, h), cb, cap),
+                                     oe.probe_nfev, fit_c))
             best = min(trials, key=lambda sol: sol.cost)
-            T1b, T2b, _ = probe.unpack(best.x)
-    final = refine(prob, prob.pack(T1b, T2b, c0), 200, fit_c)
+            T1b, T2b, _ = probe.unpack(best.x, cap)
+    final = refine(prob, prob.pack(T1b, T2b, c0, cap), 200, fit_c)
     nfev = sum(sol.nfev for sol in trials) + final.nfev
-    T1, T2, c = prob.unpack(final.x)
-    if noise_model and not fit_c:
+    T1, T2, c = prob.unpack(final.x, cap)
+    if oe.noise_model and not fit_c:
+        # no rudder noise in the input: c = 1 a priori; keep a c < 1 only if it lowers the innovations
         cost = {cc: float(np.sum(prob.solve(T1, T2, cc)[1] ** 2)) for cc in (1.0, 0.999, 0.99, 0.9)}
         c_best = min(cost, key=cost.get)
         if c_best < 1.0:
-            final = refine(prob, prob.pack(T1, T2, c_best), 200, True)
+            final = refine(prob, prob.pack(T1, T2, c_best, cap), 200, True)
             nfev += final.nfev
-            T1, T2, c = prob.unpack(final.x)
+            T1, T2, c = prob.unpack(final.x, cap)
+    return T1, T2, c, nfev, prob, len(starts)
+
+
+def fit_output_error(log: Log, options, D: LogData, first) -> IdentificationResult:
+    """Prediction-error fit of K, T1, T2, T3, δ0 and the initial state (module docstring).
+
+    ``D`` is the prepared log (:func:`~workbench.identification.prepare.prepare`), ``first``
+    the first-order fit that gives a start and the reference for sign and fit.
+    """
+    n_train, h = D.n_train, D.h
+    duration = n_train * h
+    cap = T1_CAP * duration
+    T1_0 = T2_0 = K_0 = None
+    try:
+        K_0, T1_0, T2_0, _, _ = svf_regression(Log(D.t[:n_train], D.psi[:n_train], D.delta[:n_train]), options)
+        if not T1_0 < cap:
+            T1_0 = T2_0 = None
+    except NotIdentifiableError:
+        pass
+    g_first, a_first = first.model.K_over_T, first.model.inv_T
+    K_guess = K_0 if K_0 is not None else (g_first / a_first if a_first > 0 else g_first * duration)
+    c0 = noise_pole(D.sigma_heading, D.sigma_rudder_in_model, K_guess, h) if options.output_error.noise_model else 1.0
+    T_first = 1.0 / a_first if a_first > 0 else None
+    starts = _grid_starts(T1_0, T2_0, duration, h, options.output_error.starts, T_first)
+    T1, T2, c, nfev, prob, n_starts = _search(D, options, c0, starts, cap)
     beta, resid = prob.solve(T1, T2, c)
-    cols = heading_columns(delta_held, h, T1, T2)
     K = float(beta[0])
     if K == 0.0:
         raise NotIdentifiableError("the fitted rudder gain K is exactly 0: the rudder does not move the heading")
-    T3 = float(beta[1] / K)
-    delta0 = float(beta[2] / K)
+    T3, delta0 = float(beta[1] / K), float(beta[2] / K)
+    warnings = list(D.warnings)
     if T3 <= 0:
         warnings.append(f"identified T3 = {T3:.4g} s is not positive: the zero of Eq. 1 is not "
                         f"supported by these data")
-
-    result = IdentificationResult(method="output-error", K=K, T1=T1, T2=T2, T3=T3, bias=delta0)
+    model = SecondOrderModel(K=K, T1=T1, T2=T2, T3=T3, rudder_offset=delta0)
+    result = IdentificationResult(method="output-error", model=model, rudder_offset=delta0, warnings=warnings)
+    cols0 = heading_columns(prob.delta[:1], h, T1, T2)
+    result.settings.update(D.settings)
     result.settings.update({
-        "bias_unit": "rad (rudder offset δ0)", "noise_pole_c": c, "noise_model": noise_model,
-        "outliers_replaced": n_outliers, "starts_tried": len(starts), "nfev": int(nfev),
-        "sigma_heading": sig_psi, "sigma_rudder": sig_meas, "sigma_rudder_in_model": sig_delta,
-        "sigma_source": sigma_source, "input": input_label,
-        "gear": None if gear is None else {
-            "T_m": gear.T_m, "T_m_source": gear.T_m_source, "sigma_T_m": gear.sigma_T_m,
-            "command_hold": gear.hold, "rudder_level": gear.level,
-            "rudder_residual_rms": gear.rms_residual},
-        "initial_state": {"psi0": float(cols[0] @ beta), "free_e1": float(beta[4]),
-                          "free_e2": float(beta[5])},
-        "train_samples": n_train,
+        "noise_pole_c": c, "noise_model": options.output_error.noise_model, "starts_tried": n_starts,
+        "nfev": int(nfev), "T1_search_cap_s": cap,
+        "gear": None if D.gear is None else {
+            "T_m": D.gear.T_m, "T_m_source": D.gear.T_m_source, "sigma_T_m": D.gear.sigma_T_m,
+            "command_hold": D.gear.hold, "rudder_level": D.gear.level,
+            "rudder_residual_rms": D.gear.rms_residual},
+        "fitted_initial_state": {"psi0": float(cols0[0] @ beta), "free_e1": float(beta[4]),
+                                 "free_e2": float(beta[5])},
     })
-    _validation(result, log.t, psi_all, delta_all, h, n_train, beta, T1, T2)
-    _r_ddot_validation(result, log, options, n_train, gear)
     input_term = None
-    if gear is not None and input_label != "measured rudder" and gear.sigma_T_m > 0:
+    if D.gear is not None and D.input_label != "measured rudder" and D.gear.sigma_T_m > 0:
         # the fitted T_m is uncertain too: its effect on the plant estimate widens the intervals
         cmd = np.asarray(log.rudder_cmd, dtype=float)[:n_train]
-        input_term = (hold_corrected(gear.rudder_sensitivity(cmd, h)), gear.sigma_T_m)
-    uncertainty.attach(result, prob, beta, T1, T2, c, sig_psi, sig_delta, input_term=input_term)
-    result.warnings = warnings + result.warnings
-    result.runtime_s = time.perf_counter() - started
+        input_term = (hold_corrected(D.gear.rudder_sensitivity(cmd, h)), D.gear.sigma_T_m)
+    cov = uncertainty.attach(result, prob, beta, T1, T2, c, D.sigma_heading, D.sigma_rudder_in_model,
+                             input_term=input_term)
+    _integrator_limit(result, cov, duration, first)
+    validate(result, D.t, D.psi, D.delta, n_train, residual=resid, sigma_heading=D.sigma_heading,
+             r_ddot=_r_ddot_validation(result, log, options, n_train, D), window=D.window)
     return result
 
 
-def _sensor_sigmas(log: Log, psi, delta, extra):
-    """(σψ, σδ, source), rad: from the options, else the log's sensor description, else the data."""
-    if "sigma_heading" in extra and "sigma_rudder" in extra:
-        return float(extra["sigma_heading"]), float(extra["sigma_rudder"]), "options"
-    sensor = log.meta.get("sensor") if isinstance(log.meta, dict) else None
-    if isinstance(sensor, dict) and "heading_sigma_deg" in sensor and "rudder_sigma_deg" in sensor:
-        return (float(np.deg2rad(sensor["heading_sigma_deg"])), float(np.deg2rad(sensor["rudder_sigma_deg"])),
-                "log metadata")
-    return white_noise_sigma(psi), white_noise_sigma(delta), "estimated from third differences"
+def _integrator_limit(result, cov, duration, first):
+    """K/T1 with its interval; when T1 exceeds the data, say that only K/T1, T2, T3 are determined."""
+    K, T1 = result.K, result.T1
+    s, ci = uncertainty.ratio_interval(K, T1, cov[:2, :2])
+    result.stderr["K/T1"], result.ci95["K/T1"] = s, ci
+    if T1 > duration or result.ci95["T1"][1] - result.ci95["T1"][0] > 2 * T1:
+        result.determined = ("K/T1", "T2", "T3")
+        result.warnings.append(
+            f"T1 = {T1:.4g} s is longer than these data can show ({duration:.0f} s of training data): the ship "
+            f"acts as an integrator over the record, so only K/T1 = {K / T1:.4g} 1/s² (95 % [{ci[0]:.4g}, "
+            f"{ci[1]:.4g}]), T2 and T3 are determined, not K and T1 apart")
+    if np.sign(K / T1) != np.sign(first.model.K_over_T):
+        result.warnings.insert(0,
+            f"SIGN OF K DISAGREES: the second-order fit gives K/T1 = {K / T1:.4g}, the first-order fit "
+            f"K/T = {first.model.K_over_T:.4g}; the second-order model is not trustworthy on this log")
 
 
-def _validation(result, t, psi_all, delta_all, h, n_train, beta, T1, T2):
-    """Free-run heading simulation over the whole log, scored on the validation part (method.md §5)."""
-    cols = heading_columns(hold_corrected(delta_all), h, T1, T2)
-    sim = cols @ beta
-    val = slice(n_train, None)
-    if psi_all[val].size > 1:
-        result.metrics["heading_fit_percent"] = fit_percent(psi_all[val], sim[val])
-        result.metrics["rmse_heading_rad"] = rmse(psi_all[val], sim[val])
-        result.metrics["rmse_heading_deg"] = float(np.rad2deg(result.metrics["rmse_heading_rad"]))
-    result.series.update({"t_val": np.asarray(t)[val], "heading_val": psi_all[val],
-                          "heading_sim": sim[val]})
+def _r_ddot_validation(result, log: Log, options, n_train: int, D: LogData):
+    """(target, predicted, label, start) of ψ''' (Eq. 29 vs the ESO, Eq. 32–33) on the held-out part, or None.
 
-
-def _r_ddot_validation(result, log: Log, options: IdentifyOptions, n_train: int, gear):
-    """ψ''' of the identified model (Eq. 29) vs the ESO's estimate on the validation part (Eq. 32–33).
-
-    The same target and regressors as the article's methods
-    (:func:`workbench.identification.article.article_states`: ESO at
-    ``options.eso_omega0``, δ' from the gear when δ_c and T_m are known, a
-    fitted T_m counting as known), so Table 6 compares like with like.
+    Meaningful only when both poles lie within the data (T2 ≥ 2Δt, T1 ≤ the
+    training duration); else θ of Eq. 29 multiplies the ESO's noise by
+    1/(T1·T2) and the number says nothing about the model. The same target
+    and regressors as the article's methods (ESO at ``options.eso_omega0``).
     """
     from .. import metrics
     from .article import article_states
     from .regression import regressors, theta_from_params
 
     if len(log) - n_train < 2:
-        return
-    if gear is not None and options.T_m is None:
-        options = replace(options, T_m=gear.T_m)
+        return None
+    if result.T2 < 2 * D.h or result.T1 > n_train * D.h:
+        result.settings["r_ddot_validation"] = "not meaningful: a pole outside the data's time scales"
+        return None
+    if D.gear is not None and options.T_m is None:
+        options = replace(options, T_m=D.gear.T_m)
     try:
         states = article_states(log, options)
         theta = theta_from_params(result.K, result.T1, result.T2, result.T3)
     except WorkbenchError as exc:
         result.warnings.append(f"no ψ''' validation for this log: {exc}")
-        return
+        return None
     X = regressors(states["r_dot"], states["r"], states["delta_dot"], states["delta"])[n_train:]
     target = states["r_ddot"][n_train:]
-    pred = X @ theta + theta[3] * result.bias  # the rudder offset as the intercept b = θ4·δ0
+    pred = X @ theta + theta[3] * result.rudder_offset  # the rudder offset as the intercept b = θ4·δ0
     result.metrics["rmse_r_ddot"] = metrics.rmse(target, pred)
     result.metrics["r2_r_ddot"] = metrics.r2(target, pred)
     result.settings["r_ddot_validation"] = {"eso_omega0": options.eso_omega0,
                                             "rudder_rate": states["rudder_rate_source"]}
-    result.series.update({"r_ddot_target": target, "r_ddot_pred": pred})
-
-
-@register("output-error", "prediction-error fit of heading from measured rudder: offset, "
-          "initial state, random-walk noise model, outlier filter, intervals and CRB")
-def _fit(log: Log, options: IdentifyOptions) -> IdentificationResult:
-    return fit_output_error(log, options)
+    return target, pred, "ψ''' of the model (Eq. 29) vs the ESO's estimate", n_train

@@ -38,7 +38,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .output_error import heading_columns, noise_pole, whiten
+from .noise import innovation_variance, ljung_box
+from .response import heading_columns, whiten
 
 NAMES = ("K", "T1", "T2", "T3")
 #: Two-sided 95 % normal quantile.
@@ -143,14 +144,6 @@ def _param_cov(Dw, scale2):
     return cov[:4, :4]
 
 
-def innovation_variance(sigma_heading, sigma_rudder, K, h):
-    """(c, λ): noise pole and innovation variance of the ARIMA(0,1,1) noise model."""
-    c = noise_pole(sigma_heading, sigma_rudder, K, h)
-    if c > 0:
-        return c, sigma_heading ** 2 / c
-    return c, (K * h * sigma_rudder) ** 2
-
-
 def crb_output_error(K, T1, T2, T3, delta, h, sigma_heading, sigma_rudder, delta0=0.0,
                      linear=(0.0, 0.0, 0.0)) -> dict:
     """Cramér–Rao std of K, T1, T2, T3 for the heading given the rudder (module docstring).
@@ -188,21 +181,32 @@ def _input_covariance(Dw, c, input_term, K, T3, T1, T2, h):
     return np.outer(g[:4], g[:4]) * sigma_p ** 2
 
 
-def attach(result, prob, beta, T1, T2, c, sigma_heading, sigma_rudder, input_term=None):
+def attach(result, prob, beta, T1, T2, c, sigma_heading, sigma_rudder, input_term=None) -> np.ndarray:
     """Fill stderr, ci95, warnings and settings["crb_std"] of an output-error result.
 
     ``sigma_rudder`` is the noise of the rudder *that drives the model*
     (0 when it is the logged command through the steering gear);
     ``input_term`` = (∂δ/∂T_m, σ_T_m) adds the uncertainty of a fitted gear
     time constant to the intervals and the bound (:func:`_input_covariance`).
+    Returns the 4×4 covariance of K, T1, T2, T3 behind the intervals.
     """
-    K, T3, delta0 = result.K, result.T3, result.bias
+    K, T3, delta0 = result.K, result.T3, result.rudder_offset
     D = _sensitivities(prob.delta, prob.h, K, T1, T2, T3, delta0, beta[3:])
     Dw = whiten(D, c)
     resid = whiten(prob.psi, c) - whiten(heading_columns(prob.delta, prob.h, T1, T2), c) @ beta
     dof = max(resid.size - D.shape[1], 1)
     s2 = float(resid @ resid) / dof
     cov = _param_cov(Dw, s2)
+    _, p_white = ljung_box(resid[:: max(1, resid.size // 5000)])
+    result.settings["covariance"] = f"Gauss–Newton (white innovations, Ljung–Box p = {p_white:.2g})"
+    if p_white < 0.01:
+        # the model does not explain everything: intervals from the batch-means sandwich, never narrower
+        block = block_length(resid)
+        hac = sandwich_covariance(Dw, resid, block)[:4, :4]
+        grow = np.sqrt(np.maximum(np.diag(hac), np.diag(cov)) / np.maximum(np.diag(cov), 1e-300))
+        cov = cov * np.outer(grow, grow)
+        result.settings["covariance"] = (f"HAC sandwich, blocks of {block} samples (innovations not white, "
+                                         f"Ljung–Box p = {p_white:.2g})")
     cov_input = np.zeros((4, 4))
     if input_term is not None:
         cov_input = _input_covariance(Dw, c, input_term, K, T3, T1, T2, prob.h)
@@ -240,6 +244,7 @@ def attach(result, prob, beta, T1, T2, c, sigma_heading, sigma_rudder, input_ter
     else:
         result.settings["crb_form"] = ("heading given a noise-free rudder (the command through the gear), "
                                        "white σψ" + (" + fitted-T_m term" if input_term is not None else ""))
+    return cov
 
 
 def attach_theta_covariance(result, theta, cov_theta):
@@ -290,3 +295,70 @@ def crb_closed_loop(params, t, psi_set, sigma_heading, sigma_rudder, train_fract
         return {k: 0.0 for k in NAMES}
     cov = np.linalg.pinv(F)
     return {k: float(np.sqrt(max(cov[i, i], 0.0))) for i, k in enumerate(NAMES)}
+
+
+def block_length(e: np.ndarray, max_fraction: float = 0.1) -> int:
+    """Batch length for a HAC covariance: twice the lag where the residual's autocorrelation
+    first falls below 0.1 (at least 1, at most ``max_fraction`` of the samples)."""
+    e = np.asarray(e, dtype=float) - np.mean(e)
+    n = e.size
+    den = float(e @ e)
+    if n < 20 or den == 0.0:
+        return 1
+    spec = np.fft.rfft(e, 2 * n)
+    acf = np.fft.irfft(spec * np.conj(spec))[:n] / den
+    below = np.flatnonzero(acf < 0.1)
+    lag = int(below[0]) if below.size else n
+    return int(np.clip(2 * lag, 1, max(1, int(max_fraction * n))))
+
+
+def sandwich_covariance(J: np.ndarray, e: np.ndarray, block: int) -> np.ndarray:
+    """HAC (batch-means) sandwich (JᵀJ)⁻¹·S·(JᵀJ)⁻¹, S = Σ_b (J_bᵀe_b)(J_bᵀe_b)ᵀ over blocks of ``block`` rows.
+
+    Valid when the residual is coloured (a model that does not explain the
+    data); with ``block`` = 1 it is White's heteroscedasticity-robust form.
+    """
+    n, d = J.shape
+    norm = np.linalg.norm(J, axis=0)
+    norm[norm == 0] = 1.0
+    A = J / norm
+    lam, V = np.linalg.eigh(A.T @ A)
+    lam = np.maximum(lam, max(lam[-1], 1e-300) * 1e-15)
+    inv = (V / lam) @ V.T
+    m = n // block
+    g = (A[: m * block] * e[: m * block, None]).reshape(m, block, d).sum(axis=0 if m == 0 else 1)
+    S = g.T @ g * (n / max(m * block, 1))
+    return (inv @ S @ inv) / np.outer(norm, norm)
+
+
+def least_squares_covariance(J: np.ndarray, e: np.ndarray, n_params: int | None = None):
+    """(covariance, form, Ljung–Box p) of a least-squares fit with Jacobian J and residual e.
+
+    Gauss–Newton s²·(JᵀJ)⁻¹ when the residual is white (Ljung–Box p ≥ 0.01);
+    else the larger of that and the HAC sandwich (:func:`sandwich_covariance`),
+    so a model that does not explain the data gets wider, not tighter, intervals.
+    """
+    J = np.asarray(J, dtype=float)
+    e = np.asarray(e, dtype=float)
+    dof = max(e.size - (n_params or J.shape[1]), 1)
+    s2 = float(e @ e) / dof
+    norm = np.linalg.norm(J, axis=0)
+    norm[norm == 0] = 1.0
+    lam, V = np.linalg.eigh((J / norm).T @ (J / norm))
+    lam = np.maximum(lam, max(lam[-1], 1e-300) * 1e-15)
+    cov = s2 * ((V / lam) @ V.T) / np.outer(norm, norm)
+    _, p = ljung_box(e[:: max(1, e.size // 5000)])
+    if p >= 0.01:
+        return cov, "Gauss–Newton (white residuals)", p
+    block = block_length(e)
+    hac = sandwich_covariance(J, e, block)
+    grow = np.sqrt(np.maximum(np.diag(hac), np.diag(cov)) / np.maximum(np.diag(cov), 1e-300))
+    return cov * np.outer(grow, grow), f"HAC sandwich, blocks of {block} samples (residuals not white)", p
+
+
+def ratio_interval(num: float, den: float, cov2: np.ndarray) -> tuple[float, list]:
+    """(stderr, 95 % interval) of num/den by the delta method from the 2×2 covariance of (num, den)."""
+    grad = np.array([1.0 / den, -num / den ** 2])
+    s = float(np.sqrt(max(grad @ cov2 @ grad, 0.0)))
+    v = num / den
+    return s, [v - Z95 * s, v + Z95 * s]

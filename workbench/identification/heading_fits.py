@@ -1,0 +1,85 @@
+"""The identifiers that fit the heading from the rudder, one per model structure, and the selection.
+
+* ``first-order`` — :mod:`~workbench.identification.first_order`
+* ``nonlinear`` — :mod:`~workbench.identification.nonlinear` (Norrbin)
+* ``output-error`` — :mod:`~workbench.identification.output_error` (Eq. 1, second order)
+* ``auto`` — :mod:`~workbench.identification.selection`: every structure, the simplest the data support
+
+All start from the same prepared log (:func:`~workbench.identification.prepare.prepare`)
+and the first-order fit, which gives the second-order and nonlinear fits
+their start and every result its reference for sign and fit.
+"""
+
+from __future__ import annotations
+
+import time
+
+from . import first_order, nonlinear, output_error, selection
+from .manoeuvre import attach_manoeuvre
+from .prepare import prepare
+from .structures import FIRST, NONLINEAR, SECOND
+
+
+def _first(log, options):
+    D = prepare(log, options)
+    fo = first_order.fit_first_order(D.psi[:D.n_train], D.delta[:D.n_train], D.h, D.state0[:2])
+    D.with_window(fo.model.T)
+    # refit with the initial state read over the window sized for this ship
+    fo = first_order.fit_first_order(D.psi[:D.n_train], D.delta[:D.n_train], D.h, D.state0[:2])
+    return D, fo
+
+
+def fit_structure(name, log, options, D, fo):
+    """One structure's result on the prepared data."""
+    started = time.perf_counter()
+    if name == FIRST:
+        res = first_order.fit(D, options, fo)
+    elif name == NONLINEAR:
+        res = nonlinear.fit(D, options, fo)
+    else:
+        res = output_error.fit_output_error(log, options, D, fo)
+    res.runtime_s = time.perf_counter() - started
+    return res
+
+
+def _single(name, log, options):
+    started = time.perf_counter()
+    D, fo = _first(log, options)
+    res = fit_structure(name, log, options, D, fo)
+    if name != FIRST:
+        selection.compare_with_first(res, first_order.fit(D, options, fo))
+    attach_manoeuvre(res, log, D, options)
+    res.runtime_s = time.perf_counter() - started
+    return res
+
+
+def fit_first_order_method(log, options):
+    return _single(FIRST, log, options)
+
+
+def fit_nonlinear_method(log, options):
+    return _single(NONLINEAR, log, options)
+
+
+def fit_second_order_method(log, options):
+    return _single(SECOND, log, options)
+
+
+def fit_auto(log, options):
+    started = time.perf_counter()
+    D, fo = _first(log, options)
+    results = {}
+    failures = {}
+    for name in options.structures if FIRST in options.structures else (FIRST, *options.structures):
+        try:
+            results[name] = fit_structure(name, log, options, D, fo)
+        except Exception as exc:  # noqa: BLE001 — a structure that cannot be fitted is reported, not fatal
+            from ..errors import WorkbenchError
+
+            if not isinstance(exc, WorkbenchError):
+                raise
+            failures[name] = str(exc)
+    res = selection.select(results, failures)
+    attach_manoeuvre(res, log, D, options)
+    res.runtime_s = time.perf_counter() - started
+    return res

@@ -1,0 +1,101 @@
+"""Noise statistics of heading and rudder logs: sensor σ, outliers, the heading noise model, whiteness.
+
+* :func:`mad_sigma` — robust σ, 1.4826·median|x − median x| (the MAD of
+  the article's Eq. 21), through :func:`scipy.stats.median_abs_deviation`.
+* :func:`white_noise_sigma` — σ of white sensor noise on a smooth signal
+  from third differences (Var Δ³e = 20σ²).
+* :func:`hampel` — isolated spikes replaced by the running median.
+* :func:`noise_pole`, :func:`innovation_variance` — the ARIMA(0,1,1) model
+  of the heading residual: white heading noise e_ψ plus the random walk
+  K·∫e_δ that white rudder noise puts into the heading; its difference
+  ``e_ψ,k − e_ψ,k−1 + K·Δt·e_δ,k`` is MA(1), ``ε_k − c·ε_{k−1}``.
+* :func:`ljung_box` — residual whiteness test (portmanteau statistic).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import median_filter
+from scipy.stats import chi2, median_abs_deviation
+
+#: Heading deviations below this are never called outliers, rad (0.05°).
+OUTLIER_FLOOR = np.deg2rad(0.05)
+
+
+def mad_sigma(x) -> float:
+    """Robust standard deviation: MAD scaled to σ for Gaussian data (Eq. 21's S_MAD)."""
+    x = np.asarray(x, dtype=float).ravel()
+    if x.size == 0:
+        return 0.0
+    return float(median_abs_deviation(x, scale="normal"))
+
+
+def white_noise_sigma(x: np.ndarray) -> float:
+    """Robust σ of white noise on a smooth signal from third differences (Var Δ³e = 20σ²)."""
+    d3 = np.diff(np.asarray(x, dtype=float), 3)
+    if d3.size < 10:
+        return 0.0
+    return mad_sigma(d3) / np.sqrt(20.0)
+
+
+def quantisation_sigma(x: np.ndarray) -> float:
+    """σ of uniform quantisation noise, q/√12, when the samples sit on a grid of step q; else 0.
+
+    A heading logged to 0.1° has third differences that are mostly 0, which
+    makes :func:`white_noise_sigma` report 0; the grid step is the honest floor.
+    """
+    d = np.abs(np.diff(np.asarray(x, dtype=float)))
+    d = d[d > 1e-12]
+    if d.size < 10:
+        return 0.0
+    q = float(np.min(d))
+    if q <= 0 or np.median(np.abs(d / q - np.round(d / q))) > 0.02:
+        return 0.0
+    return q / np.sqrt(12.0)
+
+
+def hampel(x: np.ndarray, window: int = 5, n_sigma: float = 6.0, floor: float = OUTLIER_FLOOR):
+    """(cleaned copy, mask of replaced samples): isolated spikes replaced by the running median."""
+    med = median_filter(x, size=window, mode="mirror")  # "nearest" would triple a spike at the ends
+    dev = x - med
+    bad = np.abs(dev) > max(n_sigma * mad_sigma(dev), floor)
+    out = x.copy()
+    out[bad] = med[bad]
+    return out, bad
+
+
+def noise_pole(sigma_heading: float, sigma_rudder: float, K: float, h: float) -> float:
+    """c of the ARIMA(0,1,1) noise model for white heading and rudder noise (module docstring)."""
+    lam = sigma_heading ** 2
+    q = (K * h * sigma_rudder) ** 2
+    if q <= 0.0:
+        return 1.0
+    if lam <= 0.0:
+        return 0.0
+    rho = q / lam
+    return float(1.0 + rho / 2.0 - np.sqrt(rho + rho * rho / 4.0))
+
+
+def innovation_variance(sigma_heading, sigma_rudder, K, h):
+    """(c, λ): noise pole and innovation variance of the ARIMA(0,1,1) noise model."""
+    c = noise_pole(sigma_heading, sigma_rudder, K, h)
+    if c > 0:
+        return c, sigma_heading ** 2 / c
+    return c, (K * h * sigma_rudder) ** 2
+
+
+def ljung_box(e: np.ndarray, lags: int = 20) -> tuple[float, float]:
+    """(Q statistic, p-value) of the Ljung–Box test that ``e`` is white over ``lags`` lags.
+
+    Q = n(n+2)·Σ ρ_k²/(n − k), χ² with ``lags`` degrees of freedom under whiteness.
+    """
+    e = np.asarray(e, dtype=float)
+    e = e - e.mean()
+    n = e.size
+    lags = int(min(lags, n // 4))
+    den = float(e @ e)
+    if lags < 1 or den == 0.0:
+        return 0.0, 1.0
+    rho = np.array([float(e[k:] @ e[:-k]) / den for k in range(1, lags + 1)])
+    q = float(n * (n + 2) * np.sum(rho ** 2 / (n - np.arange(1, lags + 1))))
+    return q, float(chi2.sf(q, lags))

@@ -1,0 +1,106 @@
+"""Model selection: the simplest structure the data support, and why (``auto``, the default).
+
+Every structure (:mod:`~workbench.identification.structures`) is fitted on
+the training part. A more complex structure replaces the current choice
+(first-order to start with) only when all of these hold:
+
+* its free run from the measured state fits the held-out part better by
+  ``MARGIN`` percentage points, or by a quarter of the remaining misfit
+  100 − fit when that is smaller (validation on data the fit never saw);
+* its Akaike criterion on the training free run is lower,
+  AIC = n_eff·ln(mean e²) + 2k, with n_eff the training samples divided by
+  the residual's correlation length (the samples of a coloured residual are
+  not independent; counting them all would always favour the larger model);
+* its free run over the whole log fits at least as well as the first-order
+  model's, and its K/T has the first-order model's sign.
+
+The result is the chosen structure's, with ``selection`` holding the
+comparison table and the reason.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .structures import FIRST, NONLINEAR, SECOND
+from .uncertainty import block_length
+
+#: Held-out fit improvement, percentage points, a more complex structure must show ...
+MARGIN = 2.0
+#: ... or this share of the remaining misfit 100 − fit, when that is smaller (fits near 100 %).
+MARGIN_SHARE = 0.25
+#: Parameters per structure (initial states are measured, not fitted).
+N_PARAMS = {FIRST: 3, NONLINEAR: 4, SECOND: 5}
+
+
+def _sign(res) -> float:
+    return float(np.sign(res.model.K_over_T if hasattr(res.model, "K_over_T") else res.K / res.T1))
+
+
+def compare_with_first(res, first) -> None:
+    """Warn when ``res`` predicts worse than the first-order model or disagrees on the sign of K."""
+    f, f1 = res.metrics.get("heading_fit_percent"), first.metrics.get("heading_fit_percent")
+    if f is not None and f1 is not None and f < f1 - 0.5:
+        res.warnings.append(f"the {res.structure} model's held-out fit {f:.1f} % is below the first-order "
+                            f"model's {f1:.1f} %: prefer the first-order model for this log")
+    res.metrics["first_order_heading_fit_percent"] = f1
+    if _sign(res) != _sign(first) and not any(w.startswith("SIGN OF K") for w in res.warnings):
+        res.warnings.insert(0, f"SIGN OF K DISAGREES with the first-order fit (K/T {first.model.K_over_T:.4g}): "
+                               f"the {res.structure} model is not trustworthy on this log")
+
+
+def _row(name, res, n_eff):
+    o = res.overlay
+    n = o.validation_start
+    e = o.heading_measured[:n] - o.heading_predicted[:n]
+    mse = float(np.mean(e * e))
+    aic = n_eff * np.log(max(mse, 1e-300)) + 2 * N_PARAMS[name]
+    return {"structure": name, "parameters": N_PARAMS[name],
+            "heading_fit_percent": res.metrics.get("heading_fit_percent"),
+            "heading_fit_whole_percent": res.metrics.get("heading_fit_whole_percent"),
+            "prediction_fit_percent": res.metrics.get("prediction_fit_percent"),
+            "aic": float(aic), "K_over_T_sign": _sign(res), "warnings": len(res.warnings)}
+
+
+def select(results: dict, failures: dict):
+    """The chosen result, with ``selection`` = {chosen, why, rows, failures, n_eff}."""
+    first = results[FIRST]
+    o = first.overlay
+    n = o.validation_start
+    block = block_length(o.heading_measured[:n] - o.heading_predicted[:n])
+    n_eff = max(n / block, 1.0)
+    rows = {name: _row(name, res, n_eff) for name, res in results.items()}
+    chosen, why = FIRST, []
+    for name in (NONLINEAR, SECOND):
+        if name not in rows:
+            continue
+        r, c, f = rows[name], rows[chosen], rows[FIRST]
+        reasons = []
+        if r["K_over_T_sign"] != f["K_over_T_sign"]:
+            reasons.append("its K/T has the opposite sign")
+        need = min(MARGIN, MARGIN_SHARE * (100.0 - c["heading_fit_percent"]))
+        if not (r["heading_fit_percent"] >= c["heading_fit_percent"] + need):
+            reasons.append(f"held-out fit {r['heading_fit_percent']:.2f} % is not {need:.2g} points above "
+                           f"{chosen}'s {c['heading_fit_percent']:.2f} %")
+        if not r["aic"] < c["aic"]:
+            reasons.append(f"AIC {r['aic']:.1f} is not below {chosen}'s {c['aic']:.1f}")
+        if not r["heading_fit_whole_percent"] >= f["heading_fit_whole_percent"]:
+            reasons.append(f"whole-run fit {r['heading_fit_whole_percent']:.1f} % is below first-order's "
+                           f"{f['heading_fit_whole_percent']:.1f} %")
+        if reasons:
+            why.append(f"not {name}: " + "; ".join(reasons))
+        else:
+            why.append(f"{name} over {chosen}: held-out fit {r['heading_fit_percent']:.2f} % vs "
+                       f"{c['heading_fit_percent']:.2f} %, AIC {r['aic']:.1f} vs {c['aic']:.1f}")
+            chosen = name
+    for name, msg in failures.items():
+        why.append(f"not {name}: {msg}")
+    res = results[chosen]
+    if chosen != FIRST:
+        compare_with_first(res, first)
+    res.method = "auto"
+    res.selection = {"chosen": chosen, "why": f"{chosen} — " + "; ".join(why) if why else chosen,
+                     "rows": list(rows.values()), "failures": dict(failures), "n_eff": n_eff,
+                     "criterion": f"held-out free-run fit (+{MARGIN:g} points or {MARGIN_SHARE:g} of the misfit), AIC with n_eff = {n_eff:.0f}, "
+                                  f"whole-run fit ≥ first-order, same sign of K/T"}
+    return res
