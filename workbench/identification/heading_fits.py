@@ -13,6 +13,7 @@ their start and every result its reference for sign and fit.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 from . import first_order, nonlinear, output_error, selection
 from .manoeuvre import attach_manoeuvre
@@ -67,6 +68,8 @@ def fit_second_order_method(log, options):
 
 def fit_auto(log, options):
     started = time.perf_counter()
+    # every structure starts from the state read from the data, so none can absorb a ramp in it
+    options = replace(options, output_error=replace(options.output_error, initial_state="measured"))
     D, fo = _first(log, options)
     results = {}
     failures = {}

@@ -39,6 +39,9 @@ class OutputErrorOptions:
     probe_nfev : evaluations of each start's short search
     noise_model : fit the ARIMA(0,1,1) heading-noise pole c (else plain output error)
     outliers : ``"hampel"`` (replace isolated spikes) or ``"none"``
+    initial_state : ``"fitted"`` (ψ0 and the two free decays are linear parameters of the fit: the
+        efficient choice when the model is right) or ``"measured"`` (ψ0, r0, r'0 read from the
+        first seconds and held: no free decay can absorb a ramp; the ``auto`` selection's choice)
     """
 
     input: str = "auto"
@@ -46,9 +49,11 @@ class OutputErrorOptions:
     probe_nfev: int = 16
     noise_model: bool = True
     outliers: str = "hampel"
+    initial_state: str = "fitted"
 
     def __post_init__(self):
         _choice("output_error.input", self.input, ("auto", "measured", "command"))
+        _choice("output_error.initial_state", self.initial_state, ("fitted", "measured"))
         _choice("output_error.outliers", self.outliers, ("hampel", "none"))
         for name in ("starts", "probe_nfev"):
             v = getattr(self, name)

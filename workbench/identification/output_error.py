@@ -120,8 +120,9 @@ class _Problem:
     a trial (T1, T2) costs two lags and two decays (four ``lfilter`` calls).
     """
 
-    def __init__(self, psi, delta, h, noise_model: bool, cap: float = np.inf):
+    def __init__(self, psi, delta, h, noise_model: bool, cap: float = np.inf, state=None):
         self.cap = cap
+        self.state = state  # (ψ0, r0, r'0) read from the data, or None: the initial state is fitted
         self.psi = psi
         self.delta = delta
         self.h = h
@@ -181,12 +182,39 @@ class _Problem:
         """(β, whitened residual) at fixed T1, T2, c: linear least squares."""
         yw = self._whitened_inputs(c)[0]
         cw = self.whitened_columns(T1, T2, c)
+        if self.state is not None:
+            return self._solve_with_state(T1, T2, yw, cw)
         scale = np.linalg.norm(cw, axis=0)
         scale[scale == 0] = 1.0
         cw /= scale
         beta = _lstsq(cw, yw)
         resid = yw - cw @ beta
         return beta / scale, resid
+
+    def _solve_with_state(self, T1, T2, yw, cw):
+        """β with ψ(0), r(0), r'(0) fixed at the measured state: three linear constraints on β.
+
+        ψ(0) = β3 + e1 + e2, r(0) = δ(0)·K + K·δ0 − e1/T1 − e2/T2, r'(0) = e1/T1² + e2/T2², so
+        (e1, e2) = e_p − m·(δ(0)·K + K·δ0) with M·e_p = (r0, r'0), M·m = (1, 0); only K, K·T3 and
+        K·δ0 remain free, and no free decay can absorb a ramp or a parabola.
+        """
+        T1, T2 = separated(T1, T2)
+        psi0, r0, r_dot0 = self.state
+        M = np.array([[-1.0 / T1, -1.0 / T2], [1.0 / T1 ** 2, 1.0 / T2 ** 2]])
+        e_p = np.linalg.solve(M, [r0, r_dot0])
+        m = np.linalg.solve(M, [1.0, 0.0])
+        d0 = float(self.delta[0])
+        D1, D2 = cw[:, 4] - cw[:, 3], cw[:, 5] - cw[:, 3]
+        F = D1 * m[0] + D2 * m[1]
+        A = np.column_stack([cw[:, 0] - d0 * F, cw[:, 1], cw[:, 2] - F])
+        y = yw - cw[:, 3] * psi0 - D1 * e_p[0] - D2 * e_p[1]
+        scale = np.linalg.norm(A, axis=0)
+        scale[scale == 0] = 1.0
+        z = _lstsq(A / scale, y) / scale
+        resid = y - A @ z
+        e = e_p - m * (d0 * z[0] + z[2])
+        beta = np.array([z[0], z[1], z[2], psi0 - e[0] - e[1], e[0], e[1]])
+        return beta, resid
 
     def residual(self, u):
         T1, T2, c = self.unpack(u, self.cap)
@@ -229,7 +257,8 @@ def _search(D: LogData, options, c0, starts, cap):
     oe = options.output_error
     n_train, h = D.n_train, D.h
     psi, delta_held = D.psi[:n_train], hold_corrected(D.delta[:n_train])
-    prob = _Problem(psi, delta_held, h, oe.noise_model, cap)
+    state = tuple(D.state0) if oe.initial_state == "measured" else None
+    prob = _Problem(psi, delta_held, h, oe.noise_model, cap, state)
     fit_c = oe.noise_model and c0 < 1.0 - 1e-9
     C_ONE = 40.0  # logit of c = 1 to double precision
 
@@ -247,7 +276,8 @@ def _search(D: LogData, options, c0, starts, cap):
     # the model), so every start gets a short local search — on every q-th sample, at most
     # PROBE_SAMPLES of them — and only the best is run to convergence on all the training data.
     q = max(1, -(-n_train // PROBE_SAMPLES))
-    probe = prob if q == 1 else _Problem(psi[::q], hold_corrected(D.delta[:n_train:q]), h * q, oe.noise_model, cap)
+    probe = prob if q == 1 else _Problem(psi[::q], hold_corrected(D.delta[:n_train:q]), h * q, oe.noise_model, cap,
+                                              state)
     c0_probe = c0 if q == 1 else noise_pole(D.sigma_heading, D.sigma_rudder_in_model * np.sqrt(q), 0.1, h * q)
     trials = [refine(probe, probe.pack(T1s, T2s, c0_probe, cap), oe.probe_nfev, fit_c) for T1s, T2s in starts]
     best = min(trials, key=lambda sol: sol.cost)
@@ -315,6 +345,8 @@ def fit_output_error(log: Log, options, D: LogData, first) -> IdentificationResu
     result.settings.update({
         "noise_pole_c": c, "noise_model": options.output_error.noise_model, "starts_tried": n_starts,
         "nfev": int(nfev), "T1_search_cap_s": cap,
+        "initial_state": ("measured: cubic fit to the first seconds" if options.output_error.initial_state
+                          == "measured" else "fitted (ψ0 and the two free decays)"),
         "gear": None if D.gear is None else {
             "T_m": D.gear.T_m, "T_m_source": D.gear.T_m_source, "sigma_T_m": D.gear.sigma_T_m,
             "command_hold": D.gear.hold, "rudder_level": D.gear.level,
