@@ -69,7 +69,9 @@ def fit_second_order_method(log, options):
 def fit_auto(log, options):
     started = time.perf_counter()
     # every structure starts from the state read from the data, so none can absorb a ramp in it
-    options = replace(options, output_error=replace(options.output_error, initial_state="measured"))
+    # (and, starting from the first-order fit, fewer and shorter probes suffice)
+    options = replace(options, output_error=replace(options.output_error, initial_state="measured", starts=2,
+                                                    probe_samples=2_000))
     D, fo = _first(log, options)
     results = {}
     failures = {}

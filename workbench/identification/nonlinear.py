@@ -23,7 +23,7 @@ from .structures import NonlinearModel
 from .uncertainty import Z95, least_squares_covariance
 
 #: Largest number of samples the nonlinear fit simulates per evaluation.
-FIT_SAMPLES = 1500
+FIT_SAMPLES = 600
 
 
 def fit_nonlinear(D, first):
@@ -50,15 +50,16 @@ def fit_nonlinear(D, first):
         return m.heading(t, delta, psi0, r0, r_max=3.0 * r_scale) - psi
 
     lower = np.array([-np.inf, -np.inf, 0.0, -np.inf])
-    best = None
+    # two starts, the first-order fit and the equation-error regression: they often lie in different
+    # basins (a stable linear fit vs a directionally unstable ship with a strong cubic)
+    sol = None
     for x0 in (np.array([g0, a0, 0.0, c0]), _regression_start(D)):
         if x0 is None:
             continue
-        sol = least_squares(resid, x0, bounds=(lower, np.inf), method="trf", x_scale=x_scale, diff_step=1e-6,
-                            max_nfev=60, xtol=1e-10, ftol=1e-10)
-        if best is None or sol.cost < best.cost:
-            best = sol
-    sol = best
+        trial = least_squares(resid, x0, bounds=(lower, np.inf), method="trf", x_scale=x_scale,
+                              diff_step=1e-6, max_nfev=30, xtol=1e-8, ftol=1e-8)
+        if sol is None or trial.cost < sol.cost:
+            sol = trial
     if not np.all(np.isfinite(sol.x)) or sol.x[0] == 0.0:
         raise NotIdentifiableError("the nonlinear Nomoto fit did not converge to a finite model")
     cov, form, p = least_squares_covariance(sol.jac, sol.fun)

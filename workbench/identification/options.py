@@ -37,6 +37,7 @@ class OutputErrorOptions:
         does not explain the measured rudder)
     starts : T1 values of the start grid (two T2/T1 ratios each)
     probe_nfev : evaluations of each start's short search
+    probe_samples : samples (every q-th) the start probes use at most
     noise_model : fit the ARIMA(0,1,1) heading-noise pole c (else plain output error)
     outliers : ``"hampel"`` (replace isolated spikes) or ``"none"``
     initial_state : ``"fitted"`` (ψ0 and the two free decays are linear parameters of the fit: the
@@ -47,6 +48,7 @@ class OutputErrorOptions:
     input: str = "auto"
     starts: int = 4
     probe_nfev: int = 16
+    probe_samples: int = 10_000
     noise_model: bool = True
     outliers: str = "hampel"
     initial_state: str = "fitted"
@@ -55,7 +57,7 @@ class OutputErrorOptions:
         _choice("output_error.input", self.input, ("auto", "measured", "command"))
         _choice("output_error.initial_state", self.initial_state, ("fitted", "measured"))
         _choice("output_error.outliers", self.outliers, ("hampel", "none"))
-        for name in ("starts", "probe_nfev"):
+        for name in ("starts", "probe_nfev", "probe_samples"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise InvalidParametersError(f"output_error.{name} must be a positive integer, got {v!r}")

@@ -102,8 +102,6 @@ from .validation import validate
 
 #: Smallest relative gap (T1 − T2)/T2 the search starts from (partial fractions need T1 ≠ T2).
 MIN_GAP = 1e-3
-#: Largest number of samples the multistart probes use (every q-th sample).
-PROBE_SAMPLES = 10_000
 #: A probe with (T1 − T2)/T2 below ESCAPE_GAP or T2 below ESCAPE_T2 steps is on an edge of the
 #: model set; it is retried from T1 + T2 − T3 split with these ratios T2/T1.
 ESCAPE_GAP, ESCAPE_T2, ESCAPE_RATIOS = 0.02, 2.0, (0.05, 0.15, 0.4)
@@ -274,8 +272,8 @@ def _search(D: LogData, options, c0, starts, cap):
 
     # The cost has long flat valleys (T2 is weakly determined and T1 ≈ T2 is a mirror line of
     # the model), so every start gets a short local search — on every q-th sample, at most
-    # PROBE_SAMPLES of them — and only the best is run to convergence on all the training data.
-    q = max(1, -(-n_train // PROBE_SAMPLES))
+    # ``probe_samples`` of them — and only the best is run to convergence on all the training data.
+    q = max(1, -(-n_train // oe.probe_samples))
     probe = prob if q == 1 else _Problem(psi[::q], hold_corrected(D.delta[:n_train:q]), h * q, oe.noise_model, cap,
                                               state)
     c0_probe = c0 if q == 1 else noise_pole(D.sigma_heading, D.sigma_rudder_in_model * np.sqrt(q), 0.1, h * q)

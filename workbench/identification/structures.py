@@ -79,8 +79,11 @@ class SecondOrderModel:
         return self.T1 + self.T2 - self.T3
 
     @property
-    def K_over_T1(self) -> float:
+    def K_over_T(self) -> float:
+        """K/T1, 1/s² (the combination the integrator limit determines; same name in every structure)."""
         return self.K / self.T1
+
+    K_over_T1 = K_over_T
 
     def params(self) -> dict:
         return {"K": self.K, "T1": self.T1, "T2": self.T2, "T3": self.T3}
