@@ -61,35 +61,76 @@ def _simulate(args) -> int:
 
 
 def _identify(args) -> int:
-    from .identification import IdentifyOptions, identify
+    import math
+
+    from .identification import STRUCTURES, IdentifyOptions, identify
     from .logio import read_log_csv
 
     log = read_log_csv(args.log)
+    structures = STRUCTURES if args.structures is None else tuple(s.strip() for s in args.structures.split(","))
+    rad = (lambda deg: None if deg is None else math.radians(deg))  # noqa: E731
     options = IdentifyOptions(train_fraction=args.train_fraction, eso_omega0=args.omega0,
-                              T_m=args.T_m, seed=args.seed, abc=not args.no_abc)
+                              T_m=args.T_m, seed=args.seed, abc=not args.no_abc,
+                              sigma_heading=rad(args.sigma_heading), sigma_rudder=rad(args.sigma_rudder),
+                              ship_length_m=args.ship_length, structures=structures)
     result = identify(log, args.method, options)
-    out = result.to_json()
+    out = result.to_dict()
     out["log"] = {"path": str(args.log), "samples": len(log), "dt_s": log.dt, **log.meta}
     if args.json:
-        print(json.dumps(out, indent=2, default=str))
+        print(json.dumps(out, indent=2, default=str, allow_nan=False))
     else:
         print(_format_identification(out))
     return 0
 
 
 def _format_identification(out: dict) -> str:
-    lines = [f"method {out['method']}  ({out['log']['samples']} samples, Δt {out['log']['dt_s']:g} s)"]
+    def num(v, fmt=".6g"):
+        return "—" if v is None else format(v, fmt)
+
+    lines = [f"method {out['method']}, model {out['structure']}  ({out['log']['samples']} samples, "
+             f"Δt {out['log']['dt_s']:g} s)"]
     ci = out.get("ci95") or {}
-    for name, unit in (("K", "1/s"), ("T1", "s"), ("T2", "s"), ("T3", "s"), ("T", "s")):
-        interval = f"   95 % [{ci[name][0]:.6g}, {ci[name][1]:.6g}]" if name in ci else ""
-        lines.append(f"  {name:<3} = {out[name]:<12.6g} {unit}{interval}")
+    determined = set(out.get("determined") or ())
+    rows = [("K/T1", "1/s²", out.get("K_over_T1"))]
+    rows += [(name, unit, out[name]) for name, unit in (("K", "1/s"), ("T1", "s"), ("T2", "s"), ("T3", "s"),
+                                                         ("T", "s"))]
+    model = out.get("model") or {}
+    if out["structure"] == "nonlinear":
+        rows += [("n1", "", 1.0 if (model.get("n1_over_T") or 0) >= 0 else -1.0),
+                 ("n3/T", "s", model.get("n3_over_T"))]
+    for name, unit, value in rows:
+        if out["structure"] != "second-order" and name in ("T2", "T3", "T"):
+            continue
+        interval = f"   95 % [{ci[name][0]:.6g}, {ci[name][1]:.6g}]" if ci.get(name) and None not in ci[name] else ""
+        undetermined = name in ("K", "T1", "T2", "T3") and name not in determined
+        note = "   (not determined by these data)" if undetermined else ""
+        lines.append(f"  {name:<4} = {num(value):<12} {unit}{interval}{note}")
+    if out.get("rudder_offset_rad") is not None:
+        lines.append(f"  rudder offset δ0 = {out['rudder_offset_rad'] * 180 / 3.141592653589793:.4g}°")
+    if out.get("intercept_rad_s3") is not None:
+        lines.append(f"  intercept b of Eq. 29 = {out['intercept_rad_s3']:.4g} rad/s³")
     settings = out.get("settings") or {}
-    if str(settings.get("bias_unit", "")).startswith("rad"):
-        lines.append(f"  rudder offset δ0 = {out['bias'] * 180 / 3.141592653589793:.4g}°")
     if "input" in settings:
         lines.append(f"  input: {settings['input']}")
+    selection = out.get("selection")
+    if selection:
+        lines.append("  structures compared (fit % of the free run from the measured initial state):")
+        lines.append(f"    {'structure':<14}{'held-out':>10}{'whole run':>11}{'short-horizon':>15}{'AIC':>10}")
+        for row in selection["rows"]:
+            lines.append(f"    {row['structure']:<14}{num(row['heading_fit_percent'], '.1f'):>10}"
+                         f"{num(row['heading_fit_whole_percent'], '.1f'):>11}"
+                         f"{num(row['prediction_fit_percent'], '.1f'):>15}{num(row['aic'], '.1f'):>10}")
+        lines.append(f"  selected: {selection['why']}")
     for key, value in (out.get("metrics") or {}).items():
-        lines.append(f"  {key} = {value:.6g}" if isinstance(value, float) else f"  {key} = {value}")
+        if key == "zigzag":
+            for which in ("measured", "predicted"):
+                shots = ", ".join(f"{z['overshoot_deg']:.1f}° in {z['overshoot_time_s']:.1f} s" for z in value[which])
+                lines.append(f"  zigzag overshoots, {which}: {shots}")
+        elif isinstance(value, dict):
+            lines.append(f"  {key}: " + ", ".join(f"{k} = {num(v, '.4g') if not isinstance(v, str) else v}"
+                                                  for k, v in value.items()))
+        else:
+            lines.append(f"  {key} = {num(value)}" if isinstance(value, (float, type(None))) else f"  {key} = {value}")
     for warning in out.get("warnings") or []:
         lines.append(f"  warning: {warning}")
     return "\n".join(lines)
@@ -183,6 +224,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--T_m", type=float, default=None, help="steering-gear time constant, s, if known")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-abc", action="store_true", help="tune C by leave-one-out only")
+    p.add_argument("--structures", default=None,
+                   help="structures the default 'auto' compares, comma separated (default "
+                        "first-order,nonlinear,second-order)")
+    p.add_argument("--sigma-heading", type=float, default=None, help="heading noise σ, deg, if known")
+    p.add_argument("--sigma-rudder", type=float, default=None, help="rudder noise σ, deg, if known")
+    p.add_argument("--ship-length", type=float, default=None,
+                   help="ship length L, m: with a speed_mps column gives K' = K·L/U and T' = T·U/L")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_identify)
 

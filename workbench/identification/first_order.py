@@ -3,9 +3,10 @@
 Written as ``r' = g·(δ + δ0) − a·r`` with g = K/T and a = 1/T, the model is
 regular through the pure integrator (a = 0, where a nearly marginally stable
 ship in a zigzag lives) and for a directionally unstable ship (a < 0). The
-initial heading and yaw rate are read from the first seconds of the log
-(:func:`~workbench.identification.validation.initial_state`), not fitted, so
-they cannot absorb a ramp. For fixed a the heading is linear in (g, g·δ0)
+initial heading is read from the first seconds of the log
+(:func:`~workbench.identification.validation.initial_state`); the initial yaw
+rate is fitted (one physical number, no free decay), and validation starts
+from the measured state. For fixed a the heading is linear in (g, g·δ0)
 (:func:`~workbench.identification.response.first_order_columns`); a is found
 by a grid over its possible range, from −10/duration (unstable) to 1/(2Δt),
 refined by a bounded scalar search — no start value needed.
@@ -35,17 +36,22 @@ class FirstOrderFit:
     """The fitted first-order model and what the fit knows about it."""
 
     model: FirstOrderModel
-    cov: np.ndarray          # of (g, a, g·δ0)
+    cov: np.ndarray          # of (g, a, g·δ0, r0)
     covariance_form: str
     whiteness_p: float
     residual: np.ndarray
-    state0: tuple            # (ψ0, r0) from the first seconds
+    state0: tuple            # (ψ0 measured, r0 fitted)
 
 
 def _solve(cols, psi, state0):
-    """(β = [g, g·δ0], residual) for fixed a; ψ0, r0 fixed."""
-    y = psi - cols[:, 2] * state0[0] - cols[:, 3] * state0[1]
-    A = cols[:, :2]
+    """(β = [g, g·δ0, r0], residual) for fixed a; ψ0 fixed at the measured value.
+
+    r0 is fitted: for a nearly marginally stable ship an error of the measured
+    initial yaw rate would grow into a heading ramp over the whole record and
+    bias g and a; validation still starts from the measured state.
+    """
+    y = psi - cols[:, 2] * state0[0]
+    A = cols[:, [0, 1, 3]]
     scale = np.linalg.norm(A, axis=0)
     scale[scale == 0] = 1.0
     beta, *_ = np.linalg.lstsq(A / scale, y, rcond=None)
@@ -82,13 +88,12 @@ def fit_first_order(psi: np.ndarray, delta: np.ndarray, h: float, state0: tuple)
         raise NotIdentifiableError("the first-order fit found no rudder effect (K/T = 0): the rudder does "
                                    "not move the heading in these data")
     step = 1e-6 * max(abs(a), 1.0 / duration)
-    J_a = (first_order_columns(d, h, a + step)[:, :2] @ beta - first_order_columns(d, h, a - step)[:, :2] @ beta
-           + (first_order_columns(d, h, a + step)[:, 3] - first_order_columns(d, h, a - step)[:, 3]) * state0[1]
-           ) / (2 * step)
-    J = np.column_stack([cols[:, 0], J_a, cols[:, 1]])
+    J_a = (first_order_columns(d, h, a + step)[:, [0, 1, 3]] @ beta
+           - first_order_columns(d, h, a - step)[:, [0, 1, 3]] @ beta) / (2 * step)
+    J = np.column_stack([cols[:, 0], J_a, cols[:, 1], cols[:, 3]])
     cov, form, p = least_squares_covariance(J, e)
     model = FirstOrderModel(K_over_T=g, inv_T=a, rudder_offset=c / g)
-    return FirstOrderFit(model, cov, form, p, e, state0)
+    return FirstOrderFit(model, cov, form, p, e, (state0[0], float(beta[2])))
 
 
 def first_order_intervals(fit: FirstOrderFit, duration: float):
@@ -131,7 +136,8 @@ def fit(log_data, options, first=None):
     res = IdentificationResult(method="first-order", model=first.model, rudder_offset=first.model.rudder_offset,
                                determined=determined, stderr=stderr, ci95=ci, warnings=list(D.warnings) + warnings)
     res.settings.update(D.settings, covariance=first.covariance_form, initial_state=
-                        {"psi0": D.state0[0], "r0": D.state0[1], "source": "cubic fit to the first seconds"})
+                        {"psi0": D.state0[0], "r0_measured": D.state0[1], "r0_fitted": first.state0[1],
+                         "source": "cubic fit to the first seconds"})
     validate(res, D.t, D.psi, D.delta, D.n_train, residual=first.residual, sigma_heading=D.sigma_heading,
              window=D.window)
     res.runtime_s = time.perf_counter() - started

@@ -39,23 +39,24 @@ def fit_nonlinear(D, first):
     c0 = g0 * first.model.rudder_offset
     # a3 in units of 1/(s·r_scale²) so the four parameters are of similar size to the optimiser
     x_scale = np.array([abs(g0) or 1e-6, max(abs(a0), 1.0 / (D.h * n)), max(abs(a0), 1.0 / (D.h * n)) / r_scale ** 2,
-                        max(abs(c0), 1e-3 * abs(g0) or 1e-9)])
+                        max(abs(c0), 1e-3 * abs(g0) or 1e-9), r_scale])
 
     def model_of(x):
-        g, a1, a3, c = x
+        g, a1, a3, c = x[:4]
         return NonlinearModel(g, a1, a3, c / g if g != 0 else 0.0)
 
     def resid(x):
-        m = model_of(x)
-        return m.heading(t, delta, psi0, r0, r_max=3.0 * r_scale) - psi
+        # x[4]: the initial yaw rate, fitted (see first_order._solve); ψ0 is the measured one
+        return model_of(x).heading(t, delta, psi0, x[4], r_max=3.0 * r_scale) - psi
 
-    lower = np.array([-np.inf, -np.inf, 0.0, -np.inf])
+    lower = np.array([-np.inf, -np.inf, 0.0, -np.inf, -np.inf])
     # two starts, the first-order fit and the equation-error regression: they often lie in different
     # basins (a stable linear fit vs a directionally unstable ship with a strong cubic)
     sol = None
     for x0 in (np.array([g0, a0, 0.0, c0]), _regression_start(D)):
         if x0 is None:
             continue
+        x0 = np.append(x0, first.state0[1])
         trial = least_squares(resid, x0, bounds=(lower, np.inf), method="trf", x_scale=x_scale,
                               diff_step=1e-6, max_nfev=30, xtol=1e-8, ftol=1e-8)
         if sol is None or trial.cost < sol.cost:
@@ -63,6 +64,7 @@ def fit_nonlinear(D, first):
     if not np.all(np.isfinite(sol.x)) or sol.x[0] == 0.0:
         raise NotIdentifiableError("the nonlinear Nomoto fit did not converge to a finite model")
     cov, form, p = least_squares_covariance(sol.jac, sol.fun)
+    cov = cov[:4, :4]
     return model_of(sol.x), cov, form, p, sol.fun
 
 

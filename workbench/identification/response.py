@@ -164,7 +164,8 @@ def free_run_heading(psi, delta, h, K, T1, T2, T3, delta0, n_train) -> np.ndarra
 def first_order_columns(delta: np.ndarray, h: float, a: float) -> np.ndarray:
     """(n, 4) heading columns of ``r' = g·(δ + δ0) − a·r``, linear in [g, g·δ0, ψ0, r0].
 
-    Exact for a piecewise-linear rudder; regular at a = 0 and for a < 0.
+    The yaw rate is exact for a piecewise-linear rudder, the heading its trapezoidal
+    integral (O(Δt²)); regular at a = 0 and for a < 0.
     """
     n = delta.size
     t = h * np.arange(n)

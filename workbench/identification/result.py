@@ -105,7 +105,7 @@ class IdentificationResult:
     @property
     def K_over_T(self) -> float:
         """K/T1 (1/s²), the combination a nearly marginally stable ship's data determine."""
-        return self.K / self.T1 if self.T1 != 0 else math.nan
+        return float(self.model.K_over_T)
 
     def params(self) -> dict:
         return dict(self.model.params())

@@ -98,6 +98,13 @@ def select(results: dict, failures: dict):
     res = results[chosen]
     if chosen != FIRST:
         compare_with_first(res, first)
+    nl = results.get(NONLINEAR)
+    if chosen == FIRST and nl is not None and (nl.ci95 or {}).get("n3/T", [0.0])[0] > 0:
+        res.warnings.append(
+            f"the nonlinear fit finds a cubic yaw damping n3/T = {nl.model.n3_over_T:.3g} s (95 % "
+            f"[{nl.ci95['n3/T'][0]:.3g}, {nl.ci95['n3/T'][1]:.3g}]): the first-order T is an equivalent "
+            f"constant for the yaw rates of this run, not the ship's linear T at r = 0 "
+            f"(nonlinear: 1/T = {nl.model.n1_over_T:.3g} 1/s)")
     res.method = "auto"
     res.selection = {"chosen": chosen, "why": f"{chosen} — " + "; ".join(why) if why else chosen,
                      "rows": list(rows.values()), "failures": dict(failures), "n_eff": n_eff,

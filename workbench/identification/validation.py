@@ -97,6 +97,17 @@ def noise_floor(psi: np.ndarray, sigma_heading: float | None = None) -> float:
     return float(max(sigma, quantisation_sigma(psi)))
 
 
+def _integrator_check(result, duration: float) -> None:
+    """A second-order T1 longer than the training data: say that only K/T1, T2 and T3 are determined."""
+    if result.structure != "second-order" or "K/T1" in result.determined or not result.T1 > duration:
+        return
+    result.determined = ("K/T1", "T2", "T3")
+    result.warnings.append(
+        f"T1 = {result.T1:.4g} s is longer than these data can show ({duration:.0f} s of training data): the "
+        f"ship acts as an integrator over the record, so only K/T1 = {result.K_over_T:.4g} 1/s², T2 and T3 "
+        f"are determined, not K and T1 apart")
+
+
 def validate(result, t, psi, delta, n_train: int, residual=None, sigma_heading=None,
              heading_label: str = "model free run from the measured initial state",
              r_ddot=None, window: int | None = None) -> None:
@@ -111,6 +122,7 @@ def validate(result, t, psi, delta, n_train: int, residual=None, sigma_heading=N
     delta = np.asarray(delta, dtype=float)
     h = float(t[1] - t[0])
     model = result.model
+    _integrator_check(result, n_train * h)
     if window is None:
         window = noise_window(psi, h, noise_floor(psi[:n_train], sigma_heading),
                               state_window(h, psi.size, model.params()["T1"]))

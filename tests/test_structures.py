@@ -1,0 +1,97 @@
+"""Model structures, the typed result and the options (workbench.identification.structures/result/options).
+
+Truths: closed-form responses of the first-order model, python-control's
+``forced_response`` on each model's own ``to_control()`` object, a finer RK4
+step for the nonlinear model, and JSON's own parser (no NaN allowed).
+"""
+
+import json
+import subprocess
+import sys
+
+import control
+import numpy as np
+import pytest
+
+from workbench.errors import InvalidParametersError
+from workbench.identification import (STRUCTURES, FirstOrderModel, IdentificationResult, IdentifyOptions,
+                                      NonlinearModel, OutputErrorOptions, SecondOrderModel)
+
+H = 0.05
+T_GRID = np.arange(4000) * H
+
+
+@pytest.mark.parametrize("a", [0.05, 0.0, -0.01])
+def test_first_order_step_response_is_the_closed_form(a):
+    # r' = g·(δ + δ0) − a·r, δ a unit step at t = 0, r(0) = r0: r = u/a·(1 − e^{−at}) + r0·e^{−at}
+    g, d0, r0 = 0.002, 0.01, 0.003
+    model = FirstOrderModel(K_over_T=g, inv_T=a, rudder_offset=d0)
+    psi = model.heading(T_GRID, np.ones_like(T_GRID), psi0=0.1, r0=r0)
+    u, t = g * (1.0 + d0), T_GRID
+    if a == 0.0:
+        exact = 0.1 + r0 * t + u * t ** 2 / 2
+    else:
+        exact = 0.1 + u / a * (t - (1 - np.exp(-a * t)) / a) + r0 * (1 - np.exp(-a * t)) / a
+    # the rate is exact; the heading is its trapezoidal integral, O(Δt²)
+    assert np.max(np.abs(psi - exact)) < 1e-6 * np.max(np.abs(exact))
+
+
+@pytest.mark.parametrize("model", [FirstOrderModel(0.002, 0.04), SecondOrderModel(0.09, 45.0, 6.0, 10.0)])
+def test_linear_models_agree_with_their_python_control_objects(model):
+    delta = 0.1 * np.sin(0.05 * T_GRID) + 0.05 * np.sin(0.21 * T_GRID)
+    psi = model.heading(T_GRID, delta, psi0=0.0, r0=0.0, r_dot0=0.0)
+    ref = control.forced_response(model.to_control(), T_GRID, delta).outputs
+    assert np.max(np.abs(psi - ref)) < 1e-4 * np.max(np.abs(ref))
+
+
+def test_nonlinear_model_converges_to_a_finer_step_and_reduces_to_the_linear_one():
+    delta = np.deg2rad(20.0) * np.sign(np.sin(2 * np.pi * T_GRID / 60.0))
+    m = NonlinearModel(K_over_T=0.003, n1_over_T=-0.007, n3_over_T=60.0)
+    coarse = m.heading(T_GRID, delta, 0.0, 0.0)
+    fine_t = np.arange(4000 * 8 - 7) * H / 8
+    fine = m.heading(fine_t, np.interp(fine_t, T_GRID, delta), 0.0, 0.0)[::8]
+    assert np.max(np.abs(coarse - fine)) < 1e-3 * np.max(np.abs(fine))
+    assert m.directionally_unstable and m.n1 == -1.0 and m.T == pytest.approx(1 / 0.007)
+    linear = FirstOrderModel(0.003, 0.02)
+    smooth = 0.05 * np.sin(0.05 * T_GRID)
+    as_nonlinear = NonlinearModel(0.003, 0.02, 0.0).heading(T_GRID, smooth, 0.0, 0.0)
+    assert np.max(np.abs(as_nonlinear - linear.heading(T_GRID, smooth, 0.0, 0.0))) < 1e-6
+
+
+def test_result_fields_and_json_safety():
+    integrator = FirstOrderModel(K_over_T=0.01, inv_T=0.0, rudder_offset=0.002)
+    res = IdentificationResult(method="first-order", model=integrator, rudder_offset=0.002,
+                               determined=("K/T1",), metrics={"r2": float("nan")})
+    out = res.to_dict()
+    text = json.dumps(out, allow_nan=False)  # raises on NaN or infinity
+    assert out["K"] is None and "only K/T1" in out["null_reasons"]["K"]
+    assert out["metrics"]["r2"] is None and "metrics.r2" in out["null_reasons"]
+    assert out["K_over_T1"] == 0.01 and out["rudder_offset_rad"] == 0.002 and out["intercept_rad_s3"] is None
+    assert json.loads(text)["structure"] == "first-order"
+    second = IdentificationResult(method="svf-ls", model=SecondOrderModel(0.1, 40.0, 5.0, 8.0), intercept=1e-6)
+    assert second.T == pytest.approx(37.0) and second.rudder_offset is None
+
+
+def test_options_reject_typos_and_bad_values():
+    with pytest.raises(TypeError):
+        IdentifyOptions(trainfraction=0.5)
+    with pytest.raises(TypeError):
+        OutputErrorOptions(start=3)
+    for bad in (0.0, 1.0, 1.5, float("nan"), -0.5):
+        with pytest.raises(InvalidParametersError, match="train_fraction"):
+            IdentifyOptions(train_fraction=bad)
+    with pytest.raises(InvalidParametersError, match="structures"):
+        IdentifyOptions(structures=("third-order",))
+    with pytest.raises(InvalidParametersError, match="sigma_heading"):
+        IdentifyOptions(sigma_heading=-1.0)
+    assert IdentifyOptions().structures == STRUCTURES
+
+
+@pytest.mark.parametrize("module", ["response", "noise", "structures", "result", "options", "uncertainty",
+                                    "validation", "first_order", "nonlinear", "output_error", "consistent",
+                                    "article", "selection", "heading_fits"])
+def test_every_module_imports_on_its_own(module):
+    # an import circle shows up as a partially initialised module when one is imported first
+    proc = subprocess.run([sys.executable, "-c", f"import workbench.identification.{module}"],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
