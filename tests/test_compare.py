@@ -3,6 +3,8 @@
 import json
 import math
 
+import pytest
+
 from workbench import compare
 
 
@@ -18,6 +20,7 @@ def test_tiny_grid_returns_finite_numbers_table_and_plot(tmp_path):
     assert oe["n"] == 2 and oe["failures"] == 0
     for key in ("bias_percent", "rmse_percent", "rmse_over_crb"):
         assert all(math.isfinite(v) for v in oe[key].values())
+    assert oe["structures"] == {"second-order": 2}
     # the noise-free case: every method exact to 0.01 %, no CRB ratio
     clean = [c for c in result["cases"] if c["noise_deg"] == 0][0]
     for m in ("svf-ls", "output-error"):
@@ -32,5 +35,21 @@ def test_tiny_grid_returns_finite_numbers_table_and_plot(tmp_path):
 
 
 def test_quick_grid_is_small():
-    result = compare.run_comparison(seeds=range(20), quick=True)
-    assert result["settings"]["seeds"] == 2 and len(result["cases"]) == 2
+    # the grid itself, not a run of it: two cases, two seeds, four methods, a quarter of the duration
+    g = compare.comparison_grid(seeds=range(20), quick=True)
+    assert g["vessels"] == ("patrol",) and g["noise_deg"] == (0.0, 0.1) and g["excitations"] == ("multisine",)
+    assert g["outliers"] == (0.0,) and len(g["seeds"]) == 2 and g["duration_scale"] == 0.25
+    assert g["methods"] == ["svf-ls", "svf-iv", "output-error", "auto"]
+    full = compare.comparison_grid()
+    assert {"auto", "first-order", "nonlinear", "output-error"} <= set(full["methods"])
+
+
+def test_first_order_structures_are_scored_on_k_and_t_only():
+    from workbench.identification import IdentificationResult, FirstOrderModel
+    from workbench.vessels import CARGO
+
+    T = CARGO.T1 + CARGO.T2 - CARGO.T3
+    res = IdentificationResult(method="first-order", model=FirstOrderModel(1.1 * CARGO.K / T, 1.0 / T))
+    err = compare._relative_errors(res, CARGO)
+    assert err[0] == pytest.approx(10.0) and err[4] == pytest.approx(0.0, abs=1e-9)
+    assert all(math.isnan(e) for e in err[1:4])

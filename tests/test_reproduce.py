@@ -41,13 +41,11 @@ def test_consistent_methods_are_exact_on_noise_free_data(patrol):
 
 
 def test_article_regression_shows_the_observer_lag_bias(patrol):
-    # The ESO's lag biases T2/T3 of the article's regression (method.md §7);
-    # K and T1 stay close. Either it fits with a visible T3 error, or it says why not.
+    # The ESO's lag biases T2/T3 of the article's regression (method.md §7); K and T1 stay close.
+    # Both fit on this log (a failure is a failure of this test, not a pass).
     for method in ("ls", "lssvr"):
         r = patrol["methods"][method]
-        if "error" in r:
-            assert "identifiable" in r["error"] or "complex" in r["error"]
-            continue
+        assert "error" not in r, r.get("error")
         err = r["relative_error_percent"]
         assert abs(err["K"]) < 1.0 and abs(err["T1"]) < 5.0
         assert abs(err["T3"]) > 1.0

@@ -5,7 +5,10 @@ simulator (article Eq. 1, 3, 5; method.md §1) produces ``len(seeds)`` logs
 with independent noise; every method identifies K, T1, T2, T3 (article
 Step 4: first 60 % train). Reported per method and case:
 
-* ``bias_percent`` — mean relative error, % (the article's Table 5 measure);
+* ``bias_percent`` — mean relative error, % (the article's Table 5 measure),
+  for K, T1, T2, T3 and the first-order constant T = T1 + T2 − T3; the
+  first-order and nonlinear structures (and ``auto`` when it selects one)
+  are scored on K and T only, their T1, T2, T3 count as not estimated;
 * ``rmse_percent`` — relative RMSE over the seeds, %;
 * ``rmse_over_crb`` — RMSE divided by the Cramér–Rao standard deviation of
   the experiment (1 = as good as any unbiased estimator can be);
@@ -26,6 +29,7 @@ from __future__ import annotations
 import html
 import math
 import time
+import warnings
 
 import numpy as np
 
@@ -36,6 +40,8 @@ from .records import split_index
 from .vessels import preset
 
 NAMES = ("K", "T1", "T2", "T3")
+#: Scored per method: the four parameters and the first-order constant T.
+SCORED = NAMES + ("T",)
 #: Article durations (Table 3): cargo 6000 s, patrol 900 s; others like the cargo ship.
 BASE_DURATION_S = {"cargo": 6000.0, "patrol": 900.0}
 DT = 0.02
@@ -72,6 +78,21 @@ def _finite(x):
     return None if x is None or not np.isfinite(x) else float(x)
 
 
+def comparison_grid(vessels=("cargo", "patrol"), noise_deg=(0.0, 0.1, 0.3),
+                    excitations=("sinusoid", "multisine", "zigzag"), seeds=range(20), methods=None,
+                    outliers=(0.0, 0.02), duration_scale: float = 1.0, quick: bool = False) -> dict:
+    """The grid :func:`run_comparison` runs (``quick``: patrol, noise 0 and 0.1°, multisine, no
+    outliers, ≤ 2 seeds, a quarter of the duration, ``svf-ls``, ``svf-iv``, ``output-error``, ``auto``)."""
+    if quick:
+        vessels, noise_deg, excitations, outliers = ("patrol",), (0.0, 0.1), ("multisine",), (0.0,)
+        seeds = list(seeds)[:2]
+        duration_scale = 0.25 * duration_scale
+        methods = methods or ("svf-ls", "svf-iv", "output-error", "auto")
+    return {"vessels": tuple(vessels), "noise_deg": tuple(noise_deg), "excitations": tuple(excitations),
+            "seeds": list(seeds), "outliers": tuple(outliers), "duration_scale": duration_scale,
+            "methods": list(methods) if methods is not None else list(registered_methods())}
+
+
 def run_comparison(vessels=("cargo", "patrol"), noise_deg=(0.0, 0.1, 0.3),
                    excitations=("sinusoid", "multisine", "zigzag"), seeds=range(20), methods=None,
                    outliers=(0.0, 0.02), duration_scale: float = 1.0, quick: bool = False,
@@ -90,13 +111,9 @@ def run_comparison(vessels=("cargo", "patrol"), noise_deg=(0.0, 0.1, 0.3),
         the three methods ``svf-ls``, ``svf-iv``, ``output-error``.
     abc : tune the LS-SVR C by the bee colony (slow) instead of the leave-one-out grid.
     """
-    if quick:
-        vessels, noise_deg, excitations, outliers = ("patrol",), (0.0, 0.1), ("multisine",), (0.0,)
-        seeds = list(seeds)[:2]
-        duration_scale = 0.25 * duration_scale
-        methods = methods or ("svf-ls", "svf-iv", "output-error")
-    names = list(methods) if methods is not None else list(registered_methods())
-    seeds = list(seeds)
+    g = comparison_grid(vessels, noise_deg, excitations, seeds, methods, outliers, duration_scale, quick)
+    vessels, noise_deg, excitations, seeds = g["vessels"], g["noise_deg"], g["excitations"], g["seeds"]
+    outliers, duration_scale, names = g["outliers"], g["duration_scale"], g["methods"]
     options = IdentifyOptions(abc=abc)
     started = time.perf_counter()
     cases = []
@@ -120,6 +137,7 @@ def _case(params, vessel, exc_name, noise, share, seeds, duration, names, option
     errors = {m: [] for m in names}
     runtimes = {m: [] for m in names}
     failures = {m: 0 for m in names}
+    structures = {m: [] for m in names}
     crb, form = None, None
     for seed in seeds:
         traj, log = _simulate(vessel, exc_name, noise, share, seed, duration)
@@ -134,22 +152,35 @@ def _case(params, vessel, exc_name, noise, share, seeds, duration, names, option
                 continue
             finally:
                 runtimes[m].append(time.perf_counter() - t0)
-            errors[m].append([100.0 * (getattr(res, k) - getattr(params, k)) / abs(getattr(params, k))
-                              for k in NAMES])
+            errors[m].append(_relative_errors(res, params))
+            structures[m].append(res.structure)
     out = {}
     for m in names:
-        e = np.array(errors[m]) if errors[m] else np.full((0, 4), np.nan)
-        bias = e.mean(axis=0) if len(e) else np.full(4, np.nan)
-        rmse = np.sqrt((e ** 2).mean(axis=0)) if len(e) else np.full(4, np.nan)
+        e = np.array(errors[m]) if errors[m] else np.full((0, 5), np.nan)
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # a parameter no run estimated: NaN, then null
+            bias = np.nanmean(e, axis=0) if len(e) else np.full(5, np.nan)
+            rmse = np.sqrt(np.nanmean(e ** 2, axis=0)) if len(e) else np.full(5, np.nan)
         out[m] = {
-            "bias_percent": {k: _finite(v) for k, v in zip(NAMES, bias)},
-            "rmse_percent": {k: _finite(v) for k, v in zip(NAMES, rmse)},
+            "bias_percent": {k: _finite(v) for k, v in zip(SCORED, bias)},
+            "rmse_percent": {k: _finite(v) for k, v in zip(SCORED, rmse)},
             "rmse_over_crb": {k: _finite(r / crb[k]) if crb[k] > 0 else None for k, r in zip(NAMES, rmse)},
+            "structures": {s: structures[m].count(s) for s in sorted(set(structures[m]))},
             "failures": failures[m], "n": len(errors[m]),
             "runtime_s": _finite(float(np.mean(runtimes[m]))) if runtimes[m] else None,
         }
     return {"vessel": vessel, "excitation": exc_name, "noise_deg": noise, "outliers": share,
             "duration_s": duration, "crb_percent": crb, "crb_form": form, "methods": out}
+
+
+def _relative_errors(res, params) -> list:
+    """100·(estimate − truth)/|truth| for K, T1, T2, T3, T; NaN for what the structure does not estimate."""
+    truth = [getattr(params, k) for k in NAMES] + [params.T1 + params.T2 - params.T3]
+    if res.structure == "second-order":
+        est = [res.K, res.T1, res.T2, res.T3, res.T]
+    else:  # first-order or nonlinear (linearised): K and the first-order T
+        est = [res.K, np.nan, np.nan, np.nan, res.T1]
+    return [100.0 * (e - t) / abs(t) for e, t in zip(est, truth)]
 
 
 def _fmt(v, width=9):
@@ -172,14 +203,16 @@ def format_table(result: dict) -> str:
         crb = case["crb_percent"]
         if case["noise_deg"] > 0:
             lines.append("  CRB std %      " + "".join(_fmt(crb[k]) for k in NAMES) + f"   ({case['crb_form']})")
-        lines.append("  method         " + "".join(f"{k + ' %':>9}" for k in NAMES)
+        lines.append("  method         " + "".join(f"{k + ' %':>9}" for k in SCORED)
                      + "".join(f"{k + ' ×CRB':>9}" for k in NAMES) + "  max|bias|%  fail  time s")
         for m, r in case["methods"].items():
             bias = [abs(v) for v in r["bias_percent"].values() if v is not None]
-            lines.append(f"  {m:<14} " + "".join(_fmt(r["rmse_percent"][k]) for k in NAMES)
+            lines.append(f"  {m:<14} " + "".join(_fmt(r["rmse_percent"][k]) for k in SCORED)
                          + "".join(_fmt(r["rmse_over_crb"][k], 9) for k in NAMES)
                          + f"  {_fmt(max(bias) if bias else None, 10)}  {r['failures']:>4}"
-                         + f"  {_fmt(r['runtime_s'], 6)}")
+                         + f"  {_fmt(r['runtime_s'], 6)}"
+                         + ("  " + ", ".join(f"{s} ×{c}" for s, c in r["structures"].items())
+                            if set(r["structures"]) - {"second-order"} else ""))
     lines.append("")
     lines.append(f"total {result['runtime_s']:.1f} s")
     return "\n".join(lines)

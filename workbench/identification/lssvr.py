@@ -40,6 +40,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.stats import median_abs_deviation
 
 from ..errors import NotIdentifiableError
 
@@ -170,16 +171,8 @@ def mad_inliers(d) -> np.ndarray:
     d_med = median(d), S_MAD = 1.4826·median|d − d_med| (Eq. 21).
     """
     d = np.asarray(d, dtype=float).ravel()
-    dev = np.abs(d - _median(d))
-    return dev <= 3.0 * MAD_TO_SIGMA * _median(dev)
-
-
-def _median(a: np.ndarray) -> float:
-    """Median as in Eq. 21 (mean of the two middle values for even n), via partitions."""
-    n = a.size
-    ranks = ((n - 1) // 2, n // 2)
-    order = _order_statistics(np.array(a, dtype=float), set(ranks))
-    return 0.5 * (order[ranks[0]] + order[ranks[1]])
+    s_mad = median_abs_deviation(d, scale=1.0 / MAD_TO_SIGMA)  # 1.4826·median|d − d_med|
+    return np.abs(d - np.median(d)) <= 3.0 * s_mad
 
 
 def pseudo_median_scale(abs_e) -> float:
