@@ -126,3 +126,26 @@ def test_measured_zigzags_default_at_least_as_good_as_first_order_with_the_right
         first = identify(log, "first-order")
         assert r.metrics["heading_fit_whole_percent"] >= first.metrics["heading_fit_whole_percent"] - 1e-9, path
         assert r.K_over_T > 0, path  # the README's rudder sign: positive rudder turns to starboard
+
+
+def test_speed_column_gives_nondimensional_k_t_and_the_speed_drop(tmp_path):
+    from workbench.logio import read_log_csv, write_log_csv
+
+    log, truth = zigzag_log(NonlinearShip(speed_loss=3.0), 20.0, duration_s=400.0, seed=3)
+    path = tmp_path / "zz.csv"
+    write_log_csv(log, path)
+    text = path.read_text().splitlines()
+    header = [i for i, line in enumerate(text) if line.startswith("time_s")][0]
+    text[header] += ",speed_mps"
+    for i in range(header + 1, len(text)):
+        text[i] += f",{log.speed[i - header - 1]:.4f}"
+    path.write_text("\n".join(text) + "\n")
+    back = read_log_csv(path)
+    assert np.allclose(back.speed, log.speed, atol=1e-4)
+    from workbench.identification import IdentifyOptions
+
+    r = identify(back, options=IdentifyOptions(ship_length_m=100.0))
+    s = r.metrics["speed"]
+    assert s["speed_drop"] == pytest.approx(truth["speed_drop"], abs=0.02)
+    assert s["K_prime"] == pytest.approx(r.K * 100.0 / s["speed_mean_mps"])
+    assert (truth["speed_drop"] > 0.1) == any("speed fell" in w for w in r.warnings)

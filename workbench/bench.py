@@ -67,6 +67,16 @@ def bench_identify() -> dict:
             "has_ci95": bool(res.ci95)}
 
 
+def bench_identify_structures() -> dict:
+    """Default ``auto`` (all structures and the selection) on 5 min of a 20 Hz nonlinear 20/20 zigzag."""
+    from .identification import identify
+    from .identification.synthetic import NonlinearShip, zigzag_log
+
+    log, _ = zigzag_log(NonlinearShip(), 20.0, duration_s=300.0, dt=0.05, seed=1)
+    t_id, res = _best(lambda: identify(log, "auto"))
+    return {"samples": len(log), "identify_s": t_id, "selected": res.structure}
+
+
 def bench_observers() -> dict:
     """Each observer and filter over one 300 000-sample noisy cargo log, s (best of 3)."""
     from .observers import bench_cases
@@ -88,6 +98,7 @@ def run() -> dict:
     fit = bench_rwlssvr()
     rep = bench_reproduce_cargo()
     ident = bench_identify()
+    structures = bench_identify_structures()
     observers = bench_observers()
     return {
         "simulate_vs_forced_response": sim,
@@ -96,6 +107,7 @@ def run() -> dict:
         "reproduce_cargo_s": rep["article_method_only_s"],
         "reproduce_cargo": rep,
         "identify_150k": ident,
+        "identify_structures_6k": structures,
         "observers_300k_s": observers,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
@@ -116,6 +128,9 @@ def format_report(result: dict) -> str:
         f"{rep['all_methods_s']:.2f} s   (target < 3 s)",
         f"identify ({ident['method']}), {ident['samples']} samples with uncertainty: {ident['identify_s']:.2f} s"
         "   (target < 5 s)",
+        f"identify auto (all structures + selection), {result['identify_structures_6k']['samples']} samples "
+        f"(5 min at 20 Hz): {result['identify_structures_6k']['identify_s']:.2f} s, selected "
+        f"{result['identify_structures_6k']['selected']}   (target < 1 s)",
         "observers, 300000 samples: " + ", ".join(f"{k} {v * 1e3:.0f} ms"
                                                    for k, v in result["observers_300k_s"].items()),
         f"peak RSS {result['peak_rss_mb']:.0f} MB   (target < 500 MB)",
