@@ -61,9 +61,8 @@ def overlay_series(result: IdentificationResult, log: Log, options: IdentifyOpti
 
 
 def _rudder_offset(result: IdentificationResult) -> float:
-    """Rudder offset (rad) of an output-error fit; 0 for regression methods (their b is in rad/s³)."""
-    unit = str((result.settings or {}).get("bias_unit", ""))
-    return float(result.bias) if unit.startswith("rad ") or unit == "rad" else 0.0
+    """Rudder offset (rad) the identified model simulates with (a regression's intercept as its equivalent)."""
+    return float(result.model.rudder_offset)
 
 
 def validation_metrics(result: IdentificationResult, series: dict) -> dict:

@@ -147,20 +147,6 @@ def simulate_heading(K: float, T1: float, T2: float, T3: float, delta: np.ndarra
     return cols @ beta_from_physical(K, T3, delta_bias, psi0 - e1 - e2, e1, e2)
 
 
-def free_run_heading(psi, delta, h, K, T1, T2, T3, delta0, n_train) -> np.ndarray:
-    """Heading of a fitted model over the whole log with its start fitted on the first ``n_train`` samples.
-
-    K, T3, δ0 are fixed; the start heading and the two free decays are fitted
-    by least squares (the output-error fit's own view of its initial state).
-    """
-    T1, T2 = (T1, T2) if T1 >= T2 else (T2, T1)
-    cols = heading_columns(hold_corrected(np.asarray(delta, dtype=float)), h, T1, T2)
-    forced = cols[:, :3] @ np.array([K, K * T3, K * delta0])
-    free = cols[:n_train, 3:]
-    coef, *_ = np.linalg.lstsq(free, psi[:n_train] - forced[:n_train], rcond=None)
-    return forced + cols[:, 3:] @ coef
-
-
 def first_order_columns(delta: np.ndarray, h: float, a: float) -> np.ndarray:
     """(n, 4) heading columns of ``r' = g·(δ + δ0) − a·r``, linear in [g, g·δ0, ψ0, r0].
 
