@@ -49,6 +49,7 @@ MAX_COLUMNS = 1000
 _NUMBER_START = frozenset("0123456789+-.")
 _REQUIRED = ("heading", "rudder")
 _OPTIONAL = ("rudder_cmd", "heading_set")
+MAX_ABS_SPEED_MPS = 100.0  # faster than any ship: a wrong column or unit
 _LIMITS_DEG = {"heading": MAX_ABS_HEADING_DEG, "heading_set": MAX_ABS_HEADING_DEG,
                "rudder": MAX_ABS_RUDDER_DEG, "rudder_cmd": MAX_ABS_RUDDER_DEG}
 
@@ -96,6 +97,9 @@ def read_log_csv(source, *, min_samples: int = MIN_SAMPLES, max_bytes: int = MAX
         if index is not None:
             scale = np.pi / 180.0 if header[index].endswith("_deg") else 1.0
             columns.append(Column(base, header[index], index, scale, np.deg2rad(_LIMITS_DEG[base])))
+    if "speed_mps" in header:
+        # Optional: gives the nondimensional K' = K·L/U and T' = T·U/L and the speed drop.
+        columns.append(Column("speed", "speed_mps", header.index("speed_mps"), 1.0, MAX_ABS_SPEED_MPS))
     data_lines = numbers[1:]
     if len(data_lines) < min_samples:
         held = f"lines {data_lines[0]}–{data_lines[-1]} hold data" if data_lines else \
@@ -124,6 +128,7 @@ def read_log_csv(source, *, min_samples: int = MIN_SAMPLES, max_bytes: int = MAX
     return Log(
         t=t, heading=heading, rudder=arrays["rudder"],
         rudder_cmd=arrays.get("rudder_cmd"), heading_set=arrays.get("heading_set"), meta=meta,
+        speed=arrays.get("speed"),
     )
 
 

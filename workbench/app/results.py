@@ -47,7 +47,8 @@ def overlay_series(result: IdentificationResult, log: Log, options: IdentifyOpti
     split = split_index(len(log), options.train_fraction)
     if "t_val" not in series:
         series["t_val"] = log.t[split:]
-    if "r_ddot_pred" not in series or "r_ddot_target" not in series:
+    if ("r_ddot_pred" not in series or "r_ddot_target" not in series) and result.structure == "second-order" \
+            and result.T2 > 0:
         params = NomotoParams(result.K, result.T1, result.T2, result.T3, T_m=1.0, k_p=0.0, name="identified")
         # Whole log from its start, so the validation part carries no start-up transient of its own.
         _, _, _, r_ddot_model = plant_response(params, log.t, log.rudder, delta_bias=_rudder_offset(result))
@@ -60,9 +61,8 @@ def overlay_series(result: IdentificationResult, log: Log, options: IdentifyOpti
 
 
 def _rudder_offset(result: IdentificationResult) -> float:
-    """Rudder offset (rad) of an output-error fit; 0 for regression methods (their b is in rad/s³)."""
-    unit = str((result.settings or {}).get("bias_unit", ""))
-    return float(result.bias) if unit.startswith("rad ") or unit == "rad" else 0.0
+    """Rudder offset (rad) the identified model simulates with (a regression's intercept as its equivalent)."""
+    return float(result.model.rudder_offset)
 
 
 def validation_metrics(result: IdentificationResult, series: dict) -> dict:
