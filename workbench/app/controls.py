@@ -3,7 +3,9 @@
 Only layout and ranges live here; :mod:`workbench.app.session` attaches the
 callbacks. Every label names the quantity and its unit. Slider ranges
 follow the selected preset (see :func:`slider_range`), so the cargo ship's
-T1 = 45 s and the patrol boat's T1 = 2.09 s are both comfortable to tune.
+T1 = 45 s and the patrol boat's T1 = 2.0875 s are both comfortable to tune
+and shown unrounded. Five short tabs without icons fit one row of the
+panel; the charts they move are in the chart panel (:mod:`workbench.app.layout`).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import viser
 from .. import excitation
 from ..identification import DEFAULT_METHOD, methods
 from ..vessels import PRESETS, NomotoParams
+from .scenarios import DEFAULT_SCENARIO, SCENARIOS
 
 #: (field, label) of the vessel sliders.
 VESSEL_FIELDS = (
@@ -33,6 +36,10 @@ SOURCES = ("recording since last change", "whole recording", "uploaded file")
 #: Default time warp and plot window per preset: the cargo ship is slow.
 PACE = {"cargo": (50, 600.0), "mariner": (100, 900.0), "patrol": (5, 60.0)}
 
+#: ESO bandwidth slider: log10 ω0 over 0.01 … 316 rad/s (the cargo ship under noise wants
+#: about 0.2 rad/s, the noise-free patrol boat about 100).
+LOG_OMEGA0 = (-2.0, 2.5)
+
 
 def pace(vessel: str) -> tuple[int, float]:
     return PACE.get(vessel, PACE["cargo"])
@@ -42,14 +49,39 @@ def _nice_step(span: float) -> float:
     return 10.0 ** math.floor(math.log10(span) - 3)
 
 
+def exact_step(value: float, digits: int = 5) -> float:
+    """The largest power-of-ten step on whose grid ``value`` lies (to ``digits`` significant digits).
+
+    A number box rounds to its step, so the patrol boat's T1 = 2.0875 s
+    needs 1e-4 (a step of 0.01 would show 2.09).
+    """
+    if value == 0:
+        return 1.0
+    top = math.floor(math.log10(abs(value)))
+    for exponent in range(top, top - digits, -1):
+        step = 10.0 ** exponent
+        if abs(round(value / step) * step - value) <= 1e-9 * abs(value):
+            return step
+    return 10.0 ** (top - digits + 1)
+
+
 def slider_range(field: str, value: float) -> tuple[float, float, float]:
-    """(min, max, step) around a preset value: a tenth to five times it; k_p from 0 (open loop)."""
+    """(min, max, step) around a preset value: a tenth to five times it; k_p from 0 (open loop).
+
+    The step is fine enough that the preset value itself lies on the grid.
+    """
     if field == "k_p":
         hi = max(80 * value, 1.0)
-        return 0.0, hi, _nice_step(hi)
+        return 0.0, hi, min(_nice_step(hi), exact_step(value))
     lo, hi = sorted((value / 10, value * 5))
-    step = _nice_step(abs(hi))
+    step = min(_nice_step(abs(hi)), exact_step(value))
     return round(lo / step) * step or step * math.copysign(1, value), hi, step
+
+
+def omega0_text(log10_omega0: float) -> str:
+    """The readout beside the logarithmic ω0 slider."""
+    w = 10.0 ** float(log10_omega0)
+    return f"ω0 = **{w:.3g} rad/s**; the ψ''' estimate lags by 4/ω0 = {4 / w:.3g} s"
 
 
 @dataclass
@@ -58,6 +90,9 @@ class Controls:
 
     status: object
     warning: object
+    scenario: object
+    apply_scenario: object
+    scenario_text: object
     run: object
     reset: object
     warp: object
@@ -74,9 +109,11 @@ class Controls:
     rudder_noise: object
     outliers: object
     eso_mode: object
-    omega0: object
+    omega0: object  # log10 of ω0 in rad/s
+    omega0_value: object
     eso_poles: list
     discretisation: object
+    detail: object
     eso_gains: object
     ekf: object
     method: object
@@ -84,38 +121,45 @@ class Controls:
     identify: object
     progress: object
     identify_status: object
-    results: object
-    validation_folder: object
     download_log: object
     download_results: object
     upload: object
     upload_status: object
-    plots_folder: object
+
+    @property
+    def omega0_rad_s(self) -> float:
+        return float(10.0 ** self.omega0.value)
 
 
-def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10.0) -> Controls:
+def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10.0,
+                   omega0: float = 45.0) -> Controls:
     """Add the whole panel to ``gui`` for a session that starts with ``params``."""
     warp0, window0 = pace(params.name)
     status = gui.add_markdown("Starting…")
     warning = gui.add_markdown("", visible=False)
     tabs = gui.add_tab_group()
-    with tabs.add_tab("Run", icon=viser.Icon.PLAYER_PLAY):
+    with tabs.add_tab("Run"):
+        scenario = gui.add_dropdown("Scenario (one lesson each)", options=tuple(SCENARIOS),
+                                    initial_value=DEFAULT_SCENARIO)
+        apply_scenario = gui.add_button("Set up / reset to scenario", icon=viser.Icon.REFRESH_DOT,
+                                        hint="Every setting back to the scenario's values; the ship starts at rest")
+        scenario_text = gui.add_markdown(SCENARIOS[DEFAULT_SCENARIO].lesson)
         run = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE, hint="Pause or resume the simulation")
         reset = gui.add_button("Reset simulation", icon=viser.Icon.REFRESH,
                                hint="Back to rest at t = 0; the recording is kept")
         warp = gui.add_slider("Time warp (× real time)", min=1, max=200, step=1, initial_value=warp0)
         window = gui.add_slider("Plot window (s of simulated time)", min=10.0, max=1800.0, step=10.0,
                                 initial_value=window0)
-        camera = gui.add_button("Reset camera", icon=viser.Icon.CAMERA)
-        scene_rate = gui.add_slider("3D view updates per second (lower it without a GPU)", min=1, max=25, step=1,
-                                    initial_value=scene_hz)
         excitation_choice = gui.add_dropdown("Excitation", options=excitation.NAMES, initial_value="multisine")
         amplitude = gui.add_slider("Amplitude (deg: set-point, or rudder for zigzag/rudder steps)",
                                    min=1.0, max=35.0, step=0.5, initial_value=10.0)
         period = gui.add_slider("Period (s: sinusoid; longest for multisine; steps cycle)",
                                 min=1.0, max=2000.0, step=0.5,
                                 initial_value=round(excitation.slowest_period(params), 1))
-    with tabs.add_tab("Vessel", icon=viser.Icon.SHIP):
+        camera = gui.add_button("Reset camera", icon=viser.Icon.CAMERA)
+        scene_rate = gui.add_slider("3D view updates per second (lower it without a GPU)", min=1, max=25, step=1,
+                                    initial_value=scene_hz)
+    with tabs.add_tab("Vessel"):
         preset = gui.add_dropdown("Vessel preset", options=tuple(PRESETS), initial_value=params.name)
         vessel = {}
         for field, label in VESSEL_FIELDS:
@@ -123,23 +167,29 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
             lo, hi, step = slider_range(field, value)
             vessel[field] = gui.add_slider(label, min=lo, max=hi, step=step, initial_value=value)
         poles = gui.add_markdown("")
-    with tabs.add_tab("Sensors", icon=viser.Icon.ANTENNA):
+    with tabs.add_tab("Sensors"):
         heading_noise = gui.add_slider("Heading noise σ (deg)", min=0.0, max=2.0, step=0.01, initial_value=0.0)
         rudder_noise = gui.add_slider("Rudder noise σ (deg)", min=0.0, max=2.0, step=0.01, initial_value=0.0)
         outliers = gui.add_slider("Heading outliers (% of samples, 5–20° spikes)", min=0.0, max=10.0,
                                   step=0.1, initial_value=0.0)
-    with tabs.add_tab("Observer", icon=viser.Icon.EYE):
+    with tabs.add_tab("Observer"):
+        omega0_slider = gui.add_slider(
+            "ESO bandwidth, log10(ω0 in rad/s)", min=LOG_OMEGA0[0], max=LOG_OMEGA0[1], step=0.01,
+            initial_value=round(math.log10(omega0), 2),
+            marks=((-2.0, "0.01"), (-1.0, "0.1"), (0.0, "1"), (1.0, "10"), (2.0, "100")),
+            hint="All four observer poles at −ω0; the charts re-run over the whole window at once")
+        omega0_value = gui.add_markdown(omega0_text(omega0_slider.value))
+        detail = gui.add_checkbox("Detail window: the last 30·(4/ω0) s", initial_value=False,
+                                  hint="Zoom the observer charts in time so the 4/ω0 lag is visible")
         eso_mode = gui.add_dropdown("ESO poles from", options=("bandwidth ω0", "four poles"),
                                     initial_value="bandwidth ω0")
-        omega0 = gui.add_slider("ESO bandwidth ω0 (rad/s, all poles at −ω0)", min=0.1, max=100.0, step=0.1,
-                                initial_value=45.0)
-        eso_poles = [gui.add_number(f"ESO pole λ{i + 1} (1/s, < 0)", initial_value=-45.0, step=0.1,
-                                    max=-0.01, visible=False) for i in range(4)]
+        eso_poles = [gui.add_number(f"ESO pole λ{i + 1} (1/s, < 0)", initial_value=-omega0, step=0.001,
+                                    max=-0.001, visible=False) for i in range(4)]
         discretisation = gui.add_dropdown("ESO discretisation", options=("tustin", "euler"),
                                           initial_value="tustin")
         eso_gains = gui.add_markdown("")
         ekf = gui.add_checkbox("Show EKF estimate (known model)", initial_value=False)
-    with tabs.add_tab("Identify", icon=viser.Icon.CHART_LINE):
+    with tabs.add_tab("Identify"):
         names = tuple(methods())
         method = gui.add_dropdown("Identification method", options=names,
                                   initial_value=DEFAULT_METHOD if DEFAULT_METHOD in names else names[0])
@@ -147,19 +197,17 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
         identify = gui.add_button("Identify", icon=viser.Icon.SEARCH,
                                   hint="Fit K, T1, T2, T3 on the first 60 %, validate on the last 40 %")
         progress = gui.add_progress_bar(0.0, visible=False, animated=True)
-        identify_status = gui.add_markdown("Record some data, then press **Identify**.")
-        results = gui.add_markdown("")
-        validation_folder = gui.add_folder("Validation overlays", expand_by_default=True)
-    with tabs.add_tab("Data", icon=viser.Icon.DATABASE):
-        download_log = gui.add_button("Download log CSV", icon=viser.Icon.DOWNLOAD,
-                                      hint="The recording (as chosen in 'Identify from') in the identify CSV schema")
-        download_results = gui.add_button("Download results JSON", icon=viser.Icon.DOWNLOAD, disabled=True)
-        upload = gui.add_upload_button("Upload log CSV", icon=viser.Icon.UPLOAD, mime_type="text/csv")
-        upload_status = gui.add_markdown("CSV columns: `time_s`, `heading_deg`, `rudder_deg` "
-                                         "(optional `rudder_cmd_deg`, `heading_set_deg`).")
-    plots_folder = gui.add_folder("Live plots", expand_by_default=True)
-    return Controls(status, warning, run, reset, warp, window, camera, scene_rate, preset, vessel, poles,
-                    excitation_choice, amplitude, period, heading_noise, rudder_noise, outliers, eso_mode,
-                    omega0, eso_poles, discretisation, eso_gains, ekf, method, source, identify, progress,
-                    identify_status, results, validation_folder, download_log, download_results, upload,
-                    upload_status, plots_folder)
+        identify_status = gui.add_markdown("Record some data, then press **Identify**; the result is in "
+                                           "the chart panel's **Validation** tab.")
+        with gui.add_folder("Data in and out", expand_by_default=True):
+            download_log = gui.add_button("Download log CSV", icon=viser.Icon.DOWNLOAD,
+                                          hint="The recording (as chosen in 'Identify from') in the identify CSV schema")
+            download_results = gui.add_button("Download results JSON", icon=viser.Icon.DOWNLOAD, disabled=True)
+            upload = gui.add_upload_button("Upload log CSV", icon=viser.Icon.UPLOAD, mime_type="text/csv")
+            upload_status = gui.add_markdown("CSV columns: `time_s`, `heading_deg`, `rudder_deg` "
+                                             "(optional `rudder_cmd_deg`, `heading_set_deg`).")
+    return Controls(status, warning, scenario, apply_scenario, scenario_text, run, reset, warp, window, camera,
+                    scene_rate, preset, vessel, poles, excitation_choice, amplitude, period, heading_noise,
+                    rudder_noise, outliers, eso_mode, omega0_slider, omega0_value, eso_poles, discretisation,
+                    detail, eso_gains, ekf, method, source, identify, progress, identify_status, download_log,
+                    download_results, upload, upload_status)

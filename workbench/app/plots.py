@@ -1,6 +1,6 @@
-"""uPlot charts of one session: rolling live plots and the identification overlays.
+"""uPlot charts of one session: the chart primitive and the rolling Motion charts.
 
-Every chart uses a relative time axis (t − t_now, s) with a fixed range:
+Every live chart uses a relative time axis (t − t_now, s) with a fixed range:
 uPlot's x scale is told it is not unix time (``"time": False``), and a
 fixed range keeps the axis from latching to a bogus window (a client quirk
 seen with auto-ranged axes). A shown series must never start with NaN nor
@@ -8,7 +8,9 @@ be all NaN (either blanks the chart), so a chart is built only from the
 series that have data; when that set changes (EKF toggled, a zigzag without
 set-point) the chart is removed and added again at the same place.
 
-Values arrive in SI units and are shown in degrees.
+Values arrive in SI units and are shown in degrees. Tiny signals (third
+derivatives of a slow ship) are shown in a power-of-ten unit such as
+"10⁻⁶ deg/s³" so the ticks read 1 … 999, never "2,000 × 1e-6".
 """
 
 from __future__ import annotations
@@ -26,6 +28,10 @@ EKF = "#8e44ad"
 SETPOINT = "#16a34a"
 COMMAND = "#2563eb"
 PREDICTED = "#dc2626"
+ERROR = "#db2777"
+GHOST = "#c4c4c4"
+
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 
 @dataclass(frozen=True)
@@ -35,6 +41,7 @@ class Series:
     stroke: str
     dash: tuple | None = None
     width: float = 1.5
+    points: bool = False  # markers only, no line (pole-zero style)
 
 
 @dataclass(frozen=True)
@@ -42,24 +49,19 @@ class ChartSpec:
     title: str
     unit: str
     series: tuple
+    x_label: str = "t − t_now (s)"
+    log_x: bool = False
 
 
 LIVE_CHARTS = {
-    "heading": ChartSpec("Heading ψ (compass, deg)", "deg", (
+    "heading": ChartSpec("Heading ψ (deg, unwrapped: 370° is one turn past 10°)", "deg", (
         Series("psi", "true", TRUE), Series("psi_meas", "measured", MEASURED, width=1.0),
-        Series("z1", "ESO ẑ1", ESO), Series("ekf_psi", "EKF", EKF, (2, 3)),
         Series("psi_set", "set-point", SETPOINT, (6, 4)))),
     "yaw_rate": ChartSpec("Yaw rate r = ψ' (deg/s)", "deg/s", (
-        Series("r", "true", TRUE), Series("z2", "ESO ẑ2", ESO), Series("ekf_r", "EKF", EKF, (2, 3)))),
-    "yaw_acc": ChartSpec("Yaw acceleration r' = ψ'' (deg/s²)", "deg/s²", (
-        Series("r_dot", "true", TRUE), Series("z3", "ESO ẑ3", ESO), Series("ekf_r_dot", "EKF", EKF, (2, 3)))),
-    "jerk": ChartSpec("ψ''' = r'' (deg/s³), regression target", "deg/s³", (
-        Series("r_ddot", "true", TRUE), Series("z4", "ESO ẑ4 (extended state)", ESO))),
+        Series("r", "true", TRUE), Series("z2", "ESO ẑ2", ESO))),
     "rudder": ChartSpec("Rudder angle δ (deg)", "deg", (
         Series("delta", "true", TRUE), Series("delta_meas", "measured", MEASURED, width=1.0),
-        Series("delta_hat", "estimated", ESO), Series("delta_cmd", "command δc", COMMAND, (6, 4)))),
-    "rudder_rate": ChartSpec("Rudder rate δ' (deg/s)", "deg/s", (
-        Series("delta_dot", "true", TRUE), Series("delta_dot_hat", "estimated", ESO))),
+        Series("delta_cmd", "command δc", COMMAND, (6, 4)))),
 }
 
 
@@ -69,21 +71,26 @@ def decimate_index(n: int, max_points: int) -> np.ndarray:
     return np.arange(n - 1, -1, -stride)[::-1]
 
 
-def _engineering_exponent(columns, current: int = 0) -> int:
-    """Exponent e (a multiple of 3) so that the peak × 10^-e reads well on an axis.
+def engineering_exponent(columns, current: int = 0) -> int:
+    """Exponent e (a multiple of 3) so that the peak × 10^-e reads as 1 … 999 on an axis.
 
-    Keeps ``current`` while the scaled peak stays in [0.01, 10⁴) (no flicker
+    Keeps ``current`` while the scaled peak stays in [0.1, 1000) (no flicker
     between rebuilds); otherwise 0 if the raw peak is in that range, else the
     exponent that brings the peak into [1, 1000).
     """
     peak = max((np.nanmax(np.abs(c)) for c in columns if np.any(np.isfinite(c))), default=0.0)
     if not np.isfinite(peak) or peak == 0:
         return current
-    if 1e-2 <= peak * 10.0 ** -current < 1e4:
+    if 0.1 <= peak * 10.0 ** -current < 1000:
         return current
-    if 1e-2 <= peak < 1e4:
+    if 0.1 <= peak < 1000:
         return 0
     return int(3 * np.floor(np.log10(peak) / 3))
+
+
+def unit_label(unit: str, exponent: int) -> str:
+    """``"deg/s³"`` or, scaled, ``"10⁻⁶ deg/s³"``."""
+    return unit if not exponent else f"10{str(exponent).translate(_SUPERSCRIPT)} {unit}"
 
 
 def _usable(column) -> bool:
@@ -91,36 +98,53 @@ def _usable(column) -> bool:
 
 
 class Chart:
-    """One uPlot chart whose series set can change; rebuilt in place when it does."""
+    """One uPlot chart whose series set can change; rebuilt in place when it does.
+
+    ``y_range``: None for uPlot's auto range, or (lo, hi) in displayed units,
+    e.g. set from the truth so a noisy estimate is clipped instead of
+    squeezing the truth to a flat line.
+    """
 
     def __init__(self, gui: viser.GuiApi, container, spec: ChartSpec, window_s: float, height: int = 170):
         self.gui = gui
-        self.container = container  # rebuilt charts must land in the same folder, from any thread
+        self.container = container  # rebuilt charts must land in the same tab, from any thread
         self.spec = spec
         self.window_s = window_s
         self.height = height
         self.handle = None
         self.keys: tuple = ()
         self.order = None
-        self.exponent = 0  # values shown x 10^-exponent, so tiny third derivatives get readable ticks
+        self.exponent = 0  # values shown × 10^-exponent, so tiny third derivatives get readable ticks
+        self.y_range = None
+        self.x_range = None  # None: [−window, 0] for time charts, auto for others
+        self.title = spec.title
+
+    def _scales(self) -> dict:
+        if self.spec.log_x:
+            x = {"time": False, "distr": 3}
+        else:
+            x = {"time": False, "range": list(self.x_range or (-self.window_s, 0.0))}
+        y = {"auto": True} if self.y_range is None else {"auto": False, "range": list(self.y_range)}
+        return {"x": x, "y": y}
 
     def _build(self, keys: tuple, x, columns) -> None:
-        series = [{"label": "t − t_now (s)"}]
+        series = [{"label": self.spec.x_label}]
         for s in self.spec.series:
             if s.key in keys:
                 entry = {"label": s.label, "stroke": s.stroke, "width": s.width}
                 if s.dash:
                     entry["dash"] = list(s.dash)
+                if s.points:
+                    entry.update({"stroke": "rgba(0,0,0,0)", "points": {
+                        "show": True, "size": 9, "stroke": s.stroke, "fill": s.stroke, "width": 2}})
                 series.append(entry)
         if self.handle is not None:
             self.order = self.handle.order
             self.handle.remove()
         with self.container:
             self.handle = self.gui.add_uplot(
-                data=(x, *columns), series=tuple(series), title=self.spec.title,
-                scales={"x": {"time": False, "range": [-self.window_s, 0.0]}, "y": {"auto": True}},
-                axes=({"label": "t − t_now (s)"},
-                      {"label": self.spec.unit if not self.exponent else f"{self.spec.unit} × 1e{self.exponent}"}),
+                data=(x, *columns), series=tuple(series), title=self.title, scales=self._scales(),
+                axes=({"label": self.spec.x_label}, {"label": unit_label(self.spec.unit, self.exponent)}),
                 legend={"show": True}, cursor={"show": True}, height=self.height, order=self.order)
         self.keys = keys
 
@@ -130,7 +154,7 @@ class Chart:
         if not keys or len(x) < 2:
             return
         columns = [np.asarray(data[k], dtype=float) * scale for k in keys]
-        exponent = _engineering_exponent(columns, self.exponent)
+        exponent = engineering_exponent(columns[:1], self.exponent)  # the first series sets the unit
         if exponent != self.exponent:
             self.exponent = exponent
             self.keys = ()
@@ -141,11 +165,26 @@ class Chart:
         else:
             self.handle.data = (x, *columns)
 
-    def set_window(self, window_s: float) -> None:
-        if window_s != self.window_s:
-            self.window_s = window_s
+    def set_y_range(self, y_range) -> None:
+        """Fix the y axis to (lo, hi) in displayed units (None: automatic)."""
+        y_range = None if y_range is None else (float(y_range[0]), float(y_range[1]))
+        if y_range != self.y_range:
+            self.y_range = y_range
             if self.handle is not None:
-                self.handle.scales = {"x": {"time": False, "range": [-window_s, 0.0]}, "y": {"auto": True}}
+                self.handle.scales = self._scales()
+
+    def set_window(self, window_s: float, x_range=None) -> None:
+        if window_s != self.window_s or x_range != self.x_range:
+            self.window_s = window_s
+            self.x_range = x_range
+            if self.handle is not None:
+                self.handle.scales = self._scales()
+
+    def set_title(self, title: str) -> None:
+        if title != self.title:
+            self.title = title
+            if self.handle is not None:
+                self.handle.title = title
 
     @property
     def uuid(self) -> str | None:
@@ -158,11 +197,19 @@ class Chart:
             self.keys = ()
 
 
-class LivePlots:
-    """The rolling charts of :data:`LIVE_CHARTS`, fed from the session's recent history."""
+def window_slice(t: np.ndarray, span_s: float, max_points: int) -> tuple[np.ndarray, np.ndarray]:
+    """(indices, x = t − t_now) of the last ``span_s`` seconds of ``t``, decimated to ``max_points``."""
+    keep = int(np.count_nonzero(t >= t[-1] - span_s))
+    idx = decimate_index(keep, max_points) + (len(t) - keep)
+    return idx, t[idx] - t[-1]
 
-    def __init__(self, gui: viser.GuiApi, container, window_s: float, max_points: int = 700):
-        self.charts = {name: Chart(gui, container, spec, window_s) for name, spec in LIVE_CHARTS.items()}
+
+class LivePlots:
+    """The rolling charts of :data:`LIVE_CHARTS` (the Motion tab), fed from the session's history."""
+
+    def __init__(self, gui: viser.GuiApi, container, window_s: float, max_points: int = 600,
+                 height: int = 190):
+        self.charts = {name: Chart(gui, container, spec, window_s, height) for name, spec in LIVE_CHARTS.items()}
         self.max_points = max_points
         self.window_s = window_s
 
@@ -176,53 +223,7 @@ class LivePlots:
         t = history["t"]
         if len(t) < 2:
             return
-        keep = t >= t[-1] - self.window_s
-        idx = decimate_index(int(np.count_nonzero(keep)), self.max_points) + (len(t) - int(np.count_nonzero(keep)))
-        x = t[idx] - t[-1]
+        idx, x = window_slice(t, self.window_s, self.max_points)
         data = {k: (None if v is None else v[idx]) for k, v in history.items()}
         for chart in self.charts.values():
             chart.show(x, data, scale=180.0 / np.pi)
-
-
-VALIDATION_CHARTS = {
-    "r_ddot": ChartSpec("Validation: ψ''' target vs identified model (deg/s³)", "deg/s³", (
-        Series("target", "target (from log)", TRUE), Series("pred", "identified model", PREDICTED))),
-    "heading": ChartSpec("Validation: heading vs free-run simulation (deg)", "deg", (
-        Series("target", "measured", TRUE), Series("pred", "identified model, free run", PREDICTED))),
-}
-
-
-class ValidationPlots:
-    """Overlays of an identification result on its validation window."""
-
-    def __init__(self, gui: viser.GuiApi, container, max_points: int = 1500):
-        self.gui = gui
-        self.container = container
-        self.max_points = max_points
-        self.charts: dict[str, Chart] = {}
-
-    def show(self, series: dict) -> list[str]:
-        """Draw the overlays from ``IdentificationResult.series``; returns the charts drawn."""
-        t = series.get("t_val")
-        drawn = []
-        if t is None or len(t) < 2:
-            return drawn
-        t = np.asarray(t, dtype=float)
-        idx = decimate_index(len(t), self.max_points)
-        x = t[idx] - t[-1]
-        pairs = {"r_ddot": ("r_ddot_target", "r_ddot_pred"), "heading": ("heading_val", "heading_sim")}
-        for name, (target, pred) in pairs.items():
-            if series.get(target) is None or series.get(pred) is None:
-                continue
-            data = {"target": np.asarray(series[target], dtype=float)[idx],
-                    "pred": np.asarray(series[pred], dtype=float)[idx]}
-            span = float(t[-1] - t[0])
-            chart = self.charts.get(name)
-            if chart is None:
-                chart = self.charts[name] = Chart(self.gui, self.container, VALIDATION_CHARTS[name], span,
-                                                   height=200)
-            chart.window_s = span
-            chart.keys = ()  # a new result: rebuild so the fixed x range matches its window
-            chart.show(x, data, scale=180.0 / np.pi)
-            drawn.append(name)
-        return drawn

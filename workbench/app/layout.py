@@ -1,0 +1,39 @@
+"""Page layout of one tab: controls docked right, a wide chart panel docked left, the 3D view between.
+
+At 1280×720 the chart panel (560 px) holds two to four large charts, the
+control panel (360 px) the sliders that move them, and the 3D view the
+rest, so the charts and their controls are on screen together. The narrower
+3D canvas is also fewer pixels for a software renderer to fill per frame.
+The chart panel's tabs follow the jobs: Motion (what the ship does),
+Observer (estimates, errors and RMS), Loop (poles, modes, step, equations),
+Ship (open-loop step and Bode), Validation (identification results).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import viser
+
+CHART_PANEL_PX = 560
+CONTROL_PANEL_PX = 360
+CHART_TABS = ("Motion", "Observer", "Loop", "Ship", "Validation")
+
+
+@dataclass
+class ChartPanel:
+    panel: object
+    tabs: dict  # tab label → tab handle (a container for ``with``)
+
+
+def configure_page(client: viser.ClientHandle) -> ChartPanel:
+    """Theme, control panel on the right, chart panel with its tabs on the left."""
+    gui = client.gui
+    gui.configure_theme(control_width="medium", dark_mode=False, show_logo=False)
+    gui.main_panel.dock_right()
+    gui.main_panel.set_width(CONTROL_PANEL_PX)
+    panel = gui.add_panel()
+    tabs = {name: panel.add_tab(name) for name in CHART_TABS}
+    panel.dock_left()
+    panel.set_width(CHART_PANEL_PX)
+    return ChartPanel(panel, tabs)

@@ -1,0 +1,123 @@
+"""The Observer tab of the chart panel: per state true, estimate and error, with RMS readouts.
+
+For each ESO state (ψ, r = ψ', ψ'', ψ''') one chart shows the simulated
+truth, the ESO estimate, the estimation error (estimate − truth) and the
+EKF when shown. The y axis is fixed to the truth's range (with a margin), so
+a noisy estimate is clipped at the edge rather than squeezing the truth to
+a flat line; the error trace shows how far off it is. Above the charts a
+readout gives the RMS error of each state over the visible window, in the
+state's unit and as a share of the state's own RMS (the numbers of
+:func:`workbench.observer_tuning.estimation_errors`).
+
+A "detail" window shows only the last 30·(4/ω0) seconds, so the lag of the
+ψ''' estimate (4/ω0, :func:`workbench.observer_tuning.lag_s`) is visible.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import viser
+
+from ..observer_tuning import estimation_errors, lag_s
+from .plots import EKF, ERROR, ESO, TRUE, Chart, ChartSpec, Series, window_slice
+
+#: (state, truth key, ESO key, EKF key, label, unit) per chart.
+STATE_ROWS = (
+    ("psi", "psi", "z1", "ekf_psi", "Heading ψ", "deg"),
+    ("r", "r", "z2", "ekf_r", "Yaw rate r = ψ'", "deg/s"),
+    ("r_dot", "r_dot", "z3", "ekf_r_dot", "Yaw acceleration ψ''", "deg/s²"),
+    ("r_ddot", "r_ddot", "z4", None, "ψ''' (the regression target)", "deg/s³"),
+)
+
+#: Detail window in multiples of the ψ''' lag 4/ω0, and its bounds in s.
+DETAIL_LAGS = 30.0
+DETAIL_BOUNDS = (2.0, 1800.0)
+
+
+def detail_span(omega0: float, window_s: float) -> float:
+    """The detail window, s: 30 lags of 4/ω0, within the plot window."""
+    return float(np.clip(DETAIL_LAGS * lag_s(omega0), DETAIL_BOUNDS[0], min(DETAIL_BOUNDS[1], window_s)))
+
+
+def truth_range(values: np.ndarray, margin: float = 0.25):
+    """(lo, hi) covering ``values`` with a margin; None when there is nothing finite to cover."""
+    finite = values[np.isfinite(values)]
+    if finite.size == 0:
+        return None
+    lo, hi = float(finite.min()), float(finite.max())
+    span = max(hi - lo, 1e-3 * max(abs(lo), abs(hi)), 1e-12)
+    return lo - margin * span, hi + margin * span
+
+
+def _fmt(x: float) -> str:
+    return "—" if not np.isfinite(x) else f"{x:.2g}"
+
+
+class ObserverView:
+    """Charts and readout of the observer tab, fed from the session's history window."""
+
+    def __init__(self, gui: viser.GuiApi, container, window_s: float, max_points: int = 500, height: int = 132):
+        self.gui = gui
+        with container:
+            self.readout = gui.add_markdown("RMS estimation error over the window: waiting for data")
+        self.charts = {}
+        for state, truth, eso, ekf, label, unit in STATE_ROWS:
+            series = [Series(truth, "true", TRUE), Series(eso, "ESO", ESO), Series(f"err_{state}", "ESO − true", ERROR, width=1.0)]
+            if ekf:
+                series.append(Series(ekf, "EKF", EKF, (2, 3)))
+            self.charts[state] = Chart(gui, container, ChartSpec(f"{label} ({unit})", unit, tuple(series)),
+                                       window_s, height)
+        self.window_s = window_s
+        self.max_points = max_points
+        self.rms = {}       # state → RMS error over the visible window, SI
+        self.relative = {}  # state → RMS error / RMS of the state
+
+    def show(self, history: dict, window_s: float, omega0: float | None, detail: bool) -> None:
+        t = history["t"]
+        if len(t) < 2:
+            return
+        span = detail_span(omega0, window_s) if (detail and omega0) else window_s
+        full = t >= t[-1] - span
+        truth = np.column_stack([history[row[1]][full] for row in STATE_ROWS])
+        estimate = np.column_stack([history[row[2]][full] for row in STATE_ROWS])
+        errors = estimation_errors(truth, estimate)
+        scale = np.sqrt(np.nanmean(truth ** 2, axis=0))
+        for i, row in enumerate(STATE_ROWS):
+            self.rms[row[0]] = float(errors.rms[i])
+            self.relative[row[0]] = float(errors.rms[i] / scale[i]) if scale[i] > 0 else float("nan")
+        idx, x = window_slice(t, span, self.max_points)
+        data = {k: (None if v is None else v[idx]) for k, v in history.items()}
+        deg = 180.0 / np.pi
+        for state, truth_key, eso_key, _, _, _ in STATE_ROWS:
+            data[f"err_{state}"] = data[eso_key] - data[truth_key]
+            chart = self.charts[state]
+            chart.set_window(span)
+            chart.show(x, data, scale=deg)
+            rng = truth_range(data[truth_key] * deg * 10.0 ** -chart.exponent)
+            if rng is not None and (chart.y_range is None or not _contains(chart.y_range, rng)
+                                    or _span(chart.y_range) > 3 * _span(rng)):
+                chart.set_y_range(_widen(rng))
+        self.readout.content = self.readout_text(omega0, span if detail else None)
+
+    def readout_text(self, omega0: float | None, detail_s: float | None) -> str:
+        units = {"psi": "°", "r": "°/s", "r_dot": "°/s²", "r_ddot": "°/s³"}
+        names = {"psi": "ψ", "r": "r", "r_dot": "ψ''", "r_ddot": "ψ'''"}
+        parts = [f"{names[s]} **{_fmt(np.rad2deg(self.rms[s]))} {units[s]}** ({_fmt(100 * self.relative[s])} %)"
+                 for s in names if s in self.rms]
+        head = "RMS ESO error" + (f" (last {detail_s:.3g} s)" if detail_s else " over the window")
+        lag = f" · ψ''' lag 4/ω0 = {lag_s(omega0):.3g} s" if omega0 else ""
+        return f"{head}{lag}, and as % of each state's RMS:  \n" + " · ".join(parts)
+
+
+def _span(r) -> float:
+    return r[1] - r[0]
+
+
+def _contains(outer, inner) -> bool:
+    return outer[0] <= inner[0] and inner[1] <= outer[1]
+
+
+def _widen(r, by: float = 0.15):
+    """A little extra room, so the range is not reset on every push of a growing signal."""
+    pad = by * _span(r)
+    return r[0] - pad, r[1] + pad
