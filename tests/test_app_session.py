@@ -20,6 +20,7 @@ import viser
 from workbench import excitation, simulation
 from workbench.app.controls import SOURCES
 from workbench.app.session import Session
+from workbench.app.text import plain_text
 from workbench.logio import log_to_csv_bytes, read_log_csv
 from workbench.vessels import CARGO, PATROL
 
@@ -55,6 +56,15 @@ def run_ticks(s: Session, n: int) -> None:
     for _ in range(n):
         s._last_advance = time.monotonic() - s.tick_s  # one full tick of wall time each
         s.tick()
+
+
+def finish_job(s: Session, timeout: float = 30.0) -> None:
+    """Wait for the identification thread, then tick once so the page shows its outcome."""
+    deadline = time.monotonic() + timeout
+    while s.identifying and time.monotonic() < deadline:
+        time.sleep(0.05)
+    s._last_advance = time.monotonic()
+    s.tick()
 
 
 def test_stream_equals_one_long_core_run(session):
@@ -106,9 +116,7 @@ def test_identify_noise_free_recovers_truth_and_refuses_a_second_job(session):
     run_ticks(session, 40)  # 40 × 8 s = 320 s of patrol data
     assert session.start_identification()
     assert not session.start_identification()  # one job at a time
-    deadline = time.monotonic() + 30
-    while session.identifying and time.monotonic() < deadline:
-        time.sleep(0.05)
+    finish_job(session)
     result = session.result
     assert result is not None, session.controls.identify_status.content
     for name in ("K", "T1", "T2", "T3"):
@@ -132,7 +140,7 @@ def test_download_round_trip_and_bad_upload(session):
     bad = b"time_s,heading_deg\n0,1\n0.02,2\n"
     session.controls.upload._impl.value = viser.UploadedFile("bad.csv", bad)
     session._on_upload()
-    assert "bad.csv not loaded" in session.controls.upload_status.content
+    assert "bad.csv not loaded" in plain_text(session.controls.upload_status.content)
     assert "rudder" in session.controls.upload_status.content
     assert session.uploaded is None
 

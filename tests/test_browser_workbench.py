@@ -157,10 +157,10 @@ def test_tabs_are_independent_and_closing_one_mid_identification_is_harmless(chr
     wait_for(lambda: len(session_a.record) - session_a.record.segment_start() > 20_000, 60)
     open_tab(page_a, "Identify")
     page_a.get_by_role("button", name="Identify", exact=True).click()
-    wait_for(lambda: session_a._job is not None, 10)
+    wait_for(lambda: session_a.identifying, 10)
     page_a.close()
     wait_for(lambda: session_a not in workbench_server.workbench_sessions.values(), 20)
-    wait_for(lambda: session_a._job is None, 60)  # the job ends; nothing waits on the closed tab
+    wait_for(lambda: not session_a.identifying, 60)  # the job ends; nothing waits on the closed tab
     # ... and what tab A recorded is on disk, readable as a log.
     saved = list(workbench_server.workbench_recordings.glob(f"*_tab{session_a.client.client_id}.csv"))
     assert len(saved) == 1

@@ -1,161 +1,160 @@
-"""Identify and data in/out for a :class:`~workbench.app.session.Session`.
+"""One identification at a time, off the simulation loop: its thread, its phase, its outcome.
 
-Identification runs in its own thread (one job at a time per session) so
-the simulation loop and the page stay responsive; its result, or the
-error that stopped it, is shown in the page. A job whose tab closed
-finishes silently. Logs go out as CSV in the ``identify`` schema and come
-in through an upload that is size-checked and validated by the core's
-reader.
+An :class:`IdentifyJob` owns the worker thread of one session and the
+state the page shows about it. The worker never touches the page: it
+computes (article §3.3 or the project's methods, then the overlay series,
+the metrics of Eq. 32–33 and the results table) and posts an
+:class:`Outcome`. The session's loop is the only writer of the status
+line, and it reads the job through :meth:`IdentifyJob.poll`, which
+returns "working" or the finished outcome (once) from one locked state,
+so a late "Working…" can never overwrite "Done".
 """
 
 from __future__ import annotations
 
-import json
 import threading
 import time
 import traceback
+from dataclasses import dataclass
 
 from ..errors import WorkbenchError
-from ..identification import IdentifyOptions, identify
-from ..logio import MIN_SAMPLES, log_to_csv_bytes, read_log_csv
+from ..identification import identify
 from . import results
-from .controls import SOURCES
-
-#: Largest upload accepted (a 2 h log at 50 Hz with all five columns is ~20 MB).
-MAX_UPLOAD_BYTES = 30 * 1024 * 1024
+from .text import escape_markdown
 
 
-class IdentifyAndDataMixin:
-    """Needs ``controls``, ``lock``, ``record``, ``params``, ``vessel``, ``dt``, ``excitation``,
-    ``_sensor()``, ``validation`` and the job fields the session initialises."""
+@dataclass(frozen=True)
+class Request:
+    """What to identify: a log (copied out of the recording), the method and its options."""
 
-    # ------------------------------------------------------------------ identification
+    log: object
+    method: str
+    options: object
+    nominal: object  # NomotoParams the data were simulated with, or None (uploaded file)
+    source: str  # what the data are, as the page says it
 
-    def identification_input(self):
-        """(log, nominal params or None, description) for the data chosen in 'Identify from'."""
-        source = self.controls.source.value
-        with self.lock:
-            if source == SOURCES[2]:
-                if self.uploaded is None:
-                    raise WorkbenchError("no file uploaded yet: use 'Upload log CSV' in the Data tab")
-                log, name = self.uploaded
-                return log, None, f"uploaded file {name}"
-            start = self.record.segment_start() if source == SOURCES[0] else 0
-            if len(self.record) - start < MIN_SAMPLES:
-                raise WorkbenchError(f"only {len(self.record) - start} samples recorded since the last change; "
-                                     f"need at least {MIN_SAMPLES} ({MIN_SAMPLES * self.dt:g} s): let it run longer")
-            meta = {"source": "workbench recording", "vessel": self.params.name, "params": self.params.as_dict(),
-                    "excitation": self.excitation.describe(), "sensor": self._sensor(0).describe()}
-            mixed = source == SOURCES[1] and len(self.record.segments) > 1
-            what = "the whole recording" + (" (several parameter sets!)" if mixed else "")
-            return self.record.to_log(start, meta), self.params, what if source == SOURCES[1] else \
-                "the recording since the last change"
 
-    def start_identification(self) -> bool:
-        """Start an identification job unless one is running; False when none was started."""
-        c = self.controls
-        with self.lock:
-            if self._job is not None:
+@dataclass(frozen=True)
+class Outcome:
+    """A finished job: either a result with everything the page shows, or an error message."""
+
+    elapsed_s: float
+    request: Request
+    result: object = None
+    series: dict | None = None
+    metrics: dict | None = None
+    markdown: str = ""
+    payload: dict | None = None
+    error: str | None = None
+
+
+def run_request(request: Request) -> dict:
+    """Identify, then build the overlays, metrics, table and JSON payload (no GUI, no session)."""
+    result = identify(request.log, request.method, request.options)
+    series = results.overlay_series(result, request.log, request.options)
+    mets = results.validation_metrics(result, series)
+    return {"result": result, "series": series, "metrics": mets,
+            "markdown": results.results_markdown(result, request.nominal, mets, escape_markdown(request.source),
+                                                 len(request.log)),
+            "payload": results.results_payload(result, request.nominal, mets, request.source, request.log)}
+
+
+class IdentifyJob:
+    """The identification thread of one session and what it has to say."""
+
+    def __init__(self, name: str = "workbench-identify"):
+        self._name = name
+        self._lock = threading.Lock()
+        self._thread: threading.Thread | None = None
+        self._request: Request | None = None
+        self._started = 0.0
+        self._outcome: Outcome | None = None
+        self._cancelled = False
+
+    def start(self, request: Request, work=run_request) -> bool:
+        """Start ``work(request)`` in the background; False (nothing started) while one runs."""
+        with self._lock:
+            if self._request is not None:
                 return False
-            try:
-                log, nominal, source = self.identification_input()
-            except WorkbenchError as exc:
-                c.identify_status.content = f"**Cannot identify:** {exc}"
-                return False
-            options = IdentifyOptions(eso_omega0=float(c.omega0.value), eso_discretisation=c.discretisation.value,
-                                      T_m=nominal.T_m if nominal is not None else None)
-            method = c.method.value
-            self._job_text = f"Identifying {len(log)} samples of {source} with {method}…"
-            self._job_started = time.monotonic()
-            self._job = threading.Thread(target=self._identify_job, args=(log, method, options, nominal, source),
-                                         daemon=True, name="workbench-identify")
-            c.identify.disabled = True
-            c.progress.value = 0.0
-            c.progress.visible = True
-            c.identify_status.content = f"**Working:** {self._job_text}"
-            self._job.start()
+            self._request = request
+            self._outcome = None
+            self._started = time.monotonic()
+            self._thread = threading.Thread(target=self._run, args=(request, work), daemon=True, name=self._name)
+            self._thread.start()
             return True
 
-    @property
-    def identifying(self) -> bool:
-        return self._job is not None
-
-    def _identify_job(self, log, method, options, nominal, source) -> None:
-        c = self.controls
-        outcome = None
-        message = None
+    def _run(self, request: Request, work) -> None:
+        fields: dict = {}
         try:
-            result = identify(log, method, options)
-            series = results.overlay_series(result, log, options)
-            mets = results.validation_metrics(result, series)
-            outcome = (result, series, mets)
+            fields = work(request)
         except WorkbenchError as exc:
-            message = f"**Identification failed:** {exc}"
+            fields = {"error": f"**Identification failed:** {escape_markdown(str(exc))}"}
         except Exception as exc:  # an identifier bug must not take the session down
             traceback.print_exc()
-            message = f"**Identification failed with an internal error:** `{type(exc).__name__}: {exc}`"
-        if self._stop.is_set():
-            self._job = None
-            return  # the tab closed while we worked: nothing to show
-        try:
-            with self.lock:
-                if outcome is not None:
-                    result, series, mets = outcome
-                    self.result = result
-                    self.result_payload = results.results_payload(result, nominal, mets, source, log)
-                    c.results.content = results.results_markdown(result, nominal, mets, source, len(log))
-                    drawn = self.validation.show(series)
-                    c.identify_status.content = (f"**Done** in {time.monotonic() - self._job_started:.2f} s; "
-                                                 f"overlays: {', '.join(drawn) or 'none'}")
-                    c.download_results.disabled = False
-                else:
-                    c.identify_status.content = message
-                c.progress.visible = False
-                c.identify.disabled = False
-        except Exception:
-            if not self._stop.is_set():
-                traceback.print_exc()
-        finally:
-            self._job = None
+            fields = {"error": f"**Identification failed with an internal error:** "
+                               f"{escape_markdown(f'{type(exc).__name__}: {exc}')}"}
+        with self._lock:
+            if not self._cancelled:
+                self._outcome = Outcome(time.monotonic() - self._started, request, **fields)
+            self._request = None  # running ends in the same step that posts the outcome
 
-    # ------------------------------------------------------------------ data in and out
+    @property
+    def running(self) -> bool:
+        with self._lock:
+            return self._request is not None
 
-    def log_for_download(self):
-        with self.lock:
-            start = self.record.segment_start() if self.controls.source.value == SOURCES[0] else 0
-            meta = {"source": "workbench recording", "vessel": self.params.name}
-            return self.record.to_log(start, meta)
+    def poll(self):
+        """("working", request, elapsed s), ("done", outcome) once per finished job, or None."""
+        with self._lock:
+            if self._outcome is not None:
+                outcome, self._outcome = self._outcome, None
+                return "done", outcome
+            if self._request is not None:
+                return "working", self._request, time.monotonic() - self._started
+            return None
 
-    def _download_log(self, client) -> None:
-        log = self.log_for_download()
-        if len(log) < 2:
-            self.controls.upload_status.content = "**Nothing recorded yet.**"
-            return
-        name = f"nomoto_{self.vessel}_{log.t[-1] - log.t[0]:.0f}s.csv"
-        client.send_file_download(name, log_to_csv_bytes(log), save_immediately=True)
+    def cancel(self) -> None:
+        """The tab is gone: a running job finishes on its own and its outcome is dropped."""
+        with self._lock:
+            self._cancelled = True
+            self._outcome = None
 
-    def _download_results(self, client) -> None:
-        if self.result_payload is None:
-            return
-        content = json.dumps(self.result_payload, indent=2, default=str).encode()
-        client.send_file_download(f"nomoto_{self.result_payload['method']}_results.json", content,
-                                  save_immediately=True)
+    def join(self, timeout: float | None = None) -> None:
+        thread = self._thread
+        if thread is not None and thread is not threading.current_thread():
+            thread.join(timeout)
 
-    def _on_upload(self) -> None:
-        c = self.controls
-        file = c.upload.value
-        if len(file.content) > MAX_UPLOAD_BYTES:
-            c.upload_status.content = (f"**{file.name} not loaded:** {len(file.content) / 2**20:.1f} MB is over "
-                                       f"the {MAX_UPLOAD_BYTES / 2**20:.0f} MB limit.")
-            return
-        try:
-            log = read_log_csv(file.content)
-        except WorkbenchError as exc:
-            c.upload_status.content = f"**{file.name} not loaded:** {exc}"
-            return
-        with self.lock:
-            self.uploaded = (log, file.name)
-        c.upload_status.content = (f"Loaded **{file.name}**: {len(log)} samples, Δt {log.dt:g} s, "
-                                   f"{log.t[-1] - log.t[0]:.1f} s. 'Identify from' is set to the upload; "
-                                   f"press **Identify** in the Identify tab.")
-        c.source.value = SOURCES[2]
+
+def request_for(live, settings, uploaded) -> Request:
+    """The identification request for the data chosen in 'Identify from' (call under the session lock).
+
+    ``live``: the session's :class:`~workbench.app.live.LiveLoop`; ``uploaded``:
+    (log, file name) of the last good upload, or None. The log is copied out
+    of the recording, so the job never reads live buffers.
+    """
+    from ..identification import IdentifyOptions
+    from ..logio import MIN_SAMPLES
+    from .controls import SOURCES
+    from .live import sensor_model
+
+    options = IdentifyOptions(eso_omega0=float(settings.omega0), eso_discretisation=settings.discretisation)
+    if settings.source == SOURCES[2]:
+        if uploaded is None:
+            raise WorkbenchError("no file uploaded yet: use 'Upload log CSV' in the Data tab")
+        log, name = uploaded
+        return Request(log, settings.method, options, None, f"uploaded file {name}")
+    record = live.record
+    start = record.segment_start() if settings.source == SOURCES[0] else 0
+    if len(record) - start < MIN_SAMPLES:
+        raise WorkbenchError(f"only {len(record) - start} samples recorded since the last change; "
+                             f"need at least {MIN_SAMPLES} ({MIN_SAMPLES * live.dt:g} s): let it run longer")
+    params = live.params
+    meta = {"source": "workbench recording", "vessel": params.name, "params": params.as_dict(),
+            "excitation": live.excitation.describe(), "sensor": sensor_model(settings, 0).describe()}
+    if settings.source == SOURCES[0]:
+        what = "the recording since the last change"
+    else:
+        what = "the whole recording" + (" (several parameter sets!)" if len(record.segments) > 1 else "")
+    options = IdentifyOptions(eso_omega0=options.eso_omega0, eso_discretisation=options.eso_discretisation,
+                              T_m=params.T_m)
+    return Request(record.to_log(start, meta), settings.method, options, params, what)

@@ -1,0 +1,133 @@
+"""What one tab shows, pushed from plain data: status lines, live plots, 3D scene, job progress.
+
+The session's loop builds a :class:`Frame` under its lock (copies only) and
+hands it to :meth:`Page.push` after releasing the lock; the loop thread is
+the only writer of the plots, the scene and the status lines, so nothing
+it shows can be overwritten by a stale value from another thread.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+
+from ..model import closed_loop_poles, format_poles
+from .plots import LivePlots, ValidationPlots
+from .scene import VesselScene
+from .text import escape_markdown
+
+
+class TrackSnapshot:
+    """The parts of a :class:`~workbench.app.scene.Track` the scene draws, copied."""
+
+    def __init__(self, track):
+        self.position = np.array(track.position, dtype=float)
+        self._trail = track.trail_relative()
+
+    def trail_relative(self) -> np.ndarray:
+        return self._trail
+
+
+@dataclass
+class Frame:
+    """One tick's worth of page content, computed under the session lock."""
+
+    window: dict  # decimated plot window (copies), SI
+    window_s: float
+    vessel: str
+    scene: dict | None  # psi, delta, psi_set (rad) and track (TrackSnapshot), or None: not this tick
+    status: str | None  # Markdown of the status line, or None: not this tick
+    job: tuple | None  # IdentifyJob.poll()
+
+
+class Page:
+    """Controls, plots and scene of one client, and how frames and outcomes reach them."""
+
+    def __init__(self, client: viser.ClientHandle, controls, vessel: str, window_s: float):
+        self.client = client
+        self.controls = controls
+        self.scene = VesselScene(client.scene, vessel)
+        self.plots = LivePlots(client.gui, controls.plots_folder, window_s)
+        self.validation = ValidationPlots(client.gui, controls.validation_folder)
+        self._vessel = vessel
+
+    # ------------------------------------------------------------------ per tick (loop thread)
+
+    def push(self, frame: Frame):
+        """Show ``frame``; returns the finished job outcome it carried, if any."""
+        if frame.window_s != self.plots.window_s:
+            self.plots.set_window(frame.window_s)
+        self.plots.show(frame.window)
+        if frame.scene is not None:
+            if frame.vessel != self._vessel:
+                self.scene.set_vessel(frame.vessel)
+                self._vessel = frame.vessel
+            s = frame.scene
+            with self.client.atomic():
+                self.scene.update(s["psi"], s["delta"], s["psi_set"], s["track"])
+        if frame.status is not None:
+            self.controls.status.content = frame.status
+        if frame.job is None:
+            return None
+        if frame.job[0] == "working":
+            _, request, elapsed = frame.job
+            self.controls.progress.visible = True
+            self.controls.progress.value = float(100 * (1 - np.exp(-elapsed / 1.0)))
+            self.controls.identify_status.content = f"**Working:** {job_text(request)} {elapsed:.1f} s"
+            return None
+        outcome = frame.job[1]
+        self.show_outcome(outcome)
+        return outcome
+
+    def show_outcome(self, outcome) -> None:
+        c = self.controls
+        if outcome.error is None:
+            c.results.content = outcome.markdown
+            drawn = self.validation.show(outcome.series)
+            c.identify_status.content = (f"**Done** in {outcome.elapsed_s:.2f} s; "
+                                         f"overlays: {', '.join(drawn) or 'none'}")
+            c.download_results.disabled = False
+        else:
+            c.identify_status.content = outcome.error
+        c.progress.visible = False
+        c.identify.disabled = False
+
+    # ------------------------------------------------------------------ text (any thread)
+
+    def warn(self, message: str | None) -> None:
+        self.controls.warning.content = message or ""
+        self.controls.warning.visible = bool(message)
+
+    def show_poles(self, p) -> None:
+        poles = closed_loop_poles(p)
+        stable = bool(np.all(poles.real < 0))
+        self.controls.poles.content = (
+            f"**Closed-loop poles (1/s):** {format_poles(poles)} — {'stable' if stable else '**unstable**'}  \n"
+            f"Autopilot δc = {p.loop_gain:+.4g}·(ψset − ψmeas) (sign follows K)")
+
+    def show_eso(self, eso, dt: float) -> None:
+        l1, l2, l3, l4 = eso.gains
+        self.controls.eso_gains.content = (
+            f"**ESO gains:** l1 = {l1:.6g}, l2 = {l2:.6g}, l3 = {l3:.6g}, l4 = {l4:.6g}  \n"
+            f"poles {format_poles(np.sort_complex(eso.poles))} 1/s, {eso.discretisation}, Δt = {dt:g} s")
+
+    def release(self) -> None:
+        """Drop references to the client's objects (the tab is gone)."""
+        self.client = self.controls = self.scene = self.plots = self.validation = None
+
+
+def job_text(request) -> str:
+    return f"Identifying {len(request.log)} samples of {escape_markdown(request.source)} with {request.method}…"
+
+
+def status_markdown(sim_t: float, state: str, warp: float, history, record, dt: float, extra: str = "") -> str:
+    """The status line: time, run state, warp, heading, rudder, recording length."""
+    seg = (len(record) - record.segment_start()) * dt
+    parts = [f"**t = {sim_t:,.1f} s** · {state} · warp {warp:g}×"]
+    if len(history):
+        psi = np.rad2deg(history.last("psi")) % 360
+        parts.append(f"heading {psi:.1f}° · rudder {np.rad2deg(history.last('delta')):+.2f}°")
+    parts.append(f"recording {len(record) * dt / 60:.1f} min (since last change {seg / 60:.1f} min)" + extra)
+    return "  \n".join(parts)
