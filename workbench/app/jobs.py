@@ -52,7 +52,8 @@ def run_request(request: Request) -> dict:
     """Identify, then build the overlays, metrics, table and JSON payload (no GUI, no session)."""
     result = identify(request.log, request.method, request.options)
     series = results.overlay_series(result, request.log, request.options)
-    mets = results.validation_metrics(result, series)
+    mets = results.complete_metrics(results.validation_metrics(result, series), series, request.log,
+                                    request.options)
     return {"result": result, "series": series, "metrics": mets,
             "markdown": results.results_markdown(result, request.nominal, mets, escape_markdown(request.source),
                                                  len(request.log)),
@@ -137,10 +138,11 @@ def request_for(live, settings, uploaded) -> Request:
     from .controls import SOURCES
     from .live import sensor_model
 
-    options = IdentifyOptions(eso_omega0=float(settings.omega0), eso_discretisation=settings.discretisation)
+    # The identification's own ESO bandwidth (the article's 45 rad/s), never the Observer tab's.
+    options = IdentifyOptions(eso_discretisation=settings.discretisation)
     if settings.source == SOURCES[2]:
         if uploaded is None:
-            raise WorkbenchError("no file uploaded yet: use 'Upload log CSV' in the Data tab")
+            raise WorkbenchError("no file uploaded yet: use 'Upload log CSV' in the Identify tab")
         log, name = uploaded
         return Request(log, settings.method, options, None, f"uploaded file {name}")
     record = live.record
@@ -150,7 +152,8 @@ def request_for(live, settings, uploaded) -> Request:
                              f"need at least {MIN_SAMPLES} ({MIN_SAMPLES * live.dt:g} s): let it run longer")
     params = live.params
     meta = {"source": "workbench recording", "vessel": params.name, "params": params.as_dict(),
-            "excitation": live.excitation.describe(), "sensor": sensor_model(settings, 0).describe()}
+            "excitation": live.excitation.describe(), "sensor": sensor_model(settings, 0).describe(),
+            "heading_sigma_deg": settings.heading_noise_deg}
     if settings.source == SOURCES[0]:
         what = "the recording since the last change"
     else:

@@ -115,6 +115,7 @@ class LiveLoop:
         self.settings = settings
         self.excitation = make_excitation(settings, params)
         self.sim = StepSimulator(params, self.dt, excitation=self.excitation)
+        self.history.clear()  # the plots start afresh: no tail of the previous vessel
         self.reset()
 
     def set_params(self, params: NomotoParams) -> None:
@@ -137,10 +138,28 @@ class LiveLoop:
     def set_eso(self, settings: Settings) -> ExtendedStateObserver:
         """Swap the observer, continuing from the current estimate (no jump); raises InvalidParametersError."""
         eso = make_eso(settings, self.dt)
-        eso.reset(z0=self.eso.z)
         self.settings = settings
         self.eso = eso
+        self.rerun_eso()
         return eso
+
+    def rerun_eso(self) -> None:
+        """Re-run the current ESO over the whole plot history, so a new ω0 shows at once.
+
+        It starts from the old estimate at the history's first sample and
+        continues exactly from the history's end (observer_tuning.rerun).
+        """
+        h = self.history
+        columns = ("z1", "z2", "z3", "z4")
+        if len(h) < 2:
+            if self.eso.z is None:
+                return
+            self.eso.reset(z0=self.eso.z)
+            return
+        self.eso.reset(z0=[h.column(k)[0] for k in columns])
+        z = self.eso.run(h.column("psi_meas"))
+        for i, k in enumerate(columns):
+            h.column(k)[:] = z[:, i]
 
     # ------------------------------------------------------------------ reading
 

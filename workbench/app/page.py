@@ -14,9 +14,13 @@ import numpy as np
 import viser
 
 from ..model import closed_loop_poles, format_poles
-from .plots import LivePlots, ValidationPlots
-from .scene import VesselScene
+from .layout import configure_page
+from .observer_view import ObserverView
+from .plots import LivePlots
+from .scene import VesselScene, reset_camera
+from .teaching import LoopView, ShipModelView
 from .text import escape_markdown
+from .validation_view import ValidationView
 
 
 class TrackSnapshot:
@@ -40,6 +44,9 @@ class Frame:
     scene: dict | None  # psi, delta, psi_set (rad) and track (TrackSnapshot), or None: not this tick
     status: str | None  # Markdown of the status line, or None: not this tick
     job: tuple | None  # IdentifyJob.poll()
+    observer: dict | None = None  # the observer tab's window (copies, SI), or None: not this tick
+    omega0: float | None = None  # ESO bandwidth in bandwidth mode, rad/s
+    detail: bool = False  # observer charts on the short detail window
 
 
 class Page:
@@ -49,9 +56,15 @@ class Page:
         self.client = client
         self.controls = controls
         self.scene = VesselScene(client.scene, vessel)
-        self.plots = LivePlots(client.gui, controls.plots_folder, window_s)
-        self.validation = ValidationPlots(client.gui, controls.validation_folder)
+        self.layout = configure_page(client)
+        tabs = self.layout.tabs
+        self.plots = LivePlots(client.gui, tabs["Motion"], window_s)
+        self.observer = ObserverView(client.gui, tabs["Observer"], window_s)
+        self.loop_view = LoopView(client.gui, tabs["Loop"])
+        self.ship_view = ShipModelView(client.gui, tabs["Ship"])
+        self.validation = ValidationView(client.gui, tabs["Validation"])
         self._vessel = vessel
+        self._teach = None  # (params, vessel) the teaching views should show next
 
     # ------------------------------------------------------------------ per tick (loop thread)
 
@@ -60,10 +73,17 @@ class Page:
         if frame.window_s != self.plots.window_s:
             self.plots.set_window(frame.window_s)
         self.plots.show(frame.window)
+        if frame.observer is not None:
+            self.observer.show(frame.observer, frame.window_s, frame.omega0, frame.detail)
+        teach, self._teach = self._teach, None
+        if teach is not None:
+            self.loop_view.update(*teach)
+            self.ship_view.update(teach[0])
         if frame.scene is not None:
             if frame.vessel != self._vessel:
                 self.scene.set_vessel(frame.vessel)
                 self._vessel = frame.vessel
+                reset_camera(self.client, frame.vessel)  # the new ship fills the view
             s = frame.scene
             with self.client.atomic():
                 self.scene.update(s["psi"], s["delta"], s["psi_set"], s["track"])
@@ -84,10 +104,9 @@ class Page:
     def show_outcome(self, outcome) -> None:
         c = self.controls
         if outcome.error is None:
-            c.results.content = outcome.markdown
-            drawn = self.validation.show(outcome.series)
-            c.identify_status.content = (f"**Done** in {outcome.elapsed_s:.2f} s; "
-                                         f"overlays: {', '.join(drawn) or 'none'}")
+            drawn = self.validation.show(outcome.markdown, outcome.series, outcome.metrics or {})
+            c.identify_status.content = (f"**Done** in {outcome.elapsed_s:.2f} s: see the chart panel's "
+                                         f"**Validation** tab ({', '.join(drawn) or 'no'} overlay)")
             c.download_results.disabled = False
         else:
             c.identify_status.content = outcome.error
@@ -100,7 +119,8 @@ class Page:
         self.controls.warning.content = message or ""
         self.controls.warning.visible = bool(message)
 
-    def show_poles(self, p) -> None:
+    def show_poles(self, p, vessel: str | None = None) -> None:
+        self._teach = (p, vessel or self._vessel)  # drawn by the loop thread's next push
         poles = closed_loop_poles(p)
         stable = bool(np.all(poles.real < 0))
         self.controls.poles.content = (
@@ -116,6 +136,7 @@ class Page:
     def release(self) -> None:
         """Drop references to the client's objects (the tab is gone)."""
         self.client = self.controls = self.scene = self.plots = self.validation = None
+        self.observer = self.loop_view = self.ship_view = None
 
 
 def job_text(request) -> str:
@@ -123,11 +144,10 @@ def job_text(request) -> str:
 
 
 def status_markdown(sim_t: float, state: str, warp: float, history, record, dt: float, extra: str = "") -> str:
-    """The status line: time, run state, warp, heading, rudder, recording length."""
-    seg = (len(record) - record.segment_start()) * dt
-    parts = [f"**t = {sim_t:,.1f} s** · {state} · warp {warp:g}×"]
+    """The one-line status: time, run state, warp, heading, rudder, recording length."""
+    parts = [f"**t {sim_t:,.0f} s** {state} {warp:g}×"]
     if len(history):
         psi = np.rad2deg(history.last("psi")) % 360
-        parts.append(f"heading {psi:.1f}° · rudder {np.rad2deg(history.last('delta')):+.2f}°")
-    parts.append(f"recording {len(record) * dt / 60:.1f} min (since last change {seg / 60:.1f} min)" + extra)
-    return "  \n".join(parts)
+        parts.append(f"ψ {psi:.1f}° δ {np.rad2deg(history.last('delta')):+.1f}°")
+    parts.append(f"rec {len(record) * dt / 60:.1f} min" + (" (oldest dropped)" if extra else ""))
+    return " · ".join(parts)

@@ -1,12 +1,16 @@
 """Identification results as the page shows them: table, overlay series, JSON payload.
 
 The table compares the identified K, T1, T2, T3 (and T = T1 + T2 − T3) with
-the nominal values the data were simulated with (none for an uploaded
-log), with the validation metrics of Eq. 32–33 and the heading fit on the
-last 40 %. Methods that fit heading directly (output error) return no ψ'''
-series; :func:`overlay_series` then forms the model's ψ''' from the core's
-plant response to the measured rudder and the log's ψ''' from the core's ESO,
-so every method gets both overlays.
+the values the data were simulated with (none for an uploaded log), each
+with as many digits as its 95 % interval supports, and a mark for whether
+the interval covers the truth. Beside the heading fit on the last 40 % it
+gives the noise floor: the fit an exact model would reach when only the
+sensor's white heading noise is left, 100·(1 − σψ·√n/‖y − ȳ‖). The ψ'''
+comparison of Eq. 32–33 is shown only for noise-free data, where it tests
+the model; under noise it tests the observer. Methods that fit heading
+directly (output error) return no ψ''' series; :func:`overlay_series` then
+forms the model's ψ''' from the core's plant response to the measured rudder
+and the log's ψ''' from the core's ESO at the identification's own ω0.
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ from ..records import Log, split_index
 from ..simulation import plant_response
 from ..vessels import NomotoParams
 
-PARAMETERS = (("K", "K (1/s)"), ("T1", "T1 (s)"), ("T2", "T2 (s)"), ("T3", "T3 (s)"), ("T", "T = T1+T2−T3 (s)"))
+PARAMETERS = (("K", "K (1/s)"), ("T1", "T1 (s)"), ("T2", "T2 (s)"), ("T3", "T3 (s)"), ("T", "T (s)"))
 
 
 def _value(obj, name: str) -> float:
@@ -76,34 +80,86 @@ def validation_metrics(result: IdentificationResult, series: dict) -> dict:
     return out
 
 
-def _fmt(value: float) -> str:
-    return "—" if value is None or not np.isfinite(value) else f"{value:.5g}"
+
+
+def complete_metrics(mets: dict, series: dict, log: Log, options: IdentifyOptions) -> dict:
+    """Add the heading noise floor and whether the ψ''' comparison means anything."""
+    out = dict(mets)
+    if "heading_val" in series:
+        sigma, source = heading_noise_sigma(log)
+        out["heading_sigma_rad"], out["heading_sigma_source"] = sigma, source
+        out["heading_fit_floor_percent"] = noise_floor_fit(series["heading_val"], sigma)
+        out["r_ddot_meaningful"] = bool(np.rad2deg(sigma) < R_DDOT_NOISE_LIMIT_DEG)
+    out["r_ddot_omega0"] = float(options.eso_omega0)
+    return out
+
+
+def _fmt(value: float, digits: int = 4) -> str:
+    return "—" if value is None or not np.isfinite(value) else f"{value:.{digits}g}"
+
+
+def significant_digits(value: float, interval) -> int:
+    """Digits that show ``value`` to the first significant digit of its 95 % half-width (2 … 6)."""
+    if interval is None or not np.isfinite(value) or value == 0:
+        return 4
+    half = abs(interval[1] - interval[0]) / 2
+    if not np.isfinite(half) or half <= 0:
+        return 6
+    return int(np.clip(np.floor(np.log10(abs(value))) - np.floor(np.log10(half)) + 2, 2, 6))
+
+
+def heading_noise_sigma(log: Log) -> tuple[float, str]:
+    """(σψ in rad, where it came from): the recording's sensor setting, else third differences."""
+    sigma_deg = log.meta.get("heading_sigma_deg") if isinstance(log.meta, dict) else None
+    if sigma_deg is not None:
+        return float(np.deg2rad(sigma_deg)), "the sensor setting"
+    from ..identification.output_error import white_noise_sigma
+
+    return white_noise_sigma(log.heading), "estimated from the data"
+
+
+def noise_floor_fit(heading_val, sigma: float) -> float:
+    """Heading fit % of an exact model when white noise σ is all that is left: 100·(1 − σ·√n/‖y − ȳ‖)."""
+    y = np.asarray(heading_val, dtype=float)
+    den = float(np.linalg.norm(y - y.mean()))
+    return float("nan") if den == 0 else 100.0 * (1.0 - sigma * np.sqrt(y.size) / den)
+
+
+#: The ψ''' comparison is shown only below this heading noise (deg): above it the ESO's
+#: ψ''' is noise amplified about ω0³ and its R² says nothing about the model.
+R_DDOT_NOISE_LIMIT_DEG = 0.01
 
 
 def results_markdown(result: IdentificationResult, nominal: NomotoParams | None, mets: dict,
                      source: str, samples: int) -> str:
-    """The results table and metrics as Markdown."""
+    """The results table and metrics as Markdown (short columns, digits set by the intervals)."""
     errors = relative_errors(result, nominal)
     ci = result.ci95 or {}
-    lines = [f"**{result.method}** on {source} ({samples} samples; fit on the first 60 %, "
-             f"validated on the last 40 %; {result.runtime_s:.2f} s)", "",
-             "| | nominal | identified | error | 95 % interval |", "|---|---|---|---|---|"]
+    lines = [f"**{result.method}** on {source}: {samples} samples, fit on the first 60 %, "
+             f"validated on the last 40 % ({result.runtime_s:.2f} s)", "",
+             "| | true | identified | 95 % interval | error |", "|---|---|---|---|---|"]
     for name, label in PARAMETERS:
-        nominal_value = _fmt(_value(nominal, name)) if nominal is not None else "—"
-        error = f"{errors[name]:+.3g} %" if name in errors else "—"
         interval = ci.get(name)
-        interval = f"{interval[0]:.6g} … {interval[1]:.6g}" if interval is not None else "—"
-        lines.append(f"| {label} | {nominal_value} | {_fmt(_value(result, name))} | {error} | {interval} |")
+        value = _value(result, name)
+        digits = significant_digits(value, interval)
+        true = _fmt(_value(nominal, name), 5) if nominal is not None else "—"
+        error = f"{errors[name]:+.2g} %" if name in errors else "—"
+        mark = ""
+        if interval is not None and nominal is not None:
+            mark = " ✓" if interval[0] <= _value(nominal, name) <= interval[1] else " ✗"
+        shown = f"{interval[0]:.{digits}g} … {interval[1]:.{digits}g}{mark}" if interval is not None else "—"
+        lines.append(f"| {label} | {true} | {_fmt(value, digits)} | {shown} | {error} |")
     lines.append("")
-    parts = []
-    if "rmse_r_ddot" in mets:
-        parts.append(f"ψ''' RMSE {np.rad2deg(mets['rmse_r_ddot']):.3g} deg/s³")
-    if "r2_r_ddot" in mets:
-        parts.append(f"R² {mets['r2_r_ddot']:.5f}")
     if "heading_fit_percent" in mets:
-        parts.append(f"heading fit {mets['heading_fit_percent']:.3f} %")
-    if parts:
-        lines.append("Validation: " + " · ".join(parts))
+        floor = mets.get("heading_fit_floor_percent")
+        beside = ""
+        if floor is not None and np.isfinite(floor):
+            beside = (f"; an exact model would reach **{floor:.1f} %** at this noise "
+                      f"(σψ {np.rad2deg(mets['heading_sigma_rad']):.2g}°, {mets['heading_sigma_source']})")
+        lines.append(f"Heading fit on the validation window: **{mets['heading_fit_percent']:.1f} %**{beside}")
+    if mets.get("r_ddot_meaningful") and "r2_r_ddot" in mets:
+        lines.append(f"\nψ''' R² {mets['r2_r_ddot']:.4f} on noise-free data (target from the identification's "
+                     f"own ESO at ω0 = {mets['r_ddot_omega0']:g} rad/s, not the Observer tab's)")
     for warning in result.warnings or []:
         lines.append(f"\n**Warning:** {warning}")
     return "\n".join(lines)

@@ -34,13 +34,14 @@ from ..errors import InvalidParametersError, UnstableParametersError, WorkbenchE
 from ..model import format_poles
 from ..vessels import NomotoParams, preset
 from . import transfer
-from .controls import VESSEL_FIELDS, build_controls, pace, slider_range
+from .controls import VESSEL_FIELDS, build_controls, omega0_text, pace, slider_range
 from .jobs import IdentifyJob, request_for
 from .live import LiveLoop
 from .page import Frame, Page, TrackSnapshot, status_markdown
 from .scene import reset_camera
 from .text import escape_markdown
-from .settings import Settings, clean
+from .scenarios import DEFAULT_SCENARIO, SCENARIOS
+from .settings import ESO_MODES, Settings, clean, updated
 
 #: Reruns of the Kalman filter over the plotted window per second, when shown.
 EKF_HZ = 4.0
@@ -75,6 +76,8 @@ class Session:
         self.vessel = vessel
         self.params = preset(vessel)
         self.controls = build_controls(self.gui, self.params, scene_hz)
+        self.observer_detail = False
+        self._scenario_controls(SCENARIOS[DEFAULT_SCENARIO], keep_vessel=True)
         self.settings = self._read_controls()
         self.live = LiveLoop(self.params, vessel, self.settings, self.dt, record_samples)
         self.job = IdentifyJob(f"workbench-identify-{client.client_id}")
@@ -216,7 +219,16 @@ class Session:
             r = live.record
             dropped = f", oldest {r.dropped * self.dt / 60:.0f} min dropped" if r.dropped else ""
             status = status_markdown(live.sim.t, state, s.warp, live.history, r, self.dt, dropped)
-        return Frame(window, s.window_s, self.vessel, scene, status, job)
+        observer = None
+        if self.ticks % 2 == 0:  # the observer tab at half the plot rate: 4 charts, the cost of the push
+            span = s.window_s
+            if self.observer_detail and s.eso_bandwidth_mode:
+                from .observer_view import detail_span
+
+                span = detail_span(s.omega0, s.window_s)
+            observer = live.window(span, self.page.observer.max_points, extra if span == s.window_s else None)
+        return Frame(window, s.window_s, self.vessel, scene, status, job, observer,
+                     s.omega0 if s.eso_bandwidth_mode else None, self.observer_detail)
 
     def _push(self, frame: Frame) -> None:
         outcome = self.page.push(frame)
@@ -228,7 +240,7 @@ class Session:
         self.page.warn(message)
 
     def _show_poles(self, p: NomotoParams) -> None:
-        self.page.show_poles(p)
+        self.page.show_poles(p, self.vessel)
 
     def _show_eso(self) -> None:
         self.page.show_eso(self.live.eso, self.dt)
@@ -247,6 +259,7 @@ class Session:
         base = Settings.for_vessel(self.vessel, period, c.scene_rate.value)
         values = {name: handle.value for name, handle in self._bindings().items()}
         values["eso_poles"] = tuple(h.value for h in c.eso_poles)
+        values["omega0"] = c.omega0_rad_s
         return replace(base, **{k: clean(k, v, getattr(base, k)) for k, v in values.items()})
 
     def _bindings(self) -> dict:
@@ -255,7 +268,7 @@ class Session:
         return {"warp": c.warp, "window_s": c.window, "scene_hz": c.scene_rate, "excitation": c.excitation,
                 "amplitude_deg": c.amplitude, "period_s": c.period, "heading_noise_deg": c.heading_noise,
                 "rudder_noise_deg": c.rudder_noise, "outliers_percent": c.outliers, "eso_mode": c.eso_mode,
-                "omega0": c.omega0, "discretisation": c.discretisation, "show_ekf": c.ekf, "method": c.method,
+                "discretisation": c.discretisation, "show_ekf": c.ekf, "method": c.method,
                 "source": c.source}
 
     def _wire(self) -> None:
@@ -270,6 +283,10 @@ class Session:
             handle.on_update(lambda _, f=field, h=handle: self._on_setting(f, h))
         for i, handle in enumerate(c.eso_poles):
             handle.on_update(lambda _, i=i, h=handle: self._on_setting("eso_poles", h, index=i))
+        c.omega0.on_update(lambda _: self._on_omega0())
+        c.detail.on_update(lambda _: self._on_detail())
+        c.apply_scenario.on_click(lambda _: self.apply_scenario(c.scenario.value))
+        c.scenario.on_update(lambda _: self._show_lesson())
         c.identify.on_click(lambda _: self.start_identification())
         c.download_log.on_click(lambda e: self._download_log(e.client or self.client))
         c.download_results.on_click(lambda e: self._download_results(e.client or self.client))
@@ -400,7 +417,8 @@ class Session:
     def _apply_eso(self) -> None:
         s = self.settings
         c = self.controls
-        c.omega0.visible = s.eso_bandwidth_mode
+        c.omega0.visible = c.omega0_value.visible = c.detail.visible = s.eso_bandwidth_mode
+        c.omega0_value.content = omega0_text(c.omega0.value)
         for handle in c.eso_poles:
             handle.visible = not s.eso_bandwidth_mode
         try:
@@ -409,6 +427,75 @@ class Session:
             c.eso_gains.content = f"**Observer not changed:** {exc}"
             return
         self._show_eso()
+
+    # ------------------------------------------------------------------ observer tab and scenarios
+
+    def _on_omega0(self) -> None:
+        """The log-scale ω0 slider moved: ω0 = 10^value, re-run over the window at once."""
+        if self._suspend:
+            return
+        with self.lock:
+            self.settings = updated(self.settings, omega0=self.controls.omega0_rad_s)
+            self._apply_eso()
+        self.poke()
+
+    def _on_detail(self) -> None:
+        self.observer_detail = bool(self.controls.detail.value)
+        self.poke()
+
+    def _show_lesson(self) -> None:
+        scenario = SCENARIOS.get(self.controls.scenario.value)
+        if scenario is not None:
+            self.controls.scenario_text.content = scenario.lesson
+
+    def _scenario_controls(self, sc, keep_vessel: bool = False) -> None:
+        """Set the controls a scenario names (callbacks suspended; the caller applies them)."""
+        c = self.controls
+        self._suspend = True
+        try:
+            if not keep_vessel:
+                c.preset.value = sc.vessel
+            c.scenario.value = sc.name
+            c.scenario_text.content = sc.lesson
+            c.excitation.value = sc.excitation
+            c.amplitude.value = sc.amplitude_deg
+            c.heading_noise.value = sc.heading_noise_deg
+            c.rudder_noise.value = sc.rudder_noise_deg
+            c.outliers.value = sc.outliers_percent
+            c.eso_mode.value = ESO_MODES[0]
+            c.omega0.value = sc.log10_omega0
+            c.omega0_value.content = omega0_text(sc.log10_omega0)
+            c.detail.value = sc.detail
+            if sc.method is not None and sc.method in c.method.options:
+                c.method.value = sc.method
+        finally:
+            self._suspend = False
+        self.observer_detail = sc.detail
+
+    def apply_scenario(self, name: str) -> None:
+        """Every setting the scenario names, the vessel's sliders from its preset, the ship at rest."""
+        sc = SCENARIOS[name]
+        self._scenario_controls(sc)
+        c = self.controls
+        with self.lock:
+            self.settings = updated(self.settings, excitation=sc.excitation, amplitude_deg=sc.amplitude_deg,
+                                    heading_noise_deg=sc.heading_noise_deg, rudder_noise_deg=sc.rudder_noise_deg,
+                                    outliers_percent=sc.outliers_percent, eso_mode=ESO_MODES[0],
+                                    omega0=c.omega0_rad_s, method=c.method.value)
+            self.live.set_sensors(self.settings)
+        self.set_preset(sc.vessel)  # sliders, pace, excitation, the ship at rest, history cleared
+        with self.lock:
+            self._apply_eso()
+        if sc.warp is not None or sc.window_s is not None:
+            self._suspend = True
+            try:
+                c.warp.value = sc.warp or c.warp.value
+                c.window.value = sc.window_s or c.window.value
+            finally:
+                self._suspend = False
+            with self.lock:
+                self.settings = updated(self.settings, warp=c.warp.value, window_s=c.window.value)
+        self.poke()
 
     # ------------------------------------------------------------------ identification and data
 
