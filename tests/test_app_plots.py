@@ -1,13 +1,25 @@
-"""Plot helpers: decimation keeps the newest sample, axis scaling picks readable exponents.
+"""Pure helpers behind the page: axis units, slider steps, result digits, noise floor, views' numbers.
 
-Truths: hand-counted indices; powers of ten.
+Truths: hand-counted indices; powers of ten; the presets' printed values;
+the RMS of white noise; the pole positions the SVG is drawn from.
 """
 
 from __future__ import annotations
 
-import numpy as np
+import re
 
-from workbench.app.plots import _engineering_exponent, decimate_index
+import numpy as np
+import pytest
+
+from workbench.app.controls import LOG_OMEGA0, exact_step, omega0_text, slider_range
+from workbench.app.observer_view import detail_span, truth_range
+from workbench.app.plots import decimate_index, engineering_exponent, unit_label
+from workbench.app.results import noise_floor_fit, significant_digits
+from workbench.app.scenarios import DEFAULT_SCENARIO, SCENARIOS
+from workbench.app.teaching import modes_markdown, pole_zero_svg
+from workbench.excitation import NAMES
+from workbench.model import closed_loop_poles
+from workbench.vessels import CARGO, PRESETS
 
 
 def test_decimation_is_bounded_and_ends_at_the_newest_sample():
@@ -16,8 +28,67 @@ def test_decimation_is_bounded_and_ends_at_the_newest_sample():
         assert len(idx) <= 700 and idx[-1] == n - 1 and np.all(np.diff(idx) > 0)
 
 
-def test_axis_exponent_for_tiny_third_derivatives_and_no_flicker():
-    assert _engineering_exponent([np.array([0.0, 2e-4])]) == -6  # shown as 200 × 1e-6
-    assert _engineering_exponent([np.array([3.0, np.nan])]) == 0
-    assert _engineering_exponent([np.array([5e-3])], current=-6) == -6  # 5000 × 1e-6 still reads well
-    assert _engineering_exponent([np.array([50.0])], current=-6) == 0
+def test_axis_exponent_reads_one_to_999_and_does_not_flicker():
+    assert engineering_exponent([np.array([0.0, 2e-4])]) == -6  # 200 × 10⁻⁶
+    assert engineering_exponent([np.array([2e-3])]) == -3       # 2 × 10⁻³, never "2,000 × 1e-6"
+    assert engineering_exponent([np.array([3.0, np.nan])]) == 0
+    assert engineering_exponent([np.array([5e-7])], current=-6) == -6  # 0.5 × 10⁻⁶ still reads well
+    assert engineering_exponent([np.array([2e-3])], current=-6) == -3
+    assert unit_label("deg/s³", -6) == "10⁻⁶ deg/s³" and unit_label("deg", 0) == "deg"
+
+
+def test_preset_values_lie_on_their_slider_grid_unrounded():
+    for p in PRESETS.values():
+        for field in ("K", "T1", "T2", "T3", "T_m", "k_p"):
+            value = getattr(p, field)
+            lo, hi, step = slider_range(field, value)
+            assert lo <= value <= hi
+            assert abs(round(value / step) * step - value) < 1e-9 * abs(value), (p.name, field, step)
+    assert exact_step(2.0875) == pytest.approx(1e-4)  # the patrol boat's T1, not 2.09
+    assert exact_step(45.0) == 1.0
+
+
+def test_log_omega0_slider_covers_every_preset_need_and_says_the_lag():
+    assert 10 ** LOG_OMEGA0[0] <= 0.05 and 10 ** LOG_OMEGA0[1] >= 100  # cargo under noise … patrol noise-free
+    assert "ω0 = **1 rad/s**" in omega0_text(0.0) and "4/ω0 = 4 s" in omega0_text(0.0)
+    assert detail_span(1.0, 600.0) == pytest.approx(120.0) and detail_span(45.0, 600.0) == pytest.approx(2.667, 1e-3)
+
+
+def test_truth_range_covers_the_truth_with_margin():
+    lo, hi = truth_range(np.array([-1.0, 3.0, np.nan]))
+    assert lo < -1.0 and hi > 3.0 and hi - lo == pytest.approx(6.0)
+    assert truth_range(np.array([np.nan])) is None
+
+
+def test_result_digits_follow_the_interval():
+    assert significant_digits(0.09003, (0.08963, 0.09043)) == 3   # ±4e-4 → 0.0900
+    assert significant_digits(0.09003, (0.08993, 0.09013)) == 4   # ±1.0e-4 → 0.09003
+    assert significant_digits(45.17, (43.97, 46.37)) == 3         # ±1.2 → 45.2
+    assert significant_digits(45.17, (45.1699, 45.1701)) == 6     # capped
+    assert significant_digits(6.0, (1.0, 11.0)) == 2
+
+
+def test_noise_floor_is_the_fit_of_the_truth_itself():
+    rng = np.random.default_rng(0)
+    t = np.linspace(0, 100, 20_000)
+    truth = np.sin(0.3 * t)
+    measured = truth + 0.05 * rng.standard_normal(t.size)
+    floor = noise_floor_fit(measured, 0.05)
+    exact = 100 * (1 - np.linalg.norm(measured - truth) / np.linalg.norm(measured - measured.mean()))
+    assert floor == pytest.approx(exact, abs=0.2)
+
+
+def test_scenarios_name_real_settings():
+    assert DEFAULT_SCENARIO in SCENARIOS and SCENARIOS[DEFAULT_SCENARIO].heading_noise_deg > 0
+    for sc in SCENARIOS.values():
+        assert sc.vessel in PRESETS and sc.excitation in NAMES and LOG_OMEGA0[0] <= sc.log10_omega0 <= LOG_OMEGA0[1]
+
+
+def test_pole_zero_svg_marks_unstable_poles_and_modes_table_lists_them():
+    stable = pole_zero_svg(closed_loop_poles(CARGO), np.array([-0.1 + 0j]))
+    assert stable.count('class="pole"') == 2 * 4 and "pole-unstable" not in stable  # two panels, four poles
+    hot = CARGO.with_(k_p=9.0)
+    svg = pole_zero_svg(closed_loop_poles(hot), np.array([-0.1 + 0j]))
+    assert svg.count('class="pole-unstable"') == 2 * 2  # the pair, in both panels
+    table = modes_markdown(hot)
+    assert "**unstable**" in table and re.search(r"stability limit \*\*k_p = 4\.\d+\*\*", table)

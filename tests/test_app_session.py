@@ -45,7 +45,7 @@ class FakeClient(types.SimpleNamespace):
 
 @pytest.fixture
 def session(server):
-    s = Session(FakeClient(server), "patrol")
+    s = Session(FakeClient(server), "patrol", scenario=None)
     yield s
     s.stop()
     server.gui.reset()
@@ -121,7 +121,7 @@ def test_identify_noise_free_recovers_truth_and_refuses_a_second_job(session):
     assert result is not None, session.controls.identify_status.content
     for name in ("K", "T1", "T2", "T3"):
         assert getattr(result, name) == pytest.approx(getattr(PATROL, name), rel=1e-2)
-    assert "| K (1/s) |" in session.controls.results.content
+    assert "| K (1/s) |" in session.page.validation.table.content  # the Validation tab
     assert set(session.validation.charts) == {"r_ddot", "heading"}
     x, target, pred = session.validation.charts["heading"].handle.data
     assert x[-1] == 0.0 and np.max(np.abs(pred - target)) < 0.05  # degrees
@@ -150,7 +150,7 @@ def test_download_round_trip_and_bad_upload(session):
 
 
 def test_stop_mid_identification_leaves_no_thread_behind(server):
-    s = Session(FakeClient(server), "cargo")
+    s = Session(FakeClient(server), "cargo", scenario=None)
     try:
         s.controls.warp.value = 200
         run_ticks(s, 60)
@@ -181,10 +181,10 @@ def test_preset_switch_rescales_sliders_and_restarts_at_rest(session):
 
 def test_ekf_toggle_adds_a_kalman_series_close_to_the_truth(session):
     run_ticks(session, 30)
-    assert "ekf_psi" not in session.plots.charts["heading"].keys
+    assert "ekf_psi" not in session.page.observer.charts["psi"].keys
     session.controls.ekf.value = True
     run_ticks(session, 2)
-    chart = session.plots.charts["heading"]
+    chart = session.page.observer.charts["psi"]  # the Kalman overlay is in the Observer tab
     assert "ekf_psi" in chart.keys
     data = dict(zip(("x",) + chart.keys, chart.handle.data))
     ekf, psi = data["ekf_psi"], data["psi"]

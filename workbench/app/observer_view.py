@@ -23,10 +23,10 @@ from .plots import EKF, ERROR, ESO, TRUE, Chart, ChartSpec, Series, window_slice
 
 #: (state, truth key, ESO key, EKF key, label, unit) per chart.
 STATE_ROWS = (
-    ("psi", "psi", "z1", "ekf_psi", "Heading ψ", "deg"),
-    ("r", "r", "z2", "ekf_r", "Yaw rate r = ψ'", "deg/s"),
-    ("r_dot", "r_dot", "z3", "ekf_r_dot", "Yaw acceleration ψ''", "deg/s²"),
-    ("r_ddot", "r_ddot", "z4", None, "ψ''' (the regression target)", "deg/s³"),
+    ("psi", "psi", "z1", "ekf_psi", "Heading ψ", "°"),
+    ("r", "r", "z2", "ekf_r", "Yaw rate r = ψ'", "°/s"),
+    ("r_dot", "r_dot", "z3", "ekf_r_dot", "Yaw acceleration ψ''", "°/s²"),
+    ("r_ddot", "r_ddot", "z4", None, "ψ''' (the regression target)", "°/s³"),
 )
 
 #: Detail window in multiples of the ψ''' lag 4/ω0, and its bounds in s.
@@ -56,7 +56,7 @@ def _fmt(x: float) -> str:
 class ObserverView:
     """Charts and readout of the observer tab, fed from the session's history window."""
 
-    def __init__(self, gui: viser.GuiApi, container, window_s: float, max_points: int = 500, height: int = 132):
+    def __init__(self, gui: viser.GuiApi, container, window_s: float, max_points: int = 500, height: int = 140):
         self.gui = gui
         with container:
             self.readout = gui.add_markdown("RMS estimation error over the window: waiting for data")
@@ -65,8 +65,8 @@ class ObserverView:
             series = [Series(truth, "true", TRUE), Series(eso, "ESO", ESO), Series(f"err_{state}", "ESO − true", ERROR, width=1.0)]
             if ekf:
                 series.append(Series(ekf, "EKF", EKF, (2, 3)))
-            self.charts[state] = Chart(gui, container, ChartSpec(f"{label} ({unit})", unit, tuple(series)),
-                                       window_s, height)
+            spec = ChartSpec(f"{label} ({unit}) vs t − t_now (s)", unit, tuple(series), compact=True)
+            self.charts[state] = Chart(gui, container, spec, window_s, height)
         self.window_s = window_s
         self.max_points = max_points
         self.rms = {}       # state → RMS error over the visible window, SI
@@ -106,7 +106,8 @@ class ObserverView:
                  for s in names if s in self.rms]
         head = "RMS ESO error" + (f" (last {detail_s:.3g} s)" if detail_s else " over the window")
         lag = f" · ψ''' lag 4/ω0 = {lag_s(omega0):.3g} s" if omega0 else ""
-        return f"{head}{lag}, and as % of each state's RMS:  \n" + " · ".join(parts)
+        key = "Lines: black true · orange ESO · pink ESO − true · dotted purple EKF"
+        return f"{head}{lag} (% of the state's RMS):  \n" + " · ".join(parts) + "  \n" + key
 
 
 def _span(r) -> float:

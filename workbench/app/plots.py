@@ -51,6 +51,7 @@ class ChartSpec:
     series: tuple
     x_label: str = "t − t_now (s)"
     log_x: bool = False
+    compact: bool = False  # no legend and no x-axis title (a key elsewhere names the colours)
 
 
 LIVE_CHARTS = {
@@ -144,8 +145,10 @@ class Chart:
         with self.container:
             self.handle = self.gui.add_uplot(
                 data=(x, *columns), series=tuple(series), title=self.title, scales=self._scales(),
-                axes=({"label": self.spec.x_label}, {"label": unit_label(self.spec.unit, self.exponent)}),
-                legend={"show": True}, cursor={"show": True}, height=self.height, order=self.order)
+                axes=({} if self.spec.compact else {"label": self.spec.x_label},
+                      {"label": unit_label(self.spec.unit, self.exponent)}),
+                legend={"show": not self.spec.compact}, cursor={"show": True}, height=self.height,
+                order=self.order)
         self.keys = keys
 
     def show(self, x: np.ndarray, data: dict, scale: float = 1.0) -> None:

@@ -99,13 +99,16 @@ def _fmt(value: float, digits: int = 4) -> str:
 
 
 def significant_digits(value: float, interval) -> int:
-    """Digits that show ``value`` to the first significant digit of its 95 % half-width (2 … 6)."""
+    """Digits that show ``value`` down to the 95 % half-width's first significant digit (its
+    second when that digit is 1 or 2, as uncertainties are usually quoted), within 2 … 6."""
     if interval is None or not np.isfinite(value) or value == 0:
         return 4
     half = abs(interval[1] - interval[0]) / 2
     if not np.isfinite(half) or half <= 0:
         return 6
-    return int(np.clip(np.floor(np.log10(abs(value))) - np.floor(np.log10(half)) + 2, 2, 6))
+    top = np.floor(np.log10(half))
+    extra = 1 if half / 10 ** top < 3 else 0
+    return int(np.clip(np.floor(np.log10(abs(value))) - top + 1 + extra, 2, 6))
 
 
 def heading_noise_sigma(log: Log) -> tuple[float, str]:

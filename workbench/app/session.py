@@ -40,8 +40,9 @@ from .live import LiveLoop
 from .page import Frame, Page, TrackSnapshot, status_markdown
 from .scene import reset_camera
 from .text import escape_markdown
+from .lessons import LessonsMixin
 from .scenarios import DEFAULT_SCENARIO, SCENARIOS
-from .settings import ESO_MODES, Settings, clean, updated
+from .settings import Settings, clean
 
 #: Reruns of the Kalman filter over the plotted window per second, when shown.
 EKF_HZ = 4.0
@@ -51,7 +52,7 @@ SENSOR_FIELDS = ("heading_noise_deg", "rudder_noise_deg", "outliers_percent")
 ESO_FIELDS = ("eso_mode", "omega0", "eso_poles", "discretisation")
 
 
-class Session:
+class Session(LessonsMixin):
     """The workbench of one client.
 
     Parameters
@@ -63,10 +64,13 @@ class Session:
     scene_hz : 3D scene updates per second (each costs the browser a full WebGL frame,
         ~0.1 s under software rendering, so it is kept below the plot rate)
     record_samples : samples of the log kept in memory (2 h at 50 Hz by default)
+    scenario : scenario preset whose sensors, excitation and observer the tab starts with
+        (:data:`~workbench.app.scenarios.DEFAULT_SCENARIO`; None: noise-free defaults)
     """
 
     def __init__(self, client: viser.ClientHandle, vessel: str = "cargo", dt: float = 0.02,
-                 push_hz: float = 25.0, scene_hz: float = 10.0, record_samples: int = 360_000):
+                 push_hz: float = 25.0, scene_hz: float = 10.0, record_samples: int = 360_000,
+                 scenario: str | None = DEFAULT_SCENARIO):
         self.client = client
         self.gui = client.gui
         self.dt = float(dt)
@@ -77,7 +81,8 @@ class Session:
         self.params = preset(vessel)
         self.controls = build_controls(self.gui, self.params, scene_hz)
         self.observer_detail = False
-        self._scenario_controls(SCENARIOS[DEFAULT_SCENARIO], keep_vessel=True)
+        if scenario is not None:  # what a new tab starts with (None: the controls' plain defaults)
+            self._scenario_controls(SCENARIOS[scenario], keep_vessel=True)
         self.settings = self._read_controls()
         self.live = LiveLoop(self.params, vessel, self.settings, self.dt, record_samples)
         self.job = IdentifyJob(f"workbench-identify-{client.client_id}")
@@ -427,75 +432,6 @@ class Session:
             c.eso_gains.content = f"**Observer not changed:** {exc}"
             return
         self._show_eso()
-
-    # ------------------------------------------------------------------ observer tab and scenarios
-
-    def _on_omega0(self) -> None:
-        """The log-scale ω0 slider moved: ω0 = 10^value, re-run over the window at once."""
-        if self._suspend:
-            return
-        with self.lock:
-            self.settings = updated(self.settings, omega0=self.controls.omega0_rad_s)
-            self._apply_eso()
-        self.poke()
-
-    def _on_detail(self) -> None:
-        self.observer_detail = bool(self.controls.detail.value)
-        self.poke()
-
-    def _show_lesson(self) -> None:
-        scenario = SCENARIOS.get(self.controls.scenario.value)
-        if scenario is not None:
-            self.controls.scenario_text.content = scenario.lesson
-
-    def _scenario_controls(self, sc, keep_vessel: bool = False) -> None:
-        """Set the controls a scenario names (callbacks suspended; the caller applies them)."""
-        c = self.controls
-        self._suspend = True
-        try:
-            if not keep_vessel:
-                c.preset.value = sc.vessel
-            c.scenario.value = sc.name
-            c.scenario_text.content = sc.lesson
-            c.excitation.value = sc.excitation
-            c.amplitude.value = sc.amplitude_deg
-            c.heading_noise.value = sc.heading_noise_deg
-            c.rudder_noise.value = sc.rudder_noise_deg
-            c.outliers.value = sc.outliers_percent
-            c.eso_mode.value = ESO_MODES[0]
-            c.omega0.value = sc.log10_omega0
-            c.omega0_value.content = omega0_text(sc.log10_omega0)
-            c.detail.value = sc.detail
-            if sc.method is not None and sc.method in c.method.options:
-                c.method.value = sc.method
-        finally:
-            self._suspend = False
-        self.observer_detail = sc.detail
-
-    def apply_scenario(self, name: str) -> None:
-        """Every setting the scenario names, the vessel's sliders from its preset, the ship at rest."""
-        sc = SCENARIOS[name]
-        self._scenario_controls(sc)
-        c = self.controls
-        with self.lock:
-            self.settings = updated(self.settings, excitation=sc.excitation, amplitude_deg=sc.amplitude_deg,
-                                    heading_noise_deg=sc.heading_noise_deg, rudder_noise_deg=sc.rudder_noise_deg,
-                                    outliers_percent=sc.outliers_percent, eso_mode=ESO_MODES[0],
-                                    omega0=c.omega0_rad_s, method=c.method.value)
-            self.live.set_sensors(self.settings)
-        self.set_preset(sc.vessel)  # sliders, pace, excitation, the ship at rest, history cleared
-        with self.lock:
-            self._apply_eso()
-        if sc.warp is not None or sc.window_s is not None:
-            self._suspend = True
-            try:
-                c.warp.value = sc.warp or c.warp.value
-                c.window.value = sc.window_s or c.window.value
-            finally:
-                self._suspend = False
-            with self.lock:
-                self.settings = updated(self.settings, warp=c.warp.value, window_s=c.window.value)
-        self.poke()
 
     # ------------------------------------------------------------------ identification and data
 
