@@ -41,3 +41,25 @@ def test_assets_exist_for_every_part():
             scene = trimesh.load(ASSETS / f"{vessel}_{part}.glb")
             assert len(scene.geometry) >= 1
 
+
+
+def test_meshes_ship_as_package_data_and_every_package_is_listed():
+    """A non-editable ``pip install .`` must carry the meshes (package workbench.assets = assets/)
+    and every subpackage of workbench (the package list is explicit, not found)."""
+    import tomllib
+
+    root = ASSETS.parent
+    tool = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]
+    assert tool["package-dir"]["workbench.assets"] == "assets"
+    assert {"*.glb", "meshes.json"} <= set(tool["package-data"]["workbench.assets"])
+    found = {".".join(p.parent.relative_to(root).parts) for p in (root / "workbench").rglob("__init__.py")}
+    assert found | {"workbench.assets"} == set(tool["packages"])
+    assert (ASSETS / "__init__.py").exists()
+
+
+def test_scene_reads_the_asset_files():
+    from workbench.app.scene import load_meshes
+
+    parts, pivot = load_meshes("cargo")
+    assert parts["hull"] == (ASSETS / "cargo_hull.glb").read_bytes()
+    assert list(pivot) == json.loads((ASSETS / "meshes.json").read_text())["cargo"]["rudder_pivot_m"]

@@ -7,14 +7,17 @@ meshes are built bow-along-+x, hence the vessel's yaw about z is
 construction): ``/vessel`` stays at the origin, and the water grid and the
 trail slide past it as the ship moves along its track at a nominal speed.
 
-The meshes come from ``assets/`` (built by ``assets/make_meshes.py``); if
-they are missing they are generated on the fly by that same script.
+The meshes are package data (``workbench.assets``, the top-level ``assets/``
+folder, built by ``assets/make_meshes.py``), so an installed workbench
+finds them without its checkout; in a checkout whose files are missing they
+are generated on the fly by that same script.
 """
 
 from __future__ import annotations
 
 import json
 import runpy
+from importlib import resources
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -49,14 +52,26 @@ def look_for(vessel_name: str) -> VesselLook:
     return LOOKS.get(vessel_name, LOOKS["cargo"])
 
 
+def _asset_files():
+    """The meshes' folder: the installed package ``workbench.assets``, else the checkout's ``assets/``."""
+    try:
+        files = resources.files("workbench.assets")
+        if files.joinpath("meshes.json").is_file():
+            return files
+    except (ModuleNotFoundError, TypeError):
+        pass
+    return ASSETS
+
+
 @lru_cache(maxsize=4)
 def load_meshes(mesh: str) -> tuple[dict, np.ndarray]:
     """(part name → glTF bytes, rudder stock position in the vessel frame) for ``mesh``."""
-    info_path = ASSETS / "meshes.json"
-    if not all((ASSETS / f"{mesh}_{p}.glb").exists() for p in PARTS) or not info_path.exists():
+    files = _asset_files()
+    if files is ASSETS and (not all((ASSETS / f"{mesh}_{p}.glb").exists() for p in PARTS)
+                            or not (ASSETS / "meshes.json").exists()):
         runpy.run_path(str(ASSETS / "make_meshes.py"), run_name="__main__")
-    parts = {p: (ASSETS / f"{mesh}_{p}.glb").read_bytes() for p in PARTS}
-    pivot = np.array(json.loads(info_path.read_text())[mesh]["rudder_pivot_m"], dtype=float)
+    parts = {p: files.joinpath(f"{mesh}_{p}.glb").read_bytes() for p in PARTS}
+    pivot = np.array(json.loads(files.joinpath("meshes.json").read_text())[mesh]["rudder_pivot_m"], dtype=float)
     return parts, pivot
 
 
