@@ -24,6 +24,18 @@ from workbench.vessels import CARGO
 pytestmark = pytest.mark.browser
 
 
+@pytest.fixture(scope="module")
+def workbench_server(tmp_path_factory):
+    """As conftest's, but tabs start noise-free (``scenario=None``): these tests compare with exact truths."""
+    from workbench.app import serve
+    from workbench.app.server import shutdown
+
+    server = serve(host="127.0.0.1", port=0, vessel="cargo", block=False, scenario=None,
+                   recordings=tmp_path_factory.mktemp("recordings"))
+    yield server
+    shutdown(server)
+
+
 def _yaw(wxyz) -> float:
     w, x, y, z = wxyz
     return 2 * np.arctan2(z, w)
@@ -87,7 +99,7 @@ def test_unstable_setting_shows_warning_and_holds(workbench_page):
 
 def test_bad_csv_upload_shows_a_message(workbench_page):
     page, session, _ = workbench_page
-    open_tab(page, "Data")
+    open_tab(page, "Identify")
     page.locator("input[type=file]").set_input_files(
         files=[{"name": "broken.csv", "mimeType": "text/csv", "buffer": b"time_s,heading_deg\n0,1\n0.02,2\n"}])
     page.get_by_text("broken.csv not loaded").wait_for(timeout=15000)
@@ -125,7 +137,7 @@ def test_identify_overlay_table_and_download_through_cli(workbench_page, tmp_pat
     open_tab(page, "Run")
     page.get_by_role("button", name="Pause").click()
     wait_for(lambda: not session.running, 10)
-    open_tab(page, "Data")
+    open_tab(page, "Identify")
     with page.expect_download(timeout=60000) as info:
         page.get_by_role("button", name="Download log CSV").click()
     path = tmp_path / "downloaded.csv"

@@ -5,7 +5,7 @@ control panel (360 px) the sliders that move them, and the 3D view the
 rest, so the charts and their controls are on screen together. The narrower
 3D canvas is also fewer pixels for a software renderer to fill per frame.
 The chart panel's tabs follow the jobs: Motion (what the ship does),
-Observer (estimates, errors and RMS), Loop (poles, modes, step, equations),
+Estimates (observer estimates, errors and RMS), Loop (poles, modes, step, equations),
 Ship (open-loop step and Bode), Validation (identification results).
 """
 
@@ -17,7 +17,7 @@ import viser
 
 CHART_PANEL_PX = 560
 CONTROL_PANEL_PX = 360
-CHART_TABS = ("Motion", "Observer", "Loop", "Ship", "Validation")
+CHART_TABS = ("Motion", "Estimates", "Loop", "Ship", "Validation")
 
 
 @dataclass

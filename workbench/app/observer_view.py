@@ -1,4 +1,4 @@
-"""The Observer tab of the chart panel: per state true, estimate and error, with RMS readouts.
+"""The Estimates tab of the chart panel: per state true, estimate and error, with RMS readouts.
 
 For each ESO state (ψ, r = ψ', ψ'', ψ''') one chart shows the simulated
 truth, the ESO estimate, the estimation error (estimate − truth) and the
@@ -53,10 +53,14 @@ def _fmt(x: float) -> str:
     return "—" if not np.isfinite(x) else f"{x:.2g}"
 
 
+def _percent(x: float) -> str:
+    return "—" if not np.isfinite(x) else (f"{x:.0f}" if x >= 10 else f"{x:.2g}")
+
+
 class ObserverView:
     """Charts and readout of the observer tab, fed from the session's history window."""
 
-    def __init__(self, gui: viser.GuiApi, container, window_s: float, max_points: int = 500, height: int = 140):
+    def __init__(self, gui: viser.GuiApi, container, window_s: float, max_points: int = 500, height: int = 128):
         self.gui = gui
         with container:
             self.readout = gui.add_markdown("RMS estimation error over the window: waiting for data")
@@ -102,7 +106,7 @@ class ObserverView:
     def readout_text(self, omega0: float | None, detail_s: float | None) -> str:
         units = {"psi": "°", "r": "°/s", "r_dot": "°/s²", "r_ddot": "°/s³"}
         names = {"psi": "ψ", "r": "r", "r_dot": "ψ''", "r_ddot": "ψ'''"}
-        parts = [f"{names[s]} **{_fmt(np.rad2deg(self.rms[s]))} {units[s]}** ({_fmt(100 * self.relative[s])} %)"
+        parts = [f"{names[s]} **{_fmt(np.rad2deg(self.rms[s]))} {units[s]}** ({_percent(100 * self.relative[s])} %)"
                  for s in names if s in self.rms]
         head = "RMS ESO error" + (f" (last {detail_s:.3g} s)" if detail_s else " over the window")
         lag = f" · ψ''' lag 4/ω0 = {lag_s(omega0):.3g} s" if omega0 else ""

@@ -59,7 +59,7 @@ class Page:
         self.layout = configure_page(client)
         tabs = self.layout.tabs
         self.plots = LivePlots(client.gui, tabs["Motion"], window_s)
-        self.observer = ObserverView(client.gui, tabs["Observer"], window_s)
+        self.observer = ObserverView(client.gui, tabs["Estimates"], window_s)
         self.loop_view = LoopView(client.gui, tabs["Loop"])
         self.ship_view = ShipModelView(client.gui, tabs["Ship"])
         self.validation = ValidationView(client.gui, tabs["Validation"])

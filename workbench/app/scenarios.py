@@ -51,11 +51,11 @@ SCENARIOS = {s.name: s for s in (
              "its rudder.",
              "cargo", "zigzag", 10.0, log10_omega0=0.0, charts="Motion"),
     Scenario("observer lag vs noise",
-             "**Observer lag vs noise.** The patrol boat with σψ = 0.1°. In the Observer tab, move ω0: too "
+             "**Observer lag vs noise.** The patrol boat with σψ = 0.1°. In the Observer tab, move ω0 and watch the Estimates charts: too "
              "low and the estimates lag the truth by about 4/ω0; too high and the noise, amplified ~ω0² in "
              "ψ'', swamps them. Find the ω0 with the smallest RMS ψ'' error.",
              "patrol", "multisine", 20.0, heading_noise_deg=0.1, log10_omega0=1.0, detail=False,
-             charts="Observer"),
+             charts="Estimates"),
     Scenario("article experiment",
              "**The article's experiment.** Cargo ship, noise-free, one 10° sinusoid at the period of the "
              "slowest closed-loop pole, ESO at ω0 = 45 rad/s and the article's RW-LSSVR (Zhu et al. 2022, "

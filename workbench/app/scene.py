@@ -28,6 +28,8 @@ import viser.transforms as tf
 
 ASSETS = Path(__file__).resolve().parents[2] / "assets"
 PARTS = ("hull", "superstructure", "rudder")
+#: The rudder blade is drawn this many times life size (a real one is a speck at ship scale).
+RUDDER_SCALE = 2.5
 
 
 @dataclass(frozen=True)
@@ -139,10 +141,19 @@ class VesselScene:
             self.scene.add_glb("/vessel/hull", parts["hull"]),
             self.scene.add_glb("/vessel/superstructure", parts["superstructure"]),
         ]
-        rudder_frame = self.scene.add_frame("/vessel/rudder", show_axes=False, position=pivot)
-        self._mesh_nodes += [rudder_frame, self.scene.add_glb("/vessel/rudder/blade", parts["rudder"])]
-        self.rudder = rudder_frame
         size = look.length_m
+        rudder_frame = self.scene.add_frame("/vessel/rudder", show_axes=False, position=pivot)
+        # The blade drawn RUDDER_SCALE× life size, and a pointer along it a fifth of the ship long,
+        # so a few degrees of rudder are visible at the whole-ship zoom; the label gives the value.
+        pointer = np.array([[[0.0, 0.0, 1.0], [-0.2 * size, 0.0, 1.0]]], dtype=np.float32)
+        self._mesh_nodes += [rudder_frame,
+                             self.scene.add_glb("/vessel/rudder/blade", parts["rudder"], scale=RUDDER_SCALE),
+                             self.scene.add_line_segments("/vessel/rudder/pointer", pointer, colors=(230, 120, 20),
+                                                          thickness=4.0, thickness_units="screen")]
+        self.rudder_label = self.scene.add_label("/vessel/rudder_label", "δ +0.0°",
+                                                 position=(pivot[0] - 0.25 * size, 0.0, 0.1 * size))
+        self._mesh_nodes.append(self.rudder_label)
+        self.rudder = rudder_frame
         # Water: grid lines only, shifted by the position modulo one cell so the grid looks
         # endless. A shaded plane (or viser's grid shader) costs a full-screen fragment pass
         # per frame, which halves the frame rate under software WebGL.
@@ -178,6 +189,7 @@ class VesselScene:
         self.vessel.wxyz = heading_to_wxyz(psi)
         # Positive δ turns the trailing edge to starboard (−y in the vessel frame).
         self.rudder.wxyz = tf.SO3.from_z_radians(delta).wxyz
+        self.rudder_label.text = f"rudder δ {np.rad2deg(delta):+.1f}°"
         if np.isfinite(psi_set):
             self.setpoint.visible = True
             self.setpoint.wxyz = heading_to_wxyz(psi_set)
@@ -192,8 +204,9 @@ class VesselScene:
 
 
 def reset_camera(client: viser.ClientHandle, vessel_name: str) -> None:
-    """Look at the vessel from astern and above, north up-screen at heading 0."""
+    """Look at the vessel from astern and above, north up-screen at heading 0, the ship filling
+    the narrow 3D view between the two panels."""
     size = look_for(vessel_name).length_m
     client.camera.up_direction = (0.0, 0.0, 1.0)
-    client.camera.position = (0.6 * size, -1.5 * size, 0.7 * size)
-    client.camera.look_at = (0.0, 0.0, 0.0)
+    client.camera.position = (0.35 * size, -1.1 * size, 0.6 * size)
+    client.camera.look_at = (-0.1 * size, 0.0, 0.0)

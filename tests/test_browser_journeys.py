@@ -1,0 +1,140 @@
+"""The three user journeys in headless Chromium at 1280×720, with a screenshot of each.
+
+(1) A student raises k_p past the stability limit: the Loop tab's pole–zero
+map shows a pole in the right half-plane, the modes table says unstable and
+the warning appears; (2) a user tunes ω0 under σψ = 0.1°: the per-state RMS
+readouts change with ω0 and the RMS ψ'' error is smaller at an interior ω0
+than at both ends; the ω0 control and the estimation charts are on screen
+together; (3) Identify under noise (the default scenario): K and T1 within
+their 95 % intervals of the truth, the heading overlay drawn, and the
+heading fit within a few points of the noise floor.
+
+Truths: the critical gain from :func:`workbench.responses.critical_gain`,
+the simulated states the session holds, the parameters the data were
+simulated with, and the noise floor computed from the sensor setting.
+Screenshots go to ``assets/screenshots/``.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from workbench.app.browser_bench import chart_data, open_tab, open_workbench, type_value, uuid_of, wait_for
+from workbench.responses import critical_gain
+from workbench.vessels import CARGO
+
+pytestmark = pytest.mark.browser
+
+SHOTS = Path(__file__).resolve().parents[1] / "assets" / "screenshots"
+VIEWPORT = {"width": 1280, "height": 720}
+
+
+@pytest.fixture
+def page_720(chromium_context, workbench_server):
+    page, session = open_workbench(chromium_context, workbench_server)
+    page.set_viewport_size(VIEWPORT)
+    yield page, session
+    page.close()
+
+
+def _in_viewport(box) -> bool:
+    return (box is not None and box["x"] >= 0 and box["y"] >= 0
+            and box["x"] + box["width"] <= VIEWPORT["width"] and box["y"] + box["height"] <= VIEWPORT["height"])
+
+
+def _chart_box(page, chart):
+    """The on-screen box of a uPlot chart (its root element, through viser's test hook)."""
+    return page.evaluate(
+        "(u) => { const p = window.__viserTestpoints.uplots[u]; if (!p || !p.chart) return null;"
+        " const r = p.chart.root.getBoundingClientRect();"
+        " return {x: r.x, y: r.y, width: r.width, height: r.height}; }", chart.uuid) if chart.uuid else None
+
+
+def test_journey_1_gain_past_the_stability_limit(page_720):
+    page, session = page_720
+    open_tab(page, "Loop")
+    page.locator("svg.pole-zero-map").wait_for(timeout=15000)
+    assert page.locator("svg.pole-zero-map .pole-unstable").count() == 0
+    k_crit = critical_gain(CARGO)
+    open_tab(page, "Vessel")
+    type_value(page, session.controls.vessel["k_p"], round(1.2 * k_crit, 2))
+    page.get_by_text("Unstable closed loop").first.wait_for(timeout=15000)
+    page.locator("svg.pole-zero-map .pole-unstable").first.wait_for(timeout=15000)
+    assert "**unstable**" in session.page.loop_view.modes.content
+    assert f"k_p = {k_crit:.3g}" in session.page.loop_view.modes.content
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(SHOTS / "journey-1-stability-limit.png"))
+    type_value(page, session.controls.vessel["k_p"], CARGO.k_p)
+    wait_for(lambda: session.held is None, 15)
+    wait_for(lambda: page.locator("svg.pole-zero-map .pole-unstable").count() == 0, 15)
+
+
+def _readout_for(page, session, log10_omega0: float) -> dict:
+    """Set ω0 by its log10 box as a user would; the RMS readouts once the page shows them."""
+    type_value(page, session.controls.omega0, log10_omega0)
+    lag = f"{4 / 10 ** log10_omega0:.3g} s"
+    wait_for(lambda: f"4/ω0 = {lag}" in session.page.observer.readout.content, 15)
+    page.get_by_text(f"4/ω0 = {lag}").first.wait_for(timeout=15000)  # what the page shows
+    t = session.sim.t
+    wait_for(lambda: session.sim.t > t + 1.0, 15)  # at least one push after the re-run
+    return dict(session.page.observer.rms)
+
+
+def test_journey_2_omega0_trades_lag_against_noise(page_720):
+    page, session = page_720
+    session.controls.scenario.value = "observer lag vs noise"  # the dropdown, set as the page would
+    open_tab(page, "Run")
+    page.get_by_role("button", name="Set up / reset to scenario").click()
+    wait_for(lambda: session.vessel == "patrol" and session.settings.heading_noise_deg == pytest.approx(0.1), 15)
+    type_value(page, session.controls.warp, 20)
+    wait_for(lambda: session.sim.t > 70.0, 60)  # a full 60 s window of patrol-boat data
+    open_tab(page, "Observer")
+    open_tab(page, "Estimates")
+    rms = {w: _readout_for(page, session, w) for w in (-1.0, 0.25, 1.5)}
+    assert rms[-1.0] != rms[0.25]  # moving ω0 changes every per-state readout
+    assert all(rms[-1.0][s] != rms[0.25][s] for s in ("psi", "r", "r_dot", "r_ddot"))
+    middle = rms[0.25]["r_dot"]
+    assert middle < rms[-1.0]["r_dot"] and middle < rms[1.5]["r_dot"], rms  # interior minimum of ψ'' error
+    # At 1280×720 the ω0 control and the estimation charts are on screen together.
+    slider = page.locator(f"[id='{uuid_of(session.controls.omega0)}']").first.bounding_box()
+    assert _in_viewport(slider), slider
+    for state in ("r", "r_dot"):
+        assert _in_viewport(_chart_box(page, session.page.observer.charts[state])), state
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(SHOTS / "journey-2-observer-tuning.png"))
+
+
+def test_journey_3_identify_under_noise(page_720):
+    page, session = page_720
+    assert session.settings.heading_noise_deg > 0  # the default scenario is noisy
+    type_value(page, session.controls.warp, 200)
+    samples = int(600 / session.dt)
+    wait_for(lambda: len(session.record) - session.record.segment_start() >= samples, 90)
+    session.pause()
+    open_tab(page, "Identify")
+    page.get_by_role("button", name="Identify", exact=True).click()
+    open_tab(page, "Validation")
+    table = page.locator("table").filter(has_text="K (1/s)")
+    table.wait_for(timeout=60000)
+    rows = {}
+    for row in table.locator("tr").all()[1:]:
+        cells = [c.strip() for c in row.inner_text().split("\t")]
+        rows[cells[0]] = cells
+    for label, name in (("K (1/s)", "K"), ("T1 (s)", "T1"), ("T (s)", "T")):
+        lo, hi = (float(v) for v in re.findall(r"[-+]?\d[\d.e+-]*", rows[label][3])[:2])
+        truth = CARGO.T_first_order if name == "T" else getattr(CARGO, name)
+        assert lo <= truth <= hi, rows[label]
+    text = session.page.validation.table.content
+    fit, floor = (float(v) for v in re.findall(r"\*\*(-?[\d.]+) %\*\*", text)[:2])
+    assert 0 < floor - fit < 3.0 or abs(floor - fit) < 3.0, text
+    chart = session.page.validation.charts["heading"]
+    wait_for(lambda: chart_data(page, chart.uuid) is not None, 15)
+    x, measured, predicted = (np.array(a) for a in chart_data(page, chart.uuid))
+    assert len(x) > 100 and np.std(measured - predicted) < 0.5 * np.std(measured)
+    assert session.page.validation.charts["r_ddot"].uuid is None  # no ψ''' comparison under noise
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(SHOTS / "journey-3-identify-under-noise.png"))
