@@ -289,10 +289,6 @@ class Session:
             else:
                 value = clean(field, previous[:index] + (raw,) + previous[index + 1:], previous)
                 shown = value[index]
-            lo, hi = getattr(handle, "min", None), getattr(handle, "max", None)
-            if isinstance(shown, float) and lo is not None and hi is not None:
-                shown = min(max(shown, lo), hi)  # the control's own range, as the page shows it
-                value = shown if index is None else value[:index] + (shown,) + value[index + 1:]
         if shown != raw:
             handle.value = shown  # fires this callback again, with the clean value
             return
@@ -367,7 +363,9 @@ class Session:
     def _apply_vessel_sliders(self) -> None:
         values = {}
         for field, handle in self.controls.vessel.items():
-            value = clean_slider(handle.value, handle.min, handle.max, getattr(self.params, field))
+            # The range is the preset's, kept here: a client can overwrite a slider's min and max too.
+            lo, hi, _ = slider_range(field, getattr(preset(self.vessel), field))
+            value = clean_slider(handle.value, lo, hi, getattr(self.params, field))
             if value != handle.value:
                 handle.value = value  # fires this callback again with the clean value
                 return
