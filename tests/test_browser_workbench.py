@@ -162,9 +162,9 @@ def test_tabs_are_independent_and_closing_one_mid_identification_is_harmless(chr
     wait_for(lambda: session_a not in workbench_server.workbench_sessions.values(), 20)
     wait_for(lambda: not session_a.identifying, 60)  # the job ends; nothing waits on the closed tab
     # ... and what tab A recorded is on disk, readable as a log.
-    saved = list(workbench_server.workbench_recordings.glob(f"*_tab{session_a.client.client_id}.csv"))
-    assert len(saved) == 1
-    assert len(read_log_csv(saved[0])) == len(session_a.record) >= 20_000
+    saved = list(workbench_server.workbench_recordings.glob(f"*_tab{session_a.client_id}.csv"))
+    assert len(saved) == 1 and session_a.saved[0] == saved[0]
+    assert len(read_log_csv(saved[0])) == session_a.saved[1] >= 20_000
 
     # Tab B keeps streaming, and a new tab still gets a working session.
     t_b = session_b.sim.t

@@ -19,7 +19,10 @@ def _serve(args) -> int:
 
     saving = {"recordings": None} if args.no_save else {} if args.recordings is None else {
         "recordings": args.recordings}
-    serve(host=args.host, port=args.port, vessel=args.vessel, block=True, **saving)
+    if args.max_sessions < 1:
+        raise WorkbenchError(f"--max-sessions must be at least 1, got {args.max_sessions}")
+    serve(host=args.host, port=args.port, vessel=args.vessel, block=True, max_sessions=args.max_sessions,
+          allow_origins=tuple(args.allow_origin), **saving)
     return 0
 
 
@@ -109,7 +112,7 @@ def _bench(args) -> int:
     if args.browser:
         from .app import browser_bench
 
-        result = browser_bench.run()
+        result = browser_bench.run_tabs(args.tabs, minutes=args.minutes) if args.tabs else browser_bench.run()
     else:
         from . import bench
 
@@ -141,6 +144,11 @@ def build_parser() -> argparse.ArgumentParser:
                        help="folder where a closed tab's recording is saved as CSV "
                             "(default ~/.nomoto-workbench/recordings)")
         p.add_argument("--no-save", action="store_true", help="do not save closed tabs' recordings")
+        p.add_argument("--max-sessions", type=int, default=32,
+                       help="tabs served at once; one more is told the server is full (default 32)")
+        p.add_argument("--allow-origin", action="append", default=[], metavar="ORIGIN",
+                       help="also accept pages from ORIGIN, e.g. http://lab.example:8080 ('*': any); "
+                            "by default only the workbench's own address may connect")
         p.set_defaults(func=_serve)
 
     serve_args(sub.add_parser("serve", help="start the browser workbench"))
@@ -195,6 +203,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench", help="speed benchmark, as ratios against baselines in the same process")
     p.add_argument("--browser", action="store_true", help="benchmark the browser workbench instead")
+    p.add_argument("--tabs", type=int, default=0,
+                   help="with --browser: N tabs streaming at once (CPU, memory, identify under load)")
+    p.add_argument("--minutes", type=float, default=3.0, help="with --tabs: how long the tabs stream (default 3)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_bench)
 

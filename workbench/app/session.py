@@ -67,6 +67,7 @@ class Session:
     def __init__(self, client: viser.ClientHandle, vessel: str = "cargo", dt: float = 0.02,
                  push_hz: float = 25.0, scene_hz: float = 10.0, record_samples: int = 360_000):
         self.client = client
+        self.client_id = client.client_id
         self.gui = client.gui
         self.dt = float(dt)
         self.tick_s = 1.0 / push_hz
@@ -86,6 +87,7 @@ class Session:
         self.result_payload = None
         self.ticks = 0
         self.last_error: str | None = None
+        self.saved = None  # (path, samples) of the recording saved when the tab closed
         self._suspend = False
         self._stop = threading.Event()
         self._wake = threading.Event()
@@ -143,6 +145,22 @@ class Session:
         self.job.cancel()
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout)
+
+    def release(self) -> None:
+        """Drop every buffer, handle and callback target of a stopped session (the tab is gone).
+
+        viser keeps the page's callbacks, which close over this session, in
+        reference cycles with the client; without this the recording and
+        plot history stay in memory until a full garbage collection.
+        """
+        self.stop()
+        with self.lock:
+            if self.live is not None:
+                self.live.release()
+            self.page.release()
+            self.live = None
+            self.uploaded = self.result = self.result_payload = None
+            self.controls = self.client = self.gui = None
 
     @property
     def stopped(self) -> bool:

@@ -1,0 +1,166 @@
+"""A hostile client against a real workbench server: raw WebSocket connections speaking viser's protocol.
+
+The clients here are what a foreign web page or a script can do, not what
+the page's widgets allow: any Origin header, any number of connections,
+any value for any control. Truths: the HTTP status of the handshake, the
+server's own session table, the settings the loop uses, and the finite
+state of the simulation after hostile values.
+"""
+
+from __future__ import annotations
+
+import time
+
+import msgspec
+import numpy as np
+import pytest
+import viser
+from viser import _messages
+from websockets.exceptions import InvalidStatus
+from websockets.sync.client import connect
+
+from workbench.app.browser_bench import wait_for
+from workbench.app.server import serve, shutdown
+from workbench.app.settings import LIMITS
+
+
+class RawClient:
+    """A WebSocket client that registers as a viser client and sends whatever it is told to."""
+
+    def __init__(self, port: int, origin: str | None = "same", host: str = "127.0.0.1"):
+        uri = f"ws://{host}:{port}"
+        origin = f"http://{host}:{port}" if origin == "same" else origin
+        headers = {} if origin is None else {"Origin": origin}
+        self.ws = connect(uri, subprotocols=[f"viser-v{viser.__version__}"], additional_headers=headers,
+                          open_timeout=10, close_timeout=0.5, max_size=None)
+        self.send(_messages.ViewerCameraMessage(
+            wxyz=(1.0, 0.0, 0.0, 0.0), position=(0.0, -10.0, 5.0), fov=1.0, near=0.01, far=1000.0,
+            image_height=720, image_width=1280, look_at=(0.0, 0.0, 0.0), up_direction=(0.0, 0.0, 1.0)))
+
+    def send(self, message) -> None:
+        self.ws.send(msgspec.msgpack.encode(message.as_serializable_dict()))
+
+    def set_value(self, handle, value) -> None:
+        """What a client sends when a control changes (any value, no range check)."""
+        self.send(_messages.GuiUpdateMessage(uuid=handle._impl.uuid, updates={"value": value}))
+
+    def close(self) -> None:
+        self.ws.close()
+
+
+@pytest.fixture
+def server(tmp_path):
+    srv = serve(host="127.0.0.1", port=0, vessel="patrol", block=False, recordings=tmp_path, max_sessions=2)
+    yield srv
+    shutdown(srv)
+
+
+def session_of(server, before: set):
+    wait_for(lambda: set(server.workbench_sessions) - before, 10)
+    return server.workbench_sessions[(set(server.workbench_sessions) - before).pop()]
+
+
+def test_foreign_origins_are_refused_at_the_handshake(server):
+    port = server.get_port()
+    for origin in ("http://evil.example", f"http://evil.example:{port}", "null", "file://",
+                   f"http://127.0.0.1:{port + 1}"):
+        with pytest.raises(InvalidStatus) as refused:
+            RawClient(port, origin=origin)
+        assert refused.value.response.status_code == 403, origin
+    assert server.workbench_guard.refused_origins == 5
+    # A DNS-rebound name: same netloc as the Host header, but not a loopback name.
+    with pytest.raises(InvalidStatus):
+        RawClient(port, origin="http://rebound.example", host="127.0.0.1")
+    assert server.workbench_sessions == {}
+    ok = RawClient(port)  # the page's own origin
+    session_of(server, set())
+    ok.close()
+
+
+def test_allow_origin_option_admits_a_listed_origin(tmp_path):
+    srv = serve(host="127.0.0.1", port=0, block=False, recordings=None, allow_origins=("http://lab.example:9000",))
+    try:
+        client = RawClient(srv.get_port(), origin="http://lab.example:9000")
+        session_of(srv, set())
+        client.close()
+        with pytest.raises(InvalidStatus):
+            RawClient(srv.get_port(), origin="http://other.example:9000")
+    finally:
+        shutdown(srv)
+
+
+def test_sessions_are_capped_and_the_refused_tab_is_told(server):
+    a, b = RawClient(server.get_port()), RawClient(server.get_port())
+    wait_for(lambda: len(server.workbench_sessions) == 2, 10)
+    c = RawClient(server.get_port())
+    wait_for(lambda: len(server.get_clients()) == 3, 10)
+    time.sleep(0.3)
+    assert len(server.workbench_sessions) == 2
+    refused = [cl for cid, cl in server.get_clients().items() if cid not in server.workbench_sessions]
+    assert len(refused) == 1
+    texts = [h.content for h in refused[0].gui._container_handle_from_uuid["root"]._children.values()
+             if hasattr(h, "content")]
+    assert any("workbench is full" in t and "2 tabs" in t for t in texts), texts
+    a.close()
+    wait_for(lambda: len(server.workbench_sessions) == 1, 10)
+    d = RawClient(server.get_port())  # a slot is free again
+    wait_for(lambda: len(server.workbench_sessions) == 2, 10)
+    for client in (b, c, d):
+        client.close()
+
+
+@pytest.mark.parametrize("field, value, expected", [
+    ("scene_hz", 0, LIMITS["scene_hz"][0]),
+    ("warp", 1e6, LIMITS["warp"][1]),
+    ("warp", -5, LIMITS["warp"][0]),
+    ("window_s", float("inf"), None),
+    ("omega0", float("nan"), None),
+    ("amplitude_deg", 1e300, LIMITS["amplitude_deg"][1]),
+    ("heading_noise_deg", -1.0, 0.0),
+    ("excitation", "<script>", None),
+    ("source", "nonexistent", None),
+])
+def test_hostile_control_values_are_cleaned_and_the_loop_keeps_running(server, field, value, expected):
+    client = RawClient(server.get_port())
+    session = session_of(server, set())
+    before = getattr(session.settings, field)
+    handle = {"scene_hz": session.controls.scene_rate, "warp": session.controls.warp,
+              "window_s": session.controls.window, "omega0": session.controls.omega0,
+              "amplitude_deg": session.controls.amplitude, "heading_noise_deg": session.controls.heading_noise,
+              "excitation": session.controls.excitation, "source": session.controls.source}[field]
+    ticks = session.ticks
+    client.set_value(handle, value)
+    want = before if expected is None else expected
+    wait_for(lambda: getattr(session.settings, field) == want and handle.value == want, 10)
+    wait_for(lambda: session.ticks > ticks + 10, 10)  # the loop keeps ticking
+    assert session.last_error is None
+    assert np.all(np.isfinite(session.history.column("psi")))
+    if field == "warp":  # a clamped warp costs what the limit costs, no more
+        t0, wall0 = session.sim.t, time.monotonic()
+        time.sleep(1.0)
+        assert (session.sim.t - t0) / (time.monotonic() - wall0) <= 1.2 * want
+    client.close()
+
+
+def test_oversized_upload_is_refused_before_its_parts_are_buffered(server):
+    client = RawClient(server.get_port())
+    session = session_of(server, set())
+    gui = session.gui
+    upload = session.controls.upload
+    client.send(_messages.FileTransferStartUpload(
+        source_component_uuid=upload._impl.uuid, transfer_uuid="t1", filename="<b>huge</b>.csv",
+        mime_type="text/csv", part_count=200, size_bytes=200 * 2**20))
+    wait_for(lambda: "not loaded" in session.controls.upload_status.content, 10)
+    assert "t1" not in gui._current_file_upload_states
+    assert "<b>" not in session.controls.upload_status.content
+    # A client that declares a small file and sends more than the limit is cut off too.
+    client.send(_messages.FileTransferStartUpload(
+        source_component_uuid=upload._impl.uuid, transfer_uuid="t2", filename="liar.csv",
+        mime_type="text/csv", part_count=3, size_bytes=10))
+    wait_for(lambda: "t2" in gui._current_file_upload_states, 10)
+    for i in range(2):
+        client.send(_messages.FileTransferPart(source_component_uuid=upload._impl.uuid, transfer_uuid="t2",
+                                               part_index=i, content=b"x" * (20 * 2**20)))
+    wait_for(lambda: "t2" not in gui._current_file_upload_states, 10)
+    assert session.uploaded is None
+    client.close()

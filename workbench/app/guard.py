@@ -1,0 +1,120 @@
+"""Who may open a workbench tab: the WebSocket Origin check and the session cap, at the handshake.
+
+A browser sends the page's origin with every WebSocket handshake, so a
+foreign web page that tries to drive a workbench on this machine (or in
+this class room) is recognisable: its ``Origin`` is not the host the
+workbench was opened at. :class:`HandshakeGuard` answers such a handshake
+with HTTP 403 before viser sees it. Allowed are: the same origin as the
+``Host`` the browser asked for (for a loopback server, only loopback names,
+so a DNS-rebound name is refused), and whatever ``--allow-origin`` lists
+(``*`` for any). A handshake without ``Origin`` is not a browser, which an
+Origin check cannot restrain; the session cap does.
+
+viser 1.1.1 offers no hook into its handshake, so :func:`guarded_server`
+builds the ``ViserServer`` while websockets' ``serve`` is replaced by a
+subclass that puts the guard in front of viser's own ``process_request``;
+the original is restored before it returns, and servers built without a
+guard are unaffected.
+"""
+
+from __future__ import annotations
+
+import http
+import inspect
+import ipaddress
+import threading
+from urllib.parse import urlsplit
+
+import websockets.asyncio.server as ws_server
+
+_install_lock = threading.Lock()
+_pending_guard: "HandshakeGuard | None" = None
+
+
+def _is_loopback(hostname: str | None) -> bool:
+    if not hostname:
+        return False
+    if hostname.lower() == "localhost" or hostname.lower().endswith(".localhost"):
+        return True
+    try:
+        return ipaddress.ip_address(hostname.strip("[]")).is_loopback
+    except ValueError:
+        return False
+
+
+class HandshakeGuard:
+    """Refuses foreign-origin handshakes (403) and handshakes beyond ``admit()`` (503).
+
+    Parameters
+    ----------
+    served_host : the interface the server listens on (loopback → only loopback origins)
+    allow_origins : extra origins allowed, e.g. ``"http://lab.example:8080"``; ``"*"`` allows any
+    admit : called for each WebSocket handshake that passed the Origin check; False refuses it
+    """
+
+    def __init__(self, served_host: str, allow_origins=(), admit=lambda: True):
+        self.loopback_only = _is_loopback(served_host)
+        self.allow = {o.strip().rstrip("/").lower() for o in allow_origins if o.strip()}
+        self.admit = admit
+        self.refused_origins = 0
+        self.refused_full = 0
+
+    def origin_allowed(self, origin: str | None, host: str | None) -> bool:
+        if origin is None:
+            return True
+        origin = origin.strip().rstrip("/").lower()
+        if "*" in self.allow or origin in self.allow:
+            return True
+        parts = urlsplit(origin)
+        if parts.scheme not in ("http", "https") or not host or parts.netloc != host.strip().lower():
+            return False
+        return _is_loopback(parts.hostname) or not self.loopback_only
+
+    def check(self, connection, request):
+        """A refusal response for this handshake, or None to let it through."""
+        if request.headers.get("Upgrade", "").lower() != "websocket":
+            return None  # the page and its assets: nothing to guard
+        origin = request.headers.get("Origin")
+        if not self.origin_allowed(origin, request.headers.get("Host")):
+            self.refused_origins += 1
+            return connection.respond(http.HTTPStatus.FORBIDDEN,
+                                      f"Origin {origin[:200]!r} is not allowed (serve --allow-origin)\n")
+        if not self.admit():
+            self.refused_full += 1
+            return connection.respond(http.HTTPStatus.SERVICE_UNAVAILABLE,
+                                      "The workbench is full (serve --max-sessions)\n")
+        return None
+
+
+class _GuardedServe(ws_server.serve):
+    """websockets' ``serve`` with the pending guard in front of the given ``process_request``."""
+
+    def __init__(self, handler, *args, process_request=None, **kwargs):
+        guard, inner = _pending_guard, process_request
+        if guard is not None:
+            async def process_request(connection, request):  # noqa: F811 - wraps the caller's hook
+                refused = guard.check(connection, request)
+                if refused is not None:
+                    return refused
+                if inner is None:
+                    return None
+                response = inner(connection, request)
+                return await response if inspect.isawaitable(response) else response
+        super().__init__(handler, *args, process_request=process_request, **kwargs)
+
+
+def guarded_server(guard: HandshakeGuard, **viser_kwargs):
+    """A ``viser.ViserServer(**viser_kwargs)`` whose WebSocket handshakes pass ``guard`` first."""
+    import viser
+
+    global _pending_guard
+    with _install_lock:
+        original = ws_server.serve
+        ws_server.serve = _GuardedServe
+        _pending_guard = guard
+        try:
+            # viser binds its socket (and so calls serve) before the constructor returns.
+            return viser.ViserServer(**viser_kwargs)
+        finally:
+            _pending_guard = None
+            ws_server.serve = original
