@@ -18,6 +18,7 @@ import pytest
 import viser
 
 from workbench import excitation, simulation
+from workbench.app import jobs, transfer
 from workbench.app.controls import SOURCES
 from workbench.app.session import Session
 from workbench.app.text import plain_text
@@ -194,3 +195,117 @@ def test_ekf_toggle_adds_a_kalman_series_close_to_the_truth(session):
     assert shown[0] and not shown[first_gap:].any()  # NaN only at the end, never at index 0
     settled = np.arange(len(ekf)) > len(ekf) // 2
     assert np.max(np.abs(ekf - psi)[settled & shown]) < 0.05  # degrees, noise-free
+
+
+def test_a_job_that_ends_while_a_tick_pushes_working_still_ends_on_done(session):
+    """The old race: a tick read "job running", the job then wrote "Done", the tick wrote "Working…"."""
+    session.controls.warp.value = 200
+    run_ticks(session, 40)
+    release, finished = threading.Event(), threading.Event()
+
+    def slow_work(request):
+        release.wait(10)
+        finished.set()
+        return {"error": "**Identification failed:** forced end"}
+
+    session.job.start(jobs.request_for(session.live, session.settings, None), work=slow_work)
+    real_push = session.page.push
+
+    def push_after_the_job_ends(frame):  # the job ends between this tick's poll and its push
+        release.set()
+        finished.wait(10)
+        while session.job.running:
+            time.sleep(0.001)
+        return real_push(frame)
+
+    session.page.push = push_after_the_job_ends
+    run_ticks(session, 1)
+    assert "Working" in session.controls.identify_status.content  # the stale frame was pushed...
+    session.page.push = real_push
+    run_ticks(session, 1)
+    assert session.controls.identify_status.content == "**Identification failed:** forced end"  # ...not kept
+    run_ticks(session, 5)
+    assert "Working" not in session.controls.identify_status.content
+    assert not session.controls.identify.disabled and not session.controls.progress.visible
+
+
+def test_the_loop_reads_settings_not_handles(session):
+    run_ticks(session, 2)
+    session.controls.warp._impl.value = 1e6  # a handle changed behind the callbacks' back
+    session.controls.scene_rate._impl.value = 0
+    t0 = session.sim.t
+    run_ticks(session, 5)  # would raise ZeroDivisionError or take 1e6 × tick seconds if it read handles
+    assert session.sim.t - t0 == pytest.approx(5 * session.settings.warp * session.tick_s, abs=2 * session.dt)
+
+
+def client_sends(handle, value) -> None:
+    """What viser does with a client's update (no range check): set the value, call the callbacks."""
+    handle._impl.value = value
+    for callback in handle._impl.update_cb:
+        callback(types.SimpleNamespace(client=None, client_id=0, target=handle))
+
+
+def test_client_values_are_clamped_or_refused_and_written_back(session):
+    client_sends(session.controls.scene_rate, 0)
+    assert session.settings.scene_hz == 1.0 and session.controls.scene_rate.value == 1.0
+    client_sends(session.controls.warp, 1e6)
+    assert session.settings.warp == 200.0 and session.controls.warp.value == 200.0
+    omega0 = session.settings.omega0
+    client_sends(session.controls.omega0, float("nan"))
+    assert session.settings.omega0 == omega0 and session.controls.omega0.value == omega0
+    client_sends(session.controls.vessel["K"], float("inf"))
+    assert np.isfinite(session.params.K) and session.controls.vessel["K"].value == session.params.K
+    client_sends(session.controls.vessel["T1"], 1e9)  # clamped to the preset's slider range
+    assert session.params.T1 == pytest.approx(5 * PATROL.T1)
+    run_ticks(session, 3)
+    assert np.all(np.isfinite(session.history.column("psi")))
+
+
+def test_upload_failures_are_one_escaped_line_and_forget_the_previous_file(session):
+    good = log_to_csv_bytes(simulation.run(PATROL, excitation.from_name("multisine", PATROL), 20.0)[1])
+    upload = session.controls.upload
+    upload._impl.value = viser.UploadedFile("good.csv", good)
+    session._on_upload()
+    assert session.uploaded is not None
+    # Any new attempt forgets the previous file at once, so Identify cannot silently use it.
+    assert session._on_upload_start("next.csv", 1000)
+    assert session.uploaded is None and "Receiving" in plain_text(session.controls.upload_status.content)
+    for name, content in (
+            ('<iframe srcdoc="<script>parent.x=1</script>">.csv', b'time_s,<iframe srcdoc="<script>x</script>">\n'),
+            ("long.csv", b"time_s,heading_deg,rudder_deg\n0,1,\"" + b"9" * 200_000 + b"\n"),  # csv.Error
+            ("binary.csv", bytes(range(256)) * 10)):
+        upload._impl.value = viser.UploadedFile(name, content)
+        session._on_upload()
+        shown = session.controls.upload_status.content
+        assert session.uploaded is None, name
+        assert "not loaded" in plain_text(shown) and "\n" not in shown and "<" not in shown, shown
+        assert len(plain_text(shown)) < 700
+    upload._impl.value = viser.UploadedFile("cr.csv", good.replace(b"\n", b"\r"))  # old Mac line ends
+    session._on_upload()
+    assert session.uploaded is not None, session.controls.upload_status.content
+    assert not session._on_upload_start("big.csv", 31 * 2**20)
+    assert "over the 30 MB limit" in session.controls.upload_status.content
+
+
+def test_download_is_the_core_writers_text(session):
+    run_ticks(session, 30)
+    log = session.record.to_log(0)
+    assert transfer.csv_bytes(log) == log_to_csv_bytes(log)
+
+
+def test_release_frees_the_buffers_without_a_garbage_collection(server):
+    import gc
+    import weakref
+
+    s = Session(FakeClient(server), "patrol")
+    try:
+        run_ticks(s, 20)
+        buffers = [weakref.ref(s.live.record), weakref.ref(s.live.history), weakref.ref(s.live)]
+        gc.disable()
+        s.release()
+        assert [ref() for ref in buffers] == [None, None, None]
+    finally:
+        gc.enable()
+        s.stop()
+        server.gui.reset()
+        server.scene.reset()

@@ -147,7 +147,8 @@ def upload_finished(session, file) -> None:
 def read_upload(name: str, content: bytes):
     """(log, Markdown message) for an uploaded file; (None, why not) when it is not a usable log."""
     try:
-        log = read_log_csv(content)
+        # Universal newlines, as the CLI reads a file from disk: CR-only (old Mac) logs load too.
+        log = read_log_csv(content.replace(b"\r\n", b"\n").replace(b"\r", b"\n"))
     except Exception as exc:  # noqa: BLE001 - a file must never take the handler down
         reason = str(exc) if exc.args else type(exc).__name__
         return None, f"**{escape_markdown(name)} not loaded:** {escape_markdown(reason)}"
