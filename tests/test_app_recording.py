@@ -66,3 +66,38 @@ def test_heading_to_quaternion_follows_compass_convention():
     for psi_deg, east_north in ((0, (0, 1)), (90, (1, 0)), (180, (0, -1)), (270, (-1, 0))):
         rotated = tf.SO3(heading_to_wxyz(np.deg2rad(psi_deg))) @ bow
         np.testing.assert_allclose(rotated[:2], east_north, atol=1e-12)
+
+
+def test_log_recorder_spills_its_oldest_samples_to_disk_and_loses_nothing():
+    from workbench.app.recording import LOG_COLUMNS, LOG_DTYPES
+
+    rec = Recorder(LOG_COLUMNS, capacity=100, dtypes=LOG_DTYPES, spill=True)
+    rec.mark("only")
+    for k in range(0, 1000, 37):  # chunks that do not divide the capacity
+        rec.append(chunk(k, min(37, 1000 - k)))
+    assert len(rec) <= 100 and rec.spilled == rec.dropped == 1000 - len(rec)
+    assert rec.bytes_in_memory == 100 * (8 + 8 + 4 + 4 + 4)  # the budget: t, heading float64; rest float32
+    whole = rec.to_log(0, include_spilled=True)
+    np.testing.assert_array_equal(whole.t, np.arange(1000))
+    np.testing.assert_array_equal(whole.heading, 2 * np.arange(1000))
+    np.testing.assert_array_equal(whole.rudder, -np.arange(1000))
+    assert whole.rudder_cmd is None
+    recent = rec.to_log(0)
+    np.testing.assert_array_equal(recent.t, np.arange(1000 - len(rec), 1000))
+    big = {"t": np.arange(1000, 1500.0), "heading": np.zeros(500), "rudder": np.zeros(500),
+           "rudder_cmd": None, "heading_set": np.zeros(500)}
+    rec.append(big)  # one chunk larger than the capacity
+    np.testing.assert_array_equal(rec.to_log(0, include_spilled=True).t, np.arange(1500))
+    rec.close()
+
+
+def test_float32_rudder_columns_lose_less_than_a_millionth_of_a_degree():
+    from workbench.app.recording import LOG_COLUMNS, LOG_DTYPES
+
+    rec = Recorder(LOG_COLUMNS, capacity=1000, dtypes=LOG_DTYPES)
+    rudder = np.deg2rad(np.linspace(-35, 35, 1000))
+    rec.append({"t": np.arange(1000) * 0.02, "heading": rudder, "rudder": rudder, "rudder_cmd": rudder,
+                "heading_set": rudder})
+    log = rec.to_log(0)
+    assert np.max(np.abs(np.rad2deg(log.rudder - rudder))) < 1e-6
+    np.testing.assert_array_equal(log.heading, rudder)  # float64: exact

@@ -20,7 +20,7 @@ from ..observers.eso import ChainObserver
 from ..sensors import SensorModel, measure
 from ..simulation import StepSimulator
 from ..vessels import NomotoParams
-from .recording import LOG_COLUMNS, NoiseStream, Recorder
+from .recording import LOG_COLUMNS, LOG_DTYPES, NoiseStream, Recorder
 from .scene import Track, look_for
 from .settings import LIMITS, Settings
 
@@ -69,8 +69,10 @@ class LiveLoop:
         self.noise = NoiseStream(lambda seed: sensor_model(self.settings, seed))
         self.eso = make_eso(settings, self.dt)
         self.rudder_observer = ChainObserver(RUDDER_OBSERVER_OMEGA, self.dt, "tustin", order=2)
-        self.record = Recorder(LOG_COLUMNS, record_samples)
-        self.history = Recorder(HISTORY_COLUMNS, int(1.2 * LIMITS["window_s"][1] / self.dt))
+        self.record = Recorder(LOG_COLUMNS, record_samples, LOG_DTYPES, spill=True)
+        # float32 is far finer than a plotted pixel; t stays float64 for the relative time axis.
+        self.history = Recorder(HISTORY_COLUMNS, int(1.2 * LIMITS["window_s"][1] / self.dt),
+                                {c: np.float32 for c in HISTORY_COLUMNS if c != "t"})
         self.time_offset = 0.0
         self.track = Track(look_for(vessel).speed_m_s)
         self._ekf = None  # (absolute end index, estimates, tick) of the last Kalman run
@@ -199,4 +201,8 @@ class LiveLoop:
 
     def release(self) -> None:
         """Drop every buffer (the tab is gone); the object is unusable afterwards."""
+        for recorder in (self.record, self.history):
+            if recorder is not None:
+                recorder.close()
         self.record = self.history = self.noise = self.sim = self.eso = self.rudder_observer = None
+        self._ekf = None

@@ -47,7 +47,8 @@ def save_recording(session: Session, directory: Path | None) -> Path | None:
     """
     if directory is None or session.live is None or len(session.record) < 2:
         return None
-    log = session.record.to_log(0, {"source": "workbench recording", "vessel": session.params.name})
+    log = session.record.to_log(0, {"source": "workbench recording", "vessel": session.params.name},
+                                include_spilled=True)
     directory.mkdir(parents=True, exist_ok=True)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     path = directory / f"nomoto_{session.vessel}_{stamp}_tab{session.client_id}.csv"
