@@ -91,7 +91,7 @@ def test_log_recorder_spills_its_oldest_samples_to_disk_and_loses_nothing():
     rec.close()
 
 
-def test_float32_rudder_columns_lose_less_than_a_millionth_of_a_degree():
+def test_float32_rudder_columns_keep_seven_significant_digits():
     from workbench.app.recording import LOG_COLUMNS, LOG_DTYPES
 
     rec = Recorder(LOG_COLUMNS, capacity=1000, dtypes=LOG_DTYPES)
@@ -99,5 +99,5 @@ def test_float32_rudder_columns_lose_less_than_a_millionth_of_a_degree():
     rec.append({"t": np.arange(1000) * 0.02, "heading": rudder, "rudder": rudder, "rudder_cmd": rudder,
                 "heading_set": rudder})
     log = rec.to_log(0)
-    assert np.max(np.abs(np.rad2deg(log.rudder - rudder))) < 1e-6
+    assert np.max(np.abs(np.rad2deg(log.rudder - rudder))) <= 35 * 2.0**-24  # half an ulp at 35°: 2e-6°
     np.testing.assert_array_equal(log.heading, rudder)  # float64: exact
