@@ -34,12 +34,14 @@ from ..errors import InvalidParametersError, UnstableParametersError, WorkbenchE
 from ..model import format_poles
 from ..vessels import NomotoParams, preset
 from . import transfer
-from .controls import VESSEL_FIELDS, build_controls, pace, slider_range
+from .controls import VESSEL_FIELDS, build_controls, omega0_text, pace, slider_range
 from .jobs import IdentifyJob, request_for
 from .live import LiveLoop
 from .page import Frame, Page, TrackSnapshot, status_markdown
 from .scene import reset_camera
 from .text import escape_markdown
+from .lessons import LessonsMixin
+from .scenarios import DEFAULT_SCENARIO, SCENARIOS
 from .settings import Settings, clean
 
 #: Reruns of the Kalman filter over the plotted window per second, when shown.
@@ -50,7 +52,7 @@ SENSOR_FIELDS = ("heading_noise_deg", "rudder_noise_deg", "outliers_percent")
 ESO_FIELDS = ("eso_mode", "omega0", "eso_poles", "discretisation")
 
 
-class Session:
+class Session(LessonsMixin):
     """The workbench of one client.
 
     Parameters
@@ -62,10 +64,13 @@ class Session:
     scene_hz : 3D scene updates per second (each costs the browser a full WebGL frame,
         ~0.1 s under software rendering, so it is kept below the plot rate)
     record_samples : samples of the log kept in memory (2 h at 50 Hz by default)
+    scenario : scenario preset whose sensors, excitation and observer the tab starts with
+        (:data:`~workbench.app.scenarios.DEFAULT_SCENARIO`; None: noise-free defaults)
     """
 
     def __init__(self, client: viser.ClientHandle, vessel: str = "cargo", dt: float = 0.02,
-                 push_hz: float = 25.0, scene_hz: float = 10.0, record_samples: int = 360_000):
+                 push_hz: float = 25.0, scene_hz: float = 10.0, record_samples: int = 360_000,
+                 scenario: str | None = DEFAULT_SCENARIO):
         self.client = client
         self.client_id = client.client_id
         self.gui = client.gui
@@ -76,6 +81,9 @@ class Session:
         self.vessel = vessel
         self.params = preset(vessel)
         self.controls = build_controls(self.gui, self.params, scene_hz)
+        self.observer_detail = False
+        if scenario is not None:  # what a new tab starts with (None: the controls' plain defaults)
+            self._scenario_controls(SCENARIOS[scenario], keep_vessel=True)
         self.settings = self._read_controls()
         self.live = LiveLoop(self.params, vessel, self.settings, self.dt, record_samples)
         self.job = IdentifyJob(f"workbench-identify-{client.client_id}")
@@ -234,7 +242,16 @@ class Session:
             r = live.record
             dropped = f", oldest {r.dropped * self.dt / 60:.0f} min dropped" if r.dropped else ""
             status = status_markdown(live.sim.t, state, s.warp, live.history, r, self.dt, dropped)
-        return Frame(window, s.window_s, self.vessel, scene, status, job)
+        observer = None
+        if self.ticks % 2 == 0:  # the observer tab at half the plot rate: 4 charts, the cost of the push
+            span = s.window_s
+            if self.observer_detail and s.eso_bandwidth_mode:
+                from .observer_view import detail_span
+
+                span = detail_span(s.omega0, s.window_s)
+            observer = live.window(span, self.page.observer.max_points, extra if span == s.window_s else None)
+        return Frame(window, s.window_s, self.vessel, scene, status, job, observer,
+                     s.omega0 if s.eso_bandwidth_mode else None, self.observer_detail)
 
     def _push(self, frame: Frame) -> None:
         outcome = self.page.push(frame)
@@ -246,7 +263,7 @@ class Session:
         self.page.warn(message)
 
     def _show_poles(self, p: NomotoParams) -> None:
-        self.page.show_poles(p)
+        self.page.show_poles(p, self.vessel)
 
     def _show_eso(self) -> None:
         self.page.show_eso(self.live.eso, self.dt)
@@ -265,6 +282,7 @@ class Session:
         base = Settings.for_vessel(self.vessel, period, c.scene_rate.value)
         values = {name: handle.value for name, handle in self._bindings().items()}
         values["eso_poles"] = tuple(h.value for h in c.eso_poles)
+        values["omega0"] = c.omega0_rad_s
         return replace(base, **{k: clean(k, v, getattr(base, k)) for k, v in values.items()})
 
     def _bindings(self) -> dict:
@@ -273,7 +291,7 @@ class Session:
         return {"warp": c.warp, "window_s": c.window, "scene_hz": c.scene_rate, "excitation": c.excitation,
                 "amplitude_deg": c.amplitude, "period_s": c.period, "heading_noise_deg": c.heading_noise,
                 "rudder_noise_deg": c.rudder_noise, "outliers_percent": c.outliers, "eso_mode": c.eso_mode,
-                "omega0": c.omega0, "discretisation": c.discretisation, "show_ekf": c.ekf, "method": c.method,
+                "discretisation": c.discretisation, "show_ekf": c.ekf, "method": c.method,
                 "source": c.source}
 
     def _wire(self) -> None:
@@ -288,6 +306,10 @@ class Session:
             handle.on_update(lambda _, f=field, h=handle: self._on_setting(f, h))
         for i, handle in enumerate(c.eso_poles):
             handle.on_update(lambda _, i=i, h=handle: self._on_setting("eso_poles", h, index=i))
+        c.omega0.on_update(lambda _: self._on_omega0())
+        c.detail.on_update(lambda _: self._on_detail())
+        c.apply_scenario.on_click(lambda _: self.apply_scenario(c.scenario.value))
+        c.scenario.on_update(lambda _: self._show_lesson())
         c.identify.on_click(lambda _: self.start_identification())
         c.download_log.on_click(lambda e: self._download_log(e.client or self.client))
         c.download_results.on_click(lambda e: self._download_results(e.client or self.client))
@@ -416,7 +438,8 @@ class Session:
     def _apply_eso(self) -> None:
         s = self.settings
         c = self.controls
-        c.omega0.visible = s.eso_bandwidth_mode
+        c.omega0.visible = c.omega0_value.visible = c.detail.visible = s.eso_bandwidth_mode
+        c.omega0_value.content = omega0_text(c.omega0.value)
         for handle in c.eso_poles:
             handle.visible = not s.eso_bandwidth_mode
         try:
