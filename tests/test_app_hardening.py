@@ -115,6 +115,7 @@ def test_sessions_are_capped_and_the_refused_tab_is_told(server):
     ("warp", -5, LIMITS["warp"][0]),
     ("window_s", float("inf"), None),
     ("omega0", float("nan"), None),
+    ("omega0", 1e6, LIMITS["omega0"][1]),
     ("amplitude_deg", 1e300, LIMITS["amplitude_deg"][1]),
     ("heading_noise_deg", -1.0, 0.0),
     ("excitation", "<script>", None),
@@ -131,7 +132,8 @@ def test_hostile_control_values_are_cleaned_and_the_loop_keeps_running(server, f
     ticks = session.ticks
     client.set_value(handle, value)
     want = before if expected is None else expected
-    wait_for(lambda: getattr(session.settings, field) == want and handle.value == want, 10)
+    shown = (lambda: np.log10(want)) if field == "omega0" else (lambda: want)  # that slider is log10(ω0)
+    wait_for(lambda: getattr(session.settings, field) == want and handle.value == pytest.approx(shown()), 10)
     wait_for(lambda: session.ticks > ticks + 10, 10)  # the loop keeps ticking
     assert session.last_error is None
     assert np.all(np.isfinite(session.history.column("psi")))

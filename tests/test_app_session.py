@@ -21,6 +21,7 @@ from workbench import excitation, simulation
 from workbench.app import jobs, transfer
 from workbench.app.controls import SOURCES
 from workbench.app.session import Session
+from workbench.app.settings import LIMITS
 from workbench.app.text import plain_text
 from workbench.logio import log_to_csv_bytes, read_log_csv
 from workbench.vessels import CARGO, PATROL
@@ -251,8 +252,10 @@ def test_client_values_are_clamped_or_refused_and_written_back(session):
     client_sends(session.controls.warp, 1e6)
     assert session.settings.warp == 200.0 and session.controls.warp.value == 200.0
     omega0 = session.settings.omega0
-    client_sends(session.controls.omega0, float("nan"))
-    assert session.settings.omega0 == omega0 and session.controls.omega0.value == omega0
+    for hostile in (float("nan"), 1e6):  # the slider is log10(ω0): 10**1e6 overflows
+        client_sends(session.controls.omega0, hostile)
+        assert np.isfinite(session.controls.omega0.value)
+    assert session.settings.omega0 == pytest.approx(LIMITS["omega0"][1])
     client_sends(session.controls.vessel["K"], float("inf"))
     assert np.isfinite(session.params.K) and session.controls.vessel["K"].value == session.params.K
     client_sends(session.controls.vessel["T1"], 1e9)  # clamped to the preset's slider range

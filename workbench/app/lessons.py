@@ -10,9 +10,11 @@ vessel preset, with the ship at rest.
 
 from __future__ import annotations
 
+import math
+
 from .controls import omega0_text
 from .scenarios import SCENARIOS
-from .settings import ESO_MODES, updated
+from .settings import ESO_MODES, LIMITS, clean_slider, updated
 
 
 class LessonsMixin:
@@ -23,8 +25,16 @@ class LessonsMixin:
         """The log-scale ω0 slider moved: ω0 = 10^value, re-run over the window at once."""
         if self._suspend:
             return
+        handle = self.controls.omega0
+        raw = handle.value
+        lo, hi = (math.log10(limit) for limit in LIMITS["omega0"])
+        # A client may send any number (NaN, 1e6): 10**1e6 would overflow, so clean the exponent.
+        shown = clean_slider(raw, lo, hi, math.log10(self.settings.omega0))
+        if shown != raw:
+            handle.value = shown  # fires this callback again, with the clean value
+            return
         with self.lock:
-            self.settings = updated(self.settings, omega0=self.controls.omega0_rad_s)
+            self.settings = updated(self.settings, omega0=10.0 ** shown)
             self._apply_eso()
         self.poke()
 

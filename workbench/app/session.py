@@ -42,7 +42,7 @@ from .scene import reset_camera
 from .text import escape_markdown
 from .lessons import LessonsMixin
 from .scenarios import DEFAULT_SCENARIO, SCENARIOS
-from .settings import Settings, clean
+from .settings import Settings, clean, clean_slider
 
 #: Reruns of the Kalman filter over the plotted window per second, when shown.
 EKF_HZ = 4.0
@@ -478,14 +478,3 @@ class Session(LessonsMixin):
 
     def _on_upload(self) -> None:
         transfer.upload_finished(self, self.controls.upload.value)
-
-
-def clean_slider(value, lo, hi, previous: float) -> float:
-    """A slider's value as a finite float within its own range; ``previous`` if not a finite number."""
-    try:
-        number = float(value)
-    except (TypeError, ValueError, OverflowError):
-        return previous
-    if not np.isfinite(number):
-        return previous
-    return min(max(number, lo), hi)

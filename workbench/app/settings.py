@@ -147,6 +147,12 @@ def clean_number(name: str, value, previous: float) -> float:
     return min(max(number, lo), hi)
 
 
+def clean_slider(value, lo: float, hi: float, previous: float) -> float:
+    """A slider's value as a finite float within [lo, hi]; ``previous`` if not a finite number."""
+    number = _number(value)
+    return previous if number is None else min(max(number, lo), hi)
+
+
 def updated(settings: Settings, **changes) -> Settings:
     """``settings`` with ``changes`` cleaned and applied (unchanged fields keep their values)."""
     return replace(settings, **{k: clean(k, v, getattr(settings, k)) for k, v in changes.items()})
