@@ -31,6 +31,22 @@ class Trajectory:
     delta_cmd : commanded rudder δ_c, rad
     psi_set : heading set-point ψ_set, rad (NaN where none, e.g. zigzag)
     params : the vessel that produced it
+
+    Optional (None when the simulator that made it does not model them):
+
+    delta_env : rudder-equivalent yaw disturbance δ_e acting in Eq. 1 (wind,
+        current, gusts and any rudder bias δ0), rad
+    disturbance : the true lumped disturbance, rad/s³: the part of ψ''' the
+        linear rudder model does not explain,
+        ``ψ''' − (θ1·r' + θ2·r + θ3·δ' + θ4·δ) = [K·δ_e + r − H(r)]/(T1·T2)``
+        (:func:`workbench.model.unexplained_yaw`). The ESO's fourth state z4
+        estimates ψ''' itself; z4 − θ·[z3, z2, δ', δ] estimates this.
+    wave_psi : first-order wave-induced heading ψ_w, rad; the compass
+        measures ψ + ψ_w (the ship's ψ above does not contain it)
+    north, east : position, m (from heading and forward speed)
+    saturated : the rudder command was clipped at the angle limit
+    rate_limited : the rudder moved at the rate limit
+    diverged : the simulation stopped because a state left its physical range
     """
 
     t: np.ndarray
@@ -43,6 +59,14 @@ class Trajectory:
     delta_cmd: np.ndarray
     psi_set: np.ndarray
     params: NomotoParams
+    delta_env: np.ndarray | None = None
+    disturbance: np.ndarray | None = None
+    wave_psi: np.ndarray | None = None
+    north: np.ndarray | None = None
+    east: np.ndarray | None = None
+    saturated: np.ndarray | None = None
+    rate_limited: np.ndarray | None = None
+    diverged: np.ndarray | None = None
 
     @property
     def dt(self) -> float:
@@ -91,3 +115,26 @@ class Log:
 def split_index(n: int, train_fraction: float = 0.6) -> int:
     """Index of the first validation sample for the article's 60/40 split (Step 4)."""
     return int(round(n * train_fraction))
+
+
+def true_columns(traj: Trajectory) -> dict[str, np.ndarray]:
+    """The simulator's truth as extra log columns, in degrees (this edge) and metres.
+
+    ``true_heading_deg`` etc. are the ship's states (without wave yaw or sensor
+    error), ``delta_env_deg`` the rudder-equivalent disturbance, ``disturbance_deg_s3``
+    the lumped disturbance, ``wave_heading_deg`` ψ_w, ``north_m``/``east_m`` the
+    position and ``saturated``/``rate_limited`` the gear flags (0/1). Columns
+    the trajectory does not carry are left out.
+    """
+    deg = np.rad2deg
+    out = {"true_heading_deg": deg(traj.psi), "true_yaw_rate_deg_s": deg(traj.r),
+           "true_yaw_accel_deg_s2": deg(traj.r_dot), "true_yaw_jerk_deg_s3": deg(traj.r_ddot),
+           "true_rudder_deg": deg(traj.delta), "true_rudder_rate_deg_s": deg(traj.delta_dot)}
+    optional = {"delta_env_deg": (traj.delta_env, deg), "disturbance_deg_s3": (traj.disturbance, deg),
+                "wave_heading_deg": (traj.wave_psi, deg), "north_m": (traj.north, None),
+                "east_m": (traj.east, None), "saturated": (traj.saturated, None),
+                "rate_limited": (traj.rate_limited, None)}
+    for name, (values, convert) in optional.items():
+        if values is not None:
+            out[name] = convert(values) if convert else np.asarray(values, dtype=float)
+    return out
