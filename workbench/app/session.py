@@ -42,7 +42,7 @@ from .scene import reset_camera
 from .text import escape_markdown
 from .lessons import LessonsMixin
 from .scenarios import DEFAULT_SCENARIO, SCENARIOS
-from .settings import Settings, clean
+from .settings import Settings, clean, clean_slider
 
 #: Reruns of the Kalman filter over the plotted window per second, when shown.
 EKF_HZ = 4.0
@@ -72,6 +72,7 @@ class Session(LessonsMixin):
                  push_hz: float = 25.0, scene_hz: float = 10.0, record_samples: int = 360_000,
                  scenario: str | None = DEFAULT_SCENARIO):
         self.client = client
+        self.client_id = client.client_id
         self.gui = client.gui
         self.dt = float(dt)
         self.tick_s = 1.0 / push_hz
@@ -94,6 +95,7 @@ class Session(LessonsMixin):
         self.result_payload = None
         self.ticks = 0
         self.last_error: str | None = None
+        self.saved = None  # (path, samples) of the recording saved when the tab closed
         self._suspend = False
         self._stop = threading.Event()
         self._wake = threading.Event()
@@ -151,6 +153,22 @@ class Session(LessonsMixin):
         self.job.cancel()
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout)
+
+    def release(self) -> None:
+        """Drop every buffer, handle and callback target of a stopped session (the tab is gone).
+
+        viser keeps the page's callbacks, which close over this session, in
+        reference cycles with the client; without this the recording and
+        plot history stay in memory until a full garbage collection.
+        """
+        self.stop()
+        with self.lock:
+            if self.live is not None:
+                self.live.release()
+            self.page.release()
+            self.live = None
+            self.uploaded = self.result = self.result_payload = None
+            self.controls = self.client = self.gui = None
 
     @property
     def stopped(self) -> bool:
@@ -311,10 +329,6 @@ class Session(LessonsMixin):
             else:
                 value = clean(field, previous[:index] + (raw,) + previous[index + 1:], previous)
                 shown = value[index]
-            lo, hi = getattr(handle, "min", None), getattr(handle, "max", None)
-            if isinstance(shown, float) and lo is not None and hi is not None:
-                shown = min(max(shown, lo), hi)  # the control's own range, as the page shows it
-                value = shown if index is None else value[:index] + (shown,) + value[index + 1:]
         if shown != raw:
             handle.value = shown  # fires this callback again, with the clean value
             return
@@ -389,7 +403,9 @@ class Session(LessonsMixin):
     def _apply_vessel_sliders(self) -> None:
         values = {}
         for field, handle in self.controls.vessel.items():
-            value = clean_slider(handle.value, handle.min, handle.max, getattr(self.params, field))
+            # The range is the preset's, kept here: a client can overwrite a slider's min and max too.
+            lo, hi, _ = slider_range(field, getattr(preset(self.vessel), field))
+            value = clean_slider(handle.value, lo, hi, getattr(self.params, field))
             if value != handle.value:
                 handle.value = value  # fires this callback again with the clean value
                 return
@@ -462,14 +478,3 @@ class Session(LessonsMixin):
 
     def _on_upload(self) -> None:
         transfer.upload_finished(self, self.controls.upload.value)
-
-
-def clean_slider(value, lo, hi, previous: float) -> float:
-    """A slider's value as a finite float within its own range; ``previous`` if not a finite number."""
-    try:
-        number = float(value)
-    except (TypeError, ValueError, OverflowError):
-        return previous
-    if not np.isfinite(number):
-        return previous
-    return min(max(number, lo), hi)
