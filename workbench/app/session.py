@@ -215,7 +215,9 @@ class Session(LessonsMixin):
             if self.running and self.held is None:
                 self._owed += s.warp * wall / self.dt
                 n = int(self._owed)
-                if n >= 1:
+                # At least two samples a chunk: sensors.measure reads Δt from a trajectory's
+                # first two samples, so a one-sample chunk (an early wake-up at 1–5×) raised.
+                if n >= 2:
                     self._owed -= n
                     self.live.advance(n)
             frame = self._frame(s)
