@@ -104,6 +104,7 @@ def test_journey_2_omega0_trades_lag_against_noise(page_720):
     assert _in_viewport(slider), slider
     for state in ("r", "r_dot"):
         assert _in_viewport(_chart_box(page, session.page.observer.charts[state])), state
+    _readout_for(page, session, 0.25)  # leave it at the best of the three, as the user would
     SHOTS.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(SHOTS / "journey-2-observer-tuning.png"))
 

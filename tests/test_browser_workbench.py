@@ -113,6 +113,7 @@ def test_identify_overlay_table_and_download_through_cli(workbench_page, tmp_pat
     wait_for(lambda: len(session.record) - session.record.segment_start() >= samples, 60)
     open_tab(page, "Identify")
     page.get_by_role("button", name="Identify", exact=True).click()
+    open_tab(page, "Validation")  # the result is in the chart panel
     table = page.locator("table").filter(has_text="K (1/s)")
     table.wait_for(timeout=30000)
 
