@@ -197,7 +197,9 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
         if verbose:
             print(f"[bench] {what}: {out}", file=sys.stderr, flush=True)
 
-    server = serve(host="127.0.0.1", port=0, vessel=vessel, block=False)
+    # Noise-free tabs (scenario=None): the slider probe times a 0 → 1° noise step, and the
+    # ψ''' overlay (drawn for noise-free data only) is the second chart the Identify probe waits for.
+    server = serve(host="127.0.0.1", port=0, vessel=vessel, block=False, scenario=None)
     try:
         with tempfile.TemporaryDirectory() as profile, sync_playwright() as pw:
             context = launch(pw, profile, viewport)

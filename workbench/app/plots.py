@@ -75,14 +75,14 @@ def decimate_index(n: int, max_points: int) -> np.ndarray:
 def engineering_exponent(columns, current: int = 0) -> int:
     """Exponent e (a multiple of 3) so that the peak × 10^-e reads as 1 … 999 on an axis.
 
-    Keeps ``current`` while the scaled peak stays in [0.1, 1000) (no flicker
-    between rebuilds); otherwise 0 if the raw peak is in that range, else the
-    exponent that brings the peak into [1, 1000).
+    Keeps ``current`` while the scaled peak stays in [0.1, 500) (no flicker
+    between rebuilds, and no "1,000" tick at the top); otherwise 0 if the raw
+    peak is in [0.1, 1000), else the exponent that brings the peak into [1, 1000).
     """
     peak = max((np.nanmax(np.abs(c)) for c in columns if np.any(np.isfinite(c))), default=0.0)
     if not np.isfinite(peak) or peak == 0:
         return current
-    if 0.1 <= peak * 10.0 ** -current < 1000:
+    if 0.1 <= peak * 10.0 ** -current < 500:
         return current
     if 0.1 <= peak < 1000:
         return 0
