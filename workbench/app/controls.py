@@ -100,6 +100,7 @@ class Controls:
     camera: object
     scene_rate: object
     preset: object
+    reset_vessel: object
     vessel: dict
     poles: object
     excitation: object
@@ -161,6 +162,8 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
                                     initial_value=scene_hz)
     with tabs.add_tab("Vessel"):
         preset = gui.add_dropdown("Vessel preset", options=tuple(PRESETS), initial_value=params.name)
+        reset_vessel = gui.add_button("Reset K … k_p to the preset", icon=viser.Icon.ARROW_BACK_UP,
+                                      hint="Every slider below back to the preset's value; the ship starts at rest")
         vessel = {}
         for field, label in VESSEL_FIELDS:
             value = getattr(params, field)
@@ -207,7 +210,7 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
             upload_status = gui.add_markdown("CSV columns: `time_s`, `heading_deg`, `rudder_deg` "
                                              "(optional `rudder_cmd_deg`, `heading_set_deg`).")
     return Controls(status, warning, scenario, apply_scenario, scenario_text, run, reset, warp, window, camera,
-                    scene_rate, preset, vessel, poles, excitation_choice, amplitude, period, heading_noise,
+                    scene_rate, preset, reset_vessel, vessel, poles, excitation_choice, amplitude, period, heading_noise,
                     rudder_noise, outliers, eso_mode, omega0_slider, omega0_value, eso_poles, discretisation,
                     detail, eso_gains, ekf, method, source, identify, progress, identify_status, download_log,
                     download_results, upload, upload_status)

@@ -74,6 +74,7 @@ class ObserverView:
         self.window_s = window_s
         self.max_points = max_points
         self.rms = {}       # state → RMS error over the visible window, SI
+        self.ekf_rms = {}   # state → RMS error of the EKF, when shown
         self.relative = {}  # state → RMS error / RMS of the state
 
     def show(self, history: dict, window_s: float, omega0: float | None, detail: bool) -> None:
@@ -89,6 +90,13 @@ class ObserverView:
         for i, row in enumerate(STATE_ROWS):
             self.rms[row[0]] = float(errors.rms[i])
             self.relative[row[0]] = float(errors.rms[i] / scale[i]) if scale[i] > 0 else float("nan")
+        self.ekf_rms = {}
+        for state, truth_key, _, ekf_key, _, _ in STATE_ROWS:
+            if ekf_key and history.get(ekf_key) is not None:
+                e = history[ekf_key][full] - history[truth_key][full]
+                e = e[np.isfinite(e)]
+                if e.size:
+                    self.ekf_rms[state] = float(np.sqrt(np.mean(e ** 2)))
         idx, x = window_slice(t, span, self.max_points)
         data = {k: (None if v is None else v[idx]) for k, v in history.items()}
         deg = 180.0 / np.pi
@@ -110,6 +118,9 @@ class ObserverView:
                  for s in names if s in self.rms]
         head = "RMS ESO error" + (f" (last {detail_s:.3g} s)" if detail_s else " over the window")
         lag = f" · ψ''' lag 4/ω0 = {lag_s(omega0):.3g} s" if omega0 else ""
+        if self.ekf_rms:
+            parts.append("EKF: " + ", ".join(f"{names[s]} {_fmt(np.rad2deg(v))} {units[s]}"
+                                             for s, v in self.ekf_rms.items()))
         key = "Lines: black true · orange ESO · pink ESO − true · dotted purple EKF"
         return f"{head}{lag} (% of the state's RMS):  \n" + " · ".join(parts) + "  \n" + key
 

@@ -34,11 +34,11 @@ class Scenario:
 
 SCENARIOS = {s.name: s for s in (
     Scenario("identify under noise",
-             "**Identify under noise.** The cargo ship follows a 20° multisine with a gyro-compass "
+             "**Identify under noise.** The cargo ship follows a 30° multisine with a gyro-compass "
              "σψ = 0.2° and rudder indicator σδ = 0.1°. Let it record for ten minutes of ship time, "
              "then press **Identify**: the Validation tab shows K, T1, T2, T3 against the truth with "
              "95 % intervals, and the heading fit beside the best fit any model could reach at this noise.",
-             "cargo", "multisine", 20.0, heading_noise_deg=0.2, rudder_noise_deg=0.1, log10_omega0=-0.5,
+             "cargo", "multisine", 30.0, heading_noise_deg=0.2, rudder_noise_deg=0.1, log10_omega0=-0.5,
              charts="Validation"),
     Scenario("20° heading step",
              "**20° heading steps.** The autopilot turns the cargo ship to ±20° and holds it. Read the "

@@ -311,6 +311,7 @@ class Session(LessonsMixin):
         c.omega0.on_update(lambda _: self._on_omega0())
         c.detail.on_update(lambda _: self._on_detail())
         c.apply_scenario.on_click(lambda _: self.apply_scenario(c.scenario.value))
+        c.reset_vessel.on_click(lambda _: self.set_preset(self.vessel))
         c.scenario.on_update(lambda _: self._show_lesson())
         c.identify.on_click(lambda _: self.start_identification())
         c.download_log.on_click(lambda e: self._download_log(e.client or self.client))
@@ -480,3 +481,8 @@ class Session(LessonsMixin):
 
     def _on_upload(self) -> None:
         transfer.upload_finished(self, self.controls.upload.value)
+        status = self.controls.upload_status.content
+        if self.uploaded is None and "not loaded" in status and hasattr(self.client, "add_notification"):
+            # The browser's own toast says the *transfer* succeeded; say at once that reading failed.
+            self.client.add_notification("Log not loaded", status.replace("**", ""), color="red",
+                                         auto_close_seconds=15.0)

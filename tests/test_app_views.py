@@ -1,0 +1,77 @@
+"""The session's views and lessons without a browser (viser server's shared GUI, as test_app_session).
+
+Truths: an ESO run from scratch on the recorded measurements (the re-run
+must equal it over the whole window, not only new samples); the scenario
+table; the preset's own values; the simulated truth for the EKF readout.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import viser
+
+from test_app_session import FakeClient, run_ticks
+from workbench.app.scenarios import SCENARIOS
+from workbench.app.session import Session
+from workbench.observers import ExtendedStateObserver
+from workbench.vessels import PATROL
+
+
+@pytest.fixture(scope="module")
+def server():
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield srv
+    srv.stop()
+
+
+@pytest.fixture
+def session(server, monkeypatch):
+    import workbench.app.page as page
+
+    monkeypatch.setattr(page, "reset_camera", lambda *a: None)  # the fake client has no camera
+    s = Session(FakeClient(server), "patrol")
+    yield s
+    s.stop()
+    server.gui.reset()
+    server.scene.reset()
+
+
+def test_a_new_omega0_reruns_the_whole_window_at_once(session):
+    run_ticks(session, 40)
+    h = session.history
+    before = h.column("z3").copy()
+    z0 = [h.column(k)[0] for k in ("z1", "z2", "z3", "z4")]
+    session.controls.omega0.value = 0.5  # log10: ω0 = 3.16 rad/s
+    assert session.settings.omega0 == pytest.approx(10 ** 0.5)
+    reference = ExtendedStateObserver(10 ** 0.5, session.dt)
+    reference.reset(z0=np.asarray(z0, dtype=float))
+    z = reference.run(h.column("psi_meas").astype(float))
+    assert np.allclose(h.column("z3"), z[:, 2], rtol=1e-4, atol=1e-6)  # float32 history
+    assert np.mean(np.abs(h.column("z3")[: len(before) // 2] - before[: len(before) // 2])) > 0  # old samples too
+    run_ticks(session, 2)
+    assert "4/ω0 = 1.26 s" in session.page.observer.readout.content
+    assert set(session.page.observer.rms) == {"psi", "r", "r_dot", "r_ddot"}
+
+
+def test_scenario_sets_every_named_control_and_starts_afresh(session):
+    run_ticks(session, 30)
+    sc = SCENARIOS["10/10 zigzag"]
+    session.apply_scenario(sc.name)
+    s = session.settings
+    assert session.vessel == sc.vessel and s.excitation == "zigzag" and s.amplitude_deg == sc.amplitude_deg
+    assert s.heading_noise_deg == sc.heading_noise_deg and s.omega0 == pytest.approx(10 ** sc.log10_omega0)
+    assert len(session.history) == 0  # no tail of the previous vessel
+    run_ticks(session, 5)
+    assert session.page.loop_view._shown.name == "cargo"
+
+
+def test_reset_vessel_restores_the_preset_and_ekf_has_a_readout(session):
+    session.controls.vessel["k_p"].value = 1.0
+    assert session.params.k_p == pytest.approx(1.0)
+    session.set_preset(session.vessel)  # what "Reset K … k_p to the preset" does
+    assert session.params == PATROL and session.controls.vessel["T1"].value == PATROL.T1  # 2.0875, unrounded
+    session.controls.ekf.value = True
+    run_ticks(session, 40)
+    assert set(session.page.observer.ekf_rms) == {"psi", "r", "r_dot"}
+    assert "EKF:" in session.page.observer.readout.content
