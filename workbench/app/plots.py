@@ -52,17 +52,18 @@ class ChartSpec:
     x_label: str = "t − t_now (s)"
     log_x: bool = False
     compact: bool = False  # no legend and no x-axis title (a key elsewhere names the colours)
+    scaled: bool = True  # may show a power-of-ten unit; False for angles, which read in plain degrees
 
 
 LIVE_CHARTS = {
     "heading": ChartSpec("Heading ψ (deg, unwrapped: 370° is one turn past 10°)", "deg", (
         Series("psi", "true", TRUE), Series("psi_meas", "measured", MEASURED, width=1.0),
-        Series("psi_set", "set-point", SETPOINT, (6, 4)))),
+        Series("psi_set", "set-point", SETPOINT, (6, 4))), scaled=False),
     "yaw_rate": ChartSpec("Yaw rate r = ψ' (deg/s)", "deg/s", (
         Series("r", "true", TRUE), Series("z2", "ESO ẑ2", ESO))),
     "rudder": ChartSpec("Rudder angle δ (deg)", "deg", (
         Series("delta", "true", TRUE), Series("delta_meas", "measured", MEASURED, width=1.0),
-        Series("delta_cmd", "command δc", COMMAND, (6, 4)))),
+        Series("delta_cmd", "command δc", COMMAND, (6, 4))), scaled=False),
 }
 
 
@@ -157,7 +158,9 @@ class Chart:
         if not keys or len(x) < 2:
             return
         columns = [np.asarray(data[k], dtype=float) * scale for k in keys]
-        exponent = engineering_exponent(columns[:1], self.exponent)  # the first series sets the unit
+        # The first series sets the unit; angles stay in plain degrees, so the chart a ship starting
+        # from rest draws first is not rebuilt (under a new uuid) as the heading grows.
+        exponent = engineering_exponent(columns[:1], self.exponent) if self.spec.scaled else 0
         if exponent != self.exponent:
             self.exponent = exponent
             self.keys = ()
