@@ -60,7 +60,7 @@ def _percent(x: float) -> str:
 class ObserverView:
     """Charts and readout of the observer tab, fed from the session's history window."""
 
-    def __init__(self, gui: viser.GuiApi, container, window_s: float, max_points: int = 500, height: int = 128):
+    def __init__(self, gui: viser.GuiApi, container, window_s: float, max_points: int = 360, height: int = 128):
         self.gui = gui
         with container:
             self.readout = gui.add_markdown("RMS estimation error over the window: waiting for data")

@@ -213,7 +213,7 @@ def window_slice(t: np.ndarray, span_s: float, max_points: int) -> tuple[np.ndar
 class LivePlots:
     """The rolling charts of :data:`LIVE_CHARTS` (the Motion tab), fed from the session's history."""
 
-    def __init__(self, gui: viser.GuiApi, container, window_s: float, max_points: int = 600,
+    def __init__(self, gui: viser.GuiApi, container, window_s: float, max_points: int = 450,
                  height: int = 190):
         self.charts = {name: Chart(gui, container, spec, window_s, height) for name, spec in LIVE_CHARTS.items()}
         self.max_points = max_points
