@@ -24,6 +24,7 @@ from workbench.app.session import Session
 from workbench.app.settings import LIMITS
 from workbench.app.text import plain_text
 from workbench.logio import log_to_csv_bytes, read_log_csv
+from workbench.steering import vessel_limits
 from workbench.vessels import CARGO, PATROL
 
 
@@ -69,15 +70,19 @@ def finish_job(s: Session, timeout: float = 30.0) -> None:
     s.tick()
 
 
-def test_stream_equals_one_long_core_run(session):
-    """Chunked live stepping reproduces the core's single run of the same loop (noise-free)."""
+@pytest.mark.parametrize("gear_limits", [True, False])
+def test_stream_equals_one_long_core_run(session, gear_limits):
+    """Chunked live stepping reproduces the core's single run of the same loop (noise-free):
+    with the preset's gear limits (the default) and, switched off, the exact linear path."""
+    session.configure(gear_limits=gear_limits)
     run_ticks(session, 40)
     n = len(session.record)
     warp = session.controls.warp.value
     assert n == pytest.approx(40 * warp * session.tick_s / session.dt, abs=2)
     exc = excitation.from_name("multisine", PATROL, amplitude_deg=10.0,
                                period_s=session.controls.period.value, seed=0)
-    _, log = simulation.run(PATROL, exc, n * session.dt, dt=session.dt)
+    limits = vessel_limits("patrol") if gear_limits else None
+    _, log = simulation.run(PATROL, exc, n * session.dt, dt=session.dt, limits=limits)
     np.testing.assert_allclose(session.record.column("heading"), log.heading[:n], atol=1e-9)
     np.testing.assert_allclose(session.record.column("t"), log.t[:n], atol=1e-9)
     assert np.all(np.isfinite(session.history.column("z4")))
@@ -97,20 +102,24 @@ def test_slider_changes_running_plant_immediately(session):
     assert np.std(recent["psi_meas"] - recent["psi"]) == pytest.approx(np.deg2rad(1.0), rel=0.4)
 
 
-def test_unstable_setting_holds_without_nan(session):
+def test_unstable_setting_runs_on_within_the_rudder_limits_with_a_warning(session):
+    """Issue #8: an unstable gain is not refused; the loop runs on, bounded by the gear, and says why."""
     run_ticks(session, 5)
-    t_before = session.sim.t
     session.controls.vessel["k_p"].value = 50.0
-    assert session.held is not None and "Unstable" in session.held
-    assert session.controls.warning.visible and "Unstable" in session.controls.warning.content
-    assert session.sim.params.k_p == pytest.approx(PATROL.k_p)  # the simulator kept the stable set
-    run_ticks(session, 5)
-    assert session.sim.t == t_before
+    assert session.sim.params.k_p == pytest.approx(50.0) and session.sim.unstable
+    t_before = session.sim.t
+    run_ticks(session, 60)
+    assert session.sim.t > t_before  # not held
+    assert session.controls.warning.visible and "Unstable closed loop" in session.controls.warning.content
+    assert "rudder limits (±35°, ±10°/s)" in session.controls.warning.content  # the patrol boat's gear
+    delta = session.history.column("delta")
     assert np.all(np.isfinite(session.history.column("psi")))
+    assert np.max(np.abs(delta)) <= np.deg2rad(35.0) + 1e-9
+    assert np.max(np.abs(np.diff(delta))) <= np.deg2rad(10.0) * session.dt * (1 + 1e-5)  # float32 history
     session.controls.vessel["k_p"].value = 1.0
-    assert session.held is None and not session.controls.warning.visible
+    session.reset()
     run_ticks(session, 2)
-    assert session.sim.t > t_before
+    assert not session.controls.warning.visible and not session.sim.unstable
 
 
 def test_identify_noise_free_recovers_truth_and_refuses_a_second_job(session):
@@ -312,3 +321,26 @@ def test_release_frees_the_buffers_without_a_garbage_collection(server):
         s.stop()
         server.gui.reset()
         server.scene.reset()
+
+
+def test_controller_environment_and_position_reach_the_simulator(session):
+    from workbench import autopilot
+    from workbench.model import format_poles
+    from workbench.vessels import PARTICULARS
+
+    session.configure(controller="pd")
+    expected = autopilot.suggested(PATROL, "pd")
+    assert session.sim.autopilot.kind == "pd" and session.settings.k_d == pytest.approx(expected.k_d)
+    assert format_poles(autopilot.closed_loop_poles(PATROL, expected)) in session.controls.poles.content
+    session.configure(disturbance_deg=5.0, wave_std_deg=0.5, k_i=1e9)  # k_i clamped to its range
+    assert session.settings.k_i == 10.0 and session.sim.environment.offset_deg == 5.0
+    run_ticks(session, 30)
+    h = session.history
+    np.testing.assert_allclose(h.column("delta_env"), np.deg2rad(5.0), rtol=1e-6)
+    true = (PATROL.K * h.column("delta_env")) / (PATROL.T1 * PATROL.T2)  # + (r − H(r)) = 0 for the linear model
+    np.testing.assert_allclose(h.column("disturbance"), true, rtol=1e-5)
+    assert np.std(h.column("wave_psi")) > 0  # the compass sees the waves...
+    np.testing.assert_allclose(h.column("psi_meas") - h.column("psi"), h.column("wave_psi"), atol=1e-6)
+    travelled = np.hypot(h.column("north")[-1], h.column("east")[-1])
+    assert travelled <= PARTICULARS["patrol"].speed_mps * session.sim.t * (1 + 1e-9)
+    assert travelled > 0.9 * PARTICULARS["patrol"].speed_mps * session.sim.t  # a ship that sails

@@ -25,8 +25,12 @@ from .scene import Track, look_for
 from .settings import LIMITS, Settings
 
 #: Columns of the plot history (SI units).
+#: ``disturbance`` is the true lumped disturbance (rad/s³, next to the ESO's z4), ``delta_env`` the
+#: rudder-equivalent wind/current/gust angle, ``wave_psi`` the wave yaw the compass sees,
+#: ``north``/``east`` the position (m), ``saturated``/``rate_limited`` 1 where the gear hit a limit.
 HISTORY_COLUMNS = ("t", "psi", "psi_meas", "psi_set", "r", "r_dot", "r_ddot", "delta", "delta_meas",
-                   "delta_cmd", "delta_dot", "z1", "z2", "z3", "z4", "delta_hat", "delta_dot_hat")
+                   "delta_cmd", "delta_dot", "z1", "z2", "z3", "z4", "delta_hat", "delta_dot_hat",
+                   "disturbance", "delta_env", "wave_psi", "north", "east", "saturated", "rate_limited")
 #: Bandwidth of the rudder observer that estimates δ and δ' for the plots, rad/s.
 RUDDER_OBSERVER_OMEGA = 10.0
 
@@ -65,18 +69,24 @@ class LiveLoop:
         self.params = params
         self.settings = settings
         self.excitation = make_excitation(settings, params)
-        self.sim = StepSimulator(params, self.dt, excitation=self.excitation)
+        self.sim = self._simulator(params, settings)
         self.noise = NoiseStream(lambda seed: sensor_model(self.settings, seed))
         self.eso = make_eso(settings, self.dt)
         self.rudder_observer = ChainObserver(RUDDER_OBSERVER_OMEGA, self.dt, "tustin", order=2)
         self.record = Recorder(LOG_COLUMNS, record_samples, LOG_DTYPES, spill=True)
         # float32 is far finer than a plotted pixel; t stays float64 for the relative time axis.
         self.history = Recorder(HISTORY_COLUMNS, int(1.2 * LIMITS["window_s"][1] / self.dt),
-                                {c: np.float32 for c in HISTORY_COLUMNS if c != "t"})
+                                {c: np.float32 for c in HISTORY_COLUMNS if c not in ("t", "north", "east")})
         self.time_offset = 0.0
         self.track = Track(look_for(vessel).speed_m_s)
         self._ekf = None  # (absolute end index, estimates, tick) of the last Kalman run
         self.record.mark(self.segment_label())
+
+    def _simulator(self, params: NomotoParams, settings: Settings) -> StepSimulator:
+        """An unstable setting runs on (within the gear's limits) instead of being refused."""
+        return StepSimulator(params, self.dt, excitation=self.excitation, limits=settings.limits(),
+                             autopilot=settings.autopilot(), environment=settings.environment(),
+                             allow_unstable=True)
 
     # ------------------------------------------------------------------ stepping
 
@@ -94,7 +104,10 @@ class LiveLoop:
                              "r": traj.r, "r_dot": traj.r_dot, "r_ddot": traj.r_ddot, "delta": traj.delta,
                              "delta_meas": log.rudder, "delta_cmd": traj.delta_cmd,
                              "delta_dot": traj.delta_dot, "z1": z[:, 0], "z2": z[:, 1], "z3": z[:, 2],
-                             "z4": z[:, 3], "delta_hat": d[:, 0], "delta_dot_hat": d[:, 1]})
+                             "z4": z[:, 3], "delta_hat": d[:, 0], "delta_dot_hat": d[:, 1],
+                             "disturbance": traj.disturbance, "delta_env": traj.delta_env,
+                             "wave_psi": traj.wave_psi, "north": traj.north, "east": traj.east,
+                             "saturated": traj.saturated, "rate_limited": traj.rate_limited})
         self.track.advance(traj.psi, self.dt)
 
     # ------------------------------------------------------------------ changes
@@ -116,7 +129,7 @@ class LiveLoop:
         self.params = params
         self.settings = settings
         self.excitation = make_excitation(settings, params)
-        self.sim = StepSimulator(params, self.dt, excitation=self.excitation)
+        self.sim = self._simulator(params, settings)
         self.history.clear()  # the plots start afresh: no tail of the previous vessel
         self.reset()
 
@@ -132,6 +145,26 @@ class LiveLoop:
         self.settings = settings
         self.excitation = exc
         self.sim.set_excitation(exc)
+
+    def set_physics(self, settings: Settings) -> None:
+        """Gear limits, autopilot and environment from ``settings`` (raises InvalidParametersError,
+        with nothing changed, for an impossible combination)."""
+        limits, autopilot, environment = settings.limits(), settings.autopilot(), settings.environment()
+        self.sim.set_limits(limits)
+        self.sim.set_autopilot(autopilot)
+        if environment != self.sim.environment:
+            self.sim.set_environment(environment)
+        self.settings = settings
+
+    @property
+    def condition(self) -> str | None:
+        """Why the loop needs the user's attention: unstable, diverged, at a gear limit; or None."""
+        sim = self.sim
+        if sim.diverged is not None:
+            return f"stopped: {sim.diverged}"
+        if sim.unstable:
+            return "unstable"
+        return None
 
     def set_sensors(self, settings: Settings) -> None:
         self.settings = settings
@@ -199,7 +232,10 @@ class LiveLoop:
             if warm < 10:
                 return {}
             try:
-                est = ekf_estimate(record.to_log(len(record) - warm), self.params)
+                # With gear limits δ_c → δ is not the linear gear the filter models: it then takes
+                # the measured rudder as its input instead.
+                est = ekf_estimate(record.to_log(len(record) - warm), self.params,
+                                   use_command=self.sim.limits is None)
             except WorkbenchError:
                 return {}
             self._ekf = (end, {"ekf_psi": est.psi, "ekf_r": est.r, "ekf_r_dot": est.r_dot}, tick)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
+from .. import autopilot as ap
 from ..model import closed_loop_poles, format_poles
 from .layout import configure_page
 from .observer_view import ObserverView
@@ -47,6 +48,7 @@ class Frame:
     observer: dict | None = None  # the observer tab's window (copies, SI), or None: not this tick
     omega0: float | None = None  # ESO bandwidth in bandwidth mode, rad/s
     detail: bool = False  # observer charts on the short detail window
+    warning: str | None = None  # the warning line ('' for none), or None: leave it as it is
 
 
 class Page:
@@ -64,6 +66,7 @@ class Page:
         self.ship_view = ShipModelView(client.gui, tabs["Ship"])
         self.validation = ValidationView(client.gui, tabs["Validation"])
         self._vessel = vessel
+        self._warning = ""
         self._teach = None  # (params, vessel) the teaching views should show next
 
     # ------------------------------------------------------------------ per tick (loop thread)
@@ -89,6 +92,9 @@ class Page:
                 self.scene.update(s["psi"], s["delta"], s["psi_set"], s["track"])
         if frame.status is not None:
             self.controls.status.content = frame.status
+        if frame.warning is not None and frame.warning != self._warning:
+            self._warning = frame.warning
+            self.warn(frame.warning or None)
         if frame.job is None:
             return None
         if frame.job[0] == "working":
@@ -119,9 +125,9 @@ class Page:
         self.controls.warning.content = message or ""
         self.controls.warning.visible = bool(message)
 
-    def show_poles(self, p, vessel: str | None = None) -> None:
+    def show_poles(self, p, vessel: str | None = None, autopilot=None) -> None:
         self._teach = (p, vessel or self._vessel)  # drawn by the loop thread's next push
-        poles = closed_loop_poles(p)
+        poles = closed_loop_poles(p) if autopilot is None else ap.closed_loop_poles(p, autopilot)
         stable = bool(np.all(poles.real < 0))
         self.controls.poles.content = (
             f"**Closed-loop poles (1/s):** {format_poles(poles)} — {'stable' if stable else '**unstable**'}  \n"

@@ -30,26 +30,22 @@ from dataclasses import replace
 import numpy as np
 import viser
 
-from ..errors import InvalidParametersError, UnstableParametersError, WorkbenchError
-from ..model import format_poles
+from ..errors import InvalidParametersError, WorkbenchError
+from ..steering import vessel_limits
 from ..vessels import NomotoParams, preset
 from . import transfer
 from .controls import VESSEL_FIELDS, build_controls, omega0_text, pace, slider_range
 from .jobs import IdentifyJob, request_for
 from .live import LiveLoop
-from .page import Frame, Page, TrackSnapshot, status_markdown
+from .page import Frame, Page
 from .scene import reset_camera
 from .text import escape_markdown
 from .lessons import LessonsMixin
 from .scenarios import DEFAULT_SCENARIO, SCENARIOS
-from .settings import Settings, clean, clean_slider
+from .binding import bindings, configure, on_setting, read_settings
+from .frames import build_frame, warning_text
+from .settings import Settings, clean_slider
 
-#: Reruns of the Kalman filter over the plotted window per second, when shown.
-EKF_HZ = 4.0
-#: Settings fields whose change rebuilds part of the live loop.
-EXCITATION_FIELDS = ("excitation", "amplitude_deg", "period_s")
-SENSOR_FIELDS = ("heading_noise_deg", "rudder_noise_deg", "outliers_percent")
-ESO_FIELDS = ("eso_mode", "omega0", "eso_poles", "discretisation")
 
 
 class Session(LessonsMixin):
@@ -84,11 +80,12 @@ class Session(LessonsMixin):
         self.observer_detail = False
         if scenario is not None:  # what a new tab starts with (None: the controls' plain defaults)
             self._scenario_controls(SCENARIOS[scenario], keep_vessel=True)
-        self.settings = self._read_controls()
+        self.settings = read_settings(self.controls, vessel)
         self.live = LiveLoop(self.params, vessel, self.settings, self.dt, record_samples)
         self.job = IdentifyJob(f"workbench-identify-{client.client_id}")
         self.running = True
         self.held: str | None = None
+        self.notice: str | None = None  # the last refused change, shown until the next one succeeds
         self.page = Page(client, self.controls, vessel, self.settings.window_s)
         self.uploaded = None
         self.result = None
@@ -225,33 +222,7 @@ class Session(LessonsMixin):
         self.ticks += 1
 
     def _frame(self, s: Settings) -> Frame:
-        """This tick's page content (under the lock; copies only)."""
-        live = self.live
-        n, idx = live.window_index(s.window_s, self.page.plots.max_points)
-        every = max(1, round(self.push_hz / EKF_HZ))
-        extra = live.ekf_columns(n, self.ticks, every) if s.show_ekf and n > 10 else {}
-        window = live.window(s.window_s, self.page.plots.max_points, extra)
-        scene = None
-        scene_every = max(1, int(round(self.push_hz / s.scene_hz)))
-        if len(live.history) and self.ticks % scene_every == 0:
-            scene = dict(live.latest(), track=TrackSnapshot(live.track))
-        job = self.job.poll()
-        status = None
-        if self.ticks % 6 == 0 or job is not None:
-            state = "held" if self.held else ("running" if self.running else "paused")
-            r = live.record
-            dropped = f", oldest {r.dropped * self.dt / 60:.0f} min dropped" if r.dropped else ""
-            status = status_markdown(live.sim.t, state, s.warp, live.history, r, self.dt, dropped)
-        observer = None
-        if self.ticks % 2 == 0:  # the observer tab at half the plot rate: 4 charts, the cost of the push
-            span = s.window_s
-            if self.observer_detail and s.eso_bandwidth_mode:
-                from .observer_view import detail_span
-
-                span = detail_span(s.omega0, s.window_s)
-            observer = live.window(span, self.page.observer.max_points, extra if span == s.window_s else None)
-        return Frame(window, s.window_s, self.vessel, scene, status, job, observer,
-                     s.omega0 if s.eso_bandwidth_mode else None, self.observer_detail)
+        return build_frame(self, s)
 
     def _push(self, frame: Frame) -> None:
         outcome = self.page.push(frame)
@@ -260,10 +231,12 @@ class Session(LessonsMixin):
             self.result_payload = outcome.payload
 
     def _warn(self, message: str | None) -> None:
-        self.page.warn(message)
+        """Say ``message`` (Markdown; None clears it) in the warning line, below any standing warning."""
+        self.notice = message
+        self.poke()
 
     def _show_poles(self, p: NomotoParams) -> None:
-        self.page.show_poles(p, self.vessel)
+        self.page.show_poles(p, self.vessel, self.settings.autopilot())
 
     def _show_eso(self) -> None:
         self.page.show_eso(self.live.eso, self.dt)
@@ -275,25 +248,6 @@ class Session(LessonsMixin):
 
     # ------------------------------------------------------------------ wiring
 
-    def _read_controls(self) -> Settings:
-        """The settings the freshly built controls show (read once, at start)."""
-        c = self.controls
-        period = c.period.value
-        base = Settings.for_vessel(self.vessel, period, c.scene_rate.value)
-        values = {name: handle.value for name, handle in self._bindings().items()}
-        values["eso_poles"] = tuple(h.value for h in c.eso_poles)
-        values["omega0"] = c.omega0_rad_s
-        return replace(base, **{k: clean(k, v, getattr(base, k)) for k, v in values.items()})
-
-    def _bindings(self) -> dict:
-        """Settings field → the handle that sets it (``eso_poles`` has four, bound separately)."""
-        c = self.controls
-        return {"warp": c.warp, "window_s": c.window, "scene_hz": c.scene_rate, "excitation": c.excitation,
-                "amplitude_deg": c.amplitude, "period_s": c.period, "heading_noise_deg": c.heading_noise,
-                "rudder_noise_deg": c.rudder_noise, "outliers_percent": c.outliers, "eso_mode": c.eso_mode,
-                "discretisation": c.discretisation, "show_ekf": c.ekf, "method": c.method,
-                "source": c.source}
-
     def _wire(self) -> None:
         c = self.controls
         c.run.on_click(lambda _: self._toggle_run())
@@ -302,10 +256,10 @@ class Session(LessonsMixin):
         c.preset.on_update(lambda _: None if self._suspend else self.set_preset(c.preset.value))
         for handle in c.vessel.values():
             handle.on_update(lambda _: None if self._suspend else self._apply_vessel_sliders())
-        for field, handle in self._bindings().items():
-            handle.on_update(lambda _, f=field, h=handle: self._on_setting(f, h))
+        for field, handle in bindings(c).items():
+            handle.on_update(lambda _, f=field, h=handle: on_setting(self, f, h))
         for i, handle in enumerate(c.eso_poles):
-            handle.on_update(lambda _, i=i, h=handle: self._on_setting("eso_poles", h, index=i))
+            handle.on_update(lambda _, i=i, h=handle: on_setting(self, "eso_poles", h, index=i))
         c.omega0.on_update(lambda _: self._on_omega0())
         c.detail.on_update(lambda _: self._on_detail())
         c.apply_scenario.on_click(lambda _: self.apply_scenario(c.scenario.value))
@@ -315,45 +269,6 @@ class Session(LessonsMixin):
         c.download_results.on_click(lambda e: self._download_results(e.client or self.client))
         transfer.guard_uploads(self.gui, c.upload, self._on_upload_start)
         c.upload.on_upload(lambda _: self._on_upload())
-
-    def _on_setting(self, field: str, handle, index: int | None = None) -> None:
-        """A control changed: clean the value, write it back if cleaning changed it, apply it."""
-        if self._suspend:
-            return
-        raw = handle.value
-        with self.lock:
-            previous = getattr(self.settings, field)
-            if index is None:
-                value = clean(field, raw, previous)
-                shown = value
-            else:
-                value = clean(field, previous[:index] + (raw,) + previous[index + 1:], previous)
-                shown = value[index]
-        if shown != raw:
-            handle.value = shown  # fires this callback again, with the clean value
-            return
-        with self.lock:
-            if value == previous:
-                return
-            self.settings = replace(self.settings, **{field: value})
-            self._apply_setting(field)
-        self.poke()
-
-    def _apply_setting(self, field: str) -> None:
-        """Rebuild what ``field`` feeds (called under the lock)."""
-        s = self.settings
-        if field in EXCITATION_FIELDS:
-            try:
-                self.live.set_excitation(s)
-            except InvalidParametersError as exc:
-                self._warn(f"**Excitation not changed:** {escape_markdown(exc)}")
-                return
-            if self.held is None:
-                self._warn(None)
-        elif field in SENSOR_FIELDS:
-            self.live.set_sensors(s)
-        elif field in ESO_FIELDS:
-            self._apply_eso()
 
     def _toggle_run(self) -> None:
         with self.lock:
@@ -391,7 +306,9 @@ class Session(LessonsMixin):
         finally:
             self._suspend = False
         with self.lock:
-            self.settings = replace(self.settings, warp=float(warp), window_s=float(window), period_s=float(period))
+            gear = vessel_limits(name)
+            self.settings = replace(self.settings, warp=float(warp), window_s=float(window), period_s=float(period),
+                                    rudder_limit_deg=gear.max_angle_deg, rudder_rate_deg_s=gear.max_rate_deg_s)
             self.vessel = name
             self.params = p
             self.held = None
@@ -419,21 +336,22 @@ class Session(LessonsMixin):
             return
         self._show_poles(candidate)
         with self.lock:
-            try:
-                self.live.set_params(candidate)
-            except UnstableParametersError as exc:
-                self._hold(f"**Unstable closed loop, simulation held.** Poles {format_poles(exc.poles)} 1/s: "
-                           f"at least one has a non-negative real part. Lower k_p or change K, T1, T2, T3, "
-                           f"T_m to resume.")
-                return
+            # An unstable loop is not refused: it runs on within the gear's limits (the frame warns).
+            self.live.set_params(candidate)
             self.params = candidate
             self.held = None
-        self._warn(None)
         self.poke()
 
     def _hold(self, message: str) -> None:
         self.held = message
-        self._warn(message)
+        self.poke()
+
+    def configure(self, **changes) -> Settings:
+        """Change settings from code as the controls would (values cleaned, handles updated)."""
+        return configure(self, **changes)
+
+    def warning_text(self) -> str:
+        return warning_text(self)
 
     def _apply_eso(self) -> None:
         s = self.settings

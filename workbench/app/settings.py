@@ -34,6 +34,27 @@ Fields (units in the name; the app-UI builds its controls from
 ``show_ekf``           draw the Kalman-filter estimate over the plotted window
 ``method``             identification method name (``identification.methods()``)
 ``source``             data Identify uses, one of ``controls.SOURCES``
+
+Steering physics (issue #8; the simulator's options, :mod:`workbench.streaming`):
+
+``gear_limits``                rudder angle and rate limits on (the default) or off (the article's gear)
+``rudder_limit_deg``           rudder angle limit ±, deg, 1–90 (preset default 35°)
+``rudder_rate_deg_s``          steering-gear rate limit ±, deg/s, 0.1–100 (preset default, SOLAS 2.3°/s)
+``controller``                 ``"p"`` (the article's Eq. 5), ``"pd"`` or ``"pid"`` (:mod:`workbench.autopilot`)
+``k_d``                        derivative gain, s, 0–1000 (PD, PID)
+``k_i``                        integral gain, 1/s, 0–10 (PID)
+``T_f``                        derivative filter time constant, s, 0.01–100
+``disturbance_deg``            constant yaw disturbance as a rudder-equivalent angle δ_e, deg, −35–35
+``disturbance_variation_deg``  amplitude of its slow sinusoidal part, deg, 0–35
+``disturbance_period_s``       period of that part, s, 10–10 000
+``gust_deg``                   wind-gust σ (rudder-equivalent), deg, 0–20
+``gust_time_s``                gust correlation time, s, 0.5–1000
+``wave_std_deg``               σ of the first-order wave-induced yaw the compass sees, deg, 0–10
+``wave_frequency``             wave peak frequency ω_w, rad/s, 0.1–3
+``wave_damping``               wave response damping λ, 0.01–1
+
+Every numeric field has its range in :data:`LIMITS`; a control named like a
+field in ``controls.Controls`` is bound to it by the session automatically.
 """
 
 from __future__ import annotations
@@ -42,6 +63,10 @@ import math
 from dataclasses import dataclass, fields, replace
 
 from .. import excitation
+from ..autopilot import KINDS, Autopilot
+from ..environment import Environment
+from ..steering import RudderLimits, vessel_limits
+from ..vessels import RUDDER_LIMIT_DEG, SOLAS_RATE_DEG_S
 from ..identification import DEFAULT_METHOD, methods
 from .controls import SOURCES, pace
 
@@ -60,6 +85,19 @@ LIMITS: dict[str, tuple[float, float]] = {
     "outliers_percent": (0.0, 10.0),
     "omega0": (0.01, 200.0),
     "eso_poles": (-1000.0, -0.001),
+    "rudder_limit_deg": (1.0, 90.0),
+    "rudder_rate_deg_s": (0.1, 100.0),
+    "k_d": (0.0, 1000.0),
+    "k_i": (0.0, 10.0),
+    "T_f": (0.01, 100.0),
+    "disturbance_deg": (-35.0, 35.0),
+    "disturbance_variation_deg": (0.0, 35.0),
+    "disturbance_period_s": (10.0, 10_000.0),
+    "gust_deg": (0.0, 20.0),
+    "gust_time_s": (0.5, 1000.0),
+    "wave_std_deg": (0.0, 10.0),
+    "wave_frequency": (0.1, 3.0),
+    "wave_damping": (0.01, 1.0),
 }
 
 #: Allowed values of every choice field.
@@ -68,6 +106,7 @@ CHOICES: dict[str, tuple] = {
     "eso_mode": ESO_MODES,
     "discretisation": ("tustin", "euler"),
     "source": tuple(SOURCES),
+    "controller": KINDS,
 }
 
 
@@ -91,19 +130,55 @@ class Settings:
     show_ekf: bool = False
     method: str = DEFAULT_METHOD
     source: str = SOURCES[0]
+    gear_limits: bool = True
+    rudder_limit_deg: float = RUDDER_LIMIT_DEG
+    rudder_rate_deg_s: float = SOLAS_RATE_DEG_S
+    controller: str = "p"
+    k_d: float = 0.0
+    k_i: float = 0.0
+    T_f: float = 1.0
+    disturbance_deg: float = 0.0
+    disturbance_variation_deg: float = 0.0
+    disturbance_period_s: float = 600.0
+    gust_deg: float = 0.0
+    gust_time_s: float = 20.0
+    wave_std_deg: float = 0.0
+    wave_frequency: float = 0.8
+    wave_damping: float = 0.1
 
     @classmethod
     def for_vessel(cls, vessel: str, period_s: float, scene_hz: float = 10.0) -> "Settings":
         """Defaults for a tab that starts with preset ``vessel`` (pace as in ``controls.pace``)."""
         warp, window = pace(vessel)
-        return cls(warp=float(warp), window_s=float(window), scene_hz=float(scene_hz), period_s=float(period_s))
+        gear = vessel_limits(vessel)
+        return cls(warp=float(warp), window_s=float(window), scene_hz=float(scene_hz), period_s=float(period_s),
+                   rudder_limit_deg=gear.max_angle_deg, rudder_rate_deg_s=gear.max_rate_deg_s)
 
     @property
     def eso_bandwidth_mode(self) -> bool:
         return self.eso_mode == ESO_MODES[0]
 
+    def limits(self) -> RudderLimits | None:
+        """The steering gear's limits, or None when they are switched off."""
+        return RudderLimits(self.rudder_limit_deg, self.rudder_rate_deg_s) if self.gear_limits else None
+
+    def autopilot(self) -> Autopilot:
+        return Autopilot(self.controller, k_d=self.k_d, k_i=self.k_i, T_f=self.T_f)
+
+    def environment(self) -> Environment:
+        return Environment(offset_deg=self.disturbance_deg, variation_deg=self.disturbance_variation_deg,
+                           variation_period_s=self.disturbance_period_s, gust_deg=self.gust_deg,
+                           gust_time_s=self.gust_time_s, wave_std_deg=self.wave_std_deg,
+                           wave_frequency=self.wave_frequency, wave_damping=self.wave_damping)
+
 
 FIELD_NAMES = tuple(f.name for f in fields(Settings))
+BOOLEAN_FIELDS = ("show_ekf", "gear_limits")
+#: Fields that configure the simulator's gear, autopilot and environment.
+GEAR_FIELDS = ("gear_limits", "rudder_limit_deg", "rudder_rate_deg_s")
+AUTOPILOT_FIELDS = ("controller", "k_d", "k_i", "T_f")
+ENVIRONMENT_FIELDS = ("disturbance_deg", "disturbance_variation_deg", "disturbance_period_s", "gust_deg",
+                      "gust_time_s", "wave_std_deg", "wave_frequency", "wave_damping")
 
 
 def _number(value) -> float | None:
@@ -121,7 +196,7 @@ def clean(name: str, value, previous):
     """
     if name not in FIELD_NAMES:
         raise KeyError(f"no setting named {name!r}")
-    if name == "show_ekf":
+    if name in BOOLEAN_FIELDS:
         return value if isinstance(value, bool) else previous
     if name == "method":
         return value if isinstance(value, str) and value in methods() else previous

@@ -1,0 +1,76 @@
+"""One tick of a session as plain data: the plot windows, scene pose, status and warning lines.
+
+Built by the loop thread under the session lock (:func:`build_frame`, copies
+only) and pushed by :meth:`workbench.app.page.Page.push` after the lock is
+released. The warning line is derived state (:func:`warning_text`): invalid
+input that holds the loop, an unstable closed loop running on within the
+rudder limits (its poles, issue #8), a loop stopped because a state left its
+physical range, or the last refused change.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..model import format_poles
+from .page import Frame, TrackSnapshot, status_markdown
+from .text import escape_markdown
+
+#: Reruns of the Kalman filter over the plotted window per second, when shown.
+EKF_HZ = 4.0
+
+
+def build_frame(session, s) -> Frame:
+    """This tick's page content (under the lock; copies only)."""
+    live = session.live
+    n, idx = live.window_index(s.window_s, session.page.plots.max_points)
+    every = max(1, round(session.push_hz / EKF_HZ))
+    extra = live.ekf_columns(n, session.ticks, every) if s.show_ekf and n > 10 else {}
+    window = live.window(s.window_s, session.page.plots.max_points, extra)
+    scene = None
+    scene_every = max(1, int(round(session.push_hz / s.scene_hz)))
+    if len(live.history) and session.ticks % scene_every == 0:
+        scene = dict(live.latest(), track=TrackSnapshot(live.track))
+    job = session.job.poll()
+    status = None
+    if session.ticks % 6 == 0 or job is not None:
+        state = "held" if session.held else ("running" if session.running else "paused")
+        r = live.record
+        status = status_markdown(live.sim.t, state, s.warp, live.history, r, session.dt)
+        if r.dropped:
+            status += f" · oldest {r.dropped * session.dt / 60:.0f} min on disk"
+        flags = live.history.tail(max(2, int(s.warp * session.tick_s * 6 / session.dt)))
+        if len(flags["t"]) and np.nanmax(flags["saturated"]) > 0:
+            status += " · **rudder at its angle limit**"
+        elif len(flags["t"]) and np.nanmax(flags["rate_limited"]) > 0:
+            status += " · rudder at its rate limit"
+    observer = None
+    if session.ticks % 2 == 0:  # the observer tab at half the plot rate: 4 charts, the cost of the push
+        span = s.window_s
+        if session.observer_detail and s.eso_bandwidth_mode:
+            from .observer_view import detail_span
+
+            span = detail_span(s.omega0, s.window_s)
+        observer = live.window(span, session.page.observer.max_points, extra if span == s.window_s else None)
+    return Frame(window, s.window_s, session.vessel, scene, status, job, observer,
+                 s.omega0 if s.eso_bandwidth_mode else None, session.observer_detail, session.warning_text())
+
+
+def warning_text(session) -> str:
+    """What the warning line says now ('' for nothing): invalid input, an unstable or stopped
+    loop (with its poles), or the last refused change (call under the lock)."""
+    if session.held:
+        return session.held
+    condition = session.live.condition
+    if condition is not None and condition.startswith("stopped"):
+        return (f"**Simulation {escape_markdown(condition)}.** Press **Reset** to start again.")
+    if condition == "unstable":
+        poles = format_poles(session.live.sim.poles)
+        limits = session.settings.limits()
+        bounded = (f"it runs on within the rudder limits (±{limits.max_angle_deg:g}°, "
+                   f"±{limits.max_rate_deg_s:g}°/s), so the oscillation grows into a limit cycle"
+                   if limits else "without rudder limits it grows until a state leaves its physical "
+                   "range, then stops")
+        return (f"**Unstable closed loop:** poles {poles} 1/s; {bounded}. Lower k_p or change the "
+                f"controller, then **Reset**.")
+    return session.notice or ""
