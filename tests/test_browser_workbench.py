@@ -72,22 +72,35 @@ def test_moving_a_slider_changes_the_simulation(workbench_page):
     wait_for(plotted_noise, 15)
 
 
-def test_unstable_setting_shows_warning_and_holds(workbench_page):
+def test_unstable_setting_shows_warning_and_runs_on_within_the_rudder_limits(workbench_page):
     page, session, _ = workbench_page
     open_tab(page, "Vessel")
     type_value(page, session.controls.vessel["k_p"], 9)
-    page.get_by_text("Unstable closed loop, simulation held").wait_for(timeout=15000)
-    t_held = session.sim.t
-    page.wait_for_timeout(500)
-    assert session.sim.t == t_held
+    page.get_by_text("Unstable closed loop").first.wait_for(timeout=15000)
+    t_unstable = session.sim.t
+    wait_for(lambda: session.sim.t > t_unstable + 10.0, 15)  # it runs on
     assert np.all(np.isfinite(session.history.column("psi")))
+    assert np.max(np.abs(session.history.column("delta"))) <= np.deg2rad(35.0) + 1e-6
     type_value(page, session.controls.vessel["k_p"], 0.12)
-    wait_for(lambda: session.held is None and session.sim.t > t_held, 15)
+    page.get_by_role("button", name="Reset simulation").click()
+    wait_for(lambda: not session.sim.unstable and not session.controls.warning.visible, 15)
+
+
+def test_uploaded_markup_is_shown_as_text_never_run(workbench_page):
+    page, session, _ = workbench_page
+    open_tab(page, "Identify")
+    cell = '<iframe srcdoc="<script>parent.__pwned = 1</script>"></iframe><img src=x onerror="window.__pwned=2">'
+    page.locator("input[type=file]").set_input_files(files=[{
+        "name": "<b>x</b>.csv", "mimeType": "text/csv", "buffer": f"time_s,{cell}\n0,1\n".encode()}])
+    page.get_by_text("<b>x</b>.csv not loaded").wait_for(timeout=15000)  # the markup, as text
+    page.wait_for_timeout(500)
+    assert page.evaluate("window.__pwned === undefined")
+    assert page.locator("iframe").count() == 0 and page.locator("img[src=x]").count() == 0
 
 
 def test_bad_csv_upload_shows_a_message(workbench_page):
     page, session, _ = workbench_page
-    open_tab(page, "Data")
+    open_tab(page, "Identify")
     page.locator("input[type=file]").set_input_files(
         files=[{"name": "broken.csv", "mimeType": "text/csv", "buffer": b"time_s,heading_deg\n0,1\n0.02,2\n"}])
     page.get_by_text("broken.csv not loaded").wait_for(timeout=15000)
@@ -125,7 +138,7 @@ def test_identify_overlay_table_and_download_through_cli(workbench_page, tmp_pat
     open_tab(page, "Run")
     page.get_by_role("button", name="Pause").click()
     wait_for(lambda: not session.running, 10)
-    open_tab(page, "Data")
+    open_tab(page, "Identify")
     with page.expect_download(timeout=60000) as info:
         page.get_by_role("button", name="Download log CSV").click()
     path = tmp_path / "downloaded.csv"

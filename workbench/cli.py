@@ -163,9 +163,9 @@ def _compare(args) -> int:
 
 def _bench(args) -> int:
     if args.browser:
-        from .app import browser_bench
+        from .app import browser_bench, tabs_bench
 
-        result = browser_bench.run_tabs(args.tabs, minutes=args.minutes) if args.tabs else browser_bench.run()
+        result = tabs_bench.run_tabs(args.tabs, minutes=args.minutes) if args.tabs else browser_bench.run()
     else:
         from . import bench
 

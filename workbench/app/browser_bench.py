@@ -10,6 +10,9 @@ server on an ephemeral port, opens one tab and measures
   (median and all repetitions);
 * ``identify_to_overlay_s``: from the click on Identify (10 min of 50 Hz
   data, default method) until both validation overlays hold data;
+* ``identify_long_to_overlay_s``: the same on a 2 h recording (360 000
+  samples), then ``download_log_s`` for that recording's CSV (click to file
+  saved, ``download_log_mb``);
 * ``server_cpu_percent_one_tab``: CPU time of the server process over wall
   time while one tab streams (the browser runs in its own processes), and
   ``pushes_per_s`` as the page saw them.
@@ -177,6 +180,7 @@ def _pushes_per_s(page, session, seconds: float = 4.0) -> float:
 
 
 def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, identify_minutes: float = 10.0,
+        identify_long_hours: float = 2.0,
         screenshot: str | Path | None = None, verbose: bool = False, query: str = "",
         viewport=(1280, 800)) -> dict:
     """Measure the workbench in headless Chromium; returns the numbers as a dict.
@@ -197,7 +201,8 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
         if verbose:
             print(f"[bench] {what}: {out}", file=sys.stderr, flush=True)
 
-    server = serve(host="127.0.0.1", port=0, vessel=vessel, block=False)
+    # A benchmark writes nowhere the user did not ask: closed tabs' recordings are not saved.
+    server = serve(host="127.0.0.1", port=0, vessel=vessel, block=False, recordings=None)
     try:
         with tempfile.TemporaryDirectory() as profile, sync_playwright() as pw:
             context = launch(pw, profile, viewport)
@@ -245,6 +250,24 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
             out["identify_samples"] = n
             say("identify")
             out["identify_method"] = session.controls.method.value
+            if identify_long_hours:
+                # A 2 h live recording at 50 Hz (360 000 samples): identify, then download it.
+                session._toggle_run()
+                samples = int(identify_long_hours * 3600 / session.dt)
+                wait_for(lambda: len(session.record) - session.record.segment_start() >= samples, 600)
+                session.pause()
+                seconds, n = _identify_overlay_s(page, session)
+                out["identify_long_to_overlay_s"], out["identify_long_samples"] = seconds, n
+                say("identify 2 h")
+                with tempfile.TemporaryDirectory() as folder:
+                    t0 = time.perf_counter()
+                    with page.expect_download(timeout=120000) as info:
+                        page.get_by_role("button", name="Download log CSV").click()
+                    target = Path(folder) / "log.csv"
+                    info.value.save_as(target)
+                    out["download_log_s"] = time.perf_counter() - t0
+                    out["download_log_mb"] = target.stat().st_size / 2**20
+                say("download")
             if screenshot is not None:
                 open_tab(page, "Run")
                 page.get_by_role("button", name="Run", exact=True).click()
@@ -257,7 +280,8 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
     finally:
         shutdown(server)
     out["targets"] = {"page_load_to_gui_ready_s": 3.0, "slider_to_plot_ms_median": 150.0,
-                      "identify_to_overlay_s": 2.0, "server_cpu_percent_one_tab": 30.0}
+                      "identify_to_overlay_s": 2.0, "identify_long_to_overlay_s": 3.0,
+                      "server_cpu_percent_one_tab": 10.0}
     return out
 
 

@@ -63,7 +63,7 @@ class LiveLoop:
     """
 
     def __init__(self, params: NomotoParams, vessel: str, settings: Settings, dt: float = 0.02,
-                 record_samples: int = 360_000):
+                 record_samples: int = 450_000):
         self.dt = float(dt)
         self.vessel = vessel
         self.params = params

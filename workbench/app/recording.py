@@ -18,7 +18,7 @@ The log's capacity is a memory budget, not a span of simulated time: the
 time column and the heading are float64 (the heading is unwrapped and can
 grow large), the rudder columns float32 (7 significant digits, far below
 any rudder indicator's resolution), 28 bytes a sample; the default
-360 000 samples (2 h at 50 Hz) is 10 MB per tab.
+450 000 samples (2.5 h at 50 Hz) is 12.6 MB per tab.
 
 Segments mark where the plant changed (vessel, K, T1, T2, T3, T_m, k_p, or
 a reset): identification uses the data since the last change by default,

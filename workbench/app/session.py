@@ -59,13 +59,14 @@ class Session(LessonsMixin):
     push_hz : loop ticks (plot pushes) per second
     scene_hz : 3D scene updates per second (each costs the browser a full WebGL frame,
         ~0.1 s under software rendering, so it is kept below the plot rate)
-    record_samples : samples of the log kept in memory (2 h at 50 Hz by default)
+    record_samples : samples of the log kept in memory (2.5 h at 50 Hz, 12.6 MB, by default;
+        older samples are spilled to a temporary file)
     scenario : scenario preset whose sensors, excitation and observer the tab starts with
         (:data:`~workbench.app.scenarios.DEFAULT_SCENARIO`; None: noise-free defaults)
     """
 
     def __init__(self, client: viser.ClientHandle, vessel: str = "cargo", dt: float = 0.02,
-                 push_hz: float = 25.0, scene_hz: float = 10.0, record_samples: int = 360_000,
+                 push_hz: float = 25.0, scene_hz: float = 10.0, record_samples: int = 450_000,
                  scenario: str | None = DEFAULT_SCENARIO):
         self.client = client
         self.client_id = client.client_id
