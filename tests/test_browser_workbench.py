@@ -24,6 +24,18 @@ from workbench.vessels import CARGO
 pytestmark = pytest.mark.browser
 
 
+@pytest.fixture(scope="module")
+def workbench_server(tmp_path_factory):
+    """As conftest's, but tabs start noise-free (``scenario=None``): these tests compare with exact truths."""
+    from workbench.app import serve
+    from workbench.app.server import shutdown
+
+    server = serve(host="127.0.0.1", port=0, vessel="cargo", block=False, scenario=None,
+                   recordings=tmp_path_factory.mktemp("recordings"))
+    yield server
+    shutdown(server)
+
+
 def _yaw(wxyz) -> float:
     w, x, y, z = wxyz
     return 2 * np.arctan2(z, w)
@@ -82,6 +94,7 @@ def test_unstable_setting_shows_warning_and_runs_on_within_the_rudder_limits(wor
     assert np.all(np.isfinite(session.history.column("psi")))
     assert np.max(np.abs(session.history.column("delta"))) <= np.deg2rad(35.0) + 1e-6
     type_value(page, session.controls.vessel["k_p"], 0.12)
+    open_tab(page, "Run")
     page.get_by_role("button", name="Reset simulation").click()
     wait_for(lambda: not session.sim.unstable and not session.controls.warning.visible, 15)
 
@@ -114,6 +127,7 @@ def test_identify_overlay_table_and_download_through_cli(workbench_page, tmp_pat
     wait_for(lambda: len(session.record) - session.record.segment_start() >= samples, 60)
     open_tab(page, "Identify")
     page.get_by_role("button", name="Identify", exact=True).click()
+    open_tab(page, "Validation")  # the result is in the chart panel
     table = page.locator("table").filter(has_text="K (1/s)")
     table.wait_for(timeout=30000)
 

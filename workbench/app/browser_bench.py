@@ -201,8 +201,10 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
         if verbose:
             print(f"[bench] {what}: {out}", file=sys.stderr, flush=True)
 
+    # Noise-free tabs (scenario=None): the slider probe times a 0 → 1° noise step, and the
+    # ψ''' overlay (drawn for noise-free data only) is the second chart the Identify probe waits for.
     # A benchmark writes nowhere the user did not ask: closed tabs' recordings are not saved.
-    server = serve(host="127.0.0.1", port=0, vessel=vessel, block=False, recordings=None)
+    server = serve(host="127.0.0.1", port=0, vessel=vessel, block=False, scenario=None, recordings=None)
     try:
         with tempfile.TemporaryDirectory() as profile, sync_playwright() as pw:
             context = launch(pw, profile, viewport)
