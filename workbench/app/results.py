@@ -7,10 +7,9 @@ the interval covers the truth. Beside the heading fit on the last 40 % it
 gives the noise floor: the fit an exact model would reach when only the
 sensor's white heading noise is left, 100·(1 − σψ·√n/‖y − ȳ‖). The ψ'''
 comparison of Eq. 32–33 is shown only for noise-free data, where it tests
-the model; under noise it tests the observer. Methods that fit heading
-directly (output error) return no ψ''' series; :func:`overlay_series` then
-forms the model's ψ''' from the core's plant response to the measured rudder
-and the log's ψ''' from the core's ESO at the identification's own ω0.
+the model; under noise it tests the observer. The overlays are the
+identification result's own (:class:`workbench.identification.result.Overlay`):
+the app draws them and computes no model response of its own.
 """
 
 from __future__ import annotations
@@ -19,9 +18,7 @@ import numpy as np
 
 from .. import metrics
 from ..identification import IdentificationResult, IdentifyOptions
-from ..observers import eso_estimate
 from ..records import Log, split_index
-from ..simulation import plant_response
 from ..vessels import NomotoParams
 
 PARAMETERS = (("K", "K (1/s)"), ("T1", "T1 (s)"), ("T2", "T2 (s)"), ("T3", "T3 (s)"), ("T", "T (s)"))
@@ -42,32 +39,22 @@ def relative_errors(result: IdentificationResult, nominal: NomotoParams | None) 
 
 
 def overlay_series(result: IdentificationResult, log: Log, options: IdentifyOptions) -> dict:
-    """Validation-window series for both overlays, in rad units.
+    """The result's own overlay on the validation window (rad units), with its labels.
 
-    Keys ``t_val``, ``r_ddot_target``, ``r_ddot_pred``, ``heading_val``,
-    ``heading_sim``; taken from the result where it has them.
+    Keys ``t_val``, ``heading_val``, ``heading_sim`` and, where the method
+    provides a meaningful ψ''' target, ``r_ddot_target``, ``r_ddot_pred``;
+    ``heading_label`` and ``r_ddot_label`` say what the predictions are. The
+    app draws what the identification returns and computes nothing of its own.
     """
     series = {k: np.asarray(v, dtype=float) for k, v in (result.series or {}).items() if v is not None}
-    split = split_index(len(log), options.train_fraction)
     if "t_val" not in series:
-        series["t_val"] = log.t[split:]
-    if ("r_ddot_pred" not in series or "r_ddot_target" not in series) and result.structure == "second-order" \
-            and result.T2 > 0:
-        params = NomotoParams(result.K, result.T1, result.T2, result.T3, T_m=1.0, k_p=0.0, name="identified")
-        # Whole log from its start, so the validation part carries no start-up transient of its own.
-        _, _, _, r_ddot_model = plant_response(params, log.t, log.rudder, delta_bias=_rudder_offset(result))
-        target = eso_estimate(log.heading, log.dt, options.eso_omega0, options.eso_discretisation).r_ddot
-        series["r_ddot_pred"] = r_ddot_model[split:]
-        series["r_ddot_target"] = target[split:]
-        series["r_ddot_source"] = "model ψ''' from the measured rudder; target ψ''' from the ESO"
+        series["t_val"] = log.t[split_index(len(log), options.train_fraction):]
+    overlay = getattr(result, "overlay", None)
     n = len(series["t_val"])
-    return {k: (v[-n:] if isinstance(v, np.ndarray) else v) for k, v in series.items()}
-
-
-def _rudder_offset(result: IdentificationResult) -> float:
-    """Rudder offset (rad) of an output-error fit; 0 for regression methods (their b is in rad/s³)."""
-    unit = str((result.settings or {}).get("bias_unit", ""))
-    return float(result.bias) if unit.startswith("rad ") or unit == "rad" else 0.0
+    out = {k: v[-n:] for k, v in series.items()}
+    out["heading_label"] = getattr(overlay, "heading_label", None) or "identified model, free run"
+    out["r_ddot_label"] = getattr(overlay, "r_ddot_label", None) or "identified model"
+    return out
 
 
 def validation_metrics(result: IdentificationResult, series: dict) -> dict:
@@ -142,6 +129,10 @@ def results_markdown(result: IdentificationResult, nominal: NomotoParams | None,
     lines = [f"**{result.method}** on {source}: {samples} samples, fit on the first 60 %, "
              f"validated on the last 40 % ({result.runtime_s:.2f} s)", "",
              "| | true | identified | 95 % interval | error |", "|---|---|---|---|---|"]
+    structure = getattr(result, "structure", None)
+    selection = getattr(result, "selection", None) or {}
+    if structure:
+        lines.insert(1, f"\nModel: **{structure}**" + (f" ({selection['why']})" if selection.get("why") else ""))
     for name, label in PARAMETERS:
         interval = ci.get(name)
         value = _value(result, name)

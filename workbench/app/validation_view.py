@@ -10,6 +10,8 @@ labelled with the ESO bandwidth the identification itself used.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import viser
 
@@ -22,6 +24,14 @@ HEADING_SPEC = ChartSpec("Validation window: measured heading and the identified
 R_DDOT_SPEC = ChartSpec("ψ''' (noise-free data): ESO target vs identified model (deg/s³)", "deg/s³",
                         (Series("target", "target (identification's ESO)", TRUE),
                          Series("pred", "identified model", PREDICTED, (6, 4))), x_label="t − t_end (s)")
+
+
+def _relabel(spec: ChartSpec, label) -> ChartSpec:
+    """The spec with its prediction series named as the result names it."""
+    if not label:
+        return spec
+    target, pred = spec.series
+    return replace(spec, series=(target, replace(pred, label=str(label))))
 
 
 class ValidationView:
@@ -50,13 +60,16 @@ class ValidationView:
         pairs = {"heading": ("heading_val", "heading_sim"), "r_ddot": ("r_ddot_target", "r_ddot_pred")}
         for name, (target, pred) in pairs.items():
             chart = self.charts[name]
-            wanted = name == "heading" or bool(mets.get("r_ddot_meaningful"))
+            # ψ''' only on noise-free data, or when the method says its target is filtered.
+            label = str(series.get("r_ddot_label") or "")
+            wanted = name == "heading" or bool(mets.get("r_ddot_meaningful")) or "filter" in label.lower()
             if not wanted or series.get(target) is None or series.get(pred) is None:
                 chart.remove()
                 continue
             data = {"target": np.asarray(series[target], dtype=float)[idx],
                     "pred": np.asarray(series[pred], dtype=float)[idx]}
             chart.window_s = float(t[-1] - t[0])
+            chart.spec = _relabel(chart.spec, series.get(f"{name}_label"))
             chart.keys = ()  # a new result: rebuild so the fixed x range matches its window
             chart.show(x, data, scale=180.0 / np.pi)
             drawn.append(name)
