@@ -39,7 +39,7 @@ SCENARIOS = {s.name: s for s in (
              "then press **Identify**: the Validation tab shows K, T1, T2, T3 against the truth with "
              "95 % intervals, and the heading fit beside the best fit any model could reach at this noise.",
              "cargo", "multisine", 30.0, heading_noise_deg=0.2, rudder_noise_deg=0.1, log10_omega0=-0.5,
-             charts="Validation"),
+             method="output-error", charts="Validation"),
     Scenario("20° heading step",
              "**20° heading steps.** The autopilot turns the cargo ship to ±20° and holds it. Read the "
              "overshoot and settling in the Motion tab, and the closed-loop modes (ζ, ωn) in the Loop tab; "
