@@ -116,7 +116,9 @@ def test_bad_csv_upload_shows_a_message(workbench_page):
     open_tab(page, "Identify")
     page.locator("input[type=file]").set_input_files(
         files=[{"name": "broken.csv", "mimeType": "text/csv", "buffer": b"time_s,heading_deg\n0,1\n0.02,2\n"}])
-    page.get_by_text("broken.csv not loaded").wait_for(timeout=15000)
+    page.get_by_text("broken.csv not loaded").first.wait_for(timeout=15000)
+    # ... said twice: in the panel and in a red toast beside the browser's "uploaded" (transfer) one.
+    wait_for(lambda: page.get_by_text("broken.csv not loaded").count() >= 2, 15)
     assert "rudder" in session.controls.upload_status.content
 
 
