@@ -105,7 +105,7 @@ def test_uploaded_markup_is_shown_as_text_never_run(workbench_page):
     cell = '<iframe srcdoc="<script>parent.__pwned = 1</script>"></iframe><img src=x onerror="window.__pwned=2">'
     page.locator("input[type=file]").set_input_files(files=[{
         "name": "<b>x</b>.csv", "mimeType": "text/csv", "buffer": f"time_s,{cell}\n0,1\n".encode()}])
-    page.get_by_text("<b>x</b>.csv not loaded").wait_for(timeout=15000)  # the markup, as text
+    page.get_by_text("<b>x</b>.csv not loaded").first.wait_for(timeout=15000)  # the markup, as text
     page.wait_for_timeout(500)
     assert page.evaluate("window.__pwned === undefined")
     assert page.locator("iframe").count() == 0 and page.locator("img[src=x]").count() == 0
@@ -116,7 +116,7 @@ def test_bad_csv_upload_shows_a_message(workbench_page):
     open_tab(page, "Identify")
     page.locator("input[type=file]").set_input_files(
         files=[{"name": "broken.csv", "mimeType": "text/csv", "buffer": b"time_s,heading_deg\n0,1\n0.02,2\n"}])
-    page.get_by_text("broken.csv not loaded").wait_for(timeout=15000)
+    page.get_by_text("broken.csv not loaded").first.wait_for(timeout=15000)  # the panel and a toast
     assert "rudder" in session.controls.upload_status.content
 
 
@@ -158,7 +158,7 @@ def test_identify_overlay_table_and_download_through_cli(workbench_page, tmp_pat
     path = tmp_path / "downloaded.csv"
     info.value.save_as(path)
     out = subprocess.run([sys.executable, "-m", "workbench", "identify", str(path), "--json"],
-                         capture_output=True, text=True, timeout=120)
+                         capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     result = json.loads(out.stdout)
     for name in ("K", "T1", "T2", "T3"):

@@ -39,7 +39,7 @@ from .jobs import IdentifyJob, request_for
 from .live import LiveLoop
 from .page import Frame, Page
 from .scene import reset_camera
-from .text import escape_markdown
+from .text import escape_markdown, plain_text
 from .lessons import LessonsMixin
 from .scenarios import DEFAULT_SCENARIO, SCENARIOS
 from .binding import bindings, configure, on_setting, read_settings
@@ -106,37 +106,14 @@ class Session(LessonsMixin):
 
     # ------------------------------------------------------------------ parts, by their old names
 
-    @property
-    def record(self):
-        return self.live.record
-
-    @property
-    def history(self):
-        return self.live.history
-
-    @property
-    def sim(self):
-        return self.live.sim
-
-    @property
-    def eso(self):
-        return self.live.eso
-
-    @property
-    def identifying(self) -> bool:
-        return self.job.running
-
-    @property
-    def plots(self):
-        return self.page.plots
-
-    @property
-    def validation(self):
-        return self.page.validation
-
-    @property
-    def scene(self):
-        return self.page.scene
+    record = property(lambda self: self.live.record, doc="the log (:class:`~workbench.app.recording.Recorder`)")
+    history = property(lambda self: self.live.history, doc="the plot history")
+    sim = property(lambda self: self.live.sim, doc="the simulator")
+    eso = property(lambda self: self.live.eso, doc="the extended state observer")
+    identifying = property(lambda self: self.job.running, doc="an identification is running")
+    plots = property(lambda self: self.page.plots, doc="the live charts")
+    validation = property(lambda self: self.page.validation, doc="the identification overlays")
+    scene = property(lambda self: self.page.scene, doc="the 3D scene")
 
     # ------------------------------------------------------------------ life cycle
 
@@ -403,5 +380,6 @@ class Session(LessonsMixin):
         status = self.controls.upload_status.content
         if self.uploaded is None and "not loaded" in status and hasattr(self.client, "add_notification"):
             # The browser's own toast says the *transfer* succeeded; say at once that reading failed.
-            self.client.add_notification("Log not loaded", status.replace("**", ""), color="red",
+            # A notification shows plain text (no Markdown), so the escapes are undone for it.
+            self.client.add_notification("Log not loaded", plain_text(status.replace("**", "")), color="red",
                                          auto_close_seconds=15.0)
