@@ -344,3 +344,22 @@ def test_controller_environment_and_position_reach_the_simulator(session):
     travelled = np.hypot(h.column("north")[-1], h.column("east")[-1])
     assert travelled <= PARTICULARS["patrol"].speed_mps * session.sim.t * (1 + 1e-9)
     assert travelled > 0.9 * PARTICULARS["patrol"].speed_mps * session.sim.t  # a ship that sails
+
+
+def test_unstable_without_gear_limits_stops_when_a_state_leaves_its_range_and_reset_recovers(session):
+    session.configure(gear_limits=False, warp=200.0)
+    session.controls.vessel["k_p"].value = 50.0
+    for _ in range(100):
+        run_ticks(session, 5)
+        if session.sim.diverged:
+            break
+    assert session.sim.diverged, "an unstable loop without limits must grow out of its range"
+    assert "Simulation stopped" in session.controls.warning.content
+    t_stopped = session.sim.t
+    run_ticks(session, 3)
+    assert np.all(np.isfinite(session.history.column("psi")))  # nothing became NaN
+    session.controls.vessel["k_p"].value = 1.0
+    session.reset()
+    run_ticks(session, 3)
+    assert not session.sim.diverged and not session.controls.warning.visible
+    assert session.sim.t < t_stopped
