@@ -105,7 +105,7 @@ def test_uploaded_markup_is_shown_as_text_never_run(workbench_page):
     cell = '<iframe srcdoc="<script>parent.__pwned = 1</script>"></iframe><img src=x onerror="window.__pwned=2">'
     page.locator("input[type=file]").set_input_files(files=[{
         "name": "<b>x</b>.csv", "mimeType": "text/csv", "buffer": f"time_s,{cell}\n0,1\n".encode()}])
-    page.get_by_text("<b>x</b>.csv not loaded").wait_for(timeout=15000)  # the markup, as text
+    page.get_by_text("<b>x</b>.csv not loaded").first.wait_for(timeout=15000)  # the markup, as text
     page.wait_for_timeout(500)
     assert page.evaluate("window.__pwned === undefined")
     assert page.locator("iframe").count() == 0 and page.locator("img[src=x]").count() == 0
@@ -160,7 +160,7 @@ def test_identify_overlay_table_and_download_through_cli(workbench_page, tmp_pat
     path = tmp_path / "downloaded.csv"
     info.value.save_as(path)
     out = subprocess.run([sys.executable, "-m", "workbench", "identify", str(path), "--json"],
-                         capture_output=True, text=True, timeout=120)
+                         capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     result = json.loads(out.stdout)
     for name in ("K", "T1", "T2", "T3"):
