@@ -23,6 +23,7 @@ browser tests in ``tests/``.
 
 from __future__ import annotations
 
+import contextlib
 import statistics
 import sys
 import tempfile
@@ -204,7 +205,8 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
     # Noise-free tabs (scenario=None): the slider probe times a 0 → 1° noise step, and the
     # ψ''' overlay (drawn for noise-free data only) is the second chart the Identify probe waits for.
     # A benchmark writes nowhere the user did not ask: closed tabs' recordings are not saved.
-    server = serve(host="127.0.0.1", port=0, vessel=vessel, block=False, scenario=None, recordings=None)
+    with contextlib.redirect_stdout(sys.stderr):  # viser's banner: stdout is for the result
+        server = serve(host="127.0.0.1", port=0, vessel=vessel, block=False, scenario=None, recordings=None)
     try:
         with tempfile.TemporaryDirectory() as profile, sync_playwright() as pw:
             context = launch(pw, profile, viewport)
@@ -280,7 +282,8 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
                 out["screenshot"] = str(screenshot)
             context.close()
     finally:
-        shutdown(server)
+        with contextlib.redirect_stdout(sys.stderr):
+            shutdown(server)
     out["targets"] = {"page_load_to_gui_ready_s": 3.0, "slider_to_plot_ms_median": 150.0,
                       "identify_to_overlay_s": 2.0, "identify_long_to_overlay_s": 3.0,
                       "server_cpu_percent_one_tab": 10.0}

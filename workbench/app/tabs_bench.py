@@ -21,6 +21,7 @@ a benchmark writes nowhere), opens N headless-Chromium tabs and measures
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import tempfile
@@ -65,8 +66,9 @@ def run_tabs(n_tabs: int, minutes: float = 3.0, vessel: str = "cargo", identify_
         if verbose:
             print(f"[bench --tabs] {what}", file=sys.stderr, flush=True)
 
-    server = serve(host="127.0.0.1", port=0, vessel=vessel, block=False, recordings=None,
-                   max_sessions=n_tabs + 2)
+    with contextlib.redirect_stdout(sys.stderr):  # viser's banner: stdout is for the result
+        server = serve(host="127.0.0.1", port=0, vessel=vessel, block=False, recordings=None,
+                       max_sessions=n_tabs + 2)
     try:
         time.sleep(2.0)
         out["rss_idle_mb"] = rss_mb()
@@ -117,11 +119,12 @@ def run_tabs(n_tabs: int, minutes: float = 3.0, vessel: str = "cargo", identify_
             if "identify_loaded_s" in out:
                 out["identify_loaded_over_idle"] = out["identify_loaded_s"] / out["identify_idle_s"]
             say(f"streamed {wall:.0f} s: {out}")
-            for page in pages:
-                page.close()
             del sessions, streaming, first
+            context.close()  # every tab at once, as a browser that quits
             t_closed = time.monotonic()
-            wait_for(lambda: not server.workbench_sessions, 60)
+            say("browser closed")
+            wait_for(lambda: not server.workbench_sessions, 120)
+            say(f"all sessions closed after {time.monotonic() - t_closed:.1f} s")
             after = []
             reached = None
             while time.monotonic() - t_closed < 30.0:
@@ -132,9 +135,9 @@ def run_tabs(n_tabs: int, minutes: float = 3.0, vessel: str = "cargo", identify_
                 time.sleep(1.0)
             out["rss_after_close_mb"] = after
             out["seconds_to_idle_plus_50mb"] = reached
-            context.close()
     finally:
-        shutdown(server)
+        with contextlib.redirect_stdout(sys.stderr):
+            shutdown(server)
     out["targets"] = {"identify_loaded_over_idle": 3.0, "seconds_to_idle_plus_50mb": 30.0,
                       "per_tab_mb": 50.0, "slowest_tab_warp_ratio": "> 0 (every tab advancing)"}
     return out
