@@ -30,12 +30,7 @@ from .kinematics import track
 from .records import Trajectory
 from .stepping import ControllerState, Zigzag, run_chunk
 from .steering import RudderLimits
-from .vessels import NomotoParams, PARTICULARS
-
-
-def lumped_disturbance(p: NomotoParams, r, delta_env) -> np.ndarray:
-    """The true lumped disturbance [K·δ_e + r − H(r)]/(T1·T2), rad/s³ (see :class:`~workbench.records.Trajectory`)."""
-    return (p.K * delta_env + r - (p.n1 * r + p.n3 * r ** 3)) / (p.T1 * p.T2)
+from .vessels import NomotoParams, particulars
 
 
 def drive_of(excitation, t, closed_loop: bool):
@@ -50,8 +45,10 @@ def drive_of(excitation, t, closed_loop: bool):
 
 
 def _default_speed(params: NomotoParams) -> float:
-    base = params.name.lower().split(" (")[0]
-    return PARTICULARS[base].speed_mps if base in PARTICULARS else 0.0
+    try:
+        return particulars(params.name).speed_mps
+    except InvalidParametersError:  # a custom vessel: no particulars, it turns on the spot
+        return 0.0
 
 
 class StepSimulator:
@@ -154,6 +151,8 @@ class StepSimulator:
         self._pos = (0.0, 0.0)
         self._last_psi = None
         self._diverged = None
+        self._analog_step = None
+        self._residual = None
 
     def set_params(self, params: NomotoParams) -> None:
         """Switch vessel parameters from the next sample on.
@@ -163,12 +162,14 @@ class StepSimulator:
         """
         self._check(params, self.autopilot)
         self._params = params
+        self._analog_step = None
 
     def set_autopilot(self, autopilot: ap.Autopilot) -> None:
         """Change the controller (its integral and derivative memory start from zero)."""
         self._check(self._params, autopilot)
         self.autopilot = autopilot
         self._controller = ControllerState()
+        self._analog_step = None
 
     def set_allow_unstable(self, allow: bool) -> None:
         """Allow (or refuse again) an unstable loop; refusing raises if the current one is unstable."""
@@ -195,6 +196,26 @@ class StepSimulator:
         self.speed = float(speed)
 
     # ------------------------------------------------------------------ stepping
+
+    def _try_exact(self, kind, t, drive, seen, delta_env, u_now) -> Trajectory | None:
+        """The chunk by the vectorised exact path when that is what the per-sample loop would
+        compute too: the linear (n3 = 0), stable P loop with the gear inside its limits throughout.
+        None when it does not apply (then the per-sample loop runs the chunk)."""
+        p, h = self._params, self.dt
+        if not (kind == "heading" and self.autopilot.kind == "p" and p.n3 == 0 and self._stable):
+            return None
+        u = np.vstack([drive, seen, delta_env])
+        gamma1 = _closed_loop_foh(p, h)[0].gamma1
+        xi0 = self._xi + (self._g_ref - gamma1) @ u_now
+        traj, xi_end, g_ref = exact_chunk(p, h, t, u, xi0)
+        if not _inside_limits(traj, self.limits):
+            return None
+        self._xi, self._g_ref, self._last_u = xi_end, g_ref, u[:, -1].copy()
+        self._residual = None
+        # What the per-sample loop keeps of its last analog step, should the next chunk need it.
+        self._analog_step = (float(traj.psi[-1]), float(traj.r[-1]), float(traj.r_dot[-1]), float(traj.delta[-1]),
+                             float(traj.delta_cmd[-1]), float(delta_env[-1]), 0.0, 0.0) if self.limits else None
+        return traj
 
     def step(self, n_steps: int, psi_set=None, psi_noise=None, delta_bias=0.0) -> Trajectory:
         """Simulate the next ``n_steps`` samples.
@@ -229,13 +250,8 @@ class StepSimulator:
             states, rate, cmd = np.tile(x, (n, 1)), np.zeros(n), np.full(n, x[3])
             sat, rlim, div = flags, flags, np.ones(n, dtype=bool)
             traj = None
-        elif (kind == "heading" and self.limits is None and self.autopilot.kind == "p" and p.is_linear
-              and self._stable):
-            u = np.vstack([drive, seen, delta_env])
-            gamma1 = _closed_loop_foh(p, h)[0].gamma1
-            xi0 = self._xi + (self._g_ref - gamma1) @ u_now
-            traj, self._xi, self._g_ref = exact_chunk(p, h, t, u, xi0)
-            self._last_u = u[:, -1].copy()
+        elif (exact := self._try_exact(kind, t, drive, seen, delta_env, u_now)) is not None:
+            traj = exact
             sat = rlim = div = flags
         else:
             x = self._xi + self._g_ref @ u_now
@@ -243,12 +259,14 @@ class StepSimulator:
                 self._zigzag = Zigzag(1.0, float(x[0]), np.deg2rad(self.excitation.rudder_deg),
                                       np.deg2rad(self.excitation.heading_deg))
             out = run_chunk(p, h, x, kind, drive, seen, delta_env, self.limits, self.autopilot,
-                            self._controller, self._zigzag if kind == "zigzag" else None)
+                            self._controller, self._zigzag if kind == "zigzag" else None, self._analog_step,
+                            self._residual)
+            self._analog_step, self._residual = out.analog_step, out.residual
             self._controller = out.controller
             if kind == "zigzag":
                 self._zigzag = out.zigzag
             self._xi = out.x_end
-            self._g_ref = np.zeros((4, 3))
+            self._g_ref = _closed_loop_foh(p, h)[0].gamma1 if out.foh_pending else np.zeros((4, 3))
             self._last_u = np.array([drive[-1] if kind == "heading" else set_now, seen[-1], delta_env[-1]])
             self._diverged = out.diverged_reason
             states, rate, cmd = out.states, out.rate, out.cmd
@@ -261,9 +279,20 @@ class StepSimulator:
         north, east = track(traj.psi, h, self.speed, self._pos, self._last_psi)
         self._pos, self._last_psi = (float(north[-1]), float(east[-1])), float(traj.psi[-1])
         self._k += n
-        return _with_extras(traj, delta_env=delta_env, disturbance=lumped_disturbance(p, traj.r, delta_env),
+        return _with_extras(traj, delta_env=delta_env, disturbance=model.lumped_disturbance(p, traj.r, delta_env),
                             wave_psi=wave, north=north, east=east, saturated=sat, rate_limited=rlim,
                             diverged=div)
+
+
+def _inside_limits(traj: Trajectory, limits: RudderLimits | None) -> bool:
+    """True when the P command and the gear rate stay inside the limits at every sample (the
+    per-sample loop's own test, so accepting the exact chunk changes nothing)."""
+    if limits is None:
+        return True
+    cmd = traj.delta_cmd
+    if np.max(np.abs(cmd)) > limits.max_angle:
+        return False
+    return bool(np.max(np.abs(cmd - traj.delta)) <= limits.max_rate * traj.params.T_m)
 
 
 def _r_ddot(p, states, rate, delta_env):
