@@ -18,9 +18,13 @@ import pytest
 import viser
 
 from workbench import excitation, simulation
+from workbench.app import jobs, transfer
 from workbench.app.controls import SOURCES
 from workbench.app.session import Session
+from workbench.app.settings import LIMITS
+from workbench.app.text import plain_text
 from workbench.logio import log_to_csv_bytes, read_log_csv
+from workbench.steering import vessel_limits
 from workbench.vessels import CARGO, PATROL
 
 
@@ -44,7 +48,7 @@ class FakeClient(types.SimpleNamespace):
 
 @pytest.fixture
 def session(server):
-    s = Session(FakeClient(server), "patrol")
+    s = Session(FakeClient(server), "patrol", scenario=None)
     yield s
     s.stop()
     server.gui.reset()
@@ -57,15 +61,28 @@ def run_ticks(s: Session, n: int) -> None:
         s.tick()
 
 
-def test_stream_equals_one_long_core_run(session):
-    """Chunked live stepping reproduces the core's single run of the same loop (noise-free)."""
+def finish_job(s: Session, timeout: float = 30.0) -> None:
+    """Wait for the identification thread, then tick once so the page shows its outcome."""
+    deadline = time.monotonic() + timeout
+    while s.identifying and time.monotonic() < deadline:
+        time.sleep(0.05)
+    s._last_advance = time.monotonic()
+    s.tick()
+
+
+@pytest.mark.parametrize("gear_limits", [True, False])
+def test_stream_equals_one_long_core_run(session, gear_limits):
+    """Chunked live stepping reproduces the core's single run of the same loop (noise-free):
+    with the preset's gear limits (the default) and, switched off, the exact linear path."""
+    session.configure(gear_limits=gear_limits)
     run_ticks(session, 40)
     n = len(session.record)
     warp = session.controls.warp.value
     assert n == pytest.approx(40 * warp * session.tick_s / session.dt, abs=2)
     exc = excitation.from_name("multisine", PATROL, amplitude_deg=10.0,
                                period_s=session.controls.period.value, seed=0)
-    _, log = simulation.run(PATROL, exc, n * session.dt, dt=session.dt)
+    limits = vessel_limits("patrol") if gear_limits else None
+    _, log = simulation.run(PATROL, exc, n * session.dt, dt=session.dt, limits=limits)
     np.testing.assert_allclose(session.record.column("heading"), log.heading[:n], atol=1e-9)
     np.testing.assert_allclose(session.record.column("t"), log.t[:n], atol=1e-9)
     assert np.all(np.isfinite(session.history.column("z4")))
@@ -85,20 +102,24 @@ def test_slider_changes_running_plant_immediately(session):
     assert np.std(recent["psi_meas"] - recent["psi"]) == pytest.approx(np.deg2rad(1.0), rel=0.4)
 
 
-def test_unstable_setting_holds_without_nan(session):
+def test_unstable_setting_runs_on_within_the_rudder_limits_with_a_warning(session):
+    """Issue #8: an unstable gain is not refused; the loop runs on, bounded by the gear, and says why."""
     run_ticks(session, 5)
-    t_before = session.sim.t
     session.controls.vessel["k_p"].value = 50.0
-    assert session.held is not None and "Unstable" in session.held
-    assert session.controls.warning.visible and "Unstable" in session.controls.warning.content
-    assert session.sim.params.k_p == pytest.approx(PATROL.k_p)  # the simulator kept the stable set
-    run_ticks(session, 5)
-    assert session.sim.t == t_before
+    assert session.sim.params.k_p == pytest.approx(50.0) and session.sim.unstable
+    t_before = session.sim.t
+    run_ticks(session, 60)
+    assert session.sim.t > t_before  # not held
+    assert session.controls.warning.visible and "Unstable closed loop" in session.controls.warning.content
+    assert "rudder limits (±35°, ±10°/s)" in session.controls.warning.content  # the patrol boat's gear
+    delta = session.history.column("delta")
     assert np.all(np.isfinite(session.history.column("psi")))
+    assert np.max(np.abs(delta)) <= np.deg2rad(35.0) + 1e-9
+    assert np.max(np.abs(np.diff(delta))) <= np.deg2rad(10.0) * session.dt * (1 + 1e-5)  # float32 history
     session.controls.vessel["k_p"].value = 1.0
-    assert session.held is None and not session.controls.warning.visible
+    session.reset()
     run_ticks(session, 2)
-    assert session.sim.t > t_before
+    assert not session.controls.warning.visible and not session.sim.unstable
 
 
 def test_identify_noise_free_recovers_truth_and_refuses_a_second_job(session):
@@ -106,14 +127,12 @@ def test_identify_noise_free_recovers_truth_and_refuses_a_second_job(session):
     run_ticks(session, 40)  # 40 × 8 s = 320 s of patrol data
     assert session.start_identification()
     assert not session.start_identification()  # one job at a time
-    deadline = time.monotonic() + 30
-    while session.identifying and time.monotonic() < deadline:
-        time.sleep(0.05)
+    finish_job(session)
     result = session.result
     assert result is not None, session.controls.identify_status.content
     for name in ("K", "T1", "T2", "T3"):
         assert getattr(result, name) == pytest.approx(getattr(PATROL, name), rel=1e-2)
-    assert "| K (1/s) |" in session.controls.results.content
+    assert "| K (1/s) |" in session.page.validation.table.content  # the Validation tab
     assert set(session.validation.charts) == {"r_ddot", "heading"}
     x, target, pred = session.validation.charts["heading"].handle.data
     assert x[-1] == 0.0 and np.max(np.abs(pred - target)) < 0.05  # degrees
@@ -132,7 +151,7 @@ def test_download_round_trip_and_bad_upload(session):
     bad = b"time_s,heading_deg\n0,1\n0.02,2\n"
     session.controls.upload._impl.value = viser.UploadedFile("bad.csv", bad)
     session._on_upload()
-    assert "bad.csv not loaded" in session.controls.upload_status.content
+    assert "bad.csv not loaded" in plain_text(session.controls.upload_status.content)
     assert "rudder" in session.controls.upload_status.content
     assert session.uploaded is None
 
@@ -142,7 +161,7 @@ def test_download_round_trip_and_bad_upload(session):
 
 
 def test_stop_mid_identification_leaves_no_thread_behind(server):
-    s = Session(FakeClient(server), "cargo")
+    s = Session(FakeClient(server), "cargo", scenario=None)
     try:
         s.controls.warp.value = 200
         run_ticks(s, 60)
@@ -173,10 +192,10 @@ def test_preset_switch_rescales_sliders_and_restarts_at_rest(session):
 
 def test_ekf_toggle_adds_a_kalman_series_close_to_the_truth(session):
     run_ticks(session, 30)
-    assert "ekf_psi" not in session.plots.charts["heading"].keys
+    assert "ekf_psi" not in session.page.observer.charts["psi"].keys
     session.controls.ekf.value = True
     run_ticks(session, 2)
-    chart = session.plots.charts["heading"]
+    chart = session.page.observer.charts["psi"]  # the Kalman overlay is in the Observer tab
     assert "ekf_psi" in chart.keys
     data = dict(zip(("x",) + chart.keys, chart.handle.data))
     ekf, psi = data["ekf_psi"], data["psi"]
@@ -186,3 +205,161 @@ def test_ekf_toggle_adds_a_kalman_series_close_to_the_truth(session):
     assert shown[0] and not shown[first_gap:].any()  # NaN only at the end, never at index 0
     settled = np.arange(len(ekf)) > len(ekf) // 2
     assert np.max(np.abs(ekf - psi)[settled & shown]) < 0.05  # degrees, noise-free
+
+
+def test_a_job_that_ends_while_a_tick_pushes_working_still_ends_on_done(session):
+    """The old race: a tick read "job running", the job then wrote "Done", the tick wrote "Working…"."""
+    session.controls.warp.value = 200
+    run_ticks(session, 40)
+    release, finished = threading.Event(), threading.Event()
+
+    def slow_work(request):
+        release.wait(10)
+        finished.set()
+        return {"error": "**Identification failed:** forced end"}
+
+    session.job.start(jobs.request_for(session.live, session.settings, None), work=slow_work)
+    real_push = session.page.push
+
+    def push_after_the_job_ends(frame):  # the job ends between this tick's poll and its push
+        release.set()
+        finished.wait(10)
+        while session.job.running:
+            time.sleep(0.001)
+        return real_push(frame)
+
+    session.page.push = push_after_the_job_ends
+    run_ticks(session, 1)
+    assert "Working" in session.controls.identify_status.content  # the stale frame was pushed...
+    session.page.push = real_push
+    run_ticks(session, 1)
+    assert session.controls.identify_status.content == "**Identification failed:** forced end"  # ...not kept
+    run_ticks(session, 5)
+    assert "Working" not in session.controls.identify_status.content
+    assert not session.controls.identify.disabled and not session.controls.progress.visible
+
+
+def test_the_loop_reads_settings_not_handles(session):
+    run_ticks(session, 2)
+    session.controls.warp._impl.value = 1e6  # a handle changed behind the callbacks' back
+    session.controls.scene_rate._impl.value = 0
+    t0 = session.sim.t
+    run_ticks(session, 5)  # would raise ZeroDivisionError or take 1e6 × tick seconds if it read handles
+    assert session.sim.t - t0 == pytest.approx(5 * session.settings.warp * session.tick_s, abs=2 * session.dt)
+
+
+def client_sends(handle, value) -> None:
+    """What viser does with a client's update (no range check): set the value, call the callbacks."""
+    handle._impl.value = value
+    for callback in handle._impl.update_cb:
+        callback(types.SimpleNamespace(client=None, client_id=0, target=handle))
+
+
+def test_client_values_are_clamped_or_refused_and_written_back(session):
+    client_sends(session.controls.scene_rate, 0)
+    assert session.settings.scene_hz == 1.0 and session.controls.scene_rate.value == 1.0
+    client_sends(session.controls.warp, 1e6)
+    assert session.settings.warp == 200.0 and session.controls.warp.value == 200.0
+    omega0 = session.settings.omega0
+    for hostile in (float("nan"), 1e6):  # the slider is log10(ω0): 10**1e6 overflows
+        client_sends(session.controls.omega0, hostile)
+        assert np.isfinite(session.controls.omega0.value)
+    assert session.settings.omega0 == pytest.approx(LIMITS["omega0"][1])
+    client_sends(session.controls.vessel["K"], float("inf"))
+    assert np.isfinite(session.params.K) and session.controls.vessel["K"].value == session.params.K
+    client_sends(session.controls.vessel["T1"], 1e9)  # clamped to the preset's slider range
+    assert session.params.T1 == pytest.approx(5 * PATROL.T1)
+    run_ticks(session, 3)
+    assert np.all(np.isfinite(session.history.column("psi")))
+
+
+def test_upload_failures_are_one_escaped_line_and_forget_the_previous_file(session):
+    good = log_to_csv_bytes(simulation.run(PATROL, excitation.from_name("multisine", PATROL), 20.0)[1])
+    upload = session.controls.upload
+    upload._impl.value = viser.UploadedFile("good.csv", good)
+    session._on_upload()
+    assert session.uploaded is not None
+    # Any new attempt forgets the previous file at once, so Identify cannot silently use it.
+    assert session._on_upload_start("next.csv", 1000)
+    assert session.uploaded is None and "Receiving" in plain_text(session.controls.upload_status.content)
+    for name, content in (
+            ('<iframe srcdoc="<script>parent.x=1</script>">.csv', b'time_s,<iframe srcdoc="<script>x</script>">\n'),
+            ("long.csv", b"time_s,heading_deg,rudder_deg\n0,1,\"" + b"9" * 200_000 + b"\n"),  # csv.Error
+            ("binary.csv", bytes(range(256)) * 10)):
+        upload._impl.value = viser.UploadedFile(name, content)
+        session._on_upload()
+        shown = session.controls.upload_status.content
+        assert session.uploaded is None, name
+        assert "not loaded" in plain_text(shown) and "\n" not in shown and "<" not in shown, shown
+        assert len(plain_text(shown)) < 700
+    upload._impl.value = viser.UploadedFile("cr.csv", good.replace(b"\n", b"\r"))  # old Mac line ends
+    session._on_upload()
+    assert session.uploaded is not None, session.controls.upload_status.content
+    assert not session._on_upload_start("big.csv", 31 * 2**20)
+    assert "over the 30 MB limit" in session.controls.upload_status.content
+
+
+def test_download_is_the_core_writers_text(session):
+    run_ticks(session, 30)
+    log = session.record.to_log(0)
+    assert transfer.csv_bytes(log) == log_to_csv_bytes(log)
+
+
+def test_release_frees_the_buffers_without_a_garbage_collection(server):
+    import gc
+    import weakref
+
+    s = Session(FakeClient(server), "patrol")
+    try:
+        run_ticks(s, 20)
+        buffers = [weakref.ref(s.live.record), weakref.ref(s.live.history), weakref.ref(s.live)]
+        gc.disable()
+        s.release()
+        assert [ref() for ref in buffers] == [None, None, None]
+    finally:
+        gc.enable()
+        s.stop()
+        server.gui.reset()
+        server.scene.reset()
+
+
+def test_controller_environment_and_position_reach_the_simulator(session):
+    from workbench import autopilot
+    from workbench.model import format_poles
+    from workbench.vessels import PARTICULARS
+
+    session.configure(controller="pd")
+    expected = autopilot.suggested(PATROL, "pd")
+    assert session.sim.autopilot.kind == "pd" and session.settings.k_d == pytest.approx(expected.k_d)
+    assert format_poles(autopilot.closed_loop_poles(PATROL, expected)) in session.controls.poles.content
+    session.configure(disturbance_deg=5.0, wave_std_deg=0.5, k_i=1e9)  # k_i clamped to its range
+    assert session.settings.k_i == 10.0 and session.sim.environment.offset_deg == 5.0
+    run_ticks(session, 30)
+    h = session.history
+    np.testing.assert_allclose(h.column("delta_env"), np.deg2rad(5.0), rtol=1e-6)
+    true = (PATROL.K * h.column("delta_env")) / (PATROL.T1 * PATROL.T2)  # + (r − H(r)) = 0 for the linear model
+    np.testing.assert_allclose(h.column("disturbance"), true, rtol=1e-5)
+    assert np.std(h.column("wave_psi")) > 0  # the compass sees the waves...
+    np.testing.assert_allclose(h.column("psi_meas") - h.column("psi"), h.column("wave_psi"), atol=1e-6)
+    travelled = np.hypot(h.column("north")[-1], h.column("east")[-1])
+    assert travelled <= PARTICULARS["patrol"].speed_mps * session.sim.t * (1 + 1e-9)
+    assert travelled > 0.9 * PARTICULARS["patrol"].speed_mps * session.sim.t  # a ship that sails
+
+
+def test_unstable_without_gear_limits_stops_when_a_state_leaves_its_range_and_reset_recovers(session):
+    session.configure(gear_limits=False, warp=200.0)
+    session.controls.vessel["k_p"].value = 50.0
+    for _ in range(100):
+        run_ticks(session, 5)
+        if session.sim.diverged:
+            break
+    assert session.sim.diverged, "an unstable loop without limits must grow out of its range"
+    assert "Simulation stopped" in session.controls.warning.content
+    t_stopped = session.sim.t
+    run_ticks(session, 3)
+    assert np.all(np.isfinite(session.history.column("psi")))  # nothing became NaN
+    session.controls.vessel["k_p"].value = 1.0
+    session.reset()
+    run_ticks(session, 3)
+    assert not session.sim.diverged and not session.controls.warning.visible
+    assert session.sim.t < t_stopped

@@ -24,6 +24,18 @@ from workbench.vessels import CARGO
 pytestmark = pytest.mark.browser
 
 
+@pytest.fixture(scope="module")
+def workbench_server(tmp_path_factory):
+    """As conftest's, but tabs start noise-free (``scenario=None``): these tests compare with exact truths."""
+    from workbench.app import serve
+    from workbench.app.server import shutdown
+
+    server = serve(host="127.0.0.1", port=0, vessel="cargo", block=False, scenario=None,
+                   recordings=tmp_path_factory.mktemp("recordings"))
+    yield server
+    shutdown(server)
+
+
 def _yaw(wxyz) -> float:
     w, x, y, z = wxyz
     return 2 * np.arctan2(z, w)
@@ -72,25 +84,41 @@ def test_moving_a_slider_changes_the_simulation(workbench_page):
     wait_for(plotted_noise, 15)
 
 
-def test_unstable_setting_shows_warning_and_holds(workbench_page):
+def test_unstable_setting_shows_warning_and_runs_on_within_the_rudder_limits(workbench_page):
     page, session, _ = workbench_page
     open_tab(page, "Vessel")
     type_value(page, session.controls.vessel["k_p"], 9)
-    page.get_by_text("Unstable closed loop, simulation held").wait_for(timeout=15000)
-    t_held = session.sim.t
-    page.wait_for_timeout(500)
-    assert session.sim.t == t_held
+    page.get_by_text("Unstable closed loop").first.wait_for(timeout=15000)
+    t_unstable = session.sim.t
+    wait_for(lambda: session.sim.t > t_unstable + 10.0, 15)  # it runs on
     assert np.all(np.isfinite(session.history.column("psi")))
+    assert np.max(np.abs(session.history.column("delta"))) <= np.deg2rad(35.0) + 1e-6
     type_value(page, session.controls.vessel["k_p"], 0.12)
-    wait_for(lambda: session.held is None and session.sim.t > t_held, 15)
+    open_tab(page, "Run")
+    page.get_by_role("button", name="Reset simulation").click()
+    wait_for(lambda: not session.sim.unstable and not session.controls.warning.visible, 15)
+
+
+def test_uploaded_markup_is_shown_as_text_never_run(workbench_page):
+    page, session, _ = workbench_page
+    open_tab(page, "Identify")
+    cell = '<iframe srcdoc="<script>parent.__pwned = 1</script>"></iframe><img src=x onerror="window.__pwned=2">'
+    page.locator("input[type=file]").set_input_files(files=[{
+        "name": "<b>x</b>.csv", "mimeType": "text/csv", "buffer": f"time_s,{cell}\n0,1\n".encode()}])
+    page.get_by_text("<b>x</b>.csv not loaded").first.wait_for(timeout=15000)  # the markup, as text
+    page.wait_for_timeout(500)
+    assert page.evaluate("window.__pwned === undefined")
+    assert page.locator("iframe").count() == 0 and page.locator("img[src=x]").count() == 0
 
 
 def test_bad_csv_upload_shows_a_message(workbench_page):
     page, session, _ = workbench_page
-    open_tab(page, "Data")
+    open_tab(page, "Identify")
     page.locator("input[type=file]").set_input_files(
         files=[{"name": "broken.csv", "mimeType": "text/csv", "buffer": b"time_s,heading_deg\n0,1\n0.02,2\n"}])
-    page.get_by_text("broken.csv not loaded").wait_for(timeout=15000)
+    page.get_by_text("broken.csv not loaded").first.wait_for(timeout=15000)
+    # ... said twice: in the panel and in a red toast beside the browser's "uploaded" (transfer) one.
+    wait_for(lambda: page.get_by_text("broken.csv not loaded").count() >= 2, 15)
     assert "rudder" in session.controls.upload_status.content
 
 
@@ -101,6 +129,7 @@ def test_identify_overlay_table_and_download_through_cli(workbench_page, tmp_pat
     wait_for(lambda: len(session.record) - session.record.segment_start() >= samples, 60)
     open_tab(page, "Identify")
     page.get_by_role("button", name="Identify", exact=True).click()
+    open_tab(page, "Validation")  # the result is in the chart panel
     table = page.locator("table").filter(has_text="K (1/s)")
     table.wait_for(timeout=30000)
 
@@ -125,13 +154,13 @@ def test_identify_overlay_table_and_download_through_cli(workbench_page, tmp_pat
     open_tab(page, "Run")
     page.get_by_role("button", name="Pause").click()
     wait_for(lambda: not session.running, 10)
-    open_tab(page, "Data")
+    open_tab(page, "Identify")
     with page.expect_download(timeout=60000) as info:
         page.get_by_role("button", name="Download log CSV").click()
     path = tmp_path / "downloaded.csv"
     info.value.save_as(path)
     out = subprocess.run([sys.executable, "-m", "workbench", "identify", str(path), "--json"],
-                         capture_output=True, text=True, timeout=120)
+                         capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     result = json.loads(out.stdout)
     for name in ("K", "T1", "T2", "T3"):
@@ -157,14 +186,14 @@ def test_tabs_are_independent_and_closing_one_mid_identification_is_harmless(chr
     wait_for(lambda: len(session_a.record) - session_a.record.segment_start() > 20_000, 60)
     open_tab(page_a, "Identify")
     page_a.get_by_role("button", name="Identify", exact=True).click()
-    wait_for(lambda: session_a._job is not None, 10)
+    wait_for(lambda: session_a.identifying, 10)
     page_a.close()
     wait_for(lambda: session_a not in workbench_server.workbench_sessions.values(), 20)
-    wait_for(lambda: session_a._job is None, 60)  # the job ends; nothing waits on the closed tab
+    wait_for(lambda: not session_a.identifying, 60)  # the job ends; nothing waits on the closed tab
     # ... and what tab A recorded is on disk, readable as a log.
-    saved = list(workbench_server.workbench_recordings.glob(f"*_tab{session_a.client.client_id}.csv"))
-    assert len(saved) == 1
-    assert len(read_log_csv(saved[0])) == len(session_a.record) >= 20_000
+    saved = list(workbench_server.workbench_recordings.glob(f"*_tab{session_a.client_id}.csv"))
+    assert len(saved) == 1 and session_a.saved[0] == saved[0]
+    assert len(read_log_csv(saved[0])) == session_a.saved[1] >= 20_000
 
     # Tab B keeps streaming, and a new tab still gets a working session.
     t_b = session_b.sim.t

@@ -7,14 +7,17 @@ meshes are built bow-along-+x, hence the vessel's yaw about z is
 construction): ``/vessel`` stays at the origin, and the water grid and the
 trail slide past it as the ship moves along its track at a nominal speed.
 
-The meshes come from ``assets/`` (built by ``assets/make_meshes.py``); if
-they are missing they are generated on the fly by that same script.
+The meshes are package data (``workbench.assets``, the top-level ``assets/``
+folder, built by ``assets/make_meshes.py``), so an installed workbench
+finds them without its checkout; in a checkout whose files are missing they
+are generated on the fly by that same script.
 """
 
 from __future__ import annotations
 
 import json
 import runpy
+from importlib import resources
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -25,6 +28,8 @@ import viser.transforms as tf
 
 ASSETS = Path(__file__).resolve().parents[2] / "assets"
 PARTS = ("hull", "superstructure", "rudder")
+#: The rudder blade is drawn this many times life size (a real one is a speck at ship scale).
+RUDDER_SCALE = 2.5
 
 
 @dataclass(frozen=True)
@@ -49,14 +54,26 @@ def look_for(vessel_name: str) -> VesselLook:
     return LOOKS.get(vessel_name, LOOKS["cargo"])
 
 
+def _asset_files():
+    """The meshes' folder: the installed package ``workbench.assets``, else the checkout's ``assets/``."""
+    try:
+        files = resources.files("workbench.assets")
+        if files.joinpath("meshes.json").is_file():
+            return files
+    except (ModuleNotFoundError, TypeError):
+        pass
+    return ASSETS
+
+
 @lru_cache(maxsize=4)
 def load_meshes(mesh: str) -> tuple[dict, np.ndarray]:
     """(part name → glTF bytes, rudder stock position in the vessel frame) for ``mesh``."""
-    info_path = ASSETS / "meshes.json"
-    if not all((ASSETS / f"{mesh}_{p}.glb").exists() for p in PARTS) or not info_path.exists():
+    files = _asset_files()
+    if files is ASSETS and (not all((ASSETS / f"{mesh}_{p}.glb").exists() for p in PARTS)
+                            or not (ASSETS / "meshes.json").exists()):
         runpy.run_path(str(ASSETS / "make_meshes.py"), run_name="__main__")
-    parts = {p: (ASSETS / f"{mesh}_{p}.glb").read_bytes() for p in PARTS}
-    pivot = np.array(json.loads(info_path.read_text())[mesh]["rudder_pivot_m"], dtype=float)
+    parts = {p: files.joinpath(f"{mesh}_{p}.glb").read_bytes() for p in PARTS}
+    pivot = np.array(json.loads(files.joinpath("meshes.json").read_text())[mesh]["rudder_pivot_m"], dtype=float)
     return parts, pivot
 
 
@@ -124,10 +141,19 @@ class VesselScene:
             self.scene.add_glb("/vessel/hull", parts["hull"]),
             self.scene.add_glb("/vessel/superstructure", parts["superstructure"]),
         ]
-        rudder_frame = self.scene.add_frame("/vessel/rudder", show_axes=False, position=pivot)
-        self._mesh_nodes += [rudder_frame, self.scene.add_glb("/vessel/rudder/blade", parts["rudder"])]
-        self.rudder = rudder_frame
         size = look.length_m
+        rudder_frame = self.scene.add_frame("/vessel/rudder", show_axes=False, position=pivot)
+        # The blade drawn RUDDER_SCALE× life size, and a pointer along it a fifth of the ship long,
+        # so a few degrees of rudder are visible at the whole-ship zoom; the label gives the value.
+        pointer = np.array([[[0.0, 0.0, 1.0], [-0.2 * size, 0.0, 1.0]]], dtype=np.float32)
+        self._mesh_nodes += [rudder_frame,
+                             self.scene.add_glb("/vessel/rudder/blade", parts["rudder"], scale=RUDDER_SCALE),
+                             self.scene.add_line_segments("/vessel/rudder/pointer", pointer, colors=(230, 120, 20),
+                                                          thickness=4.0, thickness_units="screen")]
+        self.rudder_label = self.scene.add_label("/vessel/rudder_label", "δ +0.0°",
+                                                 position=(pivot[0] - 0.25 * size, 0.0, 0.1 * size))
+        self._mesh_nodes.append(self.rudder_label)
+        self.rudder = rudder_frame
         # Water: grid lines only, shifted by the position modulo one cell so the grid looks
         # endless. A shaded plane (or viser's grid shader) costs a full-screen fragment pass
         # per frame, which halves the frame rate under software WebGL.
@@ -163,6 +189,7 @@ class VesselScene:
         self.vessel.wxyz = heading_to_wxyz(psi)
         # Positive δ turns the trailing edge to starboard (−y in the vessel frame).
         self.rudder.wxyz = tf.SO3.from_z_radians(delta).wxyz
+        self.rudder_label.text = f"rudder δ {np.rad2deg(delta):+.1f}°"
         if np.isfinite(psi_set):
             self.setpoint.visible = True
             self.setpoint.wxyz = heading_to_wxyz(psi_set)
@@ -177,8 +204,9 @@ class VesselScene:
 
 
 def reset_camera(client: viser.ClientHandle, vessel_name: str) -> None:
-    """Look at the vessel from astern and above, north up-screen at heading 0."""
+    """Look at the vessel from astern and above, north up-screen at heading 0, the ship filling
+    the narrow 3D view between the two panels."""
     size = look_for(vessel_name).length_m
     client.camera.up_direction = (0.0, 0.0, 1.0)
-    client.camera.position = (0.6 * size, -1.5 * size, 0.7 * size)
-    client.camera.look_at = (0.0, 0.0, 0.0)
+    client.camera.position = (0.35 * size, -1.1 * size, 0.6 * size)
+    client.camera.look_at = (-0.1 * size, 0.0, 0.0)
