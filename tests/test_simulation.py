@@ -325,3 +325,17 @@ def test_run_records_the_noise_the_autopilot_saw():
 def test_bench_cases_agree():
     cases = sim.bench_cases(CARGO, duration_s=200.0)
     assert np.max(np.abs(cases["exact"]() - cases["forced_response"]())) < 1e-9
+
+
+def test_sensors_measure_a_one_sample_chunk_as_the_longer_run_does():
+    """The live loop may step one sample at a time; its log must equal the same samples measured at once."""
+    from workbench.sensors import SensorModel, measure
+
+    stream = sim.StepSimulator(CARGO, dt=0.02, excitation=default_excitation(CARGO))
+    whole = stream.step(3)
+    sensor = SensorModel(heading_sigma_deg=0.0, rudder_sigma_deg=0.0)
+    first = measure(dataclasses.replace(whole, **{f.name: getattr(whole, f.name)[:1]
+                                                  for f in dataclasses.fields(whole)
+                                                  if isinstance(getattr(whole, f.name), np.ndarray)}), sensor)
+    assert first.meta["dt"] is None
+    assert first.heading[0] == measure(whole, sensor).heading[0]

@@ -85,7 +85,9 @@ def measure(traj: Trajectory, sensor: SensorModel, errors=None) -> Log:
     has_set = not np.all(np.isnan(traj.psi_set))
     meta = {"source": "simulation", "vessel": traj.params.name, "params": traj.params.as_dict(),
             "sensor": asdict(sensor), "sensor_description": sensor.describe(),
-            "heading_wrapped": bool(sensor.wrap_heading), "dt": traj.dt}
+            "heading_wrapped": bool(sensor.wrap_heading),
+            # A live chunk may hold one sample, which has no interval of its own.
+            "dt": traj.dt if len(traj) > 1 else None}
     return Log(t=traj.t, heading=heading + heading_err, rudder=traj.delta + rudder_err,
                rudder_cmd=traj.delta_cmd.copy(), heading_set=traj.psi_set.copy() if has_set else None,
                meta=meta)
