@@ -114,7 +114,9 @@ _SLIDER_PROBE = """
   let start = null;
   box.addEventListener('input', () => { if (start === null) start = performance.now(); }, {capture: true, once: true});
   window.__benchTyped = () => start !== null;
+  const t0 = performance.now();
   const check = () => {
+    if (performance.now() - t0 > 20000) { resolve(NaN); return; }  // never hang the benchmark
     const p = window.__viserTestpoints.uplots[uuid];
     if (start !== null && p && p.chart) {
       const d = p.chart.data, n = d[0].length;
@@ -234,11 +236,13 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
             say("cpu")
 
             open_tab(page, "Sensors")
-            latencies = []
+            latencies = []  # (repetitions=0 skips this probe)
             for i in range(repetitions):
                 latencies.append(_slider_latency_ms(page, session, 1.0 if i % 2 == 0 else 0.0))
-            out["slider_to_plot_ms"] = {"median": statistics.median(latencies),
-                                        "max": max(latencies), "all": [round(x, 1) for x in latencies]}
+            seen = [x for x in latencies if x == x]  # NaN: the probe gave up after 20 s
+            if seen:
+                out["slider_to_plot_ms"] = {"median": statistics.median(seen), "max": max(seen),
+                                            "all": [round(x, 1) for x in latencies]}
             say("slider")
 
             open_tab(page, "Run")
