@@ -155,7 +155,9 @@ def _identify_overlay_s(page, session) -> tuple[float, int]:
         let start = null;
         const known = new Set(Object.keys(window.__viserTestpoints.uplots));
         document.addEventListener('click', () => { if (start === null) start = performance.now(); }, {capture: true});
+        const t0 = performance.now();
         const check = () => {
+          if (performance.now() - t0 > 180000) { resolve(NaN); return; }  // never hang the benchmark
           const ups = window.__viserTestpoints.uplots;
           const fresh = Object.keys(ups).filter(k => !known.has(k) && ups[k].chart && ups[k].chart.data[0].length > 10);
           if (start !== null && fresh.length >= 2) { resolve((performance.now() - start) / 1000); return; }
