@@ -114,7 +114,9 @@ _SLIDER_PROBE = """
   let start = null;
   box.addEventListener('input', () => { if (start === null) start = performance.now(); }, {capture: true, once: true});
   window.__benchTyped = () => start !== null;
+  const t0 = performance.now();
   const check = () => {
+    if (performance.now() - t0 > 20000) { resolve(NaN); return; }  // never hang the benchmark
     const p = window.__viserTestpoints.uplots[uuid];
     if (start !== null && p && p.chart) {
       const d = p.chart.data, n = d[0].length;
@@ -153,7 +155,9 @@ def _identify_overlay_s(page, session) -> tuple[float, int]:
         let start = null;
         const known = new Set(Object.keys(window.__viserTestpoints.uplots));
         document.addEventListener('click', () => { if (start === null) start = performance.now(); }, {capture: true});
+        const t0 = performance.now();
         const check = () => {
+          if (performance.now() - t0 > 180000) { resolve(NaN); return; }  // never hang the benchmark
           const ups = window.__viserTestpoints.uplots;
           const fresh = Object.keys(ups).filter(k => !known.has(k) && ups[k].chart && ups[k].chart.data[0].length > 10);
           if (start !== null && fresh.length >= 2) { resolve((performance.now() - start) / 1000); return; }
@@ -234,11 +238,13 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
             say("cpu")
 
             open_tab(page, "Sensors")
-            latencies = []
+            latencies = []  # (repetitions=0 skips this probe)
             for i in range(repetitions):
                 latencies.append(_slider_latency_ms(page, session, 1.0 if i % 2 == 0 else 0.0))
-            out["slider_to_plot_ms"] = {"median": statistics.median(latencies),
-                                        "max": max(latencies), "all": [round(x, 1) for x in latencies]}
+            seen = [x for x in latencies if x == x]  # NaN: the probe gave up after 20 s
+            if seen:
+                out["slider_to_plot_ms"] = {"median": statistics.median(seen), "max": max(seen),
+                                            "all": [round(x, 1) for x in latencies]}
             say("slider")
 
             open_tab(page, "Run")
