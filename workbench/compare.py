@@ -3,7 +3,7 @@
 For each case (vessel × sensor noise × excitation × outlier share) the
 simulator (article Eq. 1, 3, 5; method.md §1) produces ``len(seeds)`` logs
 with independent noise; every method identifies K, T1, T2, T3 (article
-Step 4: first 60 % train). Reported per method and case:
+Step 4: the first :data:`TRAIN_FRACTION` = 60 % train). Reported per method and case:
 
 * ``bias_percent`` — mean relative error, % (the article's Table 5 measure),
   for K, T1, T2, T3 and the first-order constant T = T1 + T2 − T3; the
@@ -15,13 +15,14 @@ Step 4: first 60 % train). Reported per method and case:
 * ``failures`` — logs where the method found no real Nomoto model
   (:class:`~workbench.errors.NotIdentifiableError`); ``runtime_s`` — mean.
 
-The bound (``crb_percent``) is the closed-loop one of method.md §7 (ψ and δ
-both measured, set-point known, gear and autopilot known:
-:func:`~workbench.identification.uncertainty.crb_closed_loop`) when the
-excitation is a set-point, and the heading-given-rudder bound
-(:func:`~workbench.identification.uncertainty.crb_output_error`, true
-rudder) for open-loop manoeuvres such as the zigzag. Noise σ applies to
-both heading and rudder sensors, in degrees.
+The bound (``crb_percent``), over the same training samples the methods
+fit, is the exact closed-loop one of method.md §7 when the excitation is a
+set-point: ψ and δ both measured, set-point, gear and autopilot gain known,
+the autopilot fed by the noisy heading as in the simulation
+(:func:`~workbench.identification.loop_bound.crb_closed_loop_exact`); for
+open-loop manoeuvres such as the zigzag it is the heading-given-rudder
+bound (:func:`~workbench.identification.uncertainty.crb_output_error`, true
+rudder). Noise σ applies to both heading and rudder sensors, in degrees.
 """
 
 from __future__ import annotations
@@ -33,9 +34,10 @@ import warnings
 
 import numpy as np
 
-from .errors import NotIdentifiableError
+from .errors import InvalidParametersError, NotIdentifiableError
 from .identification import IdentifyOptions, get, methods as registered_methods
-from .identification.uncertainty import crb_closed_loop, crb_output_error
+from .identification.loop_bound import crb_closed_loop_exact
+from .identification.uncertainty import crb_output_error
 from .records import split_index
 from .vessels import preset
 
@@ -45,6 +47,8 @@ SCORED = NAMES + ("T",)
 #: Article durations (Table 3): cargo 6000 s, patrol 900 s; others like the cargo ship.
 BASE_DURATION_S = {"cargo": 6000.0, "patrol": 900.0}
 DT = 0.02
+#: Share of each log the methods fit on and the bound is computed over (article Step 4).
+TRAIN_FRACTION = 0.6
 
 
 def _simulate(vessel, excitation_name, noise_deg, outliers, seed, duration_s):
@@ -65,13 +69,31 @@ def _crb(traj, noise_deg):
         return {k: 0.0 for k in NAMES}, "none (noise-free)"
     sigma = math.radians(noise_deg)
     if np.all(np.isfinite(traj.psi_set)):
-        std = crb_closed_loop(p, traj.t, traj.psi_set, sigma, sigma)
-        form = "closed loop: ψ and δ from the known set-point"
+        std = crb_closed_loop_exact(p, traj.t, traj.psi_set, sigma, sigma, TRAIN_FRACTION)
+        form = "closed loop: ψ and δ from the known set-point, noisy heading fed back"
     else:
-        n = split_index(len(traj), 0.6)
+        n = split_index(len(traj), TRAIN_FRACTION)
         std = crb_output_error(p.K, p.T1, p.T2, p.T3, traj.delta[:n], traj.dt, sigma, sigma)
         form = "heading given the true rudder"
     return {k: 100.0 * std[k] / abs(getattr(p, k)) for k in NAMES}, form
+
+
+def _seed_list(seeds) -> list:
+    """``seeds`` (a count, or an iterable of non-negative integers) as a non-empty list of ints."""
+    if isinstance(seeds, range) and seeds.start == 0 and seeds.step == 1:
+        seeds = seeds.stop  # range(n) from the command line: report n itself
+    if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
+        if seeds < 1:
+            raise InvalidParametersError(f"the number of seeds must be a positive integer, got {seeds}")
+        return list(range(int(seeds)))
+    try:
+        out = list(seeds)
+    except TypeError:
+        raise InvalidParametersError(f"seeds must be a positive count or a list of seeds, got {seeds!r:.60}") from None
+    bad = [s for s in out if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0]
+    if bad or not out:
+        raise InvalidParametersError(f"seeds must be one or more non-negative integers, got {out!r:.60}")
+    return [int(s) for s in out]
 
 
 def _finite(x):
@@ -85,11 +107,11 @@ def comparison_grid(vessels=("cargo", "patrol"), noise_deg=(0.0, 0.1, 0.3),
     outliers, ≤ 2 seeds, a quarter of the duration, ``svf-ls``, ``svf-iv``, ``output-error``, ``auto``)."""
     if quick:
         vessels, noise_deg, excitations, outliers = ("patrol",), (0.0, 0.1), ("multisine",), (0.0,)
-        seeds = list(seeds)[:2]
+        seeds = _seed_list(seeds)[:2]
         duration_scale = 0.25 * duration_scale
         methods = methods or ("svf-ls", "svf-iv", "output-error", "auto")
     return {"vessels": tuple(vessels), "noise_deg": tuple(noise_deg), "excitations": tuple(excitations),
-            "seeds": list(seeds), "outliers": tuple(outliers), "duration_scale": duration_scale,
+            "seeds": _seed_list(seeds), "outliers": tuple(outliers), "duration_scale": duration_scale,
             "methods": list(methods) if methods is not None else list(registered_methods())}
 
 
@@ -103,7 +125,7 @@ def run_comparison(vessels=("cargo", "patrol"), noise_deg=(0.0, 0.1, 0.3),
     ----------
     vessels, noise_deg, excitations, outliers : the grid (noise σ in degrees on
         heading and rudder; outliers as a share of heading samples).
-    seeds : noise (and multisine phase) seeds, one log each.
+    seeds : noise (and multisine phase) seeds, one log each; or their number n (seeds 0 … n−1).
     methods : registry names; None = every registered method.
     duration_scale : multiplies the article durations (cargo 6000 s, patrol 900 s).
     quick : a small grid for a smoke test: patrol only, noise 0 and 0.1°, the
@@ -114,7 +136,7 @@ def run_comparison(vessels=("cargo", "patrol"), noise_deg=(0.0, 0.1, 0.3),
     g = comparison_grid(vessels, noise_deg, excitations, seeds, methods, outliers, duration_scale, quick)
     vessels, noise_deg, excitations, seeds = g["vessels"], g["noise_deg"], g["excitations"], g["seeds"]
     outliers, duration_scale, names = g["outliers"], g["duration_scale"], g["methods"]
-    options = IdentifyOptions(abc=abc)
+    options = IdentifyOptions(abc=abc, train_fraction=TRAIN_FRACTION)
     started = time.perf_counter()
     cases = []
     for vessel in vessels:
@@ -128,7 +150,7 @@ def run_comparison(vessels=("cargo", "patrol"), noise_deg=(0.0, 0.1, 0.3),
     return {"settings": {"vessels": list(vessels), "noise_deg": [float(x) for x in noise_deg],
                          "excitations": list(excitations), "outliers": [float(x) for x in outliers],
                          "seeds": len(seeds), "methods": names, "dt_s": DT,
-                         "duration_scale": duration_scale, "train_fraction": 0.6,
+                         "duration_scale": duration_scale, "train_fraction": TRAIN_FRACTION,
                          "noise_applies_to": "heading and rudder sensors"},
             "cases": cases, "runtime_s": time.perf_counter() - started}
 
@@ -192,7 +214,8 @@ def _fmt(v, width=9):
 def format_table(result: dict) -> str:
     """One block per case: relative RMSE (%) and RMSE/CRB per parameter, bias, failures, time."""
     s = result["settings"]
-    lines = [f"Monte Carlo comparison: {s['seeds']} seeds per case, Δt {s['dt_s']} s, first 60 % train; "
+    lines = [f"Monte Carlo comparison: {s['seeds']} seeds per case, Δt {s['dt_s']} s, "
+             f"first {100 * s['train_fraction']:g} % train (the bound too); "
              f"noise σ on {s['noise_applies_to']}.",
              "RMSE % = relative RMSE of the estimate over the seeds; ×CRB = RMSE / Cramér–Rao std "
              "(1 is the best possible); bias % = mean relative error."]
