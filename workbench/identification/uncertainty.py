@@ -18,10 +18,13 @@ Three sources of a covariance of (K, T1, T2, T3):
   ``output_error``), evaluated at the given parameters; it is stored in
   ``result.settings["crb_std"]`` by :func:`attach` for the input the fit
   used (σδ = 0 for the command through the gear).
-  :func:`crb_closed_loop` — the physical limit of method.md §7: ψ and δ
-  both measured outputs of the noise-free closed loop driven by the known
-  set-point (steering gear and autopilot known), Fisher information
-  Σ Sψᵀ·Sψ/σψ² + Sδᵀ·Sδ/σδ² from the sensitivities S.
+  :func:`crb_closed_loop` — ψ and δ both measured outputs of the noise-free
+  closed loop driven by the known set-point (steering gear and autopilot
+  known), Fisher information Σ Sψᵀ·Sψ/σψ² + Sδᵀ·Sδ/σδ² from the
+  sensitivities S. It treats the noise as outside the loop (an autopilot
+  fed by the true heading), which is 10–40 % optimistic for the usual loop;
+  the exact bound of method.md §7, with the noisy heading fed back, is
+  :func:`workbench.identification.loop_bound.crb_closed_loop_exact`.
 
 A rudder that moves at essentially one frequency (:func:`excitation_rank`)
 determines only two of the four parameters whatever the local intervals
@@ -266,7 +269,7 @@ def attach_theta_covariance(result, theta, cov_theta):
 
 
 def crb_closed_loop(params, t, psi_set, sigma_heading, sigma_rudder, train_fraction=0.6) -> dict:
-    """Cramér–Rao std of K, T1, T2, T3: ψ and δ of the closed loop driven by ``psi_set`` (method.md §7).
+    """Cramér–Rao std of K, T1, T2, T3: ψ and δ of the closed loop driven by ``psi_set``, noise outside the loop.
 
     Steering gear T_m and autopilot gain are taken as known; the training
     part (first ``train_fraction`` of the samples) is the experiment.
