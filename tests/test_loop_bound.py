@@ -98,3 +98,42 @@ def test_bound_refuses_noise_free_sensors():
     t = np.arange(100) * 0.05
     with pytest.raises(InvalidParametersError, match="noise"):
         crb_closed_loop_exact(PATROL, t, np.zeros(100), 0.0, SIGMA_DELTA)
+
+
+def test_maximum_likelihood_on_the_recorded_command_reaches_the_bound():
+    # second truth, Monte Carlo: with k_p and T_m known the recorded command is a known input, so
+    # least squares of the measured heading on the gear + plant response to it is (up to the
+    # rudder sensor and the inter-sample path) the exact ML estimate; its spread over 40 logs
+    # must match the bound to the sampling error of 40 runs (±11 % at 1σ, so 0.7–1.35) for K and T1,
+    # whose bounds are small enough for the estimate to be linear in the noise
+    from scipy.optimize import least_squares
+
+    from workbench import model, simulation
+    from workbench.discrete import foh, propagate
+    from workbench.sensors import SensorModel
+
+    h, duration, sigma = 0.05, 300.0, np.deg2rad(0.1)
+    exc = excitation.default_excitation(PATROL, 10.0, seed=4)
+    truth = np.array([getattr(PATROL, k) for k in NAMES])
+
+    def heading(theta, cmd):
+        sys = model.open_loop(PATROL.with_(**dict(zip(NAMES, theta))))
+        disc = foh(np.asarray(sys.A), np.asarray(sys.B), h)
+        u = np.vstack([cmd, np.zeros_like(cmd)])
+        return propagate(disc, u, -disc.gamma1 @ u[:, 0])[0][0]
+
+    estimates = []
+    for seed in range(40):
+        traj, log = simulation.run(PATROL, exc, duration, h, sensor=SensorModel(0.1, 0.1, seed=700 + seed))
+        fit = least_squares(lambda u: (log.heading - heading(truth * np.exp(u), log.rudder_cmd)) / sigma,
+                            np.zeros(4), diff_step=1e-6)
+        estimates.append(truth * np.exp(fit.x))
+    spread = np.std(np.array(estimates), axis=0, ddof=1)
+    bound = crb_closed_loop_exact(PATROL, traj.t, traj.psi_set, sigma, sigma, train_fraction=1.0)
+    ratio = spread / np.array([bound[k] for k in NAMES])
+    outside = crb_closed_loop(PATROL, traj.t, traj.psi_set, sigma, sigma, train_fraction=1.0)
+    over_outside = spread / [outside[k] for k in NAMES]
+    print("Monte Carlo std / exact bound", ratio, "/ noise-outside bound", over_outside)
+    assert np.all((ratio[:2] > 0.7) & (ratio[:2] < 1.35)), ratio
+    # the bound that keeps the noise out of the loop is beaten by 45 % on K here (1.45 measured)
+    assert over_outside[0] > 1.25, over_outside
