@@ -40,6 +40,7 @@ import scipy.signal
 from .. import model
 from ..discrete import MAX_MODAL_CONDITION, foh
 from ..errors import InvalidParametersError
+from ..exact import _uniform_step
 from ..records import split_index
 
 NAMES = ("K", "T1", "T2", "T3")
@@ -134,11 +135,12 @@ def crb_closed_loop_exact(params, t, psi_set, sigma_heading: float, sigma_rudder
                           train_fraction: float = 0.6) -> dict:
     """Cramér–Rao std of K, T1, T2, T3 (their units) for the first ``train_fraction`` of the closed-loop
     run on the uniform grid ``t`` driven by ``psi_set`` (rad), the autopilot fed by the noisy heading."""
-    t = np.asarray(t, dtype=float)
+    t, h = _uniform_step(t)
+    if not 0 < train_fraction <= 1:
+        raise InvalidParametersError(f"train_fraction must be in (0, 1], got {train_fraction!r}")
     n = split_index(t.size, train_fraction)
     if n < 2:
         raise InvalidParametersError(f"need at least 2 training samples for a bound, got {n}")
-    h = float((t[-1] - t[0]) / (t.size - 1))
     F = fisher_closed_loop(params, h, np.asarray(psi_set, dtype=float)[:n], sigma_heading, sigma_rudder)
     scale = np.sqrt(np.diag(F))
     cov = np.linalg.pinv(F / np.outer(scale, scale)) / np.outer(scale, scale)
