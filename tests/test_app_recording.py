@@ -49,16 +49,18 @@ def test_noise_stream_is_the_sensor_model_cut_into_chunks():
     np.testing.assert_array_equal(heading, np.concatenate([first, second[:400]]))
 
 
-@pytest.mark.parametrize("psi_deg", [0.0, 90.0, 225.0])
-def test_track_dead_reckons_along_compass_heading(psi_deg):
-    track = Track(speed_m_s=10.0, trail_spacing_s=1.0)
-    psi = np.full(500, np.deg2rad(psi_deg))
-    track.advance(psi[:123], 0.02)
-    track.advance(psi[123:], 0.02)
-    distance = 10.0 * 500 * 0.02
-    expected = distance * np.array([np.sin(psi[0]), np.cos(psi[0])])
-    np.testing.assert_allclose(track.position, expected, atol=1e-9)
-    assert len(track.trail_relative()) == 10 + 2  # start, one point a second, current
+def test_track_follows_the_given_positions_with_a_decimated_trail():
+    track = Track(trail_spacing_s=1.0)
+    t = 0.02 * np.arange(1, 501)
+    north, east = 3.0 * t, -2.0 * t
+    track.follow(north[:123], east[:123], 0.02)
+    first = track.revision
+    track.follow(north[123:], east[123:], 0.02)
+    np.testing.assert_allclose(track.position, (east[-1], north[-1]))
+    trail = track.trail()
+    assert len(trail) == 10 + 2  # start, one point a second, current
+    np.testing.assert_allclose(trail[1], (east[49], north[49]))  # the sample at t = 1 s
+    assert track.revision != first
 
 
 def test_heading_to_quaternion_follows_compass_convention():

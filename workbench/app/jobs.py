@@ -15,7 +15,7 @@ from __future__ import annotations
 import threading
 import time
 import traceback
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 from ..errors import WorkbenchError
 from ..identification import identify
@@ -151,9 +151,12 @@ def request_for(live, settings, uploaded) -> Request:
         raise WorkbenchError(f"only {len(record) - start} samples recorded since the last change; "
                              f"need at least {MIN_SAMPLES} ({MIN_SAMPLES * live.dt:g} s): let it run longer")
     params = live.params
+    sensor = sensor_model(settings, 0)
+    # The sensor's fields, as sensors.measure writes them for a simulated log: readers of the
+    # recording get the true σψ/σδ, not a sentence to parse.
     meta = {"source": "workbench recording", "vessel": params.name, "params": params.as_dict(),
-            "excitation": live.excitation.describe(), "sensor": sensor_model(settings, 0).describe(),
-            "heading_sigma_deg": settings.heading_noise_deg}
+            "excitation": live.excitation.describe(), "sensor": asdict(sensor),
+            "sensor_description": sensor.describe(), "heading_sigma_deg": settings.heading_noise_deg}
     if settings.source == SOURCES[0]:
         what = "the recording since the last change"
     else:

@@ -21,7 +21,7 @@ from ..sensors import SensorModel, measure
 from ..simulation import StepSimulator
 from ..vessels import NomotoParams
 from .recording import LOG_COLUMNS, LOG_DTYPES, NoiseStream, Recorder
-from .scene import Track, look_for
+from .scene import Track
 from .settings import LIMITS, Settings
 
 #: Columns of the plot history (SI units).
@@ -78,7 +78,7 @@ class LiveLoop:
         self.history = Recorder(HISTORY_COLUMNS, int(1.2 * LIMITS["window_s"][1] / self.dt),
                                 {c: np.float32 for c in HISTORY_COLUMNS if c not in ("t", "north", "east")})
         self.time_offset = 0.0
-        self.track = Track(look_for(vessel).speed_m_s)
+        self.track = Track()
         self._ekf = None  # (absolute end index, estimates, tick) of the last Kalman run
         self.record.mark(self.segment_label())
 
@@ -108,7 +108,7 @@ class LiveLoop:
                              "disturbance": traj.disturbance, "delta_env": traj.delta_env,
                              "wave_psi": traj.wave_psi, "north": traj.north, "east": traj.east,
                              "saturated": traj.saturated, "rate_limited": traj.rate_limited})
-        self.track.advance(traj.psi, self.dt)
+        self.track.follow(traj.north, traj.east, self.dt)
 
     # ------------------------------------------------------------------ changes
 
@@ -121,7 +121,7 @@ class LiveLoop:
         if len(self.record):
             self.time_offset = self.record.last("t") + self.dt
         self.record.mark(self.segment_label("reset"))
-        self.track = Track(look_for(self.vessel).speed_m_s)
+        self.track = Track()
 
     def set_vessel(self, vessel: str, params: NomotoParams, settings: Settings) -> None:
         """A new preset: new plant and excitation, the ship at rest."""

@@ -18,7 +18,7 @@ from ..model import closed_loop_poles, format_poles
 from .layout import configure_page
 from .observer_view import ObserverView
 from .plots import LivePlots
-from .scene import VesselScene, reset_camera
+from .scene import VesselScene
 from .teaching import LoopView, ShipModelView
 from .text import escape_markdown
 from .validation_view import ValidationView
@@ -29,9 +29,10 @@ class TrackSnapshot:
 
     def __init__(self, track):
         self.position = np.array(track.position, dtype=float)
-        self._trail = track.trail_relative()
+        self.revision = track.revision
+        self._trail = track.trail()
 
-    def trail_relative(self) -> np.ndarray:
+    def trail(self) -> np.ndarray:
         return self._trail
 
 
@@ -57,7 +58,7 @@ class Page:
     def __init__(self, client: viser.ClientHandle, controls, vessel: str, window_s: float):
         self.client = client
         self.controls = controls
-        self.scene = VesselScene(client.scene, vessel)
+        self.scene = VesselScene(client.scene, vessel, client.camera)
         self.layout = configure_page(client)
         tabs = self.layout.tabs
         self.plots = LivePlots(client.gui, tabs["Motion"], window_s)
@@ -83,13 +84,15 @@ class Page:
             self.loop_view.update(*teach)
             self.ship_view.update(teach[0])
         if frame.scene is not None:
-            if frame.vessel != self._vessel:
+            switched = frame.vessel != self._vessel
+            if switched:
                 self.scene.set_vessel(frame.vessel)
                 self._vessel = frame.vessel
-                reset_camera(self.client, frame.vessel)  # the new ship fills the view
             s = frame.scene
             with self.client.atomic():
                 self.scene.update(s["psi"], s["delta"], s["psi_set"], s["track"])
+            if switched:
+                self.scene.reset_camera(self.client)  # the new ship fills the view
         if frame.status is not None:
             self.controls.status.content = frame.status
         if frame.warning is not None and frame.warning != self._warning:

@@ -3,9 +3,13 @@
 Frames: world x points east, y north, z up, metres. Compass heading ψ is
 measured clockwise from north, so the bow points along (sin ψ, cos ψ); the
 meshes are built bow-along-+x, hence the vessel's yaw about z is
-``π/2 − ψ``. The view is vessel-centred (the camera follows by
-construction): ``/vessel`` stays at the origin, and the water grid and the
-trail slide past it as the ship moves along its track at a nominal speed.
+``π/2 − ψ``. ``/vessel`` sits at the simulated position (east, north) that
+:mod:`workbench.kinematics` integrates from heading and forward speed U,
+its track is drawn behind it, and the set-point course is a line from the
+ship along ψ_set. The camera follows by moving its position and target
+together by the ship's displacement, so a user who orbits keeps the view
+they chose; the water grid jumps by whole cells under the ship, so it looks
+endless.
 
 The meshes are package data (``workbench.assets``, the top-level ``assets/``
 folder, built by ``assets/make_meshes.py``), so an installed workbench
@@ -15,6 +19,7 @@ are generated on the fly by that same script.
 
 from __future__ import annotations
 
+import itertools
 import json
 import runpy
 from importlib import resources
@@ -30,22 +35,23 @@ ASSETS = Path(__file__).resolve().parents[2] / "assets"
 PARTS = ("hull", "superstructure", "rudder")
 #: The rudder blade is drawn this many times life size (a real one is a speck at ship scale).
 RUDDER_SCALE = 2.5
+#: Trail revisions, shared by every track so a fresh track (after a reset) never repeats one.
+_REVISIONS = itertools.count()
 
 
 @dataclass(frozen=True)
 class VesselLook:
-    """How a preset is drawn: which meshes, the nominal speed, the view scale."""
+    """How a preset is drawn: which meshes and the view scale (the speed is the vessel's own)."""
 
     mesh: str
-    speed_m_s: float
     length_m: float
 
 
 #: The mariner is a large cargo ship, so it borrows the cargo meshes.
 LOOKS = {
-    "cargo": VesselLook("cargo", speed_m_s=7.7, length_m=150.0),  # 15 kn
-    "mariner": VesselLook("cargo", speed_m_s=7.7, length_m=150.0),
-    "patrol": VesselLook("patrol", speed_m_s=12.9, length_m=30.0),  # 25 kn
+    "cargo": VesselLook("cargo", length_m=150.0),
+    "mariner": VesselLook("cargo", length_m=150.0),
+    "patrol": VesselLook("patrol", length_m=30.0),
 }
 
 
@@ -83,39 +89,45 @@ def heading_to_wxyz(psi_rad: float) -> np.ndarray:
 
 
 class Track:
-    """Dead-reckoned position (east, north) at a nominal speed, and a decimated trail."""
+    """The ship's simulated position (east, north), m, and a decimated trail of where it has been."""
 
-    def __init__(self, speed_m_s: float, trail_points: int = 400, trail_spacing_s: float = 2.0):
-        self.speed = speed_m_s
+    def __init__(self, trail_points: int = 900, trail_spacing_s: float = 2.0):
         self.position = np.zeros(2)
         self._trail: list[np.ndarray] = [self.position.copy()]
         self._trail_points = trail_points
         self._spacing = trail_spacing_s
         self._samples = 0
+        self.revision = next(_REVISIONS)  # changes whenever a trail point is added: the scene resends only then
 
-    def advance(self, psi: np.ndarray, dt: float) -> None:
-        """Move along the headings ``psi`` (rad), one sample every ``dt`` seconds."""
-        if len(psi) == 0:
+    def follow(self, north: np.ndarray, east: np.ndarray, dt: float) -> None:
+        """Take the positions of the next samples (from the history), one every ``dt`` seconds."""
+        if len(north) == 0:
             return
-        step = self.speed * dt * np.column_stack([np.sin(psi), np.cos(psi)])
-        path = self.position + np.cumsum(step, axis=0)
+        path = np.column_stack([east, north]).astype(float)
         every = max(1, int(round(self._spacing / dt)))
-        index = np.arange(self._samples + 1, self._samples + len(psi) + 1)
-        self._trail.extend(path[index % every == 0])
-        del self._trail[:-self._trail_points]
-        self._samples += len(psi)
+        index = np.arange(self._samples + 1, self._samples + len(path) + 1)
+        kept = path[index % every == 0]
+        if len(kept):
+            self._trail.extend(kept)
+            del self._trail[:-self._trail_points]
+            self.revision = next(_REVISIONS)
+        self._samples += len(path)
         self.position = path[-1]
 
-    def trail_relative(self) -> np.ndarray:
-        """Trail points relative to the current position, shape (n, 2)."""
-        return np.array(self._trail + [self.position]) - self.position
+    def trail(self) -> np.ndarray:
+        """Trail points (east, north) from the oldest kept to the current position, shape (n, 2)."""
+        return np.array(self._trail + [self.position])
 
 
 class VesselScene:
     """Scene nodes of one client: ``/vessel`` (hull, superstructure, rudder), water, trail, markers."""
 
-    def __init__(self, scene: viser.SceneApi, vessel_name: str):
+    def __init__(self, scene: viser.SceneApi, vessel_name: str, camera=None):
         self.scene = scene
+        self.camera = camera  # the client's camera, moved along with the ship (None: left alone)
+        self.position = np.zeros(2)  # the ship's (east, north), m, as last drawn
+        self._followed = np.zeros(2)  # where the camera was last moved to follow
+        self._trail_revision = -1
         scene.configure_environment_map(hdri=None)  # software WebGL stalls on the default HDRI
         scene.configure_default_lights(enabled=True, cast_shadow=False)
         scene.set_up_direction("+z")
@@ -166,6 +178,7 @@ class VesselScene:
         radius = 0.9 * size
         ring = np.linspace(0, 2 * np.pi, 73)
         circle = np.column_stack([radius * np.sin(ring), radius * np.cos(ring), np.full_like(ring, 0.3)])
+        self.compass = self.scene.add_frame("/compass", show_axes=False)
         self.scene.add_line_segments("/compass/ring", np.stack([circle[:-1], circle[1:]], axis=1),
                                      colors=(170, 170, 185), thickness=1.5,
                                      thickness_units="screen")
@@ -174,39 +187,75 @@ class VesselScene:
                                      thickness_units="screen")
         self.scene.add_label("/compass/N", "N (0°)", position=(0.0, 1.5 * radius, 0.3))
         self.scene.add_label("/compass/E", "E (90°)", position=(1.1 * radius, 0.0, 0.3))
+        # The set-point course: a line from the ship's bow along ψ_set, three ship lengths long.
         self.setpoint = self.scene.add_frame("/setpoint", show_axes=False)
-        self.scene.add_line_segments("/setpoint/line", np.array([[[0.6 * radius, 0, 0.5], [1.2 * radius, 0, 0.5]]]),
-                                     colors=(40, 200, 90), thickness=4.0,
+        reach_set = 3.0 * size
+        self.scene.add_line_segments("/setpoint/line", np.array([[[0.6 * radius, 0, 0.5], [reach_set, 0, 0.5]]]),
+                                     colors=(40, 200, 90), thickness=3.0,
                                      thickness_units="screen")
         self.scene.add_icosphere("/setpoint/tip", radius=0.03 * size, color=(40, 200, 90),
-                                 position=(1.2 * radius, 0.0, 0.5))
-        self.scene.add_label("/setpoint/label", "set-point", position=(1.25 * radius, 0.0, 1.0))
-        self.trail = self.scene.add_line_segments("/trail", np.zeros((1, 2, 3)), colors=(90, 90, 110),
-                                                  thickness=2.0, thickness_units="screen")
+                                 position=(reach_set, 0.0, 0.5))
+        self.scene.add_label("/setpoint/label", "set-point course", position=(reach_set, 0.0, 1.0))
+        self.trail = self.scene.add_line_segments("/trail", np.zeros((1, 2, 3)), colors=(70, 70, 95),
+                                                  thickness=2.5, thickness_units="screen")
+        self._trail_revision = -1
 
     def update(self, psi: float, delta: float, psi_set: float, track: Track) -> None:
-        """Yaw the vessel, deflect the rudder, turn the set-point marker, slide water and trail."""
+        """Place and yaw the vessel, deflect the rudder, draw the set-point course and the track,
+        and move the camera with the ship."""
+        position = np.asarray(track.position, dtype=float)
+        east, north = float(position[0]), float(position[1])
+        self.vessel.position = (east, north, 0.0)
         self.vessel.wxyz = heading_to_wxyz(psi)
         # Positive δ turns the trailing edge to starboard (−y in the vessel frame).
         self.rudder.wxyz = tf.SO3.from_z_radians(delta).wxyz
         self.rudder_label.text = f"rudder δ {np.rad2deg(delta):+.1f}°"
+        self.compass.position = (east, north, 0.0)
         if np.isfinite(psi_set):
             self.setpoint.visible = True
+            self.setpoint.position = (east, north, 0.0)
             self.setpoint.wxyz = heading_to_wxyz(psi_set)
         else:
             self.setpoint.visible = False
-        offset = -np.mod(track.position, self.grid_section)
-        self.water.position = (offset[0], offset[1], 0.0)
-        trail = track.trail_relative()
-        if len(trail) >= 2:
-            pts = np.column_stack([trail, np.full(len(trail), 0.2)]).astype(np.float32)
-            self.trail.points = np.stack([pts[:-1], pts[1:]], axis=1)
+        cell = np.round(position / self.grid_section) * self.grid_section
+        self.water.position = (float(cell[0]), float(cell[1]), 0.0)
+        if track.revision != self._trail_revision:
+            self._trail_revision = track.revision
+            trail = track.trail()
+            if len(trail) >= 2:
+                pts = np.column_stack([trail, np.full(len(trail), 0.2)]).astype(np.float32)
+                self.trail.points = np.stack([pts[:-1], pts[1:]], axis=1)
+        self.position = position.copy()
+        self._follow_camera()
+
+    def _follow_camera(self) -> None:
+        """Shift the camera and its target by the ship's displacement (the user's orbit is kept).
+
+        Moved in steps of 2 % of the ship's length, not every frame: each move is a
+        message that briefly overrides an orbit in progress.
+        """
+        camera = self.camera
+        moved = self.position - self._followed
+        if camera is None or camera.update_timestamp == 0.0 or np.hypot(*moved) < 0.02 * self.look.length_m:
+            return
+        self._followed = self.position.copy()
+        camera.position = np.asarray(camera.position) + (moved[0], moved[1], 0.0)
+
+    def reset_camera(self, client: viser.ClientHandle) -> None:
+        """The default view of the preset's ship, wherever it is now."""
+        reset_camera(client, self.look, self.position)
+        self._followed = self.position.copy()
 
 
-def reset_camera(client: viser.ClientHandle, vessel_name: str) -> None:
-    """Look at the vessel from astern and above, north up-screen at heading 0, the ship filling
-    the narrow 3D view between the two panels."""
-    size = look_for(vessel_name).length_m
+def reset_camera(client: viser.ClientHandle, vessel, target=(0.0, 0.0)) -> None:
+    """Look at the vessel at ``target`` (east, north, m) from astern and above, north up-screen at
+    heading 0, the ship filling the narrow 3D view between the two panels.
+
+    ``vessel``: a preset name or its :class:`VesselLook`.
+    """
+    look = vessel if isinstance(vessel, VesselLook) else look_for(vessel)
+    size = look.length_m
+    east, north = float(target[0]), float(target[1])
     client.camera.up_direction = (0.0, 0.0, 1.0)
-    client.camera.position = (0.35 * size, -1.1 * size, 0.6 * size)
-    client.camera.look_at = (-0.1 * size, 0.0, 0.0)
+    client.camera.position = (east + 0.35 * size, north - 1.1 * size, 0.6 * size)
+    client.camera.look_at = (east - 0.1 * size, north, 0.0)

@@ -38,7 +38,6 @@ from .controls import VESSEL_FIELDS, build_controls, omega0_text, pace, slider_r
 from .jobs import IdentifyJob, request_for
 from .live import LiveLoop
 from .page import Frame, Page
-from .scene import reset_camera
 from .text import escape_markdown, plain_text
 from .lessons import LessonsMixin
 from .scenarios import DEFAULT_SCENARIO, SCENARIOS
@@ -232,7 +231,7 @@ class Session(LessonsMixin):
         c = self.controls
         c.run.on_click(lambda _: self._toggle_run())
         c.reset.on_click(lambda _: self.reset())
-        c.camera.on_click(lambda e: reset_camera(e.client or self.client, self.vessel))
+        c.camera.on_click(lambda e: self.page.scene.reset_camera(e.client or self.client))
         c.preset.on_update(lambda _: None if self._suspend else self.set_preset(c.preset.value))
         for handle in c.vessel.values():
             handle.on_update(lambda _: None if self._suspend else self._apply_vessel_sliders())
