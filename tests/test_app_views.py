@@ -27,9 +27,9 @@ def server():
 
 @pytest.fixture
 def session(server, monkeypatch):
-    import workbench.app.page as page
+    import workbench.app.scene as scene
 
-    monkeypatch.setattr(page, "reset_camera", lambda *a: None)  # the fake client has no camera
+    monkeypatch.setattr(scene, "reset_camera", lambda *a: None)  # the fake client has no camera
     s = Session(FakeClient(server), "patrol")
     yield s
     s.stop()

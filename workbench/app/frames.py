@@ -53,7 +53,8 @@ def build_frame(session, s) -> Frame:
             span = detail_span(s.omega0, s.window_s)
         observer = live.window(span, session.page.observer.max_points, extra if span == s.window_s else None)
     return Frame(window, s.window_s, session.vessel, scene, status, job, observer,
-                 s.omega0 if s.eso_bandwidth_mode else None, session.observer_detail, session.warning_text())
+                 s.omega0 if s.eso_bandwidth_mode else None, session.observer_detail, session.warning_text(),
+                 params=live.params)
 
 
 def warning_text(session) -> str:

@@ -50,6 +50,7 @@ class Frame:
     omega0: float | None = None  # ESO bandwidth in bandwidth mode, rad/s
     detail: bool = False  # observer charts on the short detail window
     warning: str | None = None  # the warning line ('' for none), or None: leave it as it is
+    params: object = None  # NomotoParams of the plant now (the ESO's disturbance is read with them)
 
 
 class Page:
@@ -78,7 +79,7 @@ class Page:
             self.plots.set_window(frame.window_s)
         self.plots.show(frame.window)
         if frame.observer is not None:
-            self.observer.show(frame.observer, frame.window_s, frame.omega0, frame.detail)
+            self.observer.show(frame.observer, frame.window_s, frame.omega0, frame.detail, frame.params)
         teach, self._teach = self._teach, None
         if teach is not None:
             self.loop_view.update(*teach)

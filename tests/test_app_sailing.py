@@ -1,0 +1,136 @@
+"""The ship that sails and the ESO's disturbance state, in a session on a real viser server.
+
+Truths: the simulation's own position (``north``/``east`` of the history,
+from :mod:`workbench.kinematics`) and path length U·t; for the disturbance,
+the ESO's step response (all four poles at −ω0: ẑ4 is ψ''' through
+ω0⁴/(s + ω0)⁴, so a step reaches half its size after the median of an
+Erlang(4, ω0) delay, 3.672/ω0 s, as tests/test_environment.py checks on the
+core, and a continuous-time run of the same observer by scipy); for the recording, the sensor model's own fields.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import viser
+from scipy import signal
+
+from test_app_session import FakeClient, run_ticks
+from workbench.app import jobs
+from workbench.app.controls import SOURCES
+from workbench.app.observer_view import disturbance_estimate
+from workbench.app.session import Session
+from workbench.identification.prepare import prepare
+from workbench.vessels import particulars
+
+
+@pytest.fixture(scope="module")
+def server():
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield srv
+    srv.stop()
+
+
+@pytest.fixture
+def session(server, monkeypatch):
+    import workbench.app.scene as scene
+
+    monkeypatch.setattr(scene, "reset_camera", lambda *a: None)  # the fake client has no camera
+    s = Session(FakeClient(server), "cargo", scenario=None)
+    yield s
+    s.stop()
+    server.gui.reset()
+    server.scene.reset()
+
+
+def _settle_scene(s: Session) -> None:
+    """Pause, then tick until a scene update has drawn the newest sample."""
+    s.running = False
+    run_ticks(s, int(round(s.push_hz / s.settings.scene_hz)) + 1)
+
+
+def test_the_vessel_sails_at_the_simulated_position_with_its_track(session):
+    session.configure(warp=100.0, excitation="multisine", amplitude_deg=30.0)
+    run_ticks(session, 150)
+    _settle_scene(session)
+    h = session.history
+    north, east = h.column("north").astype(float), h.column("east").astype(float)
+    t = h.column("t") - h.column("t")[0]
+    scene = session.page.scene
+    np.testing.assert_allclose(scene.vessel.position, (east[-1], north[-1], 0.0), atol=1e-6)
+    np.testing.assert_allclose(scene.setpoint.position, (east[-1], north[-1], 0.0), atol=1e-6)
+    travelled = np.hypot(east[-1] - east[0], north[-1] - north[0])
+    speed = particulars(session.vessel).speed_mps
+    # A multisine weaves about a mean course: the displacement is at most the path U·t, and most of it.
+    assert 0.7 * speed * t[-1] < travelled <= speed * t[-1] * (1 + 1e-6)
+    trail = scene.trail.points  # segments (n, 2, 3), float32
+    np.testing.assert_allclose(trail[-1, 1, :2], (east[-1], north[-1]), rtol=1e-6, atol=1e-2)
+    # Every trail point lies on the simulated path (within float32 and one step of travel).
+    path = np.column_stack([east, north])
+    gaps = np.min(np.linalg.norm(trail[:, 0, None, :2] - path[None, ::5], axis=2), axis=1)
+    assert np.max(gaps) < 5 * speed * session.dt
+    # The water grid stays under the ship, within one cell.
+    assert np.hypot(*(np.asarray(scene.water.position[:2]) - (east[-1], north[-1]))) <= scene.grid_section
+
+
+def test_reset_brings_the_ship_back_to_the_origin(session):
+    session.configure(warp=100.0)
+    run_ticks(session, 60)
+    session.reset()
+    run_ticks(session, 3)
+    _settle_scene(session)
+    speed = particulars(session.vessel).speed_mps
+    assert np.hypot(*session.page.scene.vessel.position[:2]) <= speed * (len(session.history) + 1) * session.dt
+
+
+def test_the_eso_disturbance_estimate_follows_a_step_disturbance(session):
+    omega0 = 2.0
+    session.configure(warp=20.0, heading_noise_deg=0.0, rudder_noise_deg=0.0, outliers_percent=0.0,
+                      excitation="steps", amplitude_deg=10.0, period_s=400.0)
+    session.controls.omega0.value = float(np.log10(omega0))
+    assert session.settings.omega0 == pytest.approx(omega0)
+    run_ticks(session, 150)  # 60 s of simulated time
+    t_step = session.history.last("t") + session.dt
+    session.configure(disturbance_deg=5.0)
+    run_ticks(session, 100)  # 40 s more
+    h = {k: session.history.column(k).astype(float) for k in
+         ("t", "psi_meas", "disturbance", "z1", "z2", "z3", "z4", "delta_hat", "delta_dot_hat")}
+    estimate = disturbance_estimate(session.params, h)
+    truth = h["disturbance"]
+    after = h["t"] >= t_step
+    size = truth[-1]
+    assert size > 0 and np.allclose(truth[after], size, rtol=0.05)
+    # Independent truth: the continuous-time ESO (ż = A·z + L·(ψ − z1), poles at −ω0) run by
+    # scipy on the same measurements, read through the same linear rudder model.
+    gains = np.array([4 * omega0, 6 * omega0 ** 2, 4 * omega0 ** 3, omega0 ** 4])
+    A = np.diag(np.ones(3), 1) - np.outer(gains, [1, 0, 0, 0])
+    eso = signal.StateSpace(A, gains[:, None], np.eye(4), np.zeros((4, 1)))
+    t0 = h["t"] - h["t"][0]
+    z0 = [h[k][0] for k in ("z1", "z2", "z3", "z4")]
+    z = signal.lsim(eso, h["psi_meas"], t0, X0=z0)[1]
+    predicted = disturbance_estimate(session.params, dict(h, z2=z[:, 1], z3=z[:, 2], z4=z[:, 3]))
+    assert np.max(np.abs(estimate[after] - predicted[after])) < 0.03 * size
+    # The lag: half the step after about 1.5 s (ẑ4 alone: the Erlang(4, ω0) median 3.672/ω0 = 1.84 s;
+    # ẑ3's own lag, read through θ1, brings the estimate forward).
+    half = h["t"][np.argmax(after & (estimate > 0.5 * size))] - t_step
+    half_predicted = h["t"][np.argmax(after & (predicted > 0.5 * size))] - t_step
+    assert half == pytest.approx(half_predicted, abs=2 * session.dt)
+    assert 0.5 * 3.672 / omega0 < half < 3.672 / omega0
+    settled = after & (h["t"] > t_step + 10 * 4 / omega0)
+    assert np.max(np.abs(estimate[settled] - size)) < 0.03 * size
+    run_ticks(session, 2)
+    view = session.page.observer
+    assert view.disturbance_rms is not None and "disturbance" in view.readout.content
+
+
+def test_the_recording_carries_the_sensor_fields_and_passes_its_own_gear_check(session):
+    session.configure(warp=200.0, heading_noise_deg=0.5, rudder_noise_deg=0.1, excitation="multisine",
+                      amplitude_deg=30.0, source=SOURCES[0], method="output-error")
+    run_ticks(session, 250)  # 2000 s
+    with session.lock:
+        request = jobs.request_for(session.live, session.settings, None)
+    sensor = request.log.meta["sensor"]
+    assert sensor["heading_sigma_deg"] == 0.5 and sensor["rudder_sigma_deg"] == 0.1
+    data = prepare(request.log, request.options)
+    assert data.input_label.startswith("rudder_cmd through gear"), data.warnings
+    assert not any("steering-gear" in w for w in data.warnings)
