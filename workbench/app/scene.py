@@ -35,6 +35,8 @@ ASSETS = Path(__file__).resolve().parents[2] / "assets"
 PARTS = ("hull", "superstructure", "rudder")
 #: The rudder blade is drawn this many times life size (a real one is a speck at ship scale).
 RUDDER_SCALE = 2.5
+#: The camera looks this many ship lengths east of the ship (it sits left of centre between the panels).
+CAMERA_TARGET_OFFSET = -0.1
 #: Trail revisions, shared by every track so a fresh track (after a reset) never repeats one.
 _REVISIONS = itertools.count()
 
@@ -127,6 +129,9 @@ class VesselScene:
         self.camera = camera  # the client's camera, moved along with the ship (None: left alone)
         self.position = np.zeros(2)  # the ship's (east, north), m, as last drawn
         self._followed = np.zeros(2)  # where the camera was last moved to follow
+        self._target_offset = np.zeros(2)  # camera target relative to the ship (east, north), m
+        self._sent_target = None  # the camera target last sent (None: take the client's next report)
+        self._orbit = np.zeros(3)  # camera position − target, m
         self._trail_revision = -1
         scene.configure_environment_map(hdri=None)  # software WebGL stalls on the default HDRI
         scene.configure_default_lights(enabled=True, cast_shadow=False)
@@ -146,6 +151,7 @@ class VesselScene:
         if self.look == look:
             return
         self.look = look
+        self._target_offset = np.array([CAMERA_TARGET_OFFSET * look.length_m, 0.0])
         for node in reversed(self._mesh_nodes):  # children before parents
             node.remove()
         parts, pivot = load_meshes(look.mesh)
@@ -229,22 +235,33 @@ class VesselScene:
         self._follow_camera()
 
     def _follow_camera(self) -> None:
-        """Shift the camera and its target by the ship's displacement (the user's orbit is kept).
+        """Keep the camera's target on the ship and its orbit (position − target) as the user left it.
 
-        Moved in steps of 2 % of the ship's length, not every frame: each move is a
-        message that briefly overrides an orbit in progress.
+        The target is set absolutely. The orbit is taken from the client's
+        report only when that report's target is the one last sent: a report
+        that crosses a move in flight (old target, or new position with old
+        target) is stale and would make the view drift. Moved in steps of 2 % of
+        the ship's length, not every frame: each move is a message that briefly
+        overrides an orbit in progress.
         """
         camera = self.camera
         moved = self.position - self._followed
         if camera is None or camera.update_timestamp == 0.0 or np.hypot(*moved) < 0.02 * self.look.length_m:
             return
         self._followed = self.position.copy()
-        camera.position = np.asarray(camera.position) + (moved[0], moved[1], 0.0)
+        reported = np.asarray(camera.look_at, dtype=float)
+        if self._sent_target is None or np.linalg.norm(reported - self._sent_target) < 0.005 * self.look.length_m:
+            self._orbit = np.asarray(camera.position, dtype=float) - reported
+        target = np.array([self.position[0] + self._target_offset[0], self.position[1] + self._target_offset[1], 0.0])
+        camera.position = target + self._orbit  # moves the target along by the same offset ...
+        camera.look_at = target  # ... which is then set exactly
+        self._sent_target = target
 
     def reset_camera(self, client: viser.ClientHandle) -> None:
         """The default view of the preset's ship, wherever it is now."""
         reset_camera(client, self.look, self.position)
         self._followed = self.position.copy()
+        self._sent_target = None  # the next report is the reset view: take its orbit
 
 
 def reset_camera(client: viser.ClientHandle, vessel, target=(0.0, 0.0)) -> None:
@@ -258,4 +275,4 @@ def reset_camera(client: viser.ClientHandle, vessel, target=(0.0, 0.0)) -> None:
     east, north = float(target[0]), float(target[1])
     client.camera.up_direction = (0.0, 0.0, 1.0)
     client.camera.position = (east + 0.35 * size, north - 1.1 * size, 0.6 * size)
-    client.camera.look_at = (east - 0.1 * size, north, 0.0)
+    client.camera.look_at = (east + CAMERA_TARGET_OFFSET * size, north, 0.0)

@@ -1,0 +1,62 @@
+"""In headless Chromium: the rendered ship sails at the simulated position, and its picture.
+
+The rendered position of ``/vessel`` is read through viser's test hook
+(``__viserMutable.nodeRefFromName``). Truth: the session's own simulated
+position (history ``east``/``north``). The screenshot of the sailing ship
+with its track goes to ``assets/screenshots/ship-sails.png``.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from workbench.app.browser_bench import open_workbench, wait_for
+
+pytestmark = pytest.mark.browser
+
+SHOTS = Path(__file__).resolve().parents[1] / "assets" / "screenshots"
+
+
+def node_position(page, name: str):
+    """The rendered position (x, y, z) of scene node ``name``, or None."""
+    return page.evaluate(
+        "(n) => { const o = window.__viserMutable.nodeRefFromName[n];"
+        " return o ? [o.position.x, o.position.y, o.position.z] : null; }", name)
+
+
+@pytest.fixture
+def page_720(chromium_context, workbench_server):
+    page, session = open_workbench(chromium_context, workbench_server)
+    page.set_viewport_size({"width": 1280, "height": 720})
+    yield page, session
+    page.close()
+
+
+def test_the_rendered_ship_sails_at_the_simulated_position(page_720):
+    page, session = page_720
+    session.configure(warp=100.0)
+    wait_for(lambda: len(session.history) > 0 and np.hypot(session.history.last("east"),
+                                                            session.history.last("north")) > 200.0, 30)
+    page.get_by_role("button", name="Pause").click()
+    wait_for(lambda: not session.running, 10)
+    east, north = session.history.last("east"), session.history.last("north")
+
+    def rendered_at_truth():
+        xyz = node_position(page, "/vessel")
+        return xyz is not None and np.hypot(xyz[0] - east, xyz[1] - north) < 1e-2
+
+    wait_for(rendered_at_truth, 10)
+    before = np.array(node_position(page, "/vessel")[:2])
+    page.get_by_role("button", name="Run", exact=True).click()
+    wait_for(lambda: np.hypot(*(np.array(node_position(page, "/vessel")[:2]) - before)) > 50.0, 20)
+    # The camera followed: its target is within a few ship lengths of the ship.
+    target = np.asarray(session.client.camera.look_at)[:2]
+    ship = np.array(node_position(page, "/vessel")[:2])
+    assert np.hypot(*(target - ship)) < 3 * 150.0
+    time.sleep(4.0)  # let the track grow for the picture
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(SHOTS / "ship-sails.png"))
