@@ -58,5 +58,8 @@ def test_the_rendered_ship_sails_at_the_simulated_position(page_720):
     ship = np.array(node_position(page, "/vessel")[:2])
     assert np.hypot(*(target - ship)) < 3 * 150.0
     time.sleep(4.0)  # let the track grow for the picture
+    close = page.locator(".mantine-Notification-closeButton")  # the software-WebGL notice covers the view
+    for i in range(close.count()):
+        close.nth(i).click(timeout=2000)
     SHOTS.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(SHOTS / "ship-sails.png"))

@@ -201,7 +201,8 @@ class VesselScene:
                                      thickness_units="screen")
         self.scene.add_icosphere("/setpoint/tip", radius=0.03 * size, color=(40, 200, 90),
                                  position=(reach_set, 0.0, 0.5))
-        self.scene.add_label("/setpoint/label", "set-point course", position=(reach_set, 0.0, 1.0))
+        # The label near the ship, where the narrow view between the panels still shows it.
+        self.scene.add_label("/setpoint/label", "set-point course", position=(1.2 * radius, 0.0, 1.0))
         self.trail = self.scene.add_line_segments("/trail", np.zeros((1, 2, 3)), colors=(70, 70, 95),
                                                   thickness=2.5, thickness_units="screen")
         self._trail_revision = -1
