@@ -18,7 +18,7 @@ from ..model import closed_loop_poles, format_poles
 from .layout import configure_page
 from .observer_view import ObserverView
 from .plots import LivePlots
-from .scene import VesselScene, reset_camera
+from .scene import VesselScene
 from .teaching import LoopView, ShipModelView
 from .text import escape_markdown
 from .validation_view import ValidationView
@@ -29,9 +29,10 @@ class TrackSnapshot:
 
     def __init__(self, track):
         self.position = np.array(track.position, dtype=float)
-        self._trail = track.trail_relative()
+        self.revision = track.revision
+        self._trail = track.trail()
 
-    def trail_relative(self) -> np.ndarray:
+    def trail(self) -> np.ndarray:
         return self._trail
 
 
@@ -49,6 +50,7 @@ class Frame:
     omega0: float | None = None  # ESO bandwidth in bandwidth mode, rad/s
     detail: bool = False  # observer charts on the short detail window
     warning: str | None = None  # the warning line ('' for none), or None: leave it as it is
+    params: object = None  # NomotoParams of the plant now (the ESO's disturbance is read with them)
 
 
 class Page:
@@ -57,7 +59,7 @@ class Page:
     def __init__(self, client: viser.ClientHandle, controls, vessel: str, window_s: float):
         self.client = client
         self.controls = controls
-        self.scene = VesselScene(client.scene, vessel)
+        self.scene = VesselScene(client.scene, vessel, client.camera)
         self.layout = configure_page(client)
         tabs = self.layout.tabs
         self.plots = LivePlots(client.gui, tabs["Motion"], window_s)
@@ -77,19 +79,21 @@ class Page:
             self.plots.set_window(frame.window_s)
         self.plots.show(frame.window)
         if frame.observer is not None:
-            self.observer.show(frame.observer, frame.window_s, frame.omega0, frame.detail)
+            self.observer.show(frame.observer, frame.window_s, frame.omega0, frame.detail, frame.params)
         teach, self._teach = self._teach, None
         if teach is not None:
             self.loop_view.update(*teach)
             self.ship_view.update(teach[0])
         if frame.scene is not None:
-            if frame.vessel != self._vessel:
+            switched = frame.vessel != self._vessel
+            if switched:
                 self.scene.set_vessel(frame.vessel)
                 self._vessel = frame.vessel
-                reset_camera(self.client, frame.vessel)  # the new ship fills the view
             s = frame.scene
             with self.client.atomic():
                 self.scene.update(s["psi"], s["delta"], s["psi_set"], s["track"])
+            if switched:
+                self.scene.reset_camera(self.client)  # the new ship fills the view
         if frame.status is not None:
             self.controls.status.content = frame.status
         if frame.warning is not None and frame.warning != self._warning:
