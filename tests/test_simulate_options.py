@@ -72,3 +72,28 @@ def test_unstable_loop_runs_when_allowed(tmp_path, capsys):
     assert np.all(np.isfinite(table["true_heading_deg"]))
     assert np.max(np.abs(table["true_rudder_deg"])) <= 35.0 + 1e-9
     assert np.max(np.abs(table["true_rudder_deg"])) > 30.0  # the growing oscillation reaches the stops
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--dt", "1e-300"), "dt must be 1e-05–10 s"),
+    (("--dt", "60"), "dt must be 1e-05–10 s"),
+    (("--duration", "1e300"), "more than the 10,000,000 samples a run may have"),
+    (("--duration", "200001", "--dt", "0.02"), "more than the 10,000,000 samples a run may have"),
+    (("--duration", "0.01", "--dt", "0.02"), "duration must be finite and at least 2·dt"),
+])
+def test_a_grid_beyond_the_limits_is_refused_in_one_line(tmp_path, capsys, args, message):
+    code, out, err = _simulate(tmp_path, capsys, "--vessel", "cargo", *args)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], err
+    assert not out.exists()
+
+
+def test_the_largest_grid_allowed_is_counted_not_refused():
+    """Truth: exactly MAX_SAMPLES samples pass the check, one more does not (no arrays are built)."""
+    from workbench.errors import InvalidParametersError
+    from workbench.simulation import MAX_SAMPLES, check_grid
+
+    assert check_grid(MAX_SAMPLES * 0.02, 0.02) == MAX_SAMPLES
+    with pytest.raises(InvalidParametersError, match="more than"):
+        check_grid((MAX_SAMPLES + 1) * 0.02, 0.02)

@@ -36,7 +36,28 @@ from .streaming import StepSimulator
 from .vessels import NomotoParams
 
 __all__ = ["simulate_exact", "plant_response", "simulate_nonlinear", "StepSimulator", "run", "uses_exact",
-           "SensorModel", "bench_cases"]
+           "SensorModel", "bench_cases", "MAX_SAMPLES", "DT_RANGE"]
+
+#: Most samples one run may have (10 million: about 1 GB of trajectory and log arrays).
+MAX_SAMPLES = 10_000_000
+#: Sample intervals a run accepts, s: below 10 µs rounding swamps the steps of even the fastest
+#: gear; above 10 s the autopilot samples slower than any vessel's dynamics.
+DT_RANGE = (1e-5, 10.0)
+
+
+def check_grid(duration_s: float, dt: float) -> int:
+    """The number of samples of a run, or InvalidParametersError naming the bad Δt or duration."""
+    lo, hi = DT_RANGE
+    if not (np.isfinite(dt) and lo <= dt <= hi):
+        raise InvalidParametersError(f"dt must be {lo:g}–{hi:g} s, got {dt!r}")
+    if not (np.isfinite(duration_s) and duration_s >= 2 * dt):
+        raise InvalidParametersError(f"duration must be finite and at least 2·dt = {2 * dt:g} s, got {duration_s!r}")
+    n = int(round(duration_s / dt))
+    if n > MAX_SAMPLES:
+        count = f"{n:,}" if n < 10 ** 15 else f"{n:.3g}"
+        raise InvalidParametersError(f"{duration_s:g} s at dt {dt:g} s is {count} samples, more than the "
+                                     f"{MAX_SAMPLES:,} samples a run may have; shorten the duration or raise dt")
+    return n
 
 
 def simulate_nonlinear(params: NomotoParams, t, excitation, limits: RudderLimits | None = None,
@@ -80,9 +101,7 @@ def run(params: NomotoParams, excitation, duration_s: float, dt: float = 0.02,
     otherwise. The heading the sensor records, ψ + ψ_w + noise, is the one
     the autopilot (or zigzag logic) sees.
     """
-    if not (dt > 0 and duration_s >= 2 * dt):
-        raise InvalidParametersError(f"need dt > 0 and duration ≥ 2·dt, got dt={dt!r}, duration={duration_s!r}")
-    t = np.arange(int(round(duration_s / dt))) * dt
+    t = np.arange(check_grid(duration_s, dt)) * dt
     errors = sensor.draw(t.size)
     exact = uses_exact(excitation, limits, closed_loop, autopilot, environment, params)
     if exact and environment.is_calm and speed is None:
