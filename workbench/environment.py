@@ -22,7 +22,10 @@ Hydrodynamics and Motion Control* (2011, §8.2 and §10.2):
   Loan's matrix exponential) and start from the stationary distribution.
 
 :class:`EnvironmentStream` produces both chunk by chunk; with the same seed,
-consecutive chunks equal one long run.
+consecutive chunks equal one long run. Beyond a few samples a chunk is
+filtered without a Python loop: the gust's AR(1) recursion and the wave's
+complex mode (η[k+1] = μ·η[k] + g·ν[k], ψ_w = 2·Re(v·η)) are each one
+first-order IIR filter, equal to the state recursion to rounding.
 """
 
 from __future__ import annotations
@@ -141,7 +144,30 @@ def _wave_discrete(omega0: float, damping: float, heading_std: float, dt: float)
 
 
 #: Chunks up to this many samples are filtered by a plain loop (cheaper than set-up of a vectorised filter).
-_SHORT = 1024
+_SHORT = 24
+
+
+@dataclass(frozen=True)
+class _WaveMode:
+    """The wave recursion x[k+1] = Φ·x[k] + L·ν[k] as its one complex mode (underdamped, λ < 1):
+    η[k+1] = μ·η[k] + g·ν[k], ψ_w[k] = 2·Re(v·η[k]), η = first row of V⁻¹·x."""
+
+    mu: complex
+    g: np.ndarray       # 2 complex input weights
+    out: complex        # v: the heading's entry of the mode's eigenvector
+    back: np.ndarray    # the mode's eigenvector (x = 2·Re(back·η))
+    to_mode: np.ndarray  # first row of V⁻¹
+
+
+def _wave_mode(rec) -> _WaveMode | None:
+    """The complex mode of the wave recursion, or None (real poles: λ ≥ 1, or a defective pair)."""
+    modes = rec.modes
+    if modes is None or np.all(modes.lam.imag == 0):
+        return None
+    i = int(np.argmax(modes.lam.imag))
+    inv = np.linalg.inv(modes.vecs)
+    return _WaveMode(complex(modes.lam[i]), modes.b_modal[i].copy(), complex(modes.vecs[1, i]),
+                     modes.vecs[:, i].copy(), inv[i].copy())
 
 
 class EnvironmentStream:
@@ -160,9 +186,10 @@ class EnvironmentStream:
             phi, root, p_inf = _wave_discrete(env.wave_frequency, env.wave_damping,
                                               math.radians(env.wave_std_deg), self.dt)
             self._wave = make_recursion(phi, root)
+            self._wave_mode = _wave_mode(self._wave)
             self._wave_p = p_inf
         else:
-            self._wave = None
+            self._wave = self._wave_mode = None
         self.reset()
 
     def reset(self) -> None:
@@ -189,7 +216,7 @@ class EnvironmentStream:
             a = self._gust_a
             drive = math.radians(env.gust_deg) * math.sqrt(1.0 - a * a) * self._rng_gust.standard_normal(n)
             # b[0] = current state; b[k+1] = a·b[k] + drive[k]
-            if n > _SHORT:
+            if n > _SHORT:  # the AR(1) recursion as one IIR filter
                 gust, _ = lfilter([0.0, 1.0], [1.0, -a], drive, zi=[self._gust])
                 self._gust = a * gust[-1] + drive[-1]
             else:  # a live stream's few samples: a plain loop costs less than lfilter's set-up
@@ -202,6 +229,8 @@ class EnvironmentStream:
         if self._wave is None:
             return delta_e, np.zeros(n)
         nu = self._rng_wave.standard_normal((n, 2))
+        if n > _SHORT and self._wave_mode is not None:
+            return delta_e, self._wave_filtered(nu)
         if n > _SHORT:
             xi, self._wave_state = run(self._wave, nu.T, self._wave_state)
             return delta_e, xi[1].copy()
@@ -214,3 +243,13 @@ class EnvironmentStream:
             x0, x1 = p00 * x0 + p01 * x1 + l00 * v0 + l01 * v1, p10 * x0 + p11 * x1 + l10 * v0 + l11 * v1
         self._wave_state = np.array([x0, x1])
         return delta_e, np.array(values)
+
+    def _wave_filtered(self, nu: np.ndarray) -> np.ndarray:
+        """ψ_w over a chunk by the complex mode's first-order IIR filter (the state recursion
+        exactly, to rounding, without a Python loop)."""
+        mode = self._wave_mode
+        eta0 = complex(mode.to_mode @ self._wave_state)
+        forcing = nu @ mode.g
+        eta, _ = lfilter([0.0, 1.0], [1.0, -mode.mu], forcing, zi=[eta0])
+        self._wave_state = 2.0 * (mode.back * (mode.mu * eta[-1] + forcing[-1])).real
+        return 2.0 * (mode.out * eta).real
