@@ -20,6 +20,9 @@ The one home of the discretisation behind the exact simulation of Eq. 1, 3, 5
   the cargo loop). When the eigenvector matrix is worse conditioned than
   :data:`MAX_MODAL_CONDITION` (a double pole, e.g. T1 = T2) the recursion is
   block-lifted instead: :data:`BLOCK` samples per matrix product.
+* :func:`lift` / :func:`run_lifted` — the block-lifted recursion with its
+  matrices computed once, for many short runs of the same system (the
+  vectorised stretches of :mod:`workbench.stretch`).
 """
 
 from __future__ import annotations
@@ -159,31 +162,56 @@ def propagate(d: FOH, u: np.ndarray, xi0: np.ndarray) -> tuple[np.ndarray, np.nd
     return xi + mix(d.gamma1, u), xi_end
 
 
-def _block_recursion(phi: np.ndarray, w: np.ndarray, xi0: np.ndarray):
-    """ξ[k+1] = Φ·ξ[k] + w[k] without eigenvectors, BLOCK samples per matrix product."""
-    n_steps, n = w.shape
-    n_blocks = -(-n_steps // BLOCK)
-    wb = np.zeros((n_blocks * BLOCK, n))
-    wb[:n_steps] = w
-    wb = wb.reshape(n_blocks, BLOCK * n)
+@dataclass(frozen=True)
+class Lifted:
+    """The block-lifted form of ξ[k+1] = Φ·ξ[k] + w[k] over blocks of ``block`` samples."""
+
+    block: int
+    powers: np.ndarray    # block×n×n: Φ^j
+    inside: np.ndarray    # (block·n)²: the forced response within a block
+    to_end: np.ndarray    # n×(block·n): the forced response at the block's end
+    phi: np.ndarray
+    phi_block: np.ndarray
+
+
+def lift(phi: np.ndarray, block: int = BLOCK) -> Lifted:
+    """The matrices of :func:`run_lifted` for Φ (computed once, used for many runs)."""
+    n = phi.shape[0]
     powers = [np.eye(n)]
-    for _ in range(BLOCK):
+    for _ in range(block):
         powers.append(phi @ powers[-1])
     # Within a block: ξ[j] = Φ^j·ξ[0] + Σ_{i<j} Φ^{j−1−i}·w[i].
-    inside = np.zeros((BLOCK * n, BLOCK * n))
-    for j in range(1, BLOCK):
+    inside = np.zeros((block * n, block * n))
+    for j in range(1, block):
         for i in range(j):
             inside[j * n:(j + 1) * n, i * n:(i + 1) * n] = powers[j - 1 - i]
-    to_end = np.hstack([powers[BLOCK - 1 - i] for i in range(BLOCK)])
-    forced = (wb @ inside.T).reshape(n_blocks, BLOCK, n)
-    ends = wb @ to_end.T
+    to_end = np.hstack([powers[block - 1 - i] for i in range(block)])
+    return Lifted(block, np.array(powers[:block]), inside, to_end, phi, powers[block])
+
+
+def run_lifted(lifted: Lifted, w: np.ndarray, xi0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """ξ[0..N−1] (N×n) and ξ[N] of ξ[k+1] = Φ·ξ[k] + w[k] for w (N×n): a few matrix products per
+    block instead of a Python step per sample."""
+    block = lifted.block
+    n_steps, n = w.shape
+    n_blocks = -(-n_steps // block)
+    wb = np.zeros((n_blocks * block, n))
+    wb[:n_steps] = w
+    wb = wb.reshape(n_blocks, block * n)
+    forced = (wb @ lifted.inside.T).reshape(n_blocks, block, n)
+    ends = wb @ lifted.to_end.T
     starts = np.empty((n_blocks + 1, n))
     starts[0] = xi0
-    phi_block = powers[BLOCK]
+    phi_block = lifted.phi_block
     for b in range(n_blocks):
         starts[b + 1] = phi_block @ starts[b] + ends[b]
-    free = np.einsum("jkl,bl->bjk", np.array(powers[:BLOCK]), starts[:-1])
+    free = np.einsum("jkl,bl->bjk", lifted.powers, starts[:-1])
     xi = (free + forced).reshape(-1, n)
-    if n_steps == n_blocks * BLOCK:
+    if n_steps == n_blocks * block:
         return xi, starts[-1]
-    return xi[:n_steps], phi @ xi[n_steps - 1] + w[-1]
+    return xi[:n_steps], lifted.phi @ xi[n_steps - 1] + w[-1]
+
+
+def _block_recursion(phi: np.ndarray, w: np.ndarray, xi0: np.ndarray):
+    """ξ[k+1] = Φ·ξ[k] + w[k] without eigenvectors, BLOCK samples per matrix product."""
+    return run_lifted(lift(phi), w, xi0)

@@ -5,7 +5,8 @@ one long run. The linear loop with the P autopilot, no gear limits and a
 stable closed loop is solved exactly (first-order hold,
 :mod:`workbench.exact`); everything else — limits, PD/PID, zigzag, open-loop
 commands, the nonlinear manoeuvring term, unstable settings — goes through
-the per-sample loop of :mod:`workbench.stepping`. The environment
+the per-sample loop of :mod:`workbench.stepping` (the PD/PID heading loop
+by vectorised stretches between limit events, :mod:`workbench.stretch`). The environment
 (:mod:`workbench.environment`) adds the rudder-equivalent disturbance δ_e to
 Eq. 1 and the wave-induced yaw ψ_w to the heading the autopilot sees; the
 position follows from heading and speed (:mod:`workbench.kinematics`).
@@ -29,6 +30,7 @@ from .exact import _closed_loop_foh, _initial_state, _series, exact_chunk
 from .kinematics import track
 from .records import Trajectory
 from .stepping import ControllerState, Zigzag, run_chunk
+from .stretch import run_digital
 from .steering import RudderLimits
 from .vessels import NomotoParams, particulars
 
@@ -88,6 +90,8 @@ class StepSimulator:
         self.closed_loop = bool(closed_loop)
         self.speed = _default_speed(params) if speed is None else float(speed)
         self._env = EnvironmentStream(environment, self.dt)
+        #: PD/PID heading chunks by vectorised stretches between limit events (False: per sample only).
+        self.vectorise = True
         self.reset(x0)
 
     # ------------------------------------------------------------------ properties
@@ -258,9 +262,13 @@ class StepSimulator:
             if kind == "zigzag" and self._zigzag is None:
                 self._zigzag = Zigzag(1.0, float(x[0]), np.deg2rad(self.excitation.rudder_deg),
                                       np.deg2rad(self.excitation.heading_deg))
-            out = run_chunk(p, h, x, kind, drive, seen, delta_env, self.limits, self.autopilot,
-                            self._controller, self._zigzag if kind == "zigzag" else None, self._analog_step,
-                            self._residual)
+            if kind == "heading" and self.autopilot.kind != "p" and self.vectorise:
+                out = run_digital(p, h, x, drive, seen, delta_env, self.limits, self.autopilot, self._controller,
+                                  self._residual)
+            else:
+                out = run_chunk(p, h, x, kind, drive, seen, delta_env, self.limits, self.autopilot,
+                                self._controller, self._zigzag if kind == "zigzag" else None, self._analog_step,
+                                self._residual)
             self._analog_step, self._residual = out.analog_step, out.residual
             self._controller = out.controller
             if kind == "zigzag":
