@@ -84,12 +84,13 @@ def bench_observers() -> dict:
     return {name: _best(case)[0] for name, case in bench_cases().items()}
 
 
-def bench_streaming(simulated_s: float = 200.0) -> dict:
+def bench_streaming(simulated_s: float = 200.0, repeats: int = 7) -> dict:
     """The live app's stream (cargo, Δt = 0.02 s, 25 chunks per wall second) against the plain
     linear P stream, in ms per simulated second, for the chunk sizes of time warps 1×, 10× and
     100× (2, 20 and 200 samples per chunk): every option on (rudder limits, PID, cubic
     manoeuvring term, disturbance, gusts, waves, position), and the P loop with gear limits
-    and the same environment (the limits seldom bind, so most chunks run vectorised)."""
+    and the same environment (the limits seldom bind, so most chunks run vectorised). Each
+    run starts a new stream, so the set-up is in the cost."""
     from . import autopilot
     from .environment import Environment
     from .steering import vessel_limits
@@ -104,16 +105,20 @@ def bench_streaming(simulated_s: float = 200.0) -> dict:
         n = 2 * warp
         calls = max(1, int(simulated_s / (n * 0.02)))
         noise = np.zeros(n)
-        costs = {}
         p_limited = dict(limits=everything["limits"], environment=environment)
-        for name, params, options in (("plain", CARGO, {}),
-                                      ("every_option", CARGO.with_(n1=0.8, n3=100.0), everything),
-                                      ("p_limits_environment", CARGO, p_limited)):
-            def stream(params=params, options=options):
-                sim = StepSimulator(params, 0.02, excitation=exc, **options)
-                for _ in range(calls):
-                    sim.step(n, psi_noise=noise)
-            costs[name] = _best(stream)[0] / (calls * n * 0.02) * 1e3
+        cases = (("plain", CARGO, {}), ("every_option", CARGO.with_(n1=0.8, n3=100.0), everything),
+                 ("p_limits_environment", CARGO, p_limited))
+        best = {name: float("inf") for name, _, _ in cases}
+        # The cases take turns, round after round, so a burst of load on the shared machine
+        # slows all of them alike; each keeps its best round.
+        for _ in range(repeats):
+            for name, params, options in cases:
+                def stream(params=params, options=options):
+                    sim = StepSimulator(params, 0.02, excitation=exc, **options)
+                    for _ in range(calls):
+                        sim.step(n, psi_noise=noise)
+                best[name] = min(best[name], _best(stream, repeats=1)[0])
+        costs = {name: value / (calls * n * 0.02) * 1e3 for name, value in best.items()}
         out[f"warp_{warp}"] = {"samples_per_chunk": n, "plain_ms_per_sim_s": costs["plain"],
                                "every_option_ms_per_sim_s": costs["every_option"],
                                "ratio": costs["every_option"] / costs["plain"],

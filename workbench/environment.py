@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import scipy.linalg
@@ -170,6 +171,15 @@ def _wave_mode(rec) -> _WaveMode | None:
                      modes.vecs[:, i].copy(), inv[i].copy())
 
 
+@lru_cache(maxsize=32)
+def _wave_parts(omega0: float, damping: float, heading_std: float, dt: float):
+    """The wave recursion, its complex mode and the Cholesky factor of P∞ that draws its start
+    (computed once per setting: a slider moved back and forth, or a new stream, reuses them)."""
+    phi, root, p_inf = _wave_discrete(omega0, damping, heading_std, dt)
+    rec = make_recursion(phi, root)
+    return rec, _wave_mode(rec), np.linalg.cholesky(p_inf + 1e-30 * np.eye(2))
+
+
 class EnvironmentStream:
     """Rudder-equivalent disturbance δ_e and wave heading ψ_w, chunk by chunk, rad."""
 
@@ -183,11 +193,8 @@ class EnvironmentStream:
         env = environment
         self._gust_a = math.exp(-self.dt / env.gust_time_s)
         if env.wave_std_deg:
-            phi, root, p_inf = _wave_discrete(env.wave_frequency, env.wave_damping,
-                                              math.radians(env.wave_std_deg), self.dt)
-            self._wave = make_recursion(phi, root)
-            self._wave_mode = _wave_mode(self._wave)
-            self._wave_p = p_inf
+            self._wave, self._wave_mode, self._wave_start = _wave_parts(
+                env.wave_frequency, env.wave_damping, math.radians(env.wave_std_deg), self.dt)
         else:
             self._wave = self._wave_mode = None
         self.reset()
@@ -199,8 +206,7 @@ class EnvironmentStream:
         sigma = math.radians(env.gust_deg)
         self._gust = sigma * float(self._rng_gust.standard_normal()) if sigma else 0.0
         if self._wave is not None:
-            start = np.linalg.cholesky(self._wave_p + 1e-30 * np.eye(2))
-            self._wave_state = start @ self._rng_wave.standard_normal(2)
+            self._wave_state = self._wave_start @ self._rng_wave.standard_normal(2)
         else:
             self._wave_state = np.zeros(2)
 

@@ -45,6 +45,8 @@ SEGMENT = 256
 MIN_STRETCH = 24
 #: Samples the per-sample loop runs after a limit event before a stretch is tried again.
 HANDOVER = 16
+#: Block length of the lifted recursion (fastest for stretches of a few hundred samples).
+_BLOCK = 20
 #: The cubic residual's iteration has settled when r changes by less than this fraction of max |r|.
 _SETTLED = 8 * np.finfo(float).eps
 #: Picard iterations allowed for the cubic residual before the per-sample loop takes the stretch.
@@ -65,8 +67,21 @@ class _Loop:
     impulse_before: np.ndarray  # SEGMENT: to the N[−1] that N̂[0] extrapolates from
 
 
-@lru_cache(maxsize=8)
 def _loop(p: NomotoParams, h: float, autopilot: Autopilot) -> _Loop:
+    """The last loop again when asked for the same objects (a stream asks once per chunk), else cached."""
+    last = _last_loop
+    if last and last[0] is p and last[1] == h and last[2] is autopilot:
+        return last[3]
+    loop = _build_loop(p, h, autopilot)
+    _last_loop[:] = [p, h, autopilot, loop]
+    return loop
+
+
+_last_loop: list = []
+
+
+@lru_cache(maxsize=8)
+def _build_loop(p: NomotoParams, h: float, autopilot: Autopilot) -> _Loop:
     held = np.array(_step_matrices(p, h)[0])  # 4×8: Φ, b_cmd, b_bias, Γ0, Γ1 of the held step
     a_h, b_cmd, b_bias, m0, m1 = held[:, :4], held[:, 4], held[:, 5], held[:, 6], held[:, 7]
     sign_k = math.copysign(1.0, p.K)
@@ -107,7 +122,7 @@ def _loop(p: NomotoParams, h: float, autopilot: Autopilot) -> _Loop:
     # Σ_i g4[k−i]·(2·N[i] − N[i−1]) = Σ_i (2·g4[k−i] − g4[k−1−i])·N[i] − g4[k]·N[−1]
     folded = impulse[3] + 2.0 * impulse[4]
     folded[1:] -= impulse[4, :-1]
-    return _Loop(lift(m), b, u_z, u_w, rows, impulse[:3].copy(), folded, -impulse[4].copy())
+    return _Loop(lift(m, _BLOCK), b, u_z, u_w, rows, impulse[:3].copy(), folded, -impulse[4].copy())
 
 
 def _stretch(p, h, x, drive, seen, bias, limits, autopilot, controller, residual):
@@ -191,7 +206,9 @@ def run_digital(p: NomotoParams, h: float, x, drive: np.ndarray, seen: np.ndarra
                 controller = ControllerState(float(z_next[5]), float(z_next[4]), float(z_next[6]))
                 k += j
                 continue
-        m = min(n - k, HANDOVER if m >= MIN_STRETCH else m)
+        # After a limit event the loop takes a few samples; before the derivative filter has its
+        # first measurement, just the one sample that gives it one.
+        m = 1 if not derivative_ready else min(n - k, HANDOVER if m >= MIN_STRETCH else m)
         out = run_chunk(p, h, x, "heading", drive[k:k + m], seen[k:k + m], bias[k:k + m], limits, autopilot,
                         controller, None, None, residual)
         states.append(out.states)
