@@ -172,10 +172,12 @@ class Lifted:
     to_end: np.ndarray    # n×(block·n): the forced response at the block's end
     phi: np.ndarray
     phi_block: np.ndarray
+    b: np.ndarray         # n×m input matrix folded in (the identity when none was)
 
 
-def lift(phi: np.ndarray, block: int = BLOCK) -> Lifted:
-    """The matrices of :func:`run_lifted` for Φ (computed once, used for many runs)."""
+def lift(phi: np.ndarray, block: int = BLOCK, b: np.ndarray | None = None) -> Lifted:
+    """The matrices of :func:`run_lifted` for Φ (computed once, used for many runs); with ``b``
+    (n×m) the recursion is ξ[k+1] = Φ·ξ[k] + B·u[k] and :func:`run_lifted` takes u (N×m)."""
     n = phi.shape[0]
     powers = [np.eye(n)]
     for _ in range(block):
@@ -186,18 +188,23 @@ def lift(phi: np.ndarray, block: int = BLOCK) -> Lifted:
         for i in range(j):
             inside[j * n:(j + 1) * n, i * n:(i + 1) * n] = powers[j - 1 - i]
     to_end = np.hstack([powers[block - 1 - i] for i in range(block)])
-    return Lifted(block, np.array(powers[:block]), inside, to_end, phi, powers[block])
+    b_last = np.eye(n)
+    if b is not None:  # fold B into the block matrices: one product fewer per run
+        spread = np.kron(np.eye(block), b)
+        inside, to_end, b_last = inside @ spread, to_end @ spread, b
+    return Lifted(block, np.array(powers[:block]), inside, to_end, phi, powers[block], b_last)
 
 
 def run_lifted(lifted: Lifted, w: np.ndarray, xi0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """ξ[0..N−1] (N×n) and ξ[N] of ξ[k+1] = Φ·ξ[k] + w[k] for w (N×n): a few matrix products per
+    """ξ[0..N−1] (N×n) and ξ[N] of ξ[k+1] = Φ·ξ[k] + B·w[k] for w (N×m): a few matrix products per
     block instead of a Python step per sample."""
     block = lifted.block
-    n_steps, n = w.shape
+    n_steps, m = w.shape
+    n = lifted.phi.shape[0]
     n_blocks = -(-n_steps // block)
-    wb = np.zeros((n_blocks * block, n))
+    wb = np.zeros((n_blocks * block, m))
     wb[:n_steps] = w
-    wb = wb.reshape(n_blocks, block * n)
+    wb = wb.reshape(n_blocks, block * m)
     forced = (wb @ lifted.inside.T).reshape(n_blocks, block, n)
     ends = wb @ lifted.to_end.T
     starts = np.empty((n_blocks + 1, n))
@@ -209,7 +216,7 @@ def run_lifted(lifted: Lifted, w: np.ndarray, xi0: np.ndarray) -> tuple[np.ndarr
     xi = (free + forced).reshape(-1, n)
     if n_steps == n_blocks * block:
         return xi, starts[-1]
-    return xi[:n_steps], lifted.phi @ xi[n_steps - 1] + w[-1]
+    return xi[:n_steps], lifted.phi @ xi[n_steps - 1] + lifted.b @ w[-1]
 
 
 def _block_recursion(phi: np.ndarray, w: np.ndarray, xi0: np.ndarray):

@@ -122,7 +122,7 @@ def _build_loop(p: NomotoParams, h: float, autopilot: Autopilot) -> _Loop:
     # Σ_i g4[k−i]·(2·N[i] − N[i−1]) = Σ_i (2·g4[k−i] − g4[k−1−i])·N[i] − g4[k]·N[−1]
     folded = impulse[3] + 2.0 * impulse[4]
     folded[1:] -= impulse[4, :-1]
-    return _Loop(lift(m, _BLOCK), b, u_z, u_w, rows, impulse[:3].copy(), folded, -impulse[4].copy())
+    return _Loop(lift(m, _BLOCK, b), b, u_z, u_w, rows, impulse[:3].copy(), folded, -impulse[4].copy())
 
 
 def _stretch(p, h, x, drive, seen, bias, limits, autopilot, controller, residual):
@@ -158,7 +158,7 @@ def _stretch(p, h, x, drive, seen, bias, limits, autopilot, controller, residual
         w[3] = res
         w[4, 0] = 2.0 * res[0] - before
         w[4, 1:] = 2.0 * res[1:] - res[:-1]
-    z, z_end = run_lifted(loop.lifted, (loop.b @ w).T, z0)
+    z, z_end = run_lifted(loop.lifted, w.T, z0)
     z = z.T
     cmd = loop.u_z @ z + loop.u_w @ w
     delta = z[3]
