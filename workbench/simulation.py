@@ -116,7 +116,8 @@ def run(params: NomotoParams, excitation, duration_s: float, dt: float = 0.02,
                     autopilot=autopilot.describe(params.k_p), environment=environment.describe(),
                     duration_s=float(duration_s),
                     simulation="exact FOH" if exact else
-                    "per-sample (exact linear steps; limits, PD/PID, zigzag held per sample; AB2 cubic term)")
+                    "per-sample (exact linear steps; limits, PD/PID, zigzag held per sample; AB2 cubic term; "
+                    "PD/PID stretches between limit events vectorised)")
     return traj, log
 
 

@@ -29,6 +29,10 @@ O(Δt²) in the cubic term alone (tests/test_stepping.py halves Δt against
 scipy's DOP853). It costs a few multiplications per sample, where RK4 would
 cost four evaluations of Eq. 1.
 
+With a PD/PID autopilot the stream runs most of a chunk as vectorised
+stretches of this same recursion (:mod:`workbench.stretch`, equal to this loop
+to rounding) and hands the samples around each limit event to this loop.
+
 A state outside its physical range (|r| > 1 rad/s, |r'| > 10 rad/s²,
 |δ| > 90°, |ψ| > 10⁶ rad, or not finite) stops the loop: the remaining
 samples hold the last good state and are flagged ``diverged``.
