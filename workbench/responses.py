@@ -11,7 +11,8 @@ python-control on the models of :mod:`workbench.model`:
   against its first-order approximation ``K / (1 + T·s)`` with
   ``T = T1 + T2 − T3`` (the same low-frequency expansion of the
   denominator over the numerator), as a step response and as a Bode plot;
-* the closed loop of plant, steering gear (Eq. 3) and P autopilot (Eq. 5):
+* the closed loop of plant, steering gear (Eq. 3) and the chosen autopilot
+  (the article's P of Eq. 5, or PD / PID of :mod:`workbench.autopilot`):
   each mode's pole with its damping ratio ζ = −Re λ / |λ| and natural
   frequency ωn = |λ|, the zeros of ψ/ψ_set, the heading step response to a
   set-point step, and the autopilot gain at which the loop loses stability.
@@ -26,8 +27,9 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from . import autopilot as ap
 from .errors import InvalidParametersError
-from .model import closed_loop, closed_loop_poles
+from .model import plant_matrices
 from .vessels import NomotoParams
 
 
@@ -152,15 +154,34 @@ class ClosedLoopMap:
         return bool(np.all(self.poles.real < 0))
 
 
-def heading_transfer(p: NomotoParams) -> control.TransferFunction:
+def heading_system(p: NomotoParams, autopilot: ap.Autopilot = ap.P) -> control.StateSpace:
+    """Closed-loop ψ_set → ψ of plant, gear and ``autopilot`` (state of
+    :func:`workbench.autopilot.closed_loop_matrix`).
+
+    The set-point enters through the proportional term s·k_p·ψ_set and, for
+    PID, the integral I' = s·k_i·(ψ_set − ψ); the derivative acts on the
+    measured heading only, so it adds no set-point path.
+    """
+    a_cl = ap.closed_loop_matrix(p, autopilot)
+    _, b_cmd, _ = plant_matrices(p)
+    sign = 1.0 if p.K >= 0 else -1.0
+    b = np.zeros(a_cl.shape[0])
+    b[:4] = sign * p.k_p * b_cmd
+    if autopilot.has_integral:
+        b[-1] = sign * autopilot.k_i
+    c = np.zeros((1, a_cl.shape[0]))
+    c[0, 0] = 1.0
+    return control.ss(a_cl, b[:, None], c, np.zeros((1, 1)))
+
+
+def heading_transfer(p: NomotoParams, autopilot: ap.Autopilot = ap.P) -> control.TransferFunction:
     """Closed-loop ψ/ψ_set as a transfer function (plant, gear and autopilot).
 
     The state-space → polynomial conversion leaves round-off in place of the
     leading numerator coefficients that are exactly zero; they are dropped
     (relative size below 1e-9), or they would show up as zeros at ~1e12 1/s.
     """
-    cl = closed_loop(p)
-    tf = control.ss2tf(cl[cl.output_labels.index("psi"), cl.input_labels.index("psi_set")])
+    tf = control.ss2tf(heading_system(p, autopilot))
     num = np.atleast_1d(np.squeeze(tf.num[0][0]))
     den = np.atleast_1d(np.squeeze(tf.den[0][0]))
     scale = np.abs(num).max()
@@ -168,41 +189,52 @@ def heading_transfer(p: NomotoParams) -> control.TransferFunction:
     return control.tf(num[first:], den)
 
 
-def closed_loop_map(p: NomotoParams) -> ClosedLoopMap:
+def closed_loop_map(p: NomotoParams, autopilot: ap.Autopilot = ap.P) -> ClosedLoopMap:
     """Poles with ζ and ωn per mode, and the zeros of the heading response to the set-point.
 
-    ψ/ψ_set = g·K·(1 + T3·s) / (s·(1 + T1·s)(1 + T2·s)(1 + T_m·s) + g·K·(1 + T3·s)),
+    P: ψ/ψ_set = g·K·(1 + T3·s) / (s·(1 + T1·s)(1 + T2·s)(1 + T_m·s) + g·K·(1 + T3·s)),
     g = sign(K)·k_p: its one finite zero is the plant's, −1/T3 (absent when k_p = 0).
+    PD adds the derivative filter's pole and the zero −1/T_f; PID also the
+    integral's pole and the zero −k_i/k_p.
     """
-    poles = closed_loop_poles(p)
-    if p.k_p > 0:
-        num = np.atleast_1d(np.squeeze(heading_transfer(p).num[0][0]))
+    poles = ap.closed_loop_poles(p, autopilot)
+    if p.k_p > 0 or (autopilot.has_integral and autopilot.k_i > 0):
+        num = np.atleast_1d(np.squeeze(heading_transfer(p, autopilot).num[0][0]))
         zeros = np.roots(num).astype(complex)
     else:
         zeros = np.zeros(0, complex)
     return ClosedLoopMap(modes(poles), poles, zeros)
 
 
-def closed_loop_step(p: NomotoParams, duration_s: float | None = None, n: int = 400):
+def closed_loop_step(p: NomotoParams, duration_s: float | None = None, n: int = 400,
+                     autopilot: ap.Autopilot = ap.P):
     """(t, ψ) after a unit set-point step: the heading the autopilot steers to, rad per rad."""
     duration = default_horizon(p) if duration_s is None else float(duration_s)
     t = np.linspace(0.0, duration, int(n))
-    cl = closed_loop(p)
-    resp = control.forced_response(cl, T=t, U=np.vstack([np.ones_like(t), np.zeros_like(t), np.zeros_like(t)]))
-    return t, np.asarray(resp.outputs[cl.output_labels.index("psi")], dtype=float)
+    resp = control.forced_response(heading_system(p, autopilot), T=t, U=np.ones_like(t))
+    return t, np.asarray(resp.outputs, dtype=float).ravel()
 
 
-def critical_gain(p: NomotoParams, upper: float = 1e4, tol: float = 1e-6) -> float | None:
+def critical_gain(p: NomotoParams, upper: float = 1e4, tol: float = 1e-6,
+                  autopilot: ap.Autopilot = ap.P) -> float | None:
     """Smallest k_p (rad/rad) at which a closed-loop pole reaches the imaginary axis, or None.
 
     Found by bisection on the largest real part of the closed-loop poles,
     which grows from the open-loop value (the integrator at 0, three stable
     poles) as the gain rises; None when the loop stays stable up to ``upper``.
+    With PD or PID (k_d, k_i, T_f held) the search starts from the current
+    k_p, which must give a stable loop: it is the gain at which raising k_p
+    from here loses stability (a PID loop is also unstable at too low a k_p,
+    so the search from 0 would not be the limit a student crosses).
     """
     def worst(k):
-        return float(closed_loop_poles(p.with_(k_p=k)).real.max())
+        return float(ap.closed_loop_poles(p.with_(k_p=k), autopilot).real.max())
 
     lo, hi = 0.0, 1.0
+    if autopilot.kind != "p":
+        if p.k_p <= 0 or worst(p.k_p) >= 0:
+            return None
+        lo, hi = p.k_p, 2.0 * p.k_p
     while worst(hi) < 0:
         lo, hi = hi, hi * 2
         if hi > upper:

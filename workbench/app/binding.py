@@ -115,6 +115,7 @@ def apply_setting(session, field: str) -> None:
             # Gains a course starts from (pole placement on the first-order model), not zeros.
             gains = autopilot.suggested(session.params, s.controller)
             session.settings = s = replace(s, k_d=gains.k_d, k_i=gains.k_i, T_f=gains.T_f)
+            show_gains(session)
         try:
             live.set_physics(s)
         except InvalidParametersError as exc:
@@ -122,3 +123,15 @@ def apply_setting(session, field: str) -> None:
             return
         session._warn(None)
         session._show_poles(session.params)
+
+
+def show_gains(session) -> None:
+    """Write the autopilot's gains into their number boxes (callbacks suspended)."""
+    suspended, session._suspend = session._suspend, True
+    try:
+        for field in ("k_d", "k_i", "T_f"):
+            handle = getattr(session.controls, field, None)
+            if handle is not None:
+                handle.value = getattr(session.settings, field)
+    finally:
+        session._suspend = suspended

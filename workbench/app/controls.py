@@ -6,6 +6,8 @@ follow the selected preset (see :func:`slider_range`), so the cargo ship's
 T1 = 45 s and the patrol boat's T1 = 2.0875 s are both comfortable to tune
 and shown unrounded. Five short tabs without icons fit one row of the
 panel; the charts they move are in the chart panel (:mod:`workbench.app.layout`).
+The steering gear and autopilot folders sit in the Vessel tab, sea and wind
+with the sensors in the Sensors tab (:mod:`workbench.app.steering_controls`).
 """
 
 from __future__ import annotations
@@ -126,6 +128,23 @@ class Controls:
     download_results: object
     upload: object
     upload_status: object
+    # Steering physics (:mod:`workbench.app.steering_controls`), named like their settings fields.
+    gear_limits: object = None
+    rudder_limit_deg: object = None
+    rudder_rate_deg_s: object = None
+    gear_state: object = None
+    controller: object = None
+    k_d: object = None
+    k_i: object = None
+    T_f: object = None
+    disturbance_deg: object = None
+    disturbance_variation_deg: object = None
+    disturbance_period_s: object = None
+    gust_deg: object = None
+    gust_time_s: object = None
+    wave_std_deg: object = None
+    wave_frequency: object = None
+    wave_damping: object = None
 
     @property
     def omega0_rad_s(self) -> float:
@@ -160,7 +179,8 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
         camera = gui.add_button("Reset camera", icon=viser.Icon.CAMERA)
         scene_rate = gui.add_slider("3D view updates per second (lower it without a GPU)", min=1, max=25, step=1,
                                     initial_value=scene_hz)
-    with tabs.add_tab("Vessel"):
+    vessel_tab = tabs.add_tab("Vessel")
+    with vessel_tab:
         preset = gui.add_dropdown("Vessel preset", options=tuple(PRESETS), initial_value=params.name)
         reset_vessel = gui.add_button("Reset K … k_p to the preset", icon=viser.Icon.ARROW_BACK_UP,
                                       hint="Every slider below back to the preset's value; the ship starts at rest")
@@ -170,11 +190,15 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
             lo, hi, step = slider_range(field, value)
             vessel[field] = gui.add_slider(label, min=lo, max=hi, step=step, initial_value=value)
         poles = gui.add_markdown("")
-    with tabs.add_tab("Sensors"):
+    sea_tab = tabs.add_tab("Sensors")
+    with sea_tab:
         heading_noise = gui.add_slider("Heading noise σ (deg)", min=0.0, max=2.0, step=0.01, initial_value=0.0)
         rudder_noise = gui.add_slider("Rudder noise σ (deg)", min=0.0, max=2.0, step=0.01, initial_value=0.0)
         outliers = gui.add_slider("Heading outliers (% of samples, 5–20° spikes)", min=0.0, max=10.0,
                                   step=0.1, initial_value=0.0)
+    from .steering_controls import build_physics_controls  # here: settings imports this module
+
+    physics = build_physics_controls(gui, params, vessel_tab, sea_tab)
     with tabs.add_tab("Observer"):
         omega0_slider = gui.add_slider(
             "ESO bandwidth, log10(ω0 in rad/s)", min=LOG_OMEGA0[0], max=LOG_OMEGA0[1], step=0.01,
@@ -213,4 +237,4 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
                     scene_rate, preset, reset_vessel, vessel, poles, excitation_choice, amplitude, period, heading_noise,
                     rudder_noise, outliers, eso_mode, omega0_slider, omega0_value, eso_poles, discretisation,
                     detail, eso_gains, ekf, method, source, identify, progress, identify_status, download_log,
-                    download_results, upload, upload_status)
+                    download_results, upload, upload_status, **physics)

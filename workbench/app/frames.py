@@ -14,6 +14,8 @@ import numpy as np
 
 from ..model import format_poles
 from .page import Frame, TrackSnapshot, status_markdown
+from .manoeuvre_view import live_measures
+from .steering_controls import gear_text
 from .text import escape_markdown
 
 #: Reruns of the Kalman filter over the plotted window per second, when shown.
@@ -32,7 +34,7 @@ def build_frame(session, s) -> Frame:
     if len(live.history) and session.ticks % scene_every == 0:
         scene = dict(live.latest(), track=TrackSnapshot(live.track))
     job = session.job.poll()
-    status = None
+    status = gear = manoeuvre = None
     if session.ticks % 6 == 0 or job is not None:
         state = "held" if session.held else ("running" if session.running else "paused")
         r = live.record
@@ -40,10 +42,13 @@ def build_frame(session, s) -> Frame:
         if r.dropped:
             status += f" · oldest {r.dropped * session.dt / 60:.0f} min on disk"
         flags = live.history.tail(max(2, int(s.warp * session.tick_s * 6 / session.dt)))
-        if len(flags["t"]) and np.nanmax(flags["saturated"]) > 0:
+        saturated = bool(len(flags["t"]) and np.nanmax(flags["saturated"]) > 0)
+        rate_limited = bool(len(flags["t"]) and np.nanmax(flags["rate_limited"]) > 0)
+        if saturated:
             status += " · **rudder at its angle limit**"
-        elif len(flags["t"]) and np.nanmax(flags["rate_limited"]) > 0:
+        elif rate_limited:
             status += " · rudder at its rate limit"
+        gear = gear_text(saturated, rate_limited, s.limits())
     observer = None
     if session.ticks % 2 == 0:  # the observer tab at half the plot rate: 4 charts, the cost of the push
         span = s.window_s
@@ -52,8 +57,11 @@ def build_frame(session, s) -> Frame:
 
             span = detail_span(s.omega0, s.window_s)
         observer = live.window(span, session.page.observer.max_points, extra if span == s.window_s else None)
+    if session.ticks % 25 == 0:
+        manoeuvre = live_measures(session)
     return Frame(window, s.window_s, session.vessel, scene, status, job, observer,
-                 s.omega0 if s.eso_bandwidth_mode else None, session.observer_detail, session.warning_text())
+                 s.omega0 if s.eso_bandwidth_mode else None, session.observer_detail, session.warning_text(),
+                 gear, manoeuvre)
 
 
 def warning_text(session) -> str:

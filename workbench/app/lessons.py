@@ -5,16 +5,20 @@ session module stays about its loop): the logarithmic ω0 slider sets
 ω0 = 10^value and re-runs the ESO over the plotted window at once
 (:meth:`~workbench.app.live.LiveLoop.rerun_eso`); a scenario
 (:mod:`workbench.app.scenarios`) sets every control it names, then the
-vessel preset, with the ship at rest.
+vessel preset, with the ship at rest, the gear, autopilot and sea at their
+defaults; a manoeuvre scenario then records where its run starts
+(``session.manoeuvre``) for :func:`workbench.app.manoeuvre_view.live_measures`.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 from .controls import omega0_text
 from .scenarios import SCENARIOS
-from .settings import ESO_MODES, LIMITS, clean_slider, updated
+from .settings import ESO_MODES, LIMITS, Settings, clean_slider, updated
+from .steering_controls import PHYSICS_CONTROLS
 
 
 class LessonsMixin:
@@ -82,9 +86,25 @@ class LessonsMixin:
                                     outliers_percent=sc.outliers_percent, eso_mode=ESO_MODES[0],
                                     omega0=c.omega0_rad_s, method=c.method.value)
             self.live.set_sensors(self.settings)
+        with self.lock:
+            # Gear, autopilot and sea back to the defaults (applied to the simulator by set_preset).
+            calm = Settings.for_vessel(sc.vessel, self.settings.period_s)
+            self.settings = replace(self.settings, **{f: getattr(calm, f) for f in PHYSICS_CONTROLS})
         self.set_preset(sc.vessel)  # sliders, pace, excitation, the ship at rest, history cleared
         with self.lock:
             self._apply_eso()
+            if sc.period_s is not None:
+                self.settings = updated(self.settings, period_s=sc.period_s)
+                self.live.set_excitation(self.settings)
+            s = self.settings
+            self.manoeuvre = ((sc.manoeuvre, self.live.time_offset, (s.excitation, s.amplitude_deg, s.period_s))
+                              if sc.manoeuvre else None)
+        if sc.period_s is not None:
+            self._suspend = True
+            try:
+                c.period.value = self.settings.period_s
+            finally:
+                self._suspend = False
         if sc.warp is not None or sc.window_s is not None:
             self._suspend = True
             try:

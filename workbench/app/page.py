@@ -16,6 +16,8 @@ import viser
 from .. import autopilot as ap
 from ..model import closed_loop_poles, format_poles
 from .layout import configure_page
+from .manoeuvre_view import ManoeuvreView
+from .steering_controls import nondimensional_text
 from .observer_view import ObserverView
 from .plots import LivePlots
 from .scene import VesselScene, reset_camera
@@ -49,6 +51,8 @@ class Frame:
     omega0: float | None = None  # ESO bandwidth in bandwidth mode, rad/s
     detail: bool = False  # observer charts on the short detail window
     warning: str | None = None  # the warning line ('' for none), or None: leave it as it is
+    gear: str | None = None  # the steering-gear readout, or None: not this tick
+    manoeuvre: object = None  # ManoeuvreReport of the running manoeuvre, or None: not this tick
 
 
 class Page:
@@ -63,6 +67,7 @@ class Page:
         self.plots = LivePlots(client.gui, tabs["Motion"], window_s)
         self.observer = ObserverView(client.gui, tabs["Estimates"], window_s)
         self.loop_view = LoopView(client.gui, tabs["Loop"])
+        self.manoeuvre_view = ManoeuvreView(client.gui, tabs["Ship"])
         self.ship_view = ShipModelView(client.gui, tabs["Ship"])
         self.validation = ValidationView(client.gui, tabs["Validation"])
         self._vessel = vessel
@@ -92,6 +97,10 @@ class Page:
                 self.scene.update(s["psi"], s["delta"], s["psi_set"], s["track"])
         if frame.status is not None:
             self.controls.status.content = frame.status
+        if frame.gear is not None and self.controls.gear_state is not None:
+            self.controls.gear_state.content = frame.gear
+        if frame.manoeuvre is not None:
+            self.manoeuvre_view.show(frame.manoeuvre)
         if frame.warning is not None and frame.warning != self._warning:
             self._warning = frame.warning
             self.warn(frame.warning or None)
@@ -126,12 +135,14 @@ class Page:
         self.controls.warning.visible = bool(message)
 
     def show_poles(self, p, vessel: str | None = None, autopilot=None) -> None:
-        self._teach = (p, vessel or self._vessel)  # drawn by the loop thread's next push
+        # Drawn by the loop thread's next push; the Loop tab follows the chosen controller.
+        self._teach = (p, vessel or self._vessel, autopilot or ap.P)
         poles = closed_loop_poles(p) if autopilot is None else ap.closed_loop_poles(p, autopilot)
         stable = bool(np.all(poles.real < 0))
         self.controls.poles.content = (
             f"**Closed-loop poles (1/s):** {format_poles(poles)} — {'stable' if stable else '**unstable**'}  \n"
-            f"Autopilot δc = {p.loop_gain:+.4g}·(ψset − ψmeas) (sign follows K)")
+            f"{(autopilot or ap.P).describe(p.k_p)}, sign follows K  \n"
+            + nondimensional_text(p, vessel or self._vessel))
 
     def show_eso(self, eso, dt: float) -> None:
         l1, l2, l3, l4 = eso.gains
@@ -142,7 +153,7 @@ class Page:
     def release(self) -> None:
         """Drop references to the client's objects (the tab is gone)."""
         self.client = self.controls = self.scene = self.plots = self.validation = None
-        self.observer = self.loop_view = self.ship_view = None
+        self.observer = self.loop_view = self.ship_view = self.manoeuvre_view = None
 
 
 def job_text(request) -> str:

@@ -1,7 +1,10 @@
 """Scenario presets: every setting of the page for one lesson, and the chart that shows it.
 
 A scenario is plain data (no GUI): the vessel preset, the excitation, the
-sensors, the observer bandwidth and the pace. The session applies one in a
+sensors, the observer bandwidth and the pace; the steering gear, autopilot
+and sea go back to the preset's defaults (gear limits on, P autopilot, calm).
+A manoeuvre scenario names the standard manoeuvre whose measures the Ship
+tab reads off the live run (:mod:`workbench.app.manoeuvre_view`). The session applies one in a
 single step and "Set up / reset to scenario" restores it, so a lecturer can
 bring every tab back to a known state.
 """
@@ -30,6 +33,7 @@ class Scenario:
     window_s: float | None = None
     method: str | None = None       # identification method to select (None: leave it)
     charts: str = "Motion"          # the chart-panel tab the lesson is read in
+    manoeuvre: str | None = None    # a standard manoeuvre (manoeuvres.NAMES) measured on the live run
 
 
 SCENARIOS = {s.name: s for s in (
@@ -46,10 +50,22 @@ SCENARIOS = {s.name: s for s in (
              "raise k_p in the Vessel tab and watch the pair lose damping, then cross into the right half-plane.",
              "cargo", "steps", 20.0, log10_omega0=0.0, charts="Loop"),
     Scenario("10/10 zigzag",
-             "**10/10 zigzag.** Open-loop rudder ±10°, switched when the heading passes ±10° (the IMO "
-             "manoeuvre). The overshoot beyond 10° in the Motion tab measures how quickly the ship answers "
-             "its rudder.",
-             "cargo", "zigzag", 10.0, log10_omega0=0.0, charts="Motion"),
+             "**10/10 zigzag** (IMO MSC.137(76)). Open-loop rudder ±10°, reversed each time the heading "
+             "passes ±10°, the steering gear at its limits. The chart panel's **Ship** tab measures the "
+             "first and second overshoots on this run and sets them beside the IMO criteria for the ship's "
+             "length and speed; raise T1 in the Vessel tab for a ship that answers its rudder later.",
+             "cargo", "zigzag", 10.0, log10_omega0=0.0, charts="Ship", manoeuvre="zigzag10"),
+    Scenario("20/20 zigzag",
+             "**20/20 zigzag** (IMO MSC.137(76)). Rudder ±20°, reversed at ±20° of heading. The **Ship** "
+             "tab shows the first overshoot against the IMO limit of 25°.",
+             "cargo", "zigzag", 20.0, log10_omega0=0.0, charts="Ship", manoeuvre="zigzag20"),
+    Scenario("turning circle",
+             "**Turning circle** (IMO MSC.137(76)). The rudder hard over at 35° from a straight course; the "
+             "3D view draws the track. The **Ship** tab measures advance and tactical diameter (IMO: at "
+             "most 4.5 and 5 ship lengths) and the steady turning radius U/r once the turn has settled "
+             "(about 25 min of ship time, half a minute at 50×).",
+             "cargo", "rudder-steps", 35.0, period_s=3000.0, log10_omega0=0.0, charts="Ship",
+             manoeuvre="turning"),
     Scenario("observer lag vs noise",
              "**Observer lag vs noise.** The patrol boat with σψ = 0.1°. In the Observer tab, move ω0 and watch the Estimates charts: too "
              "low and the estimates lag the truth by about 4/ω0; too high and the noise, amplified ~ω0² in "

@@ -45,6 +45,7 @@ from .scenarios import DEFAULT_SCENARIO, SCENARIOS
 from .binding import bindings, configure, on_setting, read_settings
 from .frames import build_frame, warning_text
 from .settings import Settings, clean_slider
+from .steering_controls import show_physics
 
 
 
@@ -294,6 +295,11 @@ class Session(LessonsMixin):
             self.params = p
             self.held = None
             self.live.set_vessel(name, p, self.settings)
+        self._suspend = True
+        try:
+            show_physics(c, self.settings)  # the gear sliders show the new preset's limits
+        finally:
+            self._suspend = False
         self._show_poles(p)
         self._warn(None)
         self.poke()

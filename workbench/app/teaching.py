@@ -1,7 +1,7 @@
 """Teaching views of the chart panel: the closed loop (Loop tab) and the ship's own response (Ship tab).
 
-Loop: a live pole–zero map of plant + steering gear + P autopilot (article
-Eq. 1, 3, 5), drawn as SVG (all poles, and a zoom on the slow modes next
+Loop: a live pole–zero map of plant + steering gear + the chosen autopilot
+(article Eq. 1, 3, 5; PD / PID of :mod:`workbench.autopilot`), drawn as SVG (all poles, and a zoom on the slow modes next
 to the origin), a table of the modes with damping ratio ζ and natural
 frequency ωn, the closed-loop heading response to a set-point step with a
 grey ghost of the response before the last change, and the model's
@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 import viser
 
+from .. import autopilot as ap
 from ..model import format_poles
 from ..responses import closed_loop_map, closed_loop_step, critical_gain, open_loop_bode, open_loop_step
 from ..vessels import NomotoParams
@@ -70,31 +71,48 @@ def pole_zero_svg(poles: np.ndarray, zeros: np.ndarray) -> str:
             f'xmlns="http://www.w3.org/2000/svg" font-family="sans-serif">{body}</svg>')
 
 
-def modes_markdown(p: NomotoParams) -> str:
-    """Table of the closed-loop modes (ζ, ωn, time to halve or period) and the stability margin."""
-    m = closed_loop_map(p)
+def modes_markdown(p: NomotoParams, autopilot: ap.Autopilot = ap.P) -> str:
+    """Table of the closed-loop modes (ζ, ωn) and the stability margin, for ``autopilot``."""
+    m = closed_loop_map(p, autopilot)
     lines = ["| mode | pole (1/s) | ζ | ωn (rad/s) |", "|---|---|---|---|"]
     for i, mode in enumerate(reversed(m.modes), 1):
         kind = "oscillatory pair" if mode.oscillatory else "real"
         pole = format_poles([mode.pole, mode.pole.conjugate()] if mode.oscillatory else [mode.pole])
         flag = " **unstable**" if not mode.stable else ""
         lines.append(f"| {i}: {kind}{flag} | {pole} | {mode.zeta:.3g} | {mode.omega_n:.3g} |")
-    k_crit = critical_gain(p)
-    limit = ("stays stable for every k_p" if k_crit is None
-             else f"stability limit **k_p = {k_crit:.3g}** (now {p.k_p:.3g}, "
+    k_crit = critical_gain(p, autopilot=autopilot)
+    if k_crit is None and autopilot.kind != "p" and not m.stable:
+        limit = f"**unstable** with these {autopilot.kind.upper()} gains: lower k_i or raise k_d"
+    elif k_crit is None:
+        limit = "stays stable for every larger k_p" if autopilot.kind != "p" else "stays stable for every k_p"
+    else:
+        limit = (f"stability limit **k_p = {k_crit:.3g}** (now {p.k_p:.3g}, "
                   f"{'beyond it' if p.k_p >= k_crit else f'margin ×{k_crit / p.k_p:.2g}' if p.k_p > 0 else 'open loop'})")
     zeros = ", ".join(f"{z.real:.3g}" for z in m.zeros) or "none"
-    return "\n".join(lines) + f"\n\nZero of ψ/ψset: {zeros} 1/s (= −1/T3) · {limit}"
+    origin = "−1/T3" if autopilot.kind == "p" else "−1/T3, and the controller's"
+    return ("\n".join(lines) + f"\n\n**{autopilot.describe(p.k_p)}** · zeros of ψ/ψset: {zeros} 1/s "
+            f"({origin}) · {limit}")
 
 
-def equations_markdown(p: NomotoParams) -> str:
-    """The model in the page, with the current numbers (article Eq. 1, 3, 5, corrected)."""
+def controller_equation(p: NomotoParams, autopilot: ap.Autopilot) -> str:
+    """The autopilot's law with the current numbers (Eq. 5 for P; :mod:`workbench.autopilot`)."""
     g = p.loop_gain
-    return ("**The model** (Nomoto, second order; steering gear; P autopilot)  \n"
+    if autopilot.kind == "p":
+        return f"δc = sign(K)·k_p·(ψset − ψmeas) = {g:+.4g}·(ψset − ψmeas)"
+    s = "+" if p.K >= 0 else "−"
+    law = f"δc = {s}({p.k_p:.4g}·(ψset − ψmeas) − {autopilot.k_d:.4g}·ψ̇f)"
+    if autopilot.has_integral:
+        law += f" + I,  I' = {s}{autopilot.k_i:.4g}·(ψset − ψmeas) + anti-windup"
+    return law + f",  ψ̇f = s/({autopilot.T_f:.4g}·s + 1)·ψmeas"
+
+
+def equations_markdown(p: NomotoParams, autopilot: ap.Autopilot = ap.P) -> str:
+    """The model in the page, with the current numbers (article Eq. 1, 3, 5, corrected)."""
+    return (f"**The model** (Nomoto, second order; steering gear; {autopilot.kind.upper()} autopilot)  \n"
             f"T1·T2·r'' + (T1+T2)·r' + r = K·(δ + T3·δ'),  r = ψ'  \n"
             f"= {p.T1 * p.T2:.4g}·r'' + {p.T1 + p.T2:.4g}·r' + r = {p.K:.4g}·(δ + {p.T3:.4g}·δ')  \n"
             f"T_m·δ' = δc − δ:  {p.T_m:.4g}·δ' = δc − δ  \n"
-            f"δc = sign(K)·k_p·(ψset − ψmeas) = {g:+.4g}·(ψset − ψmeas)  \n"
+            f"{controller_equation(p, autopilot)}  \n"
             f"First order: T·r' + r = K·δ with T = T1 + T2 − T3 = {p.T_first_order:.4g} s")
 
 
@@ -123,22 +141,23 @@ class LoopView:
         with container:
             self.equations = gui.add_markdown("")
         self._shown: NomotoParams | None = None
+        self._autopilot: ap.Autopilot | None = None
         self._ghost = None
         self._duration = None
         self._vessel = None
 
-    def update(self, p: NomotoParams, vessel: str) -> None:
-        if p == self._shown:
+    def update(self, p: NomotoParams, vessel: str, autopilot: ap.Autopilot = ap.P) -> None:
+        if p == self._shown and autopilot == self._autopilot:
             return
-        m = closed_loop_map(p)
+        m = closed_loop_map(p, autopilot)
         self.map.content = pole_zero_svg(m.poles, m.zeros)
-        self.modes.content = modes_markdown(p)
-        self.equations.content = equations_markdown(p)
+        self.modes.content = modes_markdown(p, autopilot)
+        self.equations.content = equations_markdown(p, autopilot)
         if vessel != self._vessel or self._duration is None:
             stable = m.poles[m.poles.real < 0]
             self._duration = 6.0 / max(float(np.abs(stable.real).min()), 1e-3) if stable.size else 100.0
             self._vessel, self._ghost = vessel, None
-        t, psi = closed_loop_step(p, self._duration)
+        t, psi = closed_loop_step(p, self._duration, autopilot=autopilot)
         psi = np.clip(psi, -5.0, 5.0)  # an unstable loop diverges: keep the axis readable
         data = {"now": psi, "ghost": self._ghost if self._ghost is not None else psi}
         self.step.window_s = self._duration
@@ -146,7 +165,7 @@ class LoopView:
         self.step.keys = ()  # rebuild: the range changes with the vessel
         self.step.show(t, data)
         self._ghost = psi
-        self._shown = p
+        self._shown, self._autopilot = p, autopilot
 
 
 class ShipModelView:

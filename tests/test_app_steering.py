@@ -1,0 +1,225 @@
+"""The steering-physics controls reach the simulator, the Loop tab follows the controller,
+and the manoeuvre scenarios show their measures (real viser server, no browser).
+
+Truths: the autopilot's own closed-loop poles (``autopilot.closed_loop_poles``),
+the gear limits themselves (a clamp is a bound, not a fit), the heading a
+calm sea gives with the same seed (waves add exactly the wave heading), and
+``manoeuvres.run_manoeuvre`` — an independent offline run of the same
+manoeuvre — for the measures read off the live run.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+import types
+
+import numpy as np
+import pytest
+import viser
+
+from workbench import autopilot as ap
+from workbench import manoeuvres
+from workbench.app.controls import Controls
+from workbench.app.session import Session
+from workbench.app.settings import LIMITS
+from workbench.app.steering_controls import PHYSICS_CONTROLS, nondimensional_text
+from workbench.responses import closed_loop_map, closed_loop_step, critical_gain
+from workbench.steering import vessel_limits
+from workbench.vessels import CARGO, particulars
+
+
+@pytest.fixture(scope="module")
+def server():
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield srv
+    srv.stop()
+
+
+class FakeClient(types.SimpleNamespace):
+    def __init__(self, server):
+        super().__init__(gui=server.gui, scene=server.scene, client_id=0, camera=None, downloads=[])
+        self.atomic = server.atomic
+
+
+def make_session(server, vessel):
+    return Session(FakeClient(server), vessel, scenario=None)
+
+
+@pytest.fixture
+def cargo(server):
+    s = make_session(server, "cargo")
+    yield s
+    s.stop()
+    server.gui.reset()
+    server.scene.reset()
+
+
+@pytest.fixture
+def patrol(server):
+    s = make_session(server, "patrol")
+    yield s
+    s.stop()
+    server.gui.reset()
+    server.scene.reset()
+
+
+def run_ticks(s: Session, n: int) -> None:
+    for _ in range(n):
+        s._last_advance = time.monotonic() - s.tick_s
+        s.tick()
+
+
+def move(handle, value) -> None:
+    """Set a handle as a client would and run its callbacks (viser runs them on the client's update)."""
+    handle.value = value
+    for cb in handle._impl.update_cb:
+        cb(types.SimpleNamespace(client=None, client_id=None, target=handle))
+
+
+def test_every_physics_field_has_a_control_with_the_preset_default(cargo):
+    c = cargo.controls
+    gear = vessel_limits("cargo")
+    for field in PHYSICS_CONTROLS:
+        assert getattr(c, field) is not None, field
+        assert getattr(c, field).value == pytest.approx(getattr(cargo.settings, field)), field
+    assert c.rudder_limit_deg.value == pytest.approx(gear.max_angle_deg)
+    assert c.rudder_rate_deg_s.value == pytest.approx(65 / 28)
+    for field in ("rudder_limit_deg", "disturbance_deg", "wave_std_deg", "wave_frequency"):
+        assert (getattr(c, field).min, getattr(c, field).max) == LIMITS[field]
+    assert "gear_state" in Controls.__dataclass_fields__
+
+
+def test_preset_switch_moves_the_gear_sliders(cargo):
+    cargo.set_preset("patrol")
+    assert cargo.controls.rudder_rate_deg_s.value == pytest.approx(vessel_limits("patrol").max_rate_deg_s)
+    assert cargo.live.sim.limits.max_rate_deg_s == pytest.approx(10.0)
+
+
+def test_nondimensional_gains_beside_k_and_t(cargo):
+    text = cargo.controls.poles.content
+    nd = particulars("cargo").nondimensional(CARGO)
+    assert f"{nd[chr(75) + chr(39)]:.3g}" in text and f"{nd['T' + chr(39)]:.3g}" in text
+    # K' = K·L/U by hand: 0.09 · 150 / (15 · 0.5144)
+    assert nd["K'"] == pytest.approx(0.09 * 150 / (15 * 0.5144))
+    assert "K' = K·L/U = **1.75**" in nondimensional_text(CARGO, "cargo (modified)")
+
+
+def _shown_poles(session) -> list[complex]:
+    """The closed-loop poles in the Vessel tab's text, parsed back."""
+    text = session.controls.poles.content.split("—")[0]
+    out = []
+    for re_part, im_part in re.findall(r"(-?\d+\.?\d*(?:e-?\d+)?)(?:\s*±\s*(\d+\.?\d*(?:e-?\d+)?)j)?", text):
+        out.append(complex(float(re_part), float(im_part or 0)))
+    return out
+
+
+def test_pid_changes_the_poles_shown_and_the_loop_tab(cargo):
+    run_ticks(cargo, 2)
+    p_map = cargo.page.loop_view.map.content
+    p_count = p_map.count('<g class="pole')
+    move(cargo.controls.controller, "pid")
+    s = cargo.settings
+    assert s.controller == "pid" and s.k_i > 0 and s.k_d > 0  # suggested gains, shown in the number boxes
+    assert cargo.controls.k_i.value == pytest.approx(s.k_i)
+    assert cargo.live.sim.autopilot.kind == "pid"
+    run_ticks(cargo, 1)
+    truth = ap.closed_loop_poles(CARGO, s.autopilot())
+    assert truth.size == 6
+    pid_map = cargo.page.loop_view.map.content
+    # 6 poles in each of the two panels, against 4 of the P loop
+    assert pid_map.count('<g class="pole') == 2 * 6 and p_count == 2 * 4
+    assert "PID autopilot" in cargo.page.loop_view.modes.content
+    assert "PID autopilot" in cargo.controls.poles.content
+    slowest = truth[np.argmax(truth.real)]
+    assert f"{slowest.real:.3g}" in cargo.controls.poles.content.replace("−", "-") or \
+        f"{slowest.real:.4g}" in cargo.controls.poles.content.replace("−", "-")
+    move(cargo.controls.k_i, 0.05)  # far too much integral action: the loop goes unstable
+    run_ticks(cargo, 1)
+    assert not np.all(ap.closed_loop_poles(CARGO, cargo.settings.autopilot()).real < 0)
+    assert 'class="pole-unstable"' in cargo.page.loop_view.map.content
+    assert "unstable" in cargo.page.loop_view.modes.content
+
+
+def test_loop_responses_follow_the_controller():
+    """P through the new state space equals the article's closed loop; PID removes the offset
+    a constant disturbance leaves and has its poles from the autopilot module."""
+    m_p = closed_loop_map(CARGO)
+    assert np.allclose(np.sort_complex(m_p.poles), np.sort_complex(ap.closed_loop_poles(CARGO)))
+    assert np.allclose(m_p.zeros.real, [-1 / CARGO.T3], rtol=1e-6)
+    pid = ap.suggested(CARGO, "pid")
+    m = closed_loop_map(CARGO, pid)
+    assert np.allclose(np.sort_complex(m.poles), np.sort_complex(ap.closed_loop_poles(CARGO, pid)))
+    # zeros: the plant's −1/T3, the PI zero and the derivative filter's
+    assert any(abs(z + 1 / CARGO.T3) < 1e-6 for z in m.zeros)
+    t, psi = closed_loop_step(CARGO, 3000.0, autopilot=pid)
+    assert psi[-1] == pytest.approx(1.0, abs=2e-3)
+    k = critical_gain(CARGO, autopilot=ap.suggested(CARGO, "pd"))
+    assert k is not None and k > CARGO.k_p
+    worst = ap.closed_loop_poles(CARGO.with_(k_p=k), ap.suggested(CARGO, "pd")).real.max()
+    assert abs(worst) < 1e-4
+
+
+def test_gear_limit_change_clamps_the_rudder(patrol):
+    move(patrol.controls.controller, "p")
+    patrol.configure(excitation="steps", amplitude_deg=35.0)
+    move(patrol.controls.rudder_limit_deg, 5.0)
+    assert patrol.live.sim.limits.max_angle_deg == 5.0
+    run_ticks(patrol, 60)
+    delta = np.rad2deg(patrol.live.history.column("delta"))
+    assert np.max(np.abs(delta)) <= 5.0 + 1e-4
+    assert np.max(np.abs(delta)) > 4.9  # it does reach the limit
+    run_ticks(patrol, 6)
+    assert "saturated" in patrol.controls.gear_state.content or "rate-limited" in patrol.controls.gear_state.content
+
+
+def test_waves_change_the_measured_heading(patrol):
+    patrol.reset()
+    run_ticks(patrol, 30)
+    calm = patrol.live.history.column("psi_meas") - patrol.live.history.column("psi")
+    assert np.max(np.abs(calm)) < 1e-5
+    move(patrol.controls.wave_std_deg, 2.0)
+    assert patrol.live.sim.environment.wave_std_deg == 2.0
+    patrol.live.history.clear()
+    run_ticks(patrol, 150)
+    h = patrol.live.history
+    seen = np.rad2deg(h.column("psi_meas") - h.column("psi"))
+    assert np.allclose(seen, np.rad2deg(h.column("wave_psi")), atol=1e-3)  # the compass sees ψ + ψ_w
+    assert 0.3 < np.std(seen) < 6.0  # of the order of the 2° asked for (short run: loose)
+
+
+def test_zigzag_scenario_shows_its_measures_beside_the_imo_criteria(cargo):
+    cargo.apply_scenario("10/10 zigzag")
+    assert cargo.manoeuvre[0] == "zigzag10"
+    duration = manoeuvres.duration_for("zigzag10", CARGO)
+    cargo.configure(warp=200)
+    for _ in range(60):  # 25 ticks × 200 × 0.04 s = 200 s of ship time per round
+        run_ticks(cargo, 25)
+        report = cargo.page.manoeuvre_view.report
+        if report is not None and report.done:
+            break
+    assert report is not None and report.done and cargo.page.manoeuvre_view.text.visible
+    _, offline = manoeuvres.run_manoeuvre("zigzag10", CARGO, particulars("cargo"), vessel_limits("cargo"),
+                                          dt=cargo.dt, duration_s=duration)
+    live = report.measures
+    assert np.isfinite(offline.second_overshoot_deg)
+    assert live.first_overshoot_deg == pytest.approx(offline.first_overshoot_deg, abs=0.05)
+    assert live.second_overshoot_deg == pytest.approx(offline.second_overshoot_deg, abs=0.05)
+    assert live.time_to_second_execute_s == pytest.approx(offline.time_to_second_execute_s, abs=0.1)
+    text = cargo.page.manoeuvre_view.text.content
+    assert "IMO MSC.137(76)" in text and "10/10 first overshoot" in text
+    assert f"{offline.first_overshoot_deg:.3g} °" in text
+    assert ("meets" in text) or ("exceeds" in text)
+
+
+def test_turning_circle_scenario_runs_on_a_constant_hard_over_rudder(cargo):
+    cargo.apply_scenario("turning circle")
+    assert cargo.manoeuvre[0] == "turning"
+    run_ticks(cargo, 30)
+    cmd = np.rad2deg(cargo.live.history.column("delta_cmd"))
+    assert np.allclose(np.abs(cmd), 35.0)
+    assert cargo.page.manoeuvre_view.text.visible
+    assert "Turning circle" in cargo.page.manoeuvre_view.text.content
+    cargo.configure(excitation="multisine")  # the manoeuvre ends with its excitation
+    run_ticks(cargo, 25)
+    assert cargo.manoeuvre is None and "stopped" in cargo.page.manoeuvre_view.text.content
