@@ -1,0 +1,72 @@
+"""The steering-physics controls in headless Chromium at 1280×720: on screen, and they move the ship.
+
+A user opens the Vessel tab, finds the "Steering gear" and "Autopilot"
+folders, types a 5° rudder limit and sees the rudder stay within it (truth:
+the limit itself, on the simulated rudder the session holds); then in the
+Sensors tab's "Sea and wind" folder types a 2° wave σ and sees the
+measured heading leave the true one by exactly the wave heading. A
+screenshot of the controls goes to ``assets/screenshots/steering-controls.png``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from workbench.app.browser_bench import open_tab, open_workbench, type_value, uuid_of, wait_for
+
+pytestmark = pytest.mark.browser
+
+SHOTS = Path(__file__).resolve().parents[1] / "assets" / "screenshots"
+VIEWPORT = {"width": 1280, "height": 720}
+
+
+@pytest.fixture
+def page_720(chromium_context, workbench_server):
+    page, session = open_workbench(chromium_context, workbench_server)
+    page.set_viewport_size(VIEWPORT)
+    yield page, session
+    page.close()
+
+
+def test_steering_controls_are_on_screen_and_move_the_ship(page_720):
+    page, session = page_720
+    open_tab(page, "Vessel")
+    page.get_by_text("Steering gear").first.wait_for(timeout=15000)
+    page.get_by_text("Autopilot").first.wait_for(timeout=15000)
+    page.get_by_text("K' = K·L/U").first.wait_for(timeout=15000)
+    limit = page.locator(f"[id='{uuid_of(session.controls.rudder_limit_deg)}']").first
+    limit.scroll_into_view_if_needed()
+    assert limit.is_visible()
+    session.configure(excitation="steps", amplitude_deg=35.0, warp=200)
+    type_value(page, session.controls.rudder_limit_deg, 5)
+    wait_for(lambda: session.live.sim.limits is not None and session.live.sim.limits.max_angle_deg == 5.0, 15)
+    start = len(session.history)
+    wait_for(lambda: len(session.history) > start + 3000, 60)
+    with session.lock:
+        delta = np.rad2deg(session.history.tail(3000)["delta"])
+    assert np.max(np.abs(delta)) <= 5.0 + 1e-3
+    page.get_by_text("Rudder saturated").first.wait_for(timeout=20000)  # the readout beside the sliders
+    session.configure(controller="pd")  # the derivative gains a course starts from
+    wait_for(lambda: session.settings.k_d > 0 and session.controls.k_d.value == session.settings.k_d, 15)
+    open_tab(page, "Loop")
+    page.get_by_text("PD autopilot").first.wait_for(timeout=15000)  # the Loop tab follows the controller
+    page.locator(f"[id='{uuid_of(session.controls.T_f)}']").first.scroll_into_view_if_needed()
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(SHOTS / "steering-controls.png"))
+
+    open_tab(page, "Sensors")
+    page.get_by_text("Sea and wind").first.wait_for(timeout=15000)
+    type_value(page, session.controls.wave_std_deg, 2)
+    wait_for(lambda: session.live.sim.environment.wave_std_deg == 2.0, 15)
+    start = len(session.history)
+    wait_for(lambda: len(session.history) > start + 3000, 60)
+    with session.lock:
+        tail = session.history.tail(3000)
+        seen = np.rad2deg(tail["psi_meas"] - tail["psi"])
+        wave = np.rad2deg(tail["wave_psi"])
+    # The compass sees ψ + ψ_w + the default scenario's 0.2° noise: what is left is that noise.
+    assert np.std(seen) > 0.5
+    assert np.std(seen - wave) == pytest.approx(session.settings.heading_noise_deg, rel=0.3)
