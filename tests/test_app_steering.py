@@ -223,3 +223,36 @@ def test_turning_circle_scenario_runs_on_a_constant_hard_over_rudder(cargo):
     cargo.configure(excitation="multisine")  # the manoeuvre ends with its excitation
     run_ticks(cargo, 25)
     assert cargo.manoeuvre is None and "stopped" in cargo.page.manoeuvre_view.text.content
+
+
+def test_turning_circle_measures_match_an_offline_run(cargo):
+    cargo.apply_scenario("turning circle")
+    cargo.configure(warp=200)
+    for _ in range(12):  # 200 s of ship time per round; the run is 1459 s
+        run_ticks(cargo, 25)
+        report = cargo.page.manoeuvre_view.report
+        if report is not None and report.done:
+            break
+    assert report.done
+    live = report.measures
+    duration = manoeuvres.duration_for("turning", CARGO)
+    _, offline = manoeuvres.run_manoeuvre("turning", CARGO, particulars("cargo"), vessel_limits("cargo"),
+                                          dt=cargo.dt, duration_s=duration)
+    # The live run turns whichever way its first rudder step points; the measures do not care.
+    for name in ("advance_m", "tactical_diameter_m", "steady_radius_m"):
+        assert getattr(live, name) == pytest.approx(getattr(offline, name), rel=2e-3), name
+    # The linear steady turn: r = K·δ, radius U/r (the independent truth).
+    radius = particulars("cargo").speed_mps / (CARGO.K * np.deg2rad(35.0))
+    assert live.steady_radius_m == pytest.approx(radius, rel=0.01)
+    text = cargo.page.manoeuvre_view.text.content
+    assert "tactical diameter" in text and f"≤ {5 * 150:.3g} m" in text
+
+
+@pytest.mark.parametrize("field, sent, shown", [("rudder_limit_deg", 500.0, 90.0), ("wave_std_deg", float("nan"), 0.0),
+                                                ("k_i", -3.0, 0.0)])
+def test_hostile_values_on_the_physics_controls_are_cleaned(patrol, field, sent, shown):
+    move(getattr(patrol.controls, field), sent)
+    assert getattr(patrol.settings, field) == pytest.approx(shown)
+    assert getattr(patrol.controls, field).value == pytest.approx(shown)
+    run_ticks(patrol, 5)
+    assert patrol.last_error is None and np.all(np.isfinite(patrol.live.history.column("psi")))

@@ -42,7 +42,7 @@ def _value(x: float, unit: str) -> str:
 
 def measures_markdown(name: str, m, elapsed_s: float, duration_s: float) -> str:
     """Measures and criteria as a table, with the run's progress."""
-    done = elapsed_s >= duration_s
+    done = elapsed_s >= duration_s - 1e-6
     head = (f"**{TITLES[name]}** measured on this run ({elapsed_s:.0f} s of {duration_s:.0f} s"
             f"{', done' if done else ''})")
     rows = ["| measure | value |", "|---|---|"]
@@ -77,7 +77,8 @@ def measure_history(name: str, columns: dict, vessel: str, duration_s: float) ->
     except (InvalidParametersError, ValueError, IndexError) as exc:
         return ManoeuvreReport(f"**{TITLES[name]}**: not measured ({exc})")
     elapsed = float(traj.t[-1])
-    return ManoeuvreReport(measures_markdown(name, m, elapsed, duration_s), m, elapsed >= duration_s)
+    done = elapsed >= duration_s - 1e-6
+    return ManoeuvreReport(measures_markdown(name, m, elapsed, duration_s), m, done)
 
 
 def live_measures(session) -> ManoeuvreReport | None:
@@ -99,8 +100,12 @@ def live_measures(session) -> ManoeuvreReport | None:
         session.manoeuvre = None
         return ManoeuvreReport(f"**{TITLES[name]}** not measured: the simulation was reset or its start "
                                "left the plot history. Set up the scenario again.")
-    columns = {k: h.column(k) for k in COLUMNS}
-    return measure_history(name, columns, session.vessel, manoeuvres.duration_for(name, session.params))
+    duration = manoeuvres.duration_for(name, session.params)
+    # Measured over the manoeuvre's own duration: what the run does after it (a later rudder
+    # step, say) is not part of it, so the finished measures stay put.
+    end = int(np.searchsorted(t, start_t + duration + session.dt, side="right"))
+    columns = {k: h.column(k, 0, end) for k in COLUMNS}
+    return measure_history(name, columns, session.vessel, duration)
 
 
 class ManoeuvreView:

@@ -64,7 +64,7 @@ SCENARIOS = {s.name: s for s in (
              "3D view draws the track. The **Ship** tab measures advance and tactical diameter (IMO: at "
              "most 4.5 and 5 ship lengths) and the steady turning radius U/r once the turn has settled "
              "(about 25 min of ship time, half a minute at 50×).",
-             "cargo", "rudder-steps", 35.0, period_s=3000.0, log10_omega0=0.0, charts="Ship",
+             "cargo", "rudder-steps", 35.0, period_s=5000.0, log10_omega0=0.0, charts="Ship",
              manoeuvre="turning"),
     Scenario("observer lag vs noise",
              "**Observer lag vs noise.** The patrol boat with σψ = 0.1°. In the Observer tab, move ω0 and watch the Estimates charts: too "
