@@ -70,3 +70,19 @@ def test_steering_controls_are_on_screen_and_move_the_ship(page_720):
     # The compass sees ψ + ψ_w + the default scenario's 0.2° noise: what is left is that noise.
     assert np.std(seen) > 0.5
     assert np.std(seen - wave) == pytest.approx(session.settings.heading_noise_deg, rel=0.3)
+
+
+def test_zigzag_scenario_shows_its_measures_in_the_ship_tab(page_720):
+    page, session = page_720
+    session.controls.scenario.value = "10/10 zigzag"  # the dropdown, set as the page would
+    open_tab(page, "Run")
+    page.get_by_role("button", name="Set up / reset to scenario").click()
+    wait_for(lambda: session.manoeuvre is not None and session.manoeuvre[0] == "zigzag10", 15)
+    type_value(page, session.controls.warp, 200)
+    open_tab(page, "Ship")
+    wait_for(lambda: session.page.manoeuvre_view.report is not None and session.page.manoeuvre_view.report.done, 90)
+    m = session.page.manoeuvre_view.report.measures
+    page.get_by_text("10/10 first overshoot").first.wait_for(timeout=15000)
+    page.get_by_text(f"{m.first_overshoot_deg:.3g} °").first.wait_for(timeout=15000)
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(SHOTS / "manoeuvre-measures.png"))
