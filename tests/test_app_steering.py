@@ -256,3 +256,11 @@ def test_hostile_values_on_the_physics_controls_are_cleaned(patrol, field, sent,
     assert getattr(patrol.controls, field).value == pytest.approx(shown)
     run_ticks(patrol, 5)
     assert patrol.last_error is None and np.all(np.isfinite(patrol.live.history.column("psi")))
+
+
+def test_preset_switch_gives_pid_gains_suited_to_the_new_ship(cargo):
+    move(cargo.controls.controller, "pid")
+    cargo.set_preset("patrol")
+    expected = ap.suggested(cargo.params, "pid")
+    assert cargo.settings.k_i == pytest.approx(expected.k_i) and cargo.controls.k_d.value == pytest.approx(expected.k_d)
+    assert np.all(ap.closed_loop_poles(cargo.params, cargo.settings.autopilot()).real < 0)

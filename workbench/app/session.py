@@ -31,6 +31,7 @@ import numpy as np
 import viser
 
 from ..errors import InvalidParametersError, WorkbenchError
+from ..autopilot import suggested
 from ..steering import vessel_limits
 from ..vessels import NomotoParams, preset
 from . import transfer
@@ -291,6 +292,9 @@ class Session(LessonsMixin):
             gear = vessel_limits(name)
             self.settings = replace(self.settings, warp=float(warp), window_s=float(window), period_s=float(period),
                                     rudder_limit_deg=gear.max_angle_deg, rudder_rate_deg_s=gear.max_rate_deg_s)
+            if self.settings.controller != "p":  # another ship's PD/PID gains would not suit this one
+                gains = suggested(p, self.settings.controller)
+                self.settings = replace(self.settings, k_d=gains.k_d, k_i=gains.k_i, T_f=gains.T_f)
             self.vessel = name
             self.params = p
             self.held = None
