@@ -10,7 +10,6 @@ manoeuvre — for the measures read off the live run.
 
 from __future__ import annotations
 
-import re
 import time
 import types
 
@@ -99,19 +98,11 @@ def test_preset_switch_moves_the_gear_sliders(cargo):
 def test_nondimensional_gains_beside_k_and_t(cargo):
     text = cargo.controls.poles.content
     nd = particulars("cargo").nondimensional(CARGO)
-    assert f"{nd[chr(75) + chr(39)]:.3g}" in text and f"{nd['T' + chr(39)]:.3g}" in text
+    k_prime, t_prime = nd["K'"], nd["T'"]
+    assert f"{k_prime:.3g}" in text and f"{t_prime:.3g}" in text
     # K' = K·L/U by hand: 0.09 · 150 / (15 · 0.5144)
     assert nd["K'"] == pytest.approx(0.09 * 150 / (15 * 0.5144))
     assert "K' = K·L/U = **1.75**" in nondimensional_text(CARGO, "cargo (modified)")
-
-
-def _shown_poles(session) -> list[complex]:
-    """The closed-loop poles in the Vessel tab's text, parsed back."""
-    text = session.controls.poles.content.split("—")[0]
-    out = []
-    for re_part, im_part in re.findall(r"(-?\d+\.?\d*(?:e-?\d+)?)(?:\s*±\s*(\d+\.?\d*(?:e-?\d+)?)j)?", text):
-        out.append(complex(float(re_part), float(im_part or 0)))
-    return out
 
 
 def test_pid_changes_the_poles_shown_and_the_loop_tab(cargo):
