@@ -16,6 +16,7 @@ import time
 from dataclasses import replace
 
 from . import first_order, nonlinear, output_error, selection
+from .decimate import for_fitting
 from .manoeuvre import attach_manoeuvre
 from .prepare import prepare
 from .structures import FIRST, NONLINEAR, SECOND
@@ -45,7 +46,9 @@ def fit_structure(name, log, options, D, fo):
 
 def _single(name, log, options):
     started = time.perf_counter()
+    log, decimation = for_fitting(log, options)
     D, fo = _first(log, options)
+    D.settings["decimation"] = decimation
     res = fit_structure(name, log, options, D, fo)
     if name != FIRST:
         selection.compare_with_first(res, first_order.fit(D, options, fo))
@@ -66,13 +69,32 @@ def fit_second_order_method(log, options):
     return _single(SECOND, log, options)
 
 
+def _second_order_state(D, fo) -> str:
+    """How the second-order fit in ``auto`` treats the initial state.
+
+    Near the integrator limit (the first-order 1/T interval reaches 0, or T is
+    not well inside the training record) two free decays would act as a fitted
+    ramp and parabola, so the state is read from the data and held
+    ("measured"). A ship whose T the data clearly resolve gains nothing from
+    that, and a noisy first-seconds estimate of r0 and r'0 would bias T2 and
+    T3, so the decays are fitted ("fitted"); validation starts from the
+    measured state either way.
+    """
+    _, ci, determined, _ = first_order.first_order_intervals(fo, D.h * D.n_train)
+    T = fo.model.T
+    resolved = "K" in determined and 0.0 < T < D.h * D.n_train / 3.0 and ci["1/T1"][0] > 0.0
+    return "fitted" if resolved else "measured"
+
+
 def fit_auto(log, options):
     started = time.perf_counter()
     # every structure starts from the state read from the data, so none can absorb a ramp in it
     # (and, starting from the first-order fit, fewer and shorter probes suffice)
-    options = replace(options, output_error=replace(options.output_error, initial_state="measured", starts=2,
-                                                    probe_samples=2_000))
+    log, decimation = for_fitting(log, options)
     D, fo = _first(log, options)
+    D.settings["decimation"] = decimation
+    options = replace(options, output_error=replace(options.output_error, initial_state=_second_order_state(D, fo),
+                                                    starts=2, probe_samples=2_000))
     results = {}
     failures = {}
     for name in options.structures if FIRST in options.structures else (FIRST, *options.structures):

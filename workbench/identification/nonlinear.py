@@ -34,7 +34,10 @@ def fit_nonlinear(D, first):
     delta = D.delta[:n:q]
     t = D.t[:n:q]
     psi0, r0 = D.state0[0], D.state0[1]
-    r_scale = max(float(np.std(np.diff(D.psi[:n]))) / D.h, 1e-6)  # typical yaw rate, rad/s
+    # typical yaw rate, rad/s, of the first-order fit's (noise-free) heading: the measured heading's
+    # differences are dominated by sensor noise at high rates and would set far too many RK4 substeps
+    fitted = D.psi[:n] - first.residual if first.residual.size == n else D.psi[:n]
+    r_scale = max(float(np.std(np.diff(fitted))) / D.h, 1e-6)
     g0, a0 = first.model.K_over_T, first.model.inv_T
     c0 = g0 * first.model.rudder_offset
     # a3 in units of 1/(s·r_scale²) so the four parameters are of similar size to the optimiser
