@@ -106,7 +106,7 @@ def fit_auto(log, options):
             if not isinstance(exc, WorkbenchError):
                 raise
             failures[name] = str(exc)
-    res = selection.select(results, failures)
+    res = selection.select(results, failures, D)
     attach_manoeuvre(res, log, D, options)
     res.runtime_s = time.perf_counter() - started
     return res

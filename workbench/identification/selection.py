@@ -7,12 +7,14 @@ the training part. A more complex structure replaces the current choice
 * its free run from the measured state fits the held-out part better by
   ``MARGIN`` percentage points, or by a quarter of the remaining misfit
   100 − fit when that is smaller (validation on data the fit never saw);
-* its Akaike criterion on the training free run is lower,
+* its Akaike criterion on the training free run (the initial yaw rate
+  refitted for every structure alike, mean removed: a noisy measured r0 is
+  a transient and an offset T·Δr0 for a stable ship) is lower,
   AIC = n_eff·ln(mean e²) + 2k, with n_eff the training samples divided by
   the residual's correlation length (the samples of a coloured residual are
   not independent; counting them all would always favour the larger model);
-* its free run over the whole log fits at least as well as the first-order
-  model's, and its K/T has the first-order model's sign.
+* its free run over the whole log (same r0 and offset) fits at least as
+  well as the first-order model's, and its K/T has the first-order model's sign.
 
 The result is the chosen structure's, with ``selection`` holding the
 comparison table and the reason.
@@ -49,27 +51,58 @@ def compare_with_first(res, first) -> None:
                                f"the {res.structure} model is not trustworthy on this log")
 
 
-def _row(name, res, n_eff):
+def _offset_free_run(model, o, D):
+    """The whole-log free run from the measured state, with the initial yaw rate r0 refitted.
+
+    One nuisance number shared by every structure: the r0 read from the first
+    seconds of a noisy log can be off enough that a stable ship's free run
+    carries a transient and an offset T·Δr0 that say nothing about the
+    structure. Its effect is found by a finite difference of the free run.
+    """
+    if D is None:
+        return o.heading_predicted
+    from .validation import initial_state
+
+    psi0, r0, r_dot0 = initial_state(D.psi, D.h, 0, D.window)
+    base = o.heading_predicted
+    dr = max(abs(r0), float(np.std(np.diff(base))) / D.h, 1e-6) * 1e-3
+    sens = (model.heading(o.t, D.delta, psi0, r0 + dr, r_dot0) - base) / dr
+    n = o.validation_start
+    ss = float(sens[:n] @ sens[:n])
+    if not np.isfinite(ss) or ss <= 0:
+        return base
+    step = float(sens[:n] @ (o.heading_measured[:n] - base[:n])) / ss
+    return base + step * sens
+
+
+def _row(name, res, n_eff, D=None):
     o = res.overlay
     n = o.validation_start
-    e = o.heading_measured[:n] - o.heading_predicted[:n]
+    # the heading offset is a nuisance shared by every structure: a stable ship turns an error of the
+    # measured initial yaw rate into a constant offset T·Δr0 that says nothing about the structure
+    # (near the integrator limit the same error is a ramp, which the mean does not remove)
+    whole = _offset_free_run(res.model, o, D) - o.heading_measured
+    e = whole[:n] - np.mean(whole[:n])
     mse = float(np.mean(e * e))
     aic = n_eff * np.log(max(mse, 1e-300)) + 2 * N_PARAMS[name]
+    spread = np.linalg.norm(o.heading_measured - np.mean(o.heading_measured))
+    whole_fit = 100.0 * (1.0 - np.linalg.norm(whole - np.mean(whole)) / spread) if spread > 0 else 0.0
     return {"structure": name, "parameters": N_PARAMS[name],
             "heading_fit_percent": res.metrics.get("heading_fit_percent"),
             "heading_fit_whole_percent": res.metrics.get("heading_fit_whole_percent"),
+            "heading_fit_whole_offset_free_percent": float(whole_fit),
             "prediction_fit_percent": res.metrics.get("prediction_fit_percent"),
             "aic": float(aic), "K_over_T_sign": _sign(res), "warnings": len(res.warnings)}
 
 
-def select(results: dict, failures: dict):
+def select(results: dict, failures: dict, D=None):
     """The chosen result, with ``selection`` = {chosen, why, rows, failures, n_eff}."""
     first = results[FIRST]
     o = first.overlay
     n = o.validation_start
     block = block_length(o.heading_measured[:n] - o.heading_predicted[:n])
     n_eff = max(n / block, 1.0)
-    rows = {name: _row(name, res, n_eff) for name, res in results.items()}
+    rows = {name: _row(name, res, n_eff, D) for name, res in results.items()}
     chosen, why = FIRST, []
     for name in (NONLINEAR, SECOND):
         if name not in rows:
@@ -84,9 +117,9 @@ def select(results: dict, failures: dict):
                            f"{chosen}'s {c['heading_fit_percent']:.2f} %")
         if not r["aic"] < c["aic"]:
             reasons.append(f"AIC {r['aic']:.1f} is not below {chosen}'s {c['aic']:.1f}")
-        if not r["heading_fit_whole_percent"] >= f["heading_fit_whole_percent"]:
-            reasons.append(f"whole-run fit {r['heading_fit_whole_percent']:.1f} % is below first-order's "
-                           f"{f['heading_fit_whole_percent']:.1f} %")
+        if not r["heading_fit_whole_offset_free_percent"] >= f["heading_fit_whole_offset_free_percent"]:
+            reasons.append(f"whole-run fit (offset removed) {r['heading_fit_whole_offset_free_percent']:.1f} % is "
+                           f"below first-order's {f['heading_fit_whole_offset_free_percent']:.1f} %")
         if reasons:
             why.append(f"not {name}: " + "; ".join(reasons))
         else:
