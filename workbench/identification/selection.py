@@ -7,13 +7,14 @@ the training part. A more complex structure replaces the current choice
 * its free run from the measured state fits the held-out part better by
   ``MARGIN`` percentage points, or by a quarter of the remaining misfit
   100 − fit when that is smaller (validation on data the fit never saw);
-* its Akaike criterion on the training free run (the initial yaw rate
-  refitted for every structure alike, mean removed: a noisy measured r0 is
-  a transient and an offset T·Δr0 for a stable ship) is lower,
+* its Akaike criterion on training predictions over two first-order time
+  constants, each from its measured state, is lower,
   AIC = n_eff·ln(mean e²) + 2k, with n_eff the training samples divided by
-  the residual's correlation length (the samples of a coloured residual are
+  the first-order prediction error's correlation length (the samples of a coloured residual are
   not independent; counting them all would always favour the larger model);
-* its free run over the whole log (same r0 and offset) fits at least as
+* its free run over the whole log (the initial yaw rate refitted for every
+  structure alike, mean removed: a noisy measured r0 is a transient and an
+  offset T·Δr0 for a stable ship, whatever the structure) fits at least as
   well as the first-order model's, and its K/T has the first-order model's sign.
 
 The result is the chosen structure's, with ``selection`` holding the
@@ -75,14 +76,39 @@ def _offset_free_run(model, o, D):
     return base + step * sens
 
 
-def _row(name, res, n_eff, D=None):
+def _prediction_errors(model, D, n: int, horizon: int) -> np.ndarray:
+    """Errors of free runs ``horizon`` samples long over the training part, each from its measured state.
+
+    The information criterion's residual: it measures how well the structure
+    predicts the ship's response over its own time scale; a whole-record free
+    run would be dominated by the slow drift an error of one measured initial
+    state (or the integrated rudder noise) builds up, which no structure models.
+    """
+    from .validation import free_run
+
+    out, k = [], 0
+    while k + max(horizon // 2, 3) <= n:
+        stop = min(k + horizon, n)
+        run = free_run(model, D.t[:stop], D.psi[:stop], D.delta[:stop], k, min(D.window, stop - k))
+        out.append(D.psi[k:stop] - run)
+        k = stop
+    return np.concatenate(out) if out else np.zeros(1)
+
+
+def _horizon(first, D, n: int) -> int:
+    """Prediction horizon, samples: two first-order time constants, as in the validation's prediction fit."""
+    T = abs(first.model.T)
+    return int(np.clip(2.0 * T / D.h if np.isfinite(T) else np.inf, 20, max(20, n // 4)))
+
+
+def _row(name, res, n_eff, D=None, horizon: int = 0):
     o = res.overlay
     n = o.validation_start
     # the heading offset is a nuisance shared by every structure: a stable ship turns an error of the
     # measured initial yaw rate into a constant offset T·Δr0 that says nothing about the structure
     # (near the integrator limit the same error is a ramp, which the mean does not remove)
     whole = _offset_free_run(res.model, o, D) - o.heading_measured
-    e = whole[:n] - np.mean(whole[:n])
+    e = _prediction_errors(res.model, D, n, horizon) if D is not None else whole[:n] - np.mean(whole[:n])
     mse = float(np.mean(e * e))
     aic = n_eff * np.log(max(mse, 1e-300)) + 2 * N_PARAMS[name]
     spread = np.linalg.norm(o.heading_measured - np.mean(o.heading_measured))
@@ -100,9 +126,14 @@ def select(results: dict, failures: dict, D=None):
     first = results[FIRST]
     o = first.overlay
     n = o.validation_start
-    block = block_length(o.heading_measured[:n] - o.heading_predicted[:n])
+    if D is not None:
+        horizon = _horizon(first, D, n)
+        block = block_length(_prediction_errors(first.model, D, n, horizon))
+    else:
+        horizon = 0
+        block = block_length(o.heading_measured[:n] - o.heading_predicted[:n])
     n_eff = max(n / block, 1.0)
-    rows = {name: _row(name, res, n_eff, D) for name, res in results.items()}
+    rows = {name: _row(name, res, n_eff, D, horizon) for name, res in results.items()}
     chosen, why = FIRST, []
     for name in (NONLINEAR, SECOND):
         if name not in rows:
