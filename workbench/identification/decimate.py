@@ -6,7 +6,8 @@ recording at 50 Hz (360 000 samples) would take minutes; its information on
 K, T1, T2, T3 lies far below the sampling rate. The log is therefore
 decimated to ``POINTS_PER_T`` samples per first-order time constant T
 (T from a first-order fit to a coarse copy), never below ``MIN_SAMPLES``
-samples. Every column (heading, rudder, command, set-point, speed) passes
+and never above ``MAX_SAMPLES`` samples (the cap wins: a fast ship on a
+very long log is fitted at fewer samples per T). Every column (heading, rudder, command, set-point, speed) passes
 the same zero-phase low-pass (Butterworth, order 8, forward and backward,
 cut-off at 0.8 of the new Nyquist frequency) before the samples are taken:
 one linear time-invariant filter on both input and output keeps the
@@ -30,6 +31,8 @@ from .validation import initial_state
 POINTS_PER_T = 50
 #: Fewest samples a decimated log keeps (and logs shorter than twice this are left alone).
 MIN_SAMPLES = 3_000
+#: Most samples a decimated log keeps (a fast ship on a very long log is fitted coarser than POINTS_PER_T).
+MAX_SAMPLES = 12_000
 #: Samples of the coarse copy the first-order T is read from.
 PROBE_SAMPLES = 3_000
 #: Low-pass cut-off as a share of the decimated Nyquist frequency.
@@ -81,6 +84,7 @@ def decimation_factor(log: Log, train_fraction: float) -> tuple[int, float]:
     if not np.isfinite(T) or T <= 0:
         return 1, T
     q = int(min(T / (POINTS_PER_T * log.dt), n // MIN_SAMPLES))
+    q = max(q, -(-n // MAX_SAMPLES))
     return max(q, 1), T
 
 
@@ -93,4 +97,4 @@ def for_fitting(log: Log, options) -> tuple[Log, dict]:
     return decimate_log(log, q), {
         "factor": q, "fit_dt_s": q * h, "original_samples": len(log), "probe_first_order_T_s": T,
         "filter": f"zero-phase Butterworth order 8, cut-off {CUTOFF_SHARE * 0.5 / (q * h):.3g} Hz",
-        "rule": f"{POINTS_PER_T} samples per first-order T, at least {MIN_SAMPLES} samples"}
+        "rule": f"{POINTS_PER_T} samples per first-order T, {MIN_SAMPLES}–{MAX_SAMPLES} samples"}

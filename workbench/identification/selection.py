@@ -8,7 +8,8 @@ the training part. A more complex structure replaces the current choice
   ``MARGIN`` percentage points, or by a quarter of the remaining misfit
   100 − fit when that is smaller (validation on data the fit never saw);
 * its Akaike criterion on training predictions over two first-order time
-  constants, each from its measured state, is lower,
+  constants (at most ``PREDICTION_SEGMENTS`` of them), each from its
+  measured state, is lower,
   AIC = n_eff·ln(mean e²) + 2k, with n_eff the training samples divided by
   the first-order prediction error's correlation length (the samples of a coloured residual are
   not independent; counting them all would always favour the larger model);
@@ -32,6 +33,8 @@ from .uncertainty import block_length
 MARGIN = 2.0
 #: ... or this share of the remaining misfit 100 − fit, when that is smaller (fits near 100 %).
 MARGIN_SHARE = 0.25
+#: Most training prediction segments the information criterion uses.
+PREDICTION_SEGMENTS = 40
 #: Parameters per structure (initial states are measured, not fitted).
 N_PARAMS = {FIRST: 3, NONLINEAR: 4, SECOND: 5}
 
@@ -98,7 +101,8 @@ def _prediction_errors(model, D, n: int, horizon: int) -> np.ndarray:
 def _horizon(first, D, n: int) -> int:
     """Prediction horizon, samples: two first-order time constants, as in the validation's prediction fit."""
     T = abs(first.model.T)
-    return int(np.clip(2.0 * T / D.h if np.isfinite(T) else np.inf, 20, max(20, n // 4)))
+    # at least n / PREDICTION_SEGMENTS samples: on long logs of fast ships the segments stay few
+    return int(np.clip(max(2.0 * T / D.h if np.isfinite(T) else np.inf, n / PREDICTION_SEGMENTS), 20, max(20, n // 4)))
 
 
 def _row(name, res, n_eff, D=None, horizon: int = 0):
@@ -142,10 +146,11 @@ def select(results: dict, failures: dict, D=None):
         reasons = []
         if r["K_over_T_sign"] != f["K_over_T_sign"]:
             reasons.append("its K/T has the opposite sign")
-        need = min(MARGIN, MARGIN_SHARE * (100.0 - c["heading_fit_percent"]))
-        if not (r["heading_fit_percent"] >= c["heading_fit_percent"] + need):
-            reasons.append(f"held-out fit {r['heading_fit_percent']:.2f} % is not {need:.2g} points above "
-                           f"{chosen}'s {c['heading_fit_percent']:.2f} %")
+        key = "heading_fit_percent"
+        need = min(MARGIN, MARGIN_SHARE * (100.0 - c[key]))
+        if not (r[key] >= c[key] + need):
+            reasons.append(f"held-out fit {r[key]:.2f} % is not {need:.2g} points above "
+                           f"{chosen}'s {c[key]:.2f} %")
         if not r["aic"] < c["aic"]:
             reasons.append(f"AIC {r['aic']:.1f} is not below {chosen}'s {c['aic']:.1f}")
         if not r["heading_fit_whole_offset_free_percent"] >= f["heading_fit_whole_offset_free_percent"]:
@@ -154,8 +159,8 @@ def select(results: dict, failures: dict, D=None):
         if reasons:
             why.append(f"not {name}: " + "; ".join(reasons))
         else:
-            why.append(f"{name} over {chosen}: held-out fit {r['heading_fit_percent']:.2f} % vs "
-                       f"{c['heading_fit_percent']:.2f} %, AIC {r['aic']:.1f} vs {c['aic']:.1f}")
+            why.append(f"{name} over {chosen}: held-out fit {r[key]:.2f} % vs "
+                       f"{c[key]:.2f} %, AIC {r['aic']:.1f} vs {c['aic']:.1f}")
             chosen = name
     for name, msg in failures.items():
         why.append(f"not {name}: {msg}")
