@@ -1,6 +1,8 @@
 """Manoeuvre measures from a log: zigzag overshoots (measured beside predicted) and the speed.
 
-Zigzag (IMO-style): at each rudder reversal the heading keeps turning; the
+Zigzag (IMO-style), measured only when the log is one (:func:`is_zigzag`:
+the rudder held at ±A between reversals, the heading across its start at
+each): at each rudder reversal the heading keeps turning; the
 overshoot angle is how far it goes beyond its value at the reversal, the
 overshoot time how long until it turns back. The same measures are read
 from the model's free run under the same rudder, so the two stand side by
@@ -33,6 +35,50 @@ def rudder_reversals(delta: np.ndarray) -> np.ndarray:
             out.append(j)
         state = s
     return np.array(out, dtype=int)
+
+
+#: Rudder plateaus of a zigzag: each within this share of the mean amplitude A of ±A ...
+LEVEL_TOLERANCE = 0.15
+#: ... and held there: at least this share of the samples between reversals within 0.1·A of it.
+HELD_SHARE = 0.4
+
+
+def is_zigzag(psi, delta) -> bool:
+    """Whether the log is a zigzag: the rudder alternates between ±A (about its mid level), held there
+    between reversals, and each reversal comes with the heading on the other side of its start value.
+
+    A closed-loop log (multisine, set-point steps) has reversals too, but its rudder does not dwell at
+    two equal and opposite levels, so the overshoot measures would mean nothing there.
+    """
+    psi, delta = np.asarray(psi, dtype=float), np.asarray(delta, dtype=float)
+    rev = rudder_reversals(delta)
+    if rev.size < 2:
+        return False
+    mid = 0.5 * (np.max(delta) + np.min(delta))
+    bounds = list(zip(rev[:-1], rev[1:]))
+    if delta.size - rev[-1] >= 0.5 * np.median(np.diff(rev)):  # a tail cut short may end mid-transition
+        bounds.append((rev[-1], delta.size))
+    levels, segments = [], []
+    for a, b in bounds:
+        seg = delta[a:b] - mid
+        if seg.size < 3:
+            continue
+        top = seg[np.abs(seg) >= 0.5 * np.max(np.abs(seg))]
+        levels.append(float(np.median(top)))
+        segments.append(seg)
+    if len(levels) < 2:
+        return False
+    levels = np.array(levels)
+    A = float(np.mean(np.abs(levels)))
+    if A <= 0 or np.any(np.abs(np.abs(levels) - A) > LEVEL_TOLERANCE * A) or np.any(np.diff(np.sign(levels)) == 0):
+        return False
+    if any(np.mean(np.abs(seg - lv) <= 0.1 * A) < HELD_SHARE for seg, lv in zip(segments, levels)):
+        return False
+    # executes at a heading threshold: the heading across its start, by a similar amount, at each reversal
+    dev = psi[rev] - psi[0]
+    side = np.sign(dev)
+    size = np.median(np.abs(dev))
+    return bool(np.all(side[1:] * side[:-1] < 0) and np.all(np.abs(np.abs(dev) - size) <= 0.35 * size))
 
 
 def zigzag_measures(t, psi, delta) -> list[dict]:
@@ -78,7 +124,7 @@ def speed_report(speed, n_train: int, K: float, T: float, length: float | None, 
 def attach_manoeuvre(res, log, D, options) -> None:
     """Zigzag measures (measured and predicted) and the speed report into ``res``."""
     o = res.overlay
-    if o is not None:
+    if o is not None and is_zigzag(o.heading_measured, D.delta_measured):
         measured = zigzag_measures(o.t, o.heading_measured, D.delta)
         if measured:
             predicted = zigzag_measures(o.t, o.heading_predicted, D.delta)
