@@ -12,8 +12,9 @@ the same zero-phase low-pass (Butterworth, order 8, forward and backward,
 cut-off at 0.8 of the new Nyquist frequency) before the samples are taken:
 one linear time-invariant filter on both input and output keeps the
 input–output relation of a linear model, and zero phase keeps them aligned
-in time. Fitting and validation both run on the decimated log (the noise
-floor is computed on it too, so fit and floor stay comparable).
+in time. Spikes are replaced before the filter. Fitting and validation both run on
+the decimated log (the noise floor is computed on it too, so fit and floor
+stay comparable).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from scipy.signal import butter, sosfiltfilt
 
 from ..records import Log
 from .first_order import fit_first_order
+from .noise import hampel
 from .validation import initial_state
 
 #: Samples per first-order time constant |T| kept after decimation.
@@ -89,12 +91,23 @@ def decimation_factor(log: Log, train_fraction: float) -> tuple[int, float]:
 
 
 def for_fitting(log: Log, options) -> tuple[Log, dict]:
-    """(the log the heading fits use, a settings entry saying how it was made)."""
+    """(the log the heading fits use, a settings entry saying how it was made).
+
+    Isolated spikes are replaced (:func:`~workbench.identification.noise.hampel`) before the
+    low-pass, which would otherwise smear each spike over many samples where no outlier filter
+    finds it; their count is ``outliers_replaced``.
+    """
     q, T = decimation_factor(log, options.train_fraction)
     if q <= 1:
         return log, {"factor": 1}
     h = log.dt
+    replaced = 0
+    if options.output_error.outliers == "hampel":
+        heading, bad = hampel(np.asarray(log.heading, dtype=float))
+        rudder, bad_d = hampel(np.asarray(log.rudder, dtype=float))
+        replaced = int(bad.sum() + bad_d.sum())
+        log = replace(log, heading=heading, rudder=rudder)
     return decimate_log(log, q), {
-        "factor": q, "fit_dt_s": q * h, "original_samples": len(log), "probe_first_order_T_s": T,
+        "factor": q, "outliers_replaced": replaced, "fit_dt_s": q * h, "original_samples": len(log), "probe_first_order_T_s": T,
         "filter": f"zero-phase Butterworth order 8, cut-off {CUTOFF_SHARE * 0.5 / (q * h):.3g} Hz",
         "rule": f"{POINTS_PER_T} samples per first-order T, {MIN_SAMPLES}–{MAX_SAMPLES} samples"}

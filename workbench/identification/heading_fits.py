@@ -5,7 +5,8 @@
 * ``output-error`` — :mod:`~workbench.identification.output_error` (Eq. 1, second order)
 * ``auto`` — :mod:`~workbench.identification.selection`: every structure, the simplest the data support
 
-All start from the same prepared log (:func:`~workbench.identification.prepare.prepare`)
+``auto`` fits a long log decimated (:mod:`~workbench.identification.decimate`);
+the single-structure methods fit every sample. All start from the same prepared log (:func:`~workbench.identification.prepare.prepare`)
 and the first-order fit, which gives the second-order and nonlinear fits
 their start and every result its reference for sign and fit.
 """
@@ -31,6 +32,12 @@ def _first(log, options):
     return D, fo
 
 
+def _note_decimation(D, decimation) -> None:
+    D.settings["decimation"] = decimation
+    D.outliers_replaced += decimation.get("outliers_replaced", 0)
+    D.settings["outliers_replaced"] = D.outliers_replaced
+
+
 def fit_structure(name, log, options, D, fo):
     """One structure's result on the prepared data."""
     started = time.perf_counter()
@@ -46,9 +53,8 @@ def fit_structure(name, log, options, D, fo):
 
 def _single(name, log, options):
     started = time.perf_counter()
-    log, decimation = for_fitting(log, options)
     D, fo = _first(log, options)
-    D.settings["decimation"] = decimation
+    D.settings["decimation"] = {"factor": 1}
     res = fit_structure(name, log, options, D, fo)
     if name != FIRST:
         selection.compare_with_first(res, first_order.fit(D, options, fo))
@@ -92,7 +98,7 @@ def fit_auto(log, options):
     # (and, starting from the first-order fit, fewer and shorter probes suffice)
     log, decimation = for_fitting(log, options)
     D, fo = _first(log, options)
-    D.settings["decimation"] = decimation
+    _note_decimation(D, decimation)
     options = replace(options, output_error=replace(options.output_error, initial_state=_second_order_state(D, fo),
                                                     starts=2, probe_samples=2_000))
     results = {}
