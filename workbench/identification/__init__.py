@@ -10,8 +10,9 @@ Modules, bottom up (no module imports one above it):
 * ``lssvr``, ``abc`` — LS-SVR / RW-LSSVR in the primal (Eq. 21–28, 30), bee colony (Table 3)
 * ``article`` — the article's pipeline: ESO states → (RW-)LSSVR, plus least squares
 * ``consistent`` — Eq. 29 on state-variable-filtered signals, instrumental variables
-* ``uncertainty``, ``validation``, ``gear``, ``prepare``, ``manoeuvre`` — shared steps
-* ``first_order``, ``nonlinear``, ``output_error`` — heading fits per structure
+* ``uncertainty``, ``loop_bound``, ``validation``, ``gear``, ``prepare``, ``decimate``, ``manoeuvre`` — shared steps
+  (``loop_bound``: the exact closed-loop Cramér–Rao bound; ``decimate``: long logs for ``auto``)
+* ``first_order``, ``nonlinear``, ``output_error`` (with ``varpro``) — heading fits per structure
 * ``selection`` — the simplest structure the data support (``auto``)
 
 Use :func:`identify` with a method name from :func:`methods`.
