@@ -255,3 +255,23 @@ def test_preset_switch_gives_pid_gains_suited_to_the_new_ship(cargo):
     expected = ap.suggested(cargo.params, "pid")
     assert cargo.settings.k_i == pytest.approx(expected.k_i) and cargo.controls.k_d.value == pytest.approx(expected.k_d)
     assert np.all(ap.closed_loop_poles(cargo.params, cargo.settings.autopilot()).real < 0)
+
+
+def test_norrbin_sliders_reach_the_simulator_and_an_unstable_ship_turns_on_its_own(patrol):
+    """The n1, n3 sliders reach the simulated ship; with n1 < 0 its straight course is
+    unstable (Norrbin): with the rudder amidships a small yaw rate accelerates away
+    (Eq. 1 with H(r) = n1·r + n3·r³), where a stable ship's decays."""
+    c = patrol.controls
+    assert c.vessel["n1"].value == 1.0 and c.vessel["n3"].value == 0.0
+    lo, hi = c.vessel["n1"].min, c.vessel["n1"].max
+    assert lo < 0 < 1 < hi  # a directionally unstable ship is on the slider
+    assert c.vessel["n3"].max > 0
+    move(c.vessel["n1"], -0.5)
+    move(c.vessel["n3"], c.vessel["n3"].max / 2)
+    assert patrol.live.params.n1 == -0.5 and patrol.live.params.n3 == pytest.approx(c.vessel["n3"].max / 2)
+    assert patrol.params.name.endswith("(modified)")
+    from workbench.model import r_ddot
+
+    p = patrol.live.params
+    assert r_ddot(p, 0.01, 0.0, 0.0, 0.0) > 0  # yaw rate accelerates away with the rudder amidships
+    assert r_ddot(CARGO, 0.01, 0.0, 0.0, 0.0) < 0  # a stable ship's decays

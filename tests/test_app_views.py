@@ -69,7 +69,7 @@ def test_scenario_sets_every_named_control_and_starts_afresh(session):
 def test_reset_vessel_restores_the_preset_and_ekf_has_a_readout(session):
     session.controls.vessel["k_p"].value = 1.0
     assert session.params.k_p == pytest.approx(1.0)
-    session.set_preset(session.vessel)  # what "Reset K … k_p to the preset" does
+    session.set_preset(session.vessel)  # what "Reset K … n3 to the preset" does
     assert session.params == PATROL and session.controls.vessel["T1"].value == PATROL.T1  # 2.0875, unrounded
     session.controls.ekf.value = True
     run_ticks(session, 40)

@@ -30,7 +30,12 @@ VESSEL_FIELDS = (
     ("T3", "T3, zero time constant (s)"),
     ("T_m", "T_m, steering-gear time constant (s)"),
     ("k_p", "k_p, autopilot gain (rad rudder / rad error)"),
+    ("n1", "n1, Norrbin linear term of H(r) (1: linear ship; < 0: directionally unstable)"),
+    ("n3", "n3, Norrbin cubic term of H(r) (s²; 0: linear ship)"),
 )
+
+#: Rudder angle whose steady turn sets the n3 slider's scale (a 10° turn).
+_N3_TURN_RAD = math.radians(10.0)
 
 #: Where Identify takes its data from.
 SOURCES = ("recording since last change", "whole recording", "uploaded file")
@@ -67,11 +72,21 @@ def exact_step(value: float, digits: int = 5) -> float:
     return 10.0 ** (top - digits + 1)
 
 
-def slider_range(field: str, value: float) -> tuple[float, float, float]:
+def slider_range(field: str, value: float, K: float | None = None) -> tuple[float, float, float]:
     """(min, max, step) around a preset value: a tenth to five times it; k_p from 0 (open loop).
 
     The step is fine enough that the preset value itself lies on the grid.
+    The Norrbin terms of H(r) = n1·r + n3·r³ have ranges of their own: n1
+    from −1 (directionally unstable) to 1.5, and n3 from 0 to where the
+    cubic term is five times the linear one in a 10° rudder turn,
+    r = K·10° (``K`` is the preset's gain).
     """
+    if field == "n1":
+        return -1.0, 1.5, 0.05
+    if field == "n3":
+        r_turn = abs(K if K else 0.1) * _N3_TURN_RAD
+        hi = float(f"{5.0 / r_turn ** 2:.1g}")
+        return 0.0, hi, hi / 200
     if field == "k_p":
         hi = max(80 * value, 1.0)
         return 0.0, hi, min(_nice_step(hi), exact_step(value))
@@ -182,12 +197,12 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
     vessel_tab = tabs.add_tab("Vessel")
     with vessel_tab:
         preset = gui.add_dropdown("Vessel preset", options=tuple(PRESETS), initial_value=params.name)
-        reset_vessel = gui.add_button("Reset K … k_p to the preset", icon=viser.Icon.ARROW_BACK_UP,
+        reset_vessel = gui.add_button("Reset K … n3 to the preset", icon=viser.Icon.ARROW_BACK_UP,
                                       hint="Every slider below back to the preset's value; the ship starts at rest")
         vessel = {}
         for field, label in VESSEL_FIELDS:
             value = getattr(params, field)
-            lo, hi, step = slider_range(field, value)
+            lo, hi, step = slider_range(field, value, params.K)
             vessel[field] = gui.add_slider(label, min=lo, max=hi, step=step, initial_value=value)
         poles = gui.add_markdown("")
     sea_tab = tabs.add_tab("Sensors")

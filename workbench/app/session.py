@@ -281,7 +281,7 @@ class Session(LessonsMixin):
         self._suspend = True
         try:
             for field, handle in c.vessel.items():
-                lo, hi, step = slider_range(field, getattr(p, field))
+                lo, hi, step = slider_range(field, getattr(p, field), p.K)
                 handle.min, handle.max, handle.step = lo, hi, step
                 handle.value = getattr(p, field)
             c.warp.value, c.window.value, c.period.value = warp, window, period
@@ -311,7 +311,7 @@ class Session(LessonsMixin):
         values = {}
         for field, handle in self.controls.vessel.items():
             # The range is the preset's, kept here: a client can overwrite a slider's min and max too.
-            lo, hi, _ = slider_range(field, getattr(preset(self.vessel), field))
+            lo, hi, _ = slider_range(field, getattr(preset(self.vessel), field), preset(self.vessel).K)
             value = clean_slider(handle.value, lo, hi, getattr(self.params, field))
             if value != handle.value:
                 handle.value = value  # fires this callback again with the clean value
