@@ -41,6 +41,8 @@ def test_auto_selects_second_order_with_intervals_covering_the_truth(params, dur
     lo, hi = r.ci95["T"]
     assert lo <= params.T1 + params.T2 - params.T3 <= hi
     assert "zigzag" not in r.metrics  # a multisine is no zigzag: no overshoots measured
+    # The article's ESO (45 rad/s) cannot run on the decimated grid: no jerk overlay is drawn from it.
+    assert r.overlay.r_ddot_target is None and "decimated" in str(r.settings.get("r_ddot_validation"))
 
 
 def test_decimation_keeps_the_band_and_removes_what_would_alias():

@@ -128,6 +128,9 @@ def test_identify_overlay_table_and_download_through_cli(workbench_page, tmp_pat
     samples = int(600 / session.dt)  # ten minutes of noise-free data at 50 Hz
     wait_for(lambda: len(session.record) - session.record.segment_start() >= samples, 60)
     open_tab(page, "Identify")
+    # The second-order fit at full rate, which also draws the jerk comparison
+    # (the default auto decimates a log this long and leaves that comparison out).
+    session.configure(method="output-error")
     page.get_by_role("button", name="Identify", exact=True).click()
     open_tab(page, "Validation")  # the result is in the chart panel
     table = page.locator("table").filter(has_text="K (1/s)")

@@ -266,6 +266,10 @@ def _r_ddot_validation(result, log: Log, options, n_train: int, D: LogData):
 
     if len(log) - n_train < 2:
         return None
+    if D.settings.get("decimation", {}).get("factor", 1) > 1:
+        # The article's ESO (omega0 = 45 rad/s) on a decimated log rings at the record's ends.
+        result.settings["r_ddot_validation"] = "not meaningful: the log was decimated for fitting"
+        return None
     if result.T2 < 2 * D.h or result.T1 > n_train * D.h:
         result.settings["r_ddot_validation"] = "not meaningful: a pole outside the data's time scales"
         return None
