@@ -12,6 +12,19 @@ from pathlib import Path
 import pytest
 
 CHROMIUM = Path("/usr/bin/chromium")
+#: Where the browser journeys save their screenshots, and the viewport they are taken at.
+SHOTS = Path(__file__).resolve().parents[1] / "assets" / "screenshots"
+VIEWPORT = {"width": 1280, "height": 720}
+
+
+@pytest.fixture(scope="module")
+def server():
+    """A bare viser server on an ephemeral loopback port, for sessions driven without a browser."""
+    import viser
+
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield srv
+    srv.stop()
 
 
 @pytest.fixture(scope="session")
@@ -48,4 +61,15 @@ def workbench_page(chromium_context, workbench_server):
 
     page, session = open_workbench(chromium_context, workbench_server)
     yield page, session, workbench_server
+    page.close()
+
+
+@pytest.fixture
+def page_720(chromium_context, workbench_server):
+    """A fresh tab at 1280×720, the size the journeys are checked and photographed at."""
+    from workbench.app.browser_bench import open_workbench
+
+    page, session = open_workbench(chromium_context, workbench_server)
+    page.set_viewport_size(VIEWPORT)
+    yield page, session
     page.close()

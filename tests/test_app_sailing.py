@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import viser
 from scipy import signal
 
 from test_app_session import FakeClient, run_ticks
@@ -22,13 +21,6 @@ from workbench.app.observer_view import disturbance_estimate
 from workbench.app.session import Session
 from workbench.identification.prepare import prepare
 from workbench.vessels import particulars
-
-
-@pytest.fixture(scope="module")
-def server():
-    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    yield srv
-    srv.stop()
 
 
 @pytest.fixture

@@ -28,13 +28,6 @@ from workbench.steering import vessel_limits
 from workbench.vessels import CARGO, PATROL
 
 
-@pytest.fixture(scope="module")
-def server():
-    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    yield srv
-    srv.stop()
-
-
 class FakeClient(types.SimpleNamespace):
     """The parts of a ``viser.ClientHandle`` a session uses, on the server's shared APIs."""
 

@@ -15,8 +15,8 @@ import types
 
 import numpy as np
 import pytest
-import viser
 
+from test_app_session import FakeClient
 from workbench import autopilot as ap
 from workbench import manoeuvres
 from workbench.app.controls import Controls
@@ -26,19 +26,6 @@ from workbench.app.steering_controls import PHYSICS_CONTROLS, nondimensional_tex
 from workbench.responses import closed_loop_map, closed_loop_step, critical_gain
 from workbench.steering import vessel_limits
 from workbench.vessels import CARGO, particulars
-
-
-@pytest.fixture(scope="module")
-def server():
-    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    yield srv
-    srv.stop()
-
-
-class FakeClient(types.SimpleNamespace):
-    def __init__(self, server):
-        super().__init__(gui=server.gui, scene=server.scene, client_id=0, camera=None, downloads=[])
-        self.atomic = server.atomic
 
 
 def make_session(server, vessel):

@@ -9,20 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import viser
 
 from test_app_session import FakeClient, run_ticks
 from workbench.app.scenarios import SCENARIOS
 from workbench.app.session import Session
 from workbench.observers import ExtendedStateObserver
 from workbench.vessels import PATROL
-
-
-@pytest.fixture(scope="module")
-def server():
-    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    yield srv
-    srv.stop()
 
 
 @pytest.fixture

@@ -18,27 +18,17 @@ Screenshots go to ``assets/screenshots/``.
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from workbench.app.browser_bench import chart_data, open_tab, open_workbench, type_value, uuid_of, wait_for
+from workbench.app.browser_bench import chart_data, open_tab, type_value, uuid_of, wait_for
 from workbench.responses import critical_gain
 from workbench.vessels import CARGO
 
 pytestmark = pytest.mark.browser
 
-SHOTS = Path(__file__).resolve().parents[1] / "assets" / "screenshots"
-VIEWPORT = {"width": 1280, "height": 720}
-
-
-@pytest.fixture
-def page_720(chromium_context, workbench_server):
-    page, session = open_workbench(chromium_context, workbench_server)
-    page.set_viewport_size(VIEWPORT)
-    yield page, session
-    page.close()
+from conftest import SHOTS, VIEWPORT
 
 
 def _in_viewport(box) -> bool:

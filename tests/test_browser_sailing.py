@@ -9,16 +9,15 @@ with its track goes to ``assets/screenshots/ship-sails.png``.
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from workbench.app.browser_bench import open_workbench, wait_for
+from workbench.app.browser_bench import wait_for
 
 pytestmark = pytest.mark.browser
 
-SHOTS = Path(__file__).resolve().parents[1] / "assets" / "screenshots"
+from conftest import SHOTS
 
 
 def node_position(page, name: str):
@@ -26,14 +25,6 @@ def node_position(page, name: str):
     return page.evaluate(
         "(n) => { const o = window.__viserMutable.nodeRefFromName[n];"
         " return o ? [o.position.x, o.position.y, o.position.z] : null; }", name)
-
-
-@pytest.fixture
-def page_720(chromium_context, workbench_server):
-    page, session = open_workbench(chromium_context, workbench_server)
-    page.set_viewport_size({"width": 1280, "height": 720})
-    yield page, session
-    page.close()
 
 
 def test_the_rendered_ship_sails_at_the_simulated_position(page_720):

@@ -10,25 +10,15 @@ screenshot of the controls goes to ``assets/screenshots/steering-controls.png``.
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from workbench.app.browser_bench import open_tab, open_workbench, type_value, uuid_of, wait_for
+from workbench.app.browser_bench import open_tab, type_value, uuid_of, wait_for
 
 pytestmark = pytest.mark.browser
 
-SHOTS = Path(__file__).resolve().parents[1] / "assets" / "screenshots"
-VIEWPORT = {"width": 1280, "height": 720}
-
-
-@pytest.fixture
-def page_720(chromium_context, workbench_server):
-    page, session = open_workbench(chromium_context, workbench_server)
-    page.set_viewport_size(VIEWPORT)
-    yield page, session
-    page.close()
+from conftest import SHOTS, VIEWPORT
 
 
 def test_steering_controls_are_on_screen_and_move_the_ship(page_720):
