@@ -50,6 +50,20 @@ def test_first_order_fit_of_a_first_order_ship():
         assert lo <= truth <= hi or r.warnings, (name, r.ci95[name])
 
 
+@pytest.mark.parametrize("guess_factor", [1.0, 1.4, 0.05, 40.0])
+def test_first_order_search_from_a_guess_finds_the_whole_range_answer(guess_factor):
+    """Started near a guess (right, a little off, or far off so the fallback must search the whole
+    range), the fit lands on the same a = 1/T as the search over the whole range."""
+    from workbench.identification.first_order import fit_first_order
+
+    log = open_loop_log(0.004, 0.05, noise_deg=0.2, seed=3)
+    psi, delta = np.asarray(log.heading), np.asarray(log.rudder)
+    whole = fit_first_order(psi, delta, 0.1, (0.0, 0.0))
+    near = fit_first_order(psi, delta, 0.1, (0.0, 0.0), a_guess=guess_factor * whole.model.inv_T)
+    assert near.model.inv_T == pytest.approx(whole.model.inv_T, rel=1e-6)
+    assert near.model.K_over_T == pytest.approx(whole.model.K_over_T, rel=1e-6)
+
+
 def test_integrator_limit_reports_only_k_over_t():
     # T = 10⁴ s on 300 s of data: only K/T is determined; say so, and its interval must hold the truth
     r = identify(open_loop_log(0.004, 1e-4, seed=1), "first-order")

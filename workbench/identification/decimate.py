@@ -62,19 +62,31 @@ def decimate_log(log: Log, q: int) -> Log:
                    rudder_cmd=take(log.rudder_cmd), heading_set=heading_set, speed=take(log.speed), meta=meta)
 
 
-def _probe_T(log: Log, train_fraction: float) -> float:
-    """|T| of a first-order fit to a plainly decimated copy of the training part, s (or inf)."""
-    h = log.dt
-    p = max(1, len(log) // PROBE_SAMPLES)
-    coarse = decimate_log(log, p)
-    psi, delta = np.asarray(coarse.heading, dtype=float), np.asarray(coarse.rudder, dtype=float)
-    n = max(int(train_fraction * psi.size), 20)
-    window = max(10, int(2.0 / (h * p)))
+def coarse_first_order(psi, delta, h: float, state0) -> "FirstOrderFit | None":
+    """A first-order fit to a low-passed copy of ~``PROBE_SAMPLES`` samples (None: no usable fit).
+
+    Its 1/T is good to a few per cent on a long log: enough to size the decimation or to start
+    the full-rate fit near its answer (``fit_first_order(..., a_guess=...)``).
+    """
+    psi, delta = np.asarray(psi, dtype=float), np.asarray(delta, dtype=float)
+    p = max(1, psi.size // PROBE_SAMPLES)
+    if p > 1:
+        sos = butter(8, CUTOFF_SHARE / p, output="sos")
+        psi, delta = sosfiltfilt(sos, psi)[::p], sosfiltfilt(sos, delta)[::p]
     try:
-        fo = fit_first_order(psi[:n], delta[:n], h * p, initial_state(psi, h * p, 0, window)[:2])
-    except Exception:  # noqa: BLE001 — no usable probe: keep the full rate
-        return float("nan")
-    return abs(fo.model.T)
+        return fit_first_order(psi, delta, h * p, state0)
+    except Exception:  # noqa: BLE001 — no usable probe: the caller keeps its default
+        return None
+
+
+def _probe_T(log: Log, train_fraction: float) -> float:
+    """|T| of a first-order fit to a decimated copy of the training part, s (or nan)."""
+    h = log.dt
+    psi, delta = np.asarray(log.heading, dtype=float), np.asarray(log.rudder, dtype=float)
+    n = max(int(train_fraction * psi.size), 20)
+    window = max(10, int(2.0 / h))
+    fo = coarse_first_order(psi[:n], delta[:n], h, initial_state(psi, h, 0, window)[:2])
+    return float("nan") if fo is None else abs(fo.model.T)
 
 
 def decimation_factor(log: Log, train_fraction: float) -> tuple[int, float]:

@@ -59,8 +59,23 @@ def _solve(cols, psi, state0):
     return beta, y - A @ beta
 
 
-def fit_first_order(psi: np.ndarray, delta: np.ndarray, h: float, state0: tuple) -> FirstOrderFit:
-    """Least-squares first-order fit of the heading ``psi`` driven by ``delta`` (module docstring)."""
+def _search_grid(a_guess, duration: float, a_max: float) -> np.ndarray:
+    """The values of a = 1/T tried before the bounded search: the whole possible range, or,
+    given a stable guess, a factor of three either side of it (a fifth of the trials)."""
+    if a_guess is not None and np.isfinite(a_guess) and 1.0 / duration < a_guess < a_max / 3:
+        return a_guess * np.geomspace(1 / 3, 3, 9)
+    return np.concatenate([-np.geomspace(10.0 / duration, 0.1 / duration, 6), [0.0],
+                           np.geomspace(0.1 / duration, a_max, 24)])
+
+
+def fit_first_order(psi: np.ndarray, delta: np.ndarray, h: float, state0: tuple,
+                    a_guess: float | None = None) -> FirstOrderFit:
+    """Least-squares first-order fit of the heading ``psi`` driven by ``delta`` (module docstring).
+
+    ``a_guess``: a = 1/T from an earlier fit of the same ship (e.g. on a coarse copy of a long
+    log); the search then starts near it, and falls back to the whole range when the best trial
+    lies at the edge of that neighbourhood.
+    """
     psi = np.asarray(psi, dtype=float)
     d = hold_corrected(np.asarray(delta, dtype=float))
     duration = h * psi.size
@@ -69,12 +84,15 @@ def fit_first_order(psi: np.ndarray, delta: np.ndarray, h: float, state0: tuple)
         return float(np.sum(_solve(first_order_columns(d, h, a), psi, state0)[1] ** 2))
 
     a_max = 0.5 / h
-    grid = np.concatenate([-np.geomspace(10.0 / duration, 0.1 / duration, 6), [0.0],
-                           np.geomspace(0.1 / duration, a_max, 24)])
+    grid = _search_grid(a_guess, duration, a_max)
     costs = np.array([cost(a) for a in grid])
-    if not np.all(np.isfinite(costs)):
-        costs[~np.isfinite(costs)] = np.inf
+    costs[~np.isfinite(costs)] = np.inf
     i = int(np.argmin(costs))
+    if a_guess is not None and grid.size == 9 and i in (0, grid.size - 1):
+        grid = _search_grid(None, duration, a_max)  # the guess was wrong: search everywhere
+        costs = np.array([cost(a) for a in grid])
+        costs[~np.isfinite(costs)] = np.inf
+        i = int(np.argmin(costs))
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
     a = grid[i]
     if hi > lo:

@@ -17,18 +17,27 @@ import time
 from dataclasses import replace
 
 from . import first_order, nonlinear, output_error, selection
-from .decimate import for_fitting
+from .decimate import PROBE_SAMPLES, coarse_first_order, for_fitting
 from .manoeuvre import attach_manoeuvre
 from .prepare import prepare
 from .structures import FIRST, NONLINEAR, SECOND
 
 
+#: Training samples above which the first-order fit starts from a coarse copy's answer.
+LONG_TRAINING = 4 * PROBE_SAMPLES
+
+
 def _first(log, options):
     D = prepare(log, options)
-    fo = first_order.fit_first_order(D.psi[:D.n_train], D.delta[:D.n_train], D.h, D.state0[:2])
+    psi, delta = D.psi[:D.n_train], D.delta[:D.n_train]
+    # A long log is searched near the 1/T of a low-passed coarse copy: every trial of the full
+    # search costs one filter and one least-squares solve over all the training samples.
+    coarse = coarse_first_order(psi, delta, D.h, D.state0[:2]) if D.n_train > LONG_TRAINING else None
+    fo = first_order.fit_first_order(psi, delta, D.h, D.state0[:2],
+                                     a_guess=None if coarse is None else coarse.model.inv_T)
     D.with_window(fo.model.T)
     # refit with the initial state read over the window sized for this ship
-    fo = first_order.fit_first_order(D.psi[:D.n_train], D.delta[:D.n_train], D.h, D.state0[:2])
+    fo = first_order.fit_first_order(psi, delta, D.h, D.state0[:2], a_guess=fo.model.inv_T)
     return D, fo
 
 
