@@ -79,6 +79,19 @@ def test_noise_free_estimate_is_exact(p, duration):
     assert result.metrics["heading_fit_whole_percent"] > 99.5
 
 
+def test_noise_free_heading_with_a_noisy_rudder_indicator_is_fitted_as_output_error():
+    """The command drives the model (the indicator's noise never enters it) and the heading is
+    exact: the residual is the simulation's own error, so no noise pole is fitted to it
+    (that took a hundred full-length iterations for no change of the estimate)."""
+    sensor = SensorModel(heading_sigma_deg=0.0, rudder_sigma_deg=0.1, seed=1)
+    _, log = simulation.run(CARGO, excitation.from_name("multisine", CARGO), 1500.0, 0.02, sensor=sensor)
+    result = identify(log, "output-error")
+    assert result.settings["noise_pole_c"] == 1.0
+    # the gear's T_m is fitted from the noisy indicator (here 0.6 % off), which moves T2 and T3 a little
+    assert abs(result.settings["gear"]["T_m"] / CARGO.T_m - 1) < 0.01
+    assert max(rel_errors(result, CARGO).values()) < 5e-3
+
+
 def test_rudder_offset_and_open_loop_steps_on_wrapped_heading():
     # an "other simulator" log: open-loop rudder steps, 1° offset, heading stored mod 360°
     p, h = PATROL, 0.02

@@ -9,7 +9,7 @@ server on an ephemeral port, opens one tab and measures
   σ to the first plotted sample that shows it, in the page's own clock
   (median and all repetitions);
 * ``identify_to_overlay_s``: from the click on Identify (10 min of 50 Hz
-  data, default method) until the heading overlay holds data (the ψ'''
+  data, the demo's method) until the heading overlay holds data (the ψ'''
   one is drawn only where it is meaningful);
 * ``identify_long_to_overlay_s``: the same on a 2 h recording (360 000
   samples), then ``download_log_s`` for that recording's CSV (click to file
@@ -149,6 +149,9 @@ def _slider_latency_ms(page, session, value: float) -> float:
 
 def _identify_overlay_s(page, session) -> tuple[float, int]:
     open_tab(page, "Identify")
+    # A chart in a hidden tab is never drawn (uPlot waits for its width), so the result's tab is
+    # opened first, as a user reading the result would.
+    open_tab(page, "Validation")
     button = page.get_by_role("button", name="Identify", exact=True)
     count = page.evaluate("Object.keys(window.__viserTestpoints.uplots).length")
     probe = page.evaluate_handle("""
@@ -207,10 +210,11 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
         if verbose:
             print(f"[bench] {what}: {out}", file=sys.stderr, flush=True)
 
-    # Noise-free tabs (scenario=None): the slider probe times a 0 → 1° noise step.
+    # The page a user opens: the default scenario (the identification demo, σψ 0.2°). The slider
+    # probe alternates the heading noise between 0 and 1°, starting with 0.
     # A benchmark writes nowhere the user did not ask: closed tabs' recordings are not saved.
     with contextlib.redirect_stdout(sys.stderr):  # viser's banner: stdout is for the result
-        server = serve(host="127.0.0.1", port=0, vessel=vessel, block=False, scenario=None, recordings=None)
+        server = serve(host="127.0.0.1", port=0, vessel=vessel, block=False, recordings=None)
     try:
         with tempfile.TemporaryDirectory() as profile, sync_playwright() as pw:
             context = launch(pw, profile, viewport)
@@ -240,7 +244,7 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
             open_tab(page, "Sensors")
             latencies = []  # (repetitions=0 skips this probe)
             for i in range(repetitions):
-                latencies.append(_slider_latency_ms(page, session, 1.0 if i % 2 == 0 else 0.0))
+                latencies.append(_slider_latency_ms(page, session, 0.0 if i % 2 == 0 else 1.0))
             seen = [x for x in latencies if x == x]  # NaN: the probe gave up after 20 s
             if seen:
                 out["slider_to_plot_ms"] = {"median": statistics.median(seen), "max": max(seen),

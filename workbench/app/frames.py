@@ -20,6 +20,15 @@ from .text import escape_markdown
 
 #: Reruns of the Kalman filter over the plotted window per second, when shown.
 EKF_HZ = 4.0
+#: Updates per second of the status line, the Estimates tab and the manoeuvre measures (the Motion
+#: charts follow every tick, the scene its own rate); a control change updates all of them at once.
+STATUS_HZ, OBSERVER_HZ, MANOEUVRE_HZ = 4.0, 7.5, 1.0
+
+
+def due(tick: int, hz: float, push_hz: float) -> bool:
+    """Whether tick number ``tick`` of a loop at ``push_hz`` carries a view updated ``hz`` times a
+    second: the ticks where ``tick·hz/push_hz`` passes a whole number (every tick if hz ≥ push_hz)."""
+    return hz >= push_hz or int(tick * hz / push_hz) != int((tick - 1) * hz / push_hz)
 
 
 def build_frame(session, s) -> Frame:
@@ -29,13 +38,13 @@ def build_frame(session, s) -> Frame:
     every = max(1, round(session.push_hz / EKF_HZ))
     extra = live.ekf_columns(n, session.ticks, every) if s.show_ekf and n > 10 else {}
     window = live.window(s.window_s, session.page.plots.max_points, extra)
+    urgent, session.urgent = session.urgent, False
     scene = None
-    scene_every = max(1, int(round(session.push_hz / s.scene_hz)))
-    if len(live.history) and session.ticks % scene_every == 0:
+    if len(live.history) and due(session.ticks, s.scene_hz, session.push_hz):
         scene = dict(live.latest(), track=TrackSnapshot(live.track))
     job = session.job.poll()
     status = gear = manoeuvre = None
-    if session.ticks % 6 == 0 or job is not None:
+    if urgent or job is not None or due(session.ticks, STATUS_HZ, session.push_hz):
         state = "held" if session.held else ("running" if session.running else "paused")
         r = live.record
         status = status_markdown(live.sim.t, state, s.warp, live.history, r, session.dt)
@@ -50,14 +59,14 @@ def build_frame(session, s) -> Frame:
             status += " · rudder at its rate limit"
         gear = gear_text(saturated, rate_limited, s.limits())
     observer = None
-    if session.ticks % 2 == 0:  # the observer tab at half the plot rate: 4 charts, the cost of the push
+    if urgent or due(session.ticks, OBSERVER_HZ, session.push_hz):  # 4 charts: the push's largest part
         span = s.window_s
         if session.observer_detail and s.eso_bandwidth_mode:
             from .observer_view import detail_span
 
             span = detail_span(s.omega0, s.window_s)
         observer = live.window(span, session.page.observer.max_points, extra if span == s.window_s else None)
-    if session.ticks % 25 == 0:
+    if due(session.ticks, MANOEUVRE_HZ, session.push_hz):
         manoeuvre = live_measures(session)
     return Frame(window, s.window_s, session.vessel, scene, status, job, observer,
                  s.omega0 if s.eso_bandwidth_mode else None, session.observer_detail, session.warning_text(),

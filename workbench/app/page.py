@@ -79,7 +79,16 @@ class Page:
     # ------------------------------------------------------------------ per tick (loop thread)
 
     def push(self, frame: Frame):
-        """Show ``frame``; returns the finished job outcome it carried, if any."""
+        """Show ``frame``; returns the finished job outcome it carried, if any.
+
+        One tick's updates leave as one batch: viser wakes its sender once per batch instead of
+        once per property (a cross-thread wake-up each, a tenth of the server's time at 25 Hz),
+        and the browser applies charts, scene and text together.
+        """
+        with self.client.atomic():
+            return self._push(frame)
+
+    def _push(self, frame: Frame):
         if frame.window_s != self.plots.window_s:
             self.plots.set_window(frame.window_s)
         self.plots.show(frame.window)
@@ -95,8 +104,7 @@ class Page:
                 self.scene.set_vessel(frame.vessel)
                 self._vessel = frame.vessel
             s = frame.scene
-            with self.client.atomic():
-                self.scene.update(s["psi"], s["delta"], s["psi_set"], s["track"])
+            self.scene.update(s["psi"], s["delta"], s["psi_set"], s["track"])
             if switched:
                 self.scene.reset_camera(self.client)  # the new ship fills the view
         if frame.status is not None:

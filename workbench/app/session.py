@@ -57,7 +57,8 @@ class Session(LessonsMixin):
     client : the viser client (its own ``gui`` and ``scene``)
     vessel : preset name to start with
     dt : simulation step, s
-    push_hz : loop ticks (plot pushes) per second
+    push_hz : loop ticks (plot pushes) per second; 15 is about what a software-rendered page
+        draws, and a control change is pushed at once whatever the rate (:meth:`poke`)
     scene_hz : 3D scene updates per second (each costs the browser a full WebGL frame,
         ~0.1 s under software rendering, so it is kept below the plot rate)
     record_samples : samples of the log kept in memory (2.5 h at 50 Hz, 12.6 MB, by default;
@@ -67,7 +68,7 @@ class Session(LessonsMixin):
     """
 
     def __init__(self, client: viser.ClientHandle, vessel: str = "cargo", dt: float = 0.02,
-                 push_hz: float = 25.0, scene_hz: float = 10.0, record_samples: int = 450_000,
+                 push_hz: float = 15.0, scene_hz: float = 10.0, record_samples: int = 450_000,
                  scenario: str | None = DEFAULT_SCENARIO):
         self.client = client
         self.client_id = client.client_id
@@ -98,6 +99,7 @@ class Session(LessonsMixin):
         self._suspend = False
         self._stop = threading.Event()
         self._wake = threading.Event()
+        self.urgent = True  # the first frame, or one after a control change, carries every view
         self._last_advance = None
         self._owed = 0.0  # simulation steps due but not yet taken
         self._thread = threading.Thread(target=self._loop, daemon=True, name=f"workbench-session-{client.client_id}")
@@ -177,7 +179,8 @@ class Session(LessonsMixin):
                 next_tick = time.monotonic()
 
     def poke(self) -> None:
-        """Push the next update now (called after a control changed the system)."""
+        """Push the next update now, every view (called after a control changed the system)."""
+        self.urgent = True
         self._wake.set()
 
     def tick(self) -> None:

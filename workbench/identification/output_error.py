@@ -104,6 +104,9 @@ from .varpro import HeadingProblem as _Problem
 ESCAPE_GAP, ESCAPE_T2, ESCAPE_RATIOS = 0.02, 2.0, (0.05, 0.15, 0.4)
 #: T1 − T2 is searched below this many training durations (smoothly bounded).
 T1_CAP = 20.0
+#: Heading noise σ (rad) below which a log counts as noise-free: 1e-7 rad is 6e-6°, a thousand
+#: times finer than a gyro-compass's 0.01° step.
+NOISE_FREE_SIGMA = 1e-7
 
 
 def _grid_starts(T1_0, T2_0, duration, h, count, T_first=None):
@@ -164,8 +167,10 @@ def _search(D: LogData, options, c0, starts, cap):
     final = refine(prob, prob.pack(T1b, T2b, c0, cap), 200, fit_c)
     nfev = sum(sol.nfev for sol in trials) + final.nfev
     T1, T2, c = prob.unpack(final.x, cap)
-    if oe.noise_model and not fit_c:
+    if oe.noise_model and not fit_c and D.sigma_heading > NOISE_FREE_SIGMA:
         # no rudder noise in the input: c = 1 a priori; keep a c < 1 only if it lowers the innovations
+        # (not on noise-free data, whose residual is the simulation's own error: a c < 1 lowers it
+        # further at the cost of a hundred full-length iterations, and moves no parameter)
         cost = {cc: float(np.sum(prob.solve(T1, T2, cc)[1] ** 2)) for cc in (1.0, 0.999, 0.99, 0.9)}
         c_best = min(cost, key=cost.get)
         if c_best < 1.0:
