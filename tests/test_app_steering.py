@@ -92,6 +92,17 @@ def test_nondimensional_gains_beside_k_and_t(cargo):
     assert "K' = K·L/U = **1.75**" in nondimensional_text(CARGO, "cargo (modified)")
 
 
+def test_only_the_gains_the_controller_reads_are_shown(cargo):
+    c = cargo.controls
+    assert not (c.k_d.visible or c.k_i.visible or c.T_f.visible)  # the article's P has no other gains
+    move(c.controller, "pd")
+    assert c.k_d.visible and c.T_f.visible and not c.k_i.visible
+    move(c.controller, "pid")
+    assert c.k_d.visible and c.k_i.visible and c.T_f.visible
+    move(c.controller, "p")
+    assert not (c.k_d.visible or c.k_i.visible or c.T_f.visible)
+
+
 def test_pid_changes_the_poles_shown_and_the_loop_tab(cargo):
     run_ticks(cargo, 2)
     p_map = cargo.page.loop_view.map.content

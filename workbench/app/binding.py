@@ -17,6 +17,7 @@ from .. import autopilot
 from ..errors import InvalidParametersError
 from .settings import (AUTOPILOT_FIELDS, ENVIRONMENT_FIELDS, FIELD_NAMES, GEAR_FIELDS, Settings, clean)
 from .text import escape_markdown
+from .steering_controls import show_gain_boxes
 
 #: Settings fields whose change rebuilds part of the live loop.
 EXCITATION_FIELDS = ("excitation", "amplitude_deg", "period_s")
@@ -111,6 +112,8 @@ def apply_setting(session, field: str) -> None:
     elif field in ESO_FIELDS:
         session._apply_eso()
     elif field in PHYSICS_FIELDS:
+        if field == "controller":
+            show_gain_boxes(session.controls, s.controller)
         if field == "controller" and s.controller != "p" and s.k_d == 0 and s.k_i == 0:
             # Gains a course starts from (pole placement on the first-order model), not zeros.
             gains = autopilot.suggested(session.params, s.controller)

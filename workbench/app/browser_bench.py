@@ -242,6 +242,7 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
             say("cpu")
 
             open_tab(page, "Sensors")
+            noise = session.settings.heading_noise_deg
             latencies = []  # (repetitions=0 skips this probe)
             for i in range(repetitions):
                 latencies.append(_slider_latency_ms(page, session, 0.0 if i % 2 == 0 else 1.0))
@@ -250,6 +251,8 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
                 out["slider_to_plot_ms"] = {"median": statistics.median(seen), "max": max(seen),
                                             "all": [round(x, 1) for x in latencies]}
             say("slider")
+            type_value(page, session.controls.heading_noise, noise)  # back to the scenario's sensor
+            wait_for(lambda: session.settings.heading_noise_deg == noise, 10)
 
             open_tab(page, "Run")
             type_value(page, session.controls.warp, 200)

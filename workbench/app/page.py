@@ -88,6 +88,18 @@ class Page:
         with self.client.atomic():
             return self._push(frame)
 
+    def push_scene(self, frame: Frame) -> None:
+        """Pose the ship, its marks and the camera from ``frame`` (which must carry a scene)."""
+        with self.client.atomic():
+            switched = frame.vessel != self._vessel
+            if switched:
+                self.scene.set_vessel(frame.vessel)
+                self._vessel = frame.vessel
+            s = frame.scene
+            self.scene.update(s["psi"], s["delta"], s["psi_set"], s["track"])
+            if switched:
+                self.scene.reset_camera(self.client)  # the new ship fills the view
+
     def _push(self, frame: Frame):
         if frame.window_s != self.plots.window_s:
             self.plots.set_window(frame.window_s)
@@ -98,15 +110,6 @@ class Page:
         if teach is not None:
             self.loop_view.update(*teach)
             self.ship_view.update(teach[0])
-        if frame.scene is not None:
-            switched = frame.vessel != self._vessel
-            if switched:
-                self.scene.set_vessel(frame.vessel)
-                self._vessel = frame.vessel
-            s = frame.scene
-            self.scene.update(s["psi"], s["delta"], s["psi_set"], s["track"])
-            if switched:
-                self.scene.reset_camera(self.client)  # the new ship fills the view
         if frame.status is not None:
             self.controls.status.content = frame.status
         if frame.gear is not None and self.controls.gear_state is not None:

@@ -49,6 +49,10 @@ from .steering_controls import show_physics
 
 
 
+#: Pause between a tick's GUI batch and its scene batch, s (longer than viser's message window).
+SCENE_GAP_S = 0.02
+
+
 class Session(LessonsMixin):
     """The workbench of one client.
 
@@ -203,6 +207,13 @@ class Session(LessonsMixin):
         if self._stop.is_set():
             return  # the tab is gone: nothing to push to
         self._push(frame)
+        if frame.scene is not None:
+            # A batch of GUI updates only is applied by the browser as it arrives; one that
+            # touches the 3D scene waits for the next WebGL frame. So the scene leaves as a
+            # batch of its own, after viser's 1/60 s message window, and never holds up charts.
+            if self._stop.wait(SCENE_GAP_S):
+                return
+            self.page.push_scene(frame)
         self.ticks += 1
 
     def _frame(self, s: Settings) -> Frame:

@@ -64,12 +64,17 @@ def build_physics_controls(gui: viser.GuiApi, params: NomotoParams, vessel_tab, 
                                                hint="PD and PID start from pole-placement gains (ζ = 0.8)")
             for field, label in NUMBERS.items():
                 lo, hi = LIMITS[field]
-                h[field] = gui.add_number(label, initial_value=getattr(s, field), min=lo, max=hi, step=1e-5)
+                h[field] = gui.add_number(label, initial_value=getattr(s, field), min=lo, max=hi, step=1e-5,
+                                          visible=field in GAINS_USED[s.controller])
     with sea_tab:
         with gui.add_folder("Sea and wind", expand_by_default=True):
             for field in ENVIRONMENT_FIELDS:
                 h[field] = _slider(gui, field, getattr(s, field))
     return h
+
+
+#: The gains each controller uses (the others' boxes are hidden).
+GAINS_USED = {"p": (), "pd": ("k_d", "T_f"), "pid": ("k_d", "k_i", "T_f")}
 
 
 def show_physics(controls, settings: Settings) -> None:
@@ -78,6 +83,15 @@ def show_physics(controls, settings: Settings) -> None:
         handle = getattr(controls, field, None)
         if handle is not None and handle.value != getattr(settings, field):
             handle.value = getattr(settings, field)
+    show_gain_boxes(controls, settings.controller)
+
+
+def show_gain_boxes(controls, controller: str) -> None:
+    """Only the gain boxes the chosen controller reads are shown (none for the article's P)."""
+    for field in NUMBERS:
+        handle = getattr(controls, field, None)
+        if handle is not None:
+            handle.visible = field in GAINS_USED.get(controller, tuple(NUMBERS))
 
 
 def gear_text(saturated: bool, rate_limited: bool, limits) -> str:

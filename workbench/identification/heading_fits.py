@@ -30,14 +30,18 @@ LONG_TRAINING = 4 * PROBE_SAMPLES
 def _first(log, options):
     D = prepare(log, options)
     psi, delta = D.psi[:D.n_train], D.delta[:D.n_train]
-    # A long log is searched near the 1/T of a low-passed coarse copy: every trial of the full
-    # search costs one filter and one least-squares solve over all the training samples.
+    # A long log is searched near the 1/T of a low-passed coarse copy, which also sizes the
+    # initial-state window: every trial of the full search costs one filter and one
+    # least-squares solve over all the training samples.
     coarse = coarse_first_order(psi, delta, D.h, D.state0[:2]) if D.n_train > LONG_TRAINING else None
-    fo = first_order.fit_first_order(psi, delta, D.h, D.state0[:2],
-                                     a_guess=None if coarse is None else coarse.model.inv_T)
+    if coarse is None:
+        fo = first_order.fit_first_order(psi, delta, D.h, D.state0[:2])
+        a_guess = fo.model.inv_T
+    else:
+        fo, a_guess = coarse, coarse.model.inv_T
     D.with_window(fo.model.T)
-    # refit with the initial state read over the window sized for this ship
-    fo = first_order.fit_first_order(psi, delta, D.h, D.state0[:2], a_guess=fo.model.inv_T)
+    # (re)fit with the initial state read over the window sized for this ship
+    fo = first_order.fit_first_order(psi, delta, D.h, D.state0[:2], a_guess=a_guess)
     return D, fo
 
 
