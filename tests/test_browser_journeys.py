@@ -103,10 +103,15 @@ def test_journey_3_identify_under_noise(page_720):
     page, session = page_720
     assert session.settings.heading_noise_deg > 0  # the default scenario is noisy
     assert session.settings.method == "output-error"  # the second-order fit with intervals it teaches
-    type_value(page, session.controls.warp, 200)
-    samples = int(600 / session.dt)
-    wait_for(lambda: len(session.record) - session.record.segment_start() >= samples, 90)
+    # Ten minutes recorded from rest with the sensor's noise from its first seed, not however
+    # long the page took to load: the 95 % intervals of one fixed realisation are checked, so
+    # the outcome does not depend on the machine's timing (a random one misses ~1 in 7 times).
     session.pause()
+    with session.lock:
+        session.live.set_sensors(session.settings)
+        session.live.reset()
+        for _ in range(30):
+            session.live.advance(1000)
     open_tab(page, "Identify")
     page.get_by_role("button", name="Identify", exact=True).click()
     open_tab(page, "Validation")
