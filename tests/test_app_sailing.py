@@ -56,7 +56,9 @@ def test_the_vessel_sails_at_the_simulated_position_with_its_track(session):
     # A multisine weaves about a mean course: the displacement is at most the path U·t, and most of it.
     assert 0.7 * speed * t[-1] < travelled <= speed * t[-1] * (1 + 1e-6)
     trail = scene.trail.points  # segments (n, 2, 3), float32
-    np.testing.assert_allclose(trail[-1, 1, :2], (east[-1], north[-1]), rtol=1e-6, atol=1e-2)
+    head = scene.trail_head.points  # one segment from the trail's end to the ship
+    np.testing.assert_allclose(head[0, 0], trail[-1, 1], atol=1e-3)
+    np.testing.assert_allclose(head[0, 1, :2], (east[-1], north[-1]), rtol=1e-6, atol=1e-2)
     # Every trail point lies on the simulated path (within float32 and one step of travel).
     path = np.column_stack([east, north])
     gaps = np.min(np.linalg.norm(trail[:, 0, None, :2] - path[None, ::5], axis=2), axis=1)
@@ -126,3 +128,23 @@ def test_the_recording_carries_the_sensor_fields_and_passes_its_own_gear_check(s
     data = prepare(request.log, request.options)
     assert data.input_label.startswith("rudder_cmd through gear"), data.warnings
     assert not any("steering-gear" in w for w in data.warnings)
+
+
+def test_a_reset_draws_the_new_track_at_once(session):
+    """The whole trail is resent at most once a second, but a reset's new track is drawn at
+    once: no old trail, and no head segment from the old trail's end across the sea."""
+    session.configure(warp=100.0, excitation="multisine", amplitude_deg=30.0)
+    run_ticks(session, 60)
+    _settle_scene(session)
+    session.reset()
+    session.running = True
+    run_ticks(session, 4)
+    _settle_scene(session)
+    scene = session.page.scene
+    trail, head = scene.trail.points, scene.trail_head.points
+    np.testing.assert_allclose(trail[0, 0, :2], (0.0, 0.0), atol=1e-6)  # the new track starts at rest, at 0
+    # 4 ticks of 100×: ~27 s of ship time, one trail point per 2 s (the old track had ~200)
+    assert len(trail) < 20
+    np.testing.assert_allclose(head[0, 0], trail[-1, 1], atol=1e-3)
+    h = session.history
+    np.testing.assert_allclose(head[0, 1, :2], (h.last("east"), h.last("north")), atol=1e-2)

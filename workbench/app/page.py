@@ -32,6 +32,7 @@ class TrackSnapshot:
     def __init__(self, track):
         self.position = np.array(track.position, dtype=float)
         self.revision = track.revision
+        self.serial = track.serial
         self._trail = track.trail()
 
     def trail(self) -> np.ndarray:

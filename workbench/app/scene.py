@@ -22,6 +22,7 @@ from __future__ import annotations
 import itertools
 import json
 import runpy
+import time
 from importlib import resources
 from dataclasses import dataclass
 from functools import lru_cache
@@ -37,6 +38,8 @@ PARTS = ("hull", "superstructure", "rudder")
 RUDDER_SCALE = 2.5
 #: The camera looks this many ship lengths east of the ship (it sits left of centre between the panels).
 CAMERA_TARGET_OFFSET = -0.1
+#: Least wall time between two sends of the whole trail, s.
+TRAIL_REFRESH_S = 1.0
 #: Trail revisions, shared by every track so a fresh track (after a reset) never repeats one.
 _REVISIONS = itertools.count()
 
@@ -100,6 +103,7 @@ class Track:
         self._spacing = trail_spacing_s
         self._samples = 0
         self.revision = next(_REVISIONS)  # changes whenever a trail point is added: the scene resends only then
+        self.serial = self.revision  # which track this is (a reset starts a new one)
 
     def follow(self, north: np.ndarray, east: np.ndarray, dt: float) -> None:
         """Take the positions of the next samples (from the history), one every ``dt`` seconds."""
@@ -205,7 +209,12 @@ class VesselScene:
         self.scene.add_label("/setpoint/label", "set-point course", position=(1.2 * radius, 0.0, 1.0))
         self.trail = self.scene.add_line_segments("/trail", np.zeros((1, 2, 3)), colors=(70, 70, 95),
                                                   thickness=2.5, thickness_units="screen")
+        self.trail_head = self.scene.add_line_segments("/trail_head", np.zeros((1, 2, 3)), colors=(70, 70, 95),
+                                                       thickness=2.5, thickness_units="screen")
         self._trail_revision = -1
+        self._trail_sent_at = -np.inf
+        self._trail_serial = None
+        self._trail_end = None
 
     def update(self, psi: float, delta: float, psi_set: float, track: Track) -> None:
         """Place and yaw the vessel, deflect the rudder, draw the set-point course and the track,
@@ -226,12 +235,21 @@ class VesselScene:
             self.setpoint.visible = False
         cell = np.round(position / self.grid_section) * self.grid_section
         self.water.position = (float(cell[0]), float(cell[1]), 0.0)
-        if track.revision != self._trail_revision:
-            self._trail_revision = track.revision
+        # The long trail (up to 900 segments) is resent at most once a second: each send rebuilds
+        # its line in the browser, which under software WebGL slows every frame that follows.
+        # A one-segment head joins its end to the ship in between. A new track (a reset) is
+        # drawn at once, so no head reaches back to the old one.
+        now = time.monotonic()
+        new_track = track.serial != self._trail_serial
+        if track.revision != self._trail_revision and (new_track or now - self._trail_sent_at >= TRAIL_REFRESH_S):
             trail = track.trail()
             if len(trail) >= 2:
+                self._trail_revision, self._trail_sent_at, self._trail_serial = track.revision, now, track.serial
                 pts = np.column_stack([trail, np.full(len(trail), 0.2)]).astype(np.float32)
                 self.trail.points = np.stack([pts[:-1], pts[1:]], axis=1)
+                self._trail_end = trail[-1]
+        if self._trail_end is not None:
+            self.trail_head.points = np.array([[[*self._trail_end, 0.2], [east, north, 0.2]]], dtype=np.float32)
         self.position = position.copy()
         self._follow_camera()
 
