@@ -15,6 +15,7 @@ import pytest
 from scipy import signal
 
 from test_app_session import FakeClient, run_ticks
+from workbench.app.frames import scene_hold_ticks
 from workbench.app import jobs
 from workbench.app.controls import SOURCES
 from workbench.app.observer_view import disturbance_estimate
@@ -36,9 +37,10 @@ def session(server, monkeypatch):
 
 
 def _settle_scene(s: Session) -> None:
-    """Pause, then tick until a scene update has drawn the newest sample."""
+    """Pause, then tick until a scene update has drawn the newest sample (after the pause a
+    control change imposes on the 3D view)."""
     s.running = False
-    run_ticks(s, int(round(s.push_hz / s.settings.scene_hz)) + 1)
+    run_ticks(s, scene_hold_ticks(s.push_hz) + int(round(s.push_hz / s.settings.scene_hz)) + 1)
 
 
 def test_the_vessel_sails_at_the_simulated_position_with_its_track(session):
@@ -148,3 +150,21 @@ def test_a_reset_draws_the_new_track_at_once(session):
     np.testing.assert_allclose(head[0, 0], trail[-1, 1], atol=1e-3)
     h = session.history
     np.testing.assert_allclose(head[0, 1, :2], (h.last("east"), h.last("north")), atol=1e-2)
+
+
+def test_the_3d_view_waits_while_a_control_moves_and_the_charts_do_not(session):
+    """A control change holds the scene for scene_hold_ticks (each scene batch makes a software
+    renderer draw continuously for a while, which delays the charts that show the change)."""
+    session.configure(warp=100.0)
+    run_ticks(session, 20)
+    scene, chart = session.page.scene, session.plots.charts["heading"]
+    session.configure(heading_noise_deg=0.3)  # a control change
+    held = np.array(scene.vessel.position)
+    data = chart.handle.data
+    run_ticks(session, scene_hold_ticks(session.push_hz) - 1)
+    np.testing.assert_array_equal(scene.vessel.position, held)  # the ship waits ...
+    assert chart.handle.data[0].shape == data[0].shape and chart.handle.data is not data  # ... the charts move
+    session.running = False  # (pausing is no control change: the hold is not renewed)
+    run_ticks(session, int(round(session.push_hz / session.settings.scene_hz)) + 2)
+    h = session.history
+    np.testing.assert_allclose(scene.vessel.position[:2], (h.last("east"), h.last("north")), atol=1e-6)

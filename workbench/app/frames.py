@@ -25,6 +25,15 @@ EKF_HZ = 4.0
 STATUS_HZ, OBSERVER_HZ, MANOEUVRE_HZ = 4.0, 7.5, 1.0
 
 
+#: The 3D view is not updated for this long after a control change, s.
+SCENE_HOLD_S = 0.6
+
+
+def scene_hold_ticks(push_hz: float) -> int:
+    """Ticks of a loop at ``push_hz`` without a scene update after a control change."""
+    return int(np.ceil(SCENE_HOLD_S * push_hz))
+
+
 def due(tick: int, hz: float, push_hz: float) -> bool:
     """Whether tick number ``tick`` of a loop at ``push_hz`` carries a view updated ``hz`` times a
     second: the ticks where ``tick·hz/push_hz`` passes a whole number (every tick if hz ≥ push_hz)."""
@@ -40,7 +49,11 @@ def build_frame(session, s) -> Frame:
     window = live.window(s.window_s, session.page.plots.max_points, extra)
     urgent, session.urgent = session.urgent, False
     scene = None
-    if len(live.history) and due(session.ticks, s.scene_hz, session.push_hz):
+    # While controls are moving, the 3D view waits: each scene batch makes the browser render
+    # continuously for a quarter of a second, which under software WebGL holds up the charts
+    # that show what the control did.
+    calm = session.changed_tick is None or session.ticks - session.changed_tick >= scene_hold_ticks(session.push_hz)
+    if len(live.history) and calm and due(session.ticks, s.scene_hz, session.push_hz):
         scene = dict(live.latest(), track=TrackSnapshot(live.track))
     job = session.job.poll()
     status = gear = manoeuvre = None

@@ -104,6 +104,7 @@ class Session(LessonsMixin):
         self._stop = threading.Event()
         self._wake = threading.Event()
         self.urgent = True  # the first frame, or one after a control change, carries every view
+        self.changed_tick = None  # the tick at which a control last changed
         self._last_advance = None
         self._owed = 0.0  # simulation steps due but not yet taken
         self._thread = threading.Thread(target=self._loop, daemon=True, name=f"workbench-session-{client.client_id}")
@@ -185,6 +186,7 @@ class Session(LessonsMixin):
     def poke(self) -> None:
         """Push the next update now, every view (called after a control changed the system)."""
         self.urgent = True
+        self.changed_tick = self.ticks
         self._wake.set()
 
     def tick(self) -> None:
