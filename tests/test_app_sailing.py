@@ -168,3 +168,17 @@ def test_the_3d_view_waits_while_a_control_moves_and_the_charts_do_not(session):
     run_ticks(session, int(round(session.push_hz / session.settings.scene_hz)) + 2)
     h = session.history
     np.testing.assert_allclose(scene.vessel.position[:2], (h.last("east"), h.last("north")), atol=1e-6)
+
+
+def test_a_paused_tab_pushes_only_what_changed(session):
+    run_ticks(session, 10)
+    session.pause()  # (a control change: every view is drawn once more)
+    run_ticks(session, 20)
+    chart, scene = session.plots.charts["heading"], session.page.scene
+    data, pose = chart.handle.data, np.array(scene.vessel.position)
+    run_ticks(session, 30)
+    assert chart.handle.data is data  # nothing new to plot: nothing pushed
+    session.configure(heading_noise_deg=0.4)  # a control change draws the charts again
+    run_ticks(session, 1)
+    assert chart.handle.data is not data
+    np.testing.assert_array_equal(scene.vessel.position, pose)

@@ -46,15 +46,23 @@ def build_frame(session, s) -> Frame:
     n, idx = live.window_index(s.window_s, session.page.plots.max_points)
     every = max(1, round(session.push_hz / EKF_HZ))
     extra = live.ekf_columns(n, session.ticks, every) if s.show_ekf and n > 10 else {}
-    window = live.window(s.window_s, session.page.plots.max_points, extra)
     urgent, session.urgent = session.urgent, False
+    # A paused tab pushes nothing that has not changed: a view is stale after the loop moved or
+    # a control changed, and drawn once at its next due tick.
+    if urgent or session.moved:
+        session.stale.update(("plots", "observer", "scene"))
+    window = None
+    if "plots" in session.stale:
+        window = live.window(s.window_s, session.page.plots.max_points, extra)
+        session.stale.discard("plots")
     scene = None
     # While controls are moving, the 3D view waits: each scene batch makes the browser render
     # continuously for a quarter of a second, which under software WebGL holds up the charts
     # that show what the control did.
     calm = session.changed_tick is None or session.ticks - session.changed_tick >= scene_hold_ticks(session.push_hz)
-    if len(live.history) and calm and due(session.ticks, s.scene_hz, session.push_hz):
+    if len(live.history) and calm and "scene" in session.stale and due(session.ticks, s.scene_hz, session.push_hz):
         scene = dict(live.latest(), track=TrackSnapshot(live.track))
+        session.stale.discard("scene")
     job = session.job.poll()
     status = gear = manoeuvre = None
     if urgent or job is not None or due(session.ticks, STATUS_HZ, session.push_hz):
@@ -72,7 +80,8 @@ def build_frame(session, s) -> Frame:
             status += " · rudder at its rate limit"
         gear = gear_text(saturated, rate_limited, s.limits())
     observer = None
-    if urgent or due(session.ticks, OBSERVER_HZ, session.push_hz):  # 4 charts: the push's largest part
+    if "observer" in session.stale and (urgent or due(session.ticks, OBSERVER_HZ, session.push_hz)):
+        session.stale.discard("observer")  # (4 charts: the push's largest part)
         span = s.window_s
         if session.observer_detail and s.eso_bandwidth_mode:
             from .observer_view import detail_span

@@ -43,7 +43,7 @@ class TrackSnapshot:
 class Frame:
     """One tick's worth of page content, computed under the session lock."""
 
-    window: dict  # decimated plot window (copies), SI
+    window: dict | None  # decimated plot window (copies), SI, or None: unchanged since the last push
     window_s: float
     vessel: str
     scene: dict | None  # psi, delta, psi_set (rad) and track (TrackSnapshot), or None: not this tick
@@ -104,7 +104,8 @@ class Page:
     def _push(self, frame: Frame):
         if frame.window_s != self.plots.window_s:
             self.plots.set_window(frame.window_s)
-        self.plots.show(frame.window)
+        if frame.window is not None:
+            self.plots.show(frame.window)
         if frame.observer is not None:
             self.observer.show(frame.observer, frame.window_s, frame.omega0, frame.detail, frame.params)
         teach, self._teach = self._teach, None

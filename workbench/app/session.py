@@ -105,6 +105,8 @@ class Session(LessonsMixin):
         self._wake = threading.Event()
         self.urgent = True  # the first frame, or one after a control change, carries every view
         self.changed_tick = None  # the tick at which a control last changed
+        self.moved = False  # this tick advanced the simulation
+        self.stale: set = set()  # views not yet drawn since the loop moved or a control changed
         self._last_advance = None
         self._owed = 0.0  # simulation steps due but not yet taken
         self._thread = threading.Thread(target=self._loop, daemon=True, name=f"workbench-session-{client.client_id}")
@@ -197,6 +199,7 @@ class Session(LessonsMixin):
             # Simulated time follows wall time × warp, however late or early this tick is.
             wall = self.tick_s if self._last_advance is None else min(now - self._last_advance, 3 * self.tick_s)
             self._last_advance = now
+            self.moved = False
             if self.running and self.held is None:
                 self._owed += s.warp * wall / self.dt
                 n = int(self._owed)
@@ -205,6 +208,7 @@ class Session(LessonsMixin):
                 if n >= 2:
                     self._owed -= n
                     self.live.advance(n)
+                    self.moved = True
             frame = self._frame(s)
         if self._stop.is_set():
             return  # the tab is gone: nothing to push to
@@ -242,6 +246,7 @@ class Session(LessonsMixin):
         """Simulate ``n_steps`` samples (under the lock)."""
         with self.lock:
             self.live.advance(n_steps)
+            self.stale.update(("plots", "observer", "scene"))
 
     # ------------------------------------------------------------------ wiring
 
