@@ -12,7 +12,8 @@ server on an ephemeral port, opens one tab and measures
   data, the demo's method) until the heading overlay holds data (the ψ'''
   one is drawn only where it is meaningful);
 * ``identify_long_to_overlay_s``: the same on a 2 h recording (360 000
-  samples), then ``download_log_s`` for that recording's CSV (click to file
+  samples; ``identify_job_s`` and ``identify_long_job_s`` are the server's
+  share, the identification job's own time), then ``download_log_s`` for that recording's CSV (click to file
   saved, ``download_log_mb``);
 * ``server_cpu_percent_one_tab``: CPU time of the server process over wall
   time while one tab streams (the browser runs in its own processes), and
@@ -174,6 +175,14 @@ def _identify_overlay_s(page, session) -> tuple[float, int]:
     return float(page.evaluate("(p) => p.promise", probe)), n
 
 
+def _job_s(session) -> float:
+    """The server's share of the last Identify: its job's time, as the status line says it."""
+    import re
+
+    found = re.search(r"Done\*\* in ([\d.]+) s", session.controls.identify_status.content)
+    return float(found.group(1)) if found else float("nan")
+
+
 def _pushes_per_s(page, session, seconds: float = 4.0) -> float:
     uuid = session.plots.charts["heading"].uuid
     return float(page.evaluate("""([u, ms]) => new Promise((resolve) => {
@@ -264,6 +273,7 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
             session.pause()
             seconds, n = _identify_overlay_s(page, session)
             out["identify_to_overlay_s"] = seconds
+            out["identify_job_s"] = _job_s(session)
             out["identify_samples"] = n
             say("identify")
             out["identify_method"] = session.controls.method.value
@@ -275,6 +285,7 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
                 session.pause()
                 seconds, n = _identify_overlay_s(page, session)
                 out["identify_long_to_overlay_s"], out["identify_long_samples"] = seconds, n
+                out["identify_long_job_s"] = _job_s(session)
                 say("identify 2 h")
                 with tempfile.TemporaryDirectory() as folder:
                     t0 = time.perf_counter()

@@ -59,11 +59,15 @@ def _solve(cols, psi, state0):
     return beta, y - A @ beta
 
 
+#: Trials of a = 1/T around a guess (ratio 1.41 between neighbours).
+NEAR_GUESS = 5
+
+
 def _search_grid(a_guess, duration: float, a_max: float) -> np.ndarray:
     """The values of a = 1/T tried before the bounded search: the whole possible range, or,
-    given a stable guess, a factor of three either side of it (a fifth of the trials)."""
-    if a_guess is not None and np.isfinite(a_guess) and 1.0 / duration < a_guess < a_max / 3:
-        return a_guess * np.geomspace(1 / 3, 3, 9)
+    given a stable guess, a factor of two either side of it (a sixth of the trials)."""
+    if a_guess is not None and np.isfinite(a_guess) and 1.0 / duration < a_guess < a_max / 2:
+        return a_guess * np.geomspace(1 / 2, 2, NEAR_GUESS)
     return np.concatenate([-np.geomspace(10.0 / duration, 0.1 / duration, 6), [0.0],
                            np.geomspace(0.1 / duration, a_max, 24)])
 
@@ -88,7 +92,7 @@ def fit_first_order(psi: np.ndarray, delta: np.ndarray, h: float, state0: tuple,
     costs = np.array([cost(a) for a in grid])
     costs[~np.isfinite(costs)] = np.inf
     i = int(np.argmin(costs))
-    if a_guess is not None and grid.size == 9 and i in (0, grid.size - 1):
+    if a_guess is not None and grid.size == NEAR_GUESS and i in (0, grid.size - 1):
         grid = _search_grid(None, duration, a_max)  # the guess was wrong: search everywhere
         costs = np.array([cost(a) for a in grid])
         costs[~np.isfinite(costs)] = np.inf
