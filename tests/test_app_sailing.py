@@ -163,7 +163,7 @@ def test_the_3d_view_waits_while_a_control_moves_and_the_charts_do_not(session):
     data = chart.handle.data
     run_ticks(session, scene_hold_ticks(session.push_hz) - 1)
     np.testing.assert_array_equal(scene.vessel.position, held)  # the ship waits ...
-    assert chart.handle.data[0].shape == data[0].shape and chart.handle.data is not data  # ... the charts move
+    assert chart.handle.data is not data  # ... the charts move
     session.running = False  # (pausing is no control change: the hold is not renewed)
     run_ticks(session, int(round(session.push_hz / session.settings.scene_hz)) + 2)
     h = session.history

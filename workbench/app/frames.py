@@ -22,11 +22,11 @@ from .text import escape_markdown
 EKF_HZ = 4.0
 #: Updates per second of the status line, the Estimates tab and the manoeuvre measures (the Motion
 #: charts follow every tick, the scene its own rate); a control change updates all of them at once.
-STATUS_HZ, OBSERVER_HZ, MANOEUVRE_HZ = 4.0, 7.5, 1.0
+STATUS_HZ, OBSERVER_HZ, MANOEUVRE_HZ = 2.5, 5.0, 1.0
 
 
 #: The 3D view is not updated for this long after a control change, s.
-SCENE_HOLD_S = 0.6
+SCENE_HOLD_S = 1.0
 
 
 def scene_hold_ticks(push_hz: float) -> int:
@@ -53,7 +53,7 @@ def build_frame(session, s) -> Frame:
         session.stale.update(("plots", "observer", "scene"))
     window = None
     if "plots" in session.stale:
-        window = live.window(s.window_s, session.page.plots.max_points, extra)
+        window = live.window(s.window_s, session.page.plots.max_points, extra, keys=session.page.plots.keys)
         session.stale.discard("plots")
     scene = None
     # While controls are moving, the 3D view waits: each scene batch makes the browser render

@@ -209,11 +209,15 @@ class LiveLoop:
         stride = max(1, -(-n // max_points))
         return n, np.arange(n - 1, -1, -stride)[::-1]
 
-    def window(self, window_s: float, max_points: int, extra: dict | None = None) -> dict:
+    def window(self, window_s: float, max_points: int, extra: dict | None = None, keys=None) -> dict:
         """Copies of the decimated plot window (so the plots can be pushed after the lock is
-        released); ``extra`` maps names to arrays over the same n samples (e.g. EKF estimates)."""
+        released); ``extra`` maps names to arrays over the same n samples (e.g. EKF estimates);
+        ``keys``: only these history columns (and ``t``), None for all."""
         n, idx = self.window_index(window_s, max_points)
-        columns = dict(self.history.tail(n), **(extra or {}))
+        tail = self.history.tail(n)
+        if keys is not None:
+            tail = {k: tail[k] for k in ("t", *keys) if k in tail}
+        columns = dict(tail, **(extra or {}))
         return {name: np.asarray(column)[idx] for name, column in columns.items()}
 
     def ekf_columns(self, n: int, tick: int, every: int) -> dict:

@@ -218,6 +218,8 @@ class LivePlots:
         self.charts = {name: Chart(gui, container, spec, window_s, height) for name, spec in LIVE_CHARTS.items()}
         self.max_points = max_points
         self.window_s = window_s
+        #: the history columns these charts draw
+        self.keys = tuple(dict.fromkeys(s.key for spec in LIVE_CHARTS.values() for s in spec.series))
 
     def set_window(self, window_s: float) -> None:
         self.window_s = window_s

@@ -98,7 +98,7 @@ class Track:
 
     def __init__(self, trail_points: int = 900, trail_spacing_s: float = 2.0):
         self.position = np.zeros(2)
-        self._trail: list[np.ndarray] = [self.position.copy()]
+        self._trail = np.zeros((1, 2))  # (n, 2) array: copying it for a frame is one memcpy
         self._trail_points = trail_points
         self._spacing = trail_spacing_s
         self._samples = 0
@@ -114,15 +114,14 @@ class Track:
         index = np.arange(self._samples + 1, self._samples + len(path) + 1)
         kept = path[index % every == 0]
         if len(kept):
-            self._trail.extend(kept)
-            del self._trail[:-self._trail_points]
+            self._trail = np.concatenate([self._trail, kept])[-self._trail_points:]
             self.revision = next(_REVISIONS)
         self._samples += len(path)
         self.position = path[-1]
 
     def trail(self) -> np.ndarray:
         """Trail points (east, north) from the oldest kept to the current position, shape (n, 2)."""
-        return np.array(self._trail + [self.position])
+        return np.concatenate([self._trail, self.position[None, :]])
 
 
 class VesselScene:
