@@ -7,7 +7,9 @@ server on an ephemeral port, opens one tab and measures
   and ``page_load_to_first_plot_s`` until the heading chart holds data;
 * ``slider_to_plot_ms``: from the keystroke that changes the heading-noise
   σ to the first plotted sample that shows it, in the page's own clock
-  (median and all repetitions);
+  (median and all repetitions), and its split: ``server_median`` from the
+  server receiving the value to the end of the push that carries it,
+  ``browser_median`` the rest (input, transport, drawing);
 * ``identify_to_overlay_s``: from the click on Identify (10 min of 50 Hz
   data, the demo's method) until the heading overlay holds data (the ψ'''
   one is drawn only where it is meaningful);
@@ -134,18 +136,45 @@ _SLIDER_PROBE = """
 """
 
 
-def _slider_latency_ms(page, session, value: float) -> float:
-    """Latency of one heading-noise change, measured in the page."""
+class _ServerClock:
+    """When the server received the heading-noise value, and when each push after it ended."""
+
+    def __init__(self, session):
+        self.received: list[float] = []
+        self.pushed: list[float] = []
+        session.controls.heading_noise.on_update(lambda _: self.received.append(time.perf_counter()))
+        push = session.page.push
+
+        def timed_push(frame):
+            try:
+                return push(frame)
+            finally:
+                self.pushed.append(time.perf_counter())
+        session.page.push = timed_push
+
+    def share_ms(self, since: int) -> float:
+        """The server's share of the change received after ``since`` earlier ones: from receipt
+        to the end of the first push after it (the one that carries it), ms."""
+        if len(self.received) <= since:
+            return float("nan")
+        got = self.received[since]
+        return 1000 * (min((t for t in self.pushed if t > got), default=float("nan")) - got)
+
+
+def _slider_latency_ms(page, session, value: float, clock: _ServerClock | None = None):
+    """(latency of one heading-noise change measured in the page, the server's share), ms."""
     handle = session.controls.heading_noise
     box = number_input(page, handle)
     box_id = page.evaluate("(e) => { if (!e.id) e.id = 'bench-noise-box'; return e.id; }", box.element_handle())
     chart_uuid = session.plots.charts["heading"].uuid
     probe = page.evaluate_handle(_SLIDER_PROBE, [f"[id='{box_id}']", chart_uuid, value > 0])
+    before = len(clock.received) if clock else 0
     box.click()
     box.press("Control+a")
     box.type(f"{value:g}")
     box.press("Enter")
-    return float(page.evaluate("(p) => p.promise", probe))
+    total = float(page.evaluate("(p) => p.promise", probe))
+    return total, (clock.share_ms(before) if clock else float("nan"))
 
 
 def _identify_overlay_s(page, session) -> tuple[float, int]:
@@ -252,13 +281,21 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
 
             open_tab(page, "Sensors")
             noise = session.settings.heading_noise_deg
-            latencies = []  # (repetitions=0 skips this probe)
+            latencies, server_ms = [], []  # (repetitions=0 skips this probe)
+            clock = _ServerClock(session)
             for i in range(repetitions):
-                latencies.append(_slider_latency_ms(page, session, 0.0 if i % 2 == 0 else 1.0))
+                total, share = _slider_latency_ms(page, session, 0.0 if i % 2 == 0 else 1.0, clock)
+                latencies.append(total)
+                server_ms.append(share)
             seen = [x for x in latencies if x == x]  # NaN: the probe gave up after 20 s
             if seen:
+                shares = [x for x in server_ms if x == x]
                 out["slider_to_plot_ms"] = {"median": statistics.median(seen), "max": max(seen),
-                                            "all": [round(x, 1) for x in latencies]}
+                                            "all": [round(x, 1) for x in latencies],
+                                            "server_median": statistics.median(shares) if shares else None,
+                                            "browser_median": statistics.median(
+                                                [t - c for t, c in zip(latencies, server_ms) if t == t and c == c])
+                                            if shares else None}
             say("slider")
             type_value(page, session.controls.heading_noise, noise)  # back to the scenario's sensor
             wait_for(lambda: session.settings.heading_noise_deg == noise, 10)
