@@ -80,11 +80,12 @@ class Page:
     # ------------------------------------------------------------------ per tick (loop thread)
 
     def push(self, frame: Frame):
-        """Show ``frame``; returns the finished job outcome it carried, if any.
+        """Show ``frame``'s charts and text (the scene: :meth:`push_scene`); returns the finished
+        job outcome it carried, if any.
 
-        One tick's updates leave as one batch: viser wakes its sender once per batch instead of
-        once per property (a cross-thread wake-up each, a tenth of the server's time at 25 Hz),
-        and the browser applies charts, scene and text together.
+        One tick's GUI updates leave as one batch: viser wakes its sender once per batch instead
+        of once per property (a cross-thread wake-up each, a tenth of the server's time at 25
+        pushes a second), and a batch of GUI updates only is applied by the browser on arrival.
         """
         with self.client.atomic():
             return self._push(frame)
