@@ -182,3 +182,11 @@ def test_a_paused_tab_pushes_only_what_changed(session):
     run_ticks(session, 1)
     assert chart.handle.data is not data
     np.testing.assert_array_equal(scene.vessel.position, pose)
+
+
+def test_a_new_preset_is_drawn_at_once_despite_the_wait(session):
+    """The wait after a control change holds poses, not a new preset's ship."""
+    run_ticks(session, 5)
+    session.set_preset("patrol")
+    run_ticks(session, int(round(session.push_hz / session.settings.scene_hz)) + 1)
+    assert session.page.vessel_shown == "patrol" and session.page.scene.look.length_m == 30.0

@@ -59,7 +59,9 @@ def build_frame(session, s) -> Frame:
     # While controls are moving, the 3D view waits: each scene batch makes the browser render
     # continuously for a quarter of a second, which under software WebGL holds up the charts
     # that show what the control did.
-    calm = session.changed_tick is None or session.ticks - session.changed_tick >= scene_hold_ticks(session.push_hz)
+    # (A new preset's ship is drawn at once.)
+    calm = (session.changed_tick is None or session.ticks - session.changed_tick >= scene_hold_ticks(session.push_hz)
+            or session.vessel != session.page.vessel_shown)
     if len(live.history) and calm and "scene" in session.stale and due(session.ticks, s.scene_hz, session.push_hz):
         scene = dict(live.latest(), track=TrackSnapshot(live.track))
         session.stale.discard("scene")

@@ -77,6 +77,11 @@ class Page:
         self._warning = ""
         self._teach = None  # (params, vessel) the teaching views should show next
 
+    @property
+    def vessel_shown(self) -> str:
+        """The preset whose ship the 3D view shows."""
+        return self._vessel
+
     # ------------------------------------------------------------------ per tick (loop thread)
 
     def push(self, frame: Frame):
