@@ -9,7 +9,9 @@ rate is fitted (one physical number, no free decay), and validation starts
 from the measured state. For fixed a the heading is linear in (g, g·δ0)
 (:func:`~workbench.identification.response.first_order_columns`); a is found
 by a grid over its possible range, from −10/duration (unstable) to 1/(2Δt),
-refined by a bounded scalar search — no start value needed.
+refined by a bounded scalar search — no start value needed; a long log is
+searched near the answer of a coarse copy instead (``a_guess``, five trials
+rather than 31, with the whole range as the fallback).
 
 Intervals: Gauss–Newton, or the HAC sandwich when the residuals are not
 white (:func:`~workbench.identification.uncertainty.least_squares_covariance`).
