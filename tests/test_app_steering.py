@@ -10,13 +10,12 @@ manoeuvre — for the measures read off the live run.
 
 from __future__ import annotations
 
-import time
 import types
 
 import numpy as np
 import pytest
 
-from test_app_session import FakeClient
+from test_app_session import FakeClient, run_ticks
 from workbench import autopilot as ap
 from workbench import manoeuvres
 from workbench.app.controls import Controls
@@ -28,32 +27,22 @@ from workbench.steering import vessel_limits
 from workbench.vessels import CARGO, particulars
 
 
-def make_session(server, vessel):
-    return Session(FakeClient(server), vessel, scenario=None)
+def _session(server, vessel):
+    s = Session(FakeClient(server), vessel, scenario=None)
+    yield s
+    s.stop()
+    server.gui.reset()
+    server.scene.reset()
 
 
 @pytest.fixture
 def cargo(server):
-    s = make_session(server, "cargo")
-    yield s
-    s.stop()
-    server.gui.reset()
-    server.scene.reset()
+    yield from _session(server, "cargo")
 
 
 @pytest.fixture
 def patrol(server):
-    s = make_session(server, "patrol")
-    yield s
-    s.stop()
-    server.gui.reset()
-    server.scene.reset()
-
-
-def run_ticks(s: Session, n: int) -> None:
-    for _ in range(n):
-        s._last_advance = time.monotonic() - s.tick_s
-        s.tick()
+    yield from _session(server, "patrol")
 
 
 def move(handle, value) -> None:

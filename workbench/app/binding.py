@@ -101,12 +101,7 @@ def apply_setting(session, field: str) -> None:
     s = session.settings
     live = session.live
     if field in EXCITATION_FIELDS:
-        try:
-            live.set_excitation(s)
-        except InvalidParametersError as exc:
-            session._warn(f"**Excitation not changed:** {escape_markdown(exc)}")
-            return
-        session._warn(None)
+        _apply_or_warn(session, "Excitation", live.set_excitation, s)
     elif field in SENSOR_FIELDS:
         live.set_sensors(s)
     elif field in ESO_FIELDS:
@@ -114,18 +109,25 @@ def apply_setting(session, field: str) -> None:
     elif field in PHYSICS_FIELDS:
         if field == "controller":
             show_gain_boxes(session.controls, s.controller)
-        if field == "controller" and s.controller != "p" and s.k_d == 0 and s.k_i == 0:
-            # Gains a course starts from (pole placement on the first-order model), not zeros.
-            gains = autopilot.suggested(session.params, s.controller)
-            session.settings = s = replace(s, k_d=gains.k_d, k_i=gains.k_i, T_f=gains.T_f)
-            show_gains(session)
-        try:
-            live.set_physics(s)
-        except InvalidParametersError as exc:
-            session._warn(f"**Steering not changed:** {escape_markdown(exc)}")
-            return
-        session._warn(None)
-        session._show_poles(session.params)
+            if s.controller != "p" and s.k_d == 0 and s.k_i == 0:
+                # Gains a course starts from (pole placement on the first-order model), not zeros.
+                gains = autopilot.suggested(session.params, s.controller)
+                session.settings = s = replace(s, k_d=gains.k_d, k_i=gains.k_i, T_f=gains.T_f)
+                show_gains(session)
+        if _apply_or_warn(session, "Steering", live.set_physics, s):
+            session._show_poles(session.params)
+
+
+def _apply_or_warn(session, what: str, change, settings) -> bool:
+    """``change(settings)``; a refusal (nothing changed) is said in the warning line, a success
+    clears it. Returns whether it was applied."""
+    try:
+        change(settings)
+    except InvalidParametersError as exc:
+        session._warn(f"**{what} not changed:** {escape_markdown(exc)}")
+        return False
+    session._warn(None)
+    return True
 
 
 def show_gains(session) -> None:

@@ -49,8 +49,8 @@ def build_frame(session, s) -> Frame:
     urgent, session.urgent = session.urgent, False
     # A paused tab pushes nothing that has not changed: a view is stale after the loop moved or
     # a control changed, and drawn once at its next due tick.
-    if urgent or session.moved:
-        session.stale.update(("plots", "observer", "scene"))
+    if urgent:
+        session.mark_stale()
     window = None
     if "plots" in session.stale:
         window = live.window(s.window_s, session.page.plots.max_points, extra, keys=session.page.plots.keys)

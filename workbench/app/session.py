@@ -105,7 +105,6 @@ class Session(LessonsMixin):
         self._wake = threading.Event()
         self.urgent = True  # the first frame, or one after a control change, carries every view
         self.changed_tick = None  # the tick at which a control last changed
-        self.moved = False  # this tick advanced the simulation
         self.stale: set = set()  # views not yet drawn since the loop moved or a control changed
         self._last_advance = None
         self._owed = 0.0  # simulation steps due but not yet taken
@@ -191,6 +190,10 @@ class Session(LessonsMixin):
         self.changed_tick = self.ticks
         self._wake.set()
 
+    def mark_stale(self) -> None:
+        """Every view is to be drawn again (the loop moved, or a control changed)."""
+        self.stale.update(("plots", "observer", "scene"))
+
     def tick(self) -> None:
         """Advance by warp × tick seconds (unless paused or held), then push plots, scene and status."""
         with self.lock:
@@ -199,7 +202,6 @@ class Session(LessonsMixin):
             # Simulated time follows wall time × warp, however late or early this tick is.
             wall = self.tick_s if self._last_advance is None else min(now - self._last_advance, 3 * self.tick_s)
             self._last_advance = now
-            self.moved = False
             if self.running and self.held is None:
                 self._owed += s.warp * wall / self.dt
                 n = int(self._owed)
@@ -208,7 +210,7 @@ class Session(LessonsMixin):
                 if n >= 2:
                     self._owed -= n
                     self.live.advance(n)
-                    self.moved = True
+                    self.mark_stale()
             frame = self._frame(s)
         if self._stop.is_set():
             return  # the tab is gone: nothing to push to
@@ -246,7 +248,7 @@ class Session(LessonsMixin):
         """Simulate ``n_steps`` samples (under the lock)."""
         with self.lock:
             self.live.advance(n_steps)
-            self.stale.update(("plots", "observer", "scene"))
+            self.mark_stale()
 
     # ------------------------------------------------------------------ wiring
 
