@@ -43,14 +43,15 @@ def due(tick: int, hz: float, push_hz: float) -> bool:
 def build_frame(session, s) -> Frame:
     """This tick's page content (under the lock; copies only)."""
     live = session.live
-    n, idx = live.window_index(s.window_s, session.page.plots.max_points)
-    every = max(1, round(session.push_hz / EKF_HZ))
-    extra = live.ekf_columns(n, session.ticks, every) if s.show_ekf and n > 10 else {}
     urgent, session.urgent = session.urgent, False
     # A paused tab pushes nothing that has not changed: a view is stale after the loop moved or
     # a control changed, and drawn once at its next due tick.
     if urgent:
         session.mark_stale()
+    n, idx = live.window_index(s.window_s, session.page.plots.max_points)
+    every = max(1, round(session.push_hz / EKF_HZ))
+    charts_stale = bool(session.stale & {"plots", "observer"})
+    extra = live.ekf_columns(n, session.ticks, every) if s.show_ekf and n > 10 and charts_stale else {}
     window = None
     if "plots" in session.stale:
         window = live.window(s.window_s, session.page.plots.max_points, extra, keys=session.page.plots.keys)
