@@ -110,7 +110,7 @@ def warning_text(session) -> str:
         poles = format_poles(session.live.sim.poles)
         limits = session.settings.limits()
         bounded = (f"it runs on within the rudder limits (±{limits.max_angle_deg:g}°, "
-                   f"±{limits.max_rate_deg_s:g}°/s), so the oscillation grows into a limit cycle"
+                   f"±{limits.max_rate_deg_s:.3g}°/s), so the oscillation grows into a limit cycle"
                    if limits else "without rudder limits it grows until a state leaves its physical "
                    "range, then stops")
         return (f"**Unstable closed loop:** poles {poles} 1/s; {bounded}. Lower k_p or change the "
