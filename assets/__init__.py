@@ -2,5 +2,5 @@
 
 This folder is the package ``workbench.assets`` in an installed workbench;
 ``make_meshes.py`` rebuilds its files. Read them with
-:func:`workbench.app.scene.load_meshes`.
+:func:`workbench.app.views.scene.load_meshes`.
 """

@@ -33,7 +33,7 @@ def chromium_context(tmp_path_factory):
     if not CHROMIUM.exists():
         pytest.skip(f"{CHROMIUM} not found: apt-get install -y chromium (browser tests need it)")
     sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is in the test extra")
-    from workbench.app.browser_bench import launch
+    from workbench.bench.browser import launch
 
     with sync_api.sync_playwright() as playwright:
         context = launch(playwright, tmp_path_factory.mktemp("chromium-profile"))
@@ -57,7 +57,7 @@ def workbench_server(tmp_path_factory):
 @pytest.fixture
 def workbench_page(chromium_context, workbench_server):
     """A fresh tab (so a fresh session) on the workbench: (page, session, server)."""
-    from workbench.app.browser_bench import open_workbench
+    from workbench.bench.browser import open_workbench
 
     page, session = open_workbench(chromium_context, workbench_server)
     yield page, session, workbench_server
@@ -67,7 +67,7 @@ def workbench_page(chromium_context, workbench_server):
 @pytest.fixture
 def page_720(chromium_context, workbench_server):
     """A fresh tab at 1280×720, the size the journeys are checked and photographed at."""
-    from workbench.app.browser_bench import open_workbench
+    from workbench.bench.browser import open_workbench
 
     page, session = open_workbench(chromium_context, workbench_server)
     page.set_viewport_size(VIEWPORT)

@@ -27,7 +27,7 @@ from functools import lru_cache
 import numpy as np
 
 from workbench.errors import MAX_ERROR_LINE, LogFormatError
-from workbench.logio import read_log_csv
+from workbench.data.logio import read_log_csv
 
 HOSTILE_CELLS = [
     "", " ", "nan", "NaN", "inf", "-inf", "1e400", "1e19", "-1e19", "1e308", "1e-300", "5e-324", "abc",
@@ -44,8 +44,9 @@ HEADER_NAMES = ["time_s", "heading_deg", "heading_rad", "rudder_deg", "rudder_ra
 @lru_cache(maxsize=None)
 def base_logs():
     """Two valid logs (patrol 60 s at 20 Hz, cargo 600 s at 2 Hz), lightly noisy, as degree arrays."""
-    from workbench import excitation, simulation
-    from workbench.vessels import preset
+    from workbench.experiments import excitation
+    from workbench.simulation import run as simulation
+    from workbench.ship.vessels import preset
 
     logs = []
     for vessel, duration, dt in (("patrol", 60.0, 0.05), ("cargo", 600.0, 0.5)):
@@ -259,7 +260,7 @@ def check_read(data: bytes) -> str:
 
 def run_identify(argv: list[str]) -> tuple[int, str, str]:
     """(status, stdout, stderr) of ``python -m workbench *argv`` run in this process."""
-    from workbench import cli
+    from workbench.cli import commands as cli
 
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):

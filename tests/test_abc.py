@@ -8,9 +8,8 @@ of the same criterion.
 import numpy as np
 import pytest
 
-from workbench.identification.abc import (LooCurve, artificial_bee_colony, loo_criterion,
-                                          loo_residuals, tune_C)
-from workbench.identification.lssvr import Standardised, dual_kkt_solve
+from workbench.identification.regression.abc import LooCurve, artificial_bee_colony, loo_criterion, loo_residuals, tune_C
+from workbench.identification.regression.lssvr import Standardised, dual_kkt_solve
 
 
 def _problem(n=40, seed=0):

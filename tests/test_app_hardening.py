@@ -19,9 +19,9 @@ from viser import _messages
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
-from workbench.app.browser_bench import wait_for
+from workbench.bench.browser import wait_for
 from workbench.app.server import serve, shutdown
-from workbench.app.settings import LIMITS
+from workbench.app.state.settings import LIMITS
 
 
 class RawClient:

@@ -58,7 +58,7 @@ def test_meshes_ship_as_package_data_and_every_package_is_listed():
 
 
 def test_scene_reads_the_asset_files():
-    from workbench.app.scene import load_meshes
+    from workbench.app.views.scene import load_meshes
 
     parts, pivot = load_meshes("cargo")
     assert parts["hull"] == (ASSETS / "cargo_hull.glb").read_bytes()

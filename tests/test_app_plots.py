@@ -11,15 +11,15 @@ import re
 import numpy as np
 import pytest
 
-from workbench.app.controls import LOG_OMEGA0, exact_step, omega0_text, slider_range
-from workbench.app.observer_view import detail_span, truth_range
-from workbench.app.plots import decimate_index, engineering_exponent, unit_label
-from workbench.app.results import noise_floor_fit, significant_digits
-from workbench.app.scenarios import DEFAULT_SCENARIO, SCENARIOS
-from workbench.app.teaching import modes_markdown, pole_zero_svg
-from workbench.excitation import NAMES
-from workbench.model import closed_loop_poles
-from workbench.vessels import CARGO, PRESETS
+from workbench.app.controls.panel import LOG_OMEGA0, exact_step, omega0_text, slider_range
+from workbench.app.views.observer import detail_span, truth_range
+from workbench.app.views.plots import decimate_index, engineering_exponent, unit_label
+from workbench.app.state.results import noise_floor_fit, significant_digits
+from workbench.app.state.scenarios import DEFAULT_SCENARIO, SCENARIOS
+from workbench.app.views.teaching import modes_markdown, pole_zero_svg
+from workbench.experiments.excitation import NAMES
+from workbench.ship.model import closed_loop_poles
+from workbench.ship.vessels import CARGO, PRESETS
 
 
 def test_decimation_is_bounded_and_ends_at_the_newest_sample():

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 import viser.transforms as tf
 
-from workbench.app.recording import NoiseStream, Recorder
-from workbench.app.scene import Track, heading_to_wxyz
-from workbench.simulation import SensorModel
+from workbench.app.state.recording import NoiseStream, Recorder
+from workbench.app.views.scene import Track, heading_to_wxyz
+from workbench.simulation.run import SensorModel
 
 
 def chunk(start, n):
@@ -71,7 +71,7 @@ def test_heading_to_quaternion_follows_compass_convention():
 
 
 def test_log_recorder_spills_its_oldest_samples_to_disk_and_loses_nothing():
-    from workbench.app.recording import LOG_COLUMNS, LOG_DTYPES
+    from workbench.app.state.recording import LOG_COLUMNS, LOG_DTYPES
 
     rec = Recorder(LOG_COLUMNS, capacity=100, dtypes=LOG_DTYPES, spill=True)
     rec.mark("only")
@@ -94,7 +94,7 @@ def test_log_recorder_spills_its_oldest_samples_to_disk_and_loses_nothing():
 
 
 def test_float32_rudder_columns_keep_seven_significant_digits():
-    from workbench.app.recording import LOG_COLUMNS, LOG_DTYPES
+    from workbench.app.state.recording import LOG_COLUMNS, LOG_DTYPES
 
     rec = Recorder(LOG_COLUMNS, capacity=1000, dtypes=LOG_DTYPES)
     rudder = np.deg2rad(np.linspace(-35, 35, 1000))

@@ -1,7 +1,7 @@
 """The ship that sails and the ESO's disturbance state, in a session on a real viser server.
 
 Truths: the simulation's own position (``north``/``east`` of the history,
-from :mod:`workbench.kinematics`) and path length U·t; for the disturbance,
+from :mod:`workbench.ship.kinematics`) and path length U·t; for the disturbance,
 the ESO's step response (all four poles at −ω0: ẑ4 is ψ''' through
 ω0⁴/(s + ω0)⁴, so a step reaches half its size after the median of an
 Erlang(4, ω0) delay, 3.672/ω0 s, as tests/test_environment.py checks on the
@@ -15,18 +15,18 @@ import pytest
 from scipy import signal
 
 from test_app_session import FakeClient, run_ticks
-from workbench.app.frames import scene_hold_ticks
-from workbench.app import jobs
-from workbench.app.controls import SOURCES
-from workbench.app.observer_view import disturbance_estimate
+from workbench.app.state.frames import scene_hold_ticks
+from workbench.app.state import jobs
+from workbench.app.controls.panel import SOURCES
+from workbench.app.views.observer import disturbance_estimate
 from workbench.app.session import Session
-from workbench.identification.prepare import prepare
-from workbench.vessels import particulars
+from workbench.identification.heading.prepare import prepare
+from workbench.ship.vessels import particulars
 
 
 @pytest.fixture
 def session(server, monkeypatch):
-    import workbench.app.scene as scene
+    from workbench.app.views import scene
 
     monkeypatch.setattr(scene, "reset_camera", lambda *a: None)  # the fake client has no camera
     s = Session(FakeClient(server), "cargo", scenario=None)

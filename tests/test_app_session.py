@@ -17,15 +17,17 @@ import numpy as np
 import pytest
 import viser
 
-from workbench import excitation, simulation
-from workbench.app import jobs, transfer
-from workbench.app.controls import SOURCES
+from workbench.experiments import excitation
+from workbench.simulation import run as simulation
+from workbench.app.state import jobs
+from workbench.app import transfer
+from workbench.app.controls.panel import SOURCES
 from workbench.app.session import Session
-from workbench.app.settings import LIMITS
-from workbench.app.text import plain_text
-from workbench.logio import log_to_csv_bytes, read_log_csv
-from workbench.steering import vessel_limits
-from workbench.vessels import CARGO, PATROL
+from workbench.app.state.settings import LIMITS
+from workbench.app.state.text import plain_text
+from workbench.data.logio import log_to_csv_bytes, read_log_csv
+from workbench.ship.gear import vessel_limits
+from workbench.ship.vessels import CARGO, PATROL
 
 
 class FakeClient(types.SimpleNamespace):
@@ -317,9 +319,9 @@ def test_release_frees_the_buffers_without_a_garbage_collection(server):
 
 
 def test_controller_environment_and_position_reach_the_simulator(session):
-    from workbench import autopilot
-    from workbench.model import format_poles
-    from workbench.vessels import PARTICULARS
+    from workbench.ship import autopilot
+    from workbench.ship.model import format_poles
+    from workbench.ship.vessels import PARTICULARS
 
     session.configure(controller="pd")
     expected = autopilot.suggested(PATROL, "pd")

@@ -16,15 +16,15 @@ import numpy as np
 import pytest
 
 from test_app_session import FakeClient, run_ticks
-from workbench import autopilot as ap
-from workbench import manoeuvres
-from workbench.app.controls import Controls
+from workbench.ship import autopilot as ap
+from workbench.experiments import manoeuvres
+from workbench.app.controls.panel import Controls
 from workbench.app.session import Session
-from workbench.app.settings import LIMITS
-from workbench.app.steering_controls import PHYSICS_CONTROLS, nondimensional_text
-from workbench.responses import closed_loop_map, closed_loop_step, critical_gain
-from workbench.steering import vessel_limits
-from workbench.vessels import CARGO, particulars
+from workbench.app.state.settings import LIMITS
+from workbench.app.controls.steering import PHYSICS_CONTROLS, nondimensional_text
+from workbench.experiments.responses import closed_loop_map, closed_loop_step, critical_gain
+from workbench.ship.gear import vessel_limits
+from workbench.ship.vessels import CARGO, particulars
 
 
 def _session(server, vessel):
@@ -257,7 +257,7 @@ def test_norrbin_sliders_reach_the_simulator_and_an_unstable_ship_turns_on_its_o
     move(c.vessel["n3"], c.vessel["n3"].max / 2)
     assert patrol.live.params.n1 == -0.5 and patrol.live.params.n3 == pytest.approx(c.vessel["n3"].max / 2)
     assert patrol.params.name.endswith("(modified)")
-    from workbench.model import r_ddot
+    from workbench.ship.model import r_ddot
 
     p = patrol.live.params
     assert r_ddot(p, 0.01, 0.0, 0.0, 0.0) > 0  # yaw rate accelerates away with the rudder amidships

@@ -11,15 +11,15 @@ import numpy as np
 import pytest
 
 from test_app_session import FakeClient, run_ticks
-from workbench.app.scenarios import SCENARIOS
+from workbench.app.state.scenarios import SCENARIOS
 from workbench.app.session import Session
 from workbench.observers import ExtendedStateObserver
-from workbench.vessels import PATROL
+from workbench.ship.vessels import PATROL
 
 
 @pytest.fixture
 def session(server, monkeypatch):
-    import workbench.app.scene as scene
+    from workbench.app.views import scene
 
     monkeypatch.setattr(scene, "reset_camera", lambda *a: None)  # the fake client has no camera
     s = Session(FakeClient(server), "patrol")

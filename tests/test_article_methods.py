@@ -8,13 +8,15 @@ its 1/ω0 scaling (the observer's ψ''' estimate lags by 4/ω0).
 import numpy as np
 import pytest
 
-from workbench import excitation, metrics, simulation
+from workbench.experiments import excitation
+from workbench.data import metrics
+from workbench.simulation import run as simulation
 from workbench.errors import NotIdentifiableError
 from workbench.identification import IdentifyOptions, get, identify, methods
-from workbench.identification.article import fit_regression
-from workbench.identification.regression import params_from_theta, regressors
-from workbench.records import Log
-from workbench.vessels import CARGO, PATROL
+from workbench.identification.regression.article import fit_regression
+from workbench.identification.regression.form import params_from_theta, regressors
+from workbench.data.records import Log
+from workbench.ship.vessels import CARGO, PATROL
 
 
 @pytest.fixture(scope="module")
@@ -75,8 +77,8 @@ def test_eso_lag_bias_scales_as_one_over_omega0(cargo_sinusoid_log):
 
 def test_rw_lssvr_on_single_sinusoid_discards_the_transient(cargo_sinusoid_log):
     """The 3σ rule drops the start-up transient, which carries most of the excitation of Eq. 29."""
-    from workbench.identification.article import article_states, check_excitation
-    from workbench.identification.lssvr import RWLSSVR
+    from workbench.identification.regression.article import article_states, check_excitation
+    from workbench.identification.regression.lssvr import RWLSSVR
 
     st = article_states(cargo_sinusoid_log, IdentifyOptions(T_m=CARGO.T_m))
     n = int(round(0.6 * len(cargo_sinusoid_log)))

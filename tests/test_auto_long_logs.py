@@ -9,14 +9,16 @@ detector.
 import numpy as np
 import pytest
 
-from workbench import autopilot, excitation, simulation
+from workbench.ship import autopilot
+from workbench.experiments import excitation
+from workbench.simulation import run as simulation
 from workbench.identification import identify
-from workbench.identification.decimate import MAX_SAMPLES, MIN_SAMPLES, decimate_log, decimation_factor
-from workbench.identification.manoeuvre import is_zigzag
-from workbench.identification.synthetic import NonlinearShip, zigzag_log
-from workbench.records import Log
-from workbench.steering import RudderLimits
-from workbench.vessels import CARGO, PATROL, particulars
+from workbench.identification.heading.decimate import MAX_SAMPLES, MIN_SAMPLES, decimate_log, decimation_factor
+from workbench.identification.quality.manoeuvre import is_zigzag
+from workbench.studies.synthetic import NonlinearShip, zigzag_log
+from workbench.data.records import Log
+from workbench.ship.gear import RudderLimits
+from workbench.ship.vessels import CARGO, PATROL, particulars
 
 
 def closed_loop_log(params, duration_s, noise_deg, amplitude_deg=None, seed=0, kind="multisine"):

@@ -6,12 +6,12 @@ import control
 import numpy as np
 import pytest
 
-from workbench import autopilot as ap
-from workbench import model
+from workbench.ship import autopilot as ap
+from workbench.ship import model
 from workbench.errors import InvalidParametersError, UnstableParametersError
-from workbench.steering import RudderLimits
-from workbench.streaming import StepSimulator
-from workbench.vessels import CARGO, MARINER, PATROL
+from workbench.ship.gear import RudderLimits
+from workbench.simulation.streaming import StepSimulator
+from workbench.ship.vessels import CARGO, MARINER, PATROL
 
 
 def _plant(p):

@@ -9,7 +9,7 @@ together; (3) Identify under noise (the default scenario): K and T1 within
 their 95 % intervals of the truth, the heading overlay drawn, and the
 heading fit within a few points of the noise floor.
 
-Truths: the critical gain from :func:`workbench.responses.critical_gain`,
+Truths: the critical gain from :func:`workbench.experiments.responses.critical_gain`,
 the simulated states the session holds, the parameters the data were
 simulated with, and the noise floor computed from the sensor setting.
 Screenshots go to ``assets/screenshots/``.
@@ -22,9 +22,9 @@ import re
 import numpy as np
 import pytest
 
-from workbench.app.browser_bench import chart_data, open_tab, type_value, uuid_of, wait_for
-from workbench.responses import critical_gain
-from workbench.vessels import CARGO
+from workbench.bench.browser import chart_data, open_tab, type_value, uuid_of, wait_for
+from workbench.experiments.responses import critical_gain
+from workbench.ship.vessels import CARGO
 
 pytestmark = pytest.mark.browser
 

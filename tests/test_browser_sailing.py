@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from workbench.app.browser_bench import wait_for
+from workbench.bench.browser import wait_for
 
 pytestmark = pytest.mark.browser
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from workbench.app.browser_bench import open_tab, type_value, uuid_of, wait_for
+from workbench.bench.browser import open_tab, type_value, uuid_of, wait_for
 
 pytestmark = pytest.mark.browser
 

@@ -16,10 +16,9 @@ import sys
 import numpy as np
 import pytest
 
-from workbench.app.browser_bench import (chart_data, node_wxyz, open_tab, type_value, uuid_of,
-                                         wait_for)
-from workbench.logio import read_log_csv
-from workbench.vessels import CARGO
+from workbench.bench.browser import chart_data, node_wxyz, open_tab, type_value, uuid_of, wait_for
+from workbench.data.logio import read_log_csv
+from workbench.ship.vessels import CARGO
 
 pytestmark = pytest.mark.browser
 
@@ -172,7 +171,7 @@ def test_identify_overlay_table_and_download_through_cli(workbench_page, tmp_pat
 
 def test_tabs_are_independent_and_closing_one_mid_identification_is_harmless(chromium_context,
                                                                           workbench_server):
-    from workbench.app.browser_bench import open_workbench
+    from workbench.bench.browser import open_workbench
 
     page_a, session_a = open_workbench(chromium_context, workbench_server)
     page_b, session_b = open_workbench(chromium_context, workbench_server)

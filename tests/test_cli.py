@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from workbench.vessels import PATROL
+from workbench.ship.vessels import PATROL
 
 
 def run_cli(*args, timeout=300):
@@ -90,7 +90,7 @@ def run_main(*argv, monkeypatch=None):
     import contextlib
     import io
 
-    from workbench import cli
+    from workbench.cli import commands as cli
 
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
@@ -178,7 +178,7 @@ class _FakeResult:
 
 
 def test_identify_json_is_strict_with_null_and_the_reason(patrol_log, monkeypatch):
-    import workbench.identification as identification
+    from workbench import identification
 
     monkeypatch.setattr(identification, "identify", lambda log, method, options: _FakeResult())
     status, out, err = run_main("identify", str(patrol_log), "--json")
@@ -193,7 +193,7 @@ def test_identify_json_is_strict_with_null_and_the_reason(patrol_log, monkeypatc
 
 
 def test_a_bug_is_reported_in_one_line_with_its_own_status(patrol_log, monkeypatch):
-    import workbench.identification as identification
+    from workbench import identification
 
     def broken(log, method, options):
         raise ValueError("Residuals are not finite in the initial point\nsecond line")
@@ -214,7 +214,7 @@ def test_a_closed_pipe_ends_quietly_in_process(patrol_log, monkeypatch):
 
     import contextlib
 
-    from workbench import cli
+    from workbench.cli import commands as cli
 
     err = io.StringIO()
     with contextlib.redirect_stdout(ClosedPipe()), contextlib.redirect_stderr(err):

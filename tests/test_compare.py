@@ -1,4 +1,4 @@
-"""Monte Carlo comparison (workbench.compare) on a tiny grid."""
+"""Monte Carlo comparison (workbench.studies.compare) on a tiny grid."""
 
 import json
 import math
@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from workbench import compare
+from workbench.studies import compare
 from workbench.errors import InvalidParametersError
-from workbench.identification.loop_bound import crb_closed_loop_exact
-from workbench.vessels import PATROL
+from workbench.identification.quality.loop_bound import crb_closed_loop_exact
+from workbench.ship.vessels import PATROL
 
 
 def test_tiny_grid_scores_against_truth_and_the_exact_bound(tmp_path):
@@ -80,7 +80,7 @@ def test_quick_grid_is_small():
 
 def test_first_order_structures_are_scored_on_k_and_t_only():
     from workbench.identification import IdentificationResult, FirstOrderModel
-    from workbench.vessels import CARGO
+    from workbench.ship.vessels import CARGO
 
     T = CARGO.T1 + CARGO.T2 - CARGO.T3
     res = IdentificationResult(method="first-order", model=FirstOrderModel(1.1 * CARGO.K / T, 1.0 / T))

@@ -1,14 +1,15 @@
-"""Consistent filtered regression and instrumental variables (workbench.identification.consistent)."""
+"""Consistent filtered regression and instrumental variables (workbench.identification.regression.consistent)."""
 
 import numpy as np
 import pytest
 
-from workbench import excitation, simulation
+from workbench.experiments import excitation
+from workbench.simulation import run as simulation
 from workbench.errors import NotIdentifiableError
 from workbench.identification import IdentifyOptions, identify
-from workbench.identification.consistent import filtered_regression_data, noise_free_rudder
-from workbench.sensors import SensorModel
-from workbench.vessels import PATROL
+from workbench.identification.regression.consistent import filtered_regression_data, noise_free_rudder
+from workbench.ship.sensors import SensorModel
+from workbench.ship.vessels import PATROL
 
 NAMES = ("K", "T1", "T2", "T3")
 

@@ -10,14 +10,13 @@ import pytest
 import scipy.linalg
 from scipy.integrate import quad_vec
 
-from workbench import simulation
+from workbench.simulation import run as simulation
 from workbench.errors import InvalidParametersError, LogFormatError
-from workbench.excitation import default_excitation
-from workbench.model import open_loop
-from workbench.observers.ekf import (DEFAULT_NOISE, HeadingEKF, ekf_estimate, kalman_model,
-                                     steady_state_gain)
-from workbench.records import Log
-from workbench.vessels import CARGO, PATROL
+from workbench.experiments.excitation import default_excitation
+from workbench.ship.model import open_loop
+from workbench.observers.ekf import DEFAULT_NOISE, HeadingEKF, ekf_estimate, kalman_model, steady_state_gain
+from workbench.data.records import Log
+from workbench.ship.vessels import CARGO, PATROL
 
 DT = 0.02
 

@@ -7,15 +7,16 @@ import numpy as np
 import pytest
 from scipy import integrate, signal
 
-from workbench import environment as envmod
-from workbench import model, simulation
-from workbench.environment import Environment, EnvironmentStream
+from workbench.ship import environment as envmod
+from workbench.ship import model
+from workbench.simulation import run as simulation
+from workbench.ship.environment import Environment, EnvironmentStream
 from workbench.errors import InvalidParametersError
-from workbench.excitation import Multisine
+from workbench.experiments.excitation import Multisine
 from workbench.observers.eso import ExtendedStateObserver
-from workbench.sensors import SensorModel
-from workbench.streaming import StepSimulator
-from workbench.vessels import CARGO
+from workbench.ship.sensors import SensorModel
+from workbench.simulation.streaming import StepSimulator
+from workbench.ship.vessels import CARGO
 
 
 @pytest.mark.parametrize("omega0, damping", [(0.8, 0.1), (0.4, 0.05), (1.2, 0.2)])

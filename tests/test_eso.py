@@ -13,13 +13,12 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from workbench import simulation
+from workbench.simulation import run as simulation
 from workbench.errors import InvalidParametersError, LogFormatError
-from workbench.excitation import default_excitation
-from workbench.observers.eso import (ExtendedStateObserver, bandwidth_poles, eso_estimate, eso_gains,
-                                     rudder_rate)
+from workbench.experiments.excitation import default_excitation
+from workbench.observers.eso import (ExtendedStateObserver, bandwidth_poles, eso_estimate, eso_gains, rudder_rate)
 from workbench.observers.svf import state_variable_filter
-from workbench.vessels import CARGO
+from workbench.ship.vessels import CARGO
 
 
 # ----------------------------------------------------------------------------- gains

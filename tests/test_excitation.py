@@ -1,11 +1,11 @@
-"""Tests of workbench.excitation against analytic signals and hand-computed poles."""
+"""Tests of workbench.experiments.excitation against analytic signals and hand-computed poles."""
 
 import numpy as np
 import pytest
 
-from workbench import excitation as ex
+from workbench.experiments import excitation as ex
 from workbench.errors import InvalidParametersError
-from workbench.vessels import CARGO, MARINER, PATROL
+from workbench.ship.vessels import CARGO, MARINER, PATROL
 
 
 def characteristic_poles(p):

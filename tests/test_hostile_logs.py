@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from workbench.errors import LogFormatError
-from workbench.logio import read_log_csv
+from workbench.data.logio import read_log_csv
 
 N_READ_CASES = 1500
 N_IDENTIFY_CASES = 30

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from workbench.jsonsafe import NON_FINITE_KEY, dumps, to_jsonable
+from workbench.data.jsonsafe import NON_FINITE_KEY, dumps, to_jsonable
 
 
 def strict_loads(text):

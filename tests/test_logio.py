@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from workbench.errors import LogFormatError
-from workbench.logio import log_to_csv_bytes, read_log_csv, write_log_csv
-from workbench.records import Log
+from workbench.data.logio import log_to_csv_bytes, read_log_csv, write_log_csv
+from workbench.data.records import Log
 
 
 def make_log(n=500, dt=0.02):
@@ -234,7 +234,7 @@ def test_utf16_with_byte_order_mark_is_read():
 
 def test_size_limit_is_checked_before_parsing(tmp_path):
     from workbench.errors import LogFileError
-    from workbench.logio import UPLOAD_LIMIT_BYTES, check_log_size
+    from workbench.data.logio import UPLOAD_LIMIT_BYTES, check_log_size
 
     check_log_size(UPLOAD_LIMIT_BYTES)  # exactly the limit passes
     with pytest.raises(LogFileError, match=r"^<upload> is 200 MB, over the 30 MB limit$"):

@@ -1,14 +1,14 @@
-"""Exact closed-loop Cramér–Rao bound (workbench.identification.loop_bound) against a dense truth."""
+"""Exact closed-loop Cramér–Rao bound (workbench.identification.quality.loop_bound) against a dense truth."""
 
 import numpy as np
 import pytest
 
-from workbench import excitation
+from workbench.experiments import excitation
 from workbench.errors import InvalidParametersError
-from workbench.identification.loop_bound import NAMES, crb_closed_loop_exact, fisher_closed_loop
-from workbench.identification.uncertainty import crb_closed_loop
-from workbench.simulation import simulate_exact
-from workbench.vessels import CARGO, PATROL
+from workbench.identification.quality.loop_bound import NAMES, crb_closed_loop_exact, fisher_closed_loop
+from workbench.identification.quality.uncertainty import crb_closed_loop
+from workbench.simulation.run import simulate_exact
+from workbench.ship.vessels import CARGO, PATROL
 
 SIGMA_PSI, SIGMA_DELTA = np.deg2rad(0.1), np.deg2rad(0.2)
 
@@ -108,9 +108,10 @@ def test_maximum_likelihood_on_the_recorded_command_reaches_the_bound():
     # whose bounds are small enough for the estimate to be linear in the noise
     from scipy.optimize import least_squares
 
-    from workbench import model, simulation
-    from workbench.discrete import foh, propagate
-    from workbench.sensors import SensorModel
+    from workbench.ship import model
+    from workbench.simulation import run as simulation
+    from workbench.simulation.discrete import foh, propagate
+    from workbench.ship.sensors import SensorModel
 
     h, duration, sigma = 0.05, 300.0, np.deg2rad(0.1)
     exc = excitation.default_excitation(PATROL, 10.0, seed=4)

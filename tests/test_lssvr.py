@@ -8,12 +8,12 @@ for the robustness check.
 import numpy as np
 import pytest
 
-from workbench import excitation, simulation
+from workbench.experiments import excitation
+from workbench.simulation import run as simulation
 from workbench.errors import NotIdentifiableError
-from workbench.identification.lssvr import (LSSVR, RWLSSVR, Standardised, adaptive_weights,
-                                            dual_kkt_solve, mad_inliers, pseudo_median_scale)
-from workbench.identification.regression import params_from_theta, regressors
-from workbench.vessels import CARGO
+from workbench.identification.regression.lssvr import (LSSVR, RWLSSVR, Standardised, adaptive_weights, dual_kkt_solve, mad_inliers, pseudo_median_scale)
+from workbench.identification.regression.form import params_from_theta, regressors
+from workbench.ship.vessels import CARGO
 
 
 def _small_problem(n=60, d=4, seed=0):

@@ -4,11 +4,11 @@ import control
 import numpy as np
 import pytest
 
-from workbench import manoeuvres as mn
-from workbench import model
-from workbench.steering import RudderLimits
-from workbench.streaming import StepSimulator
-from workbench.vessels import CARGO, PARTICULARS, PATROL, Particulars
+from workbench.experiments import manoeuvres as mn
+from workbench.ship import model
+from workbench.ship.gear import RudderLimits
+from workbench.simulation.streaming import StepSimulator
+from workbench.ship.vessels import CARGO, PARTICULARS, PATROL, Particulars
 
 
 @pytest.mark.parametrize("p", [CARGO, PATROL], ids=lambda p: p.name)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from workbench import metrics
-from workbench.vessels import CARGO
+from workbench.data import metrics
+from workbench.ship.vessels import CARGO
 
 
 def test_rmse_and_r2_on_hand_example():

@@ -4,9 +4,9 @@ import control
 import numpy as np
 import pytest
 
-from workbench import model
+from workbench.ship import model
 from workbench.errors import InvalidParametersError, UnstableParametersError
-from workbench.vessels import CARGO, MARINER, PATROL, PRESETS, preset
+from workbench.ship.vessels import CARGO, MARINER, PATROL, PRESETS, preset
 
 
 def test_closed_loop_equals_python_control_feedback_interconnection():
@@ -106,7 +106,7 @@ def test_manoeuvring_term_and_its_linearisation():
 
 def test_particulars_and_nondimensional_constants():
     """Truth: K' = K·L/U, T' = T·U/L by hand; SOLAS II-1 Reg. 29 gives 65° in 28 s."""
-    from workbench.vessels import PARTICULARS, particulars
+    from workbench.ship.vessels import PARTICULARS, particulars
 
     cargo = particulars("cargo (modified)")
     assert cargo is PARTICULARS["cargo"]

@@ -1,4 +1,4 @@
-"""Observer tuning numbers (workbench.observer_tuning).
+"""Observer tuning numbers (workbench.observers.tuning).
 
 Truths: a re-run split in two equals one run (the observer continues
 exactly); the ψ''' estimate of a slow sinusoid is the truth delayed by
@@ -12,11 +12,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from workbench import excitation, simulation
+from workbench.experiments import excitation
+from workbench.simulation import run as simulation
 from workbench.errors import InvalidParametersError
-from workbench.observer_tuning import estimation_errors, lag_s, rerun, rms_over_omega0
-from workbench.sensors import SensorModel
-from workbench.vessels import CARGO
+from workbench.observers.tuning import estimation_errors, lag_s, rerun, rms_over_omega0
+from workbench.ship.sensors import SensorModel
+from workbench.ship.vessels import CARGO
 
 
 def test_rerun_continues_exactly_from_its_end():

@@ -1,16 +1,17 @@
-"""Prediction-error identification (workbench.identification.output_error) on logs with a known answer."""
+"""Prediction-error identification (workbench.identification.heading.output_error) on logs with a known answer."""
 
 import numpy as np
 import pytest
 
-from workbench import excitation, simulation
+from workbench.experiments import excitation
+from workbench.simulation import run as simulation
 from workbench.errors import InvalidParametersError, NotIdentifiableError
 from workbench.identification import IdentifyOptions, OutputErrorOptions, identify
-from workbench.identification.noise import noise_pole
-from workbench.identification.response import hold_corrected, simulate_heading
-from workbench.records import Log
-from workbench.sensors import SensorModel
-from workbench.vessels import CARGO, PATROL
+from workbench.identification.quality.noise import noise_pole
+from workbench.identification.models.response import hold_corrected, simulate_heading
+from workbench.data.records import Log
+from workbench.ship.sensors import SensorModel
+from workbench.ship.vessels import CARGO, PATROL
 
 NAMES = ("K", "T1", "T2", "T3")
 
@@ -46,7 +47,7 @@ def test_hold_correction_reduces_the_discretisation_error():
     s = 1j * w
     G = p.K * (1 + p.T3 * s) / (s * (1 + p.T1 * s) * (1 + p.T2 * s))
     exact = np.imag(G * 0.1 * np.exp(1j * w * t))
-    from workbench.identification.response import heading_columns
+    from workbench.identification.models.response import heading_columns
 
     tail = slice(15000, None)
 
@@ -151,7 +152,7 @@ def rudder_steps_log(limits=None, noise=0.0, seed=3, n=15000):
 
 
 def test_gear_fit_recovers_t_m_and_the_hold_of_the_command():
-    from workbench.identification.gear import fit_gear
+    from workbench.identification.heading.gear import fit_gear
 
     # digital (held) open-loop command, noise-free: the zero-order-hold gear is exact
     traj, log = rudder_steps_log()
@@ -171,7 +172,7 @@ def test_gear_fit_recovers_t_m_and_the_hold_of_the_command():
 
 def test_command_input_reaches_the_heading_only_bound():
     # truth for the spread: the Cramér–Rao bound of the heading given the *noise-free* rudder
-    from workbench.identification.uncertainty import crb_output_error
+    from workbench.identification.quality.uncertainty import crb_output_error
 
     traj, log = patrol_log(300.0, 0.1, seed=2)
     r = identify(log, "output-error")
@@ -187,7 +188,7 @@ def test_command_input_reaches_the_heading_only_bound():
 
 
 def test_rate_limited_gear_falls_back_to_the_measured_rudder():
-    from workbench.excitation import RudderLimits
+    from workbench.experiments.excitation import RudderLimits
 
     _, log = rudder_steps_log(RudderLimits(35.0, 2.3), noise=0.1)
     r = identify(log, "output-error")
@@ -231,8 +232,8 @@ def test_r_ddot_validation_uses_the_article_target():
 def test_extreme_search_points_give_finite_numbers_without_warnings():
     import warnings
 
-    from workbench.identification.output_error import _Problem
-    from workbench.identification.response import heading_columns
+    from workbench.identification.heading.output_error import _Problem
+    from workbench.identification.models.response import heading_columns
 
     delta = 0.05 * np.sin(0.3 * np.arange(2000) * 0.02)
     with warnings.catch_warnings():

@@ -8,10 +8,11 @@ to rounding.
 import numpy as np
 import pytest
 
-from workbench import excitation, simulation
+from workbench.experiments import excitation
+from workbench.simulation import run as simulation
 from workbench.errors import NotIdentifiableError
-from workbench.identification.regression import params_from_theta, regressors, theta_from_params
-from workbench.vessels import CARGO, MARINER, PATROL
+from workbench.identification.regression.form import params_from_theta, regressors, theta_from_params
+from workbench.ship.vessels import CARGO, MARINER, PATROL
 
 
 @pytest.mark.parametrize("p", [CARGO, PATROL, MARINER], ids=lambda p: p.name)

@@ -11,7 +11,7 @@ import sys
 
 import pytest
 
-from workbench.vessels import PATROL
+from workbench.ship.vessels import PATROL
 
 
 @pytest.fixture(scope="module")

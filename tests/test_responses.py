@@ -1,4 +1,4 @@
-"""Teaching responses (workbench.responses) against closed-form truths.
+"""Teaching responses (workbench.experiments.responses) against closed-form truths.
 
 Truths: the analytic step responses of K/(1+Ts) and of the second-order
 Nomoto model (partial fractions), the analytic frequency response, the
@@ -13,10 +13,9 @@ import numpy as np
 import pytest
 
 from workbench.errors import InvalidParametersError
-from workbench.model import closed_loop_poles
-from workbench.responses import (closed_loop_map, closed_loop_step, critical_gain, modes, open_loop_bode,
-                                 open_loop_step)
-from workbench.vessels import CARGO, MARINER, PATROL
+from workbench.ship.model import closed_loop_poles
+from workbench.experiments.responses import (closed_loop_map, closed_loop_step, critical_gain, modes, open_loop_bode, open_loop_step)
+from workbench.ship.vessels import CARGO, MARINER, PATROL
 
 
 @pytest.mark.parametrize("p", [CARGO, PATROL, MARINER], ids=lambda p: p.name)

@@ -2,7 +2,7 @@
 
 Truths: the parameters that generated each log (the vessel presets through
 the exact closed-loop simulator, a first-order model through python-control,
-and :mod:`workbench.identification.synthetic`'s nonlinear ship, linearised at
+and :mod:`workbench.studies.synthetic`'s nonlinear ship, linearised at
 r = 0 at its mean training speed). Where the data cannot show a value the
 tool must say so: "the truth is inside the interval, or there is a warning".
 """
@@ -13,12 +13,13 @@ import control
 import numpy as np
 import pytest
 
-from workbench import excitation, simulation
+from workbench.experiments import excitation
+from workbench.simulation import run as simulation
 from workbench.errors import NotIdentifiableError
 from workbench.identification import identify
-from workbench.identification.synthetic import NonlinearShip, zigzag_log
-from workbench.records import Log
-from workbench.vessels import PATROL
+from workbench.studies.synthetic import NonlinearShip, zigzag_log
+from workbench.data.records import Log
+from workbench.ship.vessels import PATROL
 
 MEASURED = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "measured-zigzags"
 
@@ -54,7 +55,7 @@ def test_first_order_fit_of_a_first_order_ship():
 def test_first_order_search_from_a_guess_finds_the_whole_range_answer(guess_factor):
     """Started near a guess (right, a little off, or far off so the fallback must search the whole
     range), the fit lands on the same a = 1/T as the search over the whole range."""
-    from workbench.identification.first_order import fit_first_order
+    from workbench.identification.heading.first_order import fit_first_order
 
     log = open_loop_log(0.004, 0.05, noise_deg=0.2, seed=3)
     psi, delta = np.asarray(log.heading), np.asarray(log.rudder)
@@ -132,7 +133,7 @@ def test_interval_covers_the_truth_or_there_is_a_warning():
 @pytest.mark.skipif(not MEASURED.is_dir(), reason=f"measured zigzags not found at {MEASURED} "
                     "(they live beside the project, in ../shared/data)")
 def test_measured_zigzags_default_at_least_as_good_as_first_order_with_the_right_sign():
-    from workbench.logio import read_log_csv
+    from workbench.data.logio import read_log_csv
 
     for path in sorted(MEASURED.glob("*.csv")):
         log = read_log_csv(path)
@@ -143,7 +144,7 @@ def test_measured_zigzags_default_at_least_as_good_as_first_order_with_the_right
 
 
 def test_speed_column_gives_nondimensional_k_t_and_the_speed_drop(tmp_path):
-    from workbench.logio import read_log_csv, write_log_csv
+    from workbench.data.logio import read_log_csv, write_log_csv
 
     log, truth = zigzag_log(NonlinearShip(speed_loss=3.0), 20.0, duration_s=400.0, seed=3)
     path = tmp_path / "zz.csv"

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from workbench.cli import main
-from workbench.logio import read_log_csv
+from workbench.cli.commands import main
+from workbench.data.logio import read_log_csv
 
 
 def _simulate(tmp_path, capsys, *args):
@@ -92,7 +92,7 @@ def test_a_grid_beyond_the_limits_is_refused_in_one_line(tmp_path, capsys, args,
 def test_the_largest_grid_allowed_is_counted_not_refused():
     """Truth: exactly MAX_SAMPLES samples pass the check, one more does not (no arrays are built)."""
     from workbench.errors import InvalidParametersError
-    from workbench.simulation import MAX_SAMPLES, check_grid
+    from workbench.simulation.run import MAX_SAMPLES, check_grid
 
     assert check_grid(MAX_SAMPLES * 0.02, 0.02) == MAX_SAMPLES
     with pytest.raises(InvalidParametersError, match="more than"):

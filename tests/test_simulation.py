@@ -1,4 +1,4 @@
-"""Tests of workbench.simulation against RK4, python-control, analytic responses and DC gains."""
+"""Tests of workbench.simulation.run against RK4, python-control, analytic responses and DC gains."""
 
 import dataclasses
 
@@ -6,11 +6,13 @@ import control
 import numpy as np
 import pytest
 
-from workbench import discrete, exact, model
-from workbench import simulation as sim
+from workbench.simulation import discrete
+from workbench.simulation import exact
+from workbench.ship import model
+from workbench.simulation import run as sim
 from workbench.errors import InvalidParametersError, UnstableParametersError
-from workbench.excitation import Multisine, RudderLimits, RudderSteps, Steps, Zigzag, default_excitation
-from workbench.vessels import CARGO, PATROL
+from workbench.experiments.excitation import Multisine, RudderLimits, RudderSteps, Steps, Zigzag, default_excitation
+from workbench.ship.vessels import CARGO, PATROL
 
 DT = 0.02
 
@@ -329,7 +331,7 @@ def test_bench_cases_agree():
 
 def test_sensors_measure_a_one_sample_chunk_as_the_longer_run_does():
     """The live loop may step one sample at a time; its log must equal the same samples measured at once."""
-    from workbench.sensors import SensorModel, measure
+    from workbench.ship.sensors import SensorModel, measure
 
     stream = sim.StepSimulator(CARGO, dt=0.02, excitation=default_excitation(CARGO))
     whole = stream.step(3)

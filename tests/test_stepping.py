@@ -4,14 +4,14 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from workbench import autopilot as ap
-from workbench import model
-from workbench.environment import Environment
-from workbench.excitation import Steps
-from workbench.stepping import run_chunk
-from workbench.steering import RudderLimits
-from workbench.streaming import StepSimulator
-from workbench.vessels import CARGO, PATROL
+from workbench.ship import autopilot as ap
+from workbench.ship import model
+from workbench.ship.environment import Environment
+from workbench.experiments.excitation import Steps
+from workbench.simulation.stepping import run_chunk
+from workbench.ship.gear import RudderLimits
+from workbench.simulation.streaming import StepSimulator
+from workbench.ship.vessels import CARGO, PATROL
 
 UNSTABLE_SHIP = CARGO.with_(n1=-0.4, n3=600.0, name="unstable cargo")
 
@@ -158,6 +158,6 @@ def test_vectorised_chunks_inside_the_limits_equal_the_per_sample_loop():
 
 
 def _env_series(env, h, t):
-    from workbench.environment import EnvironmentStream
+    from workbench.ship.environment import EnvironmentStream
 
     return EnvironmentStream(env, h).take(t)

@@ -4,15 +4,15 @@ the environment's filters."""
 import numpy as np
 import pytest
 
-from workbench import autopilot as ap
-from workbench import environment as envmod
-from workbench import stretch
-from workbench.discrete import lift, run_lifted
-from workbench.environment import Environment, EnvironmentStream
-from workbench.excitation import Steps
-from workbench.steering import RudderLimits
-from workbench.streaming import StepSimulator
-from workbench.vessels import CARGO, PATROL
+from workbench.ship import autopilot as ap
+from workbench.ship import environment as envmod
+from workbench.simulation import stretch
+from workbench.simulation.discrete import lift, run_lifted
+from workbench.ship.environment import Environment, EnvironmentStream
+from workbench.experiments.excitation import Steps
+from workbench.ship.gear import RudderLimits
+from workbench.simulation.streaming import StepSimulator
+from workbench.ship.vessels import CARGO, PATROL
 
 FIELDS = ("psi", "r", "r_dot", "delta", "delta_dot", "delta_cmd", "r_ddot", "wave_psi", "north")
 FLAGS = ("saturated", "rate_limited", "diverged")

@@ -1,4 +1,4 @@
-"""Model structures, the typed result and the options (workbench.identification.structures/result/options).
+"""Model structures, the typed result and the options (workbench.identification.models.structures/result/options).
 
 Truths: closed-form responses of the first-order model, python-control's
 ``forced_response`` on each model's own ``to_control()`` object, a finer RK4
@@ -14,8 +14,7 @@ import numpy as np
 import pytest
 
 from workbench.errors import InvalidParametersError
-from workbench.identification import (STRUCTURES, FirstOrderModel, IdentificationResult, IdentifyOptions,
-                                      NonlinearModel, OutputErrorOptions, SecondOrderModel)
+from workbench.identification import (STRUCTURES, FirstOrderModel, IdentificationResult, IdentifyOptions, NonlinearModel, OutputErrorOptions, SecondOrderModel)
 
 H = 0.05
 T_GRID = np.arange(4000) * H

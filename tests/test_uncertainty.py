@@ -1,13 +1,14 @@
-"""Standard errors, 95 % intervals and Cramér–Rao bounds (workbench.identification.uncertainty)."""
+"""Standard errors, 95 % intervals and Cramér–Rao bounds (workbench.identification.quality.uncertainty)."""
 
 import numpy as np
 import pytest
 
-from workbench import excitation, simulation
+from workbench.experiments import excitation
+from workbench.simulation import run as simulation
 from workbench.identification import IdentifyOptions, OutputErrorOptions, identify
-from workbench.identification.uncertainty import crb_closed_loop, crb_output_error, intervals
-from workbench.sensors import SensorModel
-from workbench.vessels import PATROL
+from workbench.identification.quality.uncertainty import crb_closed_loop, crb_output_error, intervals
+from workbench.ship.sensors import SensorModel
+from workbench.ship.vessels import PATROL
 
 NAMES = ("K", "T1", "T2", "T3")
 
@@ -78,7 +79,7 @@ def test_output_error_bound_matches_the_fitted_standard_errors():
 
 def test_excitation_rank_counts_frequencies():
     # truth: lagged copies of one sinusoid span 2 directions, of two sinusoids 4
-    from workbench.identification.uncertainty import excitation_rank
+    from workbench.identification.quality.uncertainty import excitation_rank
 
     t = np.arange(20000) * 0.02
     one = 0.1 * np.sin(0.5 * t) + 0.02

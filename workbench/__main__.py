@@ -1,5 +1,5 @@
-"""``python -m workbench``: see :mod:`workbench.cli`."""
+"""``python -m workbench``: see :mod:`workbench.cli.commands`."""
 
-from .cli import main
+from workbench.cli.commands import main
 
 raise SystemExit(main())

@@ -25,11 +25,11 @@ from pathlib import Path
 
 import viser
 
-from ..logio import write_log_csv
-from ..vessels import preset
-from .guard import HandshakeGuard, guarded_server
-from .scene import reset_camera
-from .session import Session
+from workbench.data.logio import write_log_csv
+from workbench.ship.vessels import preset
+from workbench.app.guard import HandshakeGuard, guarded_server
+from workbench.app.views.scene import reset_camera
+from workbench.app.session import Session
 
 #: Where a closed tab's recording is kept unless ``serve(recordings=...)`` says otherwise.
 DEFAULT_RECORDINGS = Path.home() / ".nomoto-workbench" / "recordings"

@@ -2,12 +2,12 @@
 
 A :class:`Session` is composed of
 
-* :class:`~workbench.app.settings.Settings` — a frozen snapshot of every
+* :class:`~workbench.app.state.settings.Settings` — a frozen snapshot of every
   control value. GUI callbacks clean what the client sent and swap in a new
   snapshot (``dataclasses.replace``); the loop never reads a handle.
-* :class:`~workbench.app.live.LiveLoop` — simulation (Δt = 0.02 s, article
+* :class:`~workbench.app.state.live.LiveLoop` — simulation (Δt = 0.02 s, article
   Eq. 1, 3, 5), sensors, ESO (Eq. 7–9, 18–20), rudder observer, records.
-* :class:`~workbench.app.jobs.IdentifyJob` — the identification thread and
+* :class:`~workbench.app.state.jobs.IdentifyJob` — the identification thread and
   its status.
 * the page: controls, live and validation plots, 3D scene.
 
@@ -30,22 +30,22 @@ from dataclasses import replace
 import numpy as np
 import viser
 
-from ..errors import InvalidParametersError, WorkbenchError
-from ..autopilot import suggested
-from ..steering import vessel_limits
-from ..vessels import NomotoParams, preset
-from . import transfer
-from .controls import VESSEL_FIELDS, build_controls, omega0_text, pace, slider_range
-from .jobs import IdentifyJob, request_for
-from .live import LiveLoop
-from .page import Frame, Page
-from .text import escape_markdown, plain_text
-from .lessons import LessonsMixin
-from .scenarios import DEFAULT_SCENARIO, SCENARIOS
-from .binding import bindings, configure, on_setting, read_settings
-from .frames import build_frame, warning_text
-from .settings import Settings, clean_slider
-from .steering_controls import show_physics
+from workbench.errors import InvalidParametersError, WorkbenchError
+from workbench.ship.autopilot import suggested
+from workbench.ship.gear import vessel_limits
+from workbench.ship.vessels import NomotoParams, preset
+from workbench.app import transfer
+from workbench.app.controls.panel import VESSEL_FIELDS, build_controls, omega0_text, pace, slider_range
+from workbench.app.state.jobs import IdentifyJob, request_for
+from workbench.app.state.live import LiveLoop
+from workbench.app.views.page import Frame, Page
+from workbench.app.state.text import escape_markdown, plain_text
+from workbench.app.controls.lessons import LessonsMixin
+from workbench.app.state.scenarios import DEFAULT_SCENARIO, SCENARIOS
+from workbench.app.controls.binding import bindings, configure, on_setting, read_settings
+from workbench.app.state.frames import build_frame, warning_text
+from workbench.app.state.settings import Settings, clean_slider
+from workbench.app.controls.steering import show_physics
 
 
 
@@ -68,7 +68,7 @@ class Session(LessonsMixin):
     record_samples : samples of the log kept in memory (2.5 h at 50 Hz, 12.6 MB, by default;
         older samples are spilled to a temporary file)
     scenario : scenario preset whose sensors, excitation and observer the tab starts with
-        (:data:`~workbench.app.scenarios.DEFAULT_SCENARIO`; None: noise-free defaults)
+        (:data:`~workbench.app.state.scenarios.DEFAULT_SCENARIO`; None: noise-free defaults)
     """
 
     def __init__(self, client: viser.ClientHandle, vessel: str = "cargo", dt: float = 0.02,
@@ -115,7 +115,7 @@ class Session(LessonsMixin):
 
     # ------------------------------------------------------------------ parts, by their old names
 
-    record = property(lambda self: self.live.record, doc="the log (:class:`~workbench.app.recording.Recorder`)")
+    record = property(lambda self: self.live.record, doc="the log (:class:`~workbench.app.state.recording.Recorder`)")
     history = property(lambda self: self.live.history, doc="the plot history")
     sim = property(lambda self: self.live.sim, doc="the simulator")
     eso = property(lambda self: self.live.eso, doc="the extended state observer")
@@ -295,7 +295,7 @@ class Session(LessonsMixin):
 
     def set_preset(self, name: str) -> None:
         """Switch vessel: sliders, pace and excitation follow the preset; the ship starts at rest."""
-        from .. import excitation
+        from workbench.experiments import excitation
 
         p = preset(name)
         c = self.controls

@@ -22,9 +22,9 @@ import json
 
 import numpy as np
 
-from ..logio import read_log_csv
-from .controls import SOURCES
-from .text import escape_markdown
+from workbench.data.logio import read_log_csv
+from workbench.app.controls.panel import SOURCES
+from workbench.app.state.text import escape_markdown
 
 #: Largest upload accepted (a 2 h log at 50 Hz with all five columns is ~20 MB).
 MAX_UPLOAD_BYTES = 30 * 1024 * 1024
@@ -35,7 +35,7 @@ _ROWS_PER_BLOCK = 20_000
 # ------------------------------------------------------------------ out
 
 def csv_columns(log) -> dict:
-    """The columns :func:`workbench.logio.write_log_csv` writes, in degrees, by header name."""
+    """The columns :func:`workbench.data.logio.write_log_csv` writes, in degrees, by header name."""
     columns = {"time_s": log.t, "heading_deg": np.rad2deg(log.heading), "rudder_deg": np.rad2deg(log.rudder)}
     if log.rudder_cmd is not None:
         columns["rudder_cmd_deg"] = np.rad2deg(log.rudder_cmd)

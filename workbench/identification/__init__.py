@@ -20,11 +20,13 @@ Use :func:`identify` with a method name from :func:`methods`.
 
 from __future__ import annotations
 
-from ..errors import NotIdentifiableError
-from . import article, consistent, heading_fits
-from .options import STRUCTURES, IdentifyOptions, OutputErrorOptions, RegressionOptions  # noqa: F401
-from .result import IdentificationResult, Overlay  # noqa: F401
-from .structures import FirstOrderModel, NonlinearModel, SecondOrderModel  # noqa: F401
+from workbench.errors import NotIdentifiableError
+from workbench.identification.regression import article
+from workbench.identification.regression import consistent
+from workbench.identification.heading import fits as heading_fits
+from workbench.identification.options import (STRUCTURES, IdentifyOptions, OutputErrorOptions, RegressionOptions)  # noqa: F401
+from workbench.identification.result import IdentificationResult, Overlay  # noqa: F401
+from workbench.identification.models.structures import FirstOrderModel, NonlinearModel, SecondOrderModel  # noqa: F401
 
 DEFAULT_METHOD = "auto"
 

@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import NotIdentifiableError
-from ..records import Log
+from workbench.errors import NotIdentifiableError
+from workbench.data.records import Log
 
 
 def log_arrays(log: Log, min_samples: int = 100) -> tuple[np.ndarray, np.ndarray, float]:
     """(heading, rudder, Δt) of a log every identifier can use, or a specific NotIdentifiableError.
 
     Checks what all methods need: enough samples, finite values, a uniform
-    time grid (:func:`workbench.logio.read_log_csv` resamples jittered logs),
+    time grid (:func:`workbench.data.logio.read_log_csv` resamples jittered logs),
     a rudder that moves and a heading that responds.
     """
     psi = np.asarray(log.heading, dtype=float)

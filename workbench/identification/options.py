@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from ..errors import InvalidParametersError
+from workbench.errors import InvalidParametersError
 
 #: Model structures the selection can fit, simplest first.
 STRUCTURES = ("first-order", "nonlinear", "second-order")

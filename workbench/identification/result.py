@@ -1,6 +1,6 @@
 """What an identifier returns: one typed result, one meaning per field, JSON-safe on request.
 
-The model is one of :mod:`workbench.identification.structures`; K, T1, T2,
+The model is one of :mod:`workbench.identification.models.structures`; K, T1, T2,
 T3 (and T) are the second-order parameters it is equivalent to. The rudder
 offset δ0 (rad, a constant yaw moment as an equivalent rudder angle) and
 the intercept b of Eq. 29 (rad/s³) are separate fields: each method fills
@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .structures import NomotoModel, SecondOrderModel
+from workbench.identification.models.structures import NomotoModel, SecondOrderModel
 
 PARAMETER_NAMES = ("K", "T1", "T2", "T3")
 
@@ -47,7 +47,7 @@ class IdentificationResult:
     Attributes
     ----------
     method : registry name
-    model : the identified :data:`~workbench.identification.structures.NomotoModel`
+    model : the identified :data:`~workbench.identification.models.structures.NomotoModel`
     rudder_offset : δ0, rad, for methods that fit the heading from the rudder; else None
     intercept : b of Eq. 29, rad/s³, for the regression methods; else None
     theta : Eq. 29 coefficients where the method has them

@@ -5,10 +5,9 @@ rudder channel; ``svf``: the state-variable filter of the consistent regression;
 article compares it with (Table 4).
 """
 
-from .ekf import EkfEstimate, HeadingEKF, ekf_estimate, kalman_model, steady_state_gain
-from .eso import (EsoEstimate, ExtendedStateObserver, RudderRateEstimate, bandwidth_poles,
-                  eso_estimate, eso_gains, rudder_rate)
-from .svf import state_variable_filter
+from workbench.observers.ekf import EkfEstimate, HeadingEKF, ekf_estimate, kalman_model, steady_state_gain
+from workbench.observers.eso import (EsoEstimate, ExtendedStateObserver, RudderRateEstimate, bandwidth_poles, eso_estimate, eso_gains, rudder_rate)
+from workbench.observers.svf import state_variable_filter
 
 __all__ = ["EkfEstimate", "HeadingEKF", "ekf_estimate", "kalman_model", "steady_state_gain",
            "EsoEstimate", "ExtendedStateObserver", "RudderRateEstimate", "bandwidth_poles",
@@ -21,9 +20,9 @@ def bench_cases(n: int = 300_000, dt: float = 0.02) -> dict:
     The log is the cargo preset under the default multisine with σψ = 0.05°,
     σδ = 0.1° sensors (300 000 samples = the article's 6000 s run).
     """
-    from .. import simulation
-    from ..excitation import default_excitation
-    from ..vessels import CARGO
+    from workbench.simulation import run as simulation
+    from workbench.experiments.excitation import default_excitation
+    from workbench.ship.vessels import CARGO
 
     sensor = simulation.SensorModel(heading_sigma_deg=0.05, rudder_sigma_deg=0.1, seed=0)
     _, log = simulation.run(CARGO, default_excitation(CARGO), n * dt, dt=dt, sensor=sensor)

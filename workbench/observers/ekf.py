@@ -26,7 +26,7 @@ the discrete covariance Qd exactly (Van Loan's matrix exponential).
 
 :func:`ekf_estimate` runs the steady-state filter (gain from the discrete
 algebraic Riccati equation) as a linear recursion, one first-order IIR filter
-per mode of the closed-loop filter matrix (:mod:`workbench.discrete`, shared
+per mode of the closed-loop filter matrix (:mod:`workbench.simulation.discrete`, shared
 with the simulator, as is the first-order-hold discretisation), so 300 000 samples take
 milliseconds; ``steady_state=False`` runs the time-varying textbook loop.
 """
@@ -38,11 +38,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from ..discrete import foh, make_recursion, mix, run
-from ..errors import InvalidParametersError, LogFormatError
-from ..model import open_loop
-from ..records import Log
-from ..vessels import NomotoParams
+from workbench.simulation.discrete import foh, make_recursion, mix, run
+from workbench.errors import InvalidParametersError, LogFormatError
+from workbench.ship.model import open_loop
+from workbench.data.records import Log
+from workbench.ship.vessels import NomotoParams
 
 #: Default noise settings: q (rad²/s⁵, white noise on r''), q_delta (rad²/s on δ' in the
 #: gear model, rad²/s³ on δ'' in the rudder-rate model), r_psi and r_delta (rad²).

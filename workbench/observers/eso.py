@@ -30,8 +30,8 @@ from math import comb
 import numpy as np
 from scipy import signal
 
-from ..errors import InvalidParametersError, LogFormatError
-from .validation import finite_series, positive
+from workbench.errors import InvalidParametersError, LogFormatError
+from workbench.data.checks import finite_series, positive
 
 #: Discretisations offered for the observers.
 DISCRETISATIONS = ("tustin", "euler")

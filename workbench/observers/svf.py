@@ -16,8 +16,8 @@ import numpy as np
 from scipy import linalg, signal
 from scipy.interpolate import CubicSpline
 
-from ..errors import InvalidParametersError
-from .validation import finite_series, positive
+from workbench.errors import InvalidParametersError
+from workbench.data.checks import finite_series, positive
 
 
 #: Discretisations of the state-variable filter.

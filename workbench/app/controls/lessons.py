@@ -1,0 +1,118 @@
+"""Session wiring of the Observer tab's ω0 and detail window, and of the scenario presets.
+
+Mixed into :class:`~workbench.app.session.Session` (kept apart so the
+session module stays about its loop): the logarithmic ω0 slider sets
+ω0 = 10^value and re-runs the ESO over the plotted window at once
+(:meth:`~workbench.app.state.live.LiveLoop.rerun_eso`); a scenario
+(:mod:`workbench.app.state.scenarios`) sets every control it names, then the
+vessel preset, with the ship at rest, the gear, autopilot and sea at their
+defaults; a manoeuvre scenario then records where its run starts
+(``session.manoeuvre``) for :func:`workbench.app.views.manoeuvre.live_measures`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+from workbench.app.controls.panel import omega0_text
+from workbench.app.state.scenarios import SCENARIOS
+from workbench.app.state.settings import ESO_MODES, LIMITS, Settings, clean_slider, updated
+from workbench.app.controls.steering import PHYSICS_CONTROLS
+
+
+class LessonsMixin:
+    """Needs the session's ``controls``, ``lock``, ``settings``, ``live``, ``_suspend``,
+    ``observer_detail``, ``set_preset``, ``_apply_eso`` and ``poke``."""
+
+    def _on_omega0(self) -> None:
+        """The log-scale ω0 slider moved: ω0 = 10^value, re-run over the window at once."""
+        if self._suspend:
+            return
+        handle = self.controls.omega0
+        raw = handle.value
+        lo, hi = (math.log10(limit) for limit in LIMITS["omega0"])
+        # A client may send any number (NaN, 1e6): 10**1e6 would overflow, so clean the exponent.
+        shown = clean_slider(raw, lo, hi, math.log10(self.settings.omega0))
+        if shown != raw:
+            handle.value = shown  # fires this callback again, with the clean value
+            return
+        with self.lock:
+            self.settings = updated(self.settings, omega0=10.0 ** shown)
+            self._apply_eso()
+        self.poke()
+
+    def _on_detail(self) -> None:
+        self.observer_detail = bool(self.controls.detail.value)
+        self.poke()
+
+    def _show_lesson(self) -> None:
+        scenario = SCENARIOS.get(self.controls.scenario.value)
+        if scenario is not None:
+            self.controls.scenario_text.content = scenario.lesson
+
+    def _scenario_controls(self, sc, keep_vessel: bool = False) -> None:
+        """Set the controls a scenario names (callbacks suspended; the caller applies them)."""
+        c = self.controls
+        self._suspend = True
+        try:
+            if not keep_vessel:
+                c.preset.value = sc.vessel
+            c.scenario.value = sc.name
+            c.scenario_text.content = sc.lesson
+            c.excitation.value = sc.excitation
+            c.amplitude.value = sc.amplitude_deg
+            c.heading_noise.value = sc.heading_noise_deg
+            c.rudder_noise.value = sc.rudder_noise_deg
+            c.outliers.value = sc.outliers_percent
+            c.eso_mode.value = ESO_MODES[0]
+            c.omega0.value = sc.log10_omega0
+            c.omega0_value.content = omega0_text(sc.log10_omega0)
+            c.detail.value = sc.detail
+            if sc.method is not None and sc.method in c.method.options:
+                c.method.value = sc.method
+        finally:
+            self._suspend = False
+        self.observer_detail = sc.detail
+
+    def apply_scenario(self, name: str) -> None:
+        """Every setting the scenario names, the vessel's sliders from its preset, the ship at rest."""
+        sc = SCENARIOS[name]
+        self._scenario_controls(sc)
+        c = self.controls
+        with self.lock:
+            self.settings = updated(self.settings, excitation=sc.excitation, amplitude_deg=sc.amplitude_deg,
+                                    heading_noise_deg=sc.heading_noise_deg, rudder_noise_deg=sc.rudder_noise_deg,
+                                    outliers_percent=sc.outliers_percent, eso_mode=ESO_MODES[0],
+                                    omega0=c.omega0_rad_s, method=c.method.value)
+            self.live.set_sensors(self.settings)
+        with self.lock:
+            # Gear, autopilot and sea back to the defaults (applied to the simulator by set_preset).
+            calm = Settings.for_vessel(sc.vessel, self.settings.period_s)
+            self.settings = replace(self.settings, **{f: getattr(calm, f) for f in PHYSICS_CONTROLS})
+        self.set_preset(sc.vessel)  # sliders, pace, excitation, the ship at rest, history cleared
+        with self.lock:
+            self._apply_eso()
+            if sc.period_s is not None:
+                self.settings = updated(self.settings, period_s=sc.period_s)
+                self.live.set_excitation(self.settings)
+            s = self.settings
+            self.manoeuvre = ((sc.manoeuvre, self.live.time_offset, (s.excitation, s.amplitude_deg, s.period_s))
+                              if sc.manoeuvre else None)
+        if sc.period_s is not None:
+            self._suspend = True
+            try:
+                c.period.value = self.settings.period_s
+            finally:
+                self._suspend = False
+        if sc.warp is not None or sc.window_s is not None:
+            self._suspend = True
+            try:
+                c.warp.value = sc.warp or c.warp.value
+                c.window.value = sc.window_s or c.window.value
+            finally:
+                self._suspend = False
+            with self.lock:
+                self.settings = updated(self.settings, warp=c.warp.value, window_s=c.window.value)
+        self.poke()
+

@@ -1,0 +1,117 @@
+"""Controls of the steering physics: steering gear, autopilot, sea and wind.
+
+Every handle is named like its :class:`~workbench.app.state.settings.Settings`
+field, so :func:`workbench.app.controls.binding.bindings` binds it to the session
+without further wiring. Ranges come from :data:`~workbench.app.state.settings.LIMITS`,
+defaults from the preset (:func:`workbench.ship.gear.vessel_limits`) and from
+:class:`~workbench.app.state.settings.Settings`. Degrees at this edge; the
+simulator works in radians (:mod:`workbench.simulation.streaming`).
+"""
+
+from __future__ import annotations
+
+import viser
+
+from workbench.ship.autopilot import KINDS
+from workbench.errors import InvalidParametersError
+from workbench.ship.vessels import NomotoParams, particulars
+from workbench.app.state.settings import ENVIRONMENT_FIELDS, GEAR_FIELDS, AUTOPILOT_FIELDS, LIMITS, Settings
+
+#: Every physics field that has a control (the order they appear in the page).
+PHYSICS_CONTROLS = GEAR_FIELDS + AUTOPILOT_FIELDS + ENVIRONMENT_FIELDS
+
+#: field → (label, slider step). Gains span decades between presets, so they are number boxes.
+SLIDERS = {
+    "rudder_limit_deg": ("Rudder angle limit ± (deg)", 0.5),
+    "rudder_rate_deg_s": ("Rudder rate limit ± (deg/s; SOLAS 65°/28 s ≈ 2.32)", 0.01),
+    "disturbance_deg": ("Wind/current offset, rudder-equivalent (deg)", 0.5),
+    "disturbance_variation_deg": ("Slow variation of the offset, amplitude (deg)", 0.5),
+    "disturbance_period_s": ("Period of that variation (s)", 10.0),
+    "gust_deg": ("Wind gusts σ, rudder-equivalent (deg)", 0.1),
+    "gust_time_s": ("Gust correlation time (s)", 0.5),
+    "wave_std_deg": ("Wave-induced yaw σ on the compass (deg)", 0.05),
+    "wave_frequency": ("Wave peak frequency ω_w (rad/s)", 0.01),
+    "wave_damping": ("Wave response damping λ", 0.01),
+}
+NUMBERS = {
+    "k_d": "k_d, derivative gain (s)",
+    "k_i": "k_i, integral gain (1/s)",
+    "T_f": "T_f, derivative filter time constant (s)",
+}
+
+
+def _slider(gui: viser.GuiApi, field: str, value: float):
+    label, step = SLIDERS[field]
+    lo, hi = LIMITS[field]
+    return gui.add_slider(label, min=lo, max=hi, step=step, initial_value=float(value))
+
+
+def build_physics_controls(gui: viser.GuiApi, params: NomotoParams, vessel_tab, sea_tab) -> dict:
+    """Add the "Steering gear" and "Autopilot" folders to ``vessel_tab`` and "Sea and wind" to
+    ``sea_tab``; returns field → handle."""
+    s = Settings.for_vessel(params.name, 1.0)
+    h = {}
+    with vessel_tab:
+        with gui.add_folder("Steering gear", expand_by_default=True):
+            h["gear_limits"] = gui.add_checkbox("Rudder angle and rate limits on", initial_value=s.gear_limits,
+                                                hint="Off: the article's unlimited gear")
+            for field in ("rudder_limit_deg", "rudder_rate_deg_s"):
+                h[field] = _slider(gui, field, getattr(s, field))
+            h["gear_state"] = gui.add_markdown("Rudder within its limits")
+        with gui.add_folder("Autopilot", expand_by_default=True):
+            h["controller"] = gui.add_dropdown("Controller (p: the article's Eq. 5)", options=KINDS,
+                                               initial_value=s.controller,
+                                               hint="PD and PID start from pole-placement gains (ζ = 0.8)")
+            for field, label in NUMBERS.items():
+                lo, hi = LIMITS[field]
+                h[field] = gui.add_number(label, initial_value=getattr(s, field), min=lo, max=hi, step=1e-5,
+                                          visible=field in GAINS_USED[s.controller])
+    with sea_tab:
+        with gui.add_folder("Sea and wind", expand_by_default=True):
+            for field in ENVIRONMENT_FIELDS:
+                h[field] = _slider(gui, field, getattr(s, field))
+    return h
+
+
+#: The gains each controller uses (the others' boxes are hidden).
+GAINS_USED = {"p": (), "pd": ("k_d", "T_f"), "pid": ("k_d", "k_i", "T_f")}
+
+
+def show_physics(controls, settings: Settings) -> None:
+    """Write ``settings``' physics values into their handles (the caller suspends the callbacks)."""
+    for field in PHYSICS_CONTROLS:
+        handle = getattr(controls, field, None)
+        if handle is not None and handle.value != getattr(settings, field):
+            handle.value = getattr(settings, field)
+    show_gain_boxes(controls, settings.controller)
+
+
+def show_gain_boxes(controls, controller: str) -> None:
+    """Only the gain boxes the chosen controller reads are shown (none for the article's P)."""
+    for field in NUMBERS:
+        handle = getattr(controls, field, None)
+        if handle is not None:
+            handle.visible = field in GAINS_USED.get(controller, tuple(NUMBERS))
+
+
+def gear_text(saturated: bool, rate_limited: bool, limits) -> str:
+    """The steering-gear readout: which limit the rudder is on right now."""
+    if limits is None:
+        return "Gear limits **off** (the article's unlimited gear)"
+    if saturated:
+        return f"**Rudder saturated** at ±{limits.max_angle_deg:g}°"
+    if rate_limited:
+        return f"**Rudder rate-limited** at ±{limits.max_rate_deg_s:.3g}°/s"
+    return f"Rudder within its limits (±{limits.max_angle_deg:g}°, ±{limits.max_rate_deg_s:.3g}°/s)"
+
+
+def nondimensional_text(p: NomotoParams, vessel: str) -> str:
+    """K' = K·L/U and T' = T·U/L of the vessel (its particulars L, U), for the Vessel tab."""
+    try:
+        part = particulars(vessel)
+    except InvalidParametersError:
+        return ""
+    nd = part.nondimensional(p)
+    k, t, t1, t2, t3 = (nd[key] for key in ("K'", "T'", "T1'", "T2'", "T3'"))
+    return (f"**Nondimensional** (L = {part.length_m:.4g} m, U = {part.speed_mps:.3g} m/s): "
+            f"K' = K·L/U = **{k:.3g}**, T' = T·U/L = **{t:.3g}** (T1' {t1:.3g}, T2' {t2:.3g}, T3' {t3:.3g})")

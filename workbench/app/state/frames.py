@@ -1,0 +1,118 @@
+"""One tick of a session as plain data: the plot windows, scene pose, status and warning lines.
+
+Built by the loop thread under the session lock (:func:`build_frame`, copies
+only) and pushed by :meth:`workbench.app.views.page.Page.push` after the lock is
+released. The warning line is derived state (:func:`warning_text`): invalid
+input that holds the loop, an unstable closed loop running on within the
+rudder limits (its poles, issue #8), a loop stopped because a state left its
+physical range, or the last refused change.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from workbench.ship.model import format_poles
+from workbench.app.views.page import Frame, TrackSnapshot, status_markdown
+from workbench.app.views.manoeuvre import live_measures
+from workbench.app.controls.steering import gear_text
+from workbench.app.state.text import escape_markdown
+
+#: Reruns of the Kalman filter over the plotted window per second, when shown.
+EKF_HZ = 4.0
+#: Updates per second of the status line, the Estimates tab and the manoeuvre measures (the Motion
+#: charts follow every tick, the scene its own rate); a control change updates all of them at once.
+STATUS_HZ, OBSERVER_HZ, MANOEUVRE_HZ = 2.5, 5.0, 1.0
+
+
+#: The 3D view is not updated for this long after a control change, s.
+SCENE_HOLD_S = 1.0
+
+
+def scene_hold_ticks(push_hz: float) -> int:
+    """Ticks of a loop at ``push_hz`` without a scene update after a control change."""
+    return int(np.ceil(SCENE_HOLD_S * push_hz))
+
+
+def due(tick: int, hz: float, push_hz: float) -> bool:
+    """Whether tick number ``tick`` of a loop at ``push_hz`` carries a view updated ``hz`` times a
+    second: the ticks where ``tick·hz/push_hz`` passes a whole number (every tick if hz ≥ push_hz)."""
+    return hz >= push_hz or int(tick * hz / push_hz) != int((tick - 1) * hz / push_hz)
+
+
+def build_frame(session, s) -> Frame:
+    """This tick's page content (under the lock; copies only)."""
+    live = session.live
+    urgent, session.urgent = session.urgent, False
+    # A paused tab pushes nothing that has not changed: a view is stale after the loop moved or
+    # a control changed, and drawn once at its next due tick.
+    if urgent:
+        session.mark_stale()
+    n, idx = live.window_index(s.window_s, session.page.plots.max_points)
+    every = max(1, round(session.push_hz / EKF_HZ))
+    charts_stale = bool(session.stale & {"plots", "observer"})
+    extra = live.ekf_columns(n, session.ticks, every) if s.show_ekf and n > 10 and charts_stale else {}
+    window = None
+    if "plots" in session.stale:
+        window = live.window(s.window_s, session.page.plots.max_points, extra, keys=session.page.plots.keys)
+        session.stale.discard("plots")
+    scene = None
+    # While controls are moving, the 3D view waits: each scene batch makes the browser render
+    # continuously for a quarter of a second, which under software WebGL holds up the charts
+    # that show what the control did.
+    # (A new preset's ship is drawn at once.)
+    calm = (session.changed_tick is None or session.ticks - session.changed_tick >= scene_hold_ticks(session.push_hz)
+            or session.vessel != session.page.vessel_shown)
+    if len(live.history) and calm and "scene" in session.stale and due(session.ticks, s.scene_hz, session.push_hz):
+        scene = dict(live.latest(), track=TrackSnapshot(live.track))
+        session.stale.discard("scene")
+    job = session.job.poll()
+    status = gear = manoeuvre = None
+    if urgent or job is not None or due(session.ticks, STATUS_HZ, session.push_hz):
+        state = "held" if session.held else ("running" if session.running else "paused")
+        r = live.record
+        status = status_markdown(live.sim.t, state, s.warp, live.history, r, session.dt)
+        if r.dropped:
+            status += f" · oldest {r.dropped * session.dt / 60:.0f} min on disk"
+        flags = live.history.tail(max(2, int(s.warp * session.tick_s * 6 / session.dt)))
+        saturated = bool(len(flags["t"]) and np.nanmax(flags["saturated"]) > 0)
+        rate_limited = bool(len(flags["t"]) and np.nanmax(flags["rate_limited"]) > 0)
+        if saturated:
+            status += " · **rudder at its angle limit**"
+        elif rate_limited:
+            status += " · rudder at its rate limit"
+        gear = gear_text(saturated, rate_limited, s.limits())
+    observer = None
+    if "observer" in session.stale and (urgent or due(session.ticks, OBSERVER_HZ, session.push_hz)):
+        session.stale.discard("observer")  # (4 charts: the push's largest part)
+        span = s.window_s
+        if session.observer_detail and s.eso_bandwidth_mode:
+            from workbench.app.views.observer import detail_span
+
+            span = detail_span(s.omega0, s.window_s)
+        observer = live.window(span, session.page.observer.max_points, extra if span == s.window_s else None)
+    if due(session.ticks, MANOEUVRE_HZ, session.push_hz):
+        manoeuvre = live_measures(session)
+    return Frame(window, s.window_s, session.vessel, scene, status, job, observer,
+                 s.omega0 if s.eso_bandwidth_mode else None, session.observer_detail, session.warning_text(),
+                 gear, manoeuvre, params=live.params)
+
+
+def warning_text(session) -> str:
+    """What the warning line says now ('' for nothing): invalid input, an unstable or stopped
+    loop (with its poles), or the last refused change (call under the lock)."""
+    if session.held:
+        return session.held
+    condition = session.live.condition
+    if condition is not None and condition.startswith("stopped"):
+        return (f"**Simulation {escape_markdown(condition)}.** Press **Reset** to start again.")
+    if condition == "unstable":
+        poles = format_poles(session.live.sim.poles)
+        limits = session.settings.limits()
+        bounded = (f"it runs on within the rudder limits (±{limits.max_angle_deg:g}°, "
+                   f"±{limits.max_rate_deg_s:.3g}°/s), so the oscillation grows into a limit cycle"
+                   if limits else "without rudder limits it grows until a state leaves its physical "
+                   "range, then stops")
+        return (f"**Unstable closed loop:** poles {poles} 1/s; {bounded}. Lower k_p or change the "
+                f"controller, then **Reset**.")
+    return session.notice or ""

@@ -1,0 +1,166 @@
+"""One identification at a time, off the simulation loop: its thread, its phase, its outcome.
+
+An :class:`IdentifyJob` owns the worker thread of one session and the
+state the page shows about it. The worker never touches the page: it
+computes (article §3.3 or the project's methods, then the overlay series,
+the metrics of Eq. 32–33 and the results table) and posts an
+:class:`Outcome`. The session's loop is the only writer of the status
+line, and it reads the job through :meth:`IdentifyJob.poll`, which
+returns "working" or the finished outcome (once) from one locked state,
+so a late "Working…" can never overwrite "Done".
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import traceback
+from dataclasses import asdict, dataclass
+
+from workbench.errors import WorkbenchError
+from workbench.identification import identify
+from workbench.app.state import results
+from workbench.app.state.text import escape_markdown
+
+
+@dataclass(frozen=True)
+class Request:
+    """What to identify: a log (copied out of the recording), the method and its options."""
+
+    log: object
+    method: str
+    options: object
+    nominal: object  # NomotoParams the data were simulated with, or None (uploaded file)
+    source: str  # what the data are, as the page says it
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """A finished job: either a result with everything the page shows, or an error message."""
+
+    elapsed_s: float
+    request: Request
+    result: object = None
+    series: dict | None = None
+    metrics: dict | None = None
+    markdown: str = ""
+    payload: dict | None = None
+    error: str | None = None
+
+
+def run_request(request: Request) -> dict:
+    """Identify, then build the overlays, metrics, table and JSON payload (no GUI, no session)."""
+    result = identify(request.log, request.method, request.options)
+    series = results.overlay_series(result, request.log, request.options)
+    mets = results.complete_metrics(results.validation_metrics(result, series), series, request.log,
+                                    request.options)
+    return {"result": result, "series": series, "metrics": mets,
+            "markdown": results.results_markdown(result, request.nominal, mets, escape_markdown(request.source),
+                                                 len(request.log)),
+            "payload": results.results_payload(result, request.nominal, mets, request.source, request.log)}
+
+
+class IdentifyJob:
+    """The identification thread of one session and what it has to say."""
+
+    def __init__(self, name: str = "workbench-identify"):
+        self._name = name
+        self._lock = threading.Lock()
+        self._thread: threading.Thread | None = None
+        self._request: Request | None = None
+        self._started = 0.0
+        self._outcome: Outcome | None = None
+        self._cancelled = False
+
+    def start(self, request: Request, work=run_request) -> bool:
+        """Start ``work(request)`` in the background; False (nothing started) while one runs."""
+        with self._lock:
+            if self._request is not None:
+                return False
+            self._request = request
+            self._outcome = None
+            self._started = time.monotonic()
+            self._thread = threading.Thread(target=self._run, args=(request, work), daemon=True, name=self._name)
+            self._thread.start()
+            return True
+
+    def _run(self, request: Request, work) -> None:
+        fields: dict = {}
+        try:
+            fields = work(request)
+        except WorkbenchError as exc:
+            fields = {"error": f"**Identification failed:** {escape_markdown(str(exc))}"}
+        except Exception as exc:  # an identifier bug must not take the session down
+            traceback.print_exc()
+            fields = {"error": f"**Identification failed with an internal error:** "
+                               f"{escape_markdown(f'{type(exc).__name__}: {exc}')}"}
+        with self._lock:
+            if not self._cancelled:
+                self._outcome = Outcome(time.monotonic() - self._started, request, **fields)
+            self._request = None  # running ends in the same step that posts the outcome
+
+    @property
+    def running(self) -> bool:
+        with self._lock:
+            return self._request is not None
+
+    def poll(self):
+        """("working", request, elapsed s), ("done", outcome) once per finished job, or None."""
+        with self._lock:
+            if self._outcome is not None:
+                outcome, self._outcome = self._outcome, None
+                return "done", outcome
+            if self._request is not None:
+                return "working", self._request, time.monotonic() - self._started
+            return None
+
+    def cancel(self) -> None:
+        """The tab is gone: a running job finishes on its own and its outcome is dropped."""
+        with self._lock:
+            self._cancelled = True
+            self._outcome = None
+
+    def join(self, timeout: float | None = None) -> None:
+        thread = self._thread
+        if thread is not None and thread is not threading.current_thread():
+            thread.join(timeout)
+
+
+def request_for(live, settings, uploaded) -> Request:
+    """The identification request for the data chosen in 'Identify from' (call under the session lock).
+
+    ``live``: the session's :class:`~workbench.app.state.live.LiveLoop`; ``uploaded``:
+    (log, file name) of the last good upload, or None. The log is copied out
+    of the recording, so the job never reads live buffers.
+    """
+    from workbench.identification import IdentifyOptions
+    from workbench.data.logio import MIN_SAMPLES
+    from workbench.app.controls.panel import SOURCES
+    from workbench.app.state.live import sensor_model
+
+    # The identification's own ESO bandwidth (the article's 45 rad/s), never the Observer tab's.
+    options = IdentifyOptions(eso_discretisation=settings.discretisation)
+    if settings.source == SOURCES[2]:
+        if uploaded is None:
+            raise WorkbenchError("no file uploaded yet: use 'Upload log CSV' in the Identify tab")
+        log, name = uploaded
+        return Request(log, settings.method, options, None, f"uploaded file {name}")
+    record = live.record
+    start = record.segment_start() if settings.source == SOURCES[0] else 0
+    if len(record) - start < MIN_SAMPLES:
+        raise WorkbenchError(f"only {len(record) - start} samples recorded since the last change; "
+                             f"need at least {MIN_SAMPLES} ({MIN_SAMPLES * live.dt:g} s): let it run longer")
+    params = live.params
+    sensor = sensor_model(settings, 0)
+    # The sensor's fields, as sensors.measure writes them for a simulated log: readers of the
+    # recording get the true σψ/σδ, not a sentence to parse.
+    meta = {"source": "workbench recording", "vessel": params.name, "params": params.as_dict(),
+            "excitation": live.excitation.describe(), "sensor": asdict(sensor),
+            "sensor_description": sensor.describe(), "heading_sigma_deg": settings.heading_noise_deg}
+    if settings.source == SOURCES[0]:
+        what = "the recording since the last change"
+    else:
+        what = "the whole recording" + (" (several parameter sets!)" if len(record.segments) > 1 else "")
+    options = IdentifyOptions(eso_omega0=options.eso_omega0, eso_discretisation=options.eso_discretisation,
+                              T_m=params.T_m)
+    return Request(record.to_log(start, meta), settings.method, options, params, what)

@@ -1,0 +1,220 @@
+"""What a session keeps: the recorded log and the recent history behind the plots.
+
+:class:`Recorder` is a set of equally long numpy columns (one array each,
+with its own dtype) that grows by doubling up to a capacity in samples.
+When it is full its oldest quarter leaves memory, and the counter
+:attr:`Recorder.dropped` says how many samples did. What happens to them
+depends on the recorder:
+
+* the plot history (no spill) forgets them: the plots show a window far
+  shorter than the capacity;
+* the log (``spill=True``) appends them to an anonymous temporary file
+  (removed by the OS when the session ends), so nothing recorded is lost:
+  :meth:`Recorder.to_log` with ``include_spilled=True`` gives the whole
+  recording back (the CSV saved when a tab closes), while identification
+  and the EKF read the part in memory.
+
+The log's capacity is a memory budget, not a span of simulated time: the
+time column and the heading are float64 (the heading is unwrapped and can
+grow large), the rudder columns float32 (7 significant digits, far below
+any rudder indicator's resolution), 28 bytes a sample; the default
+450 000 samples (2.5 h at 50 Hz) is 12.6 MB per tab.
+
+Segments mark where the plant changed (vessel, K, T1, T2, T3, T_m, k_p, or
+a reset): identification uses the data since the last change by default,
+since one log with two plants in it fits neither.
+
+:class:`NoiseStream` hands out sensor errors chunk by chunk from blocks the
+core's :class:`~workbench.simulation.run.SensorModel` draws, so a chunk of two
+samples (time warp 1×) sees the same statistics, outliers included, as a
+chunk of four hundred.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+
+import numpy as np
+
+from workbench.data.records import Log
+
+#: Columns of the recorded log (SI units; the CSV schema of ``identify``).
+LOG_COLUMNS = ("t", "heading", "rudder", "rudder_cmd", "heading_set")
+#: Storage type of each log column (see the module docstring).
+LOG_DTYPES = {"t": np.float64, "heading": np.float64, "rudder": np.float32, "rudder_cmd": np.float32,
+              "heading_set": np.float32}
+
+
+@dataclass
+class Segment:
+    """Samples from ``start`` on were made by one plant; ``label`` says which."""
+
+    start: int
+    label: str
+
+
+class Recorder:
+    """Numpy columns appended chunk by chunk, at most ``capacity`` samples in memory.
+
+    Parameters
+    ----------
+    columns : column names
+    capacity : samples kept in memory
+    dtypes : name → numpy dtype (default float64 for every column)
+    spill : move the oldest samples to a temporary file instead of forgetting them
+    """
+
+    def __init__(self, columns, capacity: int, dtypes: dict | None = None, spill: bool = False):
+        self.columns = tuple(columns)
+        self.capacity = int(capacity)
+        self.dtypes = {name: np.dtype((dtypes or {}).get(name, np.float64)) for name in self.columns}
+        start = min(self.capacity, 4096)
+        self._data = {name: np.empty(start, dtype=self.dtypes[name]) for name in self.columns}
+        self.size = 0
+        self.dropped = 0
+        self.segments: list[Segment] = []
+        self._spill = tempfile.TemporaryFile(prefix="nomoto-recording-") if spill else None
+
+    def __len__(self) -> int:
+        return self.size
+
+    @property
+    def bytes_in_memory(self) -> int:
+        return sum(a.nbytes for a in self._data.values())
+
+    @property
+    def spilled(self) -> int:
+        """Samples moved to the temporary file (0 without spill)."""
+        return self.dropped if self._spill is not None else 0
+
+    def append(self, chunk: dict) -> None:
+        """Append equally long arrays, one per column (missing columns are NaN)."""
+        n = len(chunk[self.columns[0]])
+        if n == 0:
+            return
+        if n > self.capacity:
+            self._drop(self.size)  # everything in memory is older than this chunk
+            head = {k: (None if v is None else v[:n - self.capacity]) for k, v in chunk.items()}
+            self._write_spill(head, n - self.capacity)
+            chunk = {k: (None if v is None else v[-self.capacity:]) for k, v in chunk.items()}
+            n = self.capacity
+        if self.size + n > self.capacity:
+            self._drop(max(self.size + n - self.capacity, self.capacity // 4))
+        length = len(self._data[self.columns[0]])
+        if self.size + n > length:
+            grown = min(self.capacity, max(2 * length, self.size + n))
+            for name, old in self._data.items():
+                new = np.empty(grown, dtype=old.dtype)
+                new[:self.size] = old[:self.size]
+                self._data[name] = new
+        for name, column in self._data.items():
+            value = chunk.get(name)
+            column[self.size:self.size + n] = np.nan if value is None else value
+        self.size += n
+
+    def _write_spill(self, chunk: dict, n: int) -> None:
+        """``n`` samples leave memory: to the temporary file, or forgotten without one."""
+        if n <= 0:
+            return
+        if self._spill is not None:
+            rows = np.column_stack([np.full(n, np.nan) if chunk.get(c) is None else np.asarray(chunk[c], float)
+                                    for c in self.columns])
+            self._spill.seek(0, 2)
+            rows.tofile(self._spill)
+        self.dropped += n
+
+    def _drop(self, n: int) -> None:
+        n = min(n, self.size)
+        self._write_spill({name: column[:n] for name, column in self._data.items()}, n)
+        for column in self._data.values():
+            column[:self.size - n] = column[n:self.size]
+        self.size -= n
+        kept = [Segment(max(s.start - n, 0), s.label) for s in self.segments]
+        # Of segments pushed before the new start, only the last one still has data.
+        self.segments = [s for i, s in enumerate(kept) if i + 1 == len(kept) or kept[i + 1].start > 0]
+
+    def column(self, name: str, start: int = 0, stop: int | None = None) -> np.ndarray:
+        """A view of one column, samples ``start:stop`` of those in memory."""
+        stop = self.size if stop is None else min(stop, self.size)
+        return self._data[name][start:stop]
+
+    def tail(self, n: int) -> dict:
+        """The last ``n`` samples of every column (views)."""
+        start = max(self.size - int(n), 0)
+        return {name: column[start:self.size] for name, column in self._data.items()}
+
+    def last(self, name: str) -> float:
+        return float(self._data[name][self.size - 1]) if self.size else float("nan")
+
+    def mark(self, label: str) -> None:
+        """Start a new segment at the next sample."""
+        if self.segments and self.segments[-1].start == self.size:
+            self.segments[-1] = Segment(self.size, label)
+        else:
+            self.segments.append(Segment(self.size, label))
+
+    def segment_start(self) -> int:
+        return self.segments[-1].start if self.segments else 0
+
+    def clear(self) -> None:
+        self.size = 0
+        self.dropped = 0
+        self.segments = []
+        if self._spill is not None:
+            self._spill.truncate(0)
+
+    def spilled_columns(self) -> dict:
+        """The samples in the temporary file, column by column (float64), oldest first."""
+        if not self.spilled:
+            return {name: np.zeros(0) for name in self.columns}
+        self._spill.flush()
+        self._spill.seek(0)
+        rows = np.fromfile(self._spill, dtype=np.float64).reshape(-1, len(self.columns))
+        return {name: rows[:, i] for i, name in enumerate(self.columns)}
+
+    def to_log(self, start: int = 0, meta: dict | None = None, include_spilled: bool = False) -> Log:
+        """Samples ``start:`` in memory of a recorder with :data:`LOG_COLUMNS` as a float64 :class:`Log`;
+        with ``include_spilled`` the spilled samples come first (the whole recording)."""
+        old = self.spilled_columns() if include_spilled else None
+
+        def col(name):
+            recent = self.column(name, start).astype(np.float64)
+            return recent if old is None else np.concatenate([old[name], recent])
+
+        heading_set = col("heading_set")
+        rudder_cmd = col("rudder_cmd")
+        return Log(t=col("t"), heading=col("heading"), rudder=col("rudder"),
+                   rudder_cmd=None if np.all(np.isnan(rudder_cmd)) else rudder_cmd,
+                   heading_set=None if np.any(np.isnan(heading_set)) else heading_set,
+                   meta=dict(meta or {}))
+
+    def close(self) -> None:
+        """Release the memory and the temporary file."""
+        if self._spill is not None:
+            self._spill.close()
+            self._spill = None
+        self._data = {name: np.empty(0, dtype=dt) for name, dt in self.dtypes.items()}
+        self.size = 0
+
+
+class NoiseStream:
+    """Heading and rudder sensor errors (rad) for consecutive chunks of any length."""
+
+    def __init__(self, sensor_factory, block: int = 5000):
+        """``sensor_factory(seed)`` returns a SensorModel; each block uses the next seed."""
+        self._factory = sensor_factory
+        self._block = block
+        self._seed = 0
+        self._heading = np.zeros(0)
+        self._rudder = np.zeros(0)
+
+    def take(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        while self._heading.size < n:
+            heading, rudder = self._factory(self._seed).draw(self._block)
+            self._seed += 1
+            self._heading = np.concatenate([self._heading, heading])
+            self._rudder = np.concatenate([self._rudder, rudder])
+        out = self._heading[:n], self._rudder[:n]
+        self._heading, self._rudder = self._heading[n:], self._rudder[n:]
+        return out

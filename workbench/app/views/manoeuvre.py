@@ -1,0 +1,124 @@
+"""The running manoeuvre's measures beside the IMO MSC.137(76) criteria (chart panel, Ship tab).
+
+A manoeuvre scenario (:mod:`workbench.app.state.scenarios`: 10/10 and 20/20
+zigzag, turning circle) starts the ship at rest on course 0; from then on
+the live run itself is measured: :func:`live_measures` hands the plot
+history since the scenario started (t, ψ, r, δc, north, east) to
+:func:`workbench.experiments.manoeuvres.measure`, which finds the executes, overshoots,
+advance and tactical diameter and sets them beside the criteria for the
+ship's length and speed (:func:`workbench.ship.vessels.particulars`). Measures
+not reached yet read "running"; a changed excitation ends the measurement.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from types import SimpleNamespace
+
+import numpy as np
+import viser
+
+from workbench.experiments import manoeuvres
+from workbench.errors import InvalidParametersError
+from workbench.ship.vessels import particulars
+
+TITLES = {"zigzag10": "10/10 zigzag", "zigzag20": "20/20 zigzag", "turning": "Turning circle"}
+COLUMNS = ("t", "psi", "r", "delta_cmd", "north", "east")
+
+
+@dataclass(frozen=True)
+class ManoeuvreReport:
+    """What the view shows: Markdown, and the measures object (None before any)."""
+
+    markdown: str
+    measures: object = None
+    done: bool = False
+
+
+def _value(x: float, unit: str) -> str:
+    return f"{x:.3g} {unit}" if math.isfinite(x) else "running…"
+
+
+def measures_markdown(name: str, m, elapsed_s: float, duration_s: float) -> str:
+    """Measures and criteria as a table, with the run's progress."""
+    done = elapsed_s >= duration_s - 1e-6
+    head = (f"**{TITLES[name]}** measured on this run ({elapsed_s:.0f} s of {duration_s:.0f} s"
+            f"{', done' if done else ''})")
+    rows = ["| measure | value |", "|---|---|"]
+    if isinstance(m, manoeuvres.ZigzagMeasures):
+        rows += [f"| first overshoot | {_value(m.first_overshoot_deg, '°')} |",
+                 f"| second overshoot | {_value(m.second_overshoot_deg, '°')} |",
+                 f"| time to 1st execute | {_value(m.time_to_first_execute_s, 's')} |",
+                 f"| time to 2nd execute | {_value(m.time_to_second_execute_s, 's')} |"]
+    else:
+        rows += [f"| advance | {_value(m.advance_m, 'm')} |",
+                 f"| transfer | {_value(m.transfer_m, 'm')} |",
+                 f"| tactical diameter | {_value(m.tactical_diameter_m, 'm')} |",
+                 f"| steady turning radius | {_value(m.steady_radius_m, 'm') if done else 'running…'} |"]
+    crit = ["| IMO MSC.137(76) criterion | value | limit | verdict |", "|---|---|---|---|"]
+    for c in m.criteria:
+        verdict = ("**meets**" if c.passed else "**exceeds**") if math.isfinite(c.value) else "running…"
+        crit.append(f"| {c.name} | {_value(c.value, c.unit)} | ≤ {c.limit:.3g} {c.unit} | {verdict} |")
+    note = ("The Nomoto model has no drift angle, so advance and diameter come out smaller than a real "
+            "ship's: the criteria are for orientation.")
+    return "\n".join([head, "", *rows, "", *crit, "", note])
+
+
+def measure_history(name: str, columns: dict, vessel: str, duration_s: float) -> ManoeuvreReport:
+    """Measure manoeuvre ``name`` on the history ``columns`` (SI arrays from its start)."""
+    t = np.asarray(columns["t"], dtype=float)
+    if t.size < 3:
+        return ManoeuvreReport(f"**{TITLES[name]}**: waiting for the first samples…")
+    traj = SimpleNamespace(**{k: np.asarray(columns[k], dtype=float) for k in COLUMNS[1:]}, t=t - t[0])
+    part = particulars(vessel)
+    try:
+        m = manoeuvres.measure(name, traj, part)
+    except (InvalidParametersError, ValueError, IndexError) as exc:
+        return ManoeuvreReport(f"**{TITLES[name]}**: not measured ({exc})")
+    elapsed = float(traj.t[-1])
+    done = elapsed >= duration_s - 1e-6
+    return ManoeuvreReport(measures_markdown(name, m, elapsed, duration_s), m, done)
+
+
+def live_measures(session) -> ManoeuvreReport | None:
+    """The running manoeuvre's report (under the session lock), or None when none runs."""
+    running = getattr(session, "manoeuvre", None)
+    if running is None:
+        return None
+    name, start_t, settings_key = running
+    s = session.settings
+    if (s.excitation, s.amplitude_deg, s.period_s) != settings_key:
+        session.manoeuvre = None
+        return ManoeuvreReport(f"**{TITLES[name]}** stopped: the excitation was changed. "
+                               "Set up the scenario again to measure it.")
+    h = session.live.history
+    if not len(h):
+        return ManoeuvreReport(f"**{TITLES[name]}**: waiting for the first samples…")
+    t = h.column("t")
+    if session.live.time_offset != start_t or t[0] > start_t + 1.5 * session.dt:
+        session.manoeuvre = None
+        return ManoeuvreReport(f"**{TITLES[name]}** not measured: the simulation was reset or its start "
+                               "left the plot history. Set up the scenario again.")
+    duration = manoeuvres.duration_for(name, session.params)
+    # Measured over the manoeuvre's own duration: what the run does after it (a later rudder
+    # step, say) is not part of it, so the finished measures stay put.
+    end = int(np.searchsorted(t, start_t + duration + session.dt, side="right"))
+    columns = {k: h.column(k, 0, end) for k in COLUMNS}
+    return measure_history(name, columns, session.vessel, duration)
+
+
+class ManoeuvreView:
+    """A Markdown table at the top of the Ship tab; hidden until a manoeuvre runs."""
+
+    def __init__(self, gui: viser.GuiApi, container):
+        with container:
+            self.text = gui.add_markdown("", visible=False)
+        self.report: ManoeuvreReport | None = None
+
+    def show(self, report: ManoeuvreReport) -> None:
+        if self.report is not None and report.markdown == self.report.markdown:
+            return
+        self.report = report
+        self.text.content = report.markdown
+        self.text.visible = True

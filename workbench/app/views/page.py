@@ -1,0 +1,193 @@
+"""What one tab shows, pushed from plain data: status lines, live plots, 3D scene, job progress.
+
+The session's loop builds a :class:`Frame` under its lock (copies only) and
+hands it to :meth:`Page.push` after releasing the lock; the loop thread is
+the only writer of the plots, the scene and the status lines, so nothing
+it shows can be overwritten by a stale value from another thread.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+
+from workbench.ship import autopilot as ap
+from workbench.ship.model import closed_loop_poles, format_poles
+from workbench.app.views.layout import configure_page
+from workbench.app.views.manoeuvre import ManoeuvreView
+from workbench.app.controls.steering import nondimensional_text
+from workbench.app.views.observer import ObserverView
+from workbench.app.views.plots import LivePlots
+from workbench.app.views.scene import VesselScene
+from workbench.app.views.teaching import LoopView, ShipModelView
+from workbench.app.state.text import escape_markdown
+from workbench.app.views.validation import ValidationView
+
+
+class TrackSnapshot:
+    """The parts of a :class:`~workbench.app.views.scene.Track` the scene draws, copied."""
+
+    def __init__(self, track):
+        self.position = np.array(track.position, dtype=float)
+        self.revision = track.revision
+        self.serial = track.serial
+        self._trail = track.trail()
+
+    def trail(self) -> np.ndarray:
+        return self._trail
+
+
+@dataclass
+class Frame:
+    """One tick's worth of page content, computed under the session lock."""
+
+    window: dict | None  # decimated plot window (copies), SI, or None: unchanged since the last push
+    window_s: float
+    vessel: str
+    scene: dict | None  # psi, delta, psi_set (rad) and track (TrackSnapshot), or None: not this tick
+    status: str | None  # Markdown of the status line, or None: not this tick
+    job: tuple | None  # IdentifyJob.poll()
+    observer: dict | None = None  # the observer tab's window (copies, SI), or None: not this tick
+    omega0: float | None = None  # ESO bandwidth in bandwidth mode, rad/s
+    detail: bool = False  # observer charts on the short detail window
+    warning: str | None = None  # the warning line ('' for none), or None: leave it as it is
+    gear: str | None = None  # the steering-gear readout, or None: not this tick
+    manoeuvre: object = None  # ManoeuvreReport of the running manoeuvre, or None: not this tick
+    params: object = None  # NomotoParams of the plant now (the ESO's disturbance is read with them)
+
+
+class Page:
+    """Controls, plots and scene of one client, and how frames and outcomes reach them."""
+
+    def __init__(self, client: viser.ClientHandle, controls, vessel: str, window_s: float):
+        self.client = client
+        self.controls = controls
+        self.scene = VesselScene(client.scene, vessel, client.camera)
+        self.layout = configure_page(client)
+        tabs = self.layout.tabs
+        self.plots = LivePlots(client.gui, tabs["Motion"], window_s)
+        self.observer = ObserverView(client.gui, tabs["Estimates"], window_s)
+        self.loop_view = LoopView(client.gui, tabs["Loop"])
+        self.manoeuvre_view = ManoeuvreView(client.gui, tabs["Ship"])
+        self.ship_view = ShipModelView(client.gui, tabs["Ship"])
+        self.validation = ValidationView(client.gui, tabs["Validation"])
+        self._vessel = vessel
+        self._warning = ""
+        self._teach = None  # (params, vessel) the teaching views should show next
+
+    @property
+    def vessel_shown(self) -> str:
+        """The preset whose ship the 3D view shows."""
+        return self._vessel
+
+    # ------------------------------------------------------------------ per tick (loop thread)
+
+    def push(self, frame: Frame):
+        """Show ``frame``'s charts and text (the scene: :meth:`push_scene`); returns the finished
+        job outcome it carried, if any.
+
+        One tick's GUI updates leave as one batch: viser wakes its sender once per batch instead
+        of once per property (a cross-thread wake-up each, a tenth of the server's time at 25
+        pushes a second), and a batch of GUI updates only is applied by the browser on arrival.
+        """
+        with self.client.atomic():
+            return self._push(frame)
+
+    def push_scene(self, frame: Frame) -> None:
+        """Pose the ship, its marks and the camera from ``frame`` (which must carry a scene)."""
+        with self.client.atomic():
+            switched = frame.vessel != self._vessel
+            if switched:
+                self.scene.set_vessel(frame.vessel)
+                self._vessel = frame.vessel
+            s = frame.scene
+            self.scene.update(s["psi"], s["delta"], s["psi_set"], s["track"])
+            if switched:
+                self.scene.reset_camera(self.client)  # the new ship fills the view
+
+    def _push(self, frame: Frame):
+        if frame.window_s != self.plots.window_s:
+            self.plots.set_window(frame.window_s)
+        if frame.window is not None:
+            self.plots.show(frame.window)
+        if frame.observer is not None:
+            self.observer.show(frame.observer, frame.window_s, frame.omega0, frame.detail, frame.params)
+        teach, self._teach = self._teach, None
+        if teach is not None:
+            self.loop_view.update(*teach)
+            self.ship_view.update(teach[0])
+        if frame.status is not None:
+            self.controls.status.content = frame.status
+        if frame.gear is not None and self.controls.gear_state is not None:
+            self.controls.gear_state.content = frame.gear
+        if frame.manoeuvre is not None:
+            self.manoeuvre_view.show(frame.manoeuvre)
+        if frame.warning is not None and frame.warning != self._warning:
+            self._warning = frame.warning
+            self.warn(frame.warning or None)
+        if frame.job is None:
+            return None
+        if frame.job[0] == "working":
+            _, request, elapsed = frame.job
+            self.controls.progress.visible = True
+            self.controls.progress.value = float(100 * (1 - np.exp(-elapsed / 1.0)))
+            self.controls.identify_status.content = f"**Working:** {job_text(request)} {elapsed:.1f} s"
+            return None
+        outcome = frame.job[1]
+        self.show_outcome(outcome)
+        return outcome
+
+    def show_outcome(self, outcome) -> None:
+        c = self.controls
+        if outcome.error is None:
+            drawn = self.validation.show(outcome.markdown, outcome.series, outcome.metrics or {})
+            c.identify_status.content = (f"**Done** in {outcome.elapsed_s:.2f} s: see the chart panel's "
+                                         f"**Validation** tab ({', '.join(drawn) or 'no'} overlay)")
+            c.download_results.disabled = False
+        else:
+            c.identify_status.content = outcome.error
+        c.progress.visible = False
+        c.identify.disabled = False
+
+    # ------------------------------------------------------------------ text (any thread)
+
+    def warn(self, message: str | None) -> None:
+        self.controls.warning.content = message or ""
+        self.controls.warning.visible = bool(message)
+
+    def show_poles(self, p, vessel: str | None = None, autopilot=None) -> None:
+        # Drawn by the loop thread's next push; the Loop tab follows the chosen controller.
+        self._teach = (p, vessel or self._vessel, autopilot or ap.P)
+        poles = closed_loop_poles(p) if autopilot is None else ap.closed_loop_poles(p, autopilot)
+        stable = bool(np.all(poles.real < 0))
+        self.controls.poles.content = (
+            f"**Closed-loop poles (1/s):** {format_poles(poles)} — {'stable' if stable else '**unstable**'}  \n"
+            f"{(autopilot or ap.P).describe(p.k_p)}, sign follows K  \n"
+            + nondimensional_text(p, vessel or self._vessel))
+
+    def show_eso(self, eso, dt: float) -> None:
+        l1, l2, l3, l4 = eso.gains
+        self.controls.eso_gains.content = (
+            f"**ESO gains:** l1 = {l1:.6g}, l2 = {l2:.6g}, l3 = {l3:.6g}, l4 = {l4:.6g}  \n"
+            f"poles {format_poles(np.sort_complex(eso.poles))} 1/s, {eso.discretisation}, Δt = {dt:g} s")
+
+    def release(self) -> None:
+        """Drop references to the client's objects (the tab is gone)."""
+        self.client = self.controls = self.scene = self.plots = self.validation = None
+        self.observer = self.loop_view = self.ship_view = self.manoeuvre_view = None
+
+
+def job_text(request) -> str:
+    return f"Identifying {len(request.log)} samples of {escape_markdown(request.source)} with {request.method}…"
+
+
+def status_markdown(sim_t: float, state: str, warp: float, history, record, dt: float, extra: str = "") -> str:
+    """The one-line status: time, run state, warp, heading, rudder, recording length."""
+    parts = [f"**t {sim_t:,.0f} s** {state} {warp:g}×"]
+    if len(history):
+        psi = np.rad2deg(history.last("psi")) % 360
+        parts.append(f"ψ {psi:.1f}° δ {np.rad2deg(history.last('delta')):+.1f}°")
+    parts.append(f"rec {len(record) * dt / 60:.1f} min" + (" (oldest dropped)" if extra else ""))
+    return " · ".join(parts)

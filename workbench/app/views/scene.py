@@ -1,0 +1,296 @@
+"""The 3D view of one session: the vessel on the water, its trail, the set-point and north.
+
+Frames: world x points east, y north, z up, metres. Compass heading ψ is
+measured clockwise from north, so the bow points along (sin ψ, cos ψ); the
+meshes are built bow-along-+x, hence the vessel's yaw about z is
+``π/2 − ψ``. ``/vessel`` sits at the simulated position (east, north) that
+:mod:`workbench.ship.kinematics` integrates from heading and forward speed U,
+its track is drawn behind it, and the set-point course is a line from the
+ship along ψ_set. The camera follows by moving its position and target
+together by the ship's displacement, so a user who orbits keeps the view
+they chose; the water grid jumps by whole cells under the ship, so it looks
+endless.
+
+The meshes are package data (``workbench.assets``, the top-level ``assets/``
+folder, built by ``assets/make_meshes.py``), so an installed workbench
+finds them without its checkout; in a checkout whose files are missing they
+are generated on the fly by that same script.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import runpy
+import time
+from importlib import resources
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import viser
+import viser.transforms as tf
+
+ASSETS = Path(__file__).resolve().parents[2] / "assets"
+PARTS = ("hull", "superstructure", "rudder")
+#: The rudder blade is drawn this many times life size (a real one is a speck at ship scale).
+RUDDER_SCALE = 2.5
+#: The camera looks this many ship lengths east of the ship (it sits left of centre between the panels).
+CAMERA_TARGET_OFFSET = -0.1
+#: Least wall time between two sends of the whole trail, s.
+TRAIL_REFRESH_S = 1.0
+#: Trail revisions, shared by every track so a fresh track (after a reset) never repeats one.
+_REVISIONS = itertools.count()
+
+
+@dataclass(frozen=True)
+class VesselLook:
+    """How a preset is drawn: which meshes and the view scale (the speed is the vessel's own)."""
+
+    mesh: str
+    length_m: float
+
+
+#: The mariner is a large cargo ship, so it borrows the cargo meshes.
+LOOKS = {
+    "cargo": VesselLook("cargo", length_m=150.0),
+    "mariner": VesselLook("cargo", length_m=150.0),
+    "patrol": VesselLook("patrol", length_m=30.0),
+}
+
+
+def look_for(vessel_name: str) -> VesselLook:
+    """The drawing settings of a preset; custom sets are drawn by size of their T1."""
+    return LOOKS.get(vessel_name, LOOKS["cargo"])
+
+
+def _asset_files():
+    """The meshes' folder: the installed package ``workbench.assets``, else the checkout's ``assets/``."""
+    try:
+        files = resources.files("workbench.assets")
+        if files.joinpath("meshes.json").is_file():
+            return files
+    except (ModuleNotFoundError, TypeError):
+        pass
+    return ASSETS
+
+
+@lru_cache(maxsize=4)
+def load_meshes(mesh: str) -> tuple[dict, np.ndarray]:
+    """(part name → glTF bytes, rudder stock position in the vessel frame) for ``mesh``."""
+    files = _asset_files()
+    if files is ASSETS and (not all((ASSETS / f"{mesh}_{p}.glb").exists() for p in PARTS)
+                            or not (ASSETS / "meshes.json").exists()):
+        runpy.run_path(str(ASSETS / "make_meshes.py"), run_name="__main__")
+    parts = {p: files.joinpath(f"{mesh}_{p}.glb").read_bytes() for p in PARTS}
+    pivot = np.array(json.loads(files.joinpath("meshes.json").read_text())[mesh]["rudder_pivot_m"], dtype=float)
+    return parts, pivot
+
+
+def heading_to_wxyz(psi_rad: float) -> np.ndarray:
+    """Quaternion (w, x, y, z) that points the bow (+x) along compass heading ψ."""
+    return tf.SO3.from_z_radians(np.pi / 2 - psi_rad).wxyz
+
+
+class Track:
+    """The ship's simulated position (east, north), m, and a decimated trail of where it has been."""
+
+    def __init__(self, trail_points: int = 900, trail_spacing_s: float = 2.0):
+        self.position = np.zeros(2)
+        self._trail = np.zeros((1, 2))  # (n, 2) array: copying it for a frame is one memcpy
+        self._trail_points = trail_points
+        self._spacing = trail_spacing_s
+        self._samples = 0
+        self.revision = next(_REVISIONS)  # changes whenever a trail point is added: the scene resends only then
+        self.serial = self.revision  # which track this is (a reset starts a new one)
+
+    def follow(self, north: np.ndarray, east: np.ndarray, dt: float) -> None:
+        """Take the positions of the next samples (from the history), one every ``dt`` seconds."""
+        if len(north) == 0:
+            return
+        path = np.column_stack([east, north]).astype(float)
+        every = max(1, int(round(self._spacing / dt)))
+        index = np.arange(self._samples + 1, self._samples + len(path) + 1)
+        kept = path[index % every == 0]
+        if len(kept):
+            self._trail = np.concatenate([self._trail, kept])[-self._trail_points:]
+            self.revision = next(_REVISIONS)
+        self._samples += len(path)
+        self.position = path[-1]
+
+    def trail(self) -> np.ndarray:
+        """Trail points (east, north) from the oldest kept to the current position, shape (n, 2)."""
+        return np.concatenate([self._trail, self.position[None, :]])
+
+
+class VesselScene:
+    """Scene nodes of one client: ``/vessel`` (hull, superstructure, rudder), water, trail, markers."""
+
+    def __init__(self, scene: viser.SceneApi, vessel_name: str, camera=None):
+        self.scene = scene
+        self.camera = camera  # the client's camera, moved along with the ship (None: left alone)
+        self.position = np.zeros(2)  # the ship's (east, north), m, as last drawn
+        self._followed = np.zeros(2)  # where the camera was last moved to follow
+        self._target_offset = np.zeros(2)  # camera target relative to the ship (east, north), m
+        self._sent_target = None  # the camera target last sent (None: take the client's next report)
+        self._orbit = np.zeros(3)  # camera position − target, m
+        self._trail_revision = -1
+        scene.configure_environment_map(hdri=None)  # software WebGL stalls on the default HDRI
+        scene.configure_default_lights(enabled=True, cast_shadow=False)
+        scene.set_up_direction("+z")
+        # Without an environment map the default lights leave dark paint nearly black.
+        scene.add_light_ambient("/lights/ambient", intensity=0.7)
+        scene.add_light_hemisphere("/lights/sky", sky_color=(200, 220, 255), ground_color=(60, 70, 90), intensity=1.0)
+        self.vessel = scene.add_frame("/vessel", show_axes=False)
+        self.rudder = None
+        self.look = None
+        self._mesh_nodes = []
+        self.set_vessel(vessel_name)
+
+    def set_vessel(self, vessel_name: str) -> None:
+        """(Re)build the vessel meshes, water and markers for a preset's size."""
+        look = look_for(vessel_name)
+        if self.look == look:
+            return
+        self.look = look
+        self._target_offset = np.array([CAMERA_TARGET_OFFSET * look.length_m, 0.0])
+        for node in reversed(self._mesh_nodes):  # children before parents
+            node.remove()
+        parts, pivot = load_meshes(look.mesh)
+        self._mesh_nodes = [
+            self.scene.add_glb("/vessel/hull", parts["hull"]),
+            self.scene.add_glb("/vessel/superstructure", parts["superstructure"]),
+        ]
+        size = look.length_m
+        rudder_frame = self.scene.add_frame("/vessel/rudder", show_axes=False, position=pivot)
+        # The blade drawn RUDDER_SCALE× life size, and a pointer along it a fifth of the ship long,
+        # so a few degrees of rudder are visible at the whole-ship zoom; the label gives the value.
+        pointer = np.array([[[0.0, 0.0, 1.0], [-0.2 * size, 0.0, 1.0]]], dtype=np.float32)
+        self._mesh_nodes += [rudder_frame,
+                             self.scene.add_glb("/vessel/rudder/blade", parts["rudder"], scale=RUDDER_SCALE),
+                             self.scene.add_line_segments("/vessel/rudder/pointer", pointer, colors=(230, 120, 20),
+                                                          thickness=4.0, thickness_units="screen")]
+        self.rudder_label = self.scene.add_label("/vessel/rudder_label", "δ +0.0°",
+                                                 position=(pivot[0] - 0.25 * size, 0.0, 0.1 * size))
+        self._mesh_nodes.append(self.rudder_label)
+        self.rudder = rudder_frame
+        # Water: grid lines only, shifted by the position modulo one cell so the grid looks
+        # endless. A shaded plane (or viser's grid shader) costs a full-screen fragment pass
+        # per frame, which halves the frame rate under software WebGL.
+        self.grid_section = size / 2
+        k = np.arange(-24, 25) * self.grid_section
+        reach = k[-1]
+        lines = [[[x, -reach, 0.0], [x, reach, 0.0]] for x in k] + [[[-reach, y, 0.0], [reach, y, 0.0]] for y in k]
+        self.water = self.scene.add_line_segments("/water", np.array(lines, dtype=np.float32),
+                                                  colors=(120, 170, 215), thickness=1.0, thickness_units="screen")
+        radius = 0.9 * size
+        ring = np.linspace(0, 2 * np.pi, 73)
+        circle = np.column_stack([radius * np.sin(ring), radius * np.cos(ring), np.full_like(ring, 0.3)])
+        self.compass = self.scene.add_frame("/compass", show_axes=False)
+        self.scene.add_line_segments("/compass/ring", np.stack([circle[:-1], circle[1:]], axis=1),
+                                     colors=(170, 170, 185), thickness=1.5,
+                                     thickness_units="screen")
+        self.scene.add_line_segments("/compass/north", np.array([[[0, 1.25 * radius, 0.3], [0, 1.45 * radius, 0.3]]]),
+                                     colors=(220, 40, 40), thickness=4.0,
+                                     thickness_units="screen")
+        self.scene.add_label("/compass/N", "N (0°)", position=(0.0, 1.5 * radius, 0.3))
+        self.scene.add_label("/compass/E", "E (90°)", position=(1.1 * radius, 0.0, 0.3))
+        # The set-point course: a line from the ship's bow along ψ_set, three ship lengths long.
+        self.setpoint = self.scene.add_frame("/setpoint", show_axes=False)
+        reach_set = 3.0 * size
+        self.scene.add_line_segments("/setpoint/line", np.array([[[0.6 * radius, 0, 0.5], [reach_set, 0, 0.5]]]),
+                                     colors=(40, 200, 90), thickness=3.0,
+                                     thickness_units="screen")
+        self.scene.add_icosphere("/setpoint/tip", radius=0.03 * size, color=(40, 200, 90),
+                                 position=(reach_set, 0.0, 0.5))
+        # The label near the ship, where the narrow view between the panels still shows it.
+        self.scene.add_label("/setpoint/label", "set-point course", position=(1.2 * radius, 0.0, 1.0))
+        self.trail = self.scene.add_line_segments("/trail", np.zeros((1, 2, 3)), colors=(70, 70, 95),
+                                                  thickness=2.5, thickness_units="screen")
+        self.trail_head = self.scene.add_line_segments("/trail_head", np.zeros((1, 2, 3)), colors=(70, 70, 95),
+                                                       thickness=2.5, thickness_units="screen")
+        self._trail_revision = -1
+        self._trail_sent_at = -np.inf
+        self._trail_serial = None
+        self._trail_end = None
+
+    def update(self, psi: float, delta: float, psi_set: float, track: Track) -> None:
+        """Place and yaw the vessel, deflect the rudder, draw the set-point course and the track,
+        and move the camera with the ship."""
+        position = np.asarray(track.position, dtype=float)
+        east, north = float(position[0]), float(position[1])
+        self.vessel.position = (east, north, 0.0)
+        self.vessel.wxyz = heading_to_wxyz(psi)
+        # Positive δ turns the trailing edge to starboard (−y in the vessel frame).
+        self.rudder.wxyz = tf.SO3.from_z_radians(delta).wxyz
+        self.rudder_label.text = f"rudder δ {np.rad2deg(delta):+.1f}°"
+        self.compass.position = (east, north, 0.0)
+        if np.isfinite(psi_set):
+            self.setpoint.visible = True
+            self.setpoint.position = (east, north, 0.0)
+            self.setpoint.wxyz = heading_to_wxyz(psi_set)
+        else:
+            self.setpoint.visible = False
+        cell = np.round(position / self.grid_section) * self.grid_section
+        self.water.position = (float(cell[0]), float(cell[1]), 0.0)
+        # The long trail (up to 900 segments) is resent at most once a second: each send rebuilds
+        # its line in the browser, which under software WebGL slows every frame that follows.
+        # A one-segment head joins its end to the ship in between. A new track (a reset) is
+        # drawn at once, so no head reaches back to the old one.
+        now = time.monotonic()
+        new_track = track.serial != self._trail_serial
+        if track.revision != self._trail_revision and (new_track or now - self._trail_sent_at >= TRAIL_REFRESH_S):
+            trail = track.trail()
+            if len(trail) >= 2:
+                self._trail_revision, self._trail_sent_at, self._trail_serial = track.revision, now, track.serial
+                pts = np.column_stack([trail, np.full(len(trail), 0.2)]).astype(np.float32)
+                self.trail.points = np.stack([pts[:-1], pts[1:]], axis=1)
+                self._trail_end = trail[-1]
+        if self._trail_end is not None:
+            self.trail_head.points = np.array([[[*self._trail_end, 0.2], [east, north, 0.2]]], dtype=np.float32)
+        self.position = position.copy()
+        self._follow_camera()
+
+    def _follow_camera(self) -> None:
+        """Keep the camera's target on the ship and its orbit (position − target) as the user left it.
+
+        The target is set absolutely. The orbit is taken from the client's
+        report only when that report's target is the one last sent: a report
+        that crosses a move in flight (old target, or new position with old
+        target) is stale and would make the view drift. Moved in steps of 2 % of
+        the ship's length, not every frame: each move is a message that briefly
+        overrides an orbit in progress.
+        """
+        camera = self.camera
+        moved = self.position - self._followed
+        if camera is None or camera.update_timestamp == 0.0 or np.hypot(*moved) < 0.02 * self.look.length_m:
+            return
+        self._followed = self.position.copy()
+        reported = np.asarray(camera.look_at, dtype=float)
+        if self._sent_target is None or np.linalg.norm(reported - self._sent_target) < 0.005 * self.look.length_m:
+            self._orbit = np.asarray(camera.position, dtype=float) - reported
+        target = np.array([self.position[0] + self._target_offset[0], self.position[1] + self._target_offset[1], 0.0])
+        camera.position = target + self._orbit  # moves the target along by the same offset ...
+        camera.look_at = target  # ... which is then set exactly
+        self._sent_target = target
+
+    def reset_camera(self, client: viser.ClientHandle) -> None:
+        """The default view of the preset's ship, wherever it is now."""
+        reset_camera(client, self.look, self.position)
+        self._followed = self.position.copy()
+        self._sent_target = None  # the next report is the reset view: take its orbit
+
+
+def reset_camera(client: viser.ClientHandle, vessel, target=(0.0, 0.0)) -> None:
+    """Look at the vessel at ``target`` (east, north, m) from astern and above, north up-screen at
+    heading 0, the ship filling the narrow 3D view between the two panels.
+
+    ``vessel``: a preset name or its :class:`VesselLook`.
+    """
+    look = vessel if isinstance(vessel, VesselLook) else look_for(vessel)
+    size = look.length_m
+    east, north = float(target[0]), float(target[1])
+    client.camera.up_direction = (0.0, 0.0, 1.0)
+    client.camera.position = (east + 0.35 * size, north - 1.1 * size, 0.6 * size)
+    client.camera.look_at = (east + CAMERA_TARGET_OFFSET * size, north, 0.0)

@@ -1,0 +1,204 @@
+"""Teaching views of the chart panel: the closed loop (Loop tab) and the ship's own response (Ship tab).
+
+Loop: a live pole–zero map of plant + steering gear + the chosen autopilot
+(article Eq. 1, 3, 5; PD / PID of :mod:`workbench.ship.autopilot`), drawn as SVG (all poles, and a zoom on the slow modes next
+to the origin), a table of the modes with damping ratio ζ and natural
+frequency ωn, the closed-loop heading response to a set-point step with a
+grey ghost of the response before the last change, and the model's
+equations with the current numbers. Ship: the open-loop yaw-rate response
+to a rudder step and the Bode plot of r/δ, second-order Nomoto against the
+first-order approximation T = T1 + T2 − T3. The numbers come from
+:mod:`workbench.experiments.responses`; this module only draws them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import viser
+
+from workbench.ship import autopilot as ap
+from workbench.ship.model import format_poles
+from workbench.experiments.responses import (closed_loop_map, closed_loop_step, critical_gain, open_loop_bode, open_loop_step)
+from workbench.ship.vessels import NomotoParams
+from workbench.app.views.plots import COMMAND, GHOST, PREDICTED, TRUE, Chart, ChartSpec, Series
+
+RUDDER_STEP_DEG = 10.0
+_W, _H = 270, 210  # one pole–zero panel, px
+
+
+def _svg_panel(poles: np.ndarray, zeros: np.ndarray, half_width: float, title: str, x0: float) -> str:
+    """One square-ish panel of the s-plane, centred so the imaginary axis is visible."""
+    r = half_width
+    left, right = -r, 0.35 * r
+    top = 0.8 * r
+
+    def px(z):
+        return x0 + 30 + (z.real - left) / (right - left) * (_W - 40), 20 + (top - z.imag) / (2 * top) * (_H - 40)
+
+    x_axis0, y_axis0 = px(complex(0, 0))
+    out = [f'<rect x="{x_axis0:.1f}" y="20" width="{x0 + _W - 10 - x_axis0:.1f}" height="{_H - 40}" '
+           f'fill="#fde2e2"/>',
+           f'<text x="{x0 + _W - 12}" y="34" font-size="10" text-anchor="end" fill="#b91c1c">unstable</text>',
+           f'<line x1="{x0 + 30}" y1="{y_axis0:.1f}" x2="{x0 + _W - 10}" y2="{y_axis0:.1f}" stroke="#888"/>',
+           f'<line x1="{x_axis0:.1f}" y1="20" x2="{x_axis0:.1f}" y2="{_H - 20}" stroke="#888"/>',
+           f'<text x="{x0 + 30}" y="14" font-size="11" font-weight="bold">{title}</text>',
+           f'<text x="{x0 + 30}" y="{_H - 6}" font-size="10">{left:.3g}</text>',
+           f'<text x="{x_axis0:.1f}" y="{_H - 6}" font-size="10" text-anchor="middle">0</text>',
+           f'<text x="{x0 + _W - 10}" y="{_H - 6}" font-size="10" text-anchor="end">Re (1/s)</text>',
+           f'<text x="{x_axis0 + 3:.1f}" y="30" font-size="10">Im {top:.2g}</text>']
+    for z in zeros:
+        if left <= z.real <= right and abs(z.imag) <= top:
+            x, y = px(z)
+            out.append(f'<circle class="zero" cx="{x:.1f}" cy="{y:.1f}" r="5" fill="none" stroke="{COMMAND}" '
+                       f'stroke-width="2"/>')
+    for p in poles:
+        x, y = px(complex(np.clip(p.real, left, right), np.clip(p.imag, -top, top)))
+        cls, colour = ("pole-unstable", "#dc2626") if p.real >= 0 else ("pole", TRUE)
+        out.append(f'<g class="{cls}" stroke="{colour}" stroke-width="2.5"><line x1="{x - 5:.1f}" y1="{y - 5:.1f}" '
+                   f'x2="{x + 5:.1f}" y2="{y + 5:.1f}"/><line x1="{x - 5:.1f}" y1="{y + 5:.1f}" x2="{x + 5:.1f}" '
+                   f'y2="{y - 5:.1f}"/></g>')
+    return "".join(out)
+
+
+def pole_zero_svg(poles: np.ndarray, zeros: np.ndarray) -> str:
+    """Two s-plane panels: every pole and zero, and a zoom on the slowest modes near the origin."""
+    everything = np.concatenate([poles, zeros]) if zeros.size else poles
+    reach = 1.1 * max(float(np.abs(everything).max()), 1e-6)
+    slow = 2.5 * max(float(np.abs(poles[np.argmax(poles.real)])), 1e-6)
+    body = (_svg_panel(poles, zeros, reach, "all poles ✕ and zeros ○", 0)
+            + _svg_panel(poles, zeros, min(slow, reach), "zoom on the slowest mode", _W + 10))
+    return (f'<svg class="pole-zero-map" width="{2 * _W + 10}" height="{_H}" viewBox="0 0 {2 * _W + 10} {_H}" '
+            f'xmlns="http://www.w3.org/2000/svg" font-family="sans-serif">{body}</svg>')
+
+
+def modes_markdown(p: NomotoParams, autopilot: ap.Autopilot = ap.P) -> str:
+    """Table of the closed-loop modes (ζ, ωn) and the stability margin, for ``autopilot``."""
+    m = closed_loop_map(p, autopilot)
+    lines = ["| mode | pole (1/s) | ζ | ωn (rad/s) |", "|---|---|---|---|"]
+    for i, mode in enumerate(reversed(m.modes), 1):
+        kind = "oscillatory pair" if mode.oscillatory else "real"
+        pole = format_poles([mode.pole, mode.pole.conjugate()] if mode.oscillatory else [mode.pole])
+        flag = " **unstable**" if not mode.stable else ""
+        lines.append(f"| {i}: {kind}{flag} | {pole} | {mode.zeta:.3g} | {mode.omega_n:.3g} |")
+    k_crit = critical_gain(p, autopilot=autopilot)
+    if k_crit is None and autopilot.kind != "p" and not m.stable:
+        limit = f"**unstable** with these {autopilot.kind.upper()} gains: lower k_i or raise k_d"
+    elif k_crit is None:
+        limit = "stays stable for every larger k_p" if autopilot.kind != "p" else "stays stable for every k_p"
+    else:
+        limit = (f"stability limit **k_p = {k_crit:.3g}** (now {p.k_p:.3g}, "
+                  f"{'beyond it' if p.k_p >= k_crit else f'margin ×{k_crit / p.k_p:.2g}' if p.k_p > 0 else 'open loop'})")
+    zeros = ", ".join(f"{z.real:.3g}" for z in m.zeros) or "none"
+    origin = "−1/T3" if autopilot.kind == "p" else "−1/T3, and the controller's"
+    return ("\n".join(lines) + f"\n\n**{autopilot.describe(p.k_p)}** · zeros of ψ/ψset: {zeros} 1/s "
+            f"({origin}) · {limit}")
+
+
+def controller_equation(p: NomotoParams, autopilot: ap.Autopilot) -> str:
+    """The autopilot's law with the current numbers (Eq. 5 for P; :mod:`workbench.ship.autopilot`)."""
+    g = p.loop_gain
+    if autopilot.kind == "p":
+        return f"δc = sign(K)·k_p·(ψset − ψmeas) = {g:+.4g}·(ψset − ψmeas)"
+    s = "+" if p.K >= 0 else "−"
+    law = f"δc = {s}({p.k_p:.4g}·(ψset − ψmeas) − {autopilot.k_d:.4g}·ψ̇f)"
+    if autopilot.has_integral:
+        law += f" + I,  I' = {s}{autopilot.k_i:.4g}·(ψset − ψmeas) + anti-windup"
+    return law + f",  ψ̇f = s/({autopilot.T_f:.4g}·s + 1)·ψmeas"
+
+
+def equations_markdown(p: NomotoParams, autopilot: ap.Autopilot = ap.P) -> str:
+    """The model in the page, with the current numbers (article Eq. 1, 3, 5, corrected)."""
+    return (f"**The model** (Nomoto, second order; steering gear; {autopilot.kind.upper()} autopilot)  \n"
+            f"T1·T2·r'' + (T1+T2)·r' + r = K·(δ + T3·δ'),  r = ψ'  \n"
+            f"= {p.T1 * p.T2:.4g}·r'' + {p.T1 + p.T2:.4g}·r' + r = {p.K:.4g}·(δ + {p.T3:.4g}·δ')  \n"
+            f"T_m·δ' = δc − δ:  {p.T_m:.4g}·δ' = δc − δ  \n"
+            f"{controller_equation(p, autopilot)}  \n"
+            f"First order: T·r' + r = K·δ with T = T1 + T2 − T3 = {p.T_first_order:.4g} s")
+
+
+STEP_SPEC = ChartSpec("Closed loop: heading after a 1° set-point step (deg); grey: before the last change", "deg",
+                      (Series("now", "now", TRUE), Series("ghost", "before last change", GHOST, (5, 3))),
+                      x_label="t (s)")
+OPEN_STEP_SPEC = ChartSpec(f"Open loop: yaw rate after a {RUDDER_STEP_DEG:g}° rudder step (deg/s)", "deg/s",
+                           (Series("second", "2nd order (T1, T2, T3)", TRUE),
+                            Series("first", "1st order, T = T1+T2−T3", PREDICTED, (6, 4))), x_label="t (s)")
+BODE_MAG_SPEC = ChartSpec("Bode: |r/δ| (dB of (rad/s)/rad)", "dB",
+                          (Series("second", "2nd order", TRUE), Series("first", "1st order", PREDICTED, (6, 4))),
+                          x_label="ω (rad/s)", log_x=True)
+BODE_PHASE_SPEC = ChartSpec("Bode: phase of r/δ (deg)", "deg",
+                            (Series("second", "2nd order", TRUE), Series("first", "1st order", PREDICTED, (6, 4))),
+                            x_label="ω (rad/s)", log_x=True)
+
+
+class LoopView:
+    """Pole–zero map, modes, step response with ghost and equations (the Loop tab)."""
+
+    def __init__(self, gui: viser.GuiApi, container):
+        with container:
+            self.map = gui.add_html("")
+            self.modes = gui.add_markdown("")
+        self.step = Chart(gui, container, STEP_SPEC, 1.0, height=190)
+        with container:
+            self.equations = gui.add_markdown("")
+        self._shown: NomotoParams | None = None
+        self._autopilot: ap.Autopilot | None = None
+        self._ghost = None
+        self._duration = None
+        self._vessel = None
+
+    def update(self, p: NomotoParams, vessel: str, autopilot: ap.Autopilot = ap.P) -> None:
+        if p == self._shown and autopilot == self._autopilot:
+            return
+        m = closed_loop_map(p, autopilot)
+        self.map.content = pole_zero_svg(m.poles, m.zeros)
+        self.modes.content = modes_markdown(p, autopilot)
+        self.equations.content = equations_markdown(p, autopilot)
+        if vessel != self._vessel or self._duration is None:
+            stable = m.poles[m.poles.real < 0]
+            self._duration = 6.0 / max(float(np.abs(stable.real).min()), 1e-3) if stable.size else 100.0
+            self._vessel, self._ghost = vessel, None
+        t, psi = closed_loop_step(p, self._duration, autopilot=autopilot)
+        psi = np.clip(psi, -5.0, 5.0)  # an unstable loop diverges: keep the axis readable
+        data = {"now": psi, "ghost": self._ghost if self._ghost is not None else psi}
+        self.step.window_s = self._duration
+        self.step.x_range = (0.0, self._duration)
+        self.step.keys = ()  # rebuild: the range changes with the vessel
+        self.step.show(t, data)
+        self._ghost = psi
+        self._shown, self._autopilot = p, autopilot
+
+
+class ShipModelView:
+    """Open-loop step and Bode plots of r/δ, second order vs first order (the Ship tab)."""
+
+    def __init__(self, gui: viser.GuiApi, container):
+        with container:
+            self.note = gui.add_markdown("")
+        self.step = Chart(gui, container, OPEN_STEP_SPEC, 1.0, height=180)
+        self.magnitude = Chart(gui, container, BODE_MAG_SPEC, 1.0, height=170)
+        self.phase = Chart(gui, container, BODE_PHASE_SPEC, 1.0, height=170)
+        self._shown = None
+
+    def update(self, p: NomotoParams) -> None:
+        key = (p.K, p.T1, p.T2, p.T3)
+        if key == self._shown:
+            return
+        self._shown = key
+        if not p.T_first_order > 0:
+            self.note.content = (f"**No first-order approximation:** T = T1 + T2 − T3 = {p.T_first_order:.4g} s "
+                                 f"is not positive.")
+            return
+        step = open_loop_step(p)
+        deg = np.deg2rad(RUDDER_STEP_DEG)
+        self.step.x_range = (0.0, float(step.t[-1]))
+        self.step.keys = ()
+        self.step.show(step.t, {"second": step.r_second * deg, "first": step.r_first * deg}, scale=180.0 / np.pi)
+        bode = open_loop_bode(p)
+        for chart, (second, first) in ((self.magnitude, (bode.mag_db_second, bode.mag_db_first)),
+                                       (self.phase, (bode.phase_deg_second, bode.phase_deg_first))):
+            chart.keys = ()
+            chart.show(bode.omega, {"second": second, "first": first})
+        self.note.content = (f"Yaw rate settles at K·δ = {p.K * RUDDER_STEP_DEG:.3g} °/s for a "
+                             f"{RUDDER_STEP_DEG:g}° rudder; the first-order model (T = {p.T_first_order:.4g} s) "
+                             f"matches below ω ≈ 1/T1 = {1 / p.T1:.3g} rad/s and misses the fast pole–zero pair "
+                             f"(1/T2 = {1 / p.T2:.3g}, 1/T3 = {1 / p.T3:.3g} rad/s).")

@@ -1,0 +1,5 @@
+"""The command line: ``python -m workbench [serve|reproduce|simulate|identify|compare|bench]``.
+
+* ``commands`` — the sub-commands and :func:`~workbench.cli.commands.main`
+* ``args`` — every option a user types, checked and refused in one line when out of range
+"""

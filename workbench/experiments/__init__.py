@@ -1,0 +1,6 @@
+"""What a user does to the ship: set-points, standard manoeuvres and the responses that teach the loop.
+
+* ``excitation`` — heading set-points and manoeuvres that excite the loop
+* ``manoeuvres`` — zigzags, turning circle and their measures beside IMO MSC.137(76)
+* ``responses`` — open-loop step and Bode, closed-loop modes and zeros (the Ship and Loop tabs)
+"""

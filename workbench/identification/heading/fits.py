@@ -1,0 +1,134 @@
+"""The identifiers that fit the heading from the rudder, one per model structure, and the selection.
+
+* ``first-order`` — :mod:`~workbench.identification.heading.first_order`
+* ``nonlinear`` — :mod:`~workbench.identification.heading.nonlinear` (Norrbin)
+* ``output-error`` — :mod:`~workbench.identification.heading.output_error` (Eq. 1, second order)
+* ``auto`` — :mod:`~workbench.identification.quality.selection`: every structure, the simplest the data support
+
+``auto`` fits a long log decimated (:mod:`~workbench.identification.heading.decimate`);
+the single-structure methods fit every sample. All start from the same prepared log (:func:`~workbench.identification.heading.prepare.prepare`)
+and the first-order fit, which gives the second-order and nonlinear fits
+their start and every result its reference for sign and fit.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+from workbench.identification.heading import first_order
+from workbench.identification.heading import nonlinear
+from workbench.identification.heading import output_error
+from workbench.identification.quality import selection
+from workbench.identification.heading.decimate import PROBE_SAMPLES, coarse_first_order, for_fitting
+from workbench.identification.quality.manoeuvre import attach_manoeuvre
+from workbench.identification.heading.prepare import prepare
+from workbench.identification.models.structures import FIRST, NONLINEAR, SECOND
+
+
+#: Training samples above which the first-order fit starts from a coarse copy's answer.
+LONG_TRAINING = 4 * PROBE_SAMPLES
+
+
+def _first(log, options):
+    D = prepare(log, options)
+    psi, delta = D.psi[:D.n_train], D.delta[:D.n_train]
+    # A long log is searched near the 1/T of a low-passed coarse copy, which also sizes the
+    # initial-state window: every trial of the full search costs one filter and one
+    # least-squares solve over all the training samples.
+    coarse = coarse_first_order(psi, delta, D.h, D.state0[:2]) if D.n_train > LONG_TRAINING else None
+    if coarse is None:
+        fo = first_order.fit_first_order(psi, delta, D.h, D.state0[:2])
+        a_guess = fo.model.inv_T
+    else:
+        fo, a_guess = coarse, coarse.model.inv_T
+    D.with_window(fo.model.T)
+    # (re)fit with the initial state read over the window sized for this ship
+    fo = first_order.fit_first_order(psi, delta, D.h, D.state0[:2], a_guess=a_guess)
+    return D, fo
+
+
+def _note_decimation(D, decimation) -> None:
+    D.settings["decimation"] = decimation
+    D.outliers_replaced += decimation.get("outliers_replaced", 0)
+    D.settings["outliers_replaced"] = D.outliers_replaced
+
+
+def fit_structure(name, log, options, D, fo):
+    """One structure's result on the prepared data."""
+    started = time.perf_counter()
+    if name == FIRST:
+        res = first_order.fit(D, options, fo)
+    elif name == NONLINEAR:
+        res = nonlinear.fit(D, options, fo)
+    else:
+        res = output_error.fit_output_error(log, options, D, fo)
+    res.runtime_s = time.perf_counter() - started
+    return res
+
+
+def _single(name, log, options):
+    started = time.perf_counter()
+    D, fo = _first(log, options)
+    D.settings["decimation"] = {"factor": 1}
+    res = fit_structure(name, log, options, D, fo)
+    if name != FIRST:
+        selection.compare_with_first(res, first_order.fit(D, options, fo))
+    attach_manoeuvre(res, log, D, options)
+    res.runtime_s = time.perf_counter() - started
+    return res
+
+
+def fit_first_order_method(log, options):
+    return _single(FIRST, log, options)
+
+
+def fit_nonlinear_method(log, options):
+    return _single(NONLINEAR, log, options)
+
+
+def fit_second_order_method(log, options):
+    return _single(SECOND, log, options)
+
+
+def _second_order_state(D, fo) -> str:
+    """How the second-order fit in ``auto`` treats the initial state.
+
+    Near the integrator limit (the first-order 1/T interval reaches 0, or T is
+    not well inside the training record) two free decays would act as a fitted
+    ramp and parabola, so the state is read from the data and held
+    ("measured"). A ship whose T the data clearly resolve gains nothing from
+    that, and a noisy first-seconds estimate of r0 and r'0 would bias T2 and
+    T3, so the decays are fitted ("fitted"); validation starts from the
+    measured state either way.
+    """
+    _, ci, determined, _ = first_order.first_order_intervals(fo, D.h * D.n_train)
+    T = fo.model.T
+    resolved = "K" in determined and 0.0 < T < D.h * D.n_train / 3.0 and ci["1/T1"][0] > 0.0
+    return "fitted" if resolved else "measured"
+
+
+def fit_auto(log, options):
+    started = time.perf_counter()
+    # every structure starts from the state read from the data, so none can absorb a ramp in it
+    # (and, starting from the first-order fit, fewer and shorter probes suffice)
+    log, decimation = for_fitting(log, options)
+    D, fo = _first(log, options)
+    _note_decimation(D, decimation)
+    options = replace(options, output_error=replace(options.output_error, initial_state=_second_order_state(D, fo),
+                                                    starts=2, probe_samples=2_000))
+    results = {}
+    failures = {}
+    for name in options.structures if FIRST in options.structures else (FIRST, *options.structures):
+        try:
+            results[name] = fit_structure(name, log, options, D, fo)
+        except Exception as exc:  # noqa: BLE001 — a structure that cannot be fitted is reported, not fatal
+            from workbench.errors import WorkbenchError
+
+            if not isinstance(exc, WorkbenchError):
+                raise
+            failures[name] = str(exc)
+    res = selection.select(results, failures, D)
+    attach_manoeuvre(res, log, D, options)
+    res.runtime_s = time.perf_counter() - started
+    return res

@@ -1,0 +1,166 @@
+"""Steering gear fitted to a log's rudder command (article Eq. 3, corrected: T_m·δ' = δ_c − δ).
+
+When a log records the rudder command δ_c (the autopilot's exact output),
+the gear's response to it is a noise-free rudder signal; driving the plant
+model with it instead of the noisy measured rudder removes the
+errors-in-variables random walk that rudder-sensor noise puts into the
+heading. :func:`select_input` decides which rudder the output-error fit
+uses, and says why.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+from scipy.signal import lfilter
+
+from workbench.errors import NotIdentifiableError
+from workbench.data.records import Log
+from workbench.identification.options import IdentifyOptions
+from workbench.identification.models.response import lag
+
+#: Gear-model residual accepted: RMS excess over the rudder noise at most this share of σδ ...
+GEAR_EXCESS = 0.5
+#: ... plus this share of the rudder's standard deviation (the floor for noise-free logs).
+GEAR_FLOOR = 1e-5
+#: Range of T_m searched when it is fitted, in sample steps (lower) and log durations (upper).
+GEAR_RANGE = (0.05, 0.2)
+
+
+def gear_lag(cmd: np.ndarray, T_m: float, h: float, hold: str = "foh") -> np.ndarray:
+    """Response of the steering gear 1/(1 + T_m·s) (Eq. 3) to ``cmd − cmd[0]`` from rest.
+
+    ``hold`` says how the command moves between samples: ``"foh"`` linearly
+    (a continuous autopilot, the exact closed-loop simulation), ``"zoh"``
+    held (a digital autopilot or open-loop steps).
+    """
+    if hold == "foh":
+        return lag(cmd, T_m, h)
+    a = np.exp(-h / T_m)
+    return lfilter([0.0, 1.0 - a], [1.0, -a], cmd - cmd[0])
+
+
+@dataclass(frozen=True)
+class GearFit:
+    """Steering gear fitted to measured rudder δ vs command δ_c (Eq. 3, T_m·δ' = δ_c − δ).
+
+    The model rudder is ``gear_lag(δ_c) + level + decay·exp(−t/T_m)``:
+    ``level`` holds δ_c[0] and any offset of the rudder indicator,
+    ``decay`` the gear's initial state. ``rms_residual`` is the RMS of
+    measured minus model rudder, ``sigma_T_m`` the Gauss–Newton standard
+    error of T_m (0 when T_m was given).
+    """
+
+    T_m: float
+    hold: str
+    level: float
+    decay: float
+    rms_residual: float
+    sigma_T_m: float
+    T_m_source: str
+
+    def rudder(self, cmd: np.ndarray, h: float) -> np.ndarray:
+        t = h * np.arange(cmd.size)
+        return gear_lag(cmd, self.T_m, h, self.hold) + self.level + self.decay * np.exp(-t / self.T_m)
+
+    def rudder_sensitivity(self, cmd: np.ndarray, h: float) -> np.ndarray:
+        """∂(model rudder)/∂T_m (central difference; level and decay held)."""
+        step = 1e-4 * self.T_m
+        up = replace(self, T_m=self.T_m + step).rudder(cmd, h)
+        down = replace(self, T_m=self.T_m - step).rudder(cmd, h)
+        return (up - down) / (2.0 * step)
+
+
+def _gear_projection(delta, cmd, h, T_m, hold):
+    """(residual sum of squares, [level, decay]) of the gear with T_m, linear part by least squares."""
+    g = gear_lag(cmd, T_m, h, hold)
+    decay = np.exp(-h * np.arange(delta.size) / T_m)
+    y = delta - g
+    # 2×2 normal equations: the two columns are well separated (a constant and a decay)
+    A = np.array([[delta.size, decay.sum()], [decay.sum(), decay @ decay]])
+    b = np.array([y.sum(), decay @ y])
+    try:
+        coef = np.linalg.solve(A, b)
+    except np.linalg.LinAlgError:
+        coef = np.array([y.mean(), 0.0])
+    r = y - coef[0] - coef[1] * decay
+    return float(r @ r), coef
+
+
+def fit_gear(delta: np.ndarray, cmd: np.ndarray, h: float, T_m: float | None = None) -> GearFit:
+    """Fit the steering gear (T_m unless given, hold, level, initial state) to measured ``delta``.
+
+    T_m: a coarse logarithmic grid, then a bounded Brent search in log T_m
+    around the best grid point, for each hold; the hold with the smaller
+    residual wins.
+    """
+    delta = np.asarray(delta, dtype=float)
+    cmd = np.asarray(cmd, dtype=float)
+    lo, hi = GEAR_RANGE[0] * h, max(GEAR_RANGE[1] * delta.size * h, 10 * h)
+    best = None
+    for hold in ("foh", "zoh"):
+        if T_m is not None:
+            T = float(T_m)
+        else:
+            cost = lambda logT: _gear_projection(delta, cmd, h, float(np.exp(logT)), hold)[0]  # noqa: E731
+            grid = np.linspace(np.log(lo), np.log(hi), 13)
+            i = int(np.argmin([cost(v) for v in grid]))
+            sol = minimize_scalar(cost, bounds=(grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]),
+                                  method="bounded", options={"xatol": 1e-7})
+            T = float(np.exp(sol.x))
+        sse, coef = _gear_projection(delta, cmd, h, T, hold)
+        if best is None or sse < best[0]:
+            best = (sse, hold, T, coef)
+    sse, hold, T, coef = best
+    rms_res = float(np.sqrt(sse / delta.size))
+    sigma_T = 0.0
+    if T_m is None:
+        fit = GearFit(T, hold, float(coef[0]), float(coef[1]), rms_res, 0.0, "fitted")
+        d = fit.rudder_sensitivity(cmd, h)
+        d = d - d.mean()  # the level is fitted alongside
+        sigma_T = float(rms_res / max(np.linalg.norm(d), 1e-300))
+    return GearFit(T, hold, float(coef[0]), float(coef[1]), rms_res, sigma_T,
+                   "fitted" if T_m is None else "options")
+
+
+def gear_agrees(fit: GearFit, sigma_rudder: float, delta: np.ndarray) -> tuple[bool, float]:
+    """(model rudder explains the measured one up to its noise, RMS excess over the noise in rad)."""
+    excess = float(np.sqrt(max(fit.rms_residual ** 2 - sigma_rudder ** 2, 0.0)))
+    return excess <= GEAR_EXCESS * sigma_rudder + GEAR_FLOOR * float(np.std(delta)), excess
+
+
+def select_input(log: Log, delta_meas: np.ndarray, n_train: int, h: float, sigma_rudder: float,
+                 options: IdentifyOptions):
+    """The rudder that drives the model: the command through the fitted gear, or the measured one.
+
+    Returns (rudder over the whole log, label, GearFit or None, warnings).
+    ``options.output_error.input``: ``"auto"`` (command when logged and the
+    gear explains the measured rudder), ``"measured"``, ``"command"``.
+    """
+    mode = options.output_error.input
+    cmd = log.rudder_cmd
+    if mode == "measured" or (cmd is None and mode == "auto"):
+        return delta_meas, "measured rudder", None, []
+    if cmd is None:
+        raise NotIdentifiableError("output_error.input = 'command' but the log has no rudder_cmd")
+    cmd = np.asarray(cmd, dtype=float)
+    if cmd.shape != delta_meas.shape or not np.all(np.isfinite(cmd)):
+        msg = f"rudder_cmd has {cmd.size} samples or non-finite values (rudder has {delta_meas.size})"
+        if mode == "command":
+            raise NotIdentifiableError(msg)
+        return delta_meas, "measured rudder", None, [msg + ": using the measured rudder"]
+    if options.T_m is not None and not options.T_m > 0:
+        raise NotIdentifiableError(f"options.T_m must be positive, got {options.T_m!r}")
+    fit = fit_gear(delta_meas[:n_train], cmd[:n_train], h, options.T_m)
+    ok, excess = gear_agrees(fit, sigma_rudder, delta_meas[:n_train])
+    label = f"rudder_cmd through gear (T_m={fit.T_m:.4g} s, {fit.T_m_source}, {fit.hold} command)"
+    if ok:
+        return fit.rudder(cmd, h), label, fit, []
+    why = (f"the steering-gear model T_m·δ' = δ_c − δ (T_m = {fit.T_m:.4g} s) leaves a rudder residual "
+           f"{np.rad2deg(fit.rms_residual):.3g}° RMS, {np.rad2deg(excess):.3g}° above the rudder noise "
+           f"{np.rad2deg(sigma_rudder):.3g}° (rate limit, saturation, or rudder_cmd is not the gear's input)")
+    if mode == "command":
+        return fit.rudder(cmd, h), label, fit, [why + "; using the command anyway (output_error.input = 'command')"]
+    return delta_meas, "measured rudder", fit, [why + ": using the measured rudder"]

@@ -1,0 +1,193 @@
+"""The identified model structures, each able to simulate itself (article Eq. 1, corrected; Norrbin).
+
+* :class:`FirstOrderModel` — ``T·r' + r = K·(δ + δ0)``, stored as
+  g = K/T and a = 1/T: ``r' = g·(δ + δ0) − a·r``. Regular through the pure
+  integrator a = 0 (only K/T is then determined) and for a directionally
+  unstable ship (a < 0, T < 0).
+* :class:`SecondOrderModel` — Eq. 1, ``T1·T2·r'' + (T1 + T2)·r' + r = K·(δ + δ0 + T3·δ')``.
+* :class:`NonlinearModel` — Norrbin's ``T·r' + n1·r + n3·r³ = K·(δ + δ0)``
+  with n1 = ±1 (−1: directionally unstable), stored as g = K/T,
+  a1 = n1/T, a3 = n3/T: ``r' = g·(δ + δ0) − a1·r − a3·r³``.
+
+Every model gives ``heading(t, rudder, psi0, r0, r_dot0)`` (rad, SI), its
+``params()`` as the second-order K, T1, T2, T3 it is equivalent to (or
+linearises to, at r = 0), and ``to_control()`` a python-control transfer
+function δ → ψ (the linearisation for the nonlinear model).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from workbench.identification.models.response import first_order_columns, hold_corrected, integral, simulate_heading
+
+#: Structure names, simplest first.
+FIRST, NONLINEAR, SECOND = "first-order", "nonlinear", "second-order"
+
+
+def _ratio(num: float, den: float) -> float:
+    return num / den if den != 0 else math.copysign(math.inf, num) if num != 0 else math.nan
+
+
+@dataclass(frozen=True)
+class FirstOrderModel:
+    K_over_T: float
+    inv_T: float
+    rudder_offset: float = 0.0
+    structure = FIRST
+    n_params = 3
+
+    @property
+    def K(self) -> float:
+        return _ratio(self.K_over_T, self.inv_T)
+
+    @property
+    def T(self) -> float:
+        return _ratio(1.0, self.inv_T)
+
+    def params(self) -> dict:
+        return {"K": self.K, "T1": self.T, "T2": 0.0, "T3": 0.0}
+
+    def heading(self, t, rudder, psi0: float, r0: float, r_dot0: float = 0.0) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        h = float(t[1] - t[0])
+        cols = first_order_columns(hold_corrected(np.asarray(rudder, dtype=float)), h, self.inv_T)
+        g = self.K_over_T
+        return cols @ np.array([g, g * self.rudder_offset, psi0, r0])
+
+    def to_control(self) -> control.TransferFunction:
+        return control.tf([self.K_over_T], [1.0, self.inv_T, 0.0], inputs="delta", outputs="psi",
+                          name="first_order_nomoto")
+
+
+@dataclass(frozen=True)
+class SecondOrderModel:
+    K: float
+    T1: float
+    T2: float
+    T3: float
+    rudder_offset: float = 0.0
+    structure = SECOND
+    n_params = 5
+
+    @property
+    def T(self) -> float:
+        return self.T1 + self.T2 - self.T3
+
+    @property
+    def K_over_T(self) -> float:
+        """K/T1, 1/s² (the combination the integrator limit determines; same name in every structure)."""
+        return self.K / self.T1
+
+    K_over_T1 = K_over_T
+
+    def params(self) -> dict:
+        return {"K": self.K, "T1": self.T1, "T2": self.T2, "T3": self.T3}
+
+    def heading(self, t, rudder, psi0: float, r0: float, r_dot0: float = 0.0) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        return simulate_heading(self.K, self.T1, self.T2, self.T3, rudder, float(t[1] - t[0]), psi0=psi0,
+                                delta_bias=self.rudder_offset, r0=r0, r_dot0=r_dot0)
+
+    def to_control(self) -> control.TransferFunction:
+        num = [self.K * self.T3, self.K]
+        den = [self.T1 * self.T2, self.T1 + self.T2, 1.0, 0.0]
+        return control.tf(num, den, inputs="delta", outputs="psi", name="second_order_nomoto")
+
+
+def nonlinear_rate(delta: np.ndarray, h: float, g: float, c: float, a1: float, a3: float, r0: float,
+                   substeps: int = 1) -> np.ndarray:
+    """Yaw rate of ``r' = g·δ + c − a1·r − a3·r³`` (c = g·δ0), classical RK4, δ linear between samples.
+
+    A plain loop over floats (the ODE is scalar); ``substeps`` RK4 steps per sample.
+    """
+    d = np.asarray(delta, dtype=float).tolist()
+    n = len(d)
+    out = [0.0] * n
+    r = float(r0)
+    out[0] = r
+    k = h / substeps
+    half = 0.5 * k
+    limit = 1e6
+    for i in range(n - 1):
+        u0, u1 = d[i], d[i + 1]
+        du = (u1 - u0) / substeps
+        for j in range(substeps):
+            ua = g * (u0 + j * du) + c
+            um = ua + 0.5 * g * du
+            ub = ua + g * du
+            k1 = ua - a1 * r - a3 * r * r * r
+            x = r + half * k1
+            k2 = um - a1 * x - a3 * x * x * x
+            x = r + half * k2
+            k3 = um - a1 * x - a3 * x * x * x
+            x = r + k * k3
+            k4 = ub - a1 * x - a3 * x * x * x
+            r += k * (k1 + 2.0 * (k2 + k3) + k4) / 6.0
+        if not -limit < r < limit:  # a diverging trial (unstable cubic): hold the bound, never overflow
+            r = math.copysign(limit, r) if r == r else limit
+        out[i + 1] = r
+    return np.array(out)
+
+
+@dataclass(frozen=True)
+class NonlinearModel:
+    K_over_T: float
+    n1_over_T: float
+    n3_over_T: float
+    rudder_offset: float = 0.0
+    structure = NONLINEAR
+    n_params = 4
+
+    @property
+    def T(self) -> float:
+        return _ratio(1.0, abs(self.n1_over_T))
+
+    @property
+    def n1(self) -> float:
+        return 1.0 if self.n1_over_T >= 0 else -1.0
+
+    @property
+    def n3(self) -> float:
+        return _ratio(self.n3_over_T, abs(self.n1_over_T))
+
+    @property
+    def K(self) -> float:
+        return _ratio(self.K_over_T, abs(self.n1_over_T))
+
+    @property
+    def directionally_unstable(self) -> bool:
+        return self.n1_over_T < 0
+
+    def linearised(self) -> FirstOrderModel:
+        """The model at r = 0: T·r' + n1·r = K·(δ + δ0)."""
+        return FirstOrderModel(self.K_over_T, self.n1_over_T, self.rudder_offset)
+
+    def params(self) -> dict:
+        return {"K": self.n1 * self.K, "T1": self.n1 * self.T, "T2": 0.0, "T3": 0.0}
+
+    def substeps(self, h: float, r_max: float) -> int:
+        """RK4 steps per sample so that the fastest local time constant spans ≥ 4 steps."""
+        rate = abs(self.n1_over_T) + 3.0 * abs(self.n3_over_T) * r_max * r_max
+        return int(min(max(math.ceil(4.0 * rate * h), 1), 50))
+
+    def heading(self, t, rudder, psi0: float, r0: float, r_dot0: float = 0.0, r_max: float | None = None):
+        t = np.asarray(t, dtype=float)
+        h = float(t[1] - t[0])
+        rudder = np.asarray(rudder, dtype=float)
+        if r_max is None:
+            r_max = abs(r0) + abs(self.K * (np.max(np.abs(rudder)) + abs(self.rudder_offset)))
+            r_max = min(r_max, 1.0) if math.isfinite(r_max) else 1.0
+        r = nonlinear_rate(rudder, h, self.K_over_T, self.K_over_T * self.rudder_offset, self.n1_over_T,
+                           self.n3_over_T, r0, self.substeps(h, r_max))
+        return psi0 + integral(r, h)
+
+    def to_control(self) -> control.TransferFunction:
+        return self.linearised().to_control()
+
+
+NomotoModel = FirstOrderModel | SecondOrderModel | NonlinearModel

@@ -1,0 +1,161 @@
+"""Honest validation of an identified model (article Step 4, Eq. 32–33; method.md §5).
+
+The model's initial state is never a free parameter that could absorb a
+ramp: it is read from the first seconds of data by a local cubic fit of
+the heading (ψ0, r0, r'0). Reported (``metrics``):
+
+* ``heading_fit_percent`` — free run from the state at the start of the
+  held-out part, scored on the held-out part (the selection's criterion);
+* ``heading_fit_whole_percent`` — free run from the state at the start of
+  the log over the whole log (the overlay);
+* ``prediction_fit_percent`` — short-horizon predictions on the held-out
+  part, each from its own measured state, ``prediction_horizon_s`` long;
+* ``rmse_heading_deg`` of the held-out free run and ``noise_floor_deg``
+  (the larger of the heading noise σ and the quantisation floor q/√12);
+* ``residual_whiteness_p`` — Ljung–Box p-value of the fit's residual.
+
+Warnings: a negative held-out fit, an error far above the noise floor
+(more than ``FLOOR_FACTOR`` times), non-white residuals.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from workbench.data.metrics import fit_percent, rmse
+from workbench.identification.quality.noise import ljung_box, quantisation_sigma, white_noise_sigma
+from workbench.identification.result import Overlay
+
+#: A held-out RMSE more than this many times the noise floor means the model misses the dynamics.
+FLOOR_FACTOR = 10.0
+#: Ljung–Box p-value below which residuals are called not white.
+WHITE_P = 0.01
+#: Degree of the local polynomial the initial state is read from (a cubic keeps r'0 unbiased
+#: where the ship's third derivative of heading is large over the window).
+DEGREE = 3
+
+
+def state_window(h: float, n: int, time_scale: float) -> int:
+    """Samples of the local fit: half the model's time scale, at least 10 samples, ≤ 5 % of the log."""
+    w = 0.5 * abs(time_scale) / h if np.isfinite(time_scale) and time_scale != 0 else np.inf
+    return int(np.clip(w, 10, max(10, 0.05 * n)))
+
+
+def noise_window(psi: np.ndarray, h: float, floor: float, longest: int) -> int:
+    """The longest local-fit window (10 … ``longest`` samples) over which a cubic still fits the
+    heading's start to within 1.5× the noise floor: long enough to average noise and quantisation,
+    short enough that the ship's own curvature does not bias r0 and r'0."""
+    best = 10
+    for w in np.unique(np.geomspace(10, max(longest, 10), 12).astype(int)):
+        seg = np.asarray(psi[:w], dtype=float)
+        if seg.size < w:
+            break
+        tau = h * np.arange(w)
+        c = np.polynomial.polynomial.polyfit(tau, seg, DEGREE)
+        e = seg - np.polynomial.polynomial.polyval(tau, c)
+        if np.sqrt(np.mean(e * e)) <= 1.5 * floor + 1e-12 * (1.0 + np.max(np.abs(seg))):
+            best = int(w)
+        else:
+            break
+    return best
+
+
+def initial_state(psi: np.ndarray, h: float, k: int, window: int) -> tuple[float, float, float]:
+    """(ψ, r, r') at sample ``k`` from a cubic least-squares fit to ψ[k : k + window]."""
+    seg = np.asarray(psi[k:k + window], dtype=float)
+    if seg.size < 3:
+        return float(psi[k]), 0.0, 0.0
+    tau = h * np.arange(seg.size)
+    c = np.polynomial.polynomial.polyfit(tau, seg, DEGREE if seg.size > DEGREE + 2 else 2)
+    return float(c[0]), float(c[1]), float(2.0 * c[2])
+
+
+def free_run(model, t, psi, delta, k: int, window: int) -> np.ndarray:
+    """Model heading over samples k.. driven by ``delta``, from the measured state at k."""
+    h = float(t[1] - t[0])
+    psi0, r0, r_dot0 = initial_state(psi, h, k, window)
+    return model.heading(t[k:], delta[k:], psi0, r0, r_dot0)
+
+
+def short_horizon_fit(model, t, psi, delta, start: int, horizon: int, window: int) -> float:
+    """Fit % of predictions ``horizon`` samples ahead, each from its own measured state, over psi[start:]."""
+    pred, meas = [], []
+    k = start
+    while k + max(horizon // 2, 3) <= psi.size:
+        stop = min(k + horizon, psi.size)
+        pred.append(free_run(model, t[:stop], psi[:stop], delta[:stop], k, min(window, stop - k)))
+        meas.append(psi[k:stop])
+        k = stop
+    if not pred:
+        return float("nan")
+    return fit_percent(np.concatenate(meas), np.concatenate(pred))
+
+
+def noise_floor(psi: np.ndarray, sigma_heading: float | None = None) -> float:
+    """The smallest heading error a perfect model can have, rad (sensor σ or quantisation)."""
+    sigma = white_noise_sigma(psi) if sigma_heading is None else sigma_heading
+    return float(max(sigma, quantisation_sigma(psi)))
+
+
+def _integrator_check(result, duration: float) -> None:
+    """A second-order T1 longer than the training data: say that only K/T1, T2 and T3 are determined."""
+    if result.structure != "second-order" or "K/T1" in result.determined or not result.T1 > duration:
+        return
+    result.determined = ("K/T1", "T2", "T3")
+    result.warnings.append(
+        f"T1 = {result.T1:.4g} s is longer than these data can show ({duration:.0f} s of training data): the "
+        f"ship acts as an integrator over the record, so only K/T1 = {result.K_over_T:.4g} 1/s², T2 and T3 "
+        f"are determined, not K and T1 apart")
+
+
+def validate(result, t, psi, delta, n_train: int, residual=None, sigma_heading=None,
+             heading_label: str = "model free run from the measured initial state",
+             r_ddot=None, window: int | None = None) -> None:
+    """Fill ``result.metrics``, ``result.overlay`` and the validation warnings (module docstring).
+
+    ``delta`` is the rudder the model was driven by; ``residual`` the fit's
+    training residual (innovations); ``r_ddot`` = (target, predicted, label,
+    start) for the ψ''' overlay where the method has a meaningful one.
+    """
+    t = np.asarray(t, dtype=float)
+    psi = np.asarray(psi, dtype=float)
+    delta = np.asarray(delta, dtype=float)
+    h = float(t[1] - t[0])
+    model = result.model
+    _integrator_check(result, n_train * h)
+    if window is None:
+        window = noise_window(psi, h, noise_floor(psi[:n_train], sigma_heading),
+                              state_window(h, psi.size, model.params()["T1"]))
+    whole = free_run(model, t, psi, delta, 0, window)
+    m = result.metrics
+    m["heading_fit_whole_percent"] = fit_percent(psi, whole)
+    floor = noise_floor(psi[:n_train], sigma_heading)
+    m["noise_floor_deg"] = float(np.rad2deg(floor))
+    if psi.size - n_train >= 10:
+        held = free_run(model, t, psi, delta, n_train, window)
+        m["heading_fit_percent"] = fit_percent(psi[n_train:], held)
+        m["rmse_heading_deg"] = float(np.rad2deg(rmse(psi[n_train:], held)))
+        T = abs(model.params()["T1"])
+        horizon = int(np.clip(2.0 * T / h if np.isfinite(T) else np.inf, 20, max(20, (psi.size - n_train) // 4)))
+        m["prediction_horizon_s"] = horizon * h
+        m["prediction_fit_percent"] = short_horizon_fit(model, t, psi, delta, n_train, horizon, window)
+        if m["heading_fit_percent"] < 0:
+            result.warnings.append(
+                f"the free run from the measured initial state fits the held-out heading worse than its mean "
+                f"(fit {m['heading_fit_percent']:.1f} %): the model does not predict this ship")
+        if floor > 0 and m["rmse_heading_deg"] > FLOOR_FACTOR * np.rad2deg(floor):
+            result.warnings.append(
+                f"held-out heading error {m['rmse_heading_deg']:.3g}° RMS is "
+                f"{m['rmse_heading_deg'] / np.rad2deg(floor):.0f}× the noise floor {np.rad2deg(floor):.2g}°: "
+                f"the {model.structure} model misses part of the dynamics")
+    if residual is not None and np.size(residual) > 20:
+        q, p = ljung_box(np.asarray(residual)[:: max(1, np.size(residual) // 5000)])
+        m["residual_whiteness_p"] = p
+        result.settings["residuals_white"] = bool(p >= WHITE_P)
+    target = predicted = label = None
+    start = 0
+    if r_ddot is not None:
+        target, predicted, label, start = r_ddot
+    result.overlay = Overlay(t=t, heading_measured=psi, heading_predicted=whole, heading_label=heading_label,
+                             validation_start=n_train, r_ddot_target=target, r_ddot_predicted=predicted,
+                             r_ddot_label=label, r_ddot_start=start)

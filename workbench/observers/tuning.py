@@ -1,0 +1,85 @@
+"""Observer tuning numbers: re-run the ESO over a recorded window, per-state errors and RMS.
+
+The heading ESO (article Eq. 7–9, 18–20; :mod:`workbench.observers.eso`)
+estimates z = [ψ, ψ', ψ'', ψ'''] from the measured heading. Its estimate of
+the extended state follows the truth through ω0⁴/(s + ω0)⁴ (bandwidth form,
+all poles at −ω0), a delay of 4/ω0 at low frequency, while sensor noise
+reaches the k-th derivative amplified roughly as ω0^k: the ψ'' error is
+large at small ω0 (lag) and at large ω0 (noise), with a minimum between.
+
+:func:`rerun` runs an observer with new gains over a window of recorded
+measurements, from a given estimate at its first sample, and returns the
+observer so a live stream continues from its end exactly; so a change of ω0
+shows at once over the whole plotted window. :func:`estimation_errors`
+gives the per-state error and its RMS against the simulated truth.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from workbench.errors import InvalidParametersError
+from workbench.observers import ExtendedStateObserver
+
+#: Names of the ESO states, in order.
+STATES = ("psi", "r", "r_dot", "r_ddot")
+
+
+def lag_s(omega0: float) -> float:
+    """Low-frequency delay of the bandwidth-form ESO's ψ''' estimate, 4/ω0 (s)."""
+    if not omega0 > 0:
+        raise InvalidParametersError(f"ω0 must be positive, got {omega0!r}")
+    return 4.0 / float(omega0)
+
+
+def rerun(psi_meas, dt: float, gains, discretisation: str = "tustin", z0=None):
+    """(z, observer): ESO estimates over ``psi_meas`` (n × 4) and the observer, ready to continue.
+
+    ``gains``: bandwidth ω0 (rad/s) or [l1..l4]; ``z0``: the estimate at the
+    first sample (default: at rest at the first measurement).
+    """
+    observer = ExtendedStateObserver(gains, dt, discretisation)
+    observer.reset(z0=None if z0 is None else np.asarray(z0, dtype=float))
+    z = observer.run(np.asarray(psi_meas, dtype=float))
+    return z, observer
+
+
+@dataclass(frozen=True)
+class EstimationErrors:
+    """Estimate minus truth per state (n × 4, SI) and its RMS per state over the samples given."""
+
+    error: np.ndarray
+    rms: np.ndarray
+
+    def rms_of(self, state: str) -> float:
+        return float(self.rms[STATES.index(state)])
+
+
+def estimation_errors(truth, estimate) -> EstimationErrors:
+    """Per-state error and RMS of ``estimate`` (n × k) against ``truth`` (n × k); NaN rows skipped."""
+    truth = np.asarray(truth, dtype=float)
+    estimate = np.asarray(estimate, dtype=float)
+    if truth.shape != estimate.shape or truth.ndim != 2:
+        raise InvalidParametersError(f"truth {truth.shape} and estimate {estimate.shape} must be equal n × k arrays")
+    error = estimate - truth
+    ok = np.all(np.isfinite(error), axis=1)
+    rms = np.sqrt(np.mean(error[ok] ** 2, axis=0)) if ok.any() else np.full(truth.shape[1], np.nan)
+    return EstimationErrors(error, rms)
+
+
+def rms_over_omega0(truth, psi_meas, dt: float, omegas, settle: float = 10.0,
+                    discretisation: str = "tustin") -> np.ndarray:
+    """RMS error per state (len(omegas) × 4) of the bandwidth ESO at each ω0.
+
+    Each run starts at rest at the first measurement; the first
+    ``settle·(4/ω0)`` seconds (the start-up transient) are not scored.
+    """
+    truth = np.asarray(truth, dtype=float)
+    out = np.empty((len(omegas), truth.shape[1]))
+    for i, w in enumerate(omegas):
+        z, _ = rerun(psi_meas, dt, float(w), discretisation)
+        skip = min(int(settle * lag_s(w) / dt), len(z) - 2)
+        out[i] = estimation_errors(truth[skip:], z[skip:, :truth.shape[1]]).rms
+    return out

@@ -1,0 +1,9 @@
+"""Simulation of the steering loop (article Eq. 1, 3, 5), in one package.
+
+* ``discrete`` — the one home of discretisation: zero/first-order hold, Van Loan, the modal recursion
+* ``exact`` — the linear loop solved exactly, without a Python loop
+* ``stepping`` — the per-sample loop: digital autopilot, gear limits, disturbance, nonlinear Eq. 1
+* ``stretch`` — vectorised stretches of the PD/PID loop between limit events
+* ``streaming`` — chunked simulation for the live app
+* ``run`` — :func:`~workbench.simulation.run.run`, the entry point: true trajectory and measured log
+"""
