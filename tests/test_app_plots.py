@@ -14,7 +14,8 @@ import pytest
 from workbench.app.controls.panel import LOG_OMEGA0, exact_step, omega0_text, slider_range
 from workbench.app.views.observer import detail_span, truth_range
 from workbench.app.views.plots import decimate_index, engineering_exponent, unit_label
-from workbench.app.state.results import noise_floor_fit, significant_digits
+from workbench.app.state.results import significant_digits
+from workbench.data.metrics import noise_floor_fit
 from workbench.app.state.scenarios import DEFAULT_SCENARIO, SCENARIOS
 from workbench.app.views.teaching import modes_markdown, pole_zero_svg
 from workbench.experiments.excitation import NAMES

@@ -12,7 +12,8 @@ import pytest
 import viser.transforms as tf
 
 from workbench.app.state.recording import NoiseStream, Recorder
-from workbench.app.views.scene import Track, heading_to_wxyz
+from workbench.app.state.track import Track
+from workbench.app.views.scene import heading_to_wxyz
 from workbench.simulation.run import SensorModel
 
 

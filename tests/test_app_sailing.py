@@ -17,7 +17,7 @@ from scipy import signal
 from test_app_session import FakeClient, run_ticks
 from workbench.app.state.frames import scene_hold_ticks
 from workbench.app.state import jobs
-from workbench.app.controls.panel import SOURCES
+from workbench.app.state.settings import SOURCES
 from workbench.app.views.observer import disturbance_estimate
 from workbench.app.session import Session
 from workbench.identification.heading.prepare import prepare

@@ -21,7 +21,7 @@ from workbench.experiments import excitation
 from workbench.simulation import run as simulation
 from workbench.app.state import jobs
 from workbench.app import transfer
-from workbench.app.controls.panel import SOURCES
+from workbench.app.state.settings import SOURCES
 from workbench.app.session import Session
 from workbench.app.state.settings import LIMITS
 from workbench.app.state.text import plain_text

@@ -23,7 +23,7 @@ import json
 import numpy as np
 
 from workbench.data.logio import read_log_csv
-from workbench.app.controls.panel import SOURCES
+from workbench.app.state.settings import SOURCES
 from workbench.app.state.text import escape_markdown
 
 #: Largest upload accepted (a 2 h log at 50 Hz with all five columns is ~20 MB).

@@ -55,7 +55,7 @@ def run_tabs(n_tabs: int, minutes: float = 3.0, vessel: str = "cargo", identify_
     from playwright.sync_api import sync_playwright
 
     from workbench.bench.browser import CHROMIUM, launch, open_workbench, wait_for
-    from workbench.app.controls.panel import SOURCES
+    from workbench.app.state.settings import SOURCES
     from workbench.app.server import shutdown, serve
 
     if n_tabs < 1:

@@ -46,6 +46,13 @@ def fit_percent(y, yhat) -> float:
     return 100.0 * (1.0 - float(np.linalg.norm(y - yhat)) / den)
 
 
+def noise_floor_fit(y, sigma: float) -> float:
+    """Fit % of an exact model when white noise σ is all that is left: 100·(1 − σ·√n/‖y − ȳ‖)."""
+    y = np.asarray(y, dtype=float)
+    den = float(np.linalg.norm(y - y.mean()))
+    return float("nan") if den == 0 else 100.0 * (1.0 - sigma * np.sqrt(y.size) / den)
+
+
 def relative_error_percent(estimate: float, truth: float) -> float:
     """100·(estimate − truth)/truth, % (the article's Table 5 'relative error')."""
     return 100.0 * (float(estimate) - float(truth)) / float(truth)

@@ -21,6 +21,8 @@ from workbench.experiments import excitation
 from workbench.identification import DEFAULT_METHOD, methods
 from workbench.ship.vessels import PRESETS, NomotoParams
 from workbench.app.state.scenarios import DEFAULT_SCENARIO, SCENARIOS
+from workbench.app.state.settings import SOURCES, pace  # noqa: F401  (re-exported for the shell)
+from workbench.app.controls.steering import build_physics_controls
 
 #: (field, label) of the vessel sliders.
 VESSEL_FIELDS = (
@@ -38,18 +40,9 @@ VESSEL_FIELDS = (
 _N3_TURN_RAD = math.radians(10.0)
 
 #: Where Identify takes its data from.
-SOURCES = ("recording since last change", "whole recording", "uploaded file")
-
-#: Default time warp and plot window per preset: the cargo ship is slow.
-PACE = {"cargo": (50, 600.0), "mariner": (100, 900.0), "patrol": (5, 60.0)}
-
 #: ESO bandwidth slider: log10 ω0 over 0.01 … 316 rad/s (the cargo ship under noise wants
 #: about 0.2 rad/s, the noise-free patrol boat about 100).
 LOG_OMEGA0 = (-2.0, 2.5)
-
-
-def pace(vessel: str) -> tuple[int, float]:
-    return PACE.get(vessel, PACE["cargo"])
 
 
 def _nice_step(span: float) -> float:
@@ -211,7 +204,6 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
         rudder_noise = gui.add_slider("Rudder noise σ (deg)", min=0.0, max=2.0, step=0.01, initial_value=0.0)
         outliers = gui.add_slider("Heading outliers (% of samples, 5–20° spikes)", min=0.0, max=10.0,
                                   step=0.1, initial_value=0.0)
-    from workbench.app.controls.steering import build_physics_controls  # here: settings imports this module
 
     physics = build_physics_controls(gui, params, vessel_tab, sea_tab)
     with tabs.add_tab("Observer"):

@@ -53,7 +53,7 @@ def run_request(request: Request) -> dict:
     result = identify(request.log, request.method, request.options)
     series = results.overlay_series(result, request.log, request.options)
     mets = results.complete_metrics(results.validation_metrics(result, series), series, request.log,
-                                    request.options)
+                                    request.options, result)
     return {"result": result, "series": series, "metrics": mets,
             "markdown": results.results_markdown(result, request.nominal, mets, escape_markdown(request.source),
                                                  len(request.log)),
@@ -135,7 +135,7 @@ def request_for(live, settings, uploaded) -> Request:
     """
     from workbench.identification import IdentifyOptions
     from workbench.data.logio import MIN_SAMPLES
-    from workbench.app.controls.panel import SOURCES
+    from workbench.app.state.settings import SOURCES
     from workbench.app.state.live import sensor_model
 
     # The identification's own ESO bandwidth (the article's 45 rad/s), never the Observer tab's.

@@ -21,7 +21,7 @@ from workbench.ship.sensors import SensorModel, measure
 from workbench.simulation.run import StepSimulator
 from workbench.ship.vessels import NomotoParams
 from workbench.app.state.recording import LOG_COLUMNS, LOG_DTYPES, NoiseStream, Recorder
-from workbench.app.views.scene import Track
+from workbench.app.state.track import Track
 from workbench.app.state.settings import LIMITS, Settings
 
 #: Columns of the plot history (SI units).

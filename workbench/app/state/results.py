@@ -19,6 +19,7 @@ import numpy as np
 from workbench.data import metrics
 from workbench.identification import IdentificationResult, IdentifyOptions
 from workbench.data.records import Log, split_index
+from workbench.identification.quality.noise import sensor_sigma
 from workbench.ship.vessels import NomotoParams
 
 PARAMETERS = (("K", "K (1/s)"), ("T1", "T1 (s)"), ("T2", "T2 (s)"), ("T3", "T3 (s)"), ("T", "T (s)"))
@@ -70,13 +71,14 @@ def validation_metrics(result: IdentificationResult, series: dict) -> dict:
 
 
 
-def complete_metrics(mets: dict, series: dict, log: Log, options: IdentifyOptions) -> dict:
+def complete_metrics(mets: dict, series: dict, log: Log, options: IdentifyOptions,
+                     result: IdentificationResult | None = None) -> dict:
     """Add the heading noise floor and whether the ψ''' comparison means anything."""
     out = dict(mets)
     if "heading_val" in series:
-        sigma, source = heading_noise_sigma(log)
+        sigma, source = heading_noise_sigma(log, result)
         out["heading_sigma_rad"], out["heading_sigma_source"] = sigma, source
-        out["heading_fit_floor_percent"] = noise_floor_fit(series["heading_val"], sigma)
+        out["heading_fit_floor_percent"] = metrics.noise_floor_fit(series["heading_val"], sigma)
         out["r_ddot_meaningful"] = bool(np.rad2deg(sigma) < R_DDOT_NOISE_LIMIT_DEG)
     out["r_ddot_omega0"] = float(options.eso_omega0)
     return out
@@ -99,21 +101,16 @@ def significant_digits(value: float, interval) -> int:
     return int(np.clip(np.floor(np.log10(abs(value))) - top + 1 + extra, 2, 6))
 
 
-def heading_noise_sigma(log: Log) -> tuple[float, str]:
-    """(σψ in rad, where it came from): the recording's sensor setting, else third differences."""
+def heading_noise_sigma(log: Log, result: IdentificationResult | None = None) -> tuple[float, str]:
+    """(σψ in rad, where it came from): the recording's sensor setting, else the σ the identifier used,
+    else the one sensor-σ rule of :func:`~workbench.identification.quality.noise.sensor_sigma`."""
     sigma_deg = log.meta.get("heading_sigma_deg") if isinstance(log.meta, dict) else None
     if sigma_deg is not None:
         return float(np.deg2rad(sigma_deg)), "the sensor setting"
-    from workbench.identification.heading.output_error import white_noise_sigma
-
-    return white_noise_sigma(log.heading), "estimated from the data"
-
-
-def noise_floor_fit(heading_val, sigma: float) -> float:
-    """Heading fit % of an exact model when white noise σ is all that is left: 100·(1 − σ·√n/‖y − ȳ‖)."""
-    y = np.asarray(heading_val, dtype=float)
-    den = float(np.linalg.norm(y - y.mean()))
-    return float("nan") if den == 0 else 100.0 * (1.0 - sigma * np.sqrt(y.size) / den)
+    used = (result.settings or {}).get("sigma_heading") if result is not None else None
+    if used is not None and np.isfinite(used):
+        return float(used), "estimated from the data"
+    return sensor_sigma(log.heading), "estimated from the data"
 
 
 #: The ψ''' comparison is shown only below this heading noise (deg): above it the ESO's

@@ -33,7 +33,7 @@ Fields (units in the name; the app-UI builds its controls from
 ``discretisation``     ESO discretisation, ``"tustin"`` or the article's ``"euler"``
 ``show_ekf``           draw the Kalman-filter estimate over the plotted window
 ``method``             identification method name (``identification.methods()``)
-``source``             data Identify uses, one of ``controls.SOURCES``
+``source``             data Identify uses, one of ``SOURCES``
 
 Steering physics (issue #8; the simulator's options, :mod:`workbench.simulation.streaming`):
 
@@ -68,7 +68,18 @@ from workbench.ship.environment import Environment
 from workbench.ship.gear import RudderLimits, vessel_limits
 from workbench.ship.vessels import RUDDER_LIMIT_DEG, SOLAS_RATE_DEG_S
 from workbench.identification import DEFAULT_METHOD, methods
-from workbench.app.controls.panel import SOURCES, pace
+
+#: Which data Identify uses (the dropdown's choices, in its order).
+SOURCES = ("recording since last change", "whole recording", "uploaded file")
+
+#: Default time warp and plot window per preset: the cargo ship is slow.
+PACE = {"cargo": (50, 600.0), "mariner": (100, 900.0), "patrol": (5, 60.0)}
+
+
+def pace(vessel: str) -> tuple[int, float]:
+    """(time warp, plot window in s) a tab starts with for the preset ``vessel``."""
+    return PACE.get(vessel, PACE["cargo"])
+
 
 #: Bandwidth mode names of the ESO (Eq. 18–20: all poles at −ω0; or four free poles).
 ESO_MODES = ("bandwidth ω0", "four poles")
@@ -148,7 +159,7 @@ class Settings:
 
     @classmethod
     def for_vessel(cls, vessel: str, period_s: float, scene_hz: float = 10.0) -> "Settings":
-        """Defaults for a tab that starts with preset ``vessel`` (pace as in ``controls.pace``)."""
+        """Defaults for a tab that starts with preset ``vessel`` (pace as in :func:`pace`)."""
         warp, window = pace(vessel)
         gear = vessel_limits(vessel)
         return cls(warp=float(warp), window_s=float(window), scene_hz=float(scene_hz), period_s=float(period_s),

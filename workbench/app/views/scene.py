@@ -19,7 +19,6 @@ are generated on the fly by that same script.
 
 from __future__ import annotations
 
-import itertools
 import json
 import runpy
 import time
@@ -32,6 +31,8 @@ import numpy as np
 import viser
 import viser.transforms as tf
 
+from workbench.app.state.track import Track
+
 ASSETS = Path(__file__).resolve().parents[2] / "assets"
 PARTS = ("hull", "superstructure", "rudder")
 #: The rudder blade is drawn this many times life size (a real one is a speck at ship scale).
@@ -41,7 +42,6 @@ CAMERA_TARGET_OFFSET = -0.1
 #: Least wall time between two sends of the whole trail, s.
 TRAIL_REFRESH_S = 1.0
 #: Trail revisions, shared by every track so a fresh track (after a reset) never repeats one.
-_REVISIONS = itertools.count()
 
 
 @dataclass(frozen=True)
@@ -91,37 +91,6 @@ def load_meshes(mesh: str) -> tuple[dict, np.ndarray]:
 def heading_to_wxyz(psi_rad: float) -> np.ndarray:
     """Quaternion (w, x, y, z) that points the bow (+x) along compass heading ψ."""
     return tf.SO3.from_z_radians(np.pi / 2 - psi_rad).wxyz
-
-
-class Track:
-    """The ship's simulated position (east, north), m, and a decimated trail of where it has been."""
-
-    def __init__(self, trail_points: int = 900, trail_spacing_s: float = 2.0):
-        self.position = np.zeros(2)
-        self._trail = np.zeros((1, 2))  # (n, 2) array: copying it for a frame is one memcpy
-        self._trail_points = trail_points
-        self._spacing = trail_spacing_s
-        self._samples = 0
-        self.revision = next(_REVISIONS)  # changes whenever a trail point is added: the scene resends only then
-        self.serial = self.revision  # which track this is (a reset starts a new one)
-
-    def follow(self, north: np.ndarray, east: np.ndarray, dt: float) -> None:
-        """Take the positions of the next samples (from the history), one every ``dt`` seconds."""
-        if len(north) == 0:
-            return
-        path = np.column_stack([east, north]).astype(float)
-        every = max(1, int(round(self._spacing / dt)))
-        index = np.arange(self._samples + 1, self._samples + len(path) + 1)
-        kept = path[index % every == 0]
-        if len(kept):
-            self._trail = np.concatenate([self._trail, kept])[-self._trail_points:]
-            self.revision = next(_REVISIONS)
-        self._samples += len(path)
-        self.position = path[-1]
-
-    def trail(self) -> np.ndarray:
-        """Trail points (east, north) from the oldest kept to the current position, shape (n, 2)."""
-        return np.concatenate([self._trail, self.position[None, :]])
 
 
 class VesselScene:

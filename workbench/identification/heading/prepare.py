@@ -19,7 +19,7 @@ import numpy as np
 from workbench.data.records import Log, split_index
 from workbench.identification.base import log_arrays
 from workbench.identification.heading.gear import select_input
-from workbench.identification.quality.noise import hampel, quantisation_sigma, white_noise_sigma
+from workbench.identification.quality.noise import hampel, sensor_sigma
 from workbench.identification.options import IdentifyOptions
 from workbench.identification.quality.validation import initial_state, noise_floor, noise_window, state_window
 
@@ -73,10 +73,8 @@ def prepare(log: Log, options: IdentifyOptions, min_samples: int = 50) -> LogDat
     if options.sigma_heading is not None and options.sigma_rudder is not None:
         s_psi, s_delta, source = options.sigma_heading, options.sigma_rudder, "options"
     else:
-        s_psi = options.sigma_heading if options.sigma_heading is not None else max(
-            white_noise_sigma(psi[:n_train]), quantisation_sigma(psi[:n_train]))
-        s_delta = options.sigma_rudder if options.sigma_rudder is not None else max(
-            white_noise_sigma(delta[:n_train]), quantisation_sigma(delta[:n_train]))
+        s_psi = options.sigma_heading if options.sigma_heading is not None else sensor_sigma(psi[:n_train])
+        s_delta = options.sigma_rudder if options.sigma_rudder is not None else sensor_sigma(delta[:n_train])
         source = "estimated from third differences and the quantisation step"
     model_delta, label, gear, warnings = select_input(log, delta, n_train, h, s_delta, options)
     window = int(np.clip(FIRST_WINDOW_S / h, 10, max(10, 0.05 * psi.size)))

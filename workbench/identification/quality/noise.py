@@ -4,6 +4,8 @@
   the article's Eq. 21), through :func:`scipy.stats.median_abs_deviation`.
 * :func:`white_noise_sigma` — σ of white sensor noise on a smooth signal
   from third differences (Var Δ³e = 20σ²).
+* :func:`sensor_sigma` — the one rule for a log's sensor σ: white noise or
+  the quantisation step, whichever is larger.
 * :func:`hampel` — isolated spikes replaced by the running median.
 * :func:`noise_pole`, :func:`innovation_variance` — the ARIMA(0,1,1) model
   of the heading residual: white heading noise e_ψ plus the random walk
@@ -16,7 +18,6 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.ndimage import median_filter
-from scipy.stats import chi2, median_abs_deviation
 
 #: Heading deviations below this are never called outliers, rad (0.05°).
 OUTLIER_FLOOR = np.deg2rad(0.05)
@@ -27,6 +28,8 @@ def mad_sigma(x) -> float:
     x = np.asarray(x, dtype=float).ravel()
     if x.size == 0:
         return 0.0
+    from scipy.stats import median_abs_deviation  # scipy.stats costs ~0.3 s to import; only fits need it
+
     return float(median_abs_deviation(x, scale="normal"))
 
 
@@ -36,6 +39,11 @@ def white_noise_sigma(x: np.ndarray) -> float:
     if d3.size < 10:
         return 0.0
     return mad_sigma(d3) / np.sqrt(20.0)
+
+
+def sensor_sigma(x: np.ndarray) -> float:
+    """A channel's sensor σ: white noise from third differences, floored by its quantisation step."""
+    return float(max(white_noise_sigma(x), quantisation_sigma(x)))
 
 
 def quantisation_sigma(x: np.ndarray) -> float:
@@ -98,4 +106,6 @@ def ljung_box(e: np.ndarray, lags: int = 20) -> tuple[float, float]:
         return 0.0, 1.0
     rho = np.array([float(e[k:] @ e[:-k]) / den for k in range(1, lags + 1)])
     q = float(n * (n + 2) * np.sum(rho ** 2 / (n - np.arange(1, lags + 1))))
+    from scipy.stats import chi2
+
     return q, float(chi2.sf(q, lags))

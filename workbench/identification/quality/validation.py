@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from workbench.data.metrics import fit_percent, rmse
-from workbench.identification.quality.noise import ljung_box, quantisation_sigma, white_noise_sigma
+from workbench.identification.quality.noise import ljung_box, quantisation_sigma, sensor_sigma
 from workbench.identification.result import Overlay
 
 #: A held-out RMSE more than this many times the noise floor means the model misses the dynamics.
@@ -93,8 +93,9 @@ def short_horizon_fit(model, t, psi, delta, start: int, horizon: int, window: in
 
 def noise_floor(psi: np.ndarray, sigma_heading: float | None = None) -> float:
     """The smallest heading error a perfect model can have, rad (sensor σ or quantisation)."""
-    sigma = white_noise_sigma(psi) if sigma_heading is None else sigma_heading
-    return float(max(sigma, quantisation_sigma(psi)))
+    if sigma_heading is None:
+        return sensor_sigma(psi)
+    return float(max(sigma_heading, quantisation_sigma(psi)))
 
 
 def _integrator_check(result, duration: float) -> None:
