@@ -19,7 +19,7 @@ from workbench.data.metrics import noise_floor_fit
 from workbench.app.state.scenarios import DEFAULT_SCENARIO, SCENARIOS
 from workbench.app.views.teaching import modes_markdown, pole_zero_svg
 from workbench.experiments.excitation import NAMES
-from workbench.ship.model import closed_loop_poles
+from workbench.ship.autopilot import closed_loop_poles
 from workbench.ship.vessels import CARGO, PRESETS
 
 

@@ -30,8 +30,9 @@ def _controllers(p, a):
 
 @pytest.mark.parametrize("p", [CARGO, PATROL, MARINER], ids=lambda p: p.name)
 def test_p_poles_are_the_models(p):
-    """Truth: model.closed_loop_poles (the P loop of Eq. 5)."""
-    np.testing.assert_allclose(ap.closed_loop_poles(p), model.closed_loop_poles(p), rtol=1e-10)
+    """Truth: the poles of model.closed_loop, the P loop of Eq. 5 built as its own state space."""
+    np.testing.assert_allclose(np.sort_complex(ap.closed_loop_poles(p)),
+                               np.sort_complex(model.closed_loop(p).poles()), rtol=1e-10)
 
 
 @pytest.mark.parametrize("p", [CARGO, PATROL, MARINER], ids=lambda p: p.name)

@@ -4,7 +4,7 @@ import control
 import numpy as np
 import pytest
 
-from workbench.ship import model
+from workbench.ship import autopilot as ap, model
 from workbench.errors import InvalidParametersError, UnstableParametersError
 from workbench.ship.vessels import CARGO, MARINER, PATROL, PRESETS, preset
 
@@ -16,7 +16,7 @@ def test_closed_loop_equals_python_control_feedback_interconnection():
         yaw = control.tf([p.K * p.T3, p.K], [p.T1 * p.T2, p.T1 + p.T2, 1.0, 0.0])  # ψ/δ
         loop = control.feedback(p.loop_gain * gear * yaw, 1)
         expected = np.sort_complex(control.poles(loop))
-        got = np.sort_complex(model.closed_loop_poles(p))
+        got = np.sort_complex(ap.closed_loop_poles(p))
         np.testing.assert_allclose(got, expected, rtol=1e-8, atol=1e-12)
         # same set-point → heading response
         sys = model.closed_loop(p)
@@ -27,12 +27,12 @@ def test_closed_loop_equals_python_control_feedback_interconnection():
 def test_poles_match_method_notes():
     # method.md §7: cargo −0.206, −0.161, −0.011 ± 0.011j; patrol −3.14, −1.10, −0.19 ± 0.13j
     np.testing.assert_allclose(
-        np.sort_complex(model.closed_loop_poles(CARGO)),
+        np.sort_complex(ap.closed_loop_poles(CARGO)),
         np.sort_complex([-0.206, -0.161, -0.011 + 0.011j, -0.011 - 0.011j]), atol=1e-3)
     np.testing.assert_allclose(
-        np.sort_complex(model.closed_loop_poles(PATROL)),
+        np.sort_complex(ap.closed_loop_poles(PATROL)),
         np.sort_complex([-3.14, -1.10, -0.19 + 0.13j, -0.19 - 0.13j]), atol=0.01)
-    assert all(model.is_stable(p) for p in PRESETS.values())
+    assert all(ap.is_stable(p) for p in PRESETS.values())
 
 
 def test_patrol_as_printed_is_unstable():
@@ -47,7 +47,7 @@ def test_patrol_as_printed_is_unstable():
 def test_unstable_set_is_reported_with_its_poles():
     fast = CARGO.with_(k_p=50.0)
     with pytest.raises(UnstableParametersError, match="unstable: pole") as info:
-        model.require_stable(fast)
+        ap.require_stable(fast)
     assert info.value.poles is not None and info.value.poles.real.max() > 0
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from workbench.errors import InvalidParametersError
-from workbench.ship.model import closed_loop_poles
+from workbench.ship.autopilot import closed_loop_poles
 from workbench.experiments.responses import (closed_loop_map, closed_loop_step, critical_gain, modes, open_loop_bode, open_loop_step)
 from workbench.ship.vessels import CARGO, MARINER, PATROL
 

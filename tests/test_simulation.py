@@ -75,7 +75,7 @@ def test_r_ddot_satisfies_the_regression_form():
 @pytest.mark.parametrize("p", [CARGO, PATROL])
 def test_constant_setpoint_steady_state_is_the_dc_gain(p):
     """P loop: ψ → ψ_set + δ0/(sign(K)·k_p) (rudder cancels the bias), r → 0."""
-    slowest = np.min(np.abs(model.closed_loop_poles(p).real))
+    slowest = np.min(np.abs(model.closed_loop(p).poles().real))
     t = np.arange(int(40 / slowest / DT)) * DT
     psi_set, bias = np.deg2rad(15.0), np.deg2rad(1.0)
     traj = sim.simulate_exact(p, t, psi_set, delta_bias=bias)

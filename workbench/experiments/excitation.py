@@ -30,7 +30,7 @@ from typing import ClassVar
 import numpy as np
 
 from workbench.errors import InvalidParametersError
-from workbench.ship.model import closed_loop_poles
+from workbench.ship.autopilot import closed_loop_poles
 from workbench.ship.gear import RudderLimits  # noqa: F401  (re-exported: it lived here first)
 from workbench.ship.gear import require_positive as _positive
 from workbench.ship.vessels import NomotoParams

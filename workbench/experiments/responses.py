@@ -29,33 +29,39 @@ import numpy as np
 
 from workbench.ship import autopilot as ap
 from workbench.errors import InvalidParametersError
-from workbench.ship.model import plant_matrices
+from workbench.ship.model import first_order_approximation, plant_matrices, plant_poles, rudder_to_yaw_rate
 from workbench.ship.vessels import NomotoParams
 
 
 def first_order(p: NomotoParams) -> control.TransferFunction:
-    """First-order Nomoto r/δ = K / (1 + T·s), T = T1 + T2 − T3 (must be positive)."""
-    T = p.T_first_order
-    if not T > 0:
+    """First-order Nomoto r/δ = K/(1 + T·s) of :func:`~workbench.ship.model.first_order_approximation`.
+
+    T must be positive for a directionally stable ship (n1 > 0); a directionally
+    unstable one (n1 < 0) has T < 0, a first-order pole in the right half-plane.
+    """
+    if p.n1 == 0:
+        raise InvalidParametersError("the first-order approximation needs n1 ≠ 0 (n1 = 0 is a pure integrator)")
+    K, T = first_order_approximation(p)
+    if p.n1 > 0 and not T > 0:
         raise InvalidParametersError(
-            f"the first-order approximation needs T = T1 + T2 − T3 > 0, got {T:.4g} s "
-            f"(T3 = {p.T3:g} s exceeds T1 + T2)")
-    return control.tf([p.K], [T, 1.0], inputs="delta", outputs="r", name=f"{p.name}_first_order")
+            f"the first-order approximation needs T = (T1 + T2)/n1 − T3 > 0, got {T:.4g} s "
+            f"(T3 = {p.T3:g} s exceeds (T1 + T2)/n1)")
+    return control.tf([K], [T, 1.0], inputs="delta", outputs="r", name=f"{p.name}_first_order")
 
 
 def second_order(p: NomotoParams) -> control.TransferFunction:
-    """Second-order Nomoto r/δ = K·(1 + T3·s) / ((1 + T1·s)(1 + T2·s)) (Eq. 1)."""
-    return control.tf([p.K * p.T3, p.K], [p.T1 * p.T2, p.T1 + p.T2, 1.0], inputs="delta", outputs="r",
-                      name=f"{p.name}_nomoto")
+    """Second-order Nomoto r/δ (Eq. 1), the plant the simulator runs: :func:`~workbench.ship.model.rudder_to_yaw_rate`."""
+    return rudder_to_yaw_rate(p)
 
 
 def default_horizon(p: NomotoParams) -> float:
-    """A step-response duration that shows the slow mode settle: 5·max(T1, T).
+    """A step-response duration that shows the slow mode settle: 5 times the slowest time constant.
 
-    ``max`` because a first-order T longer than T1 (T2 > T3) would still be
-    rising at 5·T1.
+    The slowest of the plant's poles and the first-order T, because a T longer
+    than T1 (T2 > T3) would still be rising at 5·T1.
     """
-    return 5.0 * max(p.T1, p.T_first_order)
+    slowest = 1.0 / np.min(np.abs(plant_poles(p)))
+    return 5.0 * max(slowest, abs(first_order_approximation(p)[1]) if p.n1 else slowest)
 
 
 @dataclass(frozen=True)
@@ -80,7 +86,9 @@ def open_loop_step(p: NomotoParams, duration_s: float | None = None, n: int = 40
 
 def bode_grid(p: NomotoParams, points: int = 300) -> np.ndarray:
     """Frequencies (rad/s) from a tenth of the slowest to ten times the fastest corner."""
-    corners = np.array([1 / p.T1, 1 / p.T2, 1 / p.T3, 1 / max(p.T_first_order, 1e-12)])
+    corners = np.concatenate([np.abs(plant_poles(p)), [1 / p.T3, 1 / max(abs(first_order_approximation(p)[1])
+                                                                          if p.n1 else p.T1, 1e-12)]])
+    corners = corners[corners > 0]
     return np.logspace(np.log10(corners.min() / 10), np.log10(corners.max() * 10), points)
 
 

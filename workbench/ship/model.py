@@ -13,6 +13,11 @@ solved for r''; the linear systems below linearise H about r = 0 (slope n1),
 which is exact for the linear model. Then the steering gear (Eq. 3)
 ``T_m·δ' = δ_c − δ`` and, in closed loop, the autopilot (Eq. 5) ``δ_c = sign(K)·k_p·(ψ_set − (ψ + n_ψ))``.
 
+This module is the one home of the plant's transfer function
+(:func:`yaw_rate_polynomials`, :func:`rudder_to_yaw_rate`, :func:`first_order_approximation`)
+and state space; the closed loop's poles and stability limit, for every
+autopilot, are in :mod:`workbench.ship.autopilot`.
+
 Closed-loop inputs ``u = [ψ_set, n_ψ, δ0]``: the heading set-point, the
 heading-sensor error the autopilot sees, and a rudder bias (a constant yaw
 moment expressed as an equivalent rudder angle). Outputs ``OUTPUTS``: the
@@ -21,11 +26,14 @@ state, then ψ''' (= r''), δ' and δ_c.
 
 from __future__ import annotations
 
-import control
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from workbench.errors import UnstableParametersError
 from workbench.ship.vessels import NomotoParams
+
+if TYPE_CHECKING:  # python-control (and the matplotlib it loads) only where a system is built
+    import control
 
 #: Names of the state vector entries.
 STATES = ("psi", "r", "r_dot", "delta")
@@ -82,6 +90,8 @@ def open_loop(p: NomotoParams) -> control.StateSpace:
     d[4] = b[2]
     d[5] = b[3]
     d[6, 0] = 1.0
+    import control
+
     return control.ss(a, b, c, d, inputs=["delta_cmd", "delta_bias"], outputs=list(OUTPUTS),
                       states=list(STATES), name=f"{p.name}_open_loop")
 
@@ -99,31 +109,44 @@ def closed_loop(p: NomotoParams) -> control.StateSpace:
     d[4] = b_cl[2]
     d[5] = b_cl[3]
     d[6] = [g, -g, 0.0]
+    import control
+
     return control.ss(a_cl, b_cl, c, d, inputs=list(CLOSED_LOOP_INPUTS), outputs=list(OUTPUTS),
                       states=list(STATES), name=f"{p.name}_closed_loop")
 
 
-def rudder_to_yaw_rate(p: NomotoParams) -> control.TransferFunction:
-    """Eq. 1 as a transfer function r/δ = K·(1 + T3·s) / (T1·T2·s² + (T1+T2)·s + n1).
+def yaw_rate_polynomials(K: float, T1: float, T2: float, T3: float, n1: float = 1.0):
+    """(numerator, denominator) of r/δ = K·(1 + T3·s) / (T1·T2·s² + (T1+T2)·s + n1), highest power first.
 
-    For the linear model (n1 = 1) the denominator is (1 + T1·s)(1 + T2·s).
+    Eq. 1 with H linearised about r = 0 (slope n1); for the linear model (n1 = 1)
+    the denominator is (1 + T1·s)(1 + T2·s). n1 < 0 is a directionally
+    unstable ship: one pole in the right half-plane.
     """
-    num = [p.K * p.T3, p.K]
-    den = [p.T1 * p.T2, p.T1 + p.T2, p.n1]
+    return np.array([K * T3, K]), np.array([T1 * T2, T1 + T2, n1])
+
+
+def rudder_to_yaw_rate(p: NomotoParams) -> control.TransferFunction:
+    """Eq. 1 as a python-control transfer function r/δ (:func:`yaw_rate_polynomials`)."""
+    import control
+
+    num, den = yaw_rate_polynomials(p.K, p.T1, p.T2, p.T3, p.n1)
     return control.tf(num, den, inputs="delta", outputs="r", name=f"{p.name}_nomoto")
 
 
-def closed_loop_poles(p: NomotoParams) -> np.ndarray:
-    """Eigenvalues of the closed-loop system matrix, 1/s, sorted by real part (slowest last)."""
-    a, b_cmd, _ = plant_matrices(p)
-    a_cl = a + np.outer(b_cmd, [-p.loop_gain, 0.0, 0.0, 0.0])
-    poles = np.linalg.eigvals(a_cl)
+def plant_poles(p: NomotoParams) -> np.ndarray:
+    """Poles of r/δ, 1/s, sorted by real part (the ship alone, without gear or autopilot)."""
+    poles = np.roots(yaw_rate_polynomials(p.K, p.T1, p.T2, p.T3, p.n1)[1]).astype(complex)
     return poles[np.argsort(poles.real)]
 
 
-def is_stable(p: NomotoParams) -> bool:
-    """True when every closed-loop pole has a negative real part."""
-    return bool(np.all(closed_loop_poles(p).real < 0))
+def first_order_approximation(p: NomotoParams) -> tuple[float, float]:
+    """(K, T) of Nomoto's first-order r/δ ≈ K/(1 + T·s): the low-frequency expansion of Eq. 1.
+
+    K(1 + T3·s)/(n1·(1 + (T1+T2)/n1·s + …)) ≈ (K/n1)/(1 + ((T1+T2)/n1 − T3)·s): for
+    the linear model that is the familiar T = T1 + T2 − T3. T < 0 (n1 < 0, or T3
+    beyond T1 + T2) is a first-order pole in the right half-plane.
+    """
+    return p.K / p.n1, (p.T1 + p.T2) / p.n1 - p.T3
 
 
 def format_poles(poles) -> str:
@@ -135,19 +158,6 @@ def format_poles(poles) -> str:
         elif z.imag > 0:
             out.append(f"{z.real:.4g}±{z.imag:.4g}j")
     return ", ".join(out)
-
-
-def require_stable(p: NomotoParams) -> np.ndarray:
-    """The closed-loop poles, or :class:`UnstableParametersError` naming the unstable ones."""
-    poles = closed_loop_poles(p)
-    bad = poles[poles.real >= 0]
-    if bad.size:
-        raise UnstableParametersError(
-            f"closed loop of {p.name!r} is unstable: pole(s) {format_poles(bad)} 1/s "
-            f"in the right half plane (all poles: {format_poles(poles)}); lower k_p or check K",
-            poles=poles,
-        )
-    return poles
 
 
 def unexplained_yaw(p: NomotoParams, r_ddot_value, r_dot, r, delta, delta_dot):

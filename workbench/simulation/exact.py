@@ -20,7 +20,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from workbench.ship import model
+from workbench.ship import autopilot, model
 from workbench.simulation.discrete import FOH, foh, mix, propagate
 from workbench.errors import InvalidParametersError
 from workbench.data.records import Trajectory
@@ -104,7 +104,7 @@ def simulate_exact(params: NomotoParams, t, psi_set, psi_noise=None, delta_bias=
     ------
     UnstableParametersError if the closed loop has a pole in the right half plane.
     """
-    model.require_stable(params)
+    autopilot.require_stable(params)
     t, h = _uniform_step(t)
     n = t.size
     u = np.vstack([_series("psi_set", psi_set, n), _series("psi_noise", psi_noise, n),

@@ -18,7 +18,7 @@ from workbench.data import metrics
 from workbench.simulation import run as simulation
 from workbench.errors import WorkbenchError
 from workbench.identification import IdentifyOptions, identify, methods
-from workbench.ship.model import require_stable
+from workbench.ship.autopilot import require_stable
 from workbench.observers.ekf import ekf_estimate
 from workbench.observers.eso import bandwidth_poles, eso_estimate, eso_gains
 from workbench.ship.vessels import preset

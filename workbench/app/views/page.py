@@ -14,7 +14,7 @@ import numpy as np
 import viser
 
 from workbench.ship import autopilot as ap
-from workbench.ship.model import closed_loop_poles, format_poles
+from workbench.ship.model import format_poles
 from workbench.app.views.layout import configure_page
 from workbench.app.views.manoeuvre import ManoeuvreView
 from workbench.app.controls.steering import nondimensional_text
@@ -160,7 +160,7 @@ class Page:
     def show_poles(self, p, vessel: str | None = None, autopilot=None) -> None:
         # Drawn by the loop thread's next push; the Loop tab follows the chosen controller.
         self._teach = (p, vessel or self._vessel, autopilot or ap.P)
-        poles = closed_loop_poles(p) if autopilot is None else ap.closed_loop_poles(p, autopilot)
+        poles = ap.closed_loop_poles(p, autopilot or ap.P)
         stable = bool(np.all(poles.real < 0))
         self.controls.poles.content = (
             f"**Closed-loop poles (1/s):** {format_poles(poles)} — {'stable' if stable else '**unstable**'}  \n"

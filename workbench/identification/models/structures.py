@@ -19,11 +19,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
+from workbench.ship.model import yaw_rate_polynomials
 from workbench.identification.models.response import first_order_columns, hold_corrected, integral, simulate_heading
+
+if TYPE_CHECKING:  # python-control loads matplotlib: only a caller of to_control() pays for it
+    import control
 
 #: Structure names, simplest first.
 FIRST, NONLINEAR, SECOND = "first-order", "nonlinear", "second-order"
@@ -60,6 +64,8 @@ class FirstOrderModel:
         return cols @ np.array([g, g * self.rudder_offset, psi0, r0])
 
     def to_control(self) -> control.TransferFunction:
+        import control
+
         return control.tf([self.K_over_T], [1.0, self.inv_T, 0.0], inputs="delta", outputs="psi",
                           name="first_order_nomoto")
 
@@ -94,9 +100,10 @@ class SecondOrderModel:
                                 delta_bias=self.rudder_offset, r0=r0, r_dot0=r_dot0)
 
     def to_control(self) -> control.TransferFunction:
-        num = [self.K * self.T3, self.K]
-        den = [self.T1 * self.T2, self.T1 + self.T2, 1.0, 0.0]
-        return control.tf(num, den, inputs="delta", outputs="psi", name="second_order_nomoto")
+        import control
+
+        num, den = yaw_rate_polynomials(self.K, self.T1, self.T2, self.T3)
+        return control.tf(num, np.append(den, 0.0), inputs="delta", outputs="psi", name="second_order_nomoto")
 
 
 def nonlinear_rate(delta: np.ndarray, h: float, g: float, c: float, a1: float, a3: float, r0: float,

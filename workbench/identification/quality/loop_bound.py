@@ -37,7 +37,7 @@ import numpy as np
 import scipy.linalg
 import scipy.signal
 
-from workbench.ship import model
+from workbench.ship import autopilot, model
 from workbench.simulation.discrete import MAX_MODAL_CONDITION, foh
 from workbench.errors import InvalidParametersError
 from workbench.simulation.exact import _uniform_step
@@ -96,7 +96,7 @@ def _impulse_responses(params, h: float, sigma_ratio: float, m: int) -> np.ndarr
 
 def _window(params, h: float, n: int) -> int:
     """FFT length: a power of two ≥ 4·n and ≥ 64 time constants of the slowest closed-loop or plant pole."""
-    rates = np.abs(np.concatenate([model.closed_loop_poles(params).real,
+    rates = np.abs(np.concatenate([autopilot.closed_loop_poles(params).real,
                                    [1.0 / params.T1, 1.0 / params.T2, 1.0 / params.T_m]]))
     slowest = 1.0 / max(np.min(rates), 1e-12)
     need = max(4 * n, 64 * slowest / h, 4096)
@@ -111,7 +111,7 @@ def fisher_closed_loop(params, h: float, psi_set, sigma_heading: float, sigma_ru
     if not (sigma_heading > 0 and sigma_rudder > 0):
         raise InvalidParametersError(f"the closed-loop bound needs heading and rudder noise σ > 0, got "
                                      f"{sigma_heading!r} and {sigma_rudder!r} rad")
-    model.require_stable(params)
+    autopilot.require_stable(params)
     s = np.asarray(psi_set, dtype=float) / sigma_heading
     n = s.size
     m = _window(params, h, n)
