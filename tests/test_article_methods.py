@@ -113,7 +113,7 @@ def test_rw_lssvr_result_is_complete(cargo_multisine_log):
     assert res.settings["tuning"]["method"] == "abc"
     assert res.metrics["r2_r_ddot"] > 0.99 and res.metrics["heading_fit_percent"] > 95.0
     np.testing.assert_allclose(params_from_theta(res.theta), (res.K, res.T1, res.T2, res.T3), rtol=1e-12)
-    assert res.to_json()["method"] == "rw-lssvr"
+    assert res.to_dict()["method"] == "rw-lssvr"
 
 
 def test_rudder_observer_used_without_T_m(cargo_multisine_log):

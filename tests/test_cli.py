@@ -174,8 +174,6 @@ class _FakeResult:
                 "bias": 0.0, "ci95": {"K": (0.08, float("inf"))}, "metrics": {"heading_fit_percent": float("nan")},
                 "warnings": [], "settings": {}}
 
-    to_json = to_dict
-
 
 def test_identify_json_is_strict_with_null_and_the_reason(patrol_log, monkeypatch):
     from workbench import identification

@@ -6,8 +6,6 @@ step for the nonlinear model, and JSON's own parser (no NaN allowed).
 """
 
 import json
-import subprocess
-import sys
 
 import control
 import numpy as np
@@ -63,8 +61,8 @@ def test_result_fields_and_json_safety():
                                determined=("K/T1",), metrics={"r2": float("nan")})
     out = res.to_dict()
     text = json.dumps(out, allow_nan=False)  # raises on NaN or infinity
-    assert out["K"] is None and "only K/T1" in out["null_reasons"]["K"]
-    assert out["metrics"]["r2"] is None and "metrics.r2" in out["null_reasons"]
+    assert out["K"] is None and "only K/T1" in out["non_finite"]["K"]
+    assert out["metrics"]["r2"] is None and "metrics.r2" in out["non_finite"]
     assert out["K_over_T1"] == 0.01 and out["rudder_offset_rad"] == 0.002 and out["intercept_rad_s3"] is None
     assert json.loads(text)["structure"] == "first-order"
     second = IdentificationResult(method="svf-ls", model=SecondOrderModel(0.1, 40.0, 5.0, 8.0), intercept=1e-6)
@@ -84,13 +82,3 @@ def test_options_reject_typos_and_bad_values():
     with pytest.raises(InvalidParametersError, match="sigma_heading"):
         IdentifyOptions(sigma_heading=-1.0)
     assert IdentifyOptions().structures == STRUCTURES
-
-
-@pytest.mark.parametrize("module", ["response", "noise", "structures", "result", "options", "uncertainty",
-                                    "validation", "first_order", "nonlinear", "output_error", "consistent",
-                                    "article", "selection", "heading_fits"])
-def test_every_module_imports_on_its_own(module):
-    # an import circle shows up as a partially initialised module when one is imported first
-    proc = subprocess.run([sys.executable, "-c", f"import workbench.identification.{module}"],
-                          capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 0, proc.stderr

@@ -23,10 +23,17 @@ import numpy as np
 NON_FINITE_KEY = "non_finite"
 
 
-def to_jsonable(obj) -> tuple[object, dict[str, str]]:
-    """(``obj`` as plain JSON types with non-finite floats as None, {path: what was there})."""
+def to_jsonable(obj, explain=None) -> tuple[object, dict[str, str]]:
+    """(``obj`` as plain JSON types with non-finite floats as None, {path: what was there}).
+
+    ``explain(path, value)``, when given, adds why: the entry reads ``"NaN: <why>"``.
+    """
     replaced: dict[str, str] = {}
-    return _convert(obj, "", replaced), replaced
+    value = _convert(obj, "", replaced)
+    if explain is not None:
+        replaced = {path: f"{what}: {explain(path, float(what.replace('Infinity', 'inf')))}"
+                    for path, what in replaced.items()}
+    return value, replaced
 
 
 def dumps(obj, *, indent: int | None = 2) -> str:

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 from workbench.errors import InvalidParametersError
+from workbench.observers.eso import DISCRETISATIONS
 
 #: Model structures the selection can fit, simplest first.
 STRUCTURES = ("first-order", "nonlinear", "second-order")
@@ -125,7 +126,7 @@ class IdentifyOptions:
         if isinstance(tf, bool) or not isinstance(tf, (int, float)) or not (0.0 < tf < 1.0):
             raise InvalidParametersError(f"train_fraction must be a number strictly between 0 and 1, got {tf!r}")
         _finite_positive("eso_omega0", self.eso_omega0, allow_none=False)
-        _choice("eso_discretisation", self.eso_discretisation, ("tustin", "euler"))
+        _choice("eso_discretisation", self.eso_discretisation, DISCRETISATIONS)
         _finite_positive("T_m", self.T_m)
         _finite_positive("ship_length_m", self.ship_length_m)
         for name in ("sigma_heading", "sigma_rudder"):

@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from workbench.data.jsonsafe import NON_FINITE_KEY, to_jsonable
+
 from workbench.identification.models.structures import NomotoModel, SecondOrderModel
 
 PARAMETER_NAMES = ("K", "T1", "T2", "T3")
@@ -124,8 +126,7 @@ class IdentificationResult:
         return out
 
     def to_dict(self) -> dict:
-        """JSON-safe dict: no NaN or infinity (null, with the reason under ``null_reasons``)."""
-        reasons: dict = {}
+        """JSON-safe dict: no NaN or infinity (null, with what was there and why under ``non_finite``)."""
         model = {"structure": self.structure, **{k: getattr(self.model, k) for k in
                                                  self.model.__dataclass_fields__}}
         out = {"method": self.method, "structure": self.structure,
@@ -137,11 +138,10 @@ class IdentificationResult:
                "runtime_s": self.runtime_s}
         if isinstance(self.model, SecondOrderModel) or hasattr(self.model, "n3"):
             out["model"]["T"] = self.model.T
-        clean = _json_safe(out, "", reasons, self)
-        clean["null_reasons"] = reasons
+        clean, replaced = to_jsonable(out, explain=lambda path, value: _why_not_finite(path, value, self))
+        if replaced:
+            clean[NON_FINITE_KEY] = replaced
         return clean
-
-    to_json = to_dict
 
 
 def _why_not_finite(path: str, value: float, result: IdentificationResult) -> str:
@@ -150,22 +150,3 @@ def _why_not_finite(path: str, value: float, result: IdentificationResult) -> st
     if math.isnan(value):
         return "undefined for this model or log"
     return "infinite for this model or log"
-
-
-def _json_safe(v, path, reasons, result):
-    if isinstance(v, np.ndarray):
-        v = v.tolist()
-    if isinstance(v, (np.floating, np.integer, np.bool_)):
-        v = v.item()
-    if isinstance(v, float):
-        if math.isfinite(v):
-            return v
-        reasons[path] = _why_not_finite(path, v, result)
-        return None
-    if isinstance(v, dict):
-        return {str(k): _json_safe(x, f"{path}.{k}" if path else str(k), reasons, result) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_json_safe(x, f"{path}[{i}]", reasons, result) for i, x in enumerate(v)]
-    if v is None or isinstance(v, (str, int, bool)):
-        return v
-    return str(v)

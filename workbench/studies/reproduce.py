@@ -105,7 +105,7 @@ def run_vessel(name: str, *, noise_deg: float = 0.0, rudder_noise_deg: float = 0
         except WorkbenchError as exc:
             results[method] = {"error": str(exc)}
             continue
-        entry = res.to_json()
+        entry = res.to_dict()
         entry["relative_error_percent"] = metrics.parameter_errors(res.params(), params)
         results[method] = entry
     return {

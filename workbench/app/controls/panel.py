@@ -19,6 +19,7 @@ import viser
 
 from workbench.experiments import excitation
 from workbench.identification import DEFAULT_METHOD, methods
+from workbench.observers.eso import DISCRETISATIONS
 from workbench.ship.vessels import PRESETS, NomotoParams
 from workbench.app.state.scenarios import DEFAULT_SCENARIO, SCENARIOS
 from workbench.app.state.settings import SOURCES, pace  # noqa: F401  (re-exported for the shell)
@@ -219,7 +220,7 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
                                     initial_value="bandwidth ω0")
         eso_poles = [gui.add_number(f"ESO pole λ{i + 1} (1/s, < 0)", initial_value=-omega0, step=0.001,
                                     max=-0.001, visible=False) for i in range(4)]
-        discretisation = gui.add_dropdown("ESO discretisation", options=("tustin", "euler"),
+        discretisation = gui.add_dropdown("ESO discretisation", options=DISCRETISATIONS,
                                           initial_value="tustin")
         eso_gains = gui.add_markdown("")
         ekf = gui.add_checkbox("Show EKF estimate (known model)", initial_value=False)

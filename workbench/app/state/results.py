@@ -160,7 +160,7 @@ def results_markdown(result: IdentificationResult, nominal: NomotoParams | None,
 def results_payload(result: IdentificationResult, nominal: NomotoParams | None, mets: dict,
                     source: str, log: Log) -> dict:
     """What "Download results JSON" writes: the CLI's identify JSON plus nominal values and errors."""
-    out = result.to_json()
+    out = result.to_dict()
     out["metrics"] = {k: (float(v) if isinstance(v, (int, float, np.floating)) else v) for k, v in mets.items()}
     out["nominal"] = None if nominal is None else nominal.as_dict()
     out["relative_error_percent"] = relative_errors(result, nominal)

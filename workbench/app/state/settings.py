@@ -68,6 +68,7 @@ from workbench.ship.environment import Environment
 from workbench.ship.gear import RudderLimits, vessel_limits
 from workbench.ship.vessels import RUDDER_LIMIT_DEG, SOLAS_RATE_DEG_S
 from workbench.identification import DEFAULT_METHOD, methods
+from workbench.observers.eso import DISCRETISATIONS
 
 #: Which data Identify uses (the dropdown's choices, in its order).
 SOURCES = ("recording since last change", "whole recording", "uploaded file")
@@ -115,7 +116,7 @@ LIMITS: dict[str, tuple[float, float]] = {
 CHOICES: dict[str, tuple] = {
     "excitation": tuple(excitation.NAMES),
     "eso_mode": ESO_MODES,
-    "discretisation": ("tustin", "euler"),
+    "discretisation": DISCRETISATIONS,
     "source": tuple(SOURCES),
     "controller": KINDS,
 }
