@@ -1,6 +1,7 @@
 """CSV logs: round trip against the written arrays, and every malformed file gives a specific message."""
 
 import io
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -247,13 +248,15 @@ def test_size_limit_is_checked_before_parsing(tmp_path):
     assert "/dev/zero holds more than 1000 bytes" in error_of("/dev/zero", max_bytes=1000)
 
 
-def test_file_problems_have_their_own_type(tmp_path):
+def test_file_problems_have_their_own_type(tmp_path, monkeypatch):
     from workbench.errors import LogFileError
 
+    # a relative name, so the message holds it whole however long the temporary folder's path is
+    monkeypatch.chdir(tmp_path)
     with pytest.raises(LogFileError, match="is a directory, not a CSV log"):
         read_log_csv(tmp_path)
     with pytest.raises(LogFileError, match=r"bad\\nname\\x1b\[0m\.csv': cannot read it: no such file"):
-        read_log_csv(tmp_path / "bad\nname\x1b[0m.csv")
+        read_log_csv(Path("bad\nname\x1b[0m.csv"))
     with pytest.raises(LogFileError, match="is a directory; give a file name"):
         write_log_csv(make_log(), tmp_path)
     with pytest.raises(LogFileError, match="cannot write it: no such file"):
