@@ -13,7 +13,7 @@ import pytest
 from test_app_session import FakeClient, run_ticks
 from workbench.app.state.scenarios import SCENARIOS
 from workbench.app.session import Session
-from workbench.observers import ExtendedStateObserver
+from workbench.observers.eso import ExtendedStateObserver
 from workbench.ship.vessels import PATROL
 
 

@@ -114,8 +114,19 @@ def test_the_tab_state_imports_no_viser():
 
 
 def test_the_numerical_core_imports_no_gui_and_no_plotting():
-    """Reading a log and identifying it loads neither viser nor python-control (which loads matplotlib)."""
+    """The command line up to reading a log loads no GUI, plotting or fitting library, so a bad file is
+    refused at once; the identifiers' libraries load when a method is first asked for."""
+    heavy = ('viser', 'control', 'matplotlib', 'scipy.stats', 'scipy.signal', 'scipy.optimize')
     code = ("import sys\nimport workbench.cli.commands, workbench.identification, workbench.data.logio\n"
-            "print(sorted(m for m in ('viser', 'control', 'matplotlib') if m in sys.modules))")
+            "workbench.cli.commands.build_parser()\n"
+            f"print(sorted(m for m in {heavy!r} if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_every_registered_method_resolves():
+    """The identifier registry names its functions by module; each one must import and be callable."""
+    from workbench import identification
+
+    for name in identification.methods():
+        assert callable(identification.get(name)), name

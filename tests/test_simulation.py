@@ -325,7 +325,9 @@ def test_run_records_the_noise_the_autopilot_saw():
 
 
 def test_bench_cases_agree():
-    cases = sim.bench_cases(CARGO, duration_s=200.0)
+    from workbench.bench.cases import simulation_cases
+
+    cases = simulation_cases(CARGO, duration_s=200.0)
     assert np.max(np.abs(cases["exact"]() - cases["forced_response"]())) < 1e-9
 
 

@@ -16,6 +16,7 @@ import numpy as np
 from workbench.experiments import excitation
 from workbench.simulation import run as simulation
 from workbench.ship.vessels import CARGO
+from workbench.bench.cases import observer_cases, read_log_cases, simulation_cases
 
 
 def _best(fn, repeats: int = 3):
@@ -29,7 +30,7 @@ def _best(fn, repeats: int = 3):
 
 def bench_simulation() -> dict:
     """300 000-step cargo closed loop: exact FOH simulation vs ``control.forced_response``."""
-    cases = simulation.bench_cases(CARGO, duration_s=6000.0, dt=0.02)
+    cases = simulation_cases(CARGO, duration_s=6000.0, dt=0.02)
     t_ref, ref = _best(cases["forced_response"], repeats=1)
     t_ours, psi = _best(cases["exact"])
     return {"steps": len(psi), "ours_s": t_ours, "forced_response_s": t_ref, "speedup": t_ref / t_ours,
@@ -80,9 +81,7 @@ def bench_identify_structures() -> dict:
 
 def bench_observers() -> dict:
     """Each observer and filter over one 300 000-sample noisy cargo log, s (best of 3)."""
-    from workbench.observers import bench_cases
-
-    return {name: _best(case)[0] for name, case in bench_cases().items()}
+    return {name: _best(case)[0] for name, case in observer_cases().items()}
 
 
 def bench_streaming(simulated_s: float = 200.0, repeats: int = 7) -> dict:
@@ -139,19 +138,46 @@ def bench_reproduce_cargo() -> dict:
 
 def bench_read_log() -> dict:
     """Reading a 2 h 50 Hz log (360 000 rows, from memory): read_log_csv vs a bare np.loadtxt."""
-    from workbench.data.logio import bench_cases
-
     exc = excitation.from_name("multisine", CARGO, seed=1)
     sensor = simulation.SensorModel(heading_sigma_deg=0.1, rudder_sigma_deg=0.1, seed=1)
     _, log = simulation.run(CARGO, exc, 7200.0, dt=0.02, sensor=sensor)
-    cases = bench_cases(log)
+    cases = read_log_cases(log)
     t_read, read = _best(cases["read_log_csv"])
     t_loadtxt, _ = _best(cases["np.loadtxt"])
     return {"rows": len(read), "megabytes": cases["bytes"] / 2**20, "read_log_csv_s": t_read,
             "loadtxt_s": t_loadtxt, "ratio_to_loadtxt": t_read / t_loadtxt}
 
 
+def _child_cpu(argv: list[str], repeats: int = 5) -> float:
+    """Least user + system CPU seconds of ``argv`` as a child process, over ``repeats`` runs."""
+    import subprocess
+    import sys
+
+    best = float("inf")
+    for _ in range(repeats):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        subprocess.run([sys.executable, *argv], capture_output=True, check=False)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        best = min(best, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime))
+    return best
+
+
+def bench_startup() -> dict:
+    """CPU of ``identify`` refusing a two-line bad CSV, against a bare ``python -c pass``."""
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as folder:
+        bad = Path(folder) / "bad.csv"
+        bad.write_text("time_s,heading_deg\n0,1\n")
+        refuse = _child_cpu(["-m", "workbench", "identify", str(bad)])
+    bare = _child_cpu(["-c", "pass"])
+    return {"identify_bad_csv_cpu_s": refuse, "python_pass_cpu_s": bare,
+            "ratio": refuse / max(bare, 1e-3)}
+
+
 def run() -> dict:
+    startup = bench_startup()
     read = bench_read_log()
     sim = bench_simulation()
     fit = bench_rwlssvr()
@@ -171,6 +197,7 @@ def run() -> dict:
         "observers_300k_s": observers,
         "read_log_2h": read,
         "streaming": streaming,
+        "startup": startup,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
 
@@ -202,5 +229,7 @@ def format_report(result: dict) -> str:
             f"warp {key[5:]}× {v['every_option_ms_per_sim_s']:.2f} vs {v['plain_ms_per_sim_s']:.2f} ms "
             f"({v['ratio']:.2f}×; P with limits and environment {v['p_limits_environment_ratio']:.2f}×)"
             for key, v in result.get("streaming", {}).items()) + "   (target ≤ 2×)",
+        f"identify refusing a bad 2-line CSV: {result['startup']['identify_bad_csv_cpu_s']:.2f} s of CPU, "
+        f"{result['startup']['ratio']:.0f}× a bare python -c pass   (target < 0.5 s)",
         f"peak RSS {result['peak_rss_mb']:.0f} MB   (target < 500 MB)",
     ])

@@ -126,11 +126,12 @@ def _simulate(args) -> int:
 def _identify(args) -> int:
     import math
 
-    from workbench.identification import STRUCTURES, IdentifyOptions, identify
     from workbench.data.logio import read_log_csv
 
-    log = read_log_csv(args.log)
+    log = read_log_csv(args.log)  # first: a bad file is refused before the identifiers' libraries load
     check_train_split(len(log), args.train_fraction)
+    from workbench.identification import STRUCTURES, IdentifyOptions, identify
+
     structures = STRUCTURES if args.structures is None else tuple(s.strip() for s in args.structures.split(","))
     rad = (lambda deg: None if deg is None else math.radians(deg))  # noqa: E731
     options = IdentifyOptions(train_fraction=args.train_fraction, eso_omega0=args.omega0,

@@ -250,14 +250,3 @@ def log_to_csv_bytes(log: Log, *, wrap_heading: bool = False) -> bytes:
     buf = io.StringIO()
     write_log_csv(log, buf, wrap_heading=wrap_heading)
     return buf.getvalue().encode()
-
-
-def bench_cases(log: Log) -> dict:
-    """Timed callables on ``log``'s CSV file held in memory: :func:`read_log_csv` and, as its
-    baseline, a bare ``np.loadtxt`` of the same bytes (no checks, no line numbers)."""
-    data = log_to_csv_bytes(log, wrap_heading=True)
-    return {
-        "read_log_csv": lambda: read_log_csv(data),
-        "np.loadtxt": lambda: np.loadtxt(io.BytesIO(data), delimiter=",", skiprows=1),
-        "bytes": len(data),
-    }

@@ -20,36 +20,55 @@ Use :func:`identify` with a method name from :func:`methods`.
 
 from __future__ import annotations
 
+import importlib
+
+from typing import TYPE_CHECKING
+
 from workbench.errors import NotIdentifiableError
-from workbench.identification.regression import article
-from workbench.identification.regression import consistent
-from workbench.identification.heading import fits as heading_fits
-from workbench.identification.options import (STRUCTURES, IdentifyOptions, OutputErrorOptions, RegressionOptions)  # noqa: F401
-from workbench.identification.result import IdentificationResult, Overlay  # noqa: F401
-from workbench.identification.models.structures import FirstOrderModel, NonlinearModel, SecondOrderModel  # noqa: F401
+
+if TYPE_CHECKING:
+    from workbench.identification.options import IdentifyOptions
+    from workbench.identification.result import IdentificationResult
+
+#: Names this package offers, and the module each lives in. They load on first use
+#: (PEP 562), so the command line can name the default method without scipy.signal.
+_EXPORTS = {
+    "STRUCTURES": "options", "IdentifyOptions": "options", "OutputErrorOptions": "options",
+    "RegressionOptions": "options", "IdentificationResult": "result", "Overlay": "result",
+    "FirstOrderModel": "models.structures", "NonlinearModel": "models.structures",
+    "SecondOrderModel": "models.structures",
+}
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 DEFAULT_METHOD = "auto"
 
-#: name → (identifier, one-line summary); the registry, written out.
+#: name → ((module under workbench.identification, function), one-line summary); the registry, written out.
+#: A method's module is imported when the method is first asked for, so reading a log (and
+#: refusing a bad one) does not wait for every identifier's libraries.
 _METHODS = {
-    "auto": (heading_fits.fit_auto, "fits first-order, nonlinear and second-order models to the heading and "
+    "auto": (("heading.fits", "fit_auto"), "fits first-order, nonlinear and second-order models to the heading and "
              "reports the simplest the held-out data support, and why"),
-    "first-order": (heading_fits.fit_first_order_method, "first-order Nomoto K, T (K/T and 1/T, regular at "
+    "first-order": (("heading.fits", "fit_first_order_method"), "first-order Nomoto K, T (K/T and 1/T, regular at "
                     "the integrator limit) from the heading, initial state measured"),
-    "nonlinear": (heading_fits.fit_nonlinear_method, "Norrbin nonlinear Nomoto T·r' + n1·r + n3·r³ = K·δ "
+    "nonlinear": (("heading.fits", "fit_nonlinear_method"), "Norrbin nonlinear Nomoto T·r' + n1·r + n3·r³ = K·δ "
                   "(directionally unstable ships allowed)"),
-    "output-error": (heading_fits.fit_second_order_method, "second-order Nomoto K, T1, T2, T3: prediction-"
+    "output-error": (("heading.fits", "fit_second_order_method"), "second-order Nomoto K, T1, T2, T3: prediction-"
                      "error fit of heading from rudder, noise model, outlier filter, intervals and CRB"),
-    "rw-lssvr": (article.identify_rw_lssvr, "article: ESO states + robust weighted LS-SVR, C by artificial "
+    "rw-lssvr": (("regression.article", "identify_rw_lssvr"), "article: ESO states + robust weighted LS-SVR, C by artificial "
                  "bee colony"),
-    "lssvr": (article.identify_lssvr, "article baseline: ESO states + plain LS-SVR, C by artificial bee colony"),
-    "ls": (article.identify_ls, "ESO states + ordinary least squares with intercept"),
-    "svf-ls": (consistent.fit_svf_ls, "least squares on Eq. 29 with every signal through one state-variable "
+    "lssvr": (("regression.article", "identify_lssvr"), "article baseline: ESO states + plain LS-SVR, C by artificial bee colony"),
+    "ls": (("regression.article", "identify_ls"), "ESO states + ordinary least squares with intercept"),
+    "svf-ls": (("regression.consistent", "fit_svf_ls"), "least squares on Eq. 29 with every signal through one state-variable "
                "filter"),
-    "svf-lssvr": (consistent.fit_svf_lssvr, "the article's LS-SVR on state-variable-filtered regressors"),
-    "svf-rw-lssvr": (consistent.fit_svf_rw_lssvr, "the article's RW-LSSVR on state-variable-filtered "
+    "svf-lssvr": (("regression.consistent", "fit_svf_lssvr"), "the article's LS-SVR on state-variable-filtered regressors"),
+    "svf-rw-lssvr": (("regression.consistent", "fit_svf_rw_lssvr"), "the article's RW-LSSVR on state-variable-filtered "
                      "regressors"),
-    "svf-iv": (consistent.fit_svf_iv, "iterated instrumental variables on filtered Eq. 29, instruments from "
+    "svf-iv": (("regression.consistent", "fit_svf_iv"), "iterated instrumental variables on filtered Eq. 29, instruments from "
                "a noise-free auxiliary model run (consistent under sensor noise)"),
 }
 
@@ -62,12 +81,15 @@ def methods() -> dict[str, str]:
 def get(name: str):
     """The identifier ``fit(log, options) -> IdentificationResult`` registered as ``name``."""
     try:
-        return _METHODS[name][0]
+        module, function = _METHODS[name][0]
     except (KeyError, TypeError):
         raise NotIdentifiableError(
             f"unknown identification method {name!r}; choose one of {', '.join(_METHODS)}") from None
+    return getattr(importlib.import_module(f"{__name__}.{module}"), function)
 
 
 def identify(log, method: str = DEFAULT_METHOD, options: IdentifyOptions | None = None) -> IdentificationResult:
     """Identify the Nomoto model of ``log`` with the named method."""
+    from workbench.identification.options import IdentifyOptions
+
     return get(method)(log, options or IdentifyOptions())

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 from workbench.errors import InvalidParametersError
-from workbench.observers.eso import DISCRETISATIONS
+from workbench.observers import DISCRETISATIONS
 
 #: Model structures the selection can fit, simplest first.
 STRUCTURES = ("first-order", "nonlinear", "second-order")

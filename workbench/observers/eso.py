@@ -31,10 +31,8 @@ import numpy as np
 from scipy import signal
 
 from workbench.errors import InvalidParametersError, LogFormatError
+from workbench.observers import DISCRETISATIONS
 from workbench.data.checks import finite_series, positive
-
-#: Discretisations offered for the observers.
-DISCRETISATIONS = ("tustin", "euler")
 
 _REJECTED = {
     "zoh": "zero-order hold treats the measured heading as a staircase; at ω0 = 45 rad/s, "

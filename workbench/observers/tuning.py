@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from workbench.errors import InvalidParametersError
-from workbench.observers import ExtendedStateObserver
+from workbench.observers.eso import ExtendedStateObserver
 
 #: Names of the ESO states, in order.
 STATES = ("psi", "r", "r_dot", "r_ddot")

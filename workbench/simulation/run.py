@@ -36,7 +36,7 @@ from workbench.simulation.streaming import StepSimulator
 from workbench.ship.vessels import NomotoParams
 
 __all__ = ["simulate_exact", "plant_response", "simulate_nonlinear", "StepSimulator", "run", "uses_exact",
-           "SensorModel", "bench_cases", "MAX_SAMPLES", "DT_RANGE"]
+           "SensorModel", "MAX_SAMPLES", "DT_RANGE"]
 
 #: Most samples one run may have (10 million: about 1 GB of trajectory and log arrays).
 MAX_SAMPLES = 10_000_000
@@ -119,24 +119,3 @@ def run(params: NomotoParams, excitation, duration_s: float, dt: float = 0.02,
                     "per-sample (exact linear steps; limits, PD/PID, zigzag held per sample; AB2 cubic term; "
                     "PD/PID stretches between limit events vectorised)")
     return traj, log
-
-
-def bench_cases(params: NomotoParams | None = None, duration_s: float = 6000.0, dt: float = 0.02) -> dict:
-    """Zero-argument callables returning ψ for the same closed-loop run, to time and compare.
-
-    ``"exact"`` is :func:`simulate_exact`; ``"forced_response"`` is
-    ``control.forced_response(model.closed_loop(params), T=t, U=u)`` on the
-    same inputs (default: cargo, article sinusoid, 300 000 samples).
-    """
-    import control
-
-    from workbench.experiments.excitation import article_sinusoid
-    from workbench.ship.vessels import CARGO
-
-    p = CARGO if params is None else params
-    t = np.arange(int(round(duration_s / dt))) * dt
-    psi_set = article_sinusoid(p).setpoint(t)
-    u = np.vstack([psi_set, np.zeros_like(t), np.zeros_like(t)])
-    sys = model.closed_loop(p)
-    return {"exact": lambda: simulate_exact(p, t, psi_set).psi,
-            "forced_response": lambda: control.forced_response(sys, T=t, U=u).outputs[0]}

@@ -19,7 +19,7 @@ import viser
 
 from workbench.experiments import excitation
 from workbench.identification import DEFAULT_METHOD, methods
-from workbench.observers.eso import DISCRETISATIONS
+from workbench.observers import DISCRETISATIONS
 from workbench.ship.vessels import PRESETS, NomotoParams
 from workbench.app.state.scenarios import DEFAULT_SCENARIO, SCENARIOS
 from workbench.app.state.settings import SOURCES, pace  # noqa: F401  (re-exported for the shell)

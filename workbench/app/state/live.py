@@ -14,7 +14,7 @@ import numpy as np
 
 from workbench.experiments import excitation as excitations
 from workbench.errors import WorkbenchError
-from workbench.observers import ExtendedStateObserver, eso_gains
+from workbench.observers.eso import ExtendedStateObserver, eso_gains
 from workbench.observers.ekf import ekf_estimate
 from workbench.observers.eso import ChainObserver
 from workbench.ship.sensors import SensorModel, measure

@@ -68,7 +68,7 @@ from workbench.ship.environment import Environment
 from workbench.ship.gear import RudderLimits, vessel_limits
 from workbench.ship.vessels import RUDDER_LIMIT_DEG, SOLAS_RATE_DEG_S
 from workbench.identification import DEFAULT_METHOD, methods
-from workbench.observers.eso import DISCRETISATIONS
+from workbench.observers import DISCRETISATIONS
 
 #: Which data Identify uses (the dropdown's choices, in its order).
 SOURCES = ("recording since last change", "whole recording", "uploaded file")
