@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from workbench.simulation.discrete import foh, make_recursion, mix, run
+from workbench.simulation.discrete import foh, make_recursion, mix, run, van_loan
 from workbench.errors import InvalidParametersError, LogFormatError
 from workbench.ship.model import open_loop
 from workbench.data.records import Log
@@ -101,14 +101,7 @@ def kalman_model(params: NomotoParams, dt: float, *, with_command: bool = True, 
     disc = foh(a, b[:, None], dt)
     phi, gamma0, gamma1 = disc.phi, disc.gamma0[:, 0], disc.gamma1[:, 0]
     qc = np.diag([noise["q"], noise["q_delta"]])
-    # Van Loan: expm([[−A, G Qc Gᵀ], [0, Aᵀ]]·dt) holds Φ⁻¹·Qd in its upper right block.
-    van = np.zeros((2 * n, 2 * n))
-    van[:n, :n] = -a * dt
-    van[:n, n:] = g @ qc @ g.T * dt
-    van[n:, n:] = a.T * dt
-    e = scipy.linalg.expm(van)
-    qd = phi @ e[:n, n:]
-    qd = (qd + qd.T) / 2
+    qd = van_loan(a, g @ qc @ g.T, dt)[1]
     h = np.zeros((2, n))
     h[0, 0] = h[1, 3] = 1.0
     r = np.diag([noise["r_psi"], noise["r_delta"]])

@@ -38,7 +38,7 @@ import numpy as np
 import scipy.linalg
 from scipy.signal import lfilter
 
-from workbench.simulation.discrete import make_recursion, run
+from workbench.simulation.discrete import make_recursion, run, van_loan
 from workbench.errors import InvalidParametersError
 
 
@@ -129,14 +129,7 @@ def wave_variance(omega0: float, damping: float, heading_std: float) -> float:
 def _wave_discrete(omega0: float, damping: float, heading_std: float, dt: float):
     """Φ, a square root L of the discrete noise covariance Qd, and the stationary covariance P∞."""
     a, b, _ = wave_model(omega0, damping, heading_std)
-    van = np.zeros((4, 4))
-    van[:2, :2] = -a * dt
-    van[:2, 2:] = np.outer(b, b) * dt
-    van[2:, 2:] = a.T * dt
-    e = scipy.linalg.expm(van)
-    phi = e[2:, 2:].T
-    qd = phi @ e[:2, 2:]
-    qd = (qd + qd.T) / 2
+    phi, qd = van_loan(a, np.outer(b, b), dt)
     p_inf = scipy.linalg.solve_continuous_lyapunov(a, -np.outer(b, b))
     # Qd is positive semi-definite; an eigen square root tolerates its tiny eigenvalue.
     w, v = np.linalg.eigh(qd)

@@ -1,8 +1,13 @@
-"""Discrete-time linear systems: first-order-hold discretisation and the modal recursion.
+"""Discrete-time linear systems: zero/first-order hold, Van Loan, and the modal recursion.
 
 The one home of the discretisation behind the exact simulation of Eq. 1, 3, 5
-(:mod:`workbench.simulation.run`) and the Kalman filter's process model
-(:mod:`workbench.observers.ekf`).
+(:mod:`workbench.simulation.run`, the per-sample steps of
+:mod:`workbench.simulation.stepping`), the Kalman filter's process model
+(:mod:`workbench.observers.ekf`) and the wave-yaw model
+(:mod:`workbench.ship.environment`).
+
+* :func:`zoh` — ``x[k+1] = Φ·x[k] + Γ·u[k]`` for an input held over each step.
+* :func:`van_loan` — Φ and the discrete covariance Qd of white process noise.
 
 * :func:`foh` — exact discretisation of ``x' = A·x + B·u`` for an input linear
   between samples (first-order hold, as ``control.forced_response``)::
@@ -93,6 +98,36 @@ def make_recursion(m: np.ndarray, b: np.ndarray, generator: np.ndarray | None = 
     return Recursion(m, b, None)
 
 
+def zoh(a: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation (Φ, Γ) of ``x' = A·x + B·u``, u held over each step ``h``."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float).reshape(a.shape[0], -1)
+    n, m = b.shape
+    big = np.zeros((n + m, n + m))
+    big[:n, :n] = a * h
+    big[:n, n:] = b * h
+    e = scipy.linalg.expm(big)
+    return e[:n, :n], e[:n, n:]
+
+
+def van_loan(a: np.ndarray, q: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """(Φ, Qd) of ``x' = A·x + w``, w white with intensity ``q`` (n×n), over a step ``h`` (Van Loan 1978).
+
+    expm([[−A, Q], [0, Aᵀ]]·h) holds Φ⁻¹·Qd in its upper right block and Φᵀ in
+    its lower right; Qd = ∫0^h e^{Aτ}·Q·e^{Aᵀτ} dτ is returned symmetrised.
+    """
+    a = np.asarray(a, dtype=float)
+    n = a.shape[0]
+    big = np.zeros((2 * n, 2 * n))
+    big[:n, :n] = -a * h
+    big[:n, n:] = np.asarray(q, dtype=float) * h
+    big[n:, n:] = a.T * h
+    e = scipy.linalg.expm(big)
+    phi = e[n:, n:].T
+    qd = phi @ e[:n, n:]
+    return phi, (qd + qd.T) / 2
+
+
 def foh(a: np.ndarray, b: np.ndarray, h: float, extra_zoh: np.ndarray | None = None) -> FOH:
     """Exact FOH discretisation of ``x' = A·x + B·u`` with step ``h``.
 
@@ -112,10 +147,7 @@ def foh(a: np.ndarray, b: np.ndarray, h: float, extra_zoh: np.ndarray | None = N
     gamma1 = e[:n, n + m:]
     gamma0 = gamma_a - gamma1
     if extra_zoh is not None:
-        big_z = np.zeros((n + m, n + m))
-        big_z[:n, :n] = a * h
-        big_z[:n, n:] = extra_zoh * h
-        gamma_z = scipy.linalg.expm(big_z)[:n, n:]
+        gamma_z = zoh(a, extra_zoh, h)[1]
         gamma0 = gamma0 - gamma_z / h
         gamma1 = gamma1 + gamma_z / h
     b_xi = gamma0 + phi @ gamma1

@@ -45,11 +45,10 @@ from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
-import scipy.linalg
 
 from workbench.ship import model
 from workbench.ship.autopilot import P, Autopilot
-from workbench.simulation.discrete import foh
+from workbench.simulation.discrete import foh, zoh
 from workbench.simulation.exact import _closed_loop_foh, _plant_foh
 from workbench.ship.gear import RudderLimits
 from workbench.ship.vessels import NomotoParams
@@ -104,13 +103,9 @@ def _step_matrices(p: NomotoParams, h: float):
     rudder-equivalent disturbance, so each step also gets its FOH columns for it.
     """
     a, b_cmd, b_bias = model.plant_matrices(p)
-    big = np.zeros((6, 6))
-    big[:4, :4] = a * h
-    big[:4, 4] = b_cmd * h
-    big[:4, 5] = b_bias * h
-    e = scipy.linalg.expm(big)
+    phi, gamma = zoh(a, np.column_stack([b_cmd, b_bias]), h)
     residual = foh(a, b_bias[:, None], h)
-    held = tuple(tuple(row) for row in np.hstack([e[:4, :4], e[:4, 4:6], residual.gamma0, residual.gamma1]))
+    held = tuple(tuple(row) for row in np.hstack([phi, gamma, residual.gamma0, residual.gamma1]))
     ramp = _plant_foh(p, h)
     # Ramp step of the plant: x3[k+1] = Φ3·x3 + Γ0'·u[k] + Γ1'·u[k+1], u = δ + δ0.
     ramp_rows = tuple(tuple(row) for row in np.hstack([ramp.phi, ramp.gamma0, ramp.gamma1]))
