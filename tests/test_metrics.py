@@ -35,3 +35,11 @@ def test_relative_errors_match_article_table5_convention():
 def test_shape_mismatch_is_reported():
     with pytest.raises(ValueError, match="shapes differ"):
         metrics.rmse([1, 2], [1, 2, 3])
+
+
+def test_rms_ignores_the_samples_a_window_has_not_filled():
+    """Truth: the RMS written out on the finite samples; an all-NaN column is NaN, not 0."""
+    x = np.array([[3.0, np.nan], [4.0, np.nan], [np.nan, np.nan]])
+    out = metrics.rms(x, axis=0)
+    assert out[0] == pytest.approx(np.sqrt((9 + 16) / 2), rel=1e-15) and np.isnan(out[1])
+    assert metrics.rms([1.0, -1.0, 1.0, -1.0]) == 1.0

@@ -22,6 +22,17 @@ def _pair(y, yhat):
     return y, yhat
 
 
+def rms(x, axis=None):
+    """Root mean square of ``x`` over ``axis``, ignoring NaN (the samples a window has not filled);
+    NaN where nothing is left."""
+    x = np.asarray(x, dtype=float)
+    with np.errstate(invalid="ignore"):
+        count = np.sum(np.isfinite(x), axis=axis)
+        total = np.nansum(x * x, axis=axis)
+        out = np.sqrt(np.where(count > 0, total / np.maximum(count, 1), np.nan))
+    return float(out) if np.ndim(out) == 0 else out
+
+
 def rmse(y, yhat) -> float:
     """Root-mean-square error, Eq. 32 (units of y)."""
     y, yhat = _pair(y, yhat)

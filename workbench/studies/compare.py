@@ -38,6 +38,7 @@ from workbench.errors import InvalidParametersError, NotIdentifiableError
 from workbench.identification import IdentifyOptions, get, methods as registered_methods
 from workbench.identification.quality.loop_bound import crb_closed_loop_exact
 from workbench.identification.quality.uncertainty import crb_output_error
+from workbench.data import metrics
 from workbench.data.records import split_index
 from workbench.ship.vessels import preset
 
@@ -183,7 +184,7 @@ def _case(params, vessel, exc_name, noise, share, seeds, duration, names, option
         with np.errstate(invalid="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # a parameter no run estimated: NaN, then null
             bias = np.nanmean(e, axis=0) if len(e) else np.full(5, np.nan)
-            rmse = np.sqrt(np.nanmean(e ** 2, axis=0)) if len(e) else np.full(5, np.nan)
+            rmse = metrics.rms(e, axis=0) if len(e) else np.full(5, np.nan)
         out[m] = {
             "bias_percent": {k: _finite(v) for k, v in zip(SCORED, bias)},
             "rmse_percent": {k: _finite(v) for k, v in zip(SCORED, rmse)},

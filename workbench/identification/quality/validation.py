@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from workbench.data.metrics import fit_percent, rmse
+from workbench.data.metrics import fit_percent, rms, rmse
 from workbench.identification.quality.noise import ljung_box, quantisation_sigma, sensor_sigma
 from workbench.identification.result import Overlay
 
@@ -53,7 +53,7 @@ def noise_window(psi: np.ndarray, h: float, floor: float, longest: int) -> int:
         tau = h * np.arange(w)
         c = np.polynomial.polynomial.polyfit(tau, seg, DEGREE)
         e = seg - np.polynomial.polynomial.polyval(tau, c)
-        if np.sqrt(np.mean(e * e)) <= 1.5 * floor + 1e-12 * (1.0 + np.max(np.abs(seg))):
+        if rms(e) <= 1.5 * floor + 1e-12 * (1.0 + np.max(np.abs(seg))):
             best = int(w)
         else:
             break
