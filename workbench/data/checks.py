@@ -1,4 +1,5 @@
-"""Input checks shared by the observers and filters, with messages that name the input."""
+"""Input checks shared by the core (positive, non-negative, finite, one of a list), with messages that
+name the input. Booleans are not numbers here: ``True`` as a time constant is a mistake, not 1 s."""
 
 from __future__ import annotations
 
@@ -7,14 +8,46 @@ import numpy as np
 from workbench.errors import InvalidParametersError, LogFormatError
 
 
-def positive(name: str, value) -> float:
+def _number(name: str, value) -> float:
+    if isinstance(value, (bool, np.bool_)):
+        raise InvalidParametersError(f"{name} must be a number, got {value!r}")
     try:
-        v = float(value)
+        return float(value)
     except (TypeError, ValueError):
         raise InvalidParametersError(f"{name} must be a number, got {value!r}") from None
+
+
+def positive(name: str, value, unit: str = "") -> float:
+    """``value`` as a float, or :class:`InvalidParametersError` unless it is finite and > 0."""
+    v = _number(name, value)
     if not np.isfinite(v) or v <= 0:
-        raise InvalidParametersError(f"{name} must be a finite positive number, got {value!r}")
+        raise InvalidParametersError(f"{name} must be a finite positive number{unit and f' ({unit})'}, "
+                                     f"got {value!r}")
     return v
+
+
+def non_negative(name: str, value, unit: str = "") -> float:
+    """``value`` as a float, or :class:`InvalidParametersError` unless it is finite and ≥ 0."""
+    v = _number(name, value)
+    if not np.isfinite(v) or v < 0:
+        raise InvalidParametersError(f"{name} must be a non-negative finite number{unit and f' ({unit})'}, "
+                                     f"got {value!r}")
+    return v
+
+
+def finite(name: str, value) -> float:
+    """``value`` as a float, or :class:`InvalidParametersError` unless it is finite."""
+    v = _number(name, value)
+    if not np.isfinite(v):
+        raise InvalidParametersError(f"{name} must be a finite number, got {value!r}")
+    return v
+
+
+def one_of(name: str, value, choices):
+    """``value`` itself, or :class:`InvalidParametersError` listing the choices."""
+    if value not in choices:
+        raise InvalidParametersError(f"{name} must be one of {', '.join(map(repr, choices))}, got {value!r}")
+    return value
 
 
 def finite_series(name: str, values) -> np.ndarray:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from workbench.data.checks import non_negative, one_of, positive
 from workbench.errors import InvalidParametersError
 from workbench.observers import DISCRETISATIONS
 
@@ -18,15 +19,8 @@ STRUCTURES = ("first-order", "nonlinear", "second-order")
 
 
 def _finite_positive(name: str, value, allow_none: bool = True):
-    if value is None and allow_none:
-        return
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise InvalidParametersError(f"{name} must be a positive finite number, got {value!r}")
-
-
-def _choice(name: str, value, choices):
-    if value not in choices:
-        raise InvalidParametersError(f"{name} must be one of {', '.join(map(repr, choices))}, got {value!r}")
+    if not (value is None and allow_none):
+        positive(name, value)
 
 
 @dataclass(frozen=True)
@@ -55,9 +49,9 @@ class OutputErrorOptions:
     initial_state: str = "fitted"
 
     def __post_init__(self):
-        _choice("output_error.input", self.input, ("auto", "measured", "command"))
-        _choice("output_error.initial_state", self.initial_state, ("fitted", "measured"))
-        _choice("output_error.outliers", self.outliers, ("hampel", "none"))
+        one_of("output_error.input", self.input, ("auto", "measured", "command"))
+        one_of("output_error.initial_state", self.initial_state, ("fitted", "measured"))
+        one_of("output_error.outliers", self.outliers, ("hampel", "none"))
         for name in ("starts", "probe_nfev", "probe_samples"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
@@ -126,14 +120,12 @@ class IdentifyOptions:
         if isinstance(tf, bool) or not isinstance(tf, (int, float)) or not (0.0 < tf < 1.0):
             raise InvalidParametersError(f"train_fraction must be a number strictly between 0 and 1, got {tf!r}")
         _finite_positive("eso_omega0", self.eso_omega0, allow_none=False)
-        _choice("eso_discretisation", self.eso_discretisation, DISCRETISATIONS)
+        one_of("eso_discretisation", self.eso_discretisation, DISCRETISATIONS)
         _finite_positive("T_m", self.T_m)
         _finite_positive("ship_length_m", self.ship_length_m)
         for name in ("sigma_heading", "sigma_rudder"):
-            v = getattr(self, name)
-            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))
-                                  or not math.isfinite(v) or v < 0):
-                raise InvalidParametersError(f"{name} must be a non-negative finite number (rad), got {v!r}")
+            if getattr(self, name) is not None:
+                non_negative(name, getattr(self, name), "rad")
         _finite_positive("speed_drop_warning", self.speed_drop_warning, allow_none=False)
         if not self.structures or any(s not in STRUCTURES for s in self.structures):
             raise InvalidParametersError(f"structures must be a non-empty selection of {', '.join(STRUCTURES)}, "

@@ -39,14 +39,12 @@ import scipy.linalg
 from scipy.signal import lfilter
 
 from workbench.simulation.discrete import make_recursion, run, van_loan
+from workbench.data import checks
 from workbench.errors import InvalidParametersError
 
 
 def _check(name: str, value: float, positive: bool = False) -> float:
-    value = float(value)
-    if not np.isfinite(value) or (value <= 0 if positive else value < 0):
-        raise InvalidParametersError(f"{name} must be a finite number {'> 0' if positive else '≥ 0'}, got {value!r}")
-    return value
+    return checks.positive(name, value) if positive else checks.non_negative(name, value)
 
 
 @dataclass(frozen=True)
