@@ -7,7 +7,6 @@ every value is checked when the options are made
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 from workbench.data.checks import non_negative, one_of, positive
