@@ -58,3 +58,23 @@ def finite_series(name: str, values) -> np.ndarray:
     if bad.size:
         raise LogFormatError(f"{name} has a non-finite value at sample {bad[0]} ({arr[bad[0]]!r})")
     return arr
+
+
+#: Largest step deviation, relative to the step (plus 1e-9 s of rounding in a CSV's
+#: 12-digit times), for which a time grid counts as uniform.
+GRID_TOLERANCE = 1e-6
+
+
+def uniform_step(t) -> float | None:
+    """The step of an increasing uniform time grid, (t[-1] − t[0])/(n − 1) s; None when it is not one.
+
+    The one uniformity rule: the simulator refuses a non-uniform grid, the log
+    reader resamples one, the identifiers ask for one.
+    """
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size < 2:
+        return None
+    h = float((t[-1] - t[0]) / (t.size - 1))
+    if not h > 0 or np.max(np.abs(np.diff(t) - h)) > GRID_TOLERANCE * h + 1e-9:
+        return None
+    return h

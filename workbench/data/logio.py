@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from workbench.errors import LogFileError, LogFormatError, quoted, shown_name
+from workbench.data.checks import uniform_step
 from workbench.data.logtable import (MAX_ABS_HEADING_DEG, MAX_ABS_RUDDER_DEG, MAX_ABS_TIME_S, Column, check_time, parse_numeric_block)
 from workbench.data.records import Log
 
@@ -116,7 +117,7 @@ def read_log_csv(source, *, min_samples: int = MIN_SAMPLES, max_bytes: int = MAX
     steps, dt = check_time(t, data_lines, where)
     meta = {"source": where}
     heading = np.unwrap(arrays["heading"])
-    if np.ptp(steps) > 1e-6 * dt:
+    if uniform_step(t) is None:
         # Identifiers assume a uniform grid; small logger jitter is resampled away.
         grid = t[0] + dt * np.arange(int(np.floor((t[-1] - t[0]) / dt)) + 1)
         resample = lambda a: np.interp(grid, t, a)  # noqa: E731

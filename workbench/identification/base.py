@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from workbench.errors import NotIdentifiableError
+from workbench.data.checks import uniform_step
 from workbench.data.records import Log
 
 
@@ -21,9 +22,8 @@ def log_arrays(log: Log, min_samples: int = 100) -> tuple[np.ndarray, np.ndarray
         raise NotIdentifiableError(f"the log has {psi.size} samples; at least {min_samples} are needed")
     if not (np.all(np.isfinite(psi)) and np.all(np.isfinite(delta))):
         raise NotIdentifiableError("heading or rudder contains NaN or infinite values")
-    steps = np.diff(np.asarray(log.t, dtype=float))
-    h = float(np.median(steps))
-    if not h > 0 or np.max(np.abs(steps - h)) > 1e-6 * h + 1e-9:
+    h = uniform_step(log.t)
+    if h is None:
         raise NotIdentifiableError("identification needs a uniform time grid (resample the log)")
     if np.ptp(delta) == 0:
         raise NotIdentifiableError("the rudder never moves: nothing excites the heading dynamics")

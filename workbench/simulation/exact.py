@@ -23,6 +23,7 @@ import numpy as np
 from workbench.ship import autopilot, model
 from workbench.simulation.discrete import FOH, foh, mix, propagate
 from workbench.errors import InvalidParametersError
+from workbench.data.checks import uniform_step
 from workbench.data.records import Trajectory
 from workbench.ship.vessels import NomotoParams
 
@@ -31,10 +32,10 @@ def _uniform_step(t) -> tuple[np.ndarray, float]:
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or t.size < 2:
         raise InvalidParametersError("time grid t must be a 1-D array of at least 2 samples")
-    h = (t[-1] - t[0]) / (t.size - 1)
-    if not (h > 0) or np.max(np.abs(np.diff(t) - h)) > 1e-6 * h:
+    h = uniform_step(t)
+    if h is None:
         raise InvalidParametersError("time grid t must be uniform and increasing")
-    return t, float(h)
+    return t, h
 
 
 def _series(name: str, value, n: int) -> np.ndarray:
