@@ -7,4 +7,5 @@
 * ``environment`` — wind, current and waves on the heading
 * ``sensors`` — what the gyro compass and rudder indicator record
 * ``kinematics`` — where the ship is, from heading and speed
+* ``mmg`` — a real hull in 3 DOF (surge, sway, yaw): the KVLCC2 by the MMG standard method
 """
