@@ -22,6 +22,7 @@ from __future__ import annotations
 import http
 import inspect
 import ipaddress
+import math
 import threading
 from urllib.parse import urlsplit
 
@@ -118,3 +119,80 @@ def guarded_server(guard: HandshakeGuard, **viser_kwargs):
         finally:
             _pending_guard = None
             ws_server.serve = original
+
+
+# ------------------------------------------------------------------ what a connected client may send
+
+#: Longest piece of a client's value quoted in the server's log.
+LOGGED_VALUE_CHARS = 120
+
+
+def quoted(value) -> str:
+    """``repr(value)`` cut to :data:`LOGGED_VALUE_CHARS` (a client may send megabytes)."""
+    text = repr(value) if not isinstance(value, (str, bytes)) else repr(value[:LOGGED_VALUE_CHARS + 1])
+    return text if len(text) <= LOGGED_VALUE_CHARS else text[:LOGGED_VALUE_CHARS] + "…"
+
+
+def _refused(handle, why: str, value) -> None:
+    label = getattr(handle._impl.props, "label", "?")
+    print(f"Nomoto Workbench: ignored a client's {quoted(label)}: {why} {quoted(value)}", flush=True)
+
+
+def checked_value(handle, value):
+    """(ok, value) for a value a client sent to ``handle``, judged by what the server built.
+
+    A dropdown takes only one of its options; a slider or number box a
+    finite number, clamped to the control's own ``min``/``max``; a checkbox
+    a bool. Anything else keeps the previous value (``ok`` False).
+    """
+    props = handle._impl.props
+    current = handle._impl.value
+    options = getattr(props, "options", None)
+    if options is not None and isinstance(current, str):
+        return isinstance(value, str) and value in options, value
+    if isinstance(current, bool):
+        return isinstance(value, bool), value
+    if isinstance(current, (int, float)) and hasattr(props, "min"):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            return False, value
+        lo, hi = props.min, props.max
+        clamped = min(value, hi) if hi is not None else value
+        clamped = max(clamped, lo) if lo is not None else clamped
+        return True, clamped
+    return True, value
+
+
+def install_input_filter(gui) -> None:
+    """Put a check in front of viser's own handler of a client's control changes on ``gui``.
+
+    viser applies every key of a client's ``GuiUpdateMessage`` to the
+    handle's state with ``setattr``, whatever its name, and its widgets
+    enforce no range on the server. The page's widgets only ever send
+    ``value``; so here every other key is dropped, and the value is
+    checked by :func:`checked_value` (an unknown choice never reaches a
+    callback; a number arrives clamped). The check runs first because the
+    interface calls a message's handlers in the order of this list.
+    """
+    from viser import _messages
+
+    controls = gui._gui_input_handle_from_uuid
+
+    def check(_client_id, message) -> None:
+        handle = controls.get(message.uuid)
+        updates = message.updates
+        if handle is None or not isinstance(updates, dict):
+            message.updates = {}
+            return
+        extra = [k for k in updates if k != "value"]
+        for key in extra:
+            _refused(handle, "not a value:", key)
+            del updates[key]
+        if "value" in updates:
+            ok, value = checked_value(handle, updates["value"])
+            if ok:
+                updates["value"] = value
+            else:
+                _refused(handle, "not one of its values:", updates.pop("value"))
+
+    handlers = gui._websock_interface._incoming_handlers.setdefault(_messages.GuiUpdateMessage, [])
+    handlers.insert(0, check)

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import ctypes
 import gc
+import os
+import signal
 import threading
 import time
 import warnings
@@ -27,7 +29,7 @@ import viser
 
 from workbench.data.logio import write_log_csv
 from workbench.ship.vessels import preset
-from workbench.app.guard import HandshakeGuard, guarded_server
+from workbench.app.guard import HandshakeGuard, guarded_server, install_input_filter
 from workbench.app.views.scene import reset_camera
 from workbench.app.session import Session
 
@@ -101,16 +103,10 @@ def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", bloc
     # A tab can close between a session's last push and its loop noticing; viser then warns
     # once per undeliverable message. Nothing is lost that anybody could see.
     warnings.filterwarnings("ignore", message="Queued a .* on a closed connection")
-    sessions: dict[int, Session] = {}
-    refused: set[int] = set()
-    lock = threading.Lock()
-
-    def admit() -> bool:
-        with lock:
-            return len(sessions) < max_sessions or len(refused) < REFUSED_TABS_KEPT
-
-    guard = HandshakeGuard(host, allow_origins, admit)
+    tabs = Tabs(max_sessions, recordings)
+    guard = HandshakeGuard(host, allow_origins, tabs.admit_handshake)
     server = guarded_server(guard, host=host, port=port, label="Nomoto Workbench", verbose=False)
+    tabs.server = server
     # The panel docked beside the 3D view (not floating over it) also leaves fewer pixels to
     # render, which matters under software WebGL.
     server.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
@@ -118,43 +114,153 @@ def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", bloc
 
     @server.on_client_connect
     def _connect(client: viser.ClientHandle) -> None:
-        client.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
-        client.gui.main_panel.dock_right()
-        with lock:
-            full = len(sessions) >= max_sessions
-            if full:
-                refused.add(client.client_id)
-        if full:
-            client.gui.add_markdown(full_message(max_sessions))
-            return
-        session = Session(client, vessel, **session_options)
-        with lock:
-            sessions[client.client_id] = session
-        reset_camera(client, vessel)
-        session.start()
+        tabs.connect(client, vessel, session_options)
 
     @server.on_client_disconnect
     def _disconnect(client: viser.ClientHandle) -> None:
-        with lock:
-            session = sessions.pop(client.client_id, None)
-            refused.discard(client.client_id)
-        if session is not None:
-            close_session(session, recordings)
+        tabs.disconnect(client.client_id)
 
-    server.workbench_sessions = sessions
+    server.workbench_tabs = tabs
+    server.workbench_sessions = tabs.sessions
     server.workbench_recordings = recordings
     server.workbench_guard = guard
     if block:
         print(f"Nomoto Workbench: http://{'localhost' if host in ('127.0.0.1', 'localhost') else host}:"
               f"{server.get_port()}  (Ctrl-C to stop)", flush=True)
-        try:
-            while True:
-                time.sleep(3600)
-        except KeyboardInterrupt:
-            pass
-        finally:
-            shutdown(server)
+        serve_until_signal(server)
     return server
+
+
+class Tabs:
+    """Who has a session: admission under one lock, so the cap holds however many tabs connect at once.
+
+    viser runs connect and disconnect callbacks on a pool of threads, and a
+    session takes a while to build. So a slot is *reserved* (``building``)
+    under the lock before the session is built, and the session is inserted
+    only if its client is still connected; a client that left meanwhile
+    (its disconnect callback found nothing to remove) has its session
+    closed at once instead of running on as a ghost that holds a slot.
+    """
+
+    def __init__(self, max_sessions: int, recordings: Path | None):
+        self.max_sessions = int(max_sessions)
+        self.recordings = recordings
+        self.sessions: dict[int, Session] = {}
+        self.building: set[int] = set()
+        self.refused: set[int] = set()
+        self.lock = threading.Lock()
+        self.closing = False
+        self.server: viser.ViserServer | None = None
+        self.ghosts_closed = 0  # sessions whose client left while they were being built
+
+    def occupied(self) -> int:
+        return len(self.sessions) + len(self.building)
+
+    def admit_handshake(self) -> bool:
+        with self.lock:
+            return not self.closing and (self.occupied() < self.max_sessions or len(self.refused) < REFUSED_TABS_KEPT)
+
+    def _connected(self, client_id: int) -> bool:
+        # viser removes a client from its table before it runs the disconnect callbacks.
+        return self.server is None or client_id in self.server.get_clients()
+
+    def connect(self, client: viser.ClientHandle, vessel: str, session_options: dict) -> None:
+        client.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
+        client.gui.main_panel.dock_right()
+        install_input_filter(client.gui)
+        cid = client.client_id
+        with self.lock:
+            if self.closing or not self._connected(cid):
+                return
+            full = self.occupied() >= self.max_sessions
+            (self.refused if full else self.building).add(cid)
+        if full:
+            client.gui.add_markdown(full_message(self.max_sessions))
+            with self.lock:
+                if not self._connected(cid):
+                    self.refused.discard(cid)
+            return
+        session = None
+        try:
+            session = Session(client, vessel, **session_options)
+        finally:
+            with self.lock:
+                self.building.discard(cid)
+                keep = session is not None and not self.closing and self._connected(cid)
+                if keep:
+                    self.sessions[cid] = session
+        if not keep:
+            if session is not None:
+                self.ghosts_closed += 1
+                close_session(session, self.recordings)
+            return
+        reset_camera(client, vessel)
+        session.start()
+
+    def disconnect(self, client_id: int) -> None:
+        with self.lock:
+            session = self.sessions.pop(client_id, None)
+            self.refused.discard(client_id)
+        if session is not None:
+            close_session(session, self.recordings)
+
+    def close_all(self) -> int:
+        """Refuse new tabs, then stop and save every open one; how many were closed."""
+        with self.lock:
+            self.closing = True
+            sessions = list(self.sessions.values())
+            self.sessions.clear()
+        for session in sessions:
+            close_session(session, self.recordings)
+        return len(sessions)
+
+
+#: Signals that stop a blocking ``serve``: Ctrl-C, ``kill`` / systemd / docker, a closed terminal.
+STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name))
+
+
+class _StopRequested(Exception):
+    """Raised in the main thread by the first stop signal."""
+
+
+def serve_until_signal(server: viser.ViserServer) -> int:
+    """Serve until SIGINT, SIGTERM or SIGHUP, then save every open tab's recording and stop.
+
+    The first signal stops gracefully (:func:`shutdown`: no new tabs, each
+    open tab's whole recording written, spilled part included); a second
+    one while that runs exits at once (status 128 + signal number). Returns
+    the number of tabs that were still open.
+    """
+    stopping = threading.Event()
+
+    def on_signal(signum, _frame):
+        if stopping.is_set():
+            os._exit(128 + signum)  # the user asked twice: nothing more is waited for
+        stopping.set()
+        raise _StopRequested(signum)
+
+    previous = {}
+    try:
+        for sig in STOP_SIGNALS:
+            previous[sig] = signal.signal(sig, on_signal)
+    except ValueError:  # not the main thread: Ctrl-C (KeyboardInterrupt) is all there is
+        pass
+    try:
+        while True:
+            time.sleep(3600)
+    except (_StopRequested, KeyboardInterrupt):
+        stopping.set()
+    finally:
+        tabs = getattr(server, "workbench_tabs", None)
+        n_open = len(tabs.sessions) if tabs is not None else 0
+        print(f"Nomoto Workbench: stopping; saving {n_open} open tab(s) (signal again to quit at once)",
+              flush=True)
+        try:
+            shutdown(server)
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+    return n_open
 
 
 def close_session(session: Session, recordings: Path | None) -> Path | None:
@@ -171,8 +277,7 @@ def close_session(session: Session, recordings: Path | None) -> Path | None:
 def shutdown(server: viser.ViserServer) -> None:
     """Stop every session's loop, then the server (stopping the server first would leave
     loops queueing messages on closed connections)."""
-    sessions = getattr(server, "workbench_sessions", {})
-    for session in list(sessions.values()):
-        close_session(session, getattr(server, "workbench_recordings", None))
-    sessions.clear()
+    tabs = getattr(server, "workbench_tabs", None)
+    if tabs is not None:
+        tabs.close_all()
     server.stop()

@@ -7,18 +7,21 @@ is sending.
 
 Uploads: viser's client announces a file (name, size, part count) before
 sending its parts, and viser buffers every part in memory before calling
-``on_upload``. :func:`guard_uploads` hooks that announcement (viser 1.1.1's
-``FileTransferStartUpload`` handler list, which runs ours after its own):
-any new attempt clears the previous upload and status at once, and a file
-declared over :data:`MAX_UPLOAD_BYTES` is dropped from viser's buffers
-before its first part arrives; parts that overrun the limit (a client that
-lies about the size) drop the transfer too. The content is then read by
+``on_upload``. :func:`guard_uploads` puts a check in front of viser's own
+handlers of that announcement and of each part (viser 1.1.1's handler
+lists): any new attempt clears the previous upload, status and unfinished
+transfer of the tab at once; a file declared over :data:`MAX_UPLOAD_BYTES`,
+or one that would take all tabs' unfinished uploads past
+:data:`MAX_IN_FLIGHT_BYTES`, is refused before viser keeps a byte of it;
+a part that overruns the declared size or the limit (a client that lies
+about the size) drops the transfer before it is buffered. The content is then read by
 the core's reader; every failure becomes one escaped line in the page.
 """
 
 from __future__ import annotations
 
 import json
+import weakref
 
 import numpy as np
 
@@ -28,6 +31,8 @@ from workbench.app.state.text import escape_markdown
 
 #: Largest upload accepted (a 2 h log at 50 Hz with all five columns is ~20 MB).
 MAX_UPLOAD_BYTES = 30 * 1024 * 1024
+#: Unfinished uploads of all tabs together, bytes (declared sizes: reserved before any part arrives).
+MAX_IN_FLIGHT_BYTES = 3 * MAX_UPLOAD_BYTES
 #: Rows formatted per ``%`` call (bounds the temporary tuple of Python floats).
 _ROWS_PER_BLOCK = 20_000
 
@@ -84,29 +89,56 @@ def send_results(session, client) -> None:
 
 # ------------------------------------------------------------------ in
 
+#: Every tab's GUI that has a guarded upload button (their transfers count against the server's bound).
+_GUARDED = weakref.WeakSet()
+
+
+def in_flight_bytes(states: dict) -> int:
+    """Bytes reserved by unfinished transfers: each one's declared size, or what arrived if more."""
+    return sum(max(int(s["total_bytes"]), int(s["transferred_bytes"])) for s in list(states.values()))
+
+
+def server_in_flight_bytes() -> int:
+    """Bytes reserved by every tab's unfinished uploads in this process."""
+    return sum(in_flight_bytes(gui._current_file_upload_states) for gui in list(_GUARDED))
+
+
 def guard_uploads(gui, handle, on_start) -> None:
-    """Call ``on_start(name, declared bytes) -> bool`` when a file starts arriving at ``handle``;
-    False, or parts beyond :data:`MAX_UPLOAD_BYTES`, drop the transfer from viser's buffers."""
+    """Check each file that starts arriving at ``handle`` before viser buffers any of it.
+
+    Runs in front of viser's own handlers (the interface calls them in list
+    order). A tab has at most one transfer in flight: a new one drops the
+    others. ``on_start(name, declared bytes) -> bool`` then decides; False,
+    or a part that would take the transfer past its declared size or
+    :data:`MAX_UPLOAD_BYTES`, drops it. A dropped message is made to name
+    no component or transfer, so viser's handler ignores it.
+    """
     from viser import _messages
 
     states = gui._current_file_upload_states
     uuid = handle._impl.uuid
+    _GUARDED.add(gui)
 
     def started(_client_id, message) -> None:
         if message.source_component_uuid != uuid:
             return
-        if not on_start(message.filename, int(message.size_bytes)):
-            states.pop(message.transfer_uuid, None)
+        states.clear()  # this tab's earlier, unfinished transfer (one upload button a tab)
+        size = int(message.size_bytes)
+        if size < 0 or not on_start(message.filename, size):
+            message.source_component_uuid = ""
 
     def part(_client_id, message) -> None:
         state = states.get(message.transfer_uuid)
-        if state is not None and message.source_component_uuid == uuid and \
-                state["transferred_bytes"] > min(state["total_bytes"], MAX_UPLOAD_BYTES):
+        if state is None or message.source_component_uuid != uuid:
+            return
+        if state["transferred_bytes"] + len(message.content) > min(int(state["total_bytes"]), MAX_UPLOAD_BYTES):
             states.pop(message.transfer_uuid, None)
+            message.transfer_uuid = ""
             on_start(state["filename"], MAX_UPLOAD_BYTES + 1)
 
-    gui._websock_interface.register_handler(_messages.FileTransferStartUpload, started)
-    gui._websock_interface.register_handler(_messages.FileTransferPart, part)
+    handlers = gui._websock_interface._incoming_handlers
+    handlers.setdefault(_messages.FileTransferStartUpload, []).insert(0, started)
+    handlers.setdefault(_messages.FileTransferPart, []).insert(0, part)
 
 
 def too_large(name: str, size: int) -> str:
@@ -115,12 +147,17 @@ def too_large(name: str, size: int) -> str:
 
 
 def upload_started(session, name: str, size: int) -> bool:
-    """A new upload attempt: forget the previous file at once; refuse one that is too large."""
+    """A new upload attempt: forget the previous file at once; refuse one that is too large,
+    or one that would take the server's unfinished uploads past :data:`MAX_IN_FLIGHT_BYTES`."""
     with session.lock:
         session.uploaded = None
     status = session.controls.upload_status
     if size > MAX_UPLOAD_BYTES:
         status.content = too_large(name, size)
+        return False
+    if server_in_flight_bytes() + size > MAX_IN_FLIGHT_BYTES:
+        status.content = (f"**{escape_markdown(name)} not loaded:** the workbench is receiving other "
+                          f"tabs' uploads; try again in a minute.")
         return False
     status.content = f"Receiving **{escape_markdown(name)}** ({size / 2**20:.1f} MB)…"
     return True
