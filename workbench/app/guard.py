@@ -123,8 +123,9 @@ def guarded_server(guard: HandshakeGuard, **viser_kwargs):
 
 # ------------------------------------------------------------------ what a connected client may send
 
-#: Longest piece of a client's value quoted in the server's log.
-LOGGED_VALUE_CHARS = 120
+#: Longest piece of a client's value quoted in the server's log, and the longest such log line.
+LOGGED_VALUE_CHARS = 80
+LOG_LINE_CHARS = 200
 
 
 def quoted(value) -> str:
@@ -135,7 +136,8 @@ def quoted(value) -> str:
 
 def _refused(handle, why: str, value) -> None:
     label = getattr(handle._impl.props, "label", "?")
-    print(f"Nomoto Workbench: ignored a client's {quoted(label)}: {why} {quoted(value)}", flush=True)
+    line = f"Nomoto Workbench: ignored a client's {quoted(label)}: {why} {quoted(value)}"
+    print(line if len(line) <= LOG_LINE_CHARS else line[:LOG_LINE_CHARS - 1] + "…", flush=True)
 
 
 def checked_value(handle, value):

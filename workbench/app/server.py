@@ -152,6 +152,22 @@ class Tabs:
         self.closing = False
         self.server: viser.ViserServer | None = None
         self.ghosts_closed = 0  # sessions whose client left while they were being built
+        self._connecting = 0  # connect callbacks running now
+        self._unpaired: dict[int, int] = {}  # client → connect callbacks seen minus disconnects seen
+
+    def _pair(self, client_id: int, step: int) -> None:
+        count = self._unpaired.get(client_id, 0) + step
+        if count:
+            self._unpaired[client_id] = count
+        else:
+            self._unpaired.pop(client_id, None)
+
+    def settled(self) -> bool:
+        """Every connected client's connect callback has run, and every departed one's both (for tests)."""
+        clients = set(self.server.get_clients()) if self.server is not None else set()
+        with self.lock:
+            return (not self._connecting and not self.building and set(self._unpaired) == clients
+                    and all(c == 1 for c in self._unpaired.values()))
 
     def occupied(self) -> int:
         return len(self.sessions) + len(self.building)
@@ -169,6 +185,16 @@ class Tabs:
         client.gui.main_panel.dock_right()
         install_input_filter(client.gui)
         cid = client.client_id
+        with self.lock:
+            self._pair(cid, +1)
+            self._connecting += 1
+        try:
+            self._connect(client, cid, vessel, session_options)
+        finally:
+            with self.lock:
+                self._connecting -= 1
+
+    def _connect(self, client: viser.ClientHandle, cid: int, vessel: str, session_options: dict) -> None:
         with self.lock:
             if self.closing or not self._connected(cid):
                 return
@@ -199,6 +225,7 @@ class Tabs:
 
     def disconnect(self, client_id: int) -> None:
         with self.lock:
+            self._pair(client_id, -1)
             session = self.sessions.pop(client_id, None)
             self.refused.discard(client_id)
         if session is not None:

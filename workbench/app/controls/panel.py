@@ -21,7 +21,7 @@ from workbench.experiments import excitation
 from workbench.identification import DEFAULT_METHOD, methods
 from workbench.ship.vessels import PRESETS, NomotoParams
 from workbench.app.state.scenarios import DEFAULT_SCENARIO, SCENARIOS
-from workbench.app.state.settings import SOURCES, pace  # noqa: F401  (re-exported for the shell)
+from workbench.app.state.settings import LIMITS, SOURCES, pace  # noqa: F401  (re-exported for the shell)
 from workbench.app.controls.steering import build_physics_controls
 
 #: (field, label) of the vessel sliders.
@@ -180,9 +180,10 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
                                 initial_value=window0)
         excitation_choice = gui.add_dropdown("Excitation", options=excitation.NAMES, initial_value="multisine")
         amplitude = gui.add_slider("Amplitude (deg: set-point, or rudder for zigzag/rudder steps)",
-                                   min=1.0, max=35.0, step=0.5, initial_value=10.0)
+                                   min=LIMITS["amplitude_deg"][0], max=LIMITS["amplitude_deg"][1], step=0.5,
+                                   initial_value=10.0)
         period = gui.add_slider("Period (s: sinusoid; longest for multisine; steps cycle)",
-                                min=1.0, max=2000.0, step=0.5,
+                                min=LIMITS["period_s"][0], max=LIMITS["period_s"][1], step=0.5,
                                 initial_value=round(excitation.slowest_period(params), 1))
         camera = gui.add_button("Reset camera", icon=viser.Icon.CAMERA)
         scene_rate = gui.add_slider("3D view updates per second (lower it without a GPU)", min=1, max=25, step=1,
@@ -200,8 +201,10 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
         poles = gui.add_markdown("")
     sea_tab = tabs.add_tab("Sensors")
     with sea_tab:
-        heading_noise = gui.add_slider("Heading noise σ (deg)", min=0.0, max=2.0, step=0.01, initial_value=0.0)
-        rudder_noise = gui.add_slider("Rudder noise σ (deg)", min=0.0, max=2.0, step=0.01, initial_value=0.0)
+        heading_noise = gui.add_slider("Heading noise σ (deg)", *LIMITS["heading_noise_deg"], step=0.01,
+                                       initial_value=0.0)
+        rudder_noise = gui.add_slider("Rudder noise σ (deg)", *LIMITS["rudder_noise_deg"], step=0.01,
+                                      initial_value=0.0)
         outliers = gui.add_slider("Heading outliers (% of samples, 5–20° spikes)", min=0.0, max=10.0,
                                   step=0.1, initial_value=0.0)
 

@@ -22,10 +22,10 @@ Fields (units in the name; the app-UI builds its controls from
 ``window_s``           plot window, s of simulated time, 10–1800
 ``scene_hz``           3D view updates per second, 1–25
 ``excitation``         set-point / manoeuvre name, one of ``excitation.NAMES``
-``amplitude_deg``      set-point amplitude, or rudder angle for zigzag / rudder steps, deg
-``period_s``           sinusoid period; longest multisine period; steps cycle, s
-``heading_noise_deg``  σ of the gyro-compass noise, deg, 0–5
-``rudder_noise_deg``   σ of the rudder-indicator noise, deg, 0–5
+``amplitude_deg``      set-point amplitude, or rudder angle for zigzag / rudder steps, deg, 1–35
+``period_s``           sinusoid period; longest multisine period; steps cycle, s, 1–5000
+``heading_noise_deg``  σ of the gyro-compass noise, deg, 0–2
+``rudder_noise_deg``   σ of the rudder-indicator noise, deg, 0–2
 ``outliers_percent``   share of heading samples hit by a 5–20° spike, %, 0–10
 ``eso_mode``           ``"bandwidth ω0"`` (all four ESO poles at −ω0) or ``"four poles"``
 ``omega0``             ESO bandwidth ω0, rad/s, 0.01–200 (article Eq. 18–20)
@@ -89,10 +89,10 @@ LIMITS: dict[str, tuple[float, float]] = {
     "warp": (1.0, 200.0),
     "window_s": (10.0, 1800.0),
     "scene_hz": (1.0, 25.0),
-    "amplitude_deg": (0.5, 35.0),
+    "amplitude_deg": (1.0, 35.0),
     "period_s": (1.0, 5000.0),
-    "heading_noise_deg": (0.0, 5.0),
-    "rudder_noise_deg": (0.0, 5.0),
+    "heading_noise_deg": (0.0, 2.0),
+    "rudder_noise_deg": (0.0, 2.0),
     "outliers_percent": (0.0, 10.0),
     "omega0": (0.01, 200.0),
     "eso_poles": (-1000.0, -0.001),
