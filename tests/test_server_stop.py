@@ -1,0 +1,114 @@
+"""Stopping the workbench: SIGTERM, SIGHUP and SIGINT save every open tab's whole recording, then exit.
+
+``python -m workbench serve`` runs as a subprocess (as systemd, docker or
+``kill`` would stop it) with raw viser clients as its tabs. Truths: the
+simulated time each tab's own status line showed before the signal (the
+saved log must reach it, from t = Δt on, sample after sample), the files
+on disk, and the exit status. The spilled part of a recording is checked
+in process against the samples the loop made.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import select
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import zstandard
+
+from test_app_hardening import RawClient
+from workbench.app.server import serve, shutdown
+from workbench.bench.browser import wait_for
+from workbench.data.logio import read_log_csv
+
+ROOT = Path(__file__).resolve().parents[1]
+DT = 0.02
+
+
+def start_server(recordings: Path) -> tuple[subprocess.Popen, int]:
+    env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen([sys.executable, "-m", "workbench", "serve", "--port", "0", "--vessel", "patrol",
+                             "--recordings", str(recordings), "--max-sessions", "8"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env, cwd=ROOT, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([proc.stdout], [], [], deadline - time.monotonic())
+        line = proc.stdout.readline() if ready else ""
+        found = re.search(r"Nomoto Workbench: http://\S+:(\d+)", line)
+        if found:
+            return proc, int(found.group(1))
+        if not line and proc.poll() is not None:
+            break
+    proc.kill()
+    raise RuntimeError("the workbench did not say where it listens")
+
+
+def payload(frame: bytes) -> bytes:
+    """The msgpack part of one viser frame (16-byte header of sizes, then zstd; see viser's infra)."""
+    raw, packed = int.from_bytes(frame[:8], "little"), int.from_bytes(frame[8:16], "little")
+    return zstandard.ZstdDecompressor().decompress(frame[16:16 + packed], max_output_size=raw)
+
+
+def shown_time(client: RawClient, at_least_s: float, timeout_s: float = 60.0) -> float:
+    """Read the tab's messages until its status line shows t ≥ ``at_least_s``; that t, s."""
+    deadline = time.monotonic() + timeout_s
+    shown = -1.0
+    while time.monotonic() < deadline:
+        message = payload(client.ws.recv(timeout=deadline - time.monotonic()))
+        for text in re.findall(rb"\*\*t ([\d,]+) s\*\*", message):
+            shown = max(shown, float(text.replace(b",", b"")))
+        if shown >= at_least_s:
+            return shown
+    raise TimeoutError(f"the tab showed t = {shown} s, not {at_least_s} s")
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
+def test_a_stop_signal_saves_every_open_tab_completely(tmp_path, signum):
+    n_tabs = 5 if signum == signal.SIGTERM else 2
+    proc, port = start_server(tmp_path)
+    try:
+        clients = [RawClient(port) for _ in range(n_tabs)]
+        shown = [shown_time(c, 20.0) for c in clients]  # 20 s of ship time: 1000 samples a tab
+        proc.send_signal(signum)
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, out[-3000:]
+    assert "Traceback" not in out, out[-3000:]
+    saved = sorted(tmp_path.glob("nomoto_patrol_*.csv"))
+    assert len(saved) == n_tabs, (saved, out[-2000:])
+    logs = [read_log_csv(path.read_bytes()) for path in saved]
+    for log in logs:
+        assert log.t[0] == pytest.approx(DT, abs=1e-9) or log.t[0] == pytest.approx(0.0, abs=1e-9)
+        assert np.allclose(np.diff(log.t), DT, atol=1e-6)  # no sample missing anywhere
+        assert np.all(np.isfinite(log.heading)) and np.all(np.isfinite(log.rudder))
+    # Each tab's saved log reaches at least the time its status line showed before the signal.
+    assert sorted(log.t[-1] for log in logs)[0] >= min(shown) - 1.0
+
+
+def test_stop_saves_the_spilled_part_too(tmp_path):
+    srv = serve(host="127.0.0.1", port=0, vessel="patrol", block=False, recordings=tmp_path, record_samples=2000)
+    try:
+        client = RawClient(srv.get_port())
+        wait_for(lambda: len(srv.workbench_sessions) == 1, 30)
+        session = next(iter(srv.workbench_sessions.values()))
+        wait_for(lambda: session.record.spilled > 3000, 60)  # more on disk than in memory
+    finally:
+        with session.lock:
+            session.pause()
+        made = round(session.sim.t / DT)
+        shutdown(srv)
+    client.close()
+    (path,) = tmp_path.glob("*.csv")
+    log = read_log_csv(path.read_bytes())
+    assert abs(len(log) - made) <= 2, (len(log), made)
+    assert np.allclose(np.diff(log.t), DT, atol=1e-6)
