@@ -104,7 +104,7 @@ def _integrator_check(result, duration: float) -> None:
         return
     result.determined = ("K/T1", "T2", "T3")
     result.warnings.append(
-        f"T1 = {result.T1:.4g} s is longer than these data can show ({duration:.0f} s of training data): the "
+        f"T1 = {result.T1:.4g} s is longer than these data can show ({duration:.4g} s of training data): the "
         f"ship acts as an integrator over the record, so only K/T1 = {result.K_over_T:.4g} 1/s², T2 and T3 "
         f"are determined, not K and T1 apart")
 
