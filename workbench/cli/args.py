@@ -102,3 +102,32 @@ def quiet_stdout() -> None:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     except (OSError, ValueError):
         pass
+
+
+def positive_count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {text!r}")
+    return value
+
+
+def scheduler_address(text: str) -> str:
+    from workbench.studies.cluster import check_scheduler_address
+
+    try:
+        return check_scheduler_address(text)
+    except InvalidParametersError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def cluster_options(parser) -> None:
+    """``--workers`` / ``--scheduler``: run the work as Dask tasks (the optional extra ``distributed``)."""
+    group = parser.add_argument_group("on a Dask cluster (pip install -e '.[distributed]')")
+    where = group.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=positive_count, default=None, metavar="N",
+                       help="start a local Dask cluster of N worker processes")
+    where.add_argument("--scheduler", type=scheduler_address, default=None, metavar="tcp://HOST:PORT",
+                       help="send the work to an existing Dask scheduler (its workers need workbench installed)")

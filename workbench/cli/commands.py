@@ -14,7 +14,8 @@ from pathlib import Path
 
 from workbench.cli import args as cli_args
 from workbench.data import jsonsafe
-from workbench.cli.args import OMEGA0_RANGE, Parser, check_train_split
+from workbench.cli.args import OMEGA0_RANGE, Parser
+from workbench.cli.studies import compare_command, identify_command
 from workbench.errors import WorkbenchError, one_line
 
 
@@ -120,93 +121,6 @@ def _simulate(args) -> int:
         measures = manoeuvres.measure(args.manoeuvre, traj, part)
         for line in manoeuvres.report_lines(measures):
             print(line, file=sys.stderr)
-    return 0
-
-
-def _identify(args) -> int:
-    import math
-
-    from workbench.identification import STRUCTURES, IdentifyOptions, identify
-    from workbench.data.logio import read_log_csv
-
-    log = read_log_csv(args.log)
-    check_train_split(len(log), args.train_fraction)
-    structures = STRUCTURES if args.structures is None else tuple(s.strip() for s in args.structures.split(","))
-    rad = (lambda deg: None if deg is None else math.radians(deg))  # noqa: E731
-    options = IdentifyOptions(train_fraction=args.train_fraction, eso_omega0=args.omega0,
-                              T_m=args.T_m, seed=args.seed, abc=not args.no_abc,
-                              sigma_heading=rad(args.sigma_heading), sigma_rudder=rad(args.sigma_rudder),
-                              ship_length_m=args.ship_length, structures=structures)
-    result = identify(log, args.method, options)
-    out = result.to_dict()
-    out["log"] = {"path": str(args.log), "samples": len(log), "dt_s": log.dt, **log.meta}
-    if args.json:
-        print(jsonsafe.dumps(out))
-    else:
-        print(_format_identification(out))
-    return 0
-
-
-def _format_identification(out: dict) -> str:
-    def num(v, fmt=".6g"):
-        return "—" if v is None else format(v, fmt)
-
-    lines = [f"method {out['method']}, model {out['structure']}  ({out['log']['samples']} samples, "
-             f"Δt {out['log']['dt_s']:g} s)"]
-    ci = out.get("ci95") or {}
-    determined = set(out.get("determined") or ())
-    rows = [("K/T1", "1/s²", out.get("K_over_T1"))]
-    rows += [(name, unit, out[name]) for name, unit in (("K", "1/s"), ("T1", "s"), ("T2", "s"), ("T3", "s"),
-                                                         ("T", "s"))]
-    model = out.get("model") or {}
-    if out["structure"] == "nonlinear":
-        rows += [("n1", "", 1.0 if (model.get("n1_over_T") or 0) >= 0 else -1.0),
-                 ("n3/T", "s", model.get("n3_over_T"))]
-    for name, unit, value in rows:
-        if out["structure"] != "second-order" and name in ("T2", "T3", "T"):
-            continue
-        interval = f"   95 % [{ci[name][0]:.6g}, {ci[name][1]:.6g}]" if ci.get(name) and None not in ci[name] else ""
-        undetermined = name in ("K", "T1", "T2", "T3") and name not in determined
-        note = "   (not determined by these data)" if undetermined else ""
-        lines.append(f"  {name:<4} = {num(value):<12} {unit}{interval}{note}")
-    if out.get("rudder_offset_rad") is not None:
-        lines.append(f"  rudder offset δ0 = {out['rudder_offset_rad'] * 180 / 3.141592653589793:.4g}°")
-    if out.get("intercept_rad_s3") is not None:
-        lines.append(f"  intercept b of Eq. 29 = {out['intercept_rad_s3']:.4g} rad/s³")
-    settings = out.get("settings") or {}
-    if "input" in settings:
-        lines.append(f"  input: {settings['input']}")
-    selection = out.get("selection")
-    if selection:
-        lines.append("  structures compared (fit % of the free run from the measured initial state):")
-        lines.append(f"    {'structure':<14}{'held-out':>10}{'whole run':>11}{'short-horizon':>15}{'AIC':>10}")
-        for row in selection["rows"]:
-            lines.append(f"    {row['structure']:<14}{num(row['heading_fit_percent'], '.1f'):>10}"
-                         f"{num(row['heading_fit_whole_percent'], '.1f'):>11}"
-                         f"{num(row['prediction_fit_percent'], '.1f'):>15}{num(row['aic'], '.1f'):>10}")
-        lines.append(f"  selected: {selection['why']}")
-    for key, value in (out.get("metrics") or {}).items():
-        if key == "zigzag":
-            for which in ("measured", "predicted"):
-                shots = ", ".join(f"{z['overshoot_deg']:.1f}° in {z['overshoot_time_s']:.1f} s" for z in value[which])
-                lines.append(f"  zigzag overshoots, {which}: {shots}")
-        elif isinstance(value, dict):
-            lines.append(f"  {key}: " + ", ".join(f"{k} = {num(v, '.4g') if not isinstance(v, str) else v}"
-                                                  for k, v in value.items()))
-        else:
-            lines.append(f"  {key} = {num(value)}" if isinstance(value, (float, type(None))) else f"  {key} = {value}")
-    for warning in out.get("warnings") or []:
-        lines.append(f"  warning: {warning}")
-    return "\n".join(lines)
-
-
-def _compare(args) -> int:
-    from workbench.studies import compare
-
-    result = compare.run_comparison(seeds=range(args.seeds), quick=args.quick)
-    if args.plot:
-        compare.write_plot(result, args.plot)
-    print(jsonsafe.dumps(result) if args.json else compare.format_table(result))
     return 0
 
 
@@ -316,8 +230,10 @@ def build_parser() -> Parser:
                    help="also write the true states, disturbance, wave yaw, position and gear flags")
     p.set_defaults(func=_simulate)
 
-    p = sub.add_parser("identify", help="identify K, T1, T2, T3 from a CSV log")
-    p.add_argument("log", type=Path, help="CSV: time_s, heading_deg|heading_rad, rudder_deg|rudder_rad[, rudder_cmd_deg, heading_set_deg]")
+    p = sub.add_parser("identify", help="identify K, T1, T2, T3 from a CSV log, or a table of them from many")
+    p.add_argument("log", nargs="+", type=Path,
+                   help="CSV: time_s, heading_deg|heading_rad, rudder_deg|rudder_rad[, rudder_cmd_deg, heading_set_deg]; "
+                        "several files, folders (their *.csv) or quoted globs give one row per log")
     p.add_argument("--method", default=DEFAULT_METHOD, help=f"identifier (default {DEFAULT_METHOD}); see --list-methods")
     p.add_argument("--train-fraction", type=cli_args.train_fraction, default=0.6,
                    help="first fraction of the log used to fit, the rest validates (0 < f < 1; default 0.6)")
@@ -333,15 +249,18 @@ def build_parser() -> Parser:
     p.add_argument("--sigma-rudder", type=float, default=None, help="rudder noise σ, deg, if known")
     p.add_argument("--ship-length", type=float, default=None,
                    help="ship length L, m: with a speed_mps column gives K' = K·L/U and T' = T·U/L")
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=_identify)
+    p.add_argument("--json", action="store_true", help="JSON (many logs: a list of single results)")
+    p.add_argument("--out", default=None, metavar="TABLE.csv", help="also write the table of results as CSV")
+    cli_args.cluster_options(p)
+    p.set_defaults(func=identify_command)
 
     p = sub.add_parser("compare", help="Monte Carlo comparison of every method")
     p.add_argument("--seeds", type=int, default=20)
     p.add_argument("--quick", action="store_true", help="a small grid (minutes, not hours)")
     p.add_argument("--plot", default=None, help="write error-vs-noise plot (HTML) here")
     p.add_argument("--json", action="store_true")
-    p.set_defaults(func=_compare)
+    cli_args.cluster_options(p)
+    p.set_defaults(func=compare_command)
 
     p = sub.add_parser("bench", help="speed benchmark, as ratios against baselines in the same process")
     p.add_argument("--browser", action="store_true", help="benchmark the browser workbench instead")

@@ -119,7 +119,7 @@ def comparison_grid(vessels=("cargo", "patrol"), noise_deg=(0.0, 0.1, 0.3),
 def run_comparison(vessels=("cargo", "patrol"), noise_deg=(0.0, 0.1, 0.3),
                    excitations=("sinusoid", "multisine", "zigzag"), seeds=range(20), methods=None,
                    outliers=(0.0, 0.02), duration_scale: float = 1.0, quick: bool = False,
-                   abc: bool = False) -> dict:
+                   abc: bool = False, runner=None, progress=None) -> dict:
     """Run the Monte Carlo grid; a JSON-ready dict (see the module docstring).
 
     Parameters
@@ -133,21 +133,26 @@ def run_comparison(vessels=("cargo", "patrol"), noise_deg=(0.0, 0.1, 0.3),
         multisine, no outliers, at most 2 seeds, a quarter of the duration and
         the three methods ``svf-ls``, ``svf-iv``, ``output-error``.
     abc : tune the LS-SVR C by the bee colony (slow) instead of the leave-one-out grid.
+    runner : where the (case, seed) tasks run (:func:`workbench.studies.cluster.runner`;
+        default this process); every seed's log is simulated from its seed alone, so the
+        numbers do not depend on where or in which order the tasks run.
+    progress : ``progress(done, total)`` after each (case, seed) task.
     """
+    from workbench.studies.cluster import InProcess
+
     g = comparison_grid(vessels, noise_deg, excitations, seeds, methods, outliers, duration_scale, quick)
     vessels, noise_deg, excitations, seeds = g["vessels"], g["noise_deg"], g["excitations"], g["seeds"]
     outliers, duration_scale, names = g["outliers"], g["duration_scale"], g["methods"]
     options = IdentifyOptions(abc=abc, train_fraction=TRAIN_FRACTION)
     started = time.perf_counter()
-    cases = []
-    for vessel in vessels:
-        params = preset(vessel)
-        duration = BASE_DURATION_S.get(vessel, 6000.0) * duration_scale
-        for exc_name in excitations:
-            for noise in noise_deg:
-                for share in outliers:
-                    cases.append(_case(params, vessel, exc_name, float(noise), float(share), seeds,
-                                       duration, names, options))
+    grid = [(vessel, exc_name, float(noise), float(share), BASE_DURATION_S.get(vessel, 6000.0) * duration_scale)
+            for vessel in vessels for exc_name in excitations for noise in noise_deg for share in outliers]
+    # The bound depends on the case, not the seed: the task of each case's first seed computes it.
+    tasks = [(*case, seed, names, options, k == 0) for case in grid for k, seed in enumerate(seeds)]
+    runner = InProcess() if runner is None else runner
+    done = runner.map(seed_task, tasks, progress=progress)
+    cases = [_case(preset(case[0]), *case, done[i * len(seeds):(i + 1) * len(seeds)], names)
+             for i, case in enumerate(grid)]
     return {"settings": {"vessels": list(vessels), "noise_deg": [float(x) for x in noise_deg],
                          "excitations": list(excitations), "outliers": [float(x) for x in outliers],
                          "seeds": len(seeds), "methods": names, "dt_s": DT,
@@ -156,30 +161,37 @@ def run_comparison(vessels=("cargo", "patrol"), noise_deg=(0.0, 0.1, 0.3),
             "cases": cases, "runtime_s": time.perf_counter() - started}
 
 
-def _case(params, vessel, exc_name, noise, share, seeds, duration, names, options):
-    errors = {m: [] for m in names}
-    runtimes = {m: [] for m in names}
-    failures = {m: 0 for m in names}
-    structures = {m: [] for m in names}
-    crb, form = None, None
-    for seed in seeds:
-        traj, log = _simulate(vessel, exc_name, noise, share, seed, duration)
-        if crb is None:
-            crb, form = _crb(traj, noise)
-        for m in names:
-            t0 = time.perf_counter()
-            try:
-                res = get(m)(log, options)
-            except NotIdentifiableError:
-                failures[m] += 1
-                continue
-            finally:
-                runtimes[m].append(time.perf_counter() - t0)
-            errors[m].append(_relative_errors(res, params))
-            structures[m].append(res.structure)
+def seed_task(vessel, exc_name, noise, share, duration, seed, names, options, with_bound) -> dict:
+    """One log of one case, identified by every method: a task of the grid (a Dask task on a cluster).
+
+    Per method: ``errors`` (relative errors, :func:`_relative_errors`; None when the method found
+    no model), ``runtime_s``, ``structure``; ``crb`` = (CRB std %, form) when ``with_bound``.
+    """
+    params = preset(vessel)
+    traj, log = _simulate(vessel, exc_name, noise, share, seed, duration)
+    out = {"crb": _crb(traj, noise) if with_bound else None, "methods": {}}
+    for m in names:
+        t0 = time.perf_counter()
+        try:
+            res = get(m)(log, options)
+        except NotIdentifiableError:
+            out["methods"][m] = {"errors": None, "structure": None, "runtime_s": time.perf_counter() - t0}
+            continue
+        out["methods"][m] = {"errors": _relative_errors(res, params), "structure": res.structure,
+                             "runtime_s": time.perf_counter() - t0}
+    return out
+
+
+def _case(params, vessel, exc_name, noise, share, duration, done, names):
+    """The case's scores from its seeds' task results (in seed order)."""
+    crb, form = done[0]["crb"]
     out = {}
     for m in names:
-        e = np.array(errors[m]) if errors[m] else np.full((0, 5), np.nan)
+        per_seed = [d["methods"][m] for d in done]
+        errors = [r["errors"] for r in per_seed if r["errors"] is not None]
+        structures = [r["structure"] for r in per_seed if r["errors"] is not None]
+        runtimes = [r["runtime_s"] for r in per_seed]
+        e = np.array(errors) if errors else np.full((0, 5), np.nan)
         with np.errstate(invalid="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # a parameter no run estimated: NaN, then null
             bias = np.nanmean(e, axis=0) if len(e) else np.full(5, np.nan)
@@ -188,9 +200,9 @@ def _case(params, vessel, exc_name, noise, share, seeds, duration, names, option
             "bias_percent": {k: _finite(v) for k, v in zip(SCORED, bias)},
             "rmse_percent": {k: _finite(v) for k, v in zip(SCORED, rmse)},
             "rmse_over_crb": {k: _finite(r / crb[k]) if crb[k] > 0 else None for k, r in zip(NAMES, rmse)},
-            "structures": {s: structures[m].count(s) for s in sorted(set(structures[m]))},
-            "failures": failures[m], "n": len(errors[m]),
-            "runtime_s": _finite(float(np.mean(runtimes[m]))) if runtimes[m] else None,
+            "structures": {s: structures.count(s) for s in sorted(set(structures))},
+            "failures": len(per_seed) - len(errors), "n": len(errors),
+            "runtime_s": _finite(float(np.mean(runtimes))) if runtimes else None,
         }
     return {"vessel": vessel, "excitation": exc_name, "noise_deg": noise, "outliers": share,
             "duration_s": duration, "crb_percent": crb, "crb_form": form, "methods": out}
