@@ -43,7 +43,7 @@ def identify_command(args) -> int:
 
     options = _options(args)
     with cluster.runner(workers=args.workers, scheduler=args.scheduler) as run:
-        progress = cluster.ProgressLine(f"identify on {run.description}")
+        progress = cluster.ProgressLine(f"identify ({run.description})")
         results = batch.identify_logs(paths, args.method, options, runner=run, progress=progress,
                                       check=check_train_split)
     if args.out is not None:
@@ -116,7 +116,7 @@ def compare_command(args) -> int:
     from workbench.studies import cluster, compare
 
     with cluster.runner(workers=args.workers, scheduler=args.scheduler) as run:
-        progress = cluster.ProgressLine(f"compare on {run.description}")
+        progress = cluster.ProgressLine(f"compare ({run.description})")
         result = compare.run_comparison(seeds=range(args.seeds), quick=args.quick, runner=run, progress=progress)
     if args.plot:
         compare.write_plot(result, args.plot)

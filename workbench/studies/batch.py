@@ -186,8 +186,9 @@ def format_table(results) -> str:
     lines = []
     for row in rows:
         name = shown_name(row["file"])
-        if row["error"] is not None:
-            lines.append([name, "error: " + row["error"]])
+        if row["error"] is not None:  # the reader's message names the file first: the row already does
+            message = row["error"].removeprefix(f"{name}: ")
+            lines.append([name, "error: " + message])
             continue
         lines.append([name, row["structure"] or "—"]
                      + [_cell(row[n], row[f"{n}_lo"], row[f"{n}_hi"]) for n in ROW_PARAMETERS]
