@@ -183,3 +183,11 @@ def test_without_the_extra_the_options_say_how_to_install_it(fleet, monkeypatch)
         status, out, err = run_main(*command, "--workers", "2")
         assert status == 2 and out == "" and err.count("\n") == 1, err
         assert err.startswith("error: --workers and --scheduler need Dask") and "pip install -e '.[distributed]'" in err
+
+
+def test_an_out_file_that_cannot_be_written_is_refused_before_the_work(fleet, tmp_path):
+    _, good, _ = fleet
+    for out, message in ((tmp_path, "is a directory; give a file name"),
+                         (tmp_path / "no" / "t.csv", "its folder does not exist")):
+        status, stdout, err = run_main("identify", str(good[0]), "--out", str(out))
+        assert status == 2 and stdout == "" and err.count("\n") == 1 and message in err, err

@@ -15,7 +15,7 @@ import sys
 
 from workbench.cli.args import check_train_split
 from workbench.data import jsonsafe
-from workbench.errors import WorkbenchError
+from workbench.errors import WorkbenchError, shown_name
 
 
 def _options(args):
@@ -27,6 +27,17 @@ def _options(args):
                            T_m=args.T_m, seed=args.seed, abc=not args.no_abc,
                            sigma_heading=rad(args.sigma_heading), sigma_rudder=rad(args.sigma_rudder),
                            ship_length_m=args.ship_length, structures=structures)
+
+
+def _check_writable(path) -> None:
+    """Refuse an ``--out`` that cannot be written before any log is identified."""
+    import os
+
+    if os.path.isdir(path):
+        raise WorkbenchError(f"--out {shown_name(path)} is a directory; give a file name")
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise WorkbenchError(f"--out {shown_name(path)}: its folder does not exist")
 
 
 def identify_command(args) -> int:
@@ -41,13 +52,18 @@ def identify_command(args) -> int:
         raise WorkbenchError("no logs to identify: the folders and patterns given match no .csv file")
     from workbench.studies import cluster
 
+    if args.out is not None:
+        _check_writable(args.out)
     options = _options(args)
     with cluster.runner(workers=args.workers, scheduler=args.scheduler) as run:
         progress = cluster.ProgressLine(f"identify ({run.description})")
         results = batch.identify_logs(paths, args.method, options, runner=run, progress=progress,
                                       check=check_train_split)
     if args.out is not None:
-        batch.write_csv(results, args.out)
+        try:
+            batch.write_csv(results, args.out)
+        except OSError as exc:
+            raise WorkbenchError(f"cannot write {shown_name(args.out)}: {exc.strerror or exc}") from None
     if args.json:
         print("[" + ",\n".join(jsonsafe.dumps(r) for r in results) + "]")
     else:
