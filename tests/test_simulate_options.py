@@ -55,7 +55,8 @@ def test_environment_controller_and_nonlinear_options_reach_the_log(tmp_path, ca
 
 @pytest.mark.parametrize("args, message", [
     (("--nonlinear", "1"), "--nonlinear takes n1,n3"),
-    (("--k_p", "10"), "P autopilot is unstable"),
+    (("--k_p", "10", "--gear", "article"), "P autopilot is unstable"),  # the 5 s lag: unstable at k_p 10
+    (("--k_p", "100"), "P autopilot is unstable"),  # the 0.5 s servo: stable at 50, not at 100
     (("--waves", "-1"), "wave_std_deg"),
 ])
 def test_bad_options_give_one_line(tmp_path, capsys, args, message):
@@ -97,3 +98,17 @@ def test_the_largest_grid_allowed_is_counted_not_refused():
     assert check_grid(MAX_SAMPLES * 0.02, 0.02) == MAX_SAMPLES
     with pytest.raises(InvalidParametersError, match="more than"):
         check_grid((MAX_SAMPLES + 1) * 0.02, 0.02)
+
+
+def test_gear_option_picks_the_servo_or_the_articles_lag(tmp_path, capsys):
+    rates = {}
+    for gear in ("servo", "article"):
+        code, out, err = _simulate(tmp_path, capsys, "--vessel", "cargo", "--manoeuvre", "zigzag10", "--gear", gear,
+                                   "--extra-columns", "--duration", "60", "--dt", "0.05")
+        assert code == 0, err
+        assert ("servo lag 0.5 s" in err) == (gear == "servo")
+        table = np.genfromtxt(out, delimiter=",", names=True)
+        # Time for the 10° order to reach 9°: the servo ramps at 65°/28 s, the 5 s lag does not.
+        rates[gear] = np.interp(9.0, table["true_rudder_deg"][:400], table["time_s"][:400])
+    assert rates["servo"] == pytest.approx(9 / (65 / 28), abs=0.1)
+    assert rates["article"] == pytest.approx(5 * np.log(10), abs=0.05)

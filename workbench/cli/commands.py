@@ -56,7 +56,7 @@ def _simulate(args) -> int:
     from workbench.errors import InvalidParametersError
     from workbench.data.logio import write_log_csv
     from workbench.data.records import true_columns
-    from workbench.ship.gear import RudderLimits
+    from workbench.ship.gear import SERVO_LAG_S, RudderLimits, gear_params, vessel_limits
     from workbench.ship.vessels import particulars, preset
 
     params = preset(args.vessel)
@@ -70,9 +70,11 @@ def _simulate(args) -> int:
     if overrides:
         params = params.with_(**overrides, name=f"{params.name} (modified)")
     part = particulars(params.name)
+    gear = vessel_limits(params.name)
+    servo = {None: gear.servo_lag_s, "servo": SERVO_LAG_S, "article": None}[args.gear]
     limits = None if args.no_limits else RudderLimits(
-        float(np.rad2deg(part.rudder_limit)) if args.rudder_limit is None else args.rudder_limit,
-        float(np.rad2deg(part.rudder_rate_limit)) if args.rate_limit is None else args.rate_limit)
+        gear.max_angle_deg if args.rudder_limit is None else args.rudder_limit,
+        gear.max_rate_deg_s if args.rate_limit is None else args.rate_limit, servo)
     base = autopilot.suggested(params, args.controller)
     pilot = autopilot.Autopilot(args.controller, k_d=base.k_d if args.k_d is None else args.k_d,
                                 k_i=base.k_i if args.k_i is None else args.k_i,
@@ -90,7 +92,7 @@ def _simulate(args) -> int:
         default_duration = 6000.0 if params.T1 > 10 else 900.0
     duration = args.duration if args.duration is not None else default_duration
     if exc.kind == "heading" and not args.allow_unstable:  # open-loop manoeuvres have no autopilot
-        autopilot.require_stable(params, pilot)
+        autopilot.require_stable(gear_params(params, limits), pilot)
     speed = part.speed_mps if args.speed is None else args.speed
     sensor = simulation.SensorModel(heading_sigma_deg=args.noise, rudder_sigma_deg=args.rudder_noise,
                                     outlier_fraction=args.outliers, seed=args.seed)
@@ -287,7 +289,10 @@ def build_parser() -> Parser:
     g = p.add_argument_group("steering gear (on by default, the vessel's limits)")
     g.add_argument("--rudder-limit", type=float, default=None, help="rudder angle limit, deg (default 35)")
     g.add_argument("--rate-limit", type=float, default=None,
-                   help="rudder rate limit, deg/s (default: 2.3 cargo/mariner, 10 patrol)")
+                   help="rudder rate limit, deg/s (default: 65/28 = 2.32 cargo/mariner, 10 patrol)")
+    g.add_argument("--gear", default=None, choices=("servo", "article"),
+                   help="gear law: servo (rate-limited, 0.5 s lag; default cargo/mariner) or article "
+                        "(T_m lag in series with the limits; default patrol)")
     g.add_argument("--no-limits", action="store_true", help="the article's unlimited gear")
     g = p.add_argument_group("autopilot")
     g.add_argument("--controller", default="p", choices=("p", "pd", "pid"), help="default p (the article's)")

@@ -31,7 +31,7 @@ from workbench.errors import InvalidParametersError
 from workbench.simulation.exact import _uniform_step, plant_response, simulate_exact  # noqa: F401  (the public simulators)
 from workbench.data.records import Log, Trajectory
 from workbench.ship.sensors import SensorModel, measure
-from workbench.ship.gear import RudderLimits
+from workbench.ship.gear import RudderLimits, gear_params
 from workbench.simulation.streaming import StepSimulator
 from workbench.ship.vessels import NomotoParams
 
@@ -75,7 +75,7 @@ def simulate_nonlinear(params: NomotoParams, t, excitation, limits: RudderLimits
     """
     t, h = _uniform_step(t)
     if excitation.kind == "heading" and closed_loop and not allow_unstable:
-        require_stable(params, autopilot)
+        require_stable(gear_params(params, limits), autopilot)
     sim = StepSimulator(params, h, excitation, limits, closed_loop, x0, autopilot=autopilot,
                         environment=environment, speed=speed, allow_unstable=True, t0=float(t[0]))
     return sim.step(t.size, psi_noise=psi_noise, delta_bias=delta_bias)

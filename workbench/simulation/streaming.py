@@ -31,7 +31,7 @@ from workbench.ship.kinematics import track
 from workbench.data.records import Trajectory
 from workbench.simulation.stepping import ControllerState, Zigzag, run_chunk
 from workbench.simulation.stretch import run_digital
-from workbench.ship.gear import RudderLimits
+from workbench.ship.gear import RudderLimits, gear_params
 from workbench.ship.vessels import NomotoParams, particulars
 
 
@@ -81,12 +81,13 @@ class StepSimulator:
             raise InvalidParametersError(f"dt must be positive, got {dt!r}")
         self.allow_unstable = bool(allow_unstable)
         self.autopilot = autopilot
+        self.limits = limits
         self._check(params, autopilot)
         self._params = params
+        self._plant = gear_params(params, limits)
         self.dt = float(dt)
         self.t0 = float(t0)
         self.excitation = excitation
-        self.limits = limits
         self.closed_loop = bool(closed_loop)
         self.speed = _default_speed(params) if speed is None else float(speed)
         self._env = EnvironmentStream(environment, self.dt)
@@ -99,6 +100,11 @@ class StepSimulator:
     @property
     def params(self) -> NomotoParams:
         return self._params
+
+    @property
+    def plant(self) -> NomotoParams:
+        """The vessel as integrated: ``params`` with the gear's lag (:func:`workbench.ship.gear.gear_params`)."""
+        return self._plant
 
     @property
     def environment(self) -> Environment:
@@ -121,8 +127,8 @@ class StepSimulator:
 
     @property
     def poles(self) -> np.ndarray:
-        """Closed-loop poles of the current vessel and autopilot (continuous, linearised), 1/s."""
-        return ap.closed_loop_poles(self._params, self.autopilot)
+        """Closed-loop poles of the simulated loop (vessel, gear lag, autopilot; continuous, linearised), 1/s."""
+        return ap.closed_loop_poles(self._plant, self.autopilot)
 
     @property
     def unstable(self) -> bool:
@@ -135,11 +141,14 @@ class StepSimulator:
 
     # ------------------------------------------------------------------ setters
 
-    def _check(self, params: NomotoParams, autopilot: ap.Autopilot) -> None:
+    def _check(self, params: NomotoParams, autopilot: ap.Autopilot, plant: NomotoParams | None = None) -> None:
+        """Stability of the loop as simulated (``plant``: the vessel with its gear's lag; default the
+        vessel ``params`` with the current gear)."""
+        plant = gear_params(params, self.limits) if plant is None else plant
         if self.allow_unstable:
-            self._stable = ap.is_stable(params, autopilot)
+            self._stable = ap.is_stable(plant, autopilot)
         else:
-            ap.require_stable(params, autopilot)
+            ap.require_stable(plant, autopilot)
             self._stable = True
 
     def reset(self, x0=None) -> None:
@@ -166,6 +175,7 @@ class StepSimulator:
         """
         self._check(params, self.autopilot)
         self._params = params
+        self._plant = gear_params(params, self.limits)
         self._analog_step = None
 
     def set_autopilot(self, autopilot: ap.Autopilot) -> None:
@@ -188,7 +198,13 @@ class StepSimulator:
         self._zigzag = None
 
     def set_limits(self, limits: RudderLimits | None) -> None:
-        self.limits = limits
+        """Change the gear from the next sample on (a servo's lag replaces T_m; an unstable loop with
+        the new gear is refused unless ``allow_unstable``)."""
+        plant = gear_params(self._params, limits)
+        if plant != self._plant:
+            self._check(self._params, self.autopilot, plant)
+            self._analog_step = None
+        self.limits, self._plant = limits, plant
 
     def set_environment(self, environment: Environment) -> None:
         """Change wind, gusts and waves from the next sample on (the random processes restart)."""
@@ -205,7 +221,7 @@ class StepSimulator:
         """The chunk by the vectorised exact path when that is what the per-sample loop would
         compute too: the linear (n3 = 0), stable P loop with the gear inside its limits throughout.
         None when it does not apply (then the per-sample loop runs the chunk)."""
-        p, h = self._params, self.dt
+        p, h = self._plant, self.dt
         if not (kind == "heading" and self.autopilot.kind == "p" and p.n3 == 0 and self._stable):
             return None
         u = np.vstack([drive, seen, delta_env])
@@ -234,7 +250,7 @@ class StepSimulator:
         n = int(n_steps)
         if n < 1:
             raise InvalidParametersError(f"n_steps must be at least 1, got {n_steps!r}")
-        p, h = self._params, self.dt
+        p, h = self._plant, self.dt
         t = self.t0 + (self._k + np.arange(n)) * h
         noise = _series("psi_noise", psi_noise, n)
         delta_env, wave = self._env.take(t)
@@ -283,7 +299,9 @@ class StepSimulator:
         if traj is None:
             traj = Trajectory(t=t, psi=states[:, 0].copy(), r=states[:, 1].copy(), r_dot=states[:, 2].copy(),
                               r_ddot=_r_ddot(p, states, rate, delta_env), delta=states[:, 3].copy(),
-                              delta_dot=rate, delta_cmd=cmd, psi_set=recorded, params=p)
+                              delta_dot=rate, delta_cmd=cmd, psi_set=recorded, params=self._params)
+        elif p is not self._params:
+            traj = replace(traj, params=self._params)  # the record names the vessel; its gear is in the log meta
         north, east = track(traj.psi, h, self.speed, self._pos, self._last_psi)
         self._pos, self._last_psi = (float(north[-1]), float(east[-1])), float(traj.psi[-1])
         self._k += n
@@ -300,7 +318,7 @@ def _inside_limits(traj: Trajectory, limits: RudderLimits | None) -> bool:
     cmd = traj.delta_cmd
     if np.max(np.abs(cmd)) > limits.max_angle:
         return False
-    return bool(np.max(np.abs(cmd - traj.delta)) <= limits.max_rate * traj.params.T_m)
+    return bool(np.max(np.abs(cmd - traj.delta)) <= limits.max_rate * gear_params(traj.params, limits).T_m)
 
 
 def _r_ddot(p, states, rate, delta_env):
