@@ -82,3 +82,73 @@ def test_imo_limits_follow_length_over_speed():
     turning = mn.turning_criteria(mn.TurningMeasures(35.0, 600.0, 300.0, 800.0, 200.0, 1, 1),
                                   PARTICULARS["cargo"])
     assert [c.passed for c in turning] == [True, False]
+
+
+@pytest.mark.parametrize("name", ["cargo", "patrol", "mariner"])
+@pytest.mark.parametrize("manoeuvre", ["zigzag10", "zigzag20"])
+def test_zigzag_measures_do_not_depend_on_the_sample_interval(name, manoeuvre):
+    """Executes at the interpolated crossing: Δt 0.05 s and 0.01 s agree within 0.02° (the issue's target)."""
+    from workbench.ship.gear import vessel_limits
+    from workbench.ship.vessels import preset
+
+    runs = [mn.run_manoeuvre(manoeuvre, preset(name), PARTICULARS[name], vessel_limits(name), dt=dt)[1]
+            for dt in (0.05, 0.01)]
+    for field in ("first_overshoot_deg", "second_overshoot_deg"):
+        assert getattr(runs[0], field) == pytest.approx(getattr(runs[1], field), abs=0.02), field
+    for field in ("time_to_first_execute_s", "time_to_second_execute_s"):
+        assert getattr(runs[0], field) == pytest.approx(getattr(runs[1], field), abs=0.01), field
+
+
+def _reference_zigzag(p, limits, rudder_deg, heading_deg, executes=3):
+    """Overshoots and execute times by scipy's solve_ivp (DOP853, rtol 1e-11) with the gear
+    δ' = clip((δ_c − δ)/T, ±ρ) and each execute an event on ψ = ±ψz: an integration of its own."""
+    from scipy.integrate import solve_ivp
+
+    from workbench.ship.gear import gear_params
+
+    q = gear_params(p, limits)
+    rho, tt = limits.max_rate, q.T1 * q.T2
+    rudder, threshold = np.deg2rad(rudder_deg) * np.sign(q.K), np.deg2rad(heading_deg)
+
+    def rhs(t, x, cmd):
+        psi, r, rd, d = x
+        dd = np.clip((cmd - d) / q.T_m, -rho, rho)
+        return [r, rd, (q.K * (d + q.T3 * dd) - q.n1 * r - (q.T1 + q.T2) * rd) / tt, dd]
+
+    x, t0, sign, times, extremes = np.zeros(4), 0.0, 1.0, [], []
+    for _ in range(executes):
+        event = lambda t, x, cmd, s=sign: s * x[0] - threshold  # noqa: E731
+        event.terminal, event.direction = True, 1.0
+        sol = solve_ivp(rhs, (t0, t0 + 2000.0), x, args=(sign * rudder,), method="DOP853", rtol=1e-11,
+                        atol=1e-13, events=event, dense_output=True)
+        tt_ = np.linspace(t0, sol.t_events[0][0], 20001)
+        extremes.append(np.max(-sign * sol.sol(tt_)[0]))  # the previous overshoot lies on this leg
+        t0, x, sign = float(sol.t_events[0][0]), sol.y_events[0][0], -sign
+        times.append(t0)
+    overshoots = [np.rad2deg(e - threshold) for e in extremes[1:]]
+    return overshoots, times
+
+
+@pytest.mark.parametrize("name, dt", [("cargo", 0.05), ("patrol", 0.02)])
+def test_zigzag_matches_an_independent_integration_with_event_switching(name, dt):
+    from workbench.ship.gear import vessel_limits
+    from workbench.ship.vessels import preset
+
+    p, limits = preset(name), vessel_limits(name)
+    (first, second), times = _reference_zigzag(p, limits, 10.0, 10.0)
+    _, m = mn.run_manoeuvre("zigzag10", p, PARTICULARS[name], limits, dt=dt)
+    assert m.first_overshoot_deg == pytest.approx(first, abs=2e-3)
+    assert m.second_overshoot_deg == pytest.approx(second, abs=2e-3)
+    assert m.time_to_first_execute_s == pytest.approx(times[0], abs=2e-3)
+    assert m.time_to_second_execute_s == pytest.approx(times[1], abs=2e-3)
+
+
+def test_a_chunked_zigzag_equals_one_run():
+    from workbench.ship.gear import vessel_limits
+
+    exc = mn.excitation_for("zigzag10")
+    one = StepSimulator(PATROL, 0.05, excitation=exc, limits=vessel_limits("patrol")).step(1200)
+    sim = StepSimulator(PATROL, 0.05, excitation=exc, limits=vessel_limits("patrol"))
+    parts = [sim.step(n) for n in [7, 13, 380, 1, 799]]
+    np.testing.assert_allclose(np.concatenate([t.psi for t in parts]), one.psi, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(np.concatenate([t.delta_cmd for t in parts]), one.delta_cmd)

@@ -29,6 +29,11 @@ O(Δt²) in the cubic term alone (tests/test_stepping.py halves Δt against
 scipy's DOP853). It costs a few multiplications per sample, where RK4 would
 cost four evaluations of Eq. 1.
 
+A zigzag reverses the rudder at the instant the heading crosses its
+threshold, not at the next sample: the step that carries the heading through
+it is taken again in two parts (:mod:`workbench.simulation.switching`), so the
+zigzag measures do not depend on Δt (0.05 s and 0.01 s agree within 0.001°).
+
 With a PD/PID autopilot the stream runs most of a chunk as vectorised
 stretches of this same recursion (:mod:`workbench.simulation.stretch`, equal to this loop
 to rounding) and hands the samples around each limit event to this loop.
@@ -51,6 +56,7 @@ from workbench.ship import model
 from workbench.ship.autopilot import P, Autopilot
 from workbench.simulation.discrete import foh
 from workbench.simulation.exact import _closed_loop_foh, _plant_foh
+from workbench.simulation.switching import reversal_step
 from workbench.ship.gear import RudderLimits
 from workbench.ship.vessels import NomotoParams
 
@@ -161,7 +167,7 @@ def run_chunk(p: NomotoParams, h: float, x, kind: str, drive: np.ndarray, seen: 
     zig = zigzag or Zigzag(1.0, 0.0, 0.0, 0.0)
     zig_sign, zig_psi0, zig_threshold, zig_rudder = zig.sign, zig.psi0, zig.threshold, zig.rudder * sign_k
     psi, r, rd, d = (float(v) for v in x)
-    is_heading, is_rudder = kind == "heading", kind == "rudder"
+    is_heading, is_rudder, is_zigzag = kind == "heading", kind == "rudder", kind == "zigzag"
     reason = None
     drives, seens, biases = drive.tolist(), seen.tolist(), bias.tolist()
     pending = False  # the last step still lacks its Γ1·u[n] term (added by the caller)
@@ -256,6 +262,15 @@ def run_chunk(p: NomotoParams, h: float, x, kind: str, drive: np.ndarray, seen: 
                           f10 * psi + f11 * r + f12 * rd + g10 * u0 + g11 * u1,
                           f20 * psi + f21 * r + f22 * rd + g20 * u0 + g21 * u1)
             d = d1
+        if is_zigzag:
+            # The execute at the crossing instant, not at the next sample (workbench.simulation.switching).
+            level = zig_psi0 - nz + zig_sign * zig_threshold  # ψ where the seen change reaches ±ψz
+            if (psi - level) * zig_sign >= 0.0:
+                new = -zig_sign * zig_rudder
+                new = max_angle if new > max_angle else -max_angle if new < -max_angle else new
+                (psi, r, rd, d), _ = reversal_step(p, h, states[-1], (psi, r, rd, d), level, zig_sign, c, new,
+                                                   b + res, max_rate)
+                zig_sign = -zig_sign
         if not (-r_max <= r <= r_max and -d_max <= d <= d_max and -rd_max <= rd <= rd_max
                 and -psi_max <= psi <= psi_max):
             reason = _out_of_range(psi, r, rd, d)
