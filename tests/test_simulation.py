@@ -223,13 +223,20 @@ def test_zigzag_switches_at_the_heading_thresholds(p):
 
 
 def test_zigzag_steps_are_exact_for_the_held_command():
-    """Unsaturated per-sample steps equal python-control's ZOH discretisation of the open loop."""
+    """Between executes the unsaturated per-sample steps equal python-control's ZOH discretisation of
+    the open loop (each execute's own step switches at the crossing, tests/test_manoeuvres.py)."""
     t = np.arange(int(600 / DT)) * DT
     traj = sim.simulate_nonlinear(PATROL, t, Zigzag(10.0, 10.0))
     disc = control.c2d(model.open_loop(PATROL), DT, method="zoh")
-    ref = control.forced_response(disc, T=t, U=np.vstack([traj.delta_cmd, np.zeros_like(t)]))
-    assert np.max(np.abs(traj.psi - ref.outputs[0])) < 1e-10
-    assert np.max(np.abs(traj.delta - ref.outputs[3])) < 1e-12
+    reversals = np.flatnonzero(np.diff(traj.delta_cmd)) + 1  # first sample after each execute's step
+    assert reversals.size >= 5
+    states = np.vstack([traj.psi, traj.r, traj.r_dot, traj.delta])
+    for start, stop in zip(np.r_[0, reversals], np.r_[reversals, t.size]):
+        leg = slice(start, stop)
+        ref = control.forced_response(disc, T=np.arange(stop - start) * DT, U=np.vstack([traj.delta_cmd[leg], 0 * t[leg]]),
+                                      X0=states[:, start])
+        assert np.max(np.abs(traj.psi[leg] - ref.outputs[0])) < 1e-10
+        assert np.max(np.abs(traj.delta[leg] - ref.outputs[3])) < 1e-12
 
 
 def test_rudder_rate_and_angle_limits_are_respected():
