@@ -76,12 +76,24 @@ def test_imo_limits_follow_length_over_speed():
     assert short["10/10 first overshoot"] == 10 and short["10/10 second overshoot"] == 25
     assert middle["10/10 first overshoot"] == 15 and middle["10/10 second overshoot"] == 32.5
     assert long["10/10 first overshoot"] == 20 and long["10/10 second overshoot"] == 40
-    assert middle["initial turning: distance to the first execute"] == 500
+    assert middle["initial turning: distance run by the second execute"] == 500
     twenty = mn.zigzag_criteria(mn.ZigzagMeasures(20.0, 20.0, 26.0, 1, 1, 1, 1), PARTICULARS["cargo"])
     assert [c.passed for c in twenty] == [False] and twenty[0].limit == 25
     turning = mn.turning_criteria(mn.TurningMeasures(35.0, 600.0, 300.0, 800.0, 200.0, 1, 1),
                                   PARTICULARS["cargo"])
     assert [c.passed for c in turning] == [True, False]
+    # L/U = 20 s: the second-overshoot limit is 17.5 + 0.75·20 = 32.5°, 17.5° above the first (not 15°).
+    assert middle["10/10 second overshoot"] - middle["10/10 first overshoot"] == 17.5
+
+
+def test_the_standards_scope_is_stated_for_ships_under_100_m():
+    """Truth: MSC.137(76) §1.2 — ships of 100 m in length and over."""
+    assert mn.applicability(PARTICULARS["cargo"]) is None and mn.applicability(PARTICULARS["mariner"]) is None
+    note = mn.applicability(PARTICULARS["patrol"])
+    assert "100 m" in note and "30 m" in note and "orientation" in note
+    _, m = mn.run_manoeuvre("zigzag10", PATROL, PARTICULARS["patrol"], None, dt=0.05)
+    assert mn.report_lines(m, PARTICULARS["patrol"])[-1] == f"  ({note})"
+    assert all("orientation" not in line for line in mn.report_lines(m))
 
 
 @pytest.mark.parametrize("name", ["cargo", "patrol", "mariner"])
@@ -95,7 +107,7 @@ def test_zigzag_measures_do_not_depend_on_the_sample_interval(name, manoeuvre):
             for dt in (0.05, 0.01)]
     for field in ("first_overshoot_deg", "second_overshoot_deg"):
         assert getattr(runs[0], field) == pytest.approx(getattr(runs[1], field), abs=0.02), field
-    for field in ("time_to_first_execute_s", "time_to_second_execute_s"):
+    for field in ("time_to_second_execute_s", "time_to_third_execute_s"):
         assert getattr(runs[0], field) == pytest.approx(getattr(runs[1], field), abs=0.01), field
 
 
@@ -139,8 +151,9 @@ def test_zigzag_matches_an_independent_integration_with_event_switching(name, dt
     _, m = mn.run_manoeuvre("zigzag10", p, PARTICULARS[name], limits, dt=dt)
     assert m.first_overshoot_deg == pytest.approx(first, abs=2e-3)
     assert m.second_overshoot_deg == pytest.approx(second, abs=2e-3)
-    assert m.time_to_first_execute_s == pytest.approx(times[0], abs=2e-3)
-    assert m.time_to_second_execute_s == pytest.approx(times[1], abs=2e-3)
+    assert m.time_to_first_execute_s == 0.0  # MSC.137(76) §4.2.6.1: the initial rudder order
+    assert m.time_to_second_execute_s == pytest.approx(times[0], abs=2e-3)
+    assert m.time_to_third_execute_s == pytest.approx(times[1], abs=2e-3)
 
 
 def test_a_chunked_zigzag_equals_one_run():

@@ -120,7 +120,7 @@ def _simulate(args) -> int:
               file=sys.stderr)
     if args.manoeuvre:
         measures = manoeuvres.measure(args.manoeuvre, traj, part)
-        for line in manoeuvres.report_lines(measures):
+        for line in manoeuvres.report_lines(measures, part):
             print(line, file=sys.stderr)
     return 0
 

@@ -1,11 +1,15 @@
 """Standard manoeuvres and their measures, beside the IMO criteria (MSC.137(76), MSC/Circ.1053).
 
-* **Zigzag** x/y (10/10, 20/20): rudder to x° at once (at the gear's rate),
-  reversed each time the heading change from the initial course reaches
-  y° (the "executes"). Measures: the first and second overshoot angles (the
-  heading change beyond y° after the first and second executes), the time
-  to the first and to the second execute, and the distance run to the
-  first execute (initial turning ability).
+* **Zigzag** x/y (10/10, 20/20), numbered as MSC.137(76) §4.2.6 numbers it:
+  the rudder is put over to x° (the *first execute*, the initial order at
+  t = 0); when the heading has changed y° from the original course it is
+  reversed (the *second execute*), and again at y° the other way (the *third
+  execute*). The simulator reverses at the interpolated instant of the
+  crossing (:mod:`workbench.simulation.switching`). Measures: the first
+  overshoot (the heading change beyond y° after the second execute), the
+  second overshoot (after the third), the times of the second and third
+  executes, and the distance run by the second execute (initial turning
+  ability: the heading 10° off with 10° of rudder).
 * **Turning circle**: the rudder at its limit (35°) from a straight course.
   Measures: advance (distance along the original course when the heading
   has changed 90°), transfer (sideways at 90°), tactical diameter
@@ -15,15 +19,24 @@ IMO Standards for Ship Manoeuvrability (Res. MSC.137(76), 2002), with L/U
 in seconds (length over speed):
 
 * turning ability: advance ≤ 4.5·L, tactical diameter ≤ 5·L;
-* initial turning: at most 2.5·L run by the first 10/10 execute;
+* initial turning: at most 2.5·L run by the time the heading has changed 10°
+  with 10° of rudder (the 10/10 zigzag's second execute);
 * 10/10 zigzag, first overshoot ≤ 10° (L/U < 10 s), 20° (L/U ≥ 30 s),
   5 + ½·L/U degrees in between; second overshoot ≤ 25°, 40°,
-  17.5 + 0.75·L/U degrees in between (the first + 15° in between);
+  17.5 + 0.75·L/U degrees in between (15° above the first limit at
+  L/U = 10 s, 20° above it at 30 s);
 * 20/20 zigzag, first overshoot ≤ 25°.
 
-The Nomoto model has no drift angle, so the track follows the heading
-(:mod:`workbench.ship.kinematics`) and advance and diameter come out smaller
-than a real ship's; the criteria are shown for orientation, as a course would.
+The Standards apply to ships of 100 m in length and over (and to chemical
+tankers and gas carriers of any length, MSC.137(76) §1.2): for a shorter
+ship, such as the 30 m patrol boat, :func:`applicability` says the verdicts
+are for orientation only.
+
+The linear Nomoto model carries K out to 35° of rudder and keeps the speed
+constant: its hard-over turns are tighter than a real hull's (a steady
+r' = K'·δ of 1.07 for the cargo preset, 2.36 for the mariner, where merchant
+ships reach 0.3–0.6). Its missing drift angle matters much less (the track
+follows the heading, :mod:`workbench.ship.kinematics`).
 """
 
 from __future__ import annotations
@@ -86,10 +99,15 @@ class ZigzagMeasures:
     heading_deg: float
     first_overshoot_deg: float
     second_overshoot_deg: float
-    time_to_first_execute_s: float
     time_to_second_execute_s: float
-    distance_to_first_execute_m: float
+    time_to_third_execute_s: float
+    distance_to_second_execute_m: float
     criteria: tuple[Criterion, ...] = field(default_factory=tuple)
+
+    @property
+    def time_to_first_execute_s(self) -> float:
+        """The first execute is the initial rudder order (MSC.137(76) §4.2.6.1): at the run's start."""
+        return 0.0
 
 
 @dataclass(frozen=True)
@@ -120,7 +138,8 @@ def _crossing_time(t, y, level) -> float:
 def zigzag_measures(t, psi, rudder_deg: float, heading_deg: float, speed_mps: float = 0.0) -> ZigzagMeasures:
     """Measures of a zigzag run that started at t[0] on course psi[0] (first rudder: heading up).
 
-    The executes are where the heading change first reaches +y°, then −y°, then +y°.
+    The first execute is the rudder order at t[0]; the second and third are where the heading
+    change first reaches +y°, then −y° (the overshoots complete at the fourth, +y° again).
     """
     t = np.asarray(t, dtype=float)
     change = np.rad2deg(np.asarray(psi, dtype=float) - psi[0])
@@ -153,7 +172,7 @@ def zigzag_criteria(m: ZigzagMeasures, part: Particulars) -> tuple[Criterion, ..
             first, second = 5.0 + 0.5 * l_over_u, 17.5 + 0.75 * l_over_u
         return (Criterion("10/10 first overshoot", m.first_overshoot_deg, first, "°"),
                 Criterion("10/10 second overshoot", m.second_overshoot_deg, second, "°"),
-                Criterion("initial turning: distance to the first execute", m.distance_to_first_execute_m,
+                Criterion("initial turning: distance run by the second execute", m.distance_to_second_execute_m,
                           2.5 * part.length_m, "m"))
     if round(m.rudder_deg) == 20 and round(m.heading_deg) == 20:
         return (Criterion("20/20 first overshoot", m.first_overshoot_deg, 25.0, "°"),)
@@ -176,6 +195,18 @@ def turning_measures(t, psi, north, east, r, speed_mps: float, rudder_deg: float
     radius = speed_mps / float(np.mean(settled)) if np.mean(settled) > 0 else float("inf")
     return TurningMeasures(rudder_deg, at(along, t90), at(across, t90), at(across, t180), radius,
                            float(t90 - t[0]), float(t180 - t[0]))
+
+
+#: Length from which MSC.137(76) applies (§1.2: ships of 100 m and over, any chemical tanker or gas carrier).
+IMO_MIN_LENGTH_M = 100.0
+
+
+def applicability(part: Particulars) -> str | None:
+    """Why the IMO verdicts are for orientation only for this ship, or None when the Standards apply."""
+    if part.length_m < IMO_MIN_LENGTH_M:
+        return (f"MSC.137(76) applies to ships of {IMO_MIN_LENGTH_M:g} m and over: for this "
+                f"{part.length_m:g} m ship the verdicts are for orientation only")
+    return None
 
 
 def turning_criteria(m: TurningMeasures, part: Particulars) -> tuple[Criterion, ...]:
@@ -218,17 +249,19 @@ def measure(name: str, traj: Trajectory, part: Particulars):
     return TurningMeasures(**{**m.__dict__, "criteria": turning_criteria(m, part)})
 
 
-def report_lines(m) -> list[str]:
-    """Measures and criteria as printable lines."""
+def report_lines(m, part: Particulars | None = None) -> list[str]:
+    """Measures and criteria as printable lines (with ``part``, the Standards' scope when it matters)."""
     if isinstance(m, ZigzagMeasures):
         lines = [f"{m.rudder_deg:g}/{m.heading_deg:g} zigzag: first overshoot {m.first_overshoot_deg:.3g}°, "
-                 f"second overshoot {m.second_overshoot_deg:.3g}°, first execute at {m.time_to_first_execute_s:.4g} s "
-                 f"({m.distance_to_first_execute_m:.4g} m), second execute at {m.time_to_second_execute_s:.4g} s"]
+                 f"second overshoot {m.second_overshoot_deg:.3g}°, second execute (rudder reversed) at "
+                 f"{m.time_to_second_execute_s:.4g} s ({m.distance_to_second_execute_m:.4g} m), third execute at "
+                 f"{m.time_to_third_execute_s:.4g} s"]
     else:
         lines = [f"turning circle ({m.rudder_deg:g}° rudder): advance {m.advance_m:.4g} m, transfer "
                  f"{m.transfer_m:.4g} m, tactical diameter {m.tactical_diameter_m:.4g} m, steady turning "
                  f"radius {m.steady_radius_m:.4g} m"]
-    return lines + ["  " + c.describe() for c in m.criteria]
+    scope = applicability(part) if part is not None and m.criteria else None
+    return lines + ["  " + c.describe() for c in m.criteria] + ([f"  ({scope})"] if scope else [])
 
 
 def run_manoeuvre(name: str, params: NomotoParams, part: Particulars, limits: RudderLimits | None,
