@@ -45,6 +45,7 @@ def _reproduce(args) -> int:
 
 def _simulate(args) -> int:
     import io
+    from dataclasses import replace
 
     import numpy as np
 
@@ -57,6 +58,7 @@ def _simulate(args) -> int:
     from workbench.data.logio import write_log_csv
     from workbench.data.records import true_columns
     from workbench.ship.gear import SERVO_LAG_S, RudderLimits, gear_params, vessel_limits
+    from workbench.ship.speed import at_speed
     from workbench.ship.vessels import particulars, preset
 
     params = preset(args.vessel)
@@ -70,6 +72,10 @@ def _simulate(args) -> int:
     if overrides:
         params = params.with_(**overrides, name=f"{params.name} (modified)")
     part = particulars(params.name)
+    scaling = None
+    if args.speed is not None:  # the hull's K', T' held: K and T1, T2, T3 rescale with U
+        scaling = at_speed(params, args.speed, part)
+        params, part = scaling.params, replace(part, speed_mps=scaling.speed_mps)
     gear = vessel_limits(params.name)
     servo = {None: gear.servo_lag_s, "servo": SERVO_LAG_S, "article": None}[args.gear]
     limits = None if args.no_limits else RudderLimits(
@@ -115,6 +121,8 @@ def _simulate(args) -> int:
     print(f"wrote {len(log)} samples ({duration:g} s at {args.dt:g} s) of {params.name} "
           f"under {exc.describe()}, {limits.describe() if limits else 'unlimited rudder'}, "
           f"{pilot.describe(params.k_p)}, {environment.describe()} to {args.out}", file=sys.stderr)
+    if scaling is not None:
+        print(scaling.describe(), file=sys.stderr)
     if traj.diverged is not None and traj.diverged.any():
         print("warning: the simulation stopped early: a state left its physical range (unstable loop)",
               file=sys.stderr)
@@ -314,7 +322,9 @@ def build_parser() -> Parser:
     g.add_argument("--nonlinear", default=None, metavar="N1,N3",
                    help="manoeuvring term H(r) = n1·r + n3·r³ (n1 < 0: directionally unstable; n3 in s²); "
                         "write --nonlinear=-0.3,500 when n1 is negative")
-    g.add_argument("--speed", type=float, default=None, help="forward speed, m/s (default: the vessel's)")
+    g.add_argument("--speed", type=float, default=None,
+                   help="forward speed, m/s (default: the vessel's); K and T1, T2, T3 rescale with it "
+                        "(K' = K·L/U, T' = T·U/L held), and the ship sails at it")
     g.add_argument("--manoeuvre", default=None, choices=("zigzag10", "zigzag20", "turning"),
                    help="a standard manoeuvre instead of --excitation; prints its measures and the IMO criteria")
     g.add_argument("--extra-columns", action="store_true",

@@ -3,7 +3,8 @@
 * ``vessels`` — the vessel record (Nomoto parameters, particulars, gear limits, look) and the presets
 * ``model`` — Eq. 1, 3, 5: the one home of the transfer function, state space, poles and stability limit
 * ``autopilot`` — the article's P controller (Eq. 5) and PD / PID
-* ``gear`` — the steering gear's angle and rate limits (the physical side of Eq. 3)
+* ``gear`` — the steering gear: angle and rate limits, the article's lag or a rate-limited servo (Eq. 3)
+* ``speed`` — the model at another speed, K′ = K·L/U and T′ = T·U/L held
 * ``environment`` — wind, current and waves on the heading
 * ``sensors`` — what the gyro compass and rudder indicator record
 * ``kinematics`` — where the ship is, from heading and speed
