@@ -46,6 +46,7 @@ def _reproduce(args) -> int:
 
 def _simulate(args) -> int:
     import io
+    from dataclasses import replace
 
     import numpy as np
 
@@ -57,7 +58,8 @@ def _simulate(args) -> int:
     from workbench.errors import InvalidParametersError
     from workbench.data.logio import write_log_csv
     from workbench.data.records import true_columns
-    from workbench.ship.gear import RudderLimits
+    from workbench.ship.gear import SERVO_LAG_S, RudderLimits, gear_params, vessel_limits
+    from workbench.ship.speed import at_speed
     from workbench.ship.vessels import particulars, preset
 
     params = preset(args.vessel)
@@ -71,9 +73,15 @@ def _simulate(args) -> int:
     if overrides:
         params = params.with_(**overrides, name=f"{params.name} (modified)")
     part = particulars(params.name)
+    scaling = None
+    if args.speed is not None:  # the hull's K', T' held: K and T1, T2, T3 rescale with U
+        scaling = at_speed(params, args.speed, part)
+        params, part = scaling.params, replace(part, speed_mps=scaling.speed_mps)
+    gear = vessel_limits(params.name)
+    servo = {None: gear.servo_lag_s, "servo": SERVO_LAG_S, "article": None}[args.gear]
     limits = None if args.no_limits else RudderLimits(
-        float(np.rad2deg(part.rudder_limit)) if args.rudder_limit is None else args.rudder_limit,
-        float(np.rad2deg(part.rudder_rate_limit)) if args.rate_limit is None else args.rate_limit)
+        gear.max_angle_deg if args.rudder_limit is None else args.rudder_limit,
+        gear.max_rate_deg_s if args.rate_limit is None else args.rate_limit, servo)
     base = autopilot.suggested(params, args.controller)
     pilot = autopilot.Autopilot(args.controller, k_d=base.k_d if args.k_d is None else args.k_d,
                                 k_i=base.k_i if args.k_i is None else args.k_i,
@@ -91,7 +99,7 @@ def _simulate(args) -> int:
         default_duration = 6000.0 if params.T1 > 10 else 900.0
     duration = args.duration if args.duration is not None else default_duration
     if exc.kind == "heading" and not args.allow_unstable:  # open-loop manoeuvres have no autopilot
-        autopilot.require_stable(params, pilot)
+        autopilot.require_stable(gear_params(params, limits), pilot)
     speed = part.speed_mps if args.speed is None else args.speed
     sensor = simulation.SensorModel(heading_sigma_deg=args.noise, rudder_sigma_deg=args.rudder_noise,
                                     outlier_fraction=args.outliers, seed=args.seed)
@@ -114,12 +122,14 @@ def _simulate(args) -> int:
     print(f"wrote {len(log)} samples ({duration:g} s at {args.dt:g} s) of {params.name} "
           f"under {exc.describe()}, {limits.describe() if limits else 'unlimited rudder'}, "
           f"{pilot.describe(params.k_p)}, {environment.describe()} to {args.out}", file=sys.stderr)
+    if scaling is not None:
+        print(scaling.describe(), file=sys.stderr)
     if traj.diverged is not None and traj.diverged.any():
         print("warning: the simulation stopped early: a state left its physical range (unstable loop)",
               file=sys.stderr)
     if args.manoeuvre:
         measures = manoeuvres.measure(args.manoeuvre, traj, part)
-        for line in manoeuvres.report_lines(measures):
+        for line in manoeuvres.report_lines(measures, part):
             print(line, file=sys.stderr)
     return 0
 
@@ -201,7 +211,10 @@ def build_parser() -> Parser:
     g = p.add_argument_group("steering gear (on by default, the vessel's limits)")
     g.add_argument("--rudder-limit", type=float, default=None, help="rudder angle limit, deg (default 35)")
     g.add_argument("--rate-limit", type=float, default=None,
-                   help="rudder rate limit, deg/s (default: 2.3 cargo/mariner, 10 patrol)")
+                   help="rudder rate limit, deg/s (default: 65/28 = 2.32 cargo/mariner, 10 patrol)")
+    g.add_argument("--gear", default=None, choices=("servo", "article"),
+                   help="gear law: servo (rate-limited, 0.5 s lag; default cargo/mariner) or article "
+                        "(T_m lag in series with the limits; default patrol)")
     g.add_argument("--no-limits", action="store_true", help="the article's unlimited gear")
     g = p.add_argument_group("autopilot")
     g.add_argument("--controller", default="p", choices=("p", "pd", "pid"), help="default p (the article's)")
@@ -223,7 +236,9 @@ def build_parser() -> Parser:
     g.add_argument("--nonlinear", default=None, metavar="N1,N3",
                    help="manoeuvring term H(r) = n1·r + n3·r³ (n1 < 0: directionally unstable; n3 in s²); "
                         "write --nonlinear=-0.3,500 when n1 is negative")
-    g.add_argument("--speed", type=float, default=None, help="forward speed, m/s (default: the vessel's)")
+    g.add_argument("--speed", type=float, default=None,
+                   help="forward speed, m/s (default: the vessel's); K and T1, T2, T3 rescale with it "
+                        "(K' = K·L/U, T' = T·U/L held), and the ship sails at it")
     g.add_argument("--manoeuvre", default=None, choices=("zigzag10", "zigzag20", "turning"),
                    help="a standard manoeuvre instead of --excitation; prints its measures and the IMO criteria")
     g.add_argument("--extra-columns", action="store_true",
