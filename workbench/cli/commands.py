@@ -179,12 +179,14 @@ def _format_identification(out: dict) -> str:
     selection = out.get("selection")
     if selection:
         lines.append("  structures compared (fit % of the free run from the measured initial state):")
-        lines.append(f"    {'structure':<14}{'held-out':>10}{'whole run':>11}{'short-horizon':>15}{'AIC':>10}")
+        lines.append(f"    {'structure':<14}{'held-out':>10}{'whole run':>11}{'short-horizon':>15}{'BIC':>10}")
         for row in selection["rows"]:
             lines.append(f"    {row['structure']:<14}{num(row['heading_fit_percent'], '.1f'):>10}"
                          f"{num(row['heading_fit_whole_percent'], '.1f'):>11}"
-                         f"{num(row['prediction_fit_percent'], '.1f'):>15}{num(row['aic'], '.1f'):>10}")
+                         f"{num(row['prediction_fit_percent'], '.1f'):>15}{num(row['bic'], '.1f'):>10}")
         lines.append(f"  selected: {selection['why']}")
+        if selection.get("verdict"):
+            lines.append(f"  verdict: {selection['verdict']}")
     for key, value in (out.get("metrics") or {}).items():
         if key == "zigzag":
             for which in ("measured", "predicted"):

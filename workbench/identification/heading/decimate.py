@@ -102,6 +102,33 @@ def decimation_factor(log: Log, train_fraction: float) -> tuple[int, float]:
     return max(q, 1), T
 
 
+def _full_rate_input(log: Log, options, q: int):
+    """The command through the steering gear, chosen and fitted at the full rate, decimated (or None).
+
+    The gear's time constant T_m is often a few samples of the decimated log, where its
+    first-order-hold response to a decimated command would miss; fitted at the full rate
+    the gear rudder is a noise-free input, and the same low-pass keeps it aligned with
+    the heading. None: no command, or the measured rudder drives the model.
+    """
+    from workbench.data.records import split_index
+    from workbench.identification.heading.gear import select_input
+    from workbench.identification.quality.noise import sensor_sigma
+
+    if log.rudder_cmd is None or options.output_error.input == "measured":
+        return None
+    delta = np.asarray(log.rudder, dtype=float)
+    n_train = split_index(delta.size, options.train_fraction)
+    s_delta = options.sigma_rudder if options.sigma_rudder is not None else sensor_sigma(delta[:n_train])
+    model_delta, label, gear, warnings = select_input(log, delta, n_train, log.dt, s_delta, options)
+    if label.startswith("measured rudder"):
+        return {"label": label, "gear": gear, "warnings": warnings, "rudder": None, "sensitivity": None}
+    sos = butter(8, CUTOFF_SHARE / q, output="sos")
+    cmd = np.asarray(log.rudder_cmd, dtype=float)
+    sens = gear.rudder_sensitivity(cmd, log.dt) if gear is not None and gear.sigma_T_m > 0 else None
+    return {"label": label, "gear": gear, "warnings": warnings, "rudder": sosfiltfilt(sos, model_delta)[::q],
+            "sensitivity": None if sens is None else sosfiltfilt(sos, sens)[::q]}
+
+
 def for_fitting(log: Log, options) -> tuple[Log, dict]:
     """(the log the heading fits use, a settings entry saying how it was made).
 
@@ -119,7 +146,11 @@ def for_fitting(log: Log, options) -> tuple[Log, dict]:
         rudder, bad_d = hampel(np.asarray(log.rudder, dtype=float))
         replaced = int(bad.sum() + bad_d.sum())
         log = replace(log, heading=heading, rudder=rudder)
-    return decimate_log(log, q), {
+    model_input = _full_rate_input(log, options, q)
+    small = decimate_log(log, q)
+    if model_input is not None:
+        small.meta["model_input"] = model_input
+    return small, {
         "factor": q, "outliers_replaced": replaced, "fit_dt_s": q * h, "original_samples": len(log), "probe_first_order_T_s": T,
         "filter": f"zero-phase Butterworth order 8, cut-off {CUTOFF_SHARE * 0.5 / (q * h):.3g} Hz",
         "rule": f"{POINTS_PER_T} samples per first-order T, {MIN_SAMPLES}–{MAX_SAMPLES} samples"}

@@ -25,6 +25,12 @@ from workbench.identification.models.response import lag
 GEAR_EXCESS = 0.5
 #: ... plus this share of the rudder's standard deviation (the floor for noise-free logs).
 GEAR_FLOOR = 1e-5
+#: Rudder noise below this share of the rudder's spread counts as none (a real indicator's noise
+#: is 1e-3 of it or more; a simulated or 12-digit log's, 1e-10 or less).
+EXACT_RUDDER = 1e-6
+#: The measured rudder drives the model when its noise's heading random walk is below this share
+#: of the heading noise (:func:`rudder_is_exact_enough`).
+RANDOM_WALK_SHARE = 0.05
 #: Range of T_m searched when it is fitted, in sample steps (lower) and log durations (upper).
 GEAR_RANGE = (0.05, 0.2)
 
@@ -131,18 +137,68 @@ def gear_agrees(fit: GearFit, sigma_rudder: float, delta: np.ndarray) -> tuple[b
     return excess <= GEAR_EXCESS * sigma_rudder + GEAR_FLOOR * float(np.std(delta)), excess
 
 
+def _rough_gain(psi: np.ndarray, delta: np.ndarray, h: float) -> float:
+    """|K|, 1/s, to within a factor of a few: ψ ≈ K·∫δ − K·T·δ + a·t + b by least squares.
+
+    Only sizes the rudder-noise random walk for :func:`rudder_is_exact_enough`; the
+    fits never use it.
+    """
+    from workbench.identification.models.response import integral
+
+    t = h * np.arange(psi.size)
+    A = np.column_stack([integral(delta, h), delta, t, np.ones_like(t)])
+    scale = np.linalg.norm(A, axis=0)
+    scale[scale == 0] = 1.0
+    coef = np.linalg.lstsq(A / scale, psi, rcond=None)[0] / scale
+    return float(abs(coef[0])) if np.isfinite(coef[0]) else 0.0
+
+
+def rudder_is_exact_enough(log: Log, delta_meas: np.ndarray, n_train: int, h: float, sigma_rudder: float,
+                           options: IdentifyOptions) -> tuple[bool, str]:
+    """(the measured rudder can drive the model as well as the command could, why).
+
+    The command through a gear model is worth its model error only when the rudder
+    sensor's noise matters: white rudder noise σδ integrates through K/s into a heading
+    random walk of σ = |K|·σδ·√(Δt·D) over the D seconds of training data. Where that is
+    below ``RANDOM_WALK_SHARE`` of the heading noise σψ (an exact rudder channel:
+    σδ = 0, or a rudder sensor much finer than the compass), the measured rudder is the
+    plant's own input and no gear model can do better.
+    """
+    s_psi = options.sigma_heading
+    if s_psi is None:
+        from workbench.identification.quality.noise import sensor_sigma
+
+        s_psi = sensor_sigma(np.asarray(log.heading, dtype=float)[:n_train])
+    from workbench.identification.quality.noise import smooth_noise_sigma
+
+    scale = float(np.std(delta_meas[:n_train]))
+    if min(sigma_rudder, smooth_noise_sigma(delta_meas[:n_train])) <= EXACT_RUDDER * max(scale, 1e-300):
+        return True, "exact: no rudder-sensor noise"
+    psi = np.asarray(log.heading, dtype=float)[:n_train]
+    walk = _rough_gain(np.unwrap(psi), delta_meas[:n_train], h) * sigma_rudder * np.sqrt(h * n_train * h)
+    if walk <= RANDOM_WALK_SHARE * s_psi:
+        return True, (f"its noise adds a heading random walk of {np.rad2deg(walk):.2g}° over the training "
+                      f"data, below {RANDOM_WALK_SHARE:g} of the heading noise {np.rad2deg(s_psi):.2g}°")
+    return False, ""
+
+
 def select_input(log: Log, delta_meas: np.ndarray, n_train: int, h: float, sigma_rudder: float,
                  options: IdentifyOptions):
     """The rudder that drives the model: the command through the fitted gear, or the measured one.
 
     Returns (rudder over the whole log, label, GearFit or None, warnings).
-    ``options.output_error.input``: ``"auto"`` (command when logged and the
-    gear explains the measured rudder), ``"measured"``, ``"command"``.
+    ``options.output_error.input``: ``"auto"`` (the measured rudder when its noise
+    does not matter, :func:`rudder_is_exact_enough`; else the command when logged and
+    the gear explains the measured rudder), ``"measured"``, ``"command"``.
     """
     mode = options.output_error.input
     cmd = log.rudder_cmd
     if mode == "measured" or (cmd is None and mode == "auto"):
         return delta_meas, "measured rudder", None, []
+    if mode == "auto":
+        exact, why = rudder_is_exact_enough(log, delta_meas, n_train, h, sigma_rudder, options)
+        if exact:
+            return delta_meas, f"measured rudder ({why})", None, []
     if cmd is None:
         raise NotIdentifiableError("output_error.input = 'command' but the log has no rudder_cmd")
     cmd = np.asarray(cmd, dtype=float)

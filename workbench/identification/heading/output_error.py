@@ -228,10 +228,13 @@ def fit_output_error(log: Log, options, D: LogData, first) -> IdentificationResu
                                  "free_e2": float(beta[5])},
     })
     input_term = None
-    if D.gear is not None and D.input_label != "measured rudder" and D.gear.sigma_T_m > 0:
+    if D.gear is not None and not D.input_label.startswith("measured rudder") and D.gear.sigma_T_m > 0:
         # the fitted T_m is uncertain too: its effect on the plant estimate widens the intervals
-        cmd = np.asarray(log.rudder_cmd, dtype=float)[:n_train]
-        input_term = (hold_corrected(D.gear.rudder_sensitivity(cmd, h)), D.gear.sigma_T_m)
+        if D.input_sensitivity is not None:  # the gear was fitted at the full rate, before decimation
+            sens = np.asarray(D.input_sensitivity, dtype=float)[:n_train]
+        else:
+            sens = D.gear.rudder_sensitivity(np.asarray(log.rudder_cmd, dtype=float)[:n_train], h)
+        input_term = (hold_corrected(sens), D.gear.sigma_T_m)
     cov = uncertainty.attach(result, prob, beta, T1, T2, c, D.sigma_heading, D.sigma_rudder_in_model,
                              input_term=input_term)
     _integrator_limit(result, cov, duration, first)

@@ -46,6 +46,7 @@ class LogData:
     state0: tuple
     warnings: list = field(default_factory=list)
     settings: dict = field(default_factory=dict)
+    input_sensitivity: np.ndarray | None = None   # ∂(model rudder)/∂T_m when set with the input
 
     def with_window(self, time_scale: float) -> "LogData":
         """The same data with the initial-state window sized for a model time scale (s) and the noise."""
@@ -76,13 +77,20 @@ def prepare(log: Log, options: IdentifyOptions, min_samples: int = 50) -> LogDat
         s_psi = options.sigma_heading if options.sigma_heading is not None else sensor_sigma(psi[:n_train])
         s_delta = options.sigma_rudder if options.sigma_rudder is not None else sensor_sigma(delta[:n_train])
         source = "estimated from third differences and the quantisation step"
-    model_delta, label, gear, warnings = select_input(log, delta, n_train, h, s_delta, options)
+    chosen = log.meta.get("model_input")  # chosen at the full rate before decimation
+    if chosen is None:
+        model_delta, label, gear, warnings = select_input(log, delta, n_train, h, s_delta, options)
+        sensitivity = None
+    else:
+        model_delta = delta if chosen["rudder"] is None else np.asarray(chosen["rudder"], dtype=float)
+        label, gear, warnings, sensitivity = chosen["label"], chosen["gear"], chosen["warnings"], chosen["sensitivity"]
     window = int(np.clip(FIRST_WINDOW_S / h, 10, max(10, 0.05 * psi.size)))
     data = LogData(t=np.asarray(log.t, dtype=float), psi=psi, delta=model_delta, delta_measured=delta, h=h,
                    n_train=n_train, sigma_heading=float(s_psi), sigma_rudder=float(s_delta),
-                   sigma_rudder_in_model=float(s_delta) if label == "measured rudder" else 0.0,
+                   sigma_rudder_in_model=float(s_delta) if label.startswith("measured rudder") else 0.0,
                    sigma_source=source, input_label=label, gear=gear, outliers_replaced=n_outliers,
-                   window=window, state0=initial_state(psi, h, 0, window), warnings=list(warnings))
+                   window=window, state0=initial_state(psi, h, 0, window), warnings=list(warnings),
+                   input_sensitivity=sensitivity)
     data.settings.update(sigma_heading=data.sigma_heading, sigma_rudder=data.sigma_rudder,
                          sigma_rudder_in_model=data.sigma_rudder_in_model, sigma_source=source, input=label,
                          outliers_replaced=n_outliers, train_samples=n_train,

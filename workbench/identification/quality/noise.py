@@ -4,6 +4,9 @@
   the article's Eq. 21), through :func:`scipy.stats.median_abs_deviation`.
 * :func:`white_noise_sigma` — σ of white sensor noise on a smooth signal
   from third differences (Var Δ³e = 20σ²).
+* :func:`smooth_noise_sigma` — the same from the lowest of the 3rd, 5th and 7th differences:
+  equal to σ for white noise, far below the 3rd-difference value on a noise-free sampled signal
+  (whose differences shrink as Δt^k).
 * :func:`sensor_sigma` — the one rule for a log's sensor σ: white noise or
   the quantisation step, whichever is larger.
 * :func:`hampel` — isolated spikes replaced by the running median.
@@ -39,6 +42,23 @@ def white_noise_sigma(x: np.ndarray) -> float:
     if d3.size < 10:
         return 0.0
     return mad_sigma(d3) / np.sqrt(20.0)
+
+
+def smooth_noise_sigma(x: np.ndarray) -> float:
+    """σ of white noise on a smooth signal: the least of the estimates from 3rd, 5th, 7th differences.
+
+    Var Δᵏe = C(2k, k)·σ² for white noise, so every order gives σ; a noise-free signal's own
+    k-th differences fall as Δt^k, so a higher order shows when the 3rd-difference value was
+    the signal's curvature rather than noise (an exact simulated rudder: 5e-7 rad from Δ³,
+    6e-13 from Δ⁷).
+    """
+    x = np.asarray(x, dtype=float)
+    out = []
+    for k, norm in ((3, 20.0), (5, 252.0), (7, 3432.0)):
+        d = np.diff(x, k)
+        if d.size >= 10:
+            out.append(mad_sigma(d) / np.sqrt(norm))
+    return float(min(out)) if out else 0.0
 
 
 def sensor_sigma(x: np.ndarray) -> float:

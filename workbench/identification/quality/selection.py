@@ -1,42 +1,55 @@
-"""Model selection: the simplest structure the data support, and why (``auto``, the default).
+"""Model selection by likelihood: the structure the data support, and why (``auto``, the default).
 
-Every structure (:mod:`~workbench.identification.models.structures`) is fitted on
-the training part. A more complex structure replaces the current choice
-(first-order to start with) only when all of these hold:
+Every structure (:mod:`~workbench.identification.models.structures`) is fitted
+on the training part. They are then compared on one prediction-error
+likelihood (:func:`pem_innovations`): each model's free run over the training
+part, its initial heading and yaw rate ψ0, r0 refitted by least squares (two
+nuisance numbers shared by every structure; r'0 read from the data), and its
+residual passed through the innovations filter of the ARIMA(0,1,1) heading
+noise model, (1 − q⁻¹)/(1 − c·q⁻¹), with the noise pole c fitted per
+structure. The innovations filter is monic, so the Gaussian log-likelihood
+is −n/2·ln(mean ε²) up to a constant, and
 
-* its free run from the measured state fits the held-out part better by
-  ``MARGIN`` percentage points, or by a quarter of the remaining misfit
-  100 − fit when that is smaller (validation on data the fit never saw);
-* its Akaike criterion on training predictions over two first-order time
-  constants (at most ``PREDICTION_SEGMENTS`` of them), each from its
-  measured state, is lower,
-  AIC = n_eff·ln(mean e²) + 2k, with n_eff the training samples divided by
-  the first-order prediction error's correlation length (the samples of a coloured residual are
-  not independent; counting them all would always favour the larger model);
-* its free run over the whole log (the initial yaw rate refitted for every
-  structure alike, mean removed: a noisy measured r0 is a transient and an
-  offset T·Δr0 for a stable ship, whatever the structure) fits at least as
-  well as the first-order model's, and its K/T has the first-order model's sign.
+    BIC = n·ln(mean ε²) + k·ln n,   k = parameters + c + the initial state (ψ0, r0; and r'0 for second order),
+
+(Schwarz 1978). A more complex structure replaces the simpler choice when its
+BIC is lower by more than ``BIC_STRONG`` (2·ln Bayes factor > 6: "strong"
+evidence, Kass & Raftery 1995), which for nested structures is a
+likelihood-ratio test 2·ΔlnL > k·ln n + 6 (far stricter than χ²₂ at 0.1 %
+on any log of more than a few hundred samples).
+
+Checks on data the likelihood never saw or does not weigh, each a veto, not a vote:
+
+* the held-out free run (:func:`anchored_run`: the same refitted ψ0, r0,
+  extended over the whole log, scored on the held-out part) must not fit
+  worse than the first-order model's by more than ``HELD_OUT_SLACK`` of
+  the first-order misfit 100 − fit (at least ``HELD_OUT_FLOOR`` points);
+* the whole-run free run (the same, scored on the whole log, mean
+  removed) must fit at least as well as the first-order model's, less
+  the same slack;
+* its K/T must have the first-order model's sign.
 
 The result is the chosen structure's, with ``selection`` holding the
-comparison table and the reason.
+comparison table, the reason and a one-line ``verdict`` (:mod:`~workbench.identification.quality.verdict`).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.optimize import minimize_scalar
 
+from workbench.identification.models.response import whiten
 from workbench.identification.models.structures import FIRST, NONLINEAR, SECOND
-from workbench.identification.quality.uncertainty import block_length
 
-#: Held-out fit improvement, percentage points, a more complex structure must show ...
-MARGIN = 2.0
-#: ... or this share of the remaining misfit 100 − fit, when that is smaller (fits near 100 %).
-MARGIN_SHARE = 0.25
-#: Most training prediction segments the information criterion uses.
-PREDICTION_SEGMENTS = 40
-#: Parameters per structure (initial states are measured, not fitted).
+#: BIC difference a more complex structure must win by (2·ln Bayes factor: "strong" evidence).
+BIC_STRONG = 6.0
+#: Share of the first-order model's misfit 100 − fit a complex structure may lose on held-out data ...
+HELD_OUT_SLACK = 0.1
+#: ... and the least slack, percentage points (noise moves free-run fits by this much).
+HELD_OUT_FLOOR = 0.5
+#: Model parameters per structure (the noise pole c and the refitted initial state are added).
 N_PARAMS = {FIRST: 3, NONLINEAR: 4, SECOND: 5}
+STATES = {FIRST: 2, NONLINEAR: 2, SECOND: 3}
 
 
 def _sign(res) -> float:
@@ -46,125 +59,142 @@ def _sign(res) -> float:
 def compare_with_first(res, first) -> None:
     """Warn when ``res`` predicts worse than the first-order model or disagrees on the sign of K."""
     f, f1 = res.metrics.get("heading_fit_percent"), first.metrics.get("heading_fit_percent")
-    if f is not None and f1 is not None and f < f1 - 0.5:
-        res.warnings.append(f"the {res.structure} model's held-out fit {f:.1f} % is below the first-order "
-                            f"model's {f1:.1f} %: prefer the first-order model for this log")
     res.metrics["first_order_heading_fit_percent"] = f1
     if _sign(res) != _sign(first) and not any(w.startswith("SIGN OF K") for w in res.warnings):
         res.warnings.insert(0, f"SIGN OF K DISAGREES with the first-order fit (K/T {first.model.K_over_T:.4g}): "
                                f"the {res.structure} model is not trustworthy on this log")
+    if res.selection is None and f is not None and f1 is not None and f < f1 - 0.5:
+        # a single-structure method: no likelihood comparison was made, so say what the free runs show
+        res.warnings.append(f"the {res.structure} model's held-out fit {f:.1f} % is below the first-order "
+                            f"model's {f1:.1f} %: prefer the first-order model for this log")
 
 
-def _offset_free_run(model, o, D):
-    """The whole-log free run from the measured state, with the initial yaw rate r0 refitted.
+def anchored_run(model, D):
+    """The model's free run over the whole log, its initial state refitted on the training part.
 
-    One nuisance number shared by every structure: the r0 read from the first
-    seconds of a noisy log can be off enough that a stable ship's free run
-    carries a transient and an offset T·Δr0 that say nothing about the
-    structure. Its effect is found by a finite difference of the free run.
+    Starts from the state measured in the first seconds (:func:`~workbench.identification.quality.validation.initial_state`)
+    and moves ψ0, r0 (and r'0 for the second-order model, whose third state it is) by least
+    squares on the training samples only: a noisy measured r0 is a transient and an offset
+    T·Δr0 for a stable ship, whatever the structure, and says nothing about it. The effect of
+    each state is found by a finite difference of the free run.
     """
-    if D is None:
-        return o.heading_predicted
     from workbench.identification.quality.validation import initial_state
 
     psi0, r0, r_dot0 = initial_state(D.psi, D.h, 0, D.window)
-    base = o.heading_predicted
-    dr = max(abs(r0), float(np.std(np.diff(base))) / D.h, 1e-6) * 1e-3
-    sens = (model.heading(o.t, D.delta, psi0, r0 + dr, r_dot0) - base) / dr
-    n = o.validation_start
-    ss = float(sens[:n] @ sens[:n])
-    if not np.isfinite(ss) or ss <= 0:
+    base = model.heading(D.t, D.delta, psi0, r0, r_dot0)
+    scale = max(abs(r0), float(np.std(np.diff(base))) / D.h, 1e-6)
+    cols = [np.ones_like(base)]
+    dr = scale * 1e-3
+    cols.append((model.heading(D.t, D.delta, psi0, r0 + dr, r_dot0) - base) / dr)
+    if model.structure == SECOND:
+        dd = max(abs(r_dot0), scale / max(model.T2, D.h)) * 1e-3
+        cols.append((model.heading(D.t, D.delta, psi0, r0, r_dot0 + dd) - base) / dd)
+    S = np.column_stack(cols)
+    n = D.n_train
+    if not np.all(np.isfinite(S)) or not np.all(np.isfinite(base)):
         return base
-    step = float(sens[:n] @ (o.heading_measured[:n] - base[:n])) / ss
-    return base + step * sens
+    coef, *_ = np.linalg.lstsq(S[:n], D.psi[:n] - base[:n], rcond=None)
+    return base + S @ coef
 
 
-def _prediction_errors(model, D, n: int, horizon: int) -> np.ndarray:
-    """Errors of free runs ``horizon`` samples long over the training part, each from its measured state.
+def pem_innovations(run, D) -> tuple[np.ndarray, float]:
+    """(innovations ε over the training part, noise pole c) of a free run under the ARIMA(0,1,1) noise model.
 
-    The information criterion's residual: it measures how well the structure
-    predicts the ship's response over its own time scale; a whole-record free
-    run would be dominated by the slow drift an error of one measured initial
-    state (or the integrated rudder noise) builds up, which no structure models.
+    c minimises the innovations' variance (the prediction-error estimate of the noise model
+    for this structure); c = 1 is plain output error.
     """
-    from workbench.identification.quality.validation import free_run
-
-    out, k = [], 0
-    while k + max(horizon // 2, 3) <= n:
-        stop = min(k + horizon, n)
-        run = free_run(model, D.t[:stop], D.psi[:stop], D.delta[:stop], k, min(D.window, stop - k))
-        out.append(D.psi[k:stop] - run)
-        k = stop
-    return np.concatenate(out) if out else np.zeros(1)
+    e = D.psi[:D.n_train] - run[:D.n_train]
+    if not np.all(np.isfinite(e)):
+        return np.full(e.size, np.inf), 1.0
+    cost = lambda c: float(np.mean(whiten(e, c) ** 2))  # noqa: E731
+    sol = minimize_scalar(cost, bounds=(0.0, 1.0 - 1e-9), method="bounded", options={"xatol": 1e-5})
+    c = float(sol.x) if sol.fun < cost(1.0) else 1.0
+    return whiten(e, c), c
 
 
-def _horizon(first, D, n: int) -> int:
-    """Prediction horizon, samples: two first-order time constants, as in the validation's prediction fit."""
-    T = abs(first.model.T)
-    # at least n / PREDICTION_SEGMENTS samples: on long logs of fast ships the segments stay few
-    return int(np.clip(max(2.0 * T / D.h if np.isfinite(T) else np.inf, n / PREDICTION_SEGMENTS), 20, max(20, n // 4)))
+def _fit(meas, pred) -> float:
+    spread = np.linalg.norm(meas - np.mean(meas))
+    err = pred - meas
+    return float(100.0 * (1.0 - np.linalg.norm(err - np.mean(err)) / spread)) if spread > 0 else 0.0
 
 
-def _row(name, res, n_eff, D=None, horizon: int = 0):
-    o = res.overlay
-    n = o.validation_start
-    # the heading offset is a nuisance shared by every structure: a stable ship turns an error of the
-    # measured initial yaw rate into a constant offset T·Δr0 that says nothing about the structure
-    # (near the integrator limit the same error is a ramp, which the mean does not remove)
-    whole = _offset_free_run(res.model, o, D) - o.heading_measured
-    e = _prediction_errors(res.model, D, n, horizon) if D is not None else whole[:n] - np.mean(whole[:n])
-    mse = float(np.mean(e * e))
-    aic = n_eff * np.log(max(mse, 1e-300)) + 2 * N_PARAMS[name]
-    spread = np.linalg.norm(o.heading_measured - np.mean(o.heading_measured))
-    whole_fit = 100.0 * (1.0 - np.linalg.norm(whole - np.mean(whole)) / spread) if spread > 0 else 0.0
+def _row(name, res, D):
+    run = anchored_run(res.model, D)
+    eps, c = pem_innovations(run, D)
+    n = eps.size
+    mse = float(np.mean(eps * eps))
+    k = N_PARAMS[name] + STATES[name] + 1
+    log_l = -0.5 * n * np.log(max(mse, 1e-300)) if np.isfinite(mse) else -np.inf
+    n_train = D.n_train
+    held = run[n_train:]
+    meas = D.psi[n_train:]
+    # held-out: the training offset is kept (fitted on the training part); scored as fit % of the held-out heading
+    spread = np.linalg.norm(meas - np.mean(meas))
+    held_fit = float(100.0 * (1.0 - np.linalg.norm(held - meas) / spread)) if spread > 0 else 0.0
     return {"structure": name, "parameters": N_PARAMS[name],
             "heading_fit_percent": res.metrics.get("heading_fit_percent"),
             "heading_fit_whole_percent": res.metrics.get("heading_fit_whole_percent"),
-            "heading_fit_whole_offset_free_percent": float(whole_fit),
+            "heading_fit_held_out_anchored_percent": held_fit,
+            "heading_fit_whole_offset_free_percent": _fit(D.psi, run),
             "prediction_fit_percent": res.metrics.get("prediction_fit_percent"),
-            "aic": float(aic), "K_over_T_sign": _sign(res), "warnings": len(res.warnings)}
+            "log_likelihood": float(log_l), "noise_pole_c": c, "innovations_rms_deg": float(np.rad2deg(np.sqrt(mse))),
+            "aic": float(-2.0 * log_l + 2 * k), "bic": float(-2.0 * log_l + k * np.log(n)),
+            "K_over_T_sign": _sign(res), "warnings": len(res.warnings)}
 
 
-def select(results: dict, failures: dict, D=None):
-    """The chosen result, with ``selection`` = {chosen, why, rows, failures, n_eff}."""
+def _slack(first_fit: float) -> float:
+    return max(HELD_OUT_FLOOR, HELD_OUT_SLACK * (100.0 - first_fit))
+
+
+def _vetoes(r, f) -> list[str]:
+    out = []
+    if r["K_over_T_sign"] != f["K_over_T_sign"]:
+        out.append("its K/T has the opposite sign")
+    for key, what in (("heading_fit_held_out_anchored_percent", "held-out free run"),
+                      ("heading_fit_whole_offset_free_percent", "whole-run free run")):
+        need = f[key] - _slack(f[key])
+        if not r[key] >= need:
+            out.append(f"its {what} fits {r[key]:.1f} %, below first-order's {f[key]:.1f} % less "
+                       f"{_slack(f[key]):.2g} points")
+    return out
+
+
+def select(results: dict, failures: dict, D):
+    """The chosen result, with ``selection`` = {chosen, why, rows, failures, criterion, verdict}."""
+    from workbench.identification.quality.verdict import verdict
+
     first = results[FIRST]
-    o = first.overlay
-    n = o.validation_start
-    if D is not None:
-        horizon = _horizon(first, D, n)
-        block = block_length(_prediction_errors(first.model, D, n, horizon))
-    else:
-        horizon = 0
-        block = block_length(o.heading_measured[:n] - o.heading_predicted[:n])
-    n_eff = max(n / block, 1.0)
-    rows = {name: _row(name, res, n_eff, D, horizon) for name, res in results.items()}
+    rows = {name: _row(name, res, D) for name, res in results.items()}
+    f = rows[FIRST]
     chosen, why = FIRST, []
     for name in (NONLINEAR, SECOND):
         if name not in rows:
             continue
-        r, c, f = rows[name], rows[chosen], rows[FIRST]
-        reasons = []
-        if r["K_over_T_sign"] != f["K_over_T_sign"]:
-            reasons.append("its K/T has the opposite sign")
-        key = "heading_fit_percent"
-        need = min(MARGIN, MARGIN_SHARE * (100.0 - c[key]))
-        if not (r[key] >= c[key] + need):
-            reasons.append(f"held-out fit {r[key]:.2f} % is not {need:.2g} points above "
-                           f"{chosen}'s {c[key]:.2f} %")
-        if not r["aic"] < c["aic"]:
-            reasons.append(f"AIC {r['aic']:.1f} is not below {chosen}'s {c['aic']:.1f}")
-        if not r["heading_fit_whole_offset_free_percent"] >= f["heading_fit_whole_offset_free_percent"]:
-            reasons.append(f"whole-run fit (offset removed) {r['heading_fit_whole_offset_free_percent']:.1f} % is "
-                           f"below first-order's {f['heading_fit_whole_offset_free_percent']:.1f} %")
-        if reasons:
-            why.append(f"not {name}: " + "; ".join(reasons))
+        r, c = rows[name], rows[chosen]
+        gain = c["bic"] - r["bic"]
+        vetoes = _vetoes(r, f)
+        if gain <= BIC_STRONG:
+            why.append(f"not {name}: BIC {r['bic']:.1f} vs {chosen}'s {c['bic']:.1f} (lower by {gain:.1f}, "
+                       f"needs > {BIC_STRONG:g})")
+        elif vetoes:
+            why.append(f"not {name}, although its BIC is lower by {gain:.1f}: " + "; ".join(vetoes))
         else:
-            why.append(f"{name} over {chosen}: held-out fit {r[key]:.2f} % vs "
-                       f"{c[key]:.2f} %, AIC {r['aic']:.1f} vs {c['aic']:.1f}")
+            lr = 2.0 * (r["log_likelihood"] - c["log_likelihood"])
+            why.append(f"{name} over {chosen}: BIC lower by {gain:.1f} (2·ΔlnL = {lr:.1f} for "
+                       f"{r['parameters'] - c['parameters']} more parameters), held-out free run "
+                       f"{r['heading_fit_held_out_anchored_percent']:.1f} % vs first-order's "
+                       f"{f['heading_fit_held_out_anchored_percent']:.1f} %")
             chosen = name
     for name, msg in failures.items():
         why.append(f"not {name}: {msg}")
     res = results[chosen]
+    res.method = "auto"
+    res.selection = {"chosen": chosen, "why": f"{chosen} — " + "; ".join(why) if why else chosen,
+                     "rows": list(rows.values()), "failures": dict(failures), "n": int(D.n_train),
+                     "criterion": (f"BIC of the prediction-error innovations (ARIMA(0,1,1) noise model, ψ0 and r0 "
+                                   f"refitted) lower by more than {BIC_STRONG:g}; vetoes: held-out and whole-run "
+                                   f"free runs within {HELD_OUT_SLACK:g} of first-order's misfit (≥ "
+                                   f"{HELD_OUT_FLOOR:g} points), same sign of K/T")}
     if chosen != FIRST:
         compare_with_first(res, first)
     nl = results.get(NONLINEAR)
@@ -174,9 +204,5 @@ def select(results: dict, failures: dict, D=None):
             f"[{nl.ci95['n3/T'][0]:.3g}, {nl.ci95['n3/T'][1]:.3g}]): the first-order T is an equivalent "
             f"constant for the yaw rates of this run, not the ship's linear T at r = 0 "
             f"(nonlinear: 1/T = {nl.model.n1_over_T:.3g} 1/s)")
-    res.method = "auto"
-    res.selection = {"chosen": chosen, "why": f"{chosen} — " + "; ".join(why) if why else chosen,
-                     "rows": list(rows.values()), "failures": dict(failures), "n_eff": n_eff,
-                     "criterion": f"held-out free-run fit (+{MARGIN:g} points or {MARGIN_SHARE:g} of the misfit), AIC with n_eff = {n_eff:.0f}, "
-                                  f"whole-run fit ≥ first-order, same sign of K/T"}
+    res.selection["verdict"] = verdict(res)
     return res
