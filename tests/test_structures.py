@@ -86,9 +86,11 @@ def test_options_reject_typos_and_bad_values():
     assert IdentifyOptions().structures == STRUCTURES
 
 
-@pytest.mark.parametrize("module", ["response", "noise", "structures", "result", "options", "uncertainty",
-                                    "validation", "first_order", "nonlinear", "output_error", "consistent",
-                                    "article", "selection", "heading_fits"])
+@pytest.mark.parametrize("module", ["models.response", "quality.noise", "models.structures", "result", "options",
+                                    "quality.uncertainty", "quality.validation", "quality.verdict",
+                                    "heading.first_order", "heading.nonlinear", "heading.output_error",
+                                    "regression.consistent", "regression.article", "quality.selection",
+                                    "heading.fits", "heading.gear", "heading.decimate"])
 def test_every_module_imports_on_its_own(module):
     # an import circle shows up as a partially initialised module when one is imported first
     proc = subprocess.run([sys.executable, "-c", f"import workbench.identification.{module}"],

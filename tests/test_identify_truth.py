@@ -1,0 +1,78 @@
+"""The default ``identify`` on the workbench's own ships: exact without noise, the true structure under noise.
+
+Truths: the parameters that generated each log through the closed-loop
+simulator (the vessel presets; a cargo ship with T2 = T3, whose pole and zero
+cancel, as a true first-order ship). Noise-free logs are identified to
+0.01 % with and without the steering gear's rate limit acting; under the
+page's demo noise the likelihood selects the structure that made the log.
+"""
+
+import numpy as np
+import pytest
+
+from workbench.experiments import excitation
+from workbench.identification import identify
+from workbench.ship.gear import RudderLimits, vessel_limits
+from workbench.ship.sensors import SensorModel
+from workbench.ship.vessels import CARGO, PATROL
+from workbench.simulation import run as simulation
+
+NAMES = ("K", "T1", "T2", "T3")
+
+
+def _log(params, duration, limits=None, amplitude=None, sigma_psi=0.0, sigma_delta=0.0, seed=0, dt=0.02):
+    exc = excitation.from_name("multisine", params, amplitude_deg=amplitude, seed=seed)
+    sensor = SensorModel(heading_sigma_deg=sigma_psi, rudder_sigma_deg=sigma_delta, seed=seed)
+    return simulation.run(params, exc, duration, dt=dt, sensor=sensor, limits=limits)
+
+
+@pytest.mark.parametrize("params, duration, limits, amplitude, rate_limited", [
+    (PATROL, 320.0, None, None, False),
+    (PATROL, 320.0, RudderLimits(35.0, 3.0), None, True),
+    (CARGO, 1500.0, None, None, False),
+    (CARGO, 1500.0, RudderLimits(35.0, 0.4), 30.0, True),
+])
+def test_noise_free_default_is_exact_with_and_without_active_rate_limits(params, duration, limits, amplitude,
+                                                                          rate_limited):
+    traj, log = _log(params, duration, limits, amplitude)
+    assert bool(np.any(traj.rate_limited)) == rate_limited  # the case is what it says
+    r = identify(log)
+    assert r.structure == "second-order", r.selection["why"]
+    assert r.settings["input"].startswith("measured rudder")  # the exact channel, no gear model in between
+    for k in NAMES:
+        assert getattr(r, k) == pytest.approx(getattr(params, k), rel=1e-4), k  # 0.01 %
+
+
+def test_the_command_drives_the_model_when_the_rudder_indicator_is_noisy():
+    """The rudder noise's heading random walk (|K|·σδ·√(Δt·D)) is larger than the heading noise
+    allows: the command through the gear, fitted at the full rate, drives the model."""
+    _, log = _log(CARGO, 1200.0, vessel_limits("cargo"), 30.0, 0.2, 0.1, seed=3)
+    r = identify(log)
+    assert r.settings["input"].startswith("rudder_cmd through gear")
+    assert r.settings["gear"]["T_m"] == pytest.approx(CARGO.T_m, rel=0.05)
+
+
+@pytest.mark.parametrize("seed", [0, 8])
+def test_demo_case_selects_second_order_and_the_intervals_cover_the_truth(seed):
+    # seeds 0 and 8 are those the earlier fixed-margin rule lost to first-order
+    _, log = _log(CARGO, 1200.0, vessel_limits("cargo"), 30.0, 0.2, 0.1, seed=seed)
+    r = identify(log)
+    assert r.structure == "second-order", r.selection["why"]
+    rows = {row["structure"]: row for row in r.selection["rows"]}
+    assert rows["second-order"]["bic"] < rows["first-order"]["bic"] - 6.0
+    for k in NAMES:
+        lo, hi = r.ci95[k]
+        assert lo <= getattr(CARGO, k) <= hi, (k, r.ci95[k])
+    # one verdict, and no warning beside it that tells the user to prefer another structure
+    assert r.selection["verdict"].startswith("second-order model, chosen by likelihood")
+    assert not any("prefer the first-order" in w for w in r.warnings)
+
+
+def test_true_first_order_ship_keeps_first_order():
+    ship = CARGO.with_(T2=6.0, T3=6.0, name="cargo")  # pole and zero cancel: T·r' + r = K·δ with T = T1
+    _, log = _log(ship, 1200.0, vessel_limits("cargo"), 30.0, 0.2, 0.1, seed=1)
+    r = identify(log)
+    assert r.structure == "first-order", r.selection["why"]
+    assert r.K == pytest.approx(ship.K, rel=0.02) and r.T1 == pytest.approx(ship.T1, rel=0.05)
+    lo, hi = r.ci95["K"]
+    assert lo <= ship.K <= hi
