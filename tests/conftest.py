@@ -3,18 +3,35 @@
 Browser tests are marked ``@pytest.mark.browser`` and skip (saying why) when
 ``/usr/bin/chromium`` is absent; CI installs it. Playwright drives that
 binary directly (``playwright install`` is never needed).
+
+Screenshots of the journeys go to a temporary folder (the ``shots`` fixture):
+a test run never rewrites the tracked ``assets/screenshots/``. To refresh the
+README's pictures, ask for it: ``WORKBENCH_SCREENSHOTS=assets/screenshots``.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import os
+
 import pytest
 
 CHROMIUM = Path("/usr/bin/chromium")
-#: Where the browser journeys save their screenshots, and the viewport they are taken at.
-SHOTS = Path(__file__).resolve().parents[1] / "assets" / "screenshots"
+#: The viewport the journeys are checked and photographed at.
 VIEWPORT = {"width": 1280, "height": 720}
+#: Environment variable naming the folder screenshots are saved to (relative to the repository).
+SHOTS_ENV = "WORKBENCH_SCREENSHOTS"
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="session")
+def shots(tmp_path_factory) -> Path:
+    """Where screenshots go: ``$WORKBENCH_SCREENSHOTS`` when set, else a temporary folder."""
+    asked = os.environ.get(SHOTS_ENV)
+    folder = (ROOT / asked) if asked else tmp_path_factory.mktemp("screenshots")
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
 
 
 @pytest.fixture(scope="module")

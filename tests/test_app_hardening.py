@@ -94,13 +94,18 @@ def test_sessions_are_capped_and_the_refused_tab_is_told(server):
     wait_for(lambda: len(server.workbench_sessions) == 2, 10)
     c = RawClient(server.get_port())
     wait_for(lambda: len(server.get_clients()) == 3, 10)
-    time.sleep(0.3)
+
+    def refused_texts():
+        refused = [cl for cid, cl in server.get_clients().items() if cid not in server.workbench_sessions]
+        return [[h.content for h in cl.gui._container_handle_from_uuid["root"]._children.values()
+                 if hasattr(h, "content")] for cl in refused]
+
+    # The third tab has been handled once it is told it was refused.
+    wait_for(lambda: any(any("workbench is full" in t for t in texts) for texts in refused_texts()), 10)
     assert len(server.workbench_sessions) == 2
-    refused = [cl for cid, cl in server.get_clients().items() if cid not in server.workbench_sessions]
-    assert len(refused) == 1
-    texts = [h.content for h in refused[0].gui._container_handle_from_uuid["root"]._children.values()
-             if hasattr(h, "content")]
-    assert any("workbench is full" in t and "2 tabs" in t for t in texts), texts
+    texts = refused_texts()
+    assert len(texts) == 1
+    assert any("workbench is full" in t and "2 tabs" in t for t in texts[0]), texts
     a.close()
     wait_for(lambda: len(server.workbench_sessions) == 1, 10)
     d = RawClient(server.get_port())  # a slot is free again
@@ -139,7 +144,7 @@ def test_hostile_control_values_are_cleaned_and_the_loop_keeps_running(server, f
     assert np.all(np.isfinite(session.history.column("psi")))
     if field == "warp":  # a clamped warp costs what the limit costs, no more
         t0, wall0 = session.sim.t, time.monotonic()
-        time.sleep(1.0)
+        wait_for(lambda: session.sim.t - t0 >= want, 10)  # about a second of wall time at that warp
         assert (session.sim.t - t0) / (time.monotonic() - wall0) <= 1.2 * want
     client.close()
 

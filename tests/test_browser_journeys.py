@@ -12,7 +12,7 @@ heading fit within a few points of the noise floor.
 Truths: the critical gain from :func:`workbench.experiments.responses.critical_gain`,
 the simulated states the session holds, the parameters the data were
 simulated with, and the noise floor computed from the sensor setting.
-Screenshots go to ``assets/screenshots/``.
+Screenshots go to the ``shots`` folder (conftest: temporary unless ``WORKBENCH_SCREENSHOTS`` names one).
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from workbench.ship.vessels import CARGO
 
 pytestmark = pytest.mark.browser
 
-from conftest import SHOTS, VIEWPORT
+from conftest import VIEWPORT
 
 
 def _in_viewport(box) -> bool:
@@ -44,7 +44,7 @@ def _chart_box(page, chart):
         " return {x: r.x, y: r.y, width: r.width, height: r.height}; }", chart.uuid) if chart.uuid else None
 
 
-def test_journey_1_gain_past_the_stability_limit(page_720):
+def test_journey_1_gain_past_the_stability_limit(page_720, shots):
     page, session = page_720
     open_tab(page, "Loop")
     page.locator("svg.pole-zero-map").wait_for(timeout=15000)
@@ -56,8 +56,7 @@ def test_journey_1_gain_past_the_stability_limit(page_720):
     page.locator("svg.pole-zero-map .pole-unstable").first.wait_for(timeout=15000)
     assert "**unstable**" in session.page.loop_view.modes.content
     assert f"k_p = {k_crit:.3g}" in session.page.loop_view.modes.content
-    SHOTS.mkdir(parents=True, exist_ok=True)
-    page.screenshot(path=str(SHOTS / "journey-1-stability-limit.png"))
+    page.screenshot(path=str(shots / "journey-1-stability-limit.png"))
     type_value(page, session.controls.vessel["k_p"], CARGO.k_p)
     wait_for(lambda: session.held is None, 15)
     wait_for(lambda: page.locator("svg.pole-zero-map .pole-unstable").count() == 0, 15)
@@ -74,7 +73,7 @@ def _readout_for(page, session, log10_omega0: float) -> dict:
     return dict(session.page.observer.rms)
 
 
-def test_journey_2_omega0_trades_lag_against_noise(page_720):
+def test_journey_2_omega0_trades_lag_against_noise(page_720, shots):
     page, session = page_720
     session.controls.scenario.value = "observer lag vs noise"  # the dropdown, set as the page would
     open_tab(page, "Run")
@@ -95,11 +94,10 @@ def test_journey_2_omega0_trades_lag_against_noise(page_720):
     for state in ("r", "r_dot"):
         assert _in_viewport(_chart_box(page, session.page.observer.charts[state])), state
     _readout_for(page, session, 0.25)  # leave it at the best of the three, as the user would
-    SHOTS.mkdir(parents=True, exist_ok=True)
-    page.screenshot(path=str(SHOTS / "journey-2-observer-tuning.png"))
+    page.screenshot(path=str(shots / "journey-2-observer-tuning.png"))
 
 
-def test_journey_3_identify_under_noise(page_720):
+def test_journey_3_identify_under_noise(page_720, shots):
     page, session = page_720
     assert session.settings.heading_noise_deg > 0  # the default scenario is noisy
     assert session.settings.method == "output-error"  # the second-order fit with intervals it teaches
@@ -135,5 +133,4 @@ def test_journey_3_identify_under_noise(page_720):
     x, measured, predicted = (np.array(a) for a in chart_data(page, chart.uuid))
     assert len(x) > 100 and np.std(measured - predicted) < 0.5 * np.std(measured)
     assert session.page.validation.charts["r_ddot"].uuid is None  # no ψ''' comparison under noise
-    SHOTS.mkdir(parents=True, exist_ok=True)
-    page.screenshot(path=str(SHOTS / "journey-3-identify-under-noise.png"))
+    page.screenshot(path=str(shots / "journey-3-identify-under-noise.png"))

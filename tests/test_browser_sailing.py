@@ -3,12 +3,10 @@
 The rendered position of ``/vessel`` is read through viser's test hook
 (``__viserMutable.nodeRefFromName``). Truth: the session's own simulated
 position (history ``east``/``north``). The screenshot of the sailing ship
-with its track goes to ``assets/screenshots/ship-sails.png``.
+with its track, ``ship-sails.png``, goes to the ``shots`` folder (conftest).
 """
 
 from __future__ import annotations
-
-import time
 
 import numpy as np
 import pytest
@@ -17,7 +15,6 @@ from workbench.bench.browser import wait_for
 
 pytestmark = pytest.mark.browser
 
-from conftest import SHOTS
 
 
 def node_position(page, name: str):
@@ -27,7 +24,7 @@ def node_position(page, name: str):
         " return o ? [o.position.x, o.position.y, o.position.z] : null; }", name)
 
 
-def test_the_rendered_ship_sails_at_the_simulated_position(page_720):
+def test_the_rendered_ship_sails_at_the_simulated_position(page_720, shots):
     page, session = page_720
     session.configure(warp=100.0)
     wait_for(lambda: len(session.history) > 0 and np.hypot(session.history.last("east"),
@@ -48,9 +45,11 @@ def test_the_rendered_ship_sails_at_the_simulated_position(page_720):
     target = np.asarray(session.client.camera.look_at)[:2]
     ship = np.array(node_position(page, "/vessel")[:2])
     assert np.hypot(*(target - ship)) < 3 * 150.0
-    time.sleep(4.0)  # let the track grow for the picture
+    here = np.array([session.history.last("east"), session.history.last("north")])
+    # Let the track grow for the picture: a few hundred metres more of it.
+    wait_for(lambda: np.hypot(session.history.last("east") - here[0],
+                              session.history.last("north") - here[1]) > 300.0, 20)
     close = page.locator(".mantine-Notification-closeButton")  # the software-WebGL notice covers the view
     for i in range(close.count()):
         close.nth(i).click(timeout=2000)
-    SHOTS.mkdir(parents=True, exist_ok=True)
-    page.screenshot(path=str(SHOTS / "ship-sails.png"))
+    page.screenshot(path=str(shots / "ship-sails.png"))

@@ -5,7 +5,7 @@ folders, types a 5° rudder limit and sees the rudder stay within it (truth:
 the limit itself, on the simulated rudder the session holds); then in the
 Sensors tab's "Sea and wind" folder types a 2° wave σ and sees the
 measured heading leave the true one by exactly the wave heading. A
-screenshot of the controls goes to ``assets/screenshots/steering-controls.png``.
+screenshot of the controls, ``steering-controls.png``, goes to the ``shots`` folder (conftest).
 """
 
 from __future__ import annotations
@@ -18,10 +18,10 @@ from workbench.bench.browser import open_tab, type_value, uuid_of, wait_for
 
 pytestmark = pytest.mark.browser
 
-from conftest import SHOTS, VIEWPORT
+from conftest import VIEWPORT
 
 
-def test_steering_controls_are_on_screen_and_move_the_ship(page_720):
+def test_steering_controls_are_on_screen_and_move_the_ship(page_720, shots):
     page, session = page_720
     open_tab(page, "Vessel")
     page.get_by_text("Steering gear").first.wait_for(timeout=15000)
@@ -44,8 +44,7 @@ def test_steering_controls_are_on_screen_and_move_the_ship(page_720):
     open_tab(page, "Loop")
     page.get_by_text("PD autopilot").first.wait_for(timeout=15000)  # the Loop tab follows the controller
     page.locator(f"[id='{uuid_of(session.controls.T_f)}']").first.scroll_into_view_if_needed()
-    SHOTS.mkdir(parents=True, exist_ok=True)
-    page.screenshot(path=str(SHOTS / "steering-controls.png"))
+    page.screenshot(path=str(shots / "steering-controls.png"))
 
     open_tab(page, "Sensors")
     page.get_by_text("Sea and wind").first.wait_for(timeout=15000)
@@ -62,7 +61,7 @@ def test_steering_controls_are_on_screen_and_move_the_ship(page_720):
     assert np.std(seen - wave) == pytest.approx(session.settings.heading_noise_deg, rel=0.3)
 
 
-def test_zigzag_scenario_shows_its_measures_in_the_ship_tab(page_720):
+def test_zigzag_scenario_shows_its_measures_in_the_ship_tab(page_720, shots):
     page, session = page_720
     session.controls.scenario.value = "10/10 zigzag"  # the dropdown, set as the page would
     open_tab(page, "Run")
@@ -74,5 +73,4 @@ def test_zigzag_scenario_shows_its_measures_in_the_ship_tab(page_720):
     m = session.page.manoeuvre_view.report.measures
     page.get_by_text("10/10 first overshoot").first.wait_for(timeout=15000)
     page.get_by_text(f"{m.first_overshoot_deg:.3g} °").first.wait_for(timeout=15000)
-    SHOTS.mkdir(parents=True, exist_ok=True)
-    page.screenshot(path=str(SHOTS / "manoeuvre-measures.png"))
+    page.screenshot(path=str(shots / "manoeuvre-measures.png"))

@@ -105,7 +105,8 @@ def test_uploaded_markup_is_shown_as_text_never_run(workbench_page):
     page.locator("input[type=file]").set_input_files(files=[{
         "name": "<b>x</b>.csv", "mimeType": "text/csv", "buffer": f"time_s,{cell}\n0,1\n".encode()}])
     page.get_by_text("<b>x</b>.csv not loaded").first.wait_for(timeout=15000)  # the markup, as text
-    page.wait_for_timeout(500)
+    # ... and in the red toast, which comes after the panel's line: both have been rendered.
+    wait_for(lambda: page.get_by_text("<b>x</b>.csv not loaded").count() >= 2, 15)
     assert page.evaluate("window.__pwned === undefined")
     assert page.locator("iframe").count() == 0 and page.locator("img[src=x]").count() == 0
 
