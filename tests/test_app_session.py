@@ -10,6 +10,7 @@ the nominal parameters of the presets.
 from __future__ import annotations
 
 import threading
+import re
 import time
 import types
 
@@ -324,9 +325,10 @@ def test_controller_environment_and_position_reach_the_simulator(session):
     from workbench.ship.vessels import PARTICULARS
 
     session.configure(controller="pd")
-    expected = autopilot.suggested(PATROL, "pd")
-    assert session.sim.autopilot.kind == "pd" and session.settings.k_d == pytest.approx(expected.k_d)
-    assert format_poles(autopilot.closed_loop_poles(PATROL, expected)) in session.controls.poles.content
+    expected = autopilot.suggested(PATROL, "pd")  # shown to three significant digits
+    assert session.sim.autopilot.kind == "pd" and session.settings.k_d == pytest.approx(expected.k_d, rel=5e-3)
+    shown = session.settings.autopilot()
+    assert format_poles(autopilot.closed_loop_poles(PATROL, shown)) in session.controls.poles.content
     session.configure(disturbance_deg=5.0, wave_std_deg=0.5, k_i=1e9)  # k_i clamped to its range
     assert session.settings.k_i == 10.0 and session.sim.environment.offset_deg == 5.0
     run_ticks(session, 30)
@@ -349,12 +351,20 @@ def test_unstable_without_gear_limits_stops_when_a_state_leaves_its_range_and_re
         if session.sim.diverged:
             break
     assert session.sim.diverged, "an unstable loop without limits must grow out of its range"
-    assert "Simulation stopped" in session.controls.warning.content
-    t_stopped = session.sim.t
+    run_ticks(session, 1)
+    warning = session.controls.warning.content
+    # One sentence, the word said once, naming the state in its unit (degrees for the angles).
+    assert warning.lower().count("stopped") == 1 and "Simulation stopped" in warning, warning
+    assert re.search(r"the (heading ψ|yaw rate r|yaw acceleration r'|rudder angle δ) reached [-+]?[\d.]+°", warning)
+    assert "rad" not in warning
+    assert "**stopped**" in session.controls.status.content
+    t_stopped, recorded = session.sim.t, len(session.record)
     run_ticks(session, 3)
+    # Stopped: no more (frozen) samples, the clock stands still.
+    assert session.sim.t == t_stopped and len(session.record) == recorded
     assert np.all(np.isfinite(session.history.column("psi")))  # nothing became NaN
     session.controls.vessel["k_p"].value = 1.0
     session.reset()
     run_ticks(session, 3)
     assert not session.sim.diverged and not session.controls.warning.visible
-    assert session.sim.t < t_stopped
+    assert len(session.record) > recorded and "stopped" not in session.controls.status.content

@@ -239,8 +239,9 @@ def test_hostile_values_on_the_physics_controls_are_cleaned(patrol, field, sent,
 def test_preset_switch_gives_pid_gains_suited_to_the_new_ship(cargo):
     move(cargo.controls.controller, "pid")
     cargo.set_preset("patrol")
-    expected = ap.suggested(cargo.params, "pid")
-    assert cargo.settings.k_i == pytest.approx(expected.k_i) and cargo.controls.k_d.value == pytest.approx(expected.k_d)
+    expected = ap.suggested(cargo.params, "pid")  # shown to three significant digits
+    assert cargo.settings.k_i == pytest.approx(expected.k_i, rel=5e-3)
+    assert cargo.controls.k_d.value == pytest.approx(expected.k_d, rel=5e-3)
     assert np.all(ap.closed_loop_poles(cargo.params, cargo.settings.autopilot()).real < 0)
 
 
@@ -262,3 +263,36 @@ def test_norrbin_sliders_reach_the_simulator_and_an_unstable_ship_turns_on_its_o
     p = patrol.live.params
     assert r_ddot(p, 0.01, 0.0, 0.0, 0.0) > 0  # yaw rate accelerates away with the rudder amidships
     assert r_ddot(CARGO, 0.01, 0.0, 0.0, 0.0) < 0  # a stable ship's decays
+
+
+def test_switching_pd_to_pid_fills_k_i_and_every_gain_reads_three_digits(cargo):
+    """Truth: the pole-placement gains of :func:`workbench.ship.autopilot.suggested`, to three
+    significant digits; the loop they give is stable (no pole at 0 left by k_i = 0)."""
+    move(cargo.controls.controller, "pd")
+    assert cargo.settings.k_i == 0.0 and cargo.settings.k_d > 0
+    move(cargo.controls.controller, "pid")
+    expected = ap.suggested(cargo.params, "pid")
+    for field in ("k_d", "k_i", "T_f"):
+        value = getattr(cargo.settings, field)
+        assert value == pytest.approx(getattr(expected, field), rel=5e-3) and value > 0, field
+        assert value == float(f"{value:.3g}") and getattr(cargo.controls, field).value == value, field
+        # the box shows those three digits: enough decimals, 0.000195 needs six
+        assert getattr(cargo.controls, field).precision >= 2 - int(np.floor(np.log10(value))), field
+    assert np.all(ap.closed_loop_poles(cargo.params, cargo.settings.autopilot()).real < 0)
+
+
+def test_a_pole_exactly_at_zero_is_marginal_not_unstable(cargo):
+    """PID with k_i = 0 leaves the integrator's pole at s = 0 (truth: that pole, by construction)."""
+    from workbench.app.views.teaching import modes_markdown, pole_kinds, pole_zero_svg, stability_word
+
+    assert pole_kinds([0.0, -1.0, complex(-0.1, 0.2), 1e-3]) == ["marginal", "stable", "stable", "unstable"]
+    pid = ap.Autopilot("pid", k_d=ap.suggested(CARGO, "pd").k_d, k_i=0.0, T_f=1.0)
+    poles = ap.closed_loop_poles(CARGO, pid)
+    assert np.min(np.abs(poles)) < 1e-9 and stability_word(poles) == "marginal"
+    text = modes_markdown(CARGO, pid)
+    assert "marginal" in text and "**unstable**" not in text
+    svg = pole_zero_svg(poles, np.array([]))
+    assert "pole-marginal" in svg and "pole-unstable" not in svg
+    # The zoom panel frames the slowest moving mode, not the pole at the origin.
+    slowest = max((p for p in poles if abs(p) > 1e-9), key=lambda p: p.real)
+    assert f"{-2.5 * abs(slowest):.3g}" in svg

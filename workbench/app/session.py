@@ -31,7 +31,6 @@ import numpy as np
 import viser
 
 from workbench.errors import InvalidParametersError, WorkbenchError
-from workbench.ship.autopilot import suggested
 from workbench.ship.gear import vessel_limits
 from workbench.ship.vessels import NomotoParams, preset
 from workbench.app import transfer
@@ -45,7 +44,7 @@ from workbench.app.state.scenarios import DEFAULT_SCENARIO, SCENARIOS
 from workbench.app.controls.binding import bindings, configure, on_setting, read_settings
 from workbench.app.state.frames import build_frame, warning_text
 from workbench.app.state.settings import Settings, clean_slider
-from workbench.app.controls.steering import show_physics
+from workbench.app.controls.steering import show_physics, suggested_gains
 
 
 
@@ -202,7 +201,9 @@ class Session(LessonsMixin):
             # Simulated time follows wall time × warp, however late or early this tick is.
             wall = self.tick_s if self._last_advance is None else min(now - self._last_advance, 3 * self.tick_s)
             self._last_advance = now
-            if self.running and self.held is None:
+            # A loop stopped because a state left its physical range takes no more steps: it would
+            # only record its frozen last state until Reset.
+            if self.running and self.held is None and self.live.sim.diverged is None:
                 self._owed += s.warp * wall / self.dt
                 n = int(self._owed)
                 # At least two samples a chunk: sensors.measure reads Δt from a trajectory's
@@ -315,8 +316,7 @@ class Session(LessonsMixin):
             self.settings = replace(self.settings, warp=float(warp), window_s=float(window), period_s=float(period),
                                     rudder_limit_deg=gear.max_angle_deg, rudder_rate_deg_s=gear.max_rate_deg_s)
             if self.settings.controller != "p":  # another ship's PD/PID gains would not suit this one
-                gains = suggested(p, self.settings.controller)
-                self.settings = replace(self.settings, k_d=gains.k_d, k_i=gains.k_i, T_f=gains.T_f)
+                self.settings = replace(self.settings, **suggested_gains(p, self.settings.controller))
             self.vessel = name
             self.params = p
             self.held = None

@@ -13,11 +13,10 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from workbench.ship import autopilot
 from workbench.errors import InvalidParametersError
 from workbench.app.state.settings import (AUTOPILOT_FIELDS, ENVIRONMENT_FIELDS, FIELD_NAMES, GEAR_FIELDS, Settings, clean)
 from workbench.app.state.text import escape_markdown
-from workbench.app.controls.steering import show_gain_boxes
+from workbench.app.controls.steering import show_gain, show_gain_boxes, suggested_gains
 
 #: Settings fields whose change rebuilds part of the live loop.
 EXCITATION_FIELDS = ("excitation", "amplitude_deg", "period_s")
@@ -109,10 +108,10 @@ def apply_setting(session, field: str) -> None:
     elif field in PHYSICS_FIELDS:
         if field == "controller":
             show_gain_boxes(session.controls, s.controller)
-            if s.controller != "p" and s.k_d == 0 and s.k_i == 0:
-                # Gains a course starts from (pole placement on the first-order model), not zeros.
-                gains = autopilot.suggested(session.params, s.controller)
-                session.settings = s = replace(s, k_d=gains.k_d, k_i=gains.k_i, T_f=gains.T_f)
+            if s.controller != "p":
+                # On every switch (PD → PID too, whose k_i would stay 0), the gains a course
+                # starts from (pole placement on the first-order model), not zeros.
+                session.settings = s = replace(s, **suggested_gains(session.params, s.controller))
                 show_gains(session)
         if _apply_or_warn(session, "Steering", live.set_physics, s):
             session._show_poles(session.params)
@@ -137,6 +136,6 @@ def show_gains(session) -> None:
         for field in ("k_d", "k_i", "T_f"):
             handle = getattr(session.controls, field, None)
             if handle is not None:
-                handle.value = getattr(session.settings, field)
+                show_gain(handle, getattr(session.settings, field))
     finally:
         session._suspend = suspended

@@ -10,9 +10,11 @@ simulator works in radians (:mod:`workbench.simulation.streaming`).
 
 from __future__ import annotations
 
+import math
+
 import viser
 
-from workbench.ship.autopilot import KINDS
+from workbench.ship.autopilot import KINDS, suggested
 from workbench.errors import InvalidParametersError
 from workbench.ship.vessels import NomotoParams, particulars
 from workbench.app.state.settings import ENVIRONMENT_FIELDS, GEAR_FIELDS, AUTOPILOT_FIELDS, LIMITS, Settings
@@ -43,7 +45,10 @@ NUMBERS = {
 def _slider(gui: viser.GuiApi, field: str, value: float):
     label, step = SLIDERS[field]
     lo, hi = LIMITS[field]
-    return gui.add_slider(label, min=lo, max=hi, step=step, initial_value=float(value))
+    handle = gui.add_slider(label, min=lo, max=hi, step=step, initial_value=float(value))
+    # The box shows the step's decimals: SOLAS 65°/28 s reads 2.32, not a cut-off 2.3214286.
+    handle.precision = max(0, -math.floor(math.log10(step)))
+    return handle
 
 
 def build_physics_controls(gui: viser.GuiApi, params: NomotoParams, vessel_tab, sea_tab) -> dict:
@@ -77,11 +82,42 @@ def build_physics_controls(gui: viser.GuiApi, params: NomotoParams, vessel_tab, 
 GAINS_USED = {"p": (), "pd": ("k_d", "T_f"), "pid": ("k_d", "k_i", "T_f")}
 
 
+#: Significant digits of a suggested gain: pole placement on a first-order model is no finer.
+GAIN_DIGITS = 3
+
+
+def three_digits(value: float) -> float:
+    """``value`` to :data:`GAIN_DIGITS` significant digits (0 stays 0)."""
+    return float(f"{value:.{GAIN_DIGITS}g}") if value else 0.0
+
+
+def suggested_gains(params: NomotoParams, controller: str) -> dict:
+    """k_d, k_i, T_f a course starts from for ``controller`` (:func:`workbench.ship.autopilot.suggested`,
+    pole placement on the first-order model), to three significant digits as the boxes show them."""
+    gains = suggested(params, controller)
+    return {"k_d": three_digits(gains.k_d), "k_i": three_digits(gains.k_i), "T_f": three_digits(gains.T_f)}
+
+
+def show_gain(handle, value: float) -> None:
+    """Write a gain into its number box with the decimals its three significant digits need
+    (a box shows at most its ``precision`` decimals: 0.000195 needs six)."""
+    decimals = GAIN_DIGITS - 1 - math.floor(math.log10(abs(value))) if value else 0
+    decimals = min(max(decimals, 0), 7)
+    if decimals > getattr(handle, "precision", decimals):
+        handle.precision = decimals
+    if handle.value != value:
+        handle.value = value
+
+
 def show_physics(controls, settings: Settings) -> None:
     """Write ``settings``' physics values into their handles (the caller suspends the callbacks)."""
     for field in PHYSICS_CONTROLS:
         handle = getattr(controls, field, None)
-        if handle is not None and handle.value != getattr(settings, field):
+        if handle is None:
+            continue
+        if field in NUMBERS:
+            show_gain(handle, getattr(settings, field))
+        elif handle.value != getattr(settings, field):
             handle.value = getattr(settings, field)
     show_gain_boxes(controls, settings.controller)
 

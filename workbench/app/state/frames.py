@@ -10,9 +10,12 @@ physical range, or the last refused change.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from workbench.ship.model import format_poles
+from workbench.simulation.stepping import DELTA_MAX, PSI_MAX, R_DOT_MAX, R_MAX
 from workbench.app.views.page import Frame, TrackSnapshot, status_markdown
 from workbench.app.views.manoeuvre import live_measures
 from workbench.app.controls.steering import gear_text
@@ -69,11 +72,9 @@ def build_frame(session, s) -> Frame:
     job = session.job.poll()
     status = gear = manoeuvre = None
     if urgent or job is not None or due(session.ticks, STATUS_HZ, session.push_hz):
-        state = "held" if session.held else ("running" if session.running else "paused")
+        state = run_state(session)
         r = live.record
         status = status_markdown(live.sim.t, state, s.warp, live.history, r, session.dt)
-        if r.dropped:
-            status += f" · oldest {r.dropped * session.dt / 60:.0f} min on disk"
         flags = live.history.tail(max(2, int(s.warp * session.tick_s * 6 / session.dt)))
         saturated = bool(len(flags["t"]) and np.nanmax(flags["saturated"]) > 0)
         rate_limited = bool(len(flags["t"]) and np.nanmax(flags["rate_limited"]) > 0)
@@ -98,6 +99,39 @@ def build_frame(session, s) -> Frame:
                  gear, manoeuvre, params=live.params)
 
 
+def run_state(session) -> str:
+    """The status line's word for the loop: held, stopped (a state left its range), running, paused."""
+    if session.held:
+        return "held"
+    if session.live.sim.diverged is not None:
+        return "**stopped**"
+    return "running" if session.running else "paused"
+
+
+#: The simulator's stop reason lists the state at the sample that left its range (SI units).
+_STOP_STATE = re.compile(r"ψ (\S+) rad, r (\S+) rad/s, r' (\S+) rad/s², δ (\S+)°")
+#: (name, symbol, SI → shown factor, unit shown, physical range in SI) of each state, in its order there.
+_STATES = (("heading", "ψ", np.rad2deg(1.0), "°", PSI_MAX), ("yaw rate", "r", np.rad2deg(1.0), "°/s", R_MAX),
+           ("yaw acceleration", "r'", np.rad2deg(1.0), "°/s²", R_DOT_MAX),
+           ("rudder angle", "δ", 1.0, "°", np.rad2deg(DELTA_MAX)))
+
+
+def stopped_text(reason: str, t: float) -> str:
+    """One sentence for a loop stopped by the simulator: which state left its range, in its unit."""
+    match = _STOP_STATE.search(reason or "")
+    what = "a state left its physical range"
+    if match:
+        values = [float(v) for v in match.groups()]  # ψ, r, r' in SI; δ already in degrees
+        ratios = [abs(v) / limit if np.isfinite(v) else np.inf for v, (*_, limit) in zip(values, _STATES)]
+        i = int(np.argmax(ratios))
+        name, symbol, factor, unit, limit = _STATES[i]
+        shown = values[i] * factor
+        what = (f"the {name} {symbol} reached {shown:+.4g}{unit}, outside its physical range "
+                f"±{limit * factor:.3g}{unit}") if np.isfinite(shown) else f"the {name} {symbol} is not finite"
+    return (f"**Simulation stopped at t = {t:,.0f} s:** {what}; the closed loop is unstable. "
+            f"Press **Reset** to start again.")
+
+
 def warning_text(session) -> str:
     """What the warning line says now ('' for nothing): invalid input, an unstable or stopped
     loop (with its poles), or the last refused change (call under the lock)."""
@@ -105,7 +139,7 @@ def warning_text(session) -> str:
         return session.held
     condition = session.live.condition
     if condition is not None and condition.startswith("stopped"):
-        return (f"**Simulation {escape_markdown(condition)}.** Press **Reset** to start again.")
+        return stopped_text(session.live.sim.diverged, session.live.sim.t)
     if condition == "unstable":
         poles = format_poles(session.live.sim.poles)
         limits = session.settings.limits()

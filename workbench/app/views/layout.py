@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import viser
 
+from workbench.app.views.inputs import keep_minus_sign
+
 CHART_PANEL_PX = 560
 CONTROL_PANEL_PX = 360
 CHART_TABS = ("Motion", "Estimates", "Loop", "Ship", "Validation")
@@ -27,8 +29,10 @@ class ChartPanel:
 
 
 def configure_page(client: viser.ClientHandle) -> ChartPanel:
-    """Theme, control panel on the right, chart panel with its tabs on the left."""
+    """Theme, control panel on the right, chart panel with its tabs on the left (and the
+    number boxes' minus-sign fix, :mod:`workbench.app.views.inputs`)."""
     gui = client.gui
+    keep_minus_sign(client)  # number boxes keep the sign of −0.5 while it is typed
     gui.configure_theme(control_width="medium", dark_mode=False, show_logo=False)
     gui.main_panel.dock_right()
     gui.main_panel.set_width(CONTROL_PANEL_PX)

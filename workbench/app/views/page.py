@@ -21,7 +21,7 @@ from workbench.app.controls.steering import nondimensional_text
 from workbench.app.views.observer import ObserverView
 from workbench.app.views.plots import LivePlots
 from workbench.app.views.scene import VesselScene
-from workbench.app.views.teaching import LoopView, ShipModelView
+from workbench.app.views.teaching import LoopView, ShipModelView, stability_word
 from workbench.app.state.text import escape_markdown
 from workbench.app.views.validation import ValidationView
 
@@ -161,16 +161,16 @@ class Page:
         # Drawn by the loop thread's next push; the Loop tab follows the chosen controller.
         self._teach = (p, vessel or self._vessel, autopilot or ap.P)
         poles = closed_loop_poles(p) if autopilot is None else ap.closed_loop_poles(p, autopilot)
-        stable = bool(np.all(poles.real < 0))
+        word = stability_word(poles)
         self.controls.poles.content = (
-            f"**Closed-loop poles (1/s):** {format_poles(poles)} — {'stable' if stable else '**unstable**'}  \n"
+            f"**Closed-loop poles (1/s):** {format_poles(poles)} — {word if word == 'stable' else f'**{word}**'}  \n"
             f"{(autopilot or ap.P).describe(p.k_p)}, sign follows K  \n"
             + nondimensional_text(p, vessel or self._vessel))
 
     def show_eso(self, eso, dt: float) -> None:
         l1, l2, l3, l4 = eso.gains
         self.controls.eso_gains.content = (
-            f"**ESO gains:** l1 = {l1:.6g}, l2 = {l2:.6g}, l3 = {l3:.6g}, l4 = {l4:.6g}  \n"
+            f"**ESO gains:** l1 = {l1:.3g}, l2 = {l2:.3g}, l3 = {l3:.3g}, l4 = {l4:.3g}  \n"
             f"poles {format_poles(np.sort_complex(eso.poles))} 1/s, {eso.discretisation}, Δt = {dt:g} s")
 
     def release(self) -> None:
@@ -183,11 +183,17 @@ def job_text(request) -> str:
     return f"Identifying {len(request.log)} samples of {escape_markdown(request.source)} with {request.method}…"
 
 
-def status_markdown(sim_t: float, state: str, warp: float, history, record, dt: float, extra: str = "") -> str:
-    """The one-line status: time, run state, warp, heading, rudder, recording length."""
+def status_markdown(sim_t: float, state: str, warp: float, history, record, dt: float) -> str:
+    """The one-line status: time, run state, warp, heading, rudder, recording length.
+
+    The recording's length counts every sample since it began (or was cleared), those kept
+    in memory and the oldest ones moved to disk, so the part on disk is never more than it.
+    """
     parts = [f"**t {sim_t:,.0f} s** {state} {warp:g}×"]
     if len(history):
         psi = np.rad2deg(history.last("psi")) % 360
         parts.append(f"ψ {psi:.1f}° δ {np.rad2deg(history.last('delta')):+.1f}°")
-    parts.append(f"rec {len(record) * dt / 60:.1f} min" + (" (oldest dropped)" if extra else ""))
+    spilled = getattr(record, "dropped", 0)
+    total = (spilled + len(record)) * dt / 60
+    parts.append(f"rec {total:.1f} min" + (f" ({spilled * dt / 60:.1f} min of it on disk)" if spilled else ""))
     return " · ".join(parts)

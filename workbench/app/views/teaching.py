@@ -26,6 +26,24 @@ RUDDER_STEP_DEG = 10.0
 _W, _H = 270, 210  # one pole–zero panel, px
 
 
+#: A pole this close to the imaginary axis (relative to the largest pole) is on it: marginal.
+MARGINAL_TOL = 1e-9
+
+
+def pole_kinds(poles) -> list[str]:
+    """"stable", "marginal" (on the imaginary axis, e.g. PID's integrator at 0 with k_i = 0) or
+    "unstable" (in the right half-plane) for each pole."""
+    poles = np.asarray(poles, dtype=complex)
+    tol = MARGINAL_TOL * max(float(np.abs(poles).max(initial=0.0)), 1.0)
+    return ["unstable" if p.real > tol else "marginal" if p.real >= -tol else "stable" for p in poles]
+
+
+def stability_word(poles) -> str:
+    """The worst of :func:`pole_kinds`: what the loop as a whole is."""
+    kinds = set(pole_kinds(poles))
+    return "unstable" if "unstable" in kinds else "marginal" if "marginal" in kinds else "stable"
+
+
 def _svg_panel(poles: np.ndarray, zeros: np.ndarray, half_width: float, title: str, x0: float) -> str:
     """One square-ish panel of the s-plane, centred so the imaginary axis is visible."""
     r = half_width
@@ -51,9 +69,11 @@ def _svg_panel(poles: np.ndarray, zeros: np.ndarray, half_width: float, title: s
             x, y = px(z)
             out.append(f'<circle class="zero" cx="{x:.1f}" cy="{y:.1f}" r="5" fill="none" stroke="{COMMAND}" '
                        f'stroke-width="2"/>')
-    for p in poles:
+    colours = {"unstable": ("pole-unstable", "#dc2626"), "marginal": ("pole-marginal", "#d97706"),
+               "stable": ("pole", TRUE)}
+    for p, kind in zip(poles, pole_kinds(poles)):
         x, y = px(complex(np.clip(p.real, left, right), np.clip(p.imag, -top, top)))
-        cls, colour = ("pole-unstable", "#dc2626") if p.real >= 0 else ("pole", TRUE)
+        cls, colour = colours[kind]
         out.append(f'<g class="{cls}" stroke="{colour}" stroke-width="2.5"><line x1="{x - 5:.1f}" y1="{y - 5:.1f}" '
                    f'x2="{x + 5:.1f}" y2="{y + 5:.1f}"/><line x1="{x - 5:.1f}" y1="{y + 5:.1f}" x2="{x + 5:.1f}" '
                    f'y2="{y - 5:.1f}"/></g>')
@@ -64,7 +84,11 @@ def pole_zero_svg(poles: np.ndarray, zeros: np.ndarray) -> str:
     """Two s-plane panels: every pole and zero, and a zoom on the slowest modes near the origin."""
     everything = np.concatenate([poles, zeros]) if zeros.size else poles
     reach = 1.1 * max(float(np.abs(everything).max()), 1e-6)
-    slow = 2.5 * max(float(np.abs(poles[np.argmax(poles.real)])), 1e-6)
+    # The zoom frames the slowest mode away from the origin: a pole at 0 (an integrator with
+    # k_i = 0) would shrink it to nothing.
+    moving = poles[np.abs(poles) > MARGINAL_TOL * max(reach, 1.0)]
+    slowest = moving[np.argmax(moving.real)] if moving.size else complex(reach / 10)
+    slow = 2.5 * max(float(abs(slowest)), 1e-6)
     body = (_svg_panel(poles, zeros, reach, "all poles ✕ and zeros ○", 0)
             + _svg_panel(poles, zeros, min(slow, reach), "zoom on the slowest mode", _W + 10))
     return (f'<svg class="pole-zero-map" width="{2 * _W + 10}" height="{_H}" viewBox="0 0 {2 * _W + 10} {_H}" '
@@ -75,13 +99,19 @@ def modes_markdown(p: NomotoParams, autopilot: ap.Autopilot = ap.P) -> str:
     """Table of the closed-loop modes (ζ, ωn) and the stability margin, for ``autopilot``."""
     m = closed_loop_map(p, autopilot)
     lines = ["| mode | pole (1/s) | ζ | ωn (rad/s) |", "|---|---|---|---|"]
-    for i, mode in enumerate(reversed(m.modes), 1):
+    kinds = pole_kinds([mode.pole for mode in m.modes] + list(m.poles))[:len(m.modes)]
+    for i, (mode, stability) in enumerate(reversed(list(zip(m.modes, kinds))), 1):
         kind = "oscillatory pair" if mode.oscillatory else "real"
         pole = format_poles([mode.pole, mode.pole.conjugate()] if mode.oscillatory else [mode.pole])
-        flag = " **unstable**" if not mode.stable else ""
+        flag = {"unstable": " **unstable**", "marginal": " **marginal** (on the imaginary axis)"}.get(stability, "")
         lines.append(f"| {i}: {kind}{flag} | {pole} | {mode.zeta:.3g} | {mode.omega_n:.3g} |")
     k_crit = critical_gain(p, autopilot=autopilot)
-    if k_crit is None and autopilot.kind != "p" and not m.stable:
+    overall = stability_word(m.poles)
+    if overall == "marginal":
+        limit = ("**marginally stable**: a pole on the imaginary axis"
+                 + (" (k_i = 0 leaves the integrator's pole at 0: raise k_i, or choose PD)"
+                    if autopilot.has_integral and autopilot.k_i == 0 else ""))
+    elif k_crit is None and autopilot.kind != "p" and overall == "unstable":
         limit = f"**unstable** with these {autopilot.kind.upper()} gains: lower k_i or raise k_d"
     elif k_crit is None:
         limit = "stays stable for every larger k_p" if autopilot.kind != "p" else "stays stable for every k_p"
