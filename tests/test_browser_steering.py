@@ -74,3 +74,15 @@ def test_zigzag_scenario_shows_its_measures_in_the_ship_tab(page_720, shots):
     page.get_by_text("10/10 first overshoot").first.wait_for(timeout=15000)
     page.get_by_text(f"{m.first_overshoot_deg:.3g} °").first.wait_for(timeout=15000)
     page.screenshot(path=str(shots / "manoeuvre-measures.png"))
+    # The measures stay until the next set-up, at any window and after their start has left the
+    # plot history (36 min of ship time: 11 s at 200×).
+    type_value(page, session.controls.window, 10)
+    wait_for(lambda: session.history.column("t")[0] > 60.0, 90)
+    wait_for(lambda: session.ticks > 0 and session.history.column("t")[0] > 120.0, 30)
+    assert session.page.manoeuvre_view.report is not None and session.page.manoeuvre_view.report.measures == m
+    page.get_by_text(f"{m.first_overshoot_deg:.3g} °").first.wait_for(timeout=15000)
+    assert "not measured" not in session.page.manoeuvre_view.text.content
+    # The next set-up without a manoeuvre takes them away.
+    session.controls.scenario.value = "20° heading step"
+    page.get_by_role("button", name="Set up / reset to scenario").click()
+    wait_for(lambda: not session.page.manoeuvre_view.text.visible, 15)

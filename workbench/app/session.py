@@ -84,6 +84,7 @@ class Session(LessonsMixin):
         self.params = preset(vessel)
         self.controls = build_controls(self.gui, self.params, scene_hz)
         self.observer_detail = False
+        self.manoeuvre = None  # (name, start t, excitation key) of a manoeuvre being measured
         if scenario is not None:  # what a new tab starts with (None: the controls' plain defaults)
             self._scenario_controls(SCENARIOS[scenario], keep_vessel=True)
         self.settings = read_settings(self.controls, vessel)

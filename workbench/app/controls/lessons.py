@@ -99,6 +99,7 @@ class LessonsMixin:
             s = self.settings
             self.manoeuvre = ((sc.manoeuvre, self.live.time_offset, (s.excitation, s.amplitude_deg, s.period_s))
                               if sc.manoeuvre else None)
+            self.manoeuvre_cleared = not sc.manoeuvre  # the last lesson's measures leave the Ship tab
         if sc.period_s is not None:
             self._suspend = True
             try:

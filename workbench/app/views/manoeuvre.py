@@ -8,6 +8,9 @@ history since the scenario started (t, ψ, r, δc, north, east) to
 advance and tactical diameter and sets them beside the criteria for the
 ship's length and speed (:func:`workbench.ship.vessels.particulars`). Measures
 not reached yet read "running"; a changed excitation ends the measurement.
+Finished measures stay in the view until the next set-up, whatever the warp
+and window: the plot history they were read from rolls on (at 200× its
+36 min pass in 11 s), so the finished report is kept, not measured again.
 """
 
 from __future__ import annotations
@@ -85,6 +88,9 @@ def live_measures(session) -> ManoeuvreReport | None:
     """The running manoeuvre's report (under the session lock), or None when none runs."""
     running = getattr(session, "manoeuvre", None)
     if running is None:
+        if getattr(session, "manoeuvre_cleared", False):  # a set-up without a manoeuvre
+            session.manoeuvre_cleared = False
+            return ManoeuvreReport("")
         return None
     name, start_t, settings_key = running
     s = session.settings
@@ -105,7 +111,10 @@ def live_measures(session) -> ManoeuvreReport | None:
     # step, say) is not part of it, so the finished measures stay put.
     end = int(np.searchsorted(t, start_t + duration + session.dt, side="right"))
     columns = {k: h.column(k, 0, end) for k in COLUMNS}
-    return measure_history(name, columns, session.vessel, duration)
+    report = measure_history(name, columns, session.vessel, duration)
+    if report.done:
+        session.manoeuvre = None  # finished: the view keeps this report until the next set-up
+    return report
 
 
 class ManoeuvreView:
@@ -119,6 +128,6 @@ class ManoeuvreView:
     def show(self, report: ManoeuvreReport) -> None:
         if self.report is not None and report.markdown == self.report.markdown:
             return
-        self.report = report
+        self.report = report if report.markdown else None
         self.text.content = report.markdown
-        self.text.visible = True
+        self.text.visible = bool(report.markdown)
