@@ -67,3 +67,47 @@ def test_reset_vessel_restores_the_preset_and_ekf_has_a_readout(session):
     run_ticks(session, 40)
     assert set(session.page.observer.ekf_rms) == {"psi", "r", "r_dot"}
     assert "EKF:" in session.page.observer.readout.content
+
+
+def test_step_measures_match_the_analytic_second_order_step():
+    """Truth: y = 1 − e^(−ζωt)(cos ω_d t + ζ/√(1−ζ²) sin ω_d t): overshoot 100·e^(−ζπ/√(1−ζ²)) at
+    t = π/ω_d, and the settling time found by root-finding on its own ±2 % band."""
+    from scipy.optimize import brentq
+
+    from workbench.app.views.teaching import step_measures
+
+    zeta, wn = 0.4, 0.05
+    wd = wn * np.sqrt(1 - zeta ** 2)
+
+    def y(t):
+        return 1 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta / np.sqrt(1 - zeta ** 2) * np.sin(wd * t))
+
+    t = np.linspace(0, 400, 40001)
+    overshoot, t_peak, settle = step_measures(t, y(t))
+    assert overshoot == pytest.approx(100 * np.exp(-zeta * np.pi / np.sqrt(1 - zeta ** 2)), rel=1e-4)
+    assert t_peak == pytest.approx(np.pi / wd, abs=0.02)
+    dense = np.abs(y(t) - 1) > 0.02
+    last = t[np.flatnonzero(dense)[-1]]
+    edge = brentq(lambda s: abs(y(s) - 1) - 0.02, last, last + 0.01)
+    assert settle == pytest.approx(edge, abs=1e-3)
+    # A first-order step never overshoots; one still outside the band at the end never settles.
+    assert step_measures(t, 1 - np.exp(-t / 20))[0] == 0.0
+    assert np.isnan(step_measures(t[:1000], y(t[:1000]))[2])
+
+
+def test_heading_step_lesson_shows_overshoot_and_settling_time(session):
+    """Truth: the same measures read independently off python-control's step of the closed loop."""
+    import control
+
+    from workbench.app.views.teaching import step_measures
+    from workbench.experiments.responses import heading_system
+
+    session.apply_scenario("20° heading step")
+    run_ticks(session, 2)
+    text = session.page.loop_view.step_text.content
+    assert "overshoot" in text and "settling time" in text, text
+    loop = session.page.loop_view
+    t = np.linspace(0, loop._duration, 4001)
+    t, psi = control.step_response(heading_system(session.params, session.settings.autopilot()), t)
+    overshoot, _, settle = step_measures(t, np.squeeze(psi))
+    assert f"{overshoot:.3g} %" in text and f"{settle:.3g} s" in text, (text, overshoot, settle)

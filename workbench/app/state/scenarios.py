@@ -45,8 +45,9 @@ SCENARIOS = {s.name: s for s in (
              "cargo", "multisine", 30.0, heading_noise_deg=0.2, rudder_noise_deg=0.1, log10_omega0=-0.5,
              method="output-error", charts="Validation"),
     Scenario("20° heading step",
-             "**20° heading steps.** The autopilot turns the cargo ship to ±20° and holds it. Read the "
-             "overshoot and settling in the Motion tab, and the closed-loop modes (ζ, ωn) in the Loop tab; "
+             "**20° heading steps.** The autopilot turns the cargo ship to ±20° and holds it (Motion tab). "
+             "The Loop tab reads the overshoot and the settling time off the closed-loop step, beside the "
+             "modes (ζ, ωn); "
              "raise k_p in the Vessel tab and watch the pair lose damping, then cross into the right half-plane.",
              "cargo", "steps", 20.0, log10_omega0=0.0, charts="Loop"),
     Scenario("10/10 zigzag",

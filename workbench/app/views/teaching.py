@@ -146,6 +146,40 @@ def equations_markdown(p: NomotoParams, autopilot: ap.Autopilot = ap.P) -> str:
             f"First order: T·r' + r = K·δ with T = T1 + T2 − T3 = {p.T_first_order:.4g} s")
 
 
+#: Settling band of the step response, as a fraction of the step (the usual ±2 %).
+SETTLING_BAND = 0.02
+
+
+def step_measures(t: np.ndarray, y: np.ndarray, final: float = 1.0) -> tuple[float, float, float]:
+    """(overshoot %, time of the peak s, settling time s) of a step response ``y`` to ``final``.
+
+    Overshoot: how far the peak passes ``final``, per cent of it (0 when it never does). Settling
+    time: when ``y`` last enters the ±:data:`SETTLING_BAND` band around ``final`` for good,
+    interpolated between samples; NaN when the response is still outside at the end.
+    """
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    peak = int(np.argmax(y))
+    overshoot = max(0.0, 100.0 * (y[peak] - final) / final)
+    outside = np.abs(y - final) > SETTLING_BAND * abs(final)
+    if outside[-1]:
+        return overshoot, float(t[peak]), float("nan")
+    if not outside.any():
+        return overshoot, float(t[peak]), float(t[0])
+    k = int(np.flatnonzero(outside)[-1])  # the last sample outside; k + 1 is inside
+    edge = final + np.sign(y[k] - final) * SETTLING_BAND * abs(final)
+    settle = t[k] + (edge - y[k]) / (y[k + 1] - y[k]) * (t[k + 1] - t[k])
+    return overshoot, float(t[peak]), float(settle)
+
+
+def step_text(t: np.ndarray, psi: np.ndarray) -> str:
+    """The heading-step lesson's two numbers, read off the closed-loop 1° step."""
+    overshoot, t_peak, settle = step_measures(t, psi)
+    settled = (f"settling time (±{100 * SETTLING_BAND:g} %) **{settle:.3g} s**" if np.isfinite(settle)
+               else f"**does not settle** within ±{100 * SETTLING_BAND:g} % in {t[-1]:.3g} s")
+    peak = f"overshoot **{overshoot:.3g} %** (peak at {t_peak:.3g} s)" if overshoot > 0 else "no overshoot"
+    return f"**Set-point step:** {peak}; {settled}"
+
+
 STEP_SPEC = ChartSpec("Closed loop: heading after a 1° set-point step (deg); grey: before the last change", "deg",
                       (Series("now", "now", TRUE), Series("ghost", "before last change", GHOST, (5, 3))),
                       x_label="t (s)")
@@ -169,6 +203,7 @@ class LoopView:
             self.modes = gui.add_markdown("")
         self.step = Chart(gui, container, STEP_SPEC, 1.0, height=190)
         with container:
+            self.step_text = gui.add_markdown("")
             self.equations = gui.add_markdown("")
         self._shown: NomotoParams | None = None
         self._autopilot: ap.Autopilot | None = None
@@ -188,6 +223,7 @@ class LoopView:
             self._duration = 6.0 / max(float(np.abs(stable.real).min()), 1e-3) if stable.size else 100.0
             self._vessel, self._ghost = vessel, None
         t, psi = closed_loop_step(p, self._duration, autopilot=autopilot)
+        self.step_text.content = step_text(t, psi)
         psi = np.clip(psi, -5.0, 5.0)  # an unstable loop diverges: keep the axis readable
         data = {"now": psi, "ghost": self._ghost if self._ghost is not None else psi}
         self.step.window_s = self._duration
