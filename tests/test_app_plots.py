@@ -45,6 +45,8 @@ def test_preset_values_lie_on_their_slider_grid_unrounded():
             lo, hi, step = slider_range(field, value)
             assert lo <= value <= hi
             assert abs(round(value / step) * step - value) < 1e-9 * abs(value), (p.name, field, step)
+            if field != "k_p":  # ends that read well under the slider: 0.2 … 11, not 0.20875 … 10.4375
+                assert float(f"{lo:.1g}") == lo and float(f"{hi:.2g}") == hi, (p.name, field, lo, hi)
     assert exact_step(2.0875) == pytest.approx(1e-4)  # the patrol boat's T1, not 2.09
     assert exact_step(45.0) == 1.0
 
@@ -93,3 +95,25 @@ def test_pole_zero_svg_marks_unstable_poles_and_modes_table_lists_them():
     assert svg.count('class="pole-unstable"') == 2 * 2  # the pair, in both panels
     table = modes_markdown(hot)
     assert "**unstable**" in table and re.search(r"stability limit \*\*k_p = 4\.\d+\*\*", table)
+
+
+def test_a_flat_truth_gets_a_readable_axis_and_a_zero_state_no_absurd_share():
+    """A calm sea's disturbance is exactly 0: its axis must not be 10⁻¹³ wide ("0, 0, −0")."""
+    from workbench.app.views.observer import MIN_SPAN, _percent
+
+    lo, hi = truth_range(np.zeros(50))
+    assert hi - lo >= MIN_SPAN and lo == pytest.approx(-hi)
+    lo, hi = truth_range(np.zeros(50), floor=4.0)  # the estimate's spread around a flat truth
+    assert hi - lo >= 4.0
+    assert "8637006" not in _percent(8637006.0) and "≈ 0" in _percent(8637006.0)
+    assert _percent(91.23) == "91.2" and _percent(117.4) == "117"
+
+
+def test_interval_ends_share_the_value_decimals():
+    """Truth: the decimals that give the value its significant digits, applied to both ends."""
+    from workbench.app.state.results import shown_with
+
+    fmt = shown_with(0.1034, 2)
+    assert (fmt(0.1034), fmt(0.095), fmt(0.12)) == ("0.10", "0.10", "0.12")
+    fmt = shown_with(45.12, 3)
+    assert (fmt(45.12), fmt(44.61), fmt(45.98)) == ("45.1", "44.6", "46.0")

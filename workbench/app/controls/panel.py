@@ -83,9 +83,20 @@ def slider_range(field: str, value: float, K: float | None = None) -> tuple[floa
     if field == "k_p":
         hi = max(80 * value, 1.0)
         return 0.0, hi, min(_nice_step(hi), exact_step(value))
-    lo, hi = sorted((value / 10, value * 5))
+    lo, hi = _round_out(*sorted((value / 10, value * 5)))
     step = min(_nice_step(abs(hi)), exact_step(value))
-    return round(lo / step) * step or step * math.copysign(1, value), hi, step
+    return float(f"{round(lo / step) * step:.12g}") or step * math.copysign(1, value), hi, step
+
+
+def _round_out(lo: float, hi: float) -> tuple[float, float]:
+    """The range widened to ends that read well under the slider (one significant digit below,
+    two above): the patrol boat's T1 range is 0.2 … 11 s, not 0.20875 … 10.4375."""
+    def out(x: float, digits: int, up: bool) -> float:
+        if x == 0:
+            return 0.0
+        unit = 10.0 ** (math.floor(math.log10(abs(x))) - digits + 1)
+        return float(f"{(math.ceil if up else math.floor)(x / unit - 1e-9 * (1 if up else -1)) * unit:.12g}")
+    return out(lo, 1, False), out(hi, 2, True)
 
 
 def omega0_text(log10_omega0: float) -> str:

@@ -88,6 +88,16 @@ def _fmt(value: float, digits: int = 4) -> str:
     return "—" if value is None or not np.isfinite(value) else f"{value:.{digits}g}"
 
 
+def shown_with(value: float, digits: int):
+    """A formatter for ``value`` and its interval ends: the decimals that give ``value`` its
+    ``digits`` significant digits, the same for all three (so 0.095 … 0.12 reads 0.095 … 0.120,
+    never one end with one significant digit beside one with two); e-notation for extremes."""
+    if value is None or not np.isfinite(value) or value == 0 or not 1e-4 <= abs(value) < 1e6:
+        return lambda x: _fmt(x, digits)
+    decimals = max(0, digits - 1 - int(np.floor(np.log10(abs(value)))))
+    return lambda x: "—" if x is None or not np.isfinite(x) else f"{x:.{decimals}f}"
+
+
 def significant_digits(value: float, interval) -> int:
     """Digits that show ``value`` down to the 95 % half-width's first significant digit (its
     second when that digit is 1 or 2, as uncertainties are usually quoted), within 2 … 6."""
@@ -139,8 +149,9 @@ def results_markdown(result: IdentificationResult, nominal: NomotoParams | None,
         mark = ""
         if interval is not None and nominal is not None:
             mark = " ✓" if interval[0] <= _value(nominal, name) <= interval[1] else " ✗"
-        shown = f"{interval[0]:.{digits}g} … {interval[1]:.{digits}g}{mark}" if interval is not None else "—"
-        lines.append(f"| {label} | {true} | {_fmt(value, digits)} | {shown} | {error} |")
+        fmt = shown_with(value, digits)
+        shown = f"{fmt(interval[0])} … {fmt(interval[1])}{mark}" if interval is not None else "—"
+        lines.append(f"| {label} | {true} | {fmt(value)} | {shown} | {error} |")
     lines.append("")
     if "heading_fit_percent" in mets:
         floor = mets.get("heading_fit_floor_percent")

@@ -46,22 +46,37 @@ def detail_span(omega0: float, window_s: float) -> float:
     return float(np.clip(DETAIL_LAGS * lag_s(omega0), DETAIL_BOUNDS[0], min(DETAIL_BOUNDS[1], window_s)))
 
 
-def truth_range(values: np.ndarray, margin: float = 0.25):
-    """(lo, hi) covering ``values`` with a margin; None when there is nothing finite to cover."""
+#: Narrowest y range of an Estimates chart, in displayed units: a truth that is flat (a ship at
+#: rest, a calm sea's zero disturbance) would otherwise get an axis of 10⁻¹³ reading "0, 0, −0".
+MIN_SPAN = 0.01
+
+
+def truth_range(values: np.ndarray, margin: float = 0.25, floor: float = MIN_SPAN):
+    """(lo, hi) covering ``values`` with a margin, at least ``floor`` wide; None when there is
+    nothing finite to cover."""
     finite = values[np.isfinite(values)]
     if finite.size == 0:
         return None
     lo, hi = float(finite.min()), float(finite.max())
-    span = max(hi - lo, 1e-3 * max(abs(lo), abs(hi)), 1e-12)
-    return lo - margin * span, hi + margin * span
+    span = max(hi - lo, 1e-3 * max(abs(lo), abs(hi)), floor, 1e-12)
+    middle = (lo + hi) / 2
+    return middle - (0.5 + margin) * span, middle + (0.5 + margin) * span
 
 
 def _fmt(x: float) -> str:
     return "—" if not np.isfinite(x) else f"{x:.2g}"
 
 
+#: Above this share of the state's own RMS the state is about zero and the share says nothing.
+MAX_PERCENT = 1000.0
+
+
 def _percent(x: float) -> str:
-    return "—" if not np.isfinite(x) else (f"{x:.0f}" if x >= 10 else f"{x:.2g}")
+    if not np.isfinite(x):
+        return "—"
+    if x > MAX_PERCENT:
+        return f"> {MAX_PERCENT:.0f}: the state is ≈ 0 here"
+    return f"{x:.3g}" if x < 100 else f"{x:.0f}"
 
 
 class ObserverView:
@@ -166,7 +181,14 @@ def _show_on_truth_range(chart, x, data: dict, truth_key: str) -> None:
     """Draw ``chart`` in degrees with its y axis on the truth's range (a noisy estimate is clipped)."""
     deg = 180.0 / np.pi
     chart.show(x, data, scale=deg)
-    rng = truth_range(np.asarray(data[truth_key], dtype=float) * deg * 10.0 ** -chart.exponent)
+    shown = deg * 10.0 ** -chart.exponent
+    truth = np.asarray(data[truth_key], dtype=float) * shown
+    # A flat truth leaves the axis to the estimate's spread around it (or MIN_SPAN).
+    error = data.get(f"err_{truth_key}")  # (each chart's error series is named after its truth)
+    error = np.asarray(error if error is not None else [np.nan], dtype=float) * shown
+    spread = float(np.nanpercentile(np.abs(error), 95)) * 2 if np.any(np.isfinite(error)) else 0.0
+    flat = np.nanmax(truth) - np.nanmin(truth) < MIN_SPAN if np.any(np.isfinite(truth)) else True
+    rng = truth_range(truth, floor=max(MIN_SPAN, spread if flat else 0.0))
     if rng is not None and (chart.y_range is None or not _contains(chart.y_range, rng)
                             or _span(chart.y_range) > 3 * _span(rng)):
         chart.set_y_range(_widen(rng))
