@@ -102,7 +102,8 @@ def _round_out(lo: float, hi: float) -> tuple[float, float]:
 def omega0_text(log10_omega0: float) -> str:
     """The readout beside the logarithmic ω0 slider."""
     w = 10.0 ** float(log10_omega0)
-    return f"ω0 = **{w:.3g} rad/s**; the ψ''' estimate lags by 4/ω0 = {4 / w:.3g} s"
+    return (f"ω0 = **{w:.3g} rad/s**; the ψ''' estimate lags by 4/ω0 = {4 / w:.3g} s; all four observer"
+            f" poles at −ω0, and the charts re-run over the whole window at once")
 
 
 @dataclass
@@ -221,8 +222,9 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
         omega0_slider = gui.add_slider(
             "ESO bandwidth, log10(ω0 in rad/s)", min=LOG_OMEGA0[0], max=LOG_OMEGA0[1], step=0.01,
             initial_value=round(math.log10(omega0), 2),
-            marks=((-2.0, "0.01"), (-1.0, "0.1"), (0.0, "1"), (1.0, "10"), (2.0, "100")),
-            hint="All four observer poles at −ω0; the charts re-run over the whole window at once")
+            # No hint: its tooltip stayed over the status line while the box was typed in;
+            # the readout below says the same.
+            marks=((-2.0, "0.01"), (-1.0, "0.1"), (0.0, "1"), (1.0, "10"), (2.0, "100")))
         omega0_value = gui.add_markdown(omega0_text(omega0_slider.value))
         detail = gui.add_checkbox("Detail window: the last 30·(4/ω0) s", initial_value=False,
                                   hint="Zoom the observer charts in time so the 4/ω0 lag is visible")
