@@ -84,15 +84,27 @@ def slider_range(field: str, value: float, K: float | None = None) -> tuple[floa
     if field == "k_p":
         hi = max(80 * value, 1.0)
         return 0.0, hi, min(_nice_step(hi), exact_step(value))
-    lo, hi = sorted((value / 10, value * 5))
+    lo, hi = _round_out(*sorted((value / 10, value * 5)))
     step = min(_nice_step(abs(hi)), exact_step(value))
-    return round(lo / step) * step or step * math.copysign(1, value), hi, step
+    return float(f"{round(lo / step) * step:.12g}") or step * math.copysign(1, value), hi, step
+
+
+def _round_out(lo: float, hi: float) -> tuple[float, float]:
+    """The range widened to ends that read well under the slider (one significant digit below,
+    two above): the patrol boat's T1 range is 0.2 … 11 s, not 0.20875 … 10.4375."""
+    def out(x: float, digits: int, up: bool) -> float:
+        if x == 0:
+            return 0.0
+        unit = 10.0 ** (math.floor(math.log10(abs(x))) - digits + 1)
+        return float(f"{(math.ceil if up else math.floor)(x / unit - 1e-9 * (1 if up else -1)) * unit:.12g}")
+    return out(lo, 1, False), out(hi, 2, True)
 
 
 def omega0_text(log10_omega0: float) -> str:
     """The readout beside the logarithmic ω0 slider."""
     w = 10.0 ** float(log10_omega0)
-    return f"ω0 = **{w:.3g} rad/s**; the ψ''' estimate lags by 4/ω0 = {4 / w:.3g} s"
+    return (f"ω0 = **{w:.3g} rad/s**; the ψ''' estimate lags by 4/ω0 = {4 / w:.3g} s; all four observer"
+            f" poles at −ω0, and the charts re-run over the whole window at once")
 
 
 @dataclass
@@ -214,8 +226,9 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
         omega0_slider = gui.add_slider(
             "ESO bandwidth, log10(ω0 in rad/s)", min=LOG_OMEGA0[0], max=LOG_OMEGA0[1], step=0.01,
             initial_value=round(math.log10(omega0), 2),
-            marks=((-2.0, "0.01"), (-1.0, "0.1"), (0.0, "1"), (1.0, "10"), (2.0, "100")),
-            hint="All four observer poles at −ω0; the charts re-run over the whole window at once")
+            # No hint: its tooltip stayed over the status line while the box was typed in;
+            # the readout below says the same.
+            marks=((-2.0, "0.01"), (-1.0, "0.1"), (0.0, "1"), (1.0, "10"), (2.0, "100")))
         omega0_value = gui.add_markdown(omega0_text(omega0_slider.value))
         detail = gui.add_checkbox("Detail window: the last 30·(4/ω0) s", initial_value=False,
                                   hint="Zoom the observer charts in time so the 4/ω0 lag is visible")
