@@ -295,12 +295,6 @@ def test_upload_failures_are_one_escaped_line_and_forget_the_previous_file(sessi
     assert "over the 30 MB limit" in session.controls.upload_status.content
 
 
-def test_download_is_the_core_writers_text(session):
-    run_ticks(session, 30)
-    log = session.record.to_log(0)
-    assert transfer.csv_bytes(log) == log_to_csv_bytes(log)
-
-
 def test_release_frees_the_buffers_without_a_garbage_collection(server):
     import gc
     import weakref

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from workbench.errors import LogFormatError
+from workbench.data import logio
 from workbench.data.logio import log_to_csv_bytes, read_log_csv, write_log_csv
 from workbench.data.records import Log
 
@@ -266,3 +267,13 @@ def test_file_problems_have_their_own_type(tmp_path, monkeypatch):
 def test_too_few_rows_names_the_lines():
     assert "50 data rows; at least 200 are needed (lines 2–51 hold data)" in error_of(csv_text(GOOD[:50]))
     assert "0 data rows; at least 200 are needed (only the header, line 1)" in error_of(H + "\n")
+
+
+def test_the_writer_writes_what_savetxt_would():
+    """Truth: ``np.savetxt`` with the same header and ``%.12g`` (the block formatter is only faster)."""
+    log = make_log()
+    columns = logio.csv_columns(log, wrap_heading=True)
+    buf = io.StringIO()
+    np.savetxt(buf, np.column_stack(list(columns.values())), delimiter=",", header=",".join(columns),
+               comments="", fmt="%.12g")
+    assert log_to_csv_bytes(log, wrap_heading=True) == buf.getvalue().encode()

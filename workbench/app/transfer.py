@@ -1,9 +1,7 @@
 """Logs in and out of a tab: the CSV download, the results download, the guarded upload.
 
-Downloads: the log is formatted by :func:`csv_bytes` (the core writer's
-exact text, ``%.12g``, but formatted in C by one ``%`` per block of rows
-instead of ``np.savetxt``'s per-row Python loop) and the page says what it
-is sending.
+Downloads: the log is formatted by the core's one writer,
+:func:`workbench.data.logio.log_to_csv_bytes`, and the page says what it is sending.
 
 Uploads: viser's client announces a file (name, size, part count) before
 sending its parts, and viser buffers every part in memory before calling
@@ -23,43 +21,18 @@ from __future__ import annotations
 import json
 import weakref
 
-import numpy as np
 
-from workbench.data.logio import read_log_csv
+from workbench.data.logio import UPLOAD_LIMIT_BYTES, log_to_csv_bytes, read_log_csv
 from workbench.app.state.settings import SOURCES
 from workbench.app.state.text import escape_markdown
 
-#: Largest upload accepted (a 2 h log at 50 Hz with all five columns is ~20 MB).
-MAX_UPLOAD_BYTES = 30 * 1024 * 1024
+#: Largest upload accepted (a 2 h log at 50 Hz with all five columns is ~20 MB): the log reader's.
+MAX_UPLOAD_BYTES = UPLOAD_LIMIT_BYTES
 #: Unfinished uploads of all tabs together, bytes (declared sizes: reserved before any part arrives).
 MAX_IN_FLIGHT_BYTES = 3 * MAX_UPLOAD_BYTES
-#: Rows formatted per ``%`` call (bounds the temporary tuple of Python floats).
-_ROWS_PER_BLOCK = 20_000
 
 
 # ------------------------------------------------------------------ out
-
-def csv_columns(log) -> dict:
-    """The columns :func:`workbench.data.logio.write_log_csv` writes, in degrees, by header name."""
-    columns = {"time_s": log.t, "heading_deg": np.rad2deg(log.heading), "rudder_deg": np.rad2deg(log.rudder)}
-    if log.rudder_cmd is not None:
-        columns["rudder_cmd_deg"] = np.rad2deg(log.rudder_cmd)
-    if log.heading_set is not None and np.all(np.isfinite(log.heading_set)):
-        columns["heading_set_deg"] = np.rad2deg(log.heading_set)
-    return columns
-
-
-def csv_bytes(log) -> bytes:
-    """The CSV file of ``log``, byte for byte what ``logio.log_to_csv_bytes`` gives, ~2× faster."""
-    columns = csv_columns(log)
-    table = np.column_stack([np.asarray(c, dtype=float) for c in columns.values()])
-    row = ",".join(["%.12g"] * table.shape[1]) + "\n"
-    parts = [(",".join(columns) + "\n").encode()]
-    for start in range(0, len(table), _ROWS_PER_BLOCK):
-        block = table[start:start + _ROWS_PER_BLOCK]
-        parts.append(((row * len(block)) % tuple(block.ravel().tolist())).encode())
-    return b"".join(parts)
-
 
 def send_log(session, client) -> None:
     """Send the recording chosen in 'Identify from' (since the last change, or all) as CSV."""
@@ -73,7 +46,7 @@ def send_log(session, client) -> None:
         status.content = "**Nothing recorded yet.**"
         return
     status.content = f"Preparing the log: {len(log):,} samples…"
-    content = csv_bytes(log)
+    content = log_to_csv_bytes(log)
     name = f"nomoto_{vessel}_{log.t[-1] - log.t[0]:.0f}s.csv"
     client.send_file_download(name, content, save_immediately=True)
     status.content = f"Sent **{name}** ({len(content) / 2**20:.1f} MB, {len(log):,} samples)."

@@ -218,12 +218,13 @@ def _header_text(cells: list[str]) -> str:
     return shown + (f", … ({len(cells)} columns)" if len(cells) > 8 else "")
 
 
-def write_log_csv(log: Log, target, *, wrap_heading: bool = False) -> None:
-    """Write ``log`` in degrees (``time_s, heading_deg, rudder_deg[, rudder_cmd_deg, heading_set_deg]``).
+#: Rows formatted per ``%`` call (bounds the temporary tuple of Python floats).
+_ROWS_PER_BLOCK = 20_000
 
-    ``target`` is a path or a text buffer. ``wrap_heading`` writes compass
-    headings in [0, 360) as a gyro compass would.
-    """
+
+def csv_columns(log: Log, *, wrap_heading: bool = False) -> dict:
+    """The columns of the CSV file, in degrees, by header name (``time_s, heading_deg, rudder_deg[,
+    rudder_cmd_deg, heading_set_deg]``); ``wrap_heading`` gives compass headings in [0, 360)."""
     heading = np.rad2deg(log.heading)
     if wrap_heading:
         heading = np.mod(heading, 360.0)
@@ -232,22 +233,35 @@ def write_log_csv(log: Log, target, *, wrap_heading: bool = False) -> None:
         columns["rudder_cmd_deg"] = np.rad2deg(log.rudder_cmd)
     if log.heading_set is not None and np.all(np.isfinite(log.heading_set)):
         columns["heading_set_deg"] = np.rad2deg(log.heading_set)
-    table = np.column_stack(list(columns.values()))
-    header = ",".join(columns)
+    return columns
+
+
+def log_to_csv_bytes(log: Log, *, wrap_heading: bool = False) -> bytes:
+    """The CSV file of ``log`` as bytes: the one writer (files and downloads), ``%.12g``.
+
+    Formatted in C by one ``%`` per block of rows, about twice as fast as
+    ``np.savetxt``'s per-row Python loop, with the same text.
+    """
+    columns = csv_columns(log, wrap_heading=wrap_heading)
+    table = np.column_stack([np.asarray(c, dtype=float) for c in columns.values()])
+    row = ",".join(["%.12g"] * table.shape[1]) + "\n"
+    parts = [(",".join(columns) + "\n").encode()]
+    for start in range(0, len(table), _ROWS_PER_BLOCK):
+        block = table[start:start + _ROWS_PER_BLOCK]
+        parts.append(((row * len(block)) % tuple(block.ravel().tolist())).encode())
+    return b"".join(parts)
+
+
+def write_log_csv(log: Log, target, *, wrap_heading: bool = False) -> None:
+    """Write ``log`` as :func:`log_to_csv_bytes` formats it; ``target`` is a path or a text buffer."""
+    text = log_to_csv_bytes(log, wrap_heading=wrap_heading).decode()
     if isinstance(target, (str, os.PathLike)):
         try:
             with open(target, "w", newline="") as fh:
-                np.savetxt(fh, table, delimiter=",", header=header, comments="", fmt="%.12g")
+                fh.write(text)
         except IsADirectoryError:
             raise LogFileError(f"{shown_name(target)}: is a directory; give a file name") from None
         except OSError as exc:
             raise LogFileError(f"{shown_name(target)}: cannot write it: {_os_reason(exc)}") from None
     else:
-        np.savetxt(target, table, delimiter=",", header=header, comments="", fmt="%.12g")
-
-
-def log_to_csv_bytes(log: Log, *, wrap_heading: bool = False) -> bytes:
-    """The CSV file of ``log`` as bytes (for downloads)."""
-    buf = io.StringIO()
-    write_log_csv(log, buf, wrap_heading=wrap_heading)
-    return buf.getvalue().encode()
+        target.write(text)
