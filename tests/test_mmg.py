@@ -80,3 +80,51 @@ def test_mmg_predicts_the_measured_zigzags_from_their_rudder(name):
     run = mmg.simulate(SHIP, t, delta, ZIGZAGS[name], r0=r0, psi0=psi[0])
     assert fit_percent(psi, run.psi) >= 45.0
     assert run.speed.min() == pytest.approx(LOWEST[name], rel=0.06)
+
+
+def _measured_overshoots(t, psi, delta, amplitude_deg):
+    """Overshoots of a measured zigzag, degrees: the heading's extreme past ±amplitude between executes
+    (the rudder's sign changes once the heading has left the start), the last half-cycle left out."""
+    changes = np.flatnonzero(np.diff(np.sign(delta)) != 0) + 1
+    executes = [k for k in changes if abs(psi[k]) > 0.5 * amplitude_deg]
+    out = []
+    for start, stop in zip(executes, executes[1:]):
+        side = np.sign(psi[start])
+        out.append(float(np.max(side * psi[start:stop]) - amplitude_deg))
+    return out
+
+
+#: name → (amplitude °, approach speed m/s, first rudder: +1 starboard, −1 port), from the files
+ZIGZAG_RUNS = {"zz10": (10, 1.179, -1), "zz-10": (10, 1.191, 1), "zz20": (20, 1.200, -1), "zz-20": (20, 1.192, 1)}
+
+
+@pytest.mark.parametrize("name", sorted(ZIGZAG_RUNS))
+def test_zigzag_overshoots_are_near_the_free_running_model_tests(name):
+    """The MMG zigzag with the model-scale SOLAS gear against the MARIN free-running tests (SIMMAN 2008):
+    measured first overshoots 9.4° / 8.0° (10/10 port / starboard first), 15.6° / 12.8° (20/20),
+    second 12.8° / 15.8° (20/20). Each predicted overshoot is within 3.5° of the measured one."""
+    path = MEASURED / f"kvlcc2_marin_{name}.csv"
+    if not path.exists():
+        pytest.skip(f"the measured zigzags are not beside this checkout ({MEASURED})")
+    from workbench.experiments import hull_manoeuvres
+
+    amplitude, speed, first = ZIGZAG_RUNS[name]
+    raw = np.loadtxt(path, delimiter=",", skiprows=3)
+    measured = _measured_overshoots(raw[:, 0], raw[:, 1] - raw[0, 1], raw[:, 2], amplitude)
+    run = hull_manoeuvres.zigzag(SHIP, amplitude, speed, duration_s=raw[-1, 0], first=first)
+    assert measured and len(run.overshoots_deg) >= len(measured)
+    np.testing.assert_allclose(run.overshoots_deg[:len(measured)], measured, atol=3.5)
+
+
+def test_turning_circle_of_the_tanker():
+    """35° turn at the MARIN approach speed: a full tanker turns tightly and slows hard. The free-running
+    tests of this hull put advance and tactical diameter near 3.1–3.3 L (SIMMAN 2008, as recalled, not
+    read here: hence ±20 %); the port turn mirrors the starboard one within the hull's asymmetry
+    (γ_R differs by side): 5 %."""
+    from workbench.experiments import hull_manoeuvres
+
+    stbd = hull_manoeuvres.turning_circle(SHIP, 35.0, 1.179)
+    port = hull_manoeuvres.turning_circle(SHIP, -35.0, 1.179)
+    assert 2.5 < stbd.advance_L < 3.7 and 2.5 < stbd.tactical_diameter_L < 3.8
+    assert stbd.speed_ratio < 0.6 and stbd.drift_deg > 10
+    assert port.tactical_diameter_L == pytest.approx(stbd.tactical_diameter_L, rel=0.05)
