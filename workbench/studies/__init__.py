@@ -3,4 +3,5 @@
 * ``reproduce`` — the article's §4 experiment and its Tables 4–6
 * ``compare`` — every identification method against the truth and the Cramér–Rao bound
 * ``synthetic`` — realistic simulated zigzag logs of a nonlinear ship
+* ``hull_fit`` — what a Nomoto fit makes of the 3-DOF KVLCC2 hull
 """
