@@ -71,7 +71,9 @@ def test_log_without_excitation_is_not_identifiable(tmp_path):
 
 
 def test_unstable_parameter_set_is_reported_with_poles(tmp_path):
-    proc = run_cli("simulate", "--vessel", "cargo", "--k_p", "50", "--out", str(tmp_path / "x.csv"))
+    # the article's 5 s gear lag: with it the P loop of the cargo ship is unstable well below k_p = 50
+    proc = run_cli("simulate", "--vessel", "cargo", "--k_p", "50", "--gear", "article", "--out",
+                   str(tmp_path / "x.csv"))
     assert proc.returncode == 2
     assert "unstable" in proc.stderr and "pole" in proc.stderr and "Traceback" not in proc.stderr
     assert not (tmp_path / "x.csv").exists()

@@ -83,5 +83,5 @@ def test_critical_gain_puts_a_pole_on_the_imaginary_axis():
 
 
 def test_first_order_needs_a_positive_time_constant():
-    with pytest.raises(InvalidParametersError, match="T = T1 \\+ T2 − T3 > 0"):
+    with pytest.raises(InvalidParametersError, match="T = \\(T1 \\+ T2\\)/n1 − T3 > 0"):
         open_loop_step(CARGO.with_(T3=60.0))
