@@ -130,6 +130,13 @@ def _simulate(args) -> int:
         measures = manoeuvres.measure(args.manoeuvre, traj, part)
         for line in manoeuvres.report_lines(measures, part):
             print(line, file=sys.stderr)
+        if args.manoeuvre.startswith("zigzag"):
+            from workbench.experiments.kempf import kempf_kt
+
+            try:
+                print(kempf_kt(traj.t, traj.psi, traj.delta, traj.r).describe(), file=sys.stderr)
+            except InvalidParametersError as exc:  # a run too short for the analysis still wrote its log
+                print(f"Kempf's zigzag analysis: {one_line(exc)}", file=sys.stderr)
     return 0
 
 
