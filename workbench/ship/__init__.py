@@ -4,6 +4,7 @@
 * ``model`` — Eq. 1, 3, 5: the one home of the transfer function, state space, poles and stability limit
 * ``autopilot`` — the article's P controller (Eq. 5) and PD / PID
 * ``gear`` — the steering gear: angle and rate limits, the article's lag or a rate-limited servo (Eq. 3)
+* ``mariner`` — the Mariner class ship as a 3-DOF manoeuvring model (Chislett & Strøm-Tejsen 1965)
 * ``speed`` — the model at another speed, K′ = K·L/U and T′ = T·U/L held
 * ``environment`` — wind, current and waves on the heading
 * ``sensors`` — what the gyro compass and rudder indicator record
