@@ -47,3 +47,18 @@ def test_simulate_prints_kempfs_k_and_t_for_a_zigzag(tmp_path, capsys):
     line = [x for x in capsys.readouterr().err.splitlines() if x.startswith("Kempf's zigzag analysis")][0]
     # The patrol boat is nearly first order (T1 + T2 − T3 = 2.22 s): Kempf's K is close to its K.
     assert float(line.split("K = ")[1].split(" ")[0]) == pytest.approx(-0.1724, rel=0.03)
+
+
+def test_a_rudder_offset_is_found_beside_k_and_t():
+    """Truth: the same first-order ship with a rudder-equivalent bias δ0 = 1° (a hull that needs rudder
+    to hold its course): K·δ0·t enters the integrated equation and is solved for with K and T."""
+    from workbench.simulation.streaming import StepSimulator
+
+    # δ_e is not differentiated by T3 in Eq. 1, so it meets the T2 lag the rudder does not: a short
+    # T2 = T3 keeps the bias's path first order too (its lag moves ψ by K·δ0·T2 = 2e-5 rad).
+    p, dt = first_order(0.09, 40.0).with_(T2=0.01, T3=0.01), 0.05
+    sim = StepSimulator(p, dt, excitation=mn.excitation_for("zigzag10"), limits=RudderLimits(servo_lag_s=0.5))
+    traj = sim.step(int(2400 / dt), delta_bias=np.deg2rad(1.0))
+    res = kempf_kt(traj.t, traj.psi, traj.delta, traj.r)
+    assert res.K == pytest.approx(0.09, rel=1e-4) and res.T == pytest.approx(40.0, rel=1e-4)
+    assert np.rad2deg(res.rudder_offset) == pytest.approx(1.0, rel=1e-3)

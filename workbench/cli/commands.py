@@ -62,6 +62,8 @@ def _simulate(args) -> int:
     from workbench.ship.vessels import particulars, preset
 
     params = preset(args.vessel)
+    if args.hull == "3dof":
+        return _simulate_3dof(args, params)
     overrides = {k: getattr(args, k) for k in ("K", "T1", "T2", "T3", "T_m", "k_p") if getattr(args, k) is not None}
     if args.nonlinear is not None:
         try:
@@ -137,6 +139,45 @@ def _simulate(args) -> int:
                 print(kempf_kt(traj.t, traj.psi, traj.delta, traj.r).describe(), file=sys.stderr)
             except InvalidParametersError as exc:  # a run too short for the analysis still wrote its log
                 print(f"Kempf's zigzag analysis: {one_line(exc)}", file=sys.stderr)
+    return 0
+
+
+def _simulate_3dof(args, params) -> int:
+    """``simulate --hull 3dof``: the Mariner's 3-DOF model (Chislett & Strøm-Tejsen) on a manoeuvre."""
+    import io
+    from dataclasses import replace
+
+    from workbench.data.logio import write_log_csv
+    from workbench.errors import InvalidParametersError
+    from workbench.ship.gear import SERVO_LAG_S, RudderLimits, vessel_limits
+    from workbench.ship.sensors import SensorModel, measure
+    from workbench.simulation import hull
+
+    if params.name != "mariner" or not args.manoeuvre:
+        raise InvalidParametersError("--hull 3dof is the Mariner's 3-DOF model: use it with --vessel mariner "
+                                     "and a --manoeuvre")
+    gear = vessel_limits("mariner")
+    servo = {None: gear.servo_lag_s, "servo": SERVO_LAG_S, "article": None}[args.gear]
+    limits = None if args.no_limits else RudderLimits(
+        gear.max_angle_deg if args.rudder_limit is None else args.rudder_limit,
+        gear.max_rate_deg_s if args.rate_limit is None else args.rate_limit, servo)
+    run, _, lines = hull.run_manoeuvre(args.manoeuvre, limits, dt=args.dt, duration_s=args.duration)
+    traj = hull.trajectory(run, params)
+    sensor = SensorModel(heading_sigma_deg=args.noise, rudder_sigma_deg=args.rudder_noise,
+                         outlier_fraction=args.outliers, seed=args.seed)
+    log = measure(traj, sensor)
+    log = replace(log, speed=run.speed, meta={**log.meta, "hull": "3-DOF Mariner (Chislett & Strøm-Tejsen 1965)"})
+    buf = io.StringIO()
+    write_log_csv(log, buf, wrap_heading=args.wrap)
+    rows = buf.getvalue().splitlines()
+    with open(args.out, "w", newline="") as fh:  # the speed through the water beside the log (readers take it)
+        fh.write(rows[0] + ",speed_mps\n")
+        for line, speed in zip(rows[1:], run.speed):
+            fh.write(f"{line},{speed:.9g}\n")
+    print(f"wrote {len(log)} samples of the 3-DOF Mariner, {limits.describe() if limits else 'unlimited rudder'}, "
+          f"to {args.out}", file=sys.stderr)
+    for line in lines:
+        print(line, file=sys.stderr)
     return 0
 
 
@@ -332,6 +373,9 @@ def build_parser() -> Parser:
     g.add_argument("--speed", type=float, default=None,
                    help="forward speed, m/s (default: the vessel's); K and T1, T2, T3 rescale with it "
                         "(K' = K·L/U, T' = T·U/L held), and the ship sails at it")
+    g.add_argument("--hull", default="nomoto", choices=("nomoto", "3dof"),
+                   help="the true ship: the Nomoto model (default) or, for the mariner, its 3-DOF "
+                        "manoeuvring model (surge, sway, yaw; with a --manoeuvre)")
     g.add_argument("--manoeuvre", default=None, choices=("zigzag10", "zigzag20", "turning"),
                    help="a standard manoeuvre instead of --excitation; prints its measures and the IMO criteria")
     g.add_argument("--extra-columns", action="store_true",

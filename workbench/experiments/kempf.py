@@ -12,9 +12,14 @@ and at every instant t_0 where the heading is back on the original course
 
     K = (ψ(t_e) − ψ0) / ∫₀^{t_e} δ dτ,      T = K·∫₀^{t_0} δ dτ / r(t_0)
 
-Each extreme and each return to the course gives one value; the result is
-their mean, with the values themselves to show the spread (for a real hull
-they differ: the first-order model is a fit). δ is the rudder *angle* (the
+Each extreme and each return to the course gives one value. A real hull
+often needs a little rudder to hold a straight course (the Mariner's
+propeller: about 1°); a rudder offset δ0 adds K·δ0·t to the left side, and
+over a long zigzag it dominates the later extremes. So all the instants are
+solved at once for K, T and K·δ0 by least squares (with three instants or
+fewer, δ0 = 0 and the formulas as printed), and the per-instant values,
+offset removed, show the spread (for a real hull they differ: the
+first-order model is a fit). δ is the rudder *angle* (the
 gear's output), so the gear law plays no part. For a ship that is first
 order the formulas are exact; on samples the integral is the trapezoidal
 rule and the instants are interpolated, so the error is O(Δt²).
@@ -40,10 +45,12 @@ class KempfResult:
     T_values: tuple[float, ...]
     extremes_s: tuple[float, ...]   # times of the heading extremes (r = 0)
     on_course_s: tuple[float, ...]  # times the heading is back on the original course
+    rudder_offset: float = 0.0      # δ0, rad: the rudder that would hold the ship straight is −δ0
 
     def describe(self) -> str:
         return (f"Kempf's zigzag analysis: K = {self.K:.4g} 1/s (from {len(self.K_values)} extremes), "
-                f"T = {self.T:.4g} s (from {len(self.T_values)} returns to the course)")
+                f"T = {self.T:.4g} s (from {len(self.T_values)} returns to the course), "
+                f"rudder offset {np.rad2deg(self.rudder_offset):.3g}°")
 
 
 def _zero_crossings(t, y):
@@ -77,16 +84,31 @@ def kempf_kt(t, psi, delta, r=None) -> KempfResult:
     start = int(np.argmax(moving))
     t_e, k_e, f_e = _zero_crossings(t[start:], r[start:])
     k_e = k_e + start
-    ks = [at(change, k, f) / at(integral, k, f) for k, f in zip(k_e, f_e) if at(integral, k, f) != 0]
-    if not ks:
+    integral_e = np.array([at(integral, k, f) for k, f in zip(k_e, f_e)])
+    change_e = np.array([at(change, k, f) for k, f in zip(k_e, f_e)])
+    if not np.any(integral_e != 0):
         raise InvalidParametersError("no heading extreme in the run: a zigzag needs at least its first overshoot")
-    gain = float(np.mean(ks))
     # Returns to the original course: the heading change changes sign after the first extreme.
     after = int(k_e[0]) + 1
     t_0, k_0, f_0 = _zero_crossings(t[after:], change[after:])
     k_0 = k_0 + after
-    ts = [gain * at(integral, k, f) / at(r, k, f) for k, f in zip(k_0, f_0)]
-    if not ts:
+    if t_0.size == 0:
         raise InvalidParametersError("the heading never came back to the original course: run the zigzag longer")
-    return KempfResult(gain, float(np.mean(ts)), tuple(map(float, ks)), tuple(map(float, ts)),
-                       tuple(map(float, t_e)), tuple(map(float, t_0)))
+    integral_0 = np.array([at(integral, k, f) for k, f in zip(k_0, f_0)])
+    r_0 = np.array([at(r, k, f) for k, f in zip(k_0, f_0)])
+    # All instants at once, with a rudder offset δ0 (a hull that needs rudder to go straight):
+    # ψ − ψ0 = K·∫δ − T·r + K·δ0·(t − t0), r = 0 at the extremes, ψ = ψ0 at the returns.
+    elapsed_e, elapsed_0 = t_e - t[0], t_0 - t[0]
+    rows = np.vstack([np.column_stack([integral_e, np.zeros_like(t_e), elapsed_e]),
+                      np.column_stack([integral_0, -r_0, elapsed_0])])
+    target = np.concatenate([change_e, np.zeros_like(t_0)])
+    if rows.shape[0] >= 4:
+        (gain, lag, drift), *_ = np.linalg.lstsq(rows, target, rcond=None)
+    else:  # too few instants for the offset as well: Kempf's formulas as printed (δ0 = 0)
+        drift = 0.0
+        gain = float(np.mean(change_e / integral_e))
+        lag = float(np.mean(gain * integral_0 / r_0))
+    ks = (change_e - drift * elapsed_e) / integral_e
+    ts = (gain * integral_0 + drift * elapsed_0) / r_0
+    return KempfResult(float(gain), float(lag), tuple(map(float, ks)), tuple(map(float, ts)),
+                       tuple(map(float, t_e)), tuple(map(float, t_0)), float(drift / gain))

@@ -20,23 +20,15 @@ the ship to positive r (the source's δ is −δ here). The steering gear is the
 project's (:mod:`workbench.ship.gear`): δ' = clip((δ_c − δ)/T, ±δ'_max), T the
 servo's lag or the gear time constant, the command clipped to ±δ_max.
 
-:func:`simulate` integrates it by the classical Runge–Kutta method with a
-fixed step (error O(Δt⁴); tests/test_mariner.py checks it against scipy's
-DOP853 at rtol 1e-10); a zigzag reverses at the interpolated instant the
-heading crosses its threshold, as in :mod:`workbench.simulation.switching`.
-The drift angle is β = atan2(v, U0 + u) (positive: the bow inside the turn).
+:func:`workbench.simulation.hull.simulate` integrates it. The drift angle
+is β = atan2(v, U0 + u).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
-import numpy as np
-
-from workbench.errors import InvalidParametersError
 from workbench.ship.gear import RudderLimits
-from workbench.simulation.switching import crossing_fraction
 
 #: Length between perpendiculars, m, and the speed the coefficients are for, m/s (15 kn).
 LENGTH_M, SPEED_MPS = 160.93, 7.7175
@@ -90,77 +82,3 @@ def derivative(x, command: float, lag: float, limits: RudderLimits | None, u0: f
     du, dv, dr = accelerations(u, v, r, delta, u0)
     c, s = math.cos(psi), math.sin(psi)
     return (du, dv, dr, (u0 + u) * c - v * s, (u0 + u) * s + v * c, r, gear_rate(delta, command, lag, limits))
-
-
-def _rk4(x, command, h, lag, limits, u0):
-    k1 = derivative(x, command, lag, limits, u0)
-    k2 = derivative([a + 0.5 * h * b for a, b in zip(x, k1)], command, lag, limits, u0)
-    k3 = derivative([a + 0.5 * h * b for a, b in zip(x, k2)], command, lag, limits, u0)
-    k4 = derivative([a + h * b for a, b in zip(x, k3)], command, lag, limits, u0)
-    return [a + h / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
-
-
-@dataclass(frozen=True)
-class Run3DOF:
-    """A 3-DOF run on a uniform grid (SI arrays): states, rudder, command, and the speed and drift."""
-
-    t: np.ndarray
-    u: np.ndarray
-    v: np.ndarray
-    r: np.ndarray
-    north: np.ndarray
-    east: np.ndarray
-    psi: np.ndarray
-    delta: np.ndarray
-    delta_cmd: np.ndarray
-    u0: float = SPEED_MPS
-
-    @property
-    def speed(self) -> np.ndarray:
-        """U = √((U0 + u)² + v²), m/s."""
-        return np.hypot(self.u0 + self.u, self.v)
-
-    @property
-    def drift(self) -> np.ndarray:
-        """Drift angle β = atan2(v, U0 + u), rad (positive: sway to starboard)."""
-        return np.arctan2(self.v, self.u0 + self.u)
-
-    @property
-    def r_nondimensional(self) -> np.ndarray:
-        """r′ = r·L/U (the turn's tightness: 2·L/D for a steady circle of diameter D)."""
-        return self.r * LENGTH_M / self.speed
-
-
-def simulate(duration_s: float, dt: float = 0.1, *, rudder_deg: float | None = None,
-             zigzag: tuple[float, float] | None = None, limits: RudderLimits | None = None,
-             lag_s: float | None = None, u0: float = SPEED_MPS) -> Run3DOF:
-    """The Mariner from a straight course at U0 on a held rudder (``rudder_deg``: a turning circle) or a
-    zigzag (``zigzag`` = (rudder°, heading°)), with the gear ``limits`` and lag ``lag_s`` (default: the
-    limits' servo lag, else 5 s as the mariner preset's T_m)."""
-    if (rudder_deg is None) == (zigzag is None):
-        raise InvalidParametersError("give either rudder_deg (a held rudder) or zigzag (rudder°, heading°)")
-    if not (np.isfinite(dt) and dt > 0 and np.isfinite(duration_s) and duration_s >= 2 * dt):
-        raise InvalidParametersError(f"dt must be > 0 and the duration at least 2·dt, got {dt!r}, {duration_s!r}")
-    lag = lag_s if lag_s is not None else (limits.servo_lag_s if limits is not None and limits.is_servo else 5.0)
-    n = int(round(duration_s / dt))
-    x = [0.0] * 7
-    sign, threshold = 1.0, 0.0
-    if zigzag is not None:
-        command, threshold = math.radians(zigzag[0]), math.radians(zigzag[1])
-    else:
-        command = math.radians(rudder_deg)
-    rows, cmds = [], []
-    for _ in range(n):
-        rows.append(x)
-        cmds.append(command)
-        nxt = _rk4(x, command, dt, lag, limits, u0)
-        if zigzag is not None and sign * (nxt[5] - sign * threshold) >= 0.0:
-            # The execute at the crossing: ψ and r at both ends give the cubic through the step.
-            s = crossing_fraction(sign * x[5], sign * x[2], sign * nxt[5], sign * nxt[2], dt, threshold)
-            mid = _rk4(x, command, s * dt, lag, limits, u0)
-            sign, command = -sign, -command
-            nxt = _rk4(mid, command, (1.0 - s) * dt, lag, limits, u0)
-        x = nxt
-    a = np.array(rows)
-    return Run3DOF(np.arange(n) * dt, a[:, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4], a[:, 5], a[:, 6],
-                   np.array(cmds), u0)
