@@ -83,3 +83,18 @@ def test_simulate_hull_3dof_writes_a_log_with_the_speed_and_prints_the_turn(tmp_
     assert main(["simulate", "--vessel", "cargo", "--hull", "3dof", "--manoeuvre", "turning",
                  "--out", str(tmp_path / "x.csv")]) == 2
     assert "--vessel mariner" in capsys.readouterr().err
+
+
+def test_the_mariners_manoeuvres_default_to_its_3dof_hull(tmp_path, capsys):
+    """The issue's target for the preset: steady r′ at 35° within 0.25–0.6 and a tactical diameter that
+    fails IMO's 5·L, as the Chislett & Strøm-Tejsen model does; the Nomoto hull stays one option away."""
+    from workbench.cli.commands import main
+
+    out = str(tmp_path / "t.csv")
+    assert main(["simulate", "--vessel", "mariner", "--manoeuvre", "turning", "--dt", "0.2", "--out", out]) == 0
+    err = capsys.readouterr().err
+    r_prime = float(err.split("steady r' = r·L/U ")[1].split(",")[0])
+    assert 0.25 <= r_prime <= 0.6
+    assert main(["simulate", "--vessel", "mariner", "--manoeuvre", "turning", "--hull", "nomoto", "--dt", "0.2",
+                 "--out", out]) == 0
+    assert "3-DOF" not in capsys.readouterr().err

@@ -62,7 +62,10 @@ def _simulate(args) -> int:
     from workbench.ship.vessels import particulars, preset
 
     params = preset(args.vessel)
-    if args.hull == "3dof":
+    hull = args.hull or ("3dof" if args.vessel.lower() == "mariner" and args.manoeuvre and not any(
+        getattr(args, k) is not None for k in ("K", "T1", "T2", "T3", "T_m", "k_p", "nonlinear", "speed"))
+        and not args.extra_columns else "nomoto")
+    if hull == "3dof":  # the mariner's manoeuvres: its 3-DOF hull, whose hard-over turns are credible
         return _simulate_3dof(args, params)
     overrides = {k: getattr(args, k) for k in ("K", "T1", "T2", "T3", "T_m", "k_p") if getattr(args, k) is not None}
     if args.nonlinear is not None:
@@ -156,6 +159,9 @@ def _simulate_3dof(args, params) -> int:
     if params.name != "mariner" or not args.manoeuvre:
         raise InvalidParametersError("--hull 3dof is the Mariner's 3-DOF model: use it with --vessel mariner "
                                      "and a --manoeuvre")
+    if args.extra_columns:
+        raise InvalidParametersError("--extra-columns is for the Nomoto hull; the 3-DOF log has time, heading, "
+                                     "rudder, command and speed")
     gear = vessel_limits("mariner")
     servo = {None: gear.servo_lag_s, "servo": SERVO_LAG_S, "article": None}[args.gear]
     limits = None if args.no_limits else RudderLimits(
@@ -373,9 +379,10 @@ def build_parser() -> Parser:
     g.add_argument("--speed", type=float, default=None,
                    help="forward speed, m/s (default: the vessel's); K and T1, T2, T3 rescale with it "
                         "(K' = K·L/U, T' = T·U/L held), and the ship sails at it")
-    g.add_argument("--hull", default="nomoto", choices=("nomoto", "3dof"),
-                   help="the true ship: the Nomoto model (default) or, for the mariner, its 3-DOF "
-                        "manoeuvring model (surge, sway, yaw; with a --manoeuvre)")
+    g.add_argument("--hull", default=None, choices=("nomoto", "3dof"),
+                   help="the true ship: the Nomoto model, or for the mariner its 3-DOF manoeuvring model "
+                        "(surge, sway, yaw; with a --manoeuvre). Default: 3dof for the mariner's manoeuvres "
+                        "(unless its Nomoto constants or speed are set), nomoto otherwise")
     g.add_argument("--manoeuvre", default=None, choices=("zigzag10", "zigzag20", "turning"),
                    help="a standard manoeuvre instead of --excitation; prints its measures and the IMO criteria")
     g.add_argument("--extra-columns", action="store_true",
