@@ -59,3 +59,16 @@ def test_bad_spiral_settings_are_refused():
         dieudonne(UNSTABLE, [10.0], 1.0, 0.2)
     with pytest.raises(InvalidParametersError, match="gain_s"):
         bech(UNSTABLE, [0.01], 100.0, 0.0)
+
+
+def test_pull_out_decays_on_the_slowest_pole_or_leaves_the_residual_turn():
+    from workbench.experiments.spiral import pull_out
+
+    stable = pull_out(CARGO, 20.0, 600.0, 900.0, 0.2, vessel_limits("cargo"))
+    assert stable.r_steady_turn == pytest.approx(CARGO.K * np.deg2rad(20.0), rel=1e-4)
+    # Truth: with δ back at 0 the linear turn decays as e^(−t/T1) once the T2 mode has gone.
+    late = stable.t > 300.0
+    slope = np.polyfit(stable.t[late], np.log(stable.r[late]), 1)[0]
+    assert -1.0 / slope == pytest.approx(CARGO.T1, rel=1e-3)
+    unstable = pull_out(UNSTABLE, 20.0, 600.0, 900.0, 0.2, vessel_limits("cargo"))
+    assert unstable.residual_r == pytest.approx(np.sqrt(-UNSTABLE.n1 / UNSTABLE.n3), rel=1e-4)

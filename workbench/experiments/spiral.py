@@ -1,4 +1,4 @@
-"""The spiral tests: Dieudonné's spiral and Bech's reverse spiral, the r–δ curve of the steady turn.
+"""The spiral tests (Dieudonné's spiral, Bech's reverse spiral) and the pull-out: the steady r–δ curve.
 
 With the manoeuvring term of Eq. 1, H(r) = n1·r + n3·r³, a steady turn has
 r' = r'' = 0 and δ' = 0, so its rudder is
@@ -17,7 +17,11 @@ r' = r'' = 0 and δ' = 0, so its rudder is
   a sequence of set-points and the mean rudder is recorded; with enough
   gain it holds the unstable branch as well, so the pairs trace the whole S.
 
-Both run the workbench's own simulator (:mod:`workbench.simulation`), gear
+* **Pull-out**: midships after a steady turn; a stable ship's turn decays
+  (on e^(−t/T1) for the linear model), an unstable one keeps the residual
+  turn ±√(−n1/n3) where H(r) = 0.
+
+All run the workbench's own simulator (:mod:`workbench.simulation`), gear
 included; the tests compare the recorded pairs with δ(r) above.
 """
 
@@ -96,3 +100,25 @@ def bech(params: NomotoParams, rates, hold_s: float, gain_s: float, dt: float = 
         out_d.append(float(x[3]))
         settled.append(bool(np.ptp(tail) <= tolerance * max(abs(float(x[1])), 1e-6)))
     return SpiralResult(np.array(out_d), np.array(out_r), np.array(settled))
+
+
+@dataclass(frozen=True)
+class PullOut:
+    """Pull-out test: the turn rate after the rudder returns to midships at ``t_release`` (arrays from it)."""
+
+    t: np.ndarray
+    r: np.ndarray
+    r_steady_turn: float
+    residual_r: float  # the turn rate left at the end: 0 for a directionally stable ship
+
+
+def pull_out(params: NomotoParams, rudder_deg: float = 20.0, turn_s: float = 600.0, after_s: float = 900.0,
+             dt: float = 0.2, limits: RudderLimits | None = None) -> PullOut:
+    """Pull-out test: ``rudder_deg`` until the turn is steady, then midships; a stable ship's turn rate
+    decays to 0, an unstable one keeps a residual turn (the δ = 0 roots ±√(−n1/n3) of H(r) = 0)."""
+    sim = StepSimulator(params, dt, excitation=ConstantRudder(rudder_deg), limits=limits, allow_unstable=True,
+                        speed=0.0)
+    turn = sim.step(int(round(turn_s / dt)))
+    sim.set_excitation(ConstantRudder(0.0))
+    after = sim.step(int(round(after_s / dt)))
+    return PullOut(after.t - after.t[0], after.r, float(turn.r[-1]), float(after.r[-1]))
