@@ -72,3 +72,24 @@ def test_pull_out_decays_on_the_slowest_pole_or_leaves_the_residual_turn():
     assert -1.0 / slope == pytest.approx(CARGO.T1, rel=1e-3)
     unstable = pull_out(UNSTABLE, 20.0, 600.0, 900.0, 0.2, vessel_limits("cargo"))
     assert unstable.residual_r == pytest.approx(np.sqrt(-UNSTABLE.n1 / UNSTABLE.n3), rel=1e-4)
+
+
+def test_the_3dof_mariners_spiral_lands_on_its_steady_turns_and_shows_its_asymmetry():
+    """Truth: the steady turns of the 3-DOF equations found by root finding (u̇ = v̇ = ṙ = 0 at each
+    rudder), not by running them; the Mariner is directionally stable, so down and up agree."""
+    from scipy.optimize import fsolve
+
+    from workbench.experiments.spiral import dieudonne_mariner
+    from workbench.ship import mariner as m3
+
+    seq = [10.0, 2.0, 0.0, -3.0, -10.0, -3.0, 0.0, 2.0, 10.0]
+    res = dieudonne_mariner(seq, 1500.0, 0.5, vessel_limits("mariner"))
+    assert np.all(res.settled)
+    for d, r in zip(seq, res.r):
+        guess = [-1.0, -np.sign(r) * 0.5, r]
+        u, v, r_eq = fsolve(lambda s: m3.accelerations(s[0], s[1], s[2], np.deg2rad(d)), guess, xtol=1e-13)
+        assert r == pytest.approx(r_eq, rel=1e-4, abs=1e-8), d
+    half = len(seq) // 2
+    np.testing.assert_allclose(res.r[:half], res.r[::-1][:half], rtol=1e-4)  # no hysteresis loop
+    # The propeller's asymmetry (Y0, N0): on a straight rudder the Mariner turns to starboard.
+    assert res.r[seq.index(0.0)] > 0

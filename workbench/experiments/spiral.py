@@ -122,3 +122,19 @@ def pull_out(params: NomotoParams, rudder_deg: float = 20.0, turn_s: float = 600
     sim.set_excitation(ConstantRudder(0.0))
     after = sim.step(int(round(after_s / dt)))
     return PullOut(after.t - after.t[0], after.r, float(turn.r[-1]), float(after.r[-1]))
+
+
+def dieudonne_mariner(rudders_deg, hold_s: float, dt: float = 0.5,
+                      limits: RudderLimits | None = None) -> SpiralResult:
+    """Dieudonné's spiral of the 3-DOF Mariner (:mod:`workbench.ship.mariner`): each rudder held ``hold_s``
+    s from the state the last one left, the steady r recorded (its speed falls in the tighter turns)."""
+    from workbench.simulation import hull
+
+    x, out_r, settled = None, [], []
+    for d in np.asarray(rudders_deg, dtype=float):
+        run = hull.simulate(hold_s, dt, rudder_deg=float(d), limits=limits, x0=x)
+        x = [run.u[-1], run.v[-1], run.r[-1], run.north[-1], run.east[-1], run.psi[-1], run.delta[-1]]
+        tail = run.r[-max(2, run.r.size // 10):]
+        out_r.append(float(run.r[-1]))
+        settled.append(bool(np.ptp(tail) <= 1e-3 * max(abs(float(run.r[-1])), 1e-5)))
+    return SpiralResult(np.deg2rad(np.asarray(rudders_deg, dtype=float)), np.array(out_r), np.array(settled))

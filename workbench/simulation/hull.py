@@ -68,17 +68,21 @@ class Run3DOF:
 
 def simulate(duration_s: float, dt: float = 0.1, *, rudder_deg: float | None = None,
              zigzag: tuple[float, float] | None = None, limits: RudderLimits | None = None,
-             lag_s: float | None = None, u0: float = SPEED_MPS) -> Run3DOF:
+             lag_s: float | None = None, u0: float = SPEED_MPS, x0=None) -> Run3DOF:
     """The Mariner from a straight course at U0 on a held rudder (``rudder_deg``: a turning circle) or a
     zigzag (``zigzag`` = (rudder°, heading°)), with the gear ``limits`` and lag ``lag_s`` (default: the
-    limits' servo lag, else 5 s as the mariner preset's T_m)."""
+    limits' servo lag, else 5 s as the mariner preset's T_m). ``x0``: the state [u, v, r, north, east, ψ, δ]
+    to start from (default: straight at U0); a zigzag's course is ψ at its start."""
     if (rudder_deg is None) == (zigzag is None):
         raise InvalidParametersError("give either rudder_deg (a held rudder) or zigzag (rudder°, heading°)")
     if not (np.isfinite(dt) and dt > 0 and np.isfinite(duration_s) and duration_s >= 2 * dt):
         raise InvalidParametersError(f"dt must be > 0 and the duration at least 2·dt, got {dt!r}, {duration_s!r}")
     lag = lag_s if lag_s is not None else (limits.servo_lag_s if limits is not None and limits.is_servo else 5.0)
     n = int(round(duration_s / dt))
-    x = [0.0] * 7
+    x = [0.0] * 7 if x0 is None else [float(v) for v in x0]
+    if len(x) != 7 or not all(math.isfinite(v) for v in x):
+        raise InvalidParametersError(f"x0 must hold 7 finite numbers, got {x0!r}")
+    course = x[5]
     sign, threshold = 1.0, 0.0
     if zigzag is not None:
         command, threshold = math.radians(zigzag[0]), math.radians(zigzag[1])
@@ -89,9 +93,10 @@ def simulate(duration_s: float, dt: float = 0.1, *, rudder_deg: float | None = N
         rows.append(x)
         cmds.append(command)
         nxt = _rk4(x, command, dt, lag, limits, u0)
-        if zigzag is not None and sign * (nxt[5] - sign * threshold) >= 0.0:
+        if zigzag is not None and sign * (nxt[5] - course - sign * threshold) >= 0.0:
             # The execute at the crossing: ψ and r at both ends give the cubic through the step.
-            s = crossing_fraction(sign * x[5], sign * x[2], sign * nxt[5], sign * nxt[2], dt, threshold)
+            s = crossing_fraction(sign * (x[5] - course), sign * x[2], sign * (nxt[5] - course), sign * nxt[2], dt,
+                                  threshold)
             mid = _rk4(x, command, s * dt, lag, limits, u0)
             sign, command = -sign, -command
             nxt = _rk4(mid, command, (1.0 - s) * dt, lag, limits, u0)
