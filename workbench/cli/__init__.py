@@ -1,5 +1,6 @@
 """The command line: ``python -m workbench [serve|reproduce|simulate|identify|compare|bench]``.
 
 * ``commands`` — the sub-commands and :func:`~workbench.cli.commands.main`
+* ``simulate`` — the body of ``simulate`` (Nomoto presets, gear, speed, manoeuvres; the mariner's 3-DOF hull)
 * ``args`` — every option a user types, checked and refused in one line when out of range
 """
