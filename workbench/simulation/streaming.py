@@ -10,6 +10,9 @@ by vectorised stretches between limit events, :mod:`workbench.simulation.stretch
 (:mod:`workbench.ship.environment`) adds the rudder-equivalent disturbance δ_e to
 Eq. 1 and the wave-induced yaw ψ_w to the heading the autopilot sees; the
 position follows from heading and speed (:mod:`workbench.ship.kinematics`).
+The gear's law sets the lag integrated: the vessel's T_m (the article's
+Eq. 3) or, for a rate-limited servo, the servo's lag in its place
+(:func:`workbench.ship.gear.gear_params`, :attr:`StepSimulator.plant`).
 
 Internally the state is kept as ξ with x[k] = ξ + G·u[k] (the FOH recursion
 needs the input at the sample to give the state there), so a change of
