@@ -315,7 +315,8 @@ class Session(LessonsMixin):
         with self.lock:
             gear = vessel_limits(name)
             self.settings = replace(self.settings, warp=float(warp), window_s=float(window), period_s=float(period),
-                                    rudder_limit_deg=gear.max_angle_deg, rudder_rate_deg_s=gear.max_rate_deg_s)
+                                    rudder_limit_deg=gear.max_angle_deg, rudder_rate_deg_s=gear.max_rate_deg_s,
+                                    servo_lag_s=gear.servo_lag_s)
             if self.settings.controller != "p":  # another ship's PD/PID gains would not suit this one
                 self.settings = replace(self.settings, **suggested_gains(p, self.settings.controller))
             self.vessel = name

@@ -145,6 +145,7 @@ class Settings:
     gear_limits: bool = True
     rudder_limit_deg: float = RUDDER_LIMIT_DEG
     rudder_rate_deg_s: float = SOLAS_RATE_DEG_S
+    servo_lag_s: float | None = None  # the preset's gear law: None the article's T_m lag, else a servo
     controller: str = "p"
     k_d: float = 0.0
     k_i: float = 0.0
@@ -164,7 +165,8 @@ class Settings:
         warp, window = pace(vessel)
         gear = vessel_limits(vessel)
         return cls(warp=float(warp), window_s=float(window), scene_hz=float(scene_hz), period_s=float(period_s),
-                   rudder_limit_deg=gear.max_angle_deg, rudder_rate_deg_s=gear.max_rate_deg_s)
+                   rudder_limit_deg=gear.max_angle_deg, rudder_rate_deg_s=gear.max_rate_deg_s,
+                   servo_lag_s=gear.servo_lag_s)
 
     @property
     def eso_bandwidth_mode(self) -> bool:
@@ -172,7 +174,9 @@ class Settings:
 
     def limits(self) -> RudderLimits | None:
         """The steering gear's limits, or None when they are switched off."""
-        return RudderLimits(self.rudder_limit_deg, self.rudder_rate_deg_s) if self.gear_limits else None
+        if not self.gear_limits:
+            return None
+        return RudderLimits(self.rudder_limit_deg, self.rudder_rate_deg_s, servo_lag_s=self.servo_lag_s)
 
     def autopilot(self) -> Autopilot:
         return Autopilot(self.controller, k_d=self.k_d, k_i=self.k_i, T_f=self.T_f)

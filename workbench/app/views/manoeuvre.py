@@ -43,7 +43,7 @@ def _value(x: float, unit: str) -> str:
     return f"{x:.3g} {unit}" if math.isfinite(x) else "running…"
 
 
-def measures_markdown(name: str, m, elapsed_s: float, duration_s: float) -> str:
+def measures_markdown(name: str, m, elapsed_s: float, duration_s: float, scope: str | None = None) -> str:
     """Measures and criteria as a table, with the run's progress."""
     done = elapsed_s >= duration_s - 1e-6
     head = (f"**{TITLES[name]}** measured on this run ({elapsed_s:.0f} s of {duration_s:.0f} s"
@@ -52,8 +52,8 @@ def measures_markdown(name: str, m, elapsed_s: float, duration_s: float) -> str:
     if isinstance(m, manoeuvres.ZigzagMeasures):
         rows += [f"| first overshoot | {_value(m.first_overshoot_deg, '°')} |",
                  f"| second overshoot | {_value(m.second_overshoot_deg, '°')} |",
-                 f"| time to 1st execute | {_value(m.time_to_first_execute_s, 's')} |",
-                 f"| time to 2nd execute | {_value(m.time_to_second_execute_s, 's')} |"]
+                 f"| time to 2nd execute (1st reversal) | {_value(m.time_to_second_execute_s, 's')} |",
+                 f"| time to 3rd execute | {_value(m.time_to_third_execute_s, 's')} |"]
     else:
         rows += [f"| advance | {_value(m.advance_m, 'm')} |",
                  f"| transfer | {_value(m.transfer_m, 'm')} |",
@@ -63,8 +63,11 @@ def measures_markdown(name: str, m, elapsed_s: float, duration_s: float) -> str:
     for c in m.criteria:
         verdict = ("**meets**" if c.passed else "**exceeds**") if math.isfinite(c.value) else "running…"
         crit.append(f"| {c.name} | {_value(c.value, c.unit)} | ≤ {c.limit:.3g} {c.unit} | {verdict} |")
-    note = ("The Nomoto model has no drift angle, so advance and diameter come out smaller than a real "
-            "ship's: the criteria are for orientation.")
+    note = ("The linear Nomoto model carries K out to hard-over rudder at constant speed, so its turns are "
+            "tighter than a real hull's (no speed loss, no stall of the turn rate): the criteria are for "
+            "orientation.")
+    if scope:
+        note += f" {scope[0].upper()}{scope[1:]}."
     return "\n".join([head, "", *rows, "", *crit, "", note])
 
 
@@ -81,7 +84,8 @@ def measure_history(name: str, columns: dict, vessel: str, duration_s: float) ->
         return ManoeuvreReport(f"**{TITLES[name]}**: not measured ({exc})")
     elapsed = float(traj.t[-1])
     done = elapsed >= duration_s - 1e-6
-    return ManoeuvreReport(measures_markdown(name, m, elapsed, duration_s), m, done)
+    return ManoeuvreReport(measures_markdown(name, m, elapsed, duration_s, manoeuvres.applicability(part)),
+                           m, done)
 
 
 def live_measures(session) -> ManoeuvreReport | None:
