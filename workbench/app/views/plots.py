@@ -15,6 +15,7 @@ derivatives of a slow ship) are shown in a power-of-ten unit such as
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +31,9 @@ COMMAND = "#2563eb"
 PREDICTED = "#dc2626"
 ERROR = "#db2777"
 GHOST = "#c4c4c4"
+
+#: A replaced chart stays (hidden) this long before it is removed, s (see :meth:`Chart._retire`).
+RETIRE_S = 1.0
 
 _SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
@@ -120,6 +124,7 @@ class Chart:
         self.y_range = None
         self.x_range = None  # None: [−window, 0] for time charts, auto for others
         self.title = spec.title
+        self._retired: list = []  # (time, handle) of replaced charts, hidden, to remove later
 
     def _scales(self) -> dict:
         if self.spec.log_x:
@@ -142,7 +147,7 @@ class Chart:
                 series.append(entry)
         if self.handle is not None:
             self.order = self.handle.order
-            self.handle.remove()
+            self._retire(self.handle)
         with self.container:
             self.handle = self.gui.add_uplot(
                 data=(x, *columns), series=tuple(series), title=self.title, scales=self._scales(),
@@ -152,8 +157,32 @@ class Chart:
                 order=self.order)
         self.keys = keys
 
+    def _retire(self, handle) -> None:
+        """Hide a replaced chart now and remove it later (:data:`RETIRE_S`).
+
+        The browser applies a batch's property updates after its removals, so a chart removed
+        in the batch that also carries its last data or scales (a rebuild right after a
+        push, or two pushes sent together) is updated after it is gone: "Tried to update
+        non-existent component … {scales}" in the console. Hidden first, it gets no update
+        after that, and its removal comes in a later batch.
+        """
+        handle.visible = False
+        self._retired.append((time.monotonic(), handle))
+
+    def _sweep(self, everything: bool = False) -> None:
+        now = time.monotonic()
+        keep = []
+        for when, handle in self._retired:
+            if everything or now - when >= RETIRE_S:
+                handle.remove()
+            else:
+                keep.append((when, handle))
+        self._retired = keep
+
     def show(self, x: np.ndarray, data: dict, scale: float = 1.0) -> None:
         """Plot ``data[key]·scale`` against ``x`` for every series that has data."""
+        if self._retired:
+            self._sweep()
         keys = tuple(s.key for s in self.spec.series if _usable(data.get(s.key)))
         if not keys or len(x) < 2:
             return
@@ -197,6 +226,7 @@ class Chart:
         return None if self.handle is None else self.handle._impl.uuid
 
     def remove(self) -> None:
+        self._sweep(everything=True)
         if self.handle is not None:
             self.handle.remove()
             self.handle = None
