@@ -34,6 +34,11 @@ KEEP_MINUS_JS = r"""
 """
 
 
+def run_script(client, source: str) -> None:
+    """Run ``source`` (the project's own script, never user text) in ``client``'s page."""
+    client.gui._websock_interface.queue_message(_messages.RunJavascriptMessage(source=source))
+
+
 def keep_minus_sign(client) -> None:
     """Send the script to ``client``'s page (once per page; a second copy does nothing)."""
-    client.gui._websock_interface.queue_message(_messages.RunJavascriptMessage(source=KEEP_MINUS_JS))
+    run_script(client, KEEP_MINUS_JS)

@@ -7,25 +7,96 @@ rest, so the charts and their controls are on screen together. The narrower
 The chart panel's tabs follow the jobs: Motion (what the ship does),
 Estimates (observer estimates, errors and RMS), Loop (poles, modes, step, equations),
 Ship (open-loop step and Bode), Validation (identification results).
+
+The widths follow the browser window (:func:`layout_for`): viser places
+panels in pixels only, so the page reports its size (a hidden text handle,
+set by a small script on load and on every resize, :data:`VIEWPORT_JS`)
+and the session sets the widths and chart heights from it: at 800×500 the
+two panels share the width (the 3D view all but closes) so neither is
+clipped, at 1920×1080 the chart panel and its charts grow.
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 import viser
 
-from workbench.app.views.inputs import keep_minus_sign
+from workbench.app.views.inputs import keep_minus_sign, run_script
 
 CHART_PANEL_PX = 560
 CONTROL_PANEL_PX = 360
 CHART_TABS = ("Motion", "Estimates", "Loop", "Ship", "Validation")
+#: The chart heights are set for this window height; a taller window scales them up to 1.6×.
+DESIGN_HEIGHT_PX = 720
+#: Narrowest chart panel, px: below it the charts' axes and legends no longer fit.
+MIN_CHART_PX = 400
+
+#: Reports the window's inner size ("1280x720") to the hidden text handle whose uuid replaces
+#: UUID, on load and (debounced) on every resize, through viser's own message channel.
+VIEWPORT_JS = r"""
+(() => {
+  const report = () => {
+    const m = window.__viserMutable;
+    if (!m || !m.sendMessage) { setTimeout(report, 250); return; }
+    m.sendMessage({type: "GuiUpdateMessage", uuid: "UUID",
+                   updates: {value: `${window.innerWidth}x${window.innerHeight}`}});
+  };
+  let timer = null;
+  window.addEventListener('resize', () => { clearTimeout(timer); timer = setTimeout(report, 300); });
+  setTimeout(report, 500);
+})();
+"""
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Panel widths (px) and the chart-height factor for one window size."""
+
+    chart_px: int
+    control_px: int
+    height_scale: float
+
+
+def layout_for(width: int, height: int) -> Layout:
+    """The layout that keeps the charts and their controls on screen in a ``width``×``height`` window."""
+    control = CONTROL_PANEL_PX  # five tabs on one row need 360 px
+    if width < CHART_PANEL_PX + control + 200:  # too narrow for a useful 3D view: the panels share it
+        chart = max(MIN_CHART_PX, width - control - 16)
+    elif width >= 1600:
+        chart = int(0.45 * width)
+        control = 400
+    else:
+        chart = CHART_PANEL_PX
+    scale = min(max(height / DESIGN_HEIGHT_PX, 1.0), 1.6)
+    return Layout(int(chart), int(control), round(scale, 2))
+
+
+def parse_viewport(text) -> tuple[int, int] | None:
+    """(width, height) from the page's "WxH" report, or None for anything else (never raises)."""
+    match = re.fullmatch(r"(\d{2,5})x(\d{2,5})", text) if isinstance(text, str) else None
+    if match is None:
+        return None
+    width, height = int(match.group(1)), int(match.group(2))
+    return (width, height) if 200 <= width <= 10000 and 200 <= height <= 10000 else None
 
 
 @dataclass
 class ChartPanel:
     panel: object
     tabs: dict  # tab label → tab handle (a container for ``with``)
+    viewport: object = None  # hidden text handle the page reports its size to
+    layout: Layout | None = None  # the layout applied last
+
+    def apply(self, gui, layout: Layout) -> bool:
+        """Set the panel widths of ``layout``; False when it is the one already shown."""
+        if layout == self.layout:
+            return False
+        self.layout = layout
+        gui.main_panel.set_width(layout.control_px)
+        self.panel.set_width(layout.chart_px)
+        return True
 
 
 def configure_page(client: viser.ClientHandle) -> ChartPanel:
@@ -36,8 +107,10 @@ def configure_page(client: viser.ClientHandle) -> ChartPanel:
     gui.configure_theme(control_width="medium", dark_mode=False, show_logo=False)
     gui.main_panel.dock_right()
     gui.main_panel.set_width(CONTROL_PANEL_PX)
+    viewport = gui.add_text("viewport", initial_value="", visible=False)
     panel = gui.add_panel()
     tabs = {name: panel.add_tab(name) for name in CHART_TABS}
     panel.dock_left()
     panel.set_width(CHART_PANEL_PX)
-    return ChartPanel(panel, tabs)
+    run_script(client, VIEWPORT_JS.replace("UUID", viewport._impl.uuid))
+    return ChartPanel(panel, tabs, viewport, Layout(CHART_PANEL_PX, CONTROL_PANEL_PX, 1.0))

@@ -15,7 +15,7 @@ import viser
 
 from workbench.ship import autopilot as ap
 from workbench.ship.model import closed_loop_poles, format_poles
-from workbench.app.views.layout import configure_page
+from workbench.app.views.layout import configure_page, layout_for, parse_viewport
 from workbench.app.views.manoeuvre import ManoeuvreView
 from workbench.app.controls.steering import nondimensional_text
 from workbench.app.views.observer import ObserverView
@@ -76,6 +76,9 @@ class Page:
         self._vessel = vessel
         self._warning = ""
         self._teach = None  # (params, vessel) the teaching views should show next
+        self._layout = None  # a Layout the page's size asks for, applied by the next push
+        if self.layout.viewport is not None:
+            self.layout.viewport.on_update(lambda _: self._on_viewport())
 
     @property
     def vessel_shown(self) -> str:
@@ -107,7 +110,27 @@ class Page:
             if switched:
                 self.scene.reset_camera(self.client)  # the new ship fills the view
 
+    def _on_viewport(self) -> None:
+        """The page reported its size (any thread): the next push lays it out."""
+        size = parse_viewport(self.layout.viewport.value)
+        if size is not None:
+            self._layout = layout_for(*size)
+
+    def charts(self) -> list:
+        """Every chart of the chart panel."""
+        return [*self.plots.charts.values(), *self.observer.charts.values(), self.loop_view.step,
+                self.ship_view.step, self.ship_view.magnitude, self.ship_view.phase,
+                *self.validation.charts.values()]
+
+    def _apply_layout(self) -> None:
+        layout, self._layout = self._layout, None
+        if layout is not None and self.layout.apply(self.client.gui, layout):
+            for chart in self.charts():
+                chart.set_height_scale(layout.height_scale)
+
     def _push(self, frame: Frame):
+        if self._layout is not None:
+            self._apply_layout()
         if frame.window_s != self.plots.window_s:
             self.plots.set_window(frame.window_s)
         if frame.window is not None:

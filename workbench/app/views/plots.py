@@ -32,8 +32,9 @@ PREDICTED = "#dc2626"
 ERROR = "#db2777"
 GHOST = "#c4c4c4"
 
-#: A replaced chart stays (hidden) this long before it is removed, s (see :meth:`Chart._retire`).
-RETIRE_S = 1.0
+#: A replaced chart stays (hidden) this long before it is removed, s (see :meth:`Chart._retire`):
+#: the browser may apply several seconds of messages as one batch while the page is loading.
+RETIRE_S = 10.0
 
 _SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
@@ -117,6 +118,7 @@ class Chart:
         self.spec = spec
         self.window_s = window_s
         self.height = height
+        self.base_height = height  # the designed height, px, at a 720 px tall window
         self.handle = None
         self.keys: tuple = ()
         self.order = None
@@ -160,11 +162,11 @@ class Chart:
     def _retire(self, handle) -> None:
         """Hide a replaced chart now and remove it later (:data:`RETIRE_S`).
 
-        The browser applies a batch's property updates after its removals, so a chart removed
-        in the batch that also carries its last data or scales (a rebuild right after a
-        push, or two pushes sent together) is updated after it is gone: "Tried to update
-        non-existent component … {scales}" in the console. Hidden first, it gets no update
-        after that, and its removal comes in a later batch.
+        The browser applies the property updates of everything it drains at once (one batch per
+        rendered frame, which under software WebGL can hold a second or more of messages) after
+        that batch's removals, so a chart removed soon after its last data or scales is updated
+        once it is gone: "Tried to update non-existent component … {scales}" in the console.
+        Hidden first, it gets no update after that, and its removal comes much later.
         """
         handle.visible = False
         self._retired.append((time.monotonic(), handle))
@@ -214,6 +216,14 @@ class Chart:
             self.x_range = x_range
             if self.handle is not None:
                 self.handle.scales = self._scales()
+
+    def set_height_scale(self, scale: float) -> None:
+        """Heights ``scale`` × the designed one (a taller window gets taller charts)."""
+        height = int(round(self.base_height * scale))
+        if height != self.height:
+            self.height = height
+            if self.handle is not None:
+                self.handle.height = height
 
     def set_title(self, title: str) -> None:
         if title != self.title:
