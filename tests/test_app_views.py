@@ -111,3 +111,31 @@ def test_heading_step_lesson_shows_overshoot_and_settling_time(session):
     t, psi = control.step_response(heading_system(session.params, session.settings.autopilot()), t)
     overshoot, _, settle = step_measures(t, np.squeeze(psi))
     assert f"{overshoot:.3g} %" in text and f"{settle:.3g} s" in text, (text, overshoot, settle)
+
+
+def test_the_camera_keeps_the_ship_framed_after_a_far_or_inside_report(server):
+    """Truth: geometry. Whatever orbit the client reports (a speck 40 ship lengths off, inside
+    the hull, under the water), the followed camera ends 0.6 … 6 lengths from the ship, above
+    the water, looking at it; a sensible orbit is kept as the user left it."""
+    from types import SimpleNamespace
+
+    from workbench.app.state.track import Track
+    from workbench.app.views.scene import MIN_ELEVATION, VesselScene, framed_orbit
+
+    L = 150.0
+    kept = np.array([100.0, -200.0, 120.0])
+    np.testing.assert_allclose(framed_orbit(kept, L), kept)
+    for orbit in ([6000.0, 0.0, 500.0], [1.0, 0.0, 0.5], [300.0, 0.0, -50.0], [0.0, 0.0, 0.0]):
+        out = framed_orbit(np.array(orbit), L)
+        assert 0.6 * L - 1e-6 <= np.linalg.norm(out) <= 6 * L + 1e-6
+        assert np.arctan2(out[2], np.hypot(out[0], out[1])) >= MIN_ELEVATION - 1e-9
+    camera = SimpleNamespace(update_timestamp=1.0, position=(0.0, -40 * L, 3 * L), look_at=(0.0, 0.0, 0.0))
+    view = VesselScene(server.scene, "cargo", camera)
+    track = Track()
+    for step in range(1, 30):
+        track.follow(np.array([step * 20.0]), np.array([0.0]), 1.0)
+        view.update(0.0, 0.0, 0.0, track)
+    ship = np.array([*view.position, 0.0])
+    distance = np.linalg.norm(np.asarray(camera.position) - ship)
+    assert 0.6 * L <= distance <= 6.05 * L and camera.position[2] > 0  # (it follows in 2 % steps)
+    assert np.linalg.norm(np.asarray(camera.look_at)[:2] - ship[:2]) < 0.5 * L

@@ -31,7 +31,9 @@ CHART_TABS = ("Motion", "Estimates", "Loop", "Ship", "Validation")
 #: The chart heights are set for this window height; a taller window scales them up to 1.6×.
 DESIGN_HEIGHT_PX = 720
 #: Narrowest chart panel, px: below it the charts' axes and legends no longer fit.
-MIN_CHART_PX = 400
+MIN_CHART_PX = 300
+#: The narrowest 3D canvas viser leaves between docked panels, px (measured at 800×500).
+MIN_CANVAS_PX = 130
 
 #: Reports the window's inner size ("1280x720") to the hidden text handle whose uuid replaces
 #: UUID, on load and (debounced) on every resize, through viser's own message channel.
@@ -63,7 +65,8 @@ def layout_for(width: int, height: int) -> Layout:
     """The layout that keeps the charts and their controls on screen in a ``width``×``height`` window."""
     control = CONTROL_PANEL_PX  # five tabs on one row need 360 px
     if width < CHART_PANEL_PX + control + 200:  # too narrow for a useful 3D view: the panels share it
-        chart = max(MIN_CHART_PX, width - control - 16)
+        # (viser keeps the 3D canvas at least ~120 px wide and squeezes both panels beyond that)
+        chart = max(MIN_CHART_PX, width - control - MIN_CANVAS_PX)
     elif width >= 1600:
         chart = int(0.45 * width)
         control = 400

@@ -238,7 +238,7 @@ class VesselScene:
         self._followed = self.position.copy()
         reported = np.asarray(camera.look_at, dtype=float)
         if self._sent_target is None or np.linalg.norm(reported - self._sent_target) < 0.005 * self.look.length_m:
-            self._orbit = np.asarray(camera.position, dtype=float) - reported
+            self._orbit = framed_orbit(np.asarray(camera.position, dtype=float) - reported, self.look.length_m)
         target = np.array([self.position[0] + self._target_offset[0], self.position[1] + self._target_offset[1], 0.0])
         camera.position = target + self._orbit  # moves the target along by the same offset ...
         camera.look_at = target  # ... which is then set exactly
@@ -249,6 +249,27 @@ class VesselScene:
         reset_camera(client, self.look, self.position)
         self._followed = self.position.copy()
         self._sent_target = None  # the next report is the reset view: take its orbit
+
+
+#: The camera's distance from the ship, in ship lengths: nearer is inside the hull, farther a speck.
+ORBIT_LENGTHS = (0.6, 6.0)
+#: Least elevation of the camera above the water, rad (below it the ship is seen edge-on or from under).
+MIN_ELEVATION = np.deg2rad(8.0)
+
+
+def framed_orbit(orbit, length_m: float) -> np.ndarray:
+    """``orbit`` (camera position − target, m) as close to the user's as keeps the ship framed:
+    its direction, at 0.6 … 6 ship lengths and at least 8° above the water."""
+    orbit = np.asarray(orbit, dtype=float)
+    distance = float(np.linalg.norm(orbit))
+    if not np.isfinite(distance) or distance < 1e-9:
+        return np.array([0.35, -1.1, 0.6]) * length_m  # the default view
+    horizontal = float(np.hypot(orbit[0], orbit[1]))
+    elevation = max(float(np.arctan2(orbit[2], horizontal)), MIN_ELEVATION)
+    bearing = np.arctan2(orbit[1], orbit[0]) if horizontal > 1e-9 else -np.pi / 2
+    distance = min(max(distance, ORBIT_LENGTHS[0] * length_m), ORBIT_LENGTHS[1] * length_m)
+    return distance * np.array([np.cos(elevation) * np.cos(bearing), np.cos(elevation) * np.sin(bearing),
+                                np.sin(elevation)])
 
 
 def reset_camera(client: viser.ClientHandle, vessel, target=(0.0, 0.0)) -> None:
