@@ -139,3 +139,27 @@ def test_the_camera_keeps_the_ship_framed_after_a_far_or_inside_report(server):
     distance = np.linalg.norm(np.asarray(camera.position) - ship)
     assert 0.6 * L <= distance <= 6.05 * L and camera.position[2] > 0  # (it follows in 2 % steps)
     assert np.linalg.norm(np.asarray(camera.look_at)[:2] - ship[:2]) < 0.5 * L
+
+
+def test_the_omega0_sweep_draws_its_curve_names_the_best_and_uses_it(session):
+    """Truth: :func:`workbench.observers.tuning.sweep_omega0` run here on the same window."""
+    from workbench.observers.tuning import STATES, sweep_omega0
+
+    session.configure(heading_noise_deg=0.1)
+    session.advance(int(70 / session.dt))  # more than the patrol boat's 60 s window
+    with session.lock:
+        n, _ = session.live.window_index(session.settings.window_s, 1)
+        tail = {k: np.array(v) for k, v in session.history.tail(n).items()}  # the window swept
+    session._on_sweep()
+    run_ticks(session, 1)
+    view = session.page.tuning
+    assert view.chart is not None and view.chart.handle is not None
+    truth = np.column_stack([np.asarray(tail[k], dtype=float) for k in STATES])
+    expected = sweep_omega0(truth, np.asarray(tail["psi_meas"], dtype=float), session.dt, view.sweep.omegas)
+    np.testing.assert_allclose(view.sweep.rms, expected.rms, rtol=1e-9)
+    best, share = expected.best("r_dot")
+    assert f"ψ'' **{best:.3g} rad/s** ({100 * share:.3g} %)" in view.text.content
+    assert "lags" in view.text.content and "noise" in view.text.content
+    assert not session.controls.use_best.disabled
+    session._use_best()
+    assert session.settings.omega0 == pytest.approx(best, rel=0.012)  # the slider's 0.01 step in log10

@@ -5,7 +5,7 @@ map shows a pole in the right half-plane, the modes table says unstable and
 the warning appears; (2) a user tunes ω0 under σψ = 0.1°: the per-state RMS
 readouts change with ω0 and the RMS ψ'' error is smaller at an interior ω0
 than at both ends; the ω0 control and the estimation charts are on screen
-together; (3) Identify under noise (the default scenario): K and T1 within
+together; the ω0 tuning curve's minimum for ψ'' is interior and "use the best ω0" sets it; (3) Identify under noise (the default scenario): K and T1 within
 their 95 % intervals of the truth, the heading overlay drawn, and the
 heading fit within a few points of the noise floor.
 
@@ -94,6 +94,20 @@ def test_journey_2_omega0_trades_lag_against_noise(page_720, shots):
     for state in ("r", "r_dot"):
         assert _in_viewport(_chart_box(page, session.page.observer.charts[state])), state
     _readout_for(page, session, 0.25)  # leave it at the best of the three, as the user would
+    # The tuning curve: one click sweeps ω0 over the window; ψ'' has an interior best ω0.
+    open_tab(page, "Observer")
+    page.get_by_role("button", name="Sweep ω0 over the plotted window").click()
+    page.get_by_text("ω0 tuning curve").first.wait_for(timeout=30000)
+    sweep = session.page.tuning.sweep
+    assert sweep.interior("r_dot"), sweep.rms[:, 2]
+    curve = session.page.tuning.chart
+    wait_for(lambda: chart_data(page, curve.uuid) is not None, 15)
+    plotted = np.array(chart_data(page, curve.uuid)[3])  # ψ'' (% of its RMS), as the browser draws it
+    assert 0 < int(np.argmin(plotted)) < len(plotted) - 1
+    best, _ = sweep.best("r_dot")
+    page.get_by_role("button", name="Use the best ω0 for ψ''").click()
+    wait_for(lambda: session.settings.omega0 == pytest.approx(best, rel=0.012), 15)
+    page.get_by_text("ω0 tuning curve").first.scroll_into_view_if_needed()
     page.screenshot(path=str(shots / "journey-2-observer-tuning.png"))
 
 

@@ -268,6 +268,8 @@ class Session(LessonsMixin):
             handle.on_update(lambda _, i=i, h=handle: on_setting(self, "eso_poles", h, index=i))
         c.omega0.on_update(lambda _: self._on_omega0())
         c.detail.on_update(lambda _: self._on_detail())
+        c.sweep.on_click(lambda _: self._on_sweep())
+        c.use_best.on_click(lambda _: self._use_best())
         c.apply_scenario.on_click(lambda _: self.apply_scenario(c.scenario.value))
         c.reset_vessel.on_click(lambda _: self.set_preset(self.vessel))
         c.scenario.on_update(lambda _: self._show_lesson())

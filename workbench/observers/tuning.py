@@ -83,3 +83,68 @@ def rms_over_omega0(truth, psi_meas, dt: float, omegas, settle: float = 10.0,
         skip = min(int(settle * lag_s(w) / dt), len(z) - 2)
         out[i] = estimation_errors(truth[skip:], z[skip:, :truth.shape[1]]).rms
     return out
+
+
+#: A state whose best RMS error is still this share of its own RMS is estimated little better than by zero.
+POOR_SHARE = 0.8
+
+
+@dataclass(frozen=True)
+class Omega0Sweep:
+    """RMS error per state of the bandwidth ESO at each ω0 of a sweep over one recorded window.
+
+    ``omegas`` (rad/s, increasing), ``rms`` (len(omegas) × 4, SI units of each state) and
+    ``scale``, each state's own RMS over the window (SI): ``relative`` = rms / scale.
+    """
+
+    omegas: np.ndarray
+    rms: np.ndarray
+    scale: np.ndarray
+
+    @property
+    def relative(self) -> np.ndarray:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(self.scale > 0, self.rms / self.scale, np.nan)
+
+    def best(self, state: str) -> tuple[float, float]:
+        """(ω0 with the smallest RMS error of ``state``, that error as a share of the state's RMS)."""
+        column = self.rms[:, STATES.index(state)]
+        if not np.any(np.isfinite(column)):
+            return float("nan"), float("nan")
+        i = int(np.nanargmin(column))
+        return float(self.omegas[i]), float(self.relative[i, STATES.index(state)])
+
+    def interior(self, state: str) -> bool:
+        """Whether the best ω0 of ``state`` lies inside the sweep (lag below it, noise above it)."""
+        column = self.rms[:, STATES.index(state)]
+        i = int(np.nanargmin(column))
+        return 0 < i < len(column) - 1
+
+    def poor(self, state: str) -> bool:
+        """Whether even the best ω0 leaves the error near the state's own RMS (≥ :data:`POOR_SHARE`)."""
+        share = self.best(state)[1]
+        return bool(np.isfinite(share) and share >= POOR_SHARE)
+
+
+def sweep_omega0(truth, psi_meas, dt: float, omegas, discretisation: str = "tustin") -> Omega0Sweep:
+    """Run the bandwidth ESO at every ω0 of ``omegas`` over one window and score it against ``truth``.
+
+    ``truth``: n × 4 true [ψ, ψ', ψ'', ψ'''] (SI), ``psi_meas``: the n measured headings. Every run
+    starts from the true state at the window's first sample, so what is scored is the observer's
+    steady trade of lag (its error falls as 1/ω0) against noise (amplified about ω0^k in the k-th
+    derivative), not a start-up transient that would swamp the low ω0 in a short window.
+    """
+    truth = np.asarray(truth, dtype=float)
+    psi_meas = np.asarray(psi_meas, dtype=float)
+    if truth.ndim != 2 or truth.shape[1] != len(STATES) or len(truth) != len(psi_meas) or len(truth) < 10:
+        raise InvalidParametersError(f"need n × 4 true states and n ≥ 10 headings, got {truth.shape} and "
+                                     f"{psi_meas.shape}")
+    omegas = np.asarray(omegas, dtype=float)
+    if omegas.size < 3 or not np.all(omegas > 0) or not np.all(np.diff(omegas) > 0):
+        raise InvalidParametersError("the sweep needs at least three increasing positive ω0")
+    rms = np.empty((omegas.size, truth.shape[1]))
+    for i, w in enumerate(omegas):
+        z, _ = rerun(psi_meas, dt, float(w), discretisation, z0=truth[0])
+        rms[i] = estimation_errors(truth, z).rms
+    scale = np.sqrt(np.nanmean(truth ** 2, axis=0))
+    return Omega0Sweep(omegas, rms, scale)

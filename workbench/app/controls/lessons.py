@@ -15,10 +15,18 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+import numpy as np
+
+from workbench.errors import InvalidParametersError
+from workbench.observers.tuning import STATES, sweep_omega0
 from workbench.app.controls.panel import omega0_text
 from workbench.app.state.scenarios import SCENARIOS
 from workbench.app.state.settings import ESO_MODES, LIMITS, Settings, clean_slider, updated
 from workbench.app.controls.steering import PHYSICS_CONTROLS
+
+
+#: ω0 values of a sweep, log-spaced over the slider's range.
+SWEEP_POINTS = 28
 
 
 class LessonsMixin:
@@ -41,6 +49,30 @@ class LessonsMixin:
             self.settings = updated(self.settings, omega0=10.0 ** shown)
             self._apply_eso()
         self.poke()
+
+    def _on_sweep(self) -> None:
+        """Sweep ω0 over the slider's range on the plotted window; the page draws the curve."""
+        with self.lock:
+            n, _ = self.live.window_index(self.settings.window_s, 1)
+            tail = self.live.history.tail(n)
+            truth = np.column_stack([np.asarray(tail[k], dtype=float) for k in STATES])
+            measured = np.asarray(tail["psi_meas"], dtype=float)
+            discretisation = self.settings.discretisation
+        omegas = np.logspace(*(math.log10(w) for w in LIMITS["omega0"]), SWEEP_POINTS)
+        try:
+            sweep = sweep_omega0(truth, measured, self.dt, omegas, discretisation)
+        except InvalidParametersError as exc:
+            self.controls.eso_gains.content = f"**No sweep:** {exc} (let it run a little longer)"
+            return
+        self.sweep_ready = sweep
+        self.controls.use_best.disabled = False
+        self.poke()
+
+    def _use_best(self) -> None:
+        """Set the ω0 slider to the last sweep's best ω0 for ψ'' (the lesson's state)."""
+        sweep = self.page.tuning.sweep
+        if sweep is not None:
+            self.controls.omega0.value = round(math.log10(sweep.best("r_dot")[0]), 2)  # fires _on_omega0
 
     def _on_detail(self) -> None:
         self.observer_detail = bool(self.controls.detail.value)

@@ -165,6 +165,9 @@ class Controls:
     wave_std_deg: object = None
     wave_frequency: object = None
     wave_damping: object = None
+    # The ω0 tuning curve (:mod:`workbench.app.views.tuning`).
+    sweep: object = None
+    use_best: object = None
 
     @property
     def omega0_rad_s(self) -> float:
@@ -226,6 +229,8 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
             # the readout below says the same.
             marks=((-2.0, "0.01"), (-1.0, "0.1"), (0.0, "1"), (1.0, "10"), (2.0, "100")))
         omega0_value = gui.add_markdown(omega0_text(omega0_slider.value))
+        sweep = gui.add_button("Sweep ω0 over the plotted window", icon=viser.Icon.CHART_LINE)
+        use_best = gui.add_button("Use the best ω0 for ψ''", icon=viser.Icon.CHECK, disabled=True)
         detail = gui.add_checkbox("Detail window: the last 30·(4/ω0) s", initial_value=False,
                                   hint="Zoom the observer charts in time so the 4/ω0 lag is visible")
         eso_mode = gui.add_dropdown("ESO poles from", options=("bandwidth ω0", "four poles"),
@@ -257,4 +262,4 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
                     scene_rate, preset, reset_vessel, vessel, poles, excitation_choice, amplitude, period, heading_noise,
                     rudder_noise, outliers, eso_mode, omega0_slider, omega0_value, eso_poles, discretisation,
                     detail, eso_gains, ekf, method, source, identify, progress, identify_status, download_log,
-                    download_results, upload, upload_status, **physics)
+                    download_results, upload, upload_status, **physics, sweep=sweep, use_best=use_best)

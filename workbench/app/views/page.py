@@ -23,6 +23,7 @@ from workbench.app.views.plots import LivePlots
 from workbench.app.views.scene import VesselScene
 from workbench.app.views.teaching import LoopView, ShipModelView, stability_word
 from workbench.app.state.text import escape_markdown
+from workbench.app.views.tuning import Omega0CurveView
 from workbench.app.views.validation import ValidationView
 
 
@@ -56,6 +57,7 @@ class Frame:
     gear: str | None = None  # the steering-gear readout, or None: not this tick
     manoeuvre: object = None  # ManoeuvreReport of the running manoeuvre, or None: not this tick
     params: object = None  # NomotoParams of the plant now (the ESO's disturbance is read with them)
+    sweep: object = None  # a finished ω0 sweep (Omega0Sweep) to draw, or None
 
 
 class Page:
@@ -73,6 +75,7 @@ class Page:
         self.manoeuvre_view = ManoeuvreView(client.gui, tabs["Ship"])
         self.ship_view = ShipModelView(client.gui, tabs["Ship"])
         self.validation = ValidationView(client.gui, tabs["Validation"])
+        self.tuning = Omega0CurveView(client.gui, tabs["Estimates"])
         self._vessel = vessel
         self._warning = ""
         self._teach = None  # (params, vessel) the teaching views should show next
@@ -120,7 +123,7 @@ class Page:
         """Every chart of the chart panel."""
         return [*self.plots.charts.values(), *self.observer.charts.values(), self.loop_view.step,
                 self.ship_view.step, self.ship_view.magnitude, self.ship_view.phase,
-                *self.validation.charts.values()]
+                *self.validation.charts.values(), *self.tuning.charts()]
 
     def _apply_layout(self) -> None:
         layout, self._layout = self._layout, None
@@ -135,6 +138,8 @@ class Page:
             self.plots.set_window(frame.window_s)
         if frame.window is not None:
             self.plots.show(frame.window)
+        if frame.sweep is not None:
+            self.tuning.show(frame.sweep, frame.window_s)
         if frame.observer is not None:
             self.observer.show(frame.observer, frame.window_s, frame.omega0, frame.detail, frame.params)
         teach, self._teach = self._teach, None
@@ -199,7 +204,7 @@ class Page:
     def release(self) -> None:
         """Drop references to the client's objects (the tab is gone)."""
         self.client = self.controls = self.scene = self.plots = self.validation = None
-        self.observer = self.loop_view = self.ship_view = self.manoeuvre_view = None
+        self.observer = self.loop_view = self.ship_view = self.manoeuvre_view = self.tuning = None
 
 
 def job_text(request) -> str:

@@ -56,6 +56,7 @@ class ChartSpec:
     series: tuple
     x_label: str = "t − t_now (s)"
     log_x: bool = False
+    log_y: bool = False
     compact: bool = False  # no legend and no x-axis title (a key elsewhere names the colours)
     scaled: bool = True  # may show a power-of-ten unit; False for angles, which read in plain degrees
 
@@ -134,6 +135,8 @@ class Chart:
         else:
             x = {"time": False, "range": list(self.x_range or (-self.window_s, 0.0))}
         y = {"auto": True} if self.y_range is None else {"auto": False, "range": list(self.y_range)}
+        if self.spec.log_y:
+            y["distr"] = 3
         return {"x": x, "y": y}
 
     def _build(self, keys: tuple, x, columns) -> None:
