@@ -23,6 +23,7 @@ from workbench.simulation import run as simulation
 from workbench.app.state import jobs
 from workbench.app import transfer
 from workbench.app.state.settings import SOURCES
+from workbench.app.controls.panel import slider_range
 from workbench.app.session import Session
 from workbench.app.state.settings import LIMITS
 from workbench.app.state.text import plain_text
@@ -264,7 +265,8 @@ def test_client_values_are_clamped_or_refused_and_written_back(session):
     client_sends(session.controls.vessel["K"], float("inf"))
     assert np.isfinite(session.params.K) and session.controls.vessel["K"].value == session.params.K
     client_sends(session.controls.vessel["T1"], 1e9)  # clamped to the preset's slider range
-    assert session.params.T1 == pytest.approx(5 * PATROL.T1)
+    assert session.params.T1 == pytest.approx(slider_range("T1", PATROL.T1, PATROL.K)[1])
+    assert 5 * PATROL.T1 <= session.params.T1 <= 5.5 * PATROL.T1  # five times the preset, rounded up
     run_ticks(session, 3)
     assert np.all(np.isfinite(session.history.column("psi")))
 
