@@ -111,3 +111,55 @@ def test_heading_step_lesson_shows_overshoot_and_settling_time(session):
     t, psi = control.step_response(heading_system(session.params, session.settings.autopilot()), t)
     overshoot, _, settle = step_measures(t, np.squeeze(psi))
     assert f"{overshoot:.3g} %" in text and f"{settle:.3g} s" in text, (text, overshoot, settle)
+
+
+def test_the_camera_keeps_the_ship_framed_after_a_far_or_inside_report(server):
+    """Truth: geometry. Whatever orbit the client reports (a speck 40 ship lengths off, inside
+    the hull, under the water), the followed camera ends 0.6 … 6 lengths from the ship, above
+    the water, looking at it; a sensible orbit is kept as the user left it."""
+    from types import SimpleNamespace
+
+    from workbench.app.state.track import Track
+    from workbench.app.views.scene import MIN_ELEVATION, VesselScene, framed_orbit
+
+    L = 150.0
+    kept = np.array([100.0, -200.0, 120.0])
+    np.testing.assert_allclose(framed_orbit(kept, L), kept)
+    for orbit in ([6000.0, 0.0, 500.0], [1.0, 0.0, 0.5], [300.0, 0.0, -50.0], [0.0, 0.0, 0.0]):
+        out = framed_orbit(np.array(orbit), L)
+        assert 0.6 * L - 1e-6 <= np.linalg.norm(out) <= 6 * L + 1e-6
+        assert np.arctan2(out[2], np.hypot(out[0], out[1])) >= MIN_ELEVATION - 1e-9
+    camera = SimpleNamespace(update_timestamp=1.0, position=(0.0, -40 * L, 3 * L), look_at=(0.0, 0.0, 0.0))
+    view = VesselScene(server.scene, "cargo", camera)
+    track = Track()
+    for step in range(1, 30):
+        track.follow(np.array([step * 20.0]), np.array([0.0]), 1.0)
+        view.update(0.0, 0.0, 0.0, track)
+    ship = np.array([*view.position, 0.0])
+    distance = np.linalg.norm(np.asarray(camera.position) - ship)
+    assert 0.6 * L <= distance <= 6.05 * L and camera.position[2] > 0  # (it follows in 2 % steps)
+    assert np.linalg.norm(np.asarray(camera.look_at)[:2] - ship[:2]) < 0.5 * L
+
+
+def test_the_omega0_sweep_draws_its_curve_names_the_best_and_uses_it(session):
+    """Truth: :func:`workbench.observers.tuning.sweep_omega0` run here on the same window."""
+    from workbench.observers.tuning import STATES, sweep_omega0
+
+    session.configure(heading_noise_deg=0.1)
+    session.advance(int(70 / session.dt))  # more than the patrol boat's 60 s window
+    with session.lock:
+        n, _ = session.live.window_index(session.settings.window_s, 1)
+        tail = {k: np.array(v) for k, v in session.history.tail(n).items()}  # the window swept
+    session._on_sweep()
+    run_ticks(session, 1)
+    view = session.page.tuning
+    assert view.chart is not None and view.chart.handle is not None
+    truth = np.column_stack([np.asarray(tail[k], dtype=float) for k in STATES])
+    expected = sweep_omega0(truth, np.asarray(tail["psi_meas"], dtype=float), session.dt, view.sweep.omegas)
+    np.testing.assert_allclose(view.sweep.rms, expected.rms, rtol=1e-9)
+    best, share = expected.best("r_dot")
+    assert f"ψ'' **{best:.3g} rad/s** ({100 * share:.3g} %)" in view.text.content
+    assert "lags" in view.text.content and "noise" in view.text.content
+    assert not session.controls.use_best.disabled
+    session._use_best()
+    assert session.settings.omega0 == pytest.approx(best, rel=0.012)  # the slider's 0.01 step in log10

@@ -15,7 +15,7 @@ import viser
 
 from workbench.ship import autopilot as ap
 from workbench.ship.model import format_poles
-from workbench.app.views.layout import configure_page
+from workbench.app.views.layout import configure_page, layout_for, parse_viewport
 from workbench.app.views.manoeuvre import ManoeuvreView
 from workbench.app.controls.steering import nondimensional_text
 from workbench.app.views.observer import ObserverView
@@ -23,6 +23,7 @@ from workbench.app.views.plots import LivePlots
 from workbench.app.views.scene import VesselScene
 from workbench.app.views.teaching import LoopView, ShipModelView, stability_word
 from workbench.app.state.text import escape_markdown
+from workbench.app.views.tuning import Omega0CurveView
 from workbench.app.views.validation import ValidationView
 
 
@@ -56,6 +57,7 @@ class Frame:
     gear: str | None = None  # the steering-gear readout, or None: not this tick
     manoeuvre: object = None  # ManoeuvreReport of the running manoeuvre, or None: not this tick
     params: object = None  # NomotoParams of the plant now (the ESO's disturbance is read with them)
+    sweep: object = None  # a finished ω0 sweep (Omega0Sweep) to draw, or None
 
 
 class Page:
@@ -73,9 +75,13 @@ class Page:
         self.manoeuvre_view = ManoeuvreView(client.gui, tabs["Ship"])
         self.ship_view = ShipModelView(client.gui, tabs["Ship"])
         self.validation = ValidationView(client.gui, tabs["Validation"])
+        self.tuning = Omega0CurveView(client.gui, tabs["Estimates"])
         self._vessel = vessel
         self._warning = ""
         self._teach = None  # (params, vessel) the teaching views should show next
+        self._layout = None  # a Layout the page's size asks for, applied by the next push
+        if self.layout.viewport is not None:
+            self.layout.viewport.on_update(lambda _: self._on_viewport())
 
     @property
     def vessel_shown(self) -> str:
@@ -107,11 +113,33 @@ class Page:
             if switched:
                 self.scene.reset_camera(self.client)  # the new ship fills the view
 
+    def _on_viewport(self) -> None:
+        """The page reported its size (any thread): the next push lays it out."""
+        size = parse_viewport(self.layout.viewport.value)
+        if size is not None:
+            self._layout = layout_for(*size)
+
+    def charts(self) -> list:
+        """Every chart of the chart panel."""
+        return [*self.plots.charts.values(), *self.observer.charts.values(), self.loop_view.step,
+                self.ship_view.step, self.ship_view.magnitude, self.ship_view.phase,
+                *self.validation.charts.values(), *self.tuning.charts()]
+
+    def _apply_layout(self) -> None:
+        layout, self._layout = self._layout, None
+        if layout is not None and self.layout.apply(self.client.gui, layout):
+            for chart in self.charts():
+                chart.set_height_scale(layout.height_scale)
+
     def _push(self, frame: Frame):
+        if self._layout is not None:
+            self._apply_layout()
         if frame.window_s != self.plots.window_s:
             self.plots.set_window(frame.window_s)
         if frame.window is not None:
             self.plots.show(frame.window)
+        if frame.sweep is not None:
+            self.tuning.show(frame.sweep, frame.window_s)
         if frame.observer is not None:
             self.observer.show(frame.observer, frame.window_s, frame.omega0, frame.detail, frame.params)
         teach, self._teach = self._teach, None
@@ -176,7 +204,7 @@ class Page:
     def release(self) -> None:
         """Drop references to the client's objects (the tab is gone)."""
         self.client = self.controls = self.scene = self.plots = self.validation = None
-        self.observer = self.loop_view = self.ship_view = self.manoeuvre_view = None
+        self.observer = self.loop_view = self.ship_view = self.manoeuvre_view = self.tuning = None
 
 
 def job_text(request) -> str:

@@ -15,6 +15,7 @@ derivatives of a slow ship) are shown in a power-of-ten unit such as
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +31,10 @@ COMMAND = "#2563eb"
 PREDICTED = "#dc2626"
 ERROR = "#db2777"
 GHOST = "#c4c4c4"
+
+#: A replaced chart stays (hidden) this long before it is removed, s (see :meth:`Chart._retire`):
+#: the browser may apply several seconds of messages as one batch while the page is loading.
+RETIRE_S = 10.0
 
 _SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
@@ -51,6 +56,7 @@ class ChartSpec:
     series: tuple
     x_label: str = "t − t_now (s)"
     log_x: bool = False
+    log_y: bool = False
     compact: bool = False  # no legend and no x-axis title (a key elsewhere names the colours)
     scaled: bool = True  # may show a power-of-ten unit; False for angles, which read in plain degrees
 
@@ -113,6 +119,7 @@ class Chart:
         self.spec = spec
         self.window_s = window_s
         self.height = height
+        self.base_height = height  # the designed height, px, at a 720 px tall window
         self.handle = None
         self.keys: tuple = ()
         self.order = None
@@ -120,6 +127,7 @@ class Chart:
         self.y_range = None
         self.x_range = None  # None: [−window, 0] for time charts, auto for others
         self.title = spec.title
+        self._retired: list = []  # (time, handle) of replaced charts, hidden, to remove later
 
     def _scales(self) -> dict:
         if self.spec.log_x:
@@ -127,6 +135,8 @@ class Chart:
         else:
             x = {"time": False, "range": list(self.x_range or (-self.window_s, 0.0))}
         y = {"auto": True} if self.y_range is None else {"auto": False, "range": list(self.y_range)}
+        if self.spec.log_y:
+            y["distr"] = 3
         return {"x": x, "y": y}
 
     def _build(self, keys: tuple, x, columns) -> None:
@@ -142,7 +152,7 @@ class Chart:
                 series.append(entry)
         if self.handle is not None:
             self.order = self.handle.order
-            self.handle.remove()
+            self._retire(self.handle)
         with self.container:
             self.handle = self.gui.add_uplot(
                 data=(x, *columns), series=tuple(series), title=self.title, scales=self._scales(),
@@ -152,8 +162,32 @@ class Chart:
                 order=self.order)
         self.keys = keys
 
+    def _retire(self, handle) -> None:
+        """Hide a replaced chart now and remove it later (:data:`RETIRE_S`).
+
+        The browser applies the property updates of everything it drains at once (one batch per
+        rendered frame, which under software WebGL can hold a second or more of messages) after
+        that batch's removals, so a chart removed soon after its last data or scales is updated
+        once it is gone: "Tried to update non-existent component … {scales}" in the console.
+        Hidden first, it gets no update after that, and its removal comes much later.
+        """
+        handle.visible = False
+        self._retired.append((time.monotonic(), handle))
+
+    def _sweep(self, everything: bool = False) -> None:
+        now = time.monotonic()
+        keep = []
+        for when, handle in self._retired:
+            if everything or now - when >= RETIRE_S:
+                handle.remove()
+            else:
+                keep.append((when, handle))
+        self._retired = keep
+
     def show(self, x: np.ndarray, data: dict, scale: float = 1.0) -> None:
         """Plot ``data[key]·scale`` against ``x`` for every series that has data."""
+        if self._retired:
+            self._sweep()
         keys = tuple(s.key for s in self.spec.series if _usable(data.get(s.key)))
         if not keys or len(x) < 2:
             return
@@ -186,6 +220,14 @@ class Chart:
             if self.handle is not None:
                 self.handle.scales = self._scales()
 
+    def set_height_scale(self, scale: float) -> None:
+        """Heights ``scale`` × the designed one (a taller window gets taller charts)."""
+        height = int(round(self.base_height * scale))
+        if height != self.height:
+            self.height = height
+            if self.handle is not None:
+                self.handle.height = height
+
     def set_title(self, title: str) -> None:
         if title != self.title:
             self.title = title
@@ -197,6 +239,7 @@ class Chart:
         return None if self.handle is None else self.handle._impl.uuid
 
     def remove(self) -> None:
+        self._sweep(everything=True)
         if self.handle is not None:
             self.handle.remove()
             self.handle = None
