@@ -101,6 +101,7 @@ def test_heading_step_lesson_shows_overshoot_and_settling_time(session):
 
     from workbench.app.views.teaching import step_measures
     from workbench.experiments.responses import heading_system
+    from workbench.ship.gear import gear_params
 
     session.apply_scenario("20° heading step")
     run_ticks(session, 2)
@@ -108,7 +109,9 @@ def test_heading_step_lesson_shows_overshoot_and_settling_time(session):
     assert "overshoot" in text and "settling time" in text, text
     loop = session.page.loop_view
     t = np.linspace(0, loop._duration, 4001)
-    t, psi = control.step_response(heading_system(session.params, session.settings.autopilot()), t)
+    # the loop the simulator runs: the preset's gear (the SOLAS servo's lag in place of T_m)
+    plant = gear_params(session.params, session.settings.limits())
+    t, psi = control.step_response(heading_system(plant, session.settings.autopilot()), t)
     overshoot, _, settle = step_measures(t, np.squeeze(psi))
     assert f"{overshoot:.3g} %" in text and f"{settle:.3g} s" in text, (text, overshoot, settle)
 

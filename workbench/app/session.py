@@ -31,7 +31,7 @@ import numpy as np
 import viser
 
 from workbench.errors import InvalidParametersError, WorkbenchError
-from workbench.ship.gear import vessel_limits
+from workbench.ship.gear import gear_params, vessel_limits
 from workbench.ship.vessels import NomotoParams, preset
 from workbench.app import transfer
 from workbench.app.controls.panel import VESSEL_FIELDS, build_controls, omega0_text, pace, slider_range
@@ -241,7 +241,9 @@ class Session(LessonsMixin):
         self.poke()
 
     def _show_poles(self, p: NomotoParams) -> None:
-        self.page.show_poles(p, self.vessel, self.settings.autopilot())
+        # the loop the simulator runs: with the servo gear its lag stands in for T_m
+        self.page.show_poles(gear_params(p, self.settings.limits()), self.vessel, self.settings.autopilot(),
+                             gear_lag_s=self.settings.limits().servo_lag_s if self.settings.limits() else None)
 
     def _show_eso(self) -> None:
         self.page.show_eso(self.live.eso, self.dt)
