@@ -1,4 +1,5 @@
-"""Who may open a workbench tab: the WebSocket Origin check and the session cap, at the handshake.
+"""Who may open a workbench tab (the Origin check and the session cap, at the handshake), and what
+a connected client may send (:func:`install_input_filter`).
 
 A browser sends the page's origin with every WebSocket handshake, so a
 foreign web page that tries to drive a workbench on this machine (or in
@@ -15,6 +16,13 @@ builds the ``ViserServer`` while websockets' ``serve`` is replaced by a
 subclass that puts the guard in front of viser's own ``process_request``;
 the original is restored before it returns, and servers built without a
 guard are unaffected.
+
+Once connected, a client's control changes pass :func:`install_input_filter`
+before viser applies them: only a control's value, and only one the
+control itself could show (a listed choice; a finite number within the
+slider's own range, clamped). A refused value is logged in one line of at
+most :data:`LOG_LINE_CHARS` characters, at most :data:`LOGGED_PER_MINUTE`
+lines a minute per client.
 """
 
 from __future__ import annotations
@@ -24,6 +32,7 @@ import inspect
 import ipaddress
 import math
 import threading
+import time
 from urllib.parse import urlsplit
 
 import websockets.asyncio.server as ws_server
@@ -134,10 +143,31 @@ def quoted(value) -> str:
     return text if len(text) <= LOGGED_VALUE_CHARS else text[:LOGGED_VALUE_CHARS] + "…"
 
 
-def _refused(handle, why: str, value) -> None:
-    label = getattr(handle._impl.props, "label", "?")
-    line = f"Nomoto Workbench: ignored a client's {quoted(label)}: {why} {quoted(value)}"
-    print(line if len(line) <= LOG_LINE_CHARS else line[:LOG_LINE_CHARS - 1] + "…", flush=True)
+#: Refusals logged per client and minute; the rest are counted into the next line logged.
+LOGGED_PER_MINUTE = 20
+
+
+class _RefusalLog:
+    """One short log line per refused value, at most :data:`LOGGED_PER_MINUTE` a minute per client."""
+
+    def __init__(self):
+        self.minute = None
+        self.logged = 0
+        self.suppressed = 0
+
+    def __call__(self, handle, why: str, value) -> None:
+        minute = int(time.monotonic() // 60)
+        if minute != self.minute:
+            self.minute, self.logged = minute, 0
+        if self.logged >= LOGGED_PER_MINUTE:
+            self.suppressed += 1
+            return
+        self.logged += 1
+        label = getattr(handle._impl.props, "label", "?")
+        more = f" ({self.suppressed} more not logged)" if self.suppressed else ""
+        self.suppressed = 0
+        line = f"Nomoto Workbench: ignored a client's {quoted(label)}: {why} {quoted(value)}{more}"
+        print(line if len(line) <= LOG_LINE_CHARS else line[:LOG_LINE_CHARS - 1] + "…", flush=True)
 
 
 def checked_value(handle, value):
@@ -178,6 +208,7 @@ def install_input_filter(gui) -> None:
     from viser import _messages
 
     controls = gui._gui_input_handle_from_uuid
+    _refused = _RefusalLog()
 
     def check(_client_id, message) -> None:
         handle = controls.get(message.uuid)

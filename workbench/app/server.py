@@ -4,7 +4,14 @@ Each tab gets its own simulation, controls, plots and scene, built in
 ``on_client_connect`` on the client's own ``gui`` and ``scene``. Who gets a
 tab is decided at the WebSocket handshake (:mod:`workbench.app.guard`:
 same origin unless ``allow_origins`` says otherwise) and by the session cap
-(``max_sessions``; a tab over the cap is told so and gets no session).
+(``max_sessions``; a tab over the cap is told so and gets no session). The
+cap holds however many tabs connect at once (:class:`Tabs`: a slot is
+reserved under one lock before the slow session is built), and a tab that
+leaves while its session is built takes it along.
+
+A blocking ``serve`` stops on SIGINT, SIGTERM or SIGHUP alike
+(:func:`serve_until_signal`): every open tab's recording is saved, then the
+server stops; a second signal exits at once.
 
 When a tab disconnects its loop stops, its recording is saved as a CSV log,
 and its memory is given back: the session drops every buffer and handle
@@ -27,11 +34,11 @@ from pathlib import Path
 
 import viser
 
-from workbench.data.logio import write_log_csv
 from workbench.ship.vessels import preset
 from workbench.app.guard import HandshakeGuard, guarded_server, install_input_filter
 from workbench.app.views.scene import reset_camera
 from workbench.app.session import Session
+from workbench.app.transfer import write_csv
 
 #: Where a closed tab's recording is kept unless ``serve(recordings=...)`` says otherwise.
 DEFAULT_RECORDINGS = Path.home() / ".nomoto-workbench" / "recordings"
@@ -54,11 +61,31 @@ def save_recording(session: Session, directory: Path | None) -> Path | None:
     directory.mkdir(parents=True, exist_ok=True)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     path = directory / f"nomoto_{session.vessel}_{stamp}_tab{session.client_id}.csv"
-    write_log_csv(log, path)
+    write_csv(log, path)
     session.saved = (path, len(log))
     print(f"Nomoto Workbench: tab {session.client_id} closed; its recording "
           f"({len(log)} samples) is in {path}", flush=True)
     return path
+
+
+#: glibc's ``M_MMAP_THRESHOLD`` (mallopt parameter −3), and the size it is pinned to.
+_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES = -3, 256 * 1024
+
+
+def pin_mmap_threshold() -> bool:
+    """Serve every allocation over 256 KB from its own mapping, returned to the OS when freed.
+
+    By default glibc raises this threshold to the size of each large block
+    freed (up to 32 MB), so after a tab's first columns and log copies are
+    freed the next ones come from the heap, which fragments and cannot be
+    trimmed: ten 3-minute tabs at 50× left the server 275 MB above idle a
+    minute after they closed, with no session or array alive. Pinned, the
+    same left it within a few MB. False where this is not glibc.
+    """
+    try:
+        return bool(ctypes.CDLL("libc.so.6").mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES))
+    except (OSError, AttributeError):
+        return False
 
 
 def give_memory_back() -> None:
@@ -97,6 +124,7 @@ def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", bloc
     The ``viser.ViserServer``; ``server.workbench_sessions`` maps client ids to sessions.
     """
     preset(vessel)  # an unknown name fails here, before a server starts
+    pin_mmap_threshold()
     if int(max_sessions) < 1:
         raise ValueError(f"max_sessions must be at least 1, got {max_sessions!r}")
     recordings = None if recordings is None else Path(recordings)

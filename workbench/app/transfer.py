@@ -49,16 +49,36 @@ def csv_columns(log) -> dict:
     return columns
 
 
+def csv_blocks(log):
+    """The CSV file of ``log`` (what ``logio.write_log_csv`` writes, byte for byte) as blocks of bytes.
+
+    A block of rows is formatted by one ``%``; the rows are read from the
+    columns block by block, so no second copy of the whole log is made.
+    """
+    columns = csv_columns(log)
+    row = ",".join(["%.12g"] * len(columns)) + "\n"
+    yield (",".join(columns) + "\n").encode()
+    for start in range(0, len(log.t), _ROWS_PER_BLOCK):
+        block = np.column_stack([np.asarray(c[start:start + _ROWS_PER_BLOCK], dtype=float)
+                                 for c in columns.values()])
+        yield ((row * len(block)) % tuple(block.ravel().tolist())).encode()
+
+
 def csv_bytes(log) -> bytes:
     """The CSV file of ``log``, byte for byte what ``logio.log_to_csv_bytes`` gives, ~2× faster."""
-    columns = csv_columns(log)
-    table = np.column_stack([np.asarray(c, dtype=float) for c in columns.values()])
-    row = ",".join(["%.12g"] * table.shape[1]) + "\n"
-    parts = [(",".join(columns) + "\n").encode()]
-    for start in range(0, len(table), _ROWS_PER_BLOCK):
-        block = table[start:start + _ROWS_PER_BLOCK]
-        parts.append(((row * len(block)) % tuple(block.ravel().tolist())).encode())
-    return b"".join(parts)
+    return b"".join(csv_blocks(log))
+
+
+def write_csv(log, path) -> None:
+    """Write ``log`` to ``path`` as :func:`csv_blocks` gives it (a closed tab's saved recording).
+
+    ``np.savetxt`` makes a Python string per row: for a 2.5 h recording that
+    is half a million small objects, and the heap they fragment is not given
+    back to the system after the tab is gone (measured: +30 MB a saved tab).
+    """
+    with open(path, "wb") as fh:
+        for block in csv_blocks(log):
+            fh.write(block)
 
 
 def send_log(session, client) -> None:
