@@ -1,7 +1,7 @@
 """Memory comes back after long tabs close: ten 2.5 h recordings saved at once, then released.
 
 The pattern of ten long tabs closing together, without the viser page
-around them: ten full logs (447 000 samples each, what 3 min at 50× makes)
+around them: ten full logs (447 200 samples each, what 3 min at 50× makes)
 written as closed tabs' CSVs from ten threads at once, then dropped.
 Truth: the process's resident memory (``/proc``) against its size before
 the logs existed.
@@ -19,7 +19,7 @@ from workbench.app.transfer import write_csv
 from workbench.bench.tabs import rss_mb
 from workbench.data.logio import read_log_csv
 
-SAMPLES = 447_000
+SAMPLES = 447_200
 CHUNK = 400  # what a tick at 50× and 15 Hz appends, about
 
 
@@ -50,7 +50,7 @@ def test_ten_long_recordings_saved_at_once_leave_memory_near_idle(tmp_path):
     del records
     give_memory_back()
     after = rss_mb()
-    print(f"ten saved 447 000-sample recordings: RSS idle {idle:.0f} MB, after {after:.0f} MB")
+    print(f"ten saved 447 200-sample recordings: RSS idle {idle:.0f} MB, after {after:.0f} MB")
     assert after - idle < 50.0
     log = read_log_csv(paths[3].read_bytes())
     assert len(log) == SAMPLES and np.allclose(np.diff(log.t), 0.02)
