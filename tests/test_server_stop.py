@@ -11,11 +11,12 @@ in process against the samples the loop made.
 from __future__ import annotations
 
 import os
+import queue
 import re
-import select
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -32,22 +33,47 @@ ROOT = Path(__file__).resolve().parents[1]
 DT = 0.02
 
 
-def start_server(recordings: Path) -> tuple[subprocess.Popen, int]:
+def lines_of(proc: subprocess.Popen) -> "queue.Queue[str]":
+    """The process's output lines, read by a thread (a pipe's buffered reader and select do not mix)."""
+    lines: queue.Queue = queue.Queue()
+
+    def read():
+        for line in proc.stdout:
+            lines.put(line)
+        lines.put("")  # end of output
+
+    threading.Thread(target=read, daemon=True).start()
+    return lines
+
+
+def wait_line(lines: "queue.Queue[str]", pattern: str, timeout_s: float = 60.0) -> re.Match:
+    """The first output line matching ``pattern``; AssertionError with what was said otherwise."""
+    deadline, said = time.monotonic() + timeout_s, []
+    while time.monotonic() < deadline:
+        try:
+            line = lines.get(timeout=max(deadline - time.monotonic(), 0.01))
+        except queue.Empty:
+            break
+        found = re.search(pattern, line)
+        if found:
+            return found
+        if line == "":
+            break
+        said.append(line)
+    raise AssertionError(f"no line matching {pattern!r}; the process said: {''.join(said)[-2000:]}")
+
+
+def start_server(recordings: Path) -> tuple[subprocess.Popen, int, "queue.Queue[str]"]:
     env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONUNBUFFERED="1")
     proc = subprocess.Popen([sys.executable, "-m", "workbench", "serve", "--port", "0", "--vessel", "patrol",
                              "--recordings", str(recordings), "--max-sessions", "8"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env, cwd=ROOT, text=True)
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        ready, _, _ = select.select([proc.stdout], [], [], deadline - time.monotonic())
-        line = proc.stdout.readline() if ready else ""
-        found = re.search(r"Nomoto Workbench: http://\S+:(\d+)", line)
-        if found:
-            return proc, int(found.group(1))
-        if not line and proc.poll() is not None:
-            break
-    proc.kill()
-    raise RuntimeError("the workbench did not say where it listens")
+    lines = lines_of(proc)
+    try:
+        return proc, int(wait_line(lines, r"Nomoto Workbench: http://\S+:(\d+)").group(1)), lines
+    except AssertionError:
+        proc.kill()
+        raise
 
 
 def payload(frame: bytes) -> bytes:
@@ -72,12 +98,16 @@ def shown_time(client: RawClient, at_least_s: float, timeout_s: float = 60.0) ->
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
 def test_a_stop_signal_saves_every_open_tab_completely(tmp_path, signum):
     n_tabs = 5 if signum == signal.SIGTERM else 2
-    proc, port = start_server(tmp_path)
+    proc, port, lines = start_server(tmp_path)
     try:
         clients = [RawClient(port) for _ in range(n_tabs)]
         shown = [shown_time(c, 20.0) for c in clients]  # 20 s of ship time: 1000 samples a tab
         proc.send_signal(signum)
-        out, _ = proc.communicate(timeout=60)
+        proc.wait(timeout=60)
+        said = []
+        while (line := lines.get(timeout=10)) != "":
+            said.append(line)
+        out = "".join(said)
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -112,3 +142,33 @@ def test_stop_saves_the_spilled_part_too(tmp_path):
     log = read_log_csv(path.read_bytes())
     assert abs(len(log) - made) <= 2, (len(log), made)
     assert np.allclose(np.diff(log.t), DT, atol=1e-6)
+
+
+SLOW_STOP = """
+import time
+from workbench.app import server as workbench
+srv = workbench.serve(host="127.0.0.1", port=0, block=False, recordings=None)
+def slow_close_all():
+    print("closing every tab", flush=True)
+    time.sleep(600)  # a stop that would take ten minutes
+srv.workbench_tabs.close_all = slow_close_all
+workbench.serve_until_signal(srv, "ready")
+"""
+
+
+def test_a_second_signal_exits_at_once():
+    env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen([sys.executable, "-c", SLOW_STOP], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            env=env, cwd=ROOT, text=True)
+    lines = lines_of(proc)
+    try:
+        wait_line(lines, "^ready$")
+        proc.send_signal(signal.SIGTERM)
+        wait_line(lines, "^closing every tab$")
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=30)  # not the ten minutes the stop would take
+        assert proc.returncode == 128 + signal.SIGTERM
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()

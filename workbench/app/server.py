@@ -153,9 +153,9 @@ def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", bloc
     server.workbench_recordings = recordings
     server.workbench_guard = guard
     if block:
-        print(f"Nomoto Workbench: http://{'localhost' if host in ('127.0.0.1', 'localhost') else host}:"
-              f"{server.get_port()}  (Ctrl-C to stop)", flush=True)
-        serve_until_signal(server)
+        serve_until_signal(server, f"Nomoto Workbench: http://"
+                                   f"{'localhost' if host in ('127.0.0.1', 'localhost') else host}:"
+                                   f"{server.get_port()}  (Ctrl-C to stop)")
     return server
 
 
@@ -278,13 +278,14 @@ class _StopRequested(Exception):
     """Raised in the main thread by the first stop signal."""
 
 
-def serve_until_signal(server: viser.ViserServer) -> int:
+def serve_until_signal(server: viser.ViserServer, ready: str | None = None) -> int:
     """Serve until SIGINT, SIGTERM or SIGHUP, then save every open tab's recording and stop.
 
     The first signal stops gracefully (:func:`shutdown`: no new tabs, each
     open tab's whole recording written, spilled part included); a second
-    one while that runs exits at once (status 128 + signal number). Returns
-    the number of tabs that were still open.
+    one while that runs exits at once (status 128 + signal number). ``ready``
+    is printed once the handlers are in place (a signal from then on stops
+    gracefully). Returns the number of tabs that were still open.
     """
     stopping = threading.Event()
 
@@ -300,6 +301,8 @@ def serve_until_signal(server: viser.ViserServer) -> int:
             previous[sig] = signal.signal(sig, on_signal)
     except ValueError:  # not the main thread: Ctrl-C (KeyboardInterrupt) is all there is
         pass
+    if ready:
+        print(ready, flush=True)
     try:
         while True:
             time.sleep(3600)
