@@ -19,10 +19,6 @@ from workbench.cli.args import OMEGA0_RANGE, Parser, check_train_split
 from workbench.errors import WorkbenchError, one_line
 
 
-#: Distinct numerical warnings of one fit kept in its result (a degenerate log can raise hundreds).
-MAX_NUMERIC_WARNINGS = 5
-
-
 def _serve(args) -> int:
     from workbench.app import serve
 
@@ -142,11 +138,10 @@ def _identify(args) -> int:
                               T_m=args.T_m, seed=args.seed, abc=not args.no_abc,
                               sigma_heading=rad(args.sigma_heading), sigma_rudder=rad(args.sigma_rudder),
                               ship_length_m=args.ship_length, structures=structures)
-    # numpy's warnings on a fit that succeeded belong with the result's own, not loose on stderr.
-    with warnings.catch_warnings(record=True) as caught:
+    with warnings.catch_warnings(record=True) as caught:  # numpy's go with the result's own, not on stderr
         warnings.simplefilter("always")
         result = identify(log, args.method, options)
-    for text in list(dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught))[:MAX_NUMERIC_WARNINGS]:
+    for text in list(dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught))[:5]:
         result.warnings.append(one_line(f"numerical warning during the fit ({text})"))
     out = result.to_dict()
     out["log"] = {"path": str(args.log), "samples": len(log), "dt_s": log.dt, **log.meta}
