@@ -214,8 +214,7 @@ def install_input_filter(gui) -> None:
         handle = controls.get(message.uuid)
         updates = message.updates
         if handle is None or not isinstance(updates, dict):
-            message.updates = {}
-            return
+            return  # not a control of this tab (viser's own handler ignores it too)
         extra = [k for k in updates if k != "value"]
         for key in extra:
             _refused(handle, "not a value:", key)
