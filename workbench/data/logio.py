@@ -236,32 +236,39 @@ def csv_columns(log: Log, *, wrap_heading: bool = False) -> dict:
     return columns
 
 
-def log_to_csv_bytes(log: Log, *, wrap_heading: bool = False) -> bytes:
-    """The CSV file of ``log`` as bytes: the one writer (files and downloads), ``%.12g``.
+def csv_blocks(log: Log, *, wrap_heading: bool = False):
+    """The CSV file of ``log`` as blocks of bytes: the one writer (files and downloads), ``%.12g``.
 
-    Formatted in C by one ``%`` per block of rows, about twice as fast as
-    ``np.savetxt``'s per-row Python loop, with the same text.
+    A block of rows is formatted in C by one ``%`` (about twice as fast as
+    ``np.savetxt``'s per-row Python loop, with the same text), read from the
+    columns block by block: no second copy of the whole log, and no
+    half-million small strings to fragment the heap of a long-running server.
     """
     columns = csv_columns(log, wrap_heading=wrap_heading)
-    table = np.column_stack([np.asarray(c, dtype=float) for c in columns.values()])
-    row = ",".join(["%.12g"] * table.shape[1]) + "\n"
-    parts = [(",".join(columns) + "\n").encode()]
-    for start in range(0, len(table), _ROWS_PER_BLOCK):
-        block = table[start:start + _ROWS_PER_BLOCK]
-        parts.append(((row * len(block)) % tuple(block.ravel().tolist())).encode())
-    return b"".join(parts)
+    row = ",".join(["%.12g"] * len(columns)) + "\n"
+    yield (",".join(columns) + "\n").encode()
+    for start in range(0, len(log.t), _ROWS_PER_BLOCK):
+        block = np.column_stack([np.asarray(c[start:start + _ROWS_PER_BLOCK], dtype=float)
+                                 for c in columns.values()])
+        yield ((row * len(block)) % tuple(block.ravel().tolist())).encode()
+
+
+def log_to_csv_bytes(log: Log, *, wrap_heading: bool = False) -> bytes:
+    """The CSV file of ``log`` as bytes (:func:`csv_blocks` joined)."""
+    return b"".join(csv_blocks(log, wrap_heading=wrap_heading))
 
 
 def write_log_csv(log: Log, target, *, wrap_heading: bool = False) -> None:
-    """Write ``log`` as :func:`log_to_csv_bytes` formats it; ``target`` is a path or a text buffer."""
-    text = log_to_csv_bytes(log, wrap_heading=wrap_heading).decode()
+    """Write ``log`` as :func:`csv_blocks` formats it; ``target`` is a path or a text buffer."""
     if isinstance(target, (str, os.PathLike)):
         try:
-            with open(target, "w", newline="") as fh:
-                fh.write(text)
+            with open(target, "wb") as fh:
+                for block in csv_blocks(log, wrap_heading=wrap_heading):
+                    fh.write(block)
         except IsADirectoryError:
             raise LogFileError(f"{shown_name(target)}: is a directory; give a file name") from None
         except OSError as exc:
             raise LogFileError(f"{shown_name(target)}: cannot write it: {_os_reason(exc)}") from None
     else:
-        target.write(text)
+        for block in csv_blocks(log, wrap_heading=wrap_heading):
+            target.write(block.decode())
