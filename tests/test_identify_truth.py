@@ -30,7 +30,7 @@ def _log(params, duration, limits=None, amplitude=None, sigma_psi=0.0, sigma_del
     (PATROL, 320.0, None, None, False),
     (PATROL, 320.0, RudderLimits(35.0, 3.0), None, True),
     (CARGO, 1500.0, None, None, False),
-    (CARGO, 1500.0, RudderLimits(35.0, 0.4), 30.0, True),
+    (CARGO, 1500.0, RudderLimits(35.0, 0.2), 30.0, True),  # 30° multisine: 0.24°/s at most
 ])
 def test_noise_free_default_is_exact_with_and_without_active_rate_limits(params, duration, limits, amplitude,
                                                                           rate_limited):

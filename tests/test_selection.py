@@ -17,6 +17,7 @@ from workbench.experiments import excitation
 from workbench.simulation import run as simulation
 from workbench.errors import NotIdentifiableError
 from workbench.identification import identify
+from workbench.identification.quality.verdict import interval_caveats
 from workbench.studies.synthetic import NonlinearShip, zigzag_log
 from workbench.data.records import Log
 from workbench.ship.vessels import PATROL
@@ -48,7 +49,9 @@ def test_first_order_fit_of_a_first_order_ship():
     assert r.K_over_T == pytest.approx(0.004, rel=0.01) and 1 / r.T1 == pytest.approx(0.05, rel=0.02)
     for name, truth in (("K/T1", 0.004), ("K", 0.08), ("T1", 20.0)):
         lo, hi = r.ci95[name]
-        assert lo <= truth <= hi or r.warnings, (name, r.ci95[name])
+        # inside, or the result says this parameter is not determined (a warning naming it)
+        assert lo <= truth <= hi or any(name in w and "not determined" in w for w in r.warnings), \
+            (name, r.ci95[name], r.warnings)
 
 
 @pytest.mark.parametrize("guess_factor", [1.0, 1.4, 0.05, 40.0])
@@ -123,7 +126,9 @@ def test_interval_covers_the_truth_or_there_is_a_warning():
                                 wave_deg=rng.uniform(0.0, 0.4))
         r = identify(log)
         lo, hi = r.ci95["K/T1"]
-        if not (lo <= truth["K_over_T"] <= hi) and not r.warnings:
+        # a miss must come with a caveat on the intervals themselves (the verdict's), or the speed drop
+        doubted = interval_caveats(r) or any("speed fell" in w for w in r.warnings)
+        if not (lo <= truth["K_over_T"] <= hi) and not doubted:
             misses.append((case, r.structure, r.K_over_T, truth["K_over_T"]))
         speed_warnings += any("speed fell" in w for w in r.warnings) == (truth["speed_drop"] > 0.1)
     assert not misses, misses

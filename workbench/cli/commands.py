@@ -185,8 +185,8 @@ def _format_identification(out: dict) -> str:
                          f"{num(row['heading_fit_whole_percent'], '.1f'):>11}"
                          f"{num(row['prediction_fit_percent'], '.1f'):>15}{num(row['bic'], '.1f'):>10}")
         lines.append(f"  selected: {selection['why']}")
-        if selection.get("verdict"):
-            lines.append(f"  verdict: {selection['verdict']}")
+    if settings.get("verdict"):
+        lines.append(f"  verdict: {settings['verdict']}")
     for key, value in (out.get("metrics") or {}).items():
         if key == "zigzag":
             for which in ("measured", "predicted"):

@@ -20,6 +20,7 @@ from workbench.identification.heading import first_order
 from workbench.identification.heading import nonlinear
 from workbench.identification.heading import output_error
 from workbench.identification.quality import selection
+from workbench.identification.quality.verdict import verdict
 from workbench.identification.heading.decimate import PROBE_SAMPLES, coarse_first_order, for_fitting
 from workbench.identification.quality.manoeuvre import attach_manoeuvre
 from workbench.identification.heading.prepare import prepare
@@ -75,6 +76,7 @@ def _single(name, log, options):
     if name != FIRST:
         selection.compare_with_first(res, first_order.fit(D, options, fo))
     attach_manoeuvre(res, log, D, options)
+    res.settings["verdict"] = verdict(res)
     res.runtime_s = time.perf_counter() - started
     return res
 
@@ -130,5 +132,6 @@ def fit_auto(log, options):
             failures[name] = str(exc)
     res = selection.select(results, failures, D)
     attach_manoeuvre(res, log, D, options)
+    res.selection["verdict"] = res.settings["verdict"] = verdict(res)
     res.runtime_s = time.perf_counter() - started
     return res

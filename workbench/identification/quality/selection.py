@@ -204,5 +204,5 @@ def select(results: dict, failures: dict, D):
             f"[{nl.ci95['n3/T'][0]:.3g}, {nl.ci95['n3/T'][1]:.3g}]): the first-order T is an equivalent "
             f"constant for the yaw rates of this run, not the ship's linear T at r = 0 "
             f"(nonlinear: 1/T = {nl.model.n1_over_T:.3g} 1/s)")
-    res.selection["verdict"] = verdict(res)
+    res.selection["verdict"] = verdict(res)  # again after any later caveat (fits.fit_auto)
     return res
