@@ -163,7 +163,7 @@ def _format_identification(out: dict) -> str:
         rows += [("n1", "", 1.0 if (model.get("n1_over_T") or 0) >= 0 else -1.0),
                  ("n3/T", "s", model.get("n3_over_T"))]
     for name, unit, value in rows:
-        if out["structure"] != "second-order" and name in ("T2", "T3", "T"):
+        if out["structure"] not in ("second-order", "nonlinear-second-order") and name in ("T2", "T3", "T"):
             continue
         interval = f"   95 % [{ci[name][0]:.6g}, {ci[name][1]:.6g}]" if ci.get(name) and None not in ci[name] else ""
         undetermined = name in ("K", "T1", "T2", "T3") and name not in determined

@@ -26,7 +26,8 @@ from workbench.identification.regression import consistent
 from workbench.identification.heading import fits as heading_fits
 from workbench.identification.options import (STRUCTURES, IdentifyOptions, OutputErrorOptions, RegressionOptions)  # noqa: F401
 from workbench.identification.result import IdentificationResult, Overlay  # noqa: F401
-from workbench.identification.models.structures import FirstOrderModel, NonlinearModel, SecondOrderModel  # noqa: F401
+from workbench.identification.models.structures import (FirstOrderModel, NonlinearModel, NonlinearSecondOrderModel,  # noqa: F401
+                                                        SecondOrderModel)
 
 DEFAULT_METHOD = "auto"
 
@@ -38,6 +39,9 @@ _METHODS = {
                     "the integrator limit) from the heading, initial state measured"),
     "nonlinear": (heading_fits.fit_nonlinear_method, "Norrbin nonlinear Nomoto T·r' + n1·r + n3·r³ = K·δ "
                   "(directionally unstable ships allowed)"),
+    "nonlinear-second-order": (heading_fits.fit_nonlinear_second_method, "second-order Norrbin "
+                               "T1·T2·r'' + (T1+T2)·r' + r + n3·r³ = K·(δ + δ0 + T3·δ'): output-error fit, "
+                               "linearised K, T1, T2, T3 with intervals"),
     "output-error": (heading_fits.fit_second_order_method, "second-order Nomoto K, T1, T2, T3: prediction-"
                      "error fit of heading from rudder, noise model, outlier filter, intervals and CRB"),
     "rw-lssvr": (article.identify_rw_lssvr, "article: ESO states + robust weighted LS-SVR, C by artificial "

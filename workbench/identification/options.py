@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from workbench.errors import InvalidParametersError
 
 #: Model structures the selection can fit, simplest first.
-STRUCTURES = ("first-order", "nonlinear", "second-order")
+STRUCTURES = ("first-order", "nonlinear", "second-order", "nonlinear-second-order")
 
 
 def _finite_positive(name: str, value, allow_none: bool = True):

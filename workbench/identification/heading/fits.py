@@ -18,13 +18,14 @@ from dataclasses import replace
 
 from workbench.identification.heading import first_order
 from workbench.identification.heading import nonlinear
+from workbench.identification.heading import nonlinear_second
 from workbench.identification.heading import output_error
 from workbench.identification.quality import selection
 from workbench.identification.quality.verdict import verdict
 from workbench.identification.heading.decimate import PROBE_SAMPLES, coarse_first_order, for_fitting
 from workbench.identification.quality.manoeuvre import attach_manoeuvre
 from workbench.identification.heading.prepare import prepare
-from workbench.identification.models.structures import FIRST, NONLINEAR, SECOND
+from workbench.identification.models.structures import FIRST, NONLINEAR, NONLINEAR_SECOND, SECOND
 
 
 #: Training samples above which the first-order fit starts from a coarse copy's answer.
@@ -55,10 +56,13 @@ def _note_decimation(D, decimation) -> None:
     D.settings["outliers_replaced"] = D.outliers_replaced
 
 
-def fit_structure(name, log, options, D, fo):
-    """One structure's result on the prepared data."""
+def fit_structure(name, log, options, D, fo, linear=None):
+    """One structure's result on the prepared data (``linear``: the second-order fit, the Norrbin one's start)."""
     started = time.perf_counter()
-    if name == FIRST:
+    if name == NONLINEAR_SECOND:
+        linear = linear or output_error.fit_output_error(log, options, D, fo)
+        res = nonlinear_second.fit(D, options, fo, linear)
+    elif name == FIRST:
         res = first_order.fit(D, options, fo)
     elif name == NONLINEAR:
         res = nonlinear.fit(D, options, fo)
@@ -93,6 +97,18 @@ def fit_second_order_method(log, options):
     return _single(SECOND, log, options)
 
 
+def fit_nonlinear_second_method(log, options):
+    return _single(NONLINEAR_SECOND, log, options)
+
+
+def _cubic_worth_fitting(results) -> bool:
+    """Worth fitting the second-order Norrbin model: the linear second-order fit leaves coloured
+    innovations (Ljung–Box p < 0.01), or the first-order Norrbin fit's n3 interval excludes 0."""
+    nl, lin = results.get(NONLINEAR), results.get(SECOND)
+    coloured = lin is not None and lin.metrics.get("residual_whiteness_p", 1.0) < 0.01
+    return coloured or (nl is not None and (nl.ci95 or {}).get("n3/T", [0.0])[0] > 0)
+
+
 def _second_order_state(D, fo) -> str:
     """How the second-order fit in ``auto`` treats the initial state.
 
@@ -121,9 +137,14 @@ def fit_auto(log, options):
                                                     starts=2, probe_samples=2_000))
     results = {}
     failures = {}
-    for name in options.structures if FIRST in options.structures else (FIRST, *options.structures):
+    names = options.structures if FIRST in options.structures else (FIRST, *options.structures)
+    for name in names:
+        if name == NONLINEAR_SECOND and SECOND in results and not _cubic_worth_fitting(results):
+            failures[name] = ("not fitted: the second-order innovations are white and the first-order Norrbin "
+                              "fit shows no cubic yaw damping")
+            continue
         try:
-            results[name] = fit_structure(name, log, options, D, fo)
+            results[name] = fit_structure(name, log, options, D, fo, linear=results.get(SECOND))
         except Exception as exc:  # noqa: BLE001 — a structure that cannot be fitted is reported, not fatal
             from workbench.errors import WorkbenchError
 

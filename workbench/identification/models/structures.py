@@ -8,6 +8,9 @@
 * :class:`NonlinearModel` — Norrbin's ``T·r' + n1·r + n3·r³ = K·(δ + δ0)``
   with n1 = ±1 (−1: directionally unstable), stored as g = K/T,
   a1 = n1/T, a3 = n3/T: ``r' = g·(δ + δ0) − a1·r − a3·r³``.
+* :class:`NonlinearSecondOrderModel` — the second-order Norrbin model of the
+  simulator's Eq. 1, ``T1·T2·r'' + (T1 + T2)·r' + r + n3·r³ = K·(δ + δ0 + T3·δ')``;
+  at r = 0 it is Eq. 1, so its K, T1, T2, T3 are the linearisation.
 
 Every model gives ``heading(t, rudder, psi0, r0, r_dot0)`` (rad, SI), its
 ``params()`` as the second-order K, T1, T2, T3 it is equivalent to (or
@@ -27,6 +30,7 @@ from workbench.identification.models.response import first_order_columns, hold_c
 
 #: Structure names, simplest first.
 FIRST, NONLINEAR, SECOND = "first-order", "nonlinear", "second-order"
+NONLINEAR_SECOND = "nonlinear-second-order"
 
 
 def _ratio(num: float, den: float) -> float:
@@ -190,4 +194,89 @@ class NonlinearModel:
         return self.linearised().to_control()
 
 
-NomotoModel = FirstOrderModel | SecondOrderModel | NonlinearModel
+def nonlinear_second_heading(delta, h, K, T1, T2, T3, n3, delta0, psi0, r0, r_dot0, substeps=1) -> np.ndarray:
+    """Heading of ``T1·T2·r'' + (T1+T2)·r' + r + n3·r³ = K·(δ + δ0 + T3·δ')`` by classical RK4.
+
+    States ψ, r and z = T1·T2·r' − K·T3·δ (so δ' never has to be formed):
+    ψ' = r, r' = (z + K·T3·δ)/(T1·T2), z' = K·(δ + δ0) − (T1 + T2)·r' − r − n3·r³;
+    δ linear between samples, ``substeps`` RK4 steps per sample.
+    """
+    d = np.asarray(delta, dtype=float).tolist()
+    n = len(d)
+    p, s, kt3 = T1 * T2, T1 + T2, K * T3
+    psi, r, z = float(psi0), float(r0), p * float(r_dot0) - kt3 * d[0]
+    out = [0.0] * n
+    out[0] = psi
+    k = h / substeps
+    limit = 1e6
+
+    def f(r, z, u):
+        rd = (z + kt3 * u) / p
+        return r, rd, K * (u + delta0) - s * rd - r - n3 * r * r * r
+
+    for i in range(n - 1):
+        u0, du = d[i], (d[i + 1] - d[i]) / substeps
+        for j in range(substeps):
+            ua = u0 + j * du
+            um, ub = ua + 0.5 * du, ua + du
+            a1, b1, c1 = f(r, z, ua)
+            a2, b2, c2 = f(r + 0.5 * k * b1, z + 0.5 * k * c1, um)
+            a3, b3, c3 = f(r + 0.5 * k * b2, z + 0.5 * k * c2, um)
+            a4, b4, c4 = f(r + k * b3, z + k * c3, ub)
+            psi += k * (a1 + 2.0 * (a2 + a3) + a4) / 6.0
+            r += k * (b1 + 2.0 * (b2 + b3) + b4) / 6.0
+            z += k * (c1 + 2.0 * (c2 + c3) + c4) / 6.0
+        if not (-limit < r < limit and -limit < z < limit):  # a diverging trial: hold the bound
+            r = math.copysign(limit, r) if r == r else limit
+            z = math.copysign(limit, z) if z == z else limit
+        out[i + 1] = psi
+    return np.array(out)
+
+
+@dataclass(frozen=True)
+class NonlinearSecondOrderModel:
+    K: float
+    T1: float
+    T2: float
+    T3: float
+    n3: float
+    rudder_offset: float = 0.0
+    structure = NONLINEAR_SECOND
+    n_params = 6
+
+    @property
+    def T(self) -> float:
+        return self.T1 + self.T2 - self.T3
+
+    @property
+    def K_over_T(self) -> float:
+        return self.K / self.T1
+
+    def linearised(self) -> SecondOrderModel:
+        """The model at r = 0: Eq. 1 with the same K, T1, T2, T3."""
+        return SecondOrderModel(self.K, self.T1, self.T2, self.T3, self.rudder_offset)
+
+    def params(self) -> dict:
+        return {"K": self.K, "T1": self.T1, "T2": self.T2, "T3": self.T3}
+
+    def substeps(self, h: float, r_max: float) -> int:
+        """RK4 steps per sample so that the fastest local time constant spans ≥ 4 steps."""
+        fast = 1.0 / max(min(abs(self.T1), abs(self.T2)), 1e-9)
+        stiff = (1.0 + 3.0 * abs(self.n3) * r_max * r_max) / max(abs(self.T1 + self.T2), 1e-9)
+        return int(min(max(math.ceil(4.0 * max(fast, stiff) * h), 1), 50))
+
+    def heading(self, t, rudder, psi0: float, r0: float, r_dot0: float = 0.0, r_max: float | None = None):
+        t = np.asarray(t, dtype=float)
+        h = float(t[1] - t[0])
+        rudder = np.asarray(rudder, dtype=float)
+        if r_max is None:
+            r_max = abs(r0) + abs(self.K * (np.max(np.abs(rudder)) + abs(self.rudder_offset)))
+            r_max = min(r_max, 1.0) if math.isfinite(r_max) else 1.0
+        return nonlinear_second_heading(rudder, h, self.K, self.T1, self.T2, self.T3, self.n3, self.rudder_offset,
+                                        psi0, r0, r_dot0, self.substeps(h, r_max))
+
+    def to_control(self) -> control.TransferFunction:
+        return self.linearised().to_control()
+
+
+NomotoModel = FirstOrderModel | SecondOrderModel | NonlinearModel | NonlinearSecondOrderModel

@@ -39,7 +39,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from workbench.identification.models.response import whiten
-from workbench.identification.models.structures import FIRST, NONLINEAR, SECOND
+from workbench.identification.models.structures import FIRST, NONLINEAR, NONLINEAR_SECOND, SECOND
 
 #: BIC difference a more complex structure must win by (2·ln Bayes factor: "strong" evidence).
 BIC_STRONG = 6.0
@@ -48,8 +48,8 @@ HELD_OUT_SLACK = 0.1
 #: ... and the least slack, percentage points (noise moves free-run fits by this much).
 HELD_OUT_FLOOR = 0.5
 #: Model parameters per structure (the noise pole c and the refitted initial state are added).
-N_PARAMS = {FIRST: 3, NONLINEAR: 4, SECOND: 5}
-STATES = {FIRST: 2, NONLINEAR: 2, SECOND: 3}
+N_PARAMS = {FIRST: 3, NONLINEAR: 4, SECOND: 5, NONLINEAR_SECOND: 6}
+STATES = {FIRST: 2, NONLINEAR: 2, SECOND: 3, NONLINEAR_SECOND: 3}
 
 
 def _sign(res) -> float:
@@ -86,7 +86,7 @@ def anchored_run(model, D):
     cols = [np.ones_like(base)]
     dr = scale * 1e-3
     cols.append((model.heading(D.t, D.delta, psi0, r0 + dr, r_dot0) - base) / dr)
-    if model.structure == SECOND:
+    if model.structure in (SECOND, NONLINEAR_SECOND):
         dd = max(abs(r_dot0), scale / max(model.T2, D.h)) * 1e-3
         cols.append((model.heading(D.t, D.delta, psi0, r0, r_dot0 + dd) - base) / dd)
     S = np.column_stack(cols)
@@ -167,7 +167,7 @@ def select(results: dict, failures: dict, D):
     rows = {name: _row(name, res, D) for name, res in results.items()}
     f = rows[FIRST]
     chosen, why = FIRST, []
-    for name in (NONLINEAR, SECOND):
+    for name in (NONLINEAR, SECOND, NONLINEAR_SECOND):
         if name not in rows:
             continue
         r, c = rows[name], rows[chosen]
