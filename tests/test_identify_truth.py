@@ -76,3 +76,24 @@ def test_true_first_order_ship_keeps_first_order():
     assert r.K == pytest.approx(ship.K, rel=0.02) and r.T1 == pytest.approx(ship.T1, rel=0.05)
     lo, hi = r.ci95["K"]
     assert lo <= ship.K <= hi
+
+
+def test_nonlinear_mariner_selects_second_order_norrbin_and_its_linearisation():
+    """The Mariner preset with a cubic yaw damping n3 = 2500 s² under ±1° open-loop rudder steps: the
+    steady turn 3·n3·r² is up to 7 % of the linear damping, so the linear fits are a few per cent off;
+    the second-order Norrbin structure recovers the linearisation (K, T1, T2, T3 at r = 0)."""
+    from workbench.ship.vessels import MARINER
+
+    ship = MARINER.with_(n3=2500.0, name="mariner")
+    exc = excitation.from_name("rudder-steps", ship, amplitude_deg=1.0, seed=0)
+    sensor = SensorModel(heading_sigma_deg=0.01, rudder_sigma_deg=0.005, seed=1)
+    _, log = simulation.run(ship, exc, 3000.0, dt=0.2, sensor=sensor, limits=vessel_limits("mariner"))
+    r = identify(log)
+    assert r.structure == "nonlinear-second-order", r.selection["why"]
+    for k in ("K", "T1"):
+        assert getattr(r, k) == pytest.approx(getattr(ship, k), rel=0.01), k  # issue target 4 %, aim 1 %
+        lo, hi = r.ci95[k]
+        assert lo <= getattr(ship, k) <= hi, (k, r.ci95[k])
+    assert r.model.n3 == pytest.approx(2500.0, rel=0.1)
+    linear = identify(log, "output-error")
+    assert abs(linear.K / ship.K - 1) > 0.01  # the linear structure is measurably off on this log

@@ -96,3 +96,20 @@ def test_every_module_imports_on_its_own(module):
     proc = subprocess.run([sys.executable, "-c", f"import workbench.identification.{module}"],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_second_order_norrbin_model_reduces_to_eq_1_and_converges_with_its_step():
+    from workbench.identification.models.structures import NonlinearSecondOrderModel, SecondOrderModel
+
+    t = np.arange(3000) * 0.5
+    rudder = np.deg2rad(5.0) * np.sin(2 * np.pi * t / 300.0) * np.sin(2 * np.pi * t / 47.0)
+    linear = SecondOrderModel(K=0.09, T1=45.0, T2=6.0, T3=10.0, rudder_offset=0.001)
+    cubic0 = NonlinearSecondOrderModel(K=0.09, T1=45.0, T2=6.0, T3=10.0, n3=0.0, rudder_offset=0.001)
+    exact = linear.heading(t, rudder, 0.1, 0.002, -1e-4)
+    assert np.max(np.abs(cubic0.heading(t, rudder, 0.1, 0.002, -1e-4) - exact)) < 1e-6 * np.ptp(exact)
+    # with the cubic: halving the step changes the RK4 answer by ~2⁻⁴ of the coarse error
+    cubic = NonlinearSecondOrderModel(K=0.09, T1=45.0, T2=6.0, T3=10.0, n3=3000.0)
+    coarse = cubic.heading(t[::2], rudder[::2], 0.0, 0.0, 0.0)
+    fine = cubic.heading(t, rudder, 0.0, 0.0, 0.0)[::2]
+    assert np.max(np.abs(coarse - fine)) < 1e-4 * np.ptp(fine)
+    assert np.max(np.abs(fine - linear.heading(t, rudder, 0.0, 0.0, 0.0)[::2] + 0.0)) > 1e-3 * np.ptp(fine)

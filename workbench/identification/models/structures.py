@@ -272,7 +272,9 @@ class NonlinearSecondOrderModel:
         if r_max is None:
             r_max = abs(r0) + abs(self.K * (np.max(np.abs(rudder)) + abs(self.rudder_offset)))
             r_max = min(r_max, 1.0) if math.isfinite(r_max) else 1.0
-        return nonlinear_second_heading(rudder, h, self.K, self.T1, self.T2, self.T3, self.n3, self.rudder_offset,
+        # the samples pre-corrected as for the linear models (their piecewise-linear interpolant
+        # integrates like the smooth rudder), so that at n3 = 0 this is Eq. 1 to RK4's O(Δt⁴)
+        return nonlinear_second_heading(hold_corrected(rudder), h, self.K, self.T1, self.T2, self.T3, self.n3, self.rudder_offset,
                                         psi0, r0, r_dot0, self.substeps(h, r_max))
 
     def to_control(self) -> control.TransferFunction:
