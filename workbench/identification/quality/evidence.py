@@ -1,0 +1,120 @@
+"""Evidence a stakeholder can check: interval coverage over repeated runs, residual correlations with bands.
+
+* :func:`coverage_check` — "repeat N times": identify N logs of the same ship made with
+  different noise seeds and count how often each 95 % interval holds the truth, beside the
+  binomial band a calibrated interval falls in (N·0.95 ± the binomial spread).
+* :func:`residual_correlation` — the model-quality test of ``resid`` in system-identification
+  practice (Ljung, *System Identification*, 2nd ed., §16.6): the residual's autocorrelation
+  (whiteness) and the input–residual cross-correlation (no input information left), each with
+  the band ±z/√N a white residual independent of the input stays in with the given confidence.
+* :func:`innovations` — the residual of an identified result on its held-out part, through the
+  noise model's innovations filter (1 − q⁻¹)/(1 − c·q⁻¹) with the fit's noise pole c.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from workbench.identification.models.response import whiten
+
+PARAMETERS = ("K", "T1", "T2", "T3")
+
+
+def binomial_band(n: int, level: float = 0.95, confidence: float = 0.95) -> tuple[int, int]:
+    """(lo, hi): the count of n runs a calibrated ``level`` interval covers, with probability ``confidence``."""
+    from scipy.stats import binom
+
+    lo, hi = binom.interval(confidence, n, level)
+    return int(lo), int(hi)
+
+
+def coverage_check(make_log, truth: dict, n: int, identify_log, names=PARAMETERS) -> dict:
+    """Identify ``make_log(seed)`` for seeds 0…n−1 and count the 95 % intervals that hold ``truth``.
+
+    ``identify_log(log)`` returns an :class:`~workbench.identification.result.IdentificationResult`
+    (e.g. ``lambda log: identify(log, "auto", options)``); ``truth`` maps parameter names to
+    the true values. Returns ``{"n", "band": (lo, hi), "covered": {name: count},
+    "calibrated": {name: count within the band}, "structures": {structure: count}, "runs": [...]}``;
+    a parameter without an interval in a run (a first-order model has no T2) counts as not covered.
+    """
+    if n < 1:
+        raise ValueError(f"coverage_check needs at least one run, got n = {n}")
+    covered = {k: 0 for k in names}
+    structures: dict = {}
+    runs = []
+    for seed in range(n):
+        res = identify_log(make_log(seed))
+        row = {"seed": seed, "structure": res.structure}
+        structures[res.structure] = structures.get(res.structure, 0) + 1
+        for k in names:
+            ci = (res.ci95 or {}).get(k)
+            hit = ci is not None and None not in ci and ci[0] <= truth[k] <= ci[1]
+            covered[k] += hit
+            row[k] = {"estimate": float(res.params().get(k, np.nan)), "ci95": ci, "covered": bool(hit)}
+        runs.append(row)
+    lo, hi = binomial_band(n)
+    return {"n": n, "band": (lo, hi), "covered": covered,
+            "calibrated": {k: lo <= c <= hi for k, c in covered.items()}, "structures": structures, "runs": runs}
+
+
+def correlation(x: np.ndarray, y: np.ndarray, max_lag: int) -> tuple[np.ndarray, np.ndarray]:
+    """(lags −max_lag…max_lag, normalised cross-correlation r_xy(τ) = Σ x(t+τ)·y(t) / (N·σx·σy))."""
+    x = np.asarray(x, dtype=float) - np.mean(x)
+    y = np.asarray(y, dtype=float) - np.mean(y)
+    n = x.size
+    den = float(np.sqrt((x @ x) * (y @ y)))
+    lags = np.arange(-max_lag, max_lag + 1)
+    if den == 0.0:
+        return lags, np.zeros(lags.size)
+    size = 1 << int(np.ceil(np.log2(2 * n)))
+    full = np.fft.irfft(np.fft.rfft(x, size) * np.conj(np.fft.rfft(y, size)), size)
+    values = np.array([full[k] if k >= 0 else full[size + k] for k in lags]) / den
+    return lags, values
+
+
+def residual_correlation(e: np.ndarray, u: np.ndarray | None = None, max_lag: int = 25,
+                         confidence: float = 0.99) -> dict:
+    """Residual autocorrelation and input–residual cross-correlation with their confidence bands.
+
+    Returns ``{"lags", "auto", "cross" (or None), "band", "auto_outside", "cross_outside"}``:
+    ``band`` = z/√N (z the two-sided normal quantile of ``confidence``, 2.58 at 99 %), and the
+    counts of lags ≠ 0 (auto) or of all lags (cross) outside it. A model that leaves nothing
+    in the data has about (1 − confidence) of the lags outside.
+    """
+    from scipy.stats import norm
+
+    e = np.asarray(e, dtype=float)
+    max_lag = int(min(max_lag, e.size // 4))
+    band = float(norm.ppf(0.5 + confidence / 2.0) / np.sqrt(e.size))
+    lags, auto = correlation(e, e, max_lag)
+    out = {"lags": lags, "auto": auto, "cross": None, "band": band, "confidence": confidence,
+           "auto_outside": int(np.sum((np.abs(auto) > band) & (lags != 0))), "cross_outside": None}
+    if u is not None:
+        u = np.asarray(u, dtype=float)
+        if u.shape != e.shape:
+            raise ValueError(f"input has {u.size} samples, the residual {e.size}")
+        _, cross = correlation(e, u, max_lag)
+        out["cross"] = cross
+        out["cross_outside"] = int(np.sum(np.abs(cross) > band))
+    return out
+
+
+def innovations(result) -> np.ndarray:
+    """The held-out residual of ``result``'s free run through its noise model's innovations filter.
+
+    The noise pole c is the fit's (``settings["noise_pole_c"]``; for ``auto`` the chosen row's
+    of the selection table), else 1 (plain output error).
+    """
+    o = result.overlay
+    if o is None:
+        raise ValueError("the result has no overlay to take a residual from")
+    c = 1.0
+    rows = (result.selection or {}).get("rows") or []
+    mine = next((r for r in rows if r["structure"] == result.structure), None)
+    if mine is not None and mine.get("noise_pole_c") is not None:
+        c = float(mine["noise_pole_c"])
+    elif result.settings.get("noise_pole_c") is not None:
+        c = float(result.settings["noise_pole_c"])
+    k = o.validation_start
+    e = np.asarray(o.heading_measured[k:], dtype=float) - np.asarray(o.heading_predicted[k:], dtype=float)
+    return whiten(e, c)
