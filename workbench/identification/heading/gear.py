@@ -31,6 +31,8 @@ EXACT_RUDDER = 1e-6
 #: The measured rudder drives the model when its noise's heading random walk is below this share
 #: of the heading noise (:func:`rudder_is_exact_enough`).
 RANDOM_WALK_SHARE = 0.05
+#: Most training samples the gear is fitted to (each trial T_m costs one filter over them).
+GEAR_SAMPLES = 30_000
 #: Range of T_m searched when it is fitted, in sample steps (lower) and log durations (upper).
 GEAR_RANGE = (0.05, 0.2)
 
@@ -209,8 +211,10 @@ def select_input(log: Log, delta_meas: np.ndarray, n_train: int, h: float, sigma
         return delta_meas, "measured rudder", None, [msg + ": using the measured rudder"]
     if options.T_m is not None and not options.T_m > 0:
         raise NotIdentifiableError(f"options.T_m must be positive, got {options.T_m!r}")
-    fit = fit_gear(delta_meas[:n_train], cmd[:n_train], h, options.T_m)
-    ok, excess = gear_agrees(fit, sigma_rudder, delta_meas[:n_train])
+    # T_m from at most GEAR_SAMPLES samples: its error then stays far below the plant's
+    m = min(n_train, GEAR_SAMPLES)
+    fit = fit_gear(delta_meas[:m], cmd[:m], h, options.T_m)
+    ok, excess = gear_agrees(fit, sigma_rudder, delta_meas[:m])
     label = f"rudder_cmd through gear (T_m={fit.T_m:.4g} s, {fit.T_m_source}, {fit.hold} command)"
     if ok:
         return fit.rudder(cmd, h), label, fit, []

@@ -28,12 +28,13 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from workbench.errors import NotIdentifiableError
+from workbench.identification.heading.varpro import lstsq_refined
 from workbench.identification.models.response import heading_columns, hold_corrected, whiten
 from workbench.identification.models.structures import NonlinearSecondOrderModel
 from workbench.identification.quality.uncertainty import Z95, identifiability_warnings, intervals, least_squares_covariance
 
 #: Alternations of r̂ and the fit at most, and the relative change of n3·r_scale² that ends them.
-ITERATIONS, TOLERANCE = 8, 1e-6
+ITERATIONS, TOLERANCE = 6, 1e-6
 
 
 def _columns(delta_held, cubic_held, h, T1, T2):
@@ -46,7 +47,7 @@ def _solve(psi_w, delta_held, cubic_held, h, T1, T2, c):
     A = whiten(_columns(delta_held, cubic_held, h, T1, T2), c)
     scale = np.linalg.norm(A, axis=0)
     scale[scale == 0] = 1.0
-    beta = np.linalg.lstsq(A / scale, psi_w, rcond=None)[0] / scale
+    beta = lstsq_refined(A / scale, psi_w) / scale
     return beta, psi_w - A @ beta
 
 
@@ -76,7 +77,7 @@ def fit_nonlinear_second(D, linear):
         cubic_held = hold_corrected(r_hat ** 3)
         fun = lambda u: _solve(psi_w, delta_held, cubic_held, h, *np.exp(u), c)[1]  # noqa: E731
         sol = least_squares(fun, np.log([T1, T2]), method="lm", diff_step=1e-7, xtol=1e-10, ftol=1e-10,
-                            max_nfev=60)
+                            max_nfev=40)
         T1, T2 = (float(v) for v in np.exp(sol.x))
         if T1 < T2:
             T1, T2 = T2, T1
