@@ -31,7 +31,8 @@ from workbench.errors import NotIdentifiableError
 from workbench.identification.heading.varpro import lstsq_refined
 from workbench.identification.models.response import heading_columns, hold_corrected, whiten
 from workbench.identification.models.structures import NonlinearSecondOrderModel
-from workbench.identification.quality.uncertainty import Z95, identifiability_warnings, intervals, least_squares_covariance
+from workbench.identification.quality.uncertainty import (Z95, identifiability_warnings, intervals, least_squares_covariance,
+                                                          ratio_interval)
 
 #: Alternations of r̂ and the fit at most, and the relative change of n3·r_scale² that ends them.
 ITERATIONS, TOLERANCE = 6, 1e-6
@@ -130,6 +131,7 @@ def fit(D, options, first, linear):
     stderr, ci = intervals(values, cov[:4, :4])
     s_n3 = float(np.sqrt(max(cov[5, 5], 0.0)))
     stderr["n3"], ci["n3"] = s_n3, [model.n3 - Z95 * s_n3, model.n3 + Z95 * s_n3]
+    stderr["K/T1"], ci["K/T1"] = ratio_interval(model.K, model.T1, cov[:2, :2])
     s_d0 = float(np.sqrt(max(cov[4, 4], 0.0)))
     stderr["delta0"] = s_d0
     warnings = list(D.warnings) + identifiability_warnings(values, ci)

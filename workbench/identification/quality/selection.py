@@ -24,10 +24,15 @@ Checks on data the likelihood never saw or does not weigh, each a veto, not a vo
   extended over the whole log, scored on the held-out part) must not fit
   worse than the first-order model's by more than ``HELD_OUT_SLACK`` of
   the first-order misfit 100 − fit (at least ``HELD_OUT_FLOOR`` points);
-* the whole-run free run (the same, scored on the whole log, mean
-  removed) must fit at least as well as the first-order model's, less
-  the same slack;
-* its K/T must have the first-order model's sign.
+* the whole-run free run (the overlay, its initial state and rudder offset
+  fitted over the whole record, :func:`~workbench.identification.quality.validation.whole_record_run`)
+  must fit at least as well as the first-order model's;
+* its K/T must have the first-order model's sign, and the second-order
+  Norrbin model's n3 interval must exclude 0.
+
+Innovations below ``LIKELIHOOD_FLOOR`` of the heading's spread count as
+that floor: on a noise-free log the residual is the simulation's rounding,
+and no structure is preferred for digits.
 
 The result is the chosen structure's, with ``selection`` holding the
 comparison table, the reason and a one-line ``verdict`` (:mod:`~workbench.identification.quality.verdict`).
@@ -41,6 +46,8 @@ from scipy.optimize import minimize_scalar
 from workbench.identification.models.response import whiten
 from workbench.identification.models.structures import FIRST, NONLINEAR, NONLINEAR_SECOND, SECOND
 
+#: Innovations RMS below this share of the heading's spread count as exact (no evidence either way).
+LIKELIHOOD_FLOOR = 1e-5
 #: BIC difference a more complex structure must win by (2·ln Bayes factor: "strong" evidence).
 BIC_STRONG = 6.0
 #: Share of the first-order model's misfit 100 − fit a complex structure may lose on held-out data ...
@@ -122,7 +129,10 @@ def _row(name, res, D):
     run = anchored_run(res.model, D)
     eps, c = pem_innovations(run, D)
     n = eps.size
-    mse = float(np.mean(eps * eps))
+    # floored at a relative 1e-5 of the heading's spread: below it the residual is the simulation's
+    # own rounding (a noise-free log), where any extra parameter would "win" by digits
+    floor = (LIKELIHOOD_FLOOR * float(np.std(D.psi[:D.n_train]))) ** 2
+    mse = max(float(np.mean(eps * eps)), floor)
     k = N_PARAMS[name] + STATES[name] + 1
     log_l = -0.5 * n * np.log(max(mse, 1e-300)) if np.isfinite(mse) else -np.inf
     n_train = D.n_train
@@ -139,7 +149,8 @@ def _row(name, res, D):
             "prediction_fit_percent": res.metrics.get("prediction_fit_percent"),
             "log_likelihood": float(log_l), "noise_pole_c": c, "innovations_rms_deg": float(np.rad2deg(np.sqrt(mse))),
             "aic": float(-2.0 * log_l + 2 * k), "bic": float(-2.0 * log_l + k * np.log(n)),
-            "K_over_T_sign": _sign(res), "warnings": len(res.warnings)}
+            "K_over_T_sign": _sign(res), "warnings": len(res.warnings),
+            "n3_interval": (res.ci95 or {}).get("n3") if name == NONLINEAR_SECOND else None}
 
 
 def _slack(first_fit: float) -> float:
@@ -150,12 +161,17 @@ def _vetoes(r, f) -> list[str]:
     out = []
     if r["K_over_T_sign"] != f["K_over_T_sign"]:
         out.append("its K/T has the opposite sign")
-    for key, what in (("heading_fit_held_out_anchored_percent", "held-out free run"),
-                      ("heading_fit_whole_offset_free_percent", "whole-run free run")):
-        need = f[key] - _slack(f[key])
-        if not r[key] >= need:
-            out.append(f"its {what} fits {r[key]:.1f} %, below first-order's {f[key]:.1f} % less "
-                       f"{_slack(f[key]):.2g} points")
+    key = "heading_fit_held_out_anchored_percent"
+    need = f[key] - _slack(f[key])
+    if not r[key] >= need:
+        out.append(f"its held-out free run fits {r[key]:.1f} %, below first-order's {f[key]:.1f} % less "
+                   f"{_slack(f[key]):.2g} points")
+    key = "heading_fit_whole_percent"  # the overlay the user looks at: never worse than first-order's
+    if r[key] is not None and f[key] is not None and not r[key] >= f[key]:
+        out.append(f"its whole-run free run fits {r[key]:.1f} %, below first-order's {f[key]:.1f} %")
+    if r.get("n3_interval") is not None and not r["n3_interval"][0] > 0:
+        lo, hi = r["n3_interval"]
+        out.append(f"its cubic n3 is not distinguishable from 0 (95 % [{lo:.3g}, {hi:.3g}] s²)")
     return out
 
 
@@ -192,9 +208,9 @@ def select(results: dict, failures: dict, D):
     res.selection = {"chosen": chosen, "why": f"{chosen} — " + "; ".join(why) if why else chosen,
                      "rows": list(rows.values()), "failures": dict(failures), "n": int(D.n_train),
                      "criterion": (f"BIC of the prediction-error innovations (ARIMA(0,1,1) noise model, ψ0 and r0 "
-                                   f"refitted) lower by more than {BIC_STRONG:g}; vetoes: held-out and whole-run "
-                                   f"free runs within {HELD_OUT_SLACK:g} of first-order's misfit (≥ "
-                                   f"{HELD_OUT_FLOOR:g} points), same sign of K/T")}
+                                   f"refitted) lower by more than {BIC_STRONG:g}; vetoes: held-out free run within "
+                                   f"{HELD_OUT_SLACK:g} of first-order's misfit (≥ {HELD_OUT_FLOOR:g} points), "
+                                   f"whole-run free run ≥ first-order's, same sign of K/T, n3 ≠ 0")}
     if chosen != FIRST:
         compare_with_first(res, first)
     nl = results.get(NONLINEAR)

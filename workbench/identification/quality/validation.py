@@ -1,13 +1,14 @@
 """Honest validation of an identified model (article Step 4, Eq. 32–33; method.md §5).
 
-The model's initial state is never a free parameter that could absorb a
-ramp: it is read from the first seconds of data by a local cubic fit of
-the heading (ψ0, r0, r'0). Reported (``metrics``):
+For the held-out and short-horizon runs the model's initial state is never a
+free parameter that could absorb a ramp: it is read from the data by a local
+cubic fit of the heading (ψ0, r0, r'0). Reported (``metrics``):
 
 * ``heading_fit_percent`` — free run from the state at the start of the
   held-out part, scored on the held-out part (the selection's criterion);
-* ``heading_fit_whole_percent`` — free run from the state at the start of
-  the log over the whole log (the overlay);
+* ``heading_fit_whole_percent`` — free run over the whole log (the overlay), from the
+  initial state and rudder offset fitted over the whole record (:func:`whole_record_run`;
+  ``settings["whole_run_start"]`` has them beside the measured state);
 * ``prediction_fit_percent`` — short-horizon predictions on the held-out
   part, each from its own measured state, ``prediction_horizon_s`` long;
 * ``rmse_heading_deg`` of the held-out free run and ``noise_floor_deg``
@@ -77,6 +78,55 @@ def free_run(model, t, psi, delta, k: int, window: int) -> np.ndarray:
     return model.heading(t[k:], delta[k:], psi0, r0, r_dot0)
 
 
+def whole_record_run(model, t, psi, delta, window: int):
+    """(free run over the whole log, its start): the initial state and the rudder offset fitted over the whole record.
+
+    The run starts from the state measured in the first seconds; ψ0, r0 (and r'0 for a
+    second-order structure) and the rudder offset δ0 are then moved by least squares
+    over the whole record, their effects found by finite differences of the free run.
+    An error of a few noisy first seconds' r0 or r'0 would otherwise build a transient
+    and an offset (or, near the integrator limit, a ramp) into the whole run that says
+    nothing about the model; the fitted start is reported beside the measured one.
+    """
+    from dataclasses import replace
+
+    h = float(t[1] - t[0])
+    psi0, r0, r_dot0 = initial_state(psi, h, 0, window)
+    base = model.heading(t, delta, psi0, r0, r_dot0)
+    start = {"psi0_measured": psi0, "r0_measured": r0, "r_dot0_measured": r_dot0}
+    if not np.all(np.isfinite(base)):
+        return base, start
+    scale = max(abs(r0), float(np.std(np.diff(base))) / h, 1e-6)
+    cols, names = [np.ones_like(base)], ["psi0"]
+    dr = 1e-3 * scale
+    cols.append((model.heading(t, delta, psi0, r0 + dr, r_dot0) - base) / dr)
+    names.append("r0")
+    T2 = getattr(model, "T2", 0.0)
+    if T2 and T2 > 0:
+        dd = 1e-3 * max(abs(r_dot0), scale / max(T2, h))
+        cols.append((model.heading(t, delta, psi0, r0, r_dot0 + dd) - base) / dd)
+        names.append("r_dot0")
+    d0 = float(getattr(model, "rudder_offset", 0.0) or 0.0)
+    step = 1e-3 * max(float(np.std(delta)), 1e-6)
+    try:
+        shifted = replace(model, rudder_offset=d0 + step).heading(t, delta, psi0, r0, r_dot0)
+        cols.append((shifted - base) / step)
+        names.append("delta0")
+    except (TypeError, ValueError):
+        pass
+    S = np.column_stack(cols)
+    if not np.all(np.isfinite(S)):
+        return base, start
+    norm = np.linalg.norm(S, axis=0)
+    norm[norm == 0] = 1.0
+    coef = np.linalg.lstsq(S / norm, psi - base, rcond=None)[0] / norm
+    fitted = base + S @ coef
+    moved = dict(zip(names, coef))
+    start.update(psi0=psi0 + moved["psi0"], r0=r0 + moved["r0"],
+                 r_dot0=r_dot0 + moved.get("r_dot0", 0.0), rudder_offset=d0 + moved.get("delta0", 0.0))
+    return fitted, start
+
+
 def short_horizon_fit(model, t, psi, delta, start: int, horizon: int, window: int) -> float:
     """Fit % of predictions ``horizon`` samples ahead, each from its own measured state, over psi[start:]."""
     pred, meas = [], []
@@ -127,9 +177,10 @@ def validate(result, t, psi, delta, n_train: int, residual=None, sigma_heading=N
     if window is None:
         window = noise_window(psi, h, noise_floor(psi[:n_train], sigma_heading),
                               state_window(h, psi.size, model.params()["T1"]))
-    whole = free_run(model, t, psi, delta, 0, window)
+    whole, start = whole_record_run(model, t, psi, delta, window)
     m = result.metrics
     m["heading_fit_whole_percent"] = fit_percent(psi, whole)
+    result.settings["whole_run_start"] = start
     floor = noise_floor(psi[:n_train], sigma_heading)
     m["noise_floor_deg"] = float(np.rad2deg(floor))
     if psi.size - n_train >= 10:
