@@ -21,7 +21,6 @@ Use :func:`identify` with a method name from :func:`methods`.
 from __future__ import annotations
 
 import importlib
-
 from typing import TYPE_CHECKING
 
 from workbench.errors import NotIdentifiableError
@@ -36,7 +35,7 @@ _EXPORTS = {
     "STRUCTURES": "options", "IdentifyOptions": "options", "OutputErrorOptions": "options",
     "RegressionOptions": "options", "IdentificationResult": "result", "Overlay": "result",
     "FirstOrderModel": "models.structures", "NonlinearModel": "models.structures",
-    "SecondOrderModel": "models.structures",
+    "SecondOrderModel": "models.structures", "NonlinearSecondOrderModel": "models.structures",
 }
 
 
@@ -57,6 +56,9 @@ _METHODS = {
                     "the integrator limit) from the heading, initial state measured"),
     "nonlinear": (("heading.fits", "fit_nonlinear_method"), "Norrbin nonlinear Nomoto T·r' + n1·r + n3·r³ = K·δ "
                   "(directionally unstable ships allowed)"),
+    "nonlinear-second-order": (("heading.fits", "fit_nonlinear_second_method"), "second-order Norrbin "
+                               "T1·T2·r'' + (T1+T2)·r' + r + n3·r³ = K·(δ + δ0 + T3·δ'): output-error fit, "
+                               "linearised K, T1, T2, T3 with intervals"),
     "output-error": (("heading.fits", "fit_second_order_method"), "second-order Nomoto K, T1, T2, T3: prediction-"
                      "error fit of heading from rudder, noise model, outlier filter, intervals and CRB"),
     "rw-lssvr": (("regression.article", "identify_rw_lssvr"), "article: ESO states + robust weighted LS-SVR, C by artificial "

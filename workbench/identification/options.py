@@ -14,7 +14,7 @@ from workbench.errors import InvalidParametersError
 from workbench.observers import DISCRETISATIONS
 
 #: Model structures the selection can fit, simplest first.
-STRUCTURES = ("first-order", "nonlinear", "second-order")
+STRUCTURES = ("first-order", "nonlinear", "second-order", "nonlinear-second-order")
 
 
 def _finite_positive(name: str, value, allow_none: bool = True):
