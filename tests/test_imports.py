@@ -130,3 +130,13 @@ def test_every_registered_method_resolves():
 
     for name in identification.methods():
         assert callable(identification.get(name)), name
+
+
+def test_every_subpackage_is_listed_for_installation():
+    """pyproject.toml lists the packages (the meshes come from assets/ as workbench.assets); one left
+    out would be missing from a ``pip install .`` though every test run from the tree passes."""
+    import tomllib
+
+    listed = set(tomllib.loads((PACKAGE.parent / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {name for _, name, is_package in MODULES if is_package}
+    assert found <= listed, sorted(found - listed)
