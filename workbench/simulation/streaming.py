@@ -188,11 +188,6 @@ class StepSimulator:
         self._controller = ControllerState()
         self._analog_step = None
 
-    def set_allow_unstable(self, allow: bool) -> None:
-        """Allow (or refuse again) an unstable loop; refusing raises if the current one is unstable."""
-        self.allow_unstable = bool(allow)
-        self._check(self._params, self.autopilot)
-
     def set_excitation(self, excitation, closed_loop: bool | None = None) -> None:
         """Change the manoeuvre from the next sample on (a zigzag starts from the current heading)."""
         self.excitation = excitation
@@ -212,11 +207,6 @@ class StepSimulator:
     def set_environment(self, environment: Environment) -> None:
         """Change wind, gusts and waves from the next sample on (the random processes restart)."""
         self._env.set_environment(environment)
-
-    def set_speed(self, speed: float) -> None:
-        if not (np.isfinite(speed) and speed >= 0):
-            raise InvalidParametersError(f"speed must be a finite number ≥ 0 m/s, got {speed!r}")
-        self.speed = float(speed)
 
     # ------------------------------------------------------------------ stepping
 
