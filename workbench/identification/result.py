@@ -17,6 +17,7 @@ import numpy as np
 from workbench.data.jsonsafe import NON_FINITE_KEY, to_jsonable
 
 from workbench.identification.models.structures import NomotoModel, SecondOrderModel
+from workbench.ship.vessels import first_order_T
 
 PARAMETER_NAMES = ("K", "T1", "T2", "T3")
 
@@ -102,7 +103,7 @@ class IdentificationResult:
     @property
     def T(self) -> float:
         """First-order Nomoto time constant T1 + T2 − T3, s."""
-        return self.T1 + self.T2 - self.T3
+        return first_order_T(self.T1, self.T2, self.T3)
 
     @property
     def K_over_T(self) -> float:

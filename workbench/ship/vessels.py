@@ -26,6 +26,13 @@ import numpy as np
 from workbench.errors import InvalidParametersError
 
 
+def first_order_T(T1, T2, T3):
+    """Nomoto's first-order time constant T = T1 + T2 − T3, s: the one home of the reduction
+    (the low-frequency expansion of Eq. 1; :func:`workbench.ship.model.first_order_approximation`
+    gives it with n1)."""
+    return T1 + T2 - T3
+
+
 @dataclass(frozen=True)
 class NomotoParams:
     """One vessel: plant, steering gear and P autopilot.
@@ -95,8 +102,8 @@ class NomotoParams:
 
     @property
     def T_first_order(self) -> float:
-        """First-order Nomoto time constant T = T1 + T2 − T3, s."""
-        return self.T1 + self.T2 - self.T3
+        """First-order Nomoto time constant T = T1 + T2 − T3, s (:func:`first_order_T`)."""
+        return first_order_T(self.T1, self.T2, self.T3)
 
     @property
     def theta(self) -> np.ndarray:

@@ -211,7 +211,7 @@ def _case(params, vessel, exc_name, noise, share, duration, done, names):
 
 def _relative_errors(res, params) -> list:
     """100·(estimate − truth)/|truth| for K, T1, T2, T3, T; NaN for what the structure does not estimate."""
-    truth = [getattr(params, k) for k in NAMES] + [params.T1 + params.T2 - params.T3]
+    truth = [getattr(params, k) for k in NAMES] + [params.T_first_order]
     if res.structure == "second-order":
         est = [res.K, res.T1, res.T2, res.T3, res.T]
     else:  # first-order or nonlinear (linearised): K and the first-order T

@@ -20,14 +20,14 @@ from workbench.data import metrics
 from workbench.identification import IdentificationResult, IdentifyOptions
 from workbench.data.records import Log, split_index
 from workbench.identification.quality.noise import sensor_sigma
-from workbench.ship.vessels import NomotoParams
+from workbench.ship.vessels import NomotoParams, first_order_T
 
 PARAMETERS = (("K", "K (1/s)"), ("T1", "T1 (s)"), ("T2", "T2 (s)"), ("T3", "T3 (s)"), ("T", "T (s)"))
 
 
 def _value(obj, name: str) -> float:
     if name == "T":
-        return obj.T1 + obj.T2 - obj.T3
+        return first_order_T(obj.T1, obj.T2, obj.T3)
     return float(getattr(obj, name))
 
 

@@ -28,6 +28,7 @@ import numpy as np
 
 from workbench.ship.model import yaw_rate_polynomials
 from workbench.identification.models.response import first_order_columns, hold_corrected, integral, simulate_heading
+from workbench.ship.vessels import first_order_T
 
 if TYPE_CHECKING:  # python-control loads matplotlib: only a caller of to_control() pays for it
     import control
@@ -86,7 +87,7 @@ class SecondOrderModel:
 
     @property
     def T(self) -> float:
-        return self.T1 + self.T2 - self.T3
+        return first_order_T(self.T1, self.T2, self.T3)
 
     @property
     def K_over_T(self) -> float:
@@ -253,7 +254,7 @@ class NonlinearSecondOrderModel:
 
     @property
     def T(self) -> float:
-        return self.T1 + self.T2 - self.T3
+        return first_order_T(self.T1, self.T2, self.T3)
 
     @property
     def K_over_T(self) -> float:
