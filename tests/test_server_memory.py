@@ -15,7 +15,7 @@ import numpy as np
 
 from workbench.app.server import give_memory_back, pin_mmap_threshold
 from workbench.app.state.recording import LOG_COLUMNS, LOG_DTYPES, Recorder
-from workbench.app.transfer import write_csv
+from workbench.data.logio import write_log_csv as write_csv
 from workbench.bench.tabs import rss_mb
 from workbench.data.logio import read_log_csv
 
