@@ -172,3 +172,19 @@ def test_identify_on_a_scheduler_and_two_workers_started_as_processes(fleet, tmp
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
+
+
+@pytest.mark.slow
+def test_compare_quick_on_two_workers_prints_the_in_process_numbers():
+    import json
+
+    from test_batch import run_main
+
+    runs = {}
+    for where, extra in (("here", ()), ("there", ("--workers", "2"))):
+        status, out, err = run_main("compare", "--quick", "--seeds", "1", "--json", *extra)
+        assert status == 0, err
+        runs[where] = (json.loads(out), err)
+    assert "compare (in process): 2/2 done" in runs["here"][1]
+    assert "compare (a local Dask cluster of 2 worker processes): 2/2 done" in runs["there"][1]
+    assert_same(runs["here"][0], runs["there"][0])

@@ -3,4 +3,6 @@
 * ``reproduce`` — the article's §4 experiment and its Tables 4–6
 * ``compare`` — every identification method against the truth and the Cramér–Rao bound
 * ``synthetic`` — realistic simulated zigzag logs of a nonlinear ship
+* ``batch`` — many logs identified into one table
+* ``cluster`` — where independent tasks run: in process, or on a Dask cluster (the optional extra)
 """

@@ -11,9 +11,10 @@ first-order T = T1 + T2 − T3 with their 95 % intervals, held-out heading fit
 %, number of warnings, runtime — which :func:`format_table` prints and
 :func:`write_csv` writes.
 
-The file is read here and its bytes go to the task, so workers need no view
-of this machine's file system; they read them as the file would be read
-(same checks, same messages naming the path).
+On a remote scheduler the file is read here and its bytes go to the task,
+so workers need no view of this machine's file system; they read them as
+the file would be read (same checks, same messages naming the path). The
+bytes of every log are then held here until the run ends.
 """
 
 from __future__ import annotations
@@ -124,7 +125,8 @@ def identify_logs(paths, method: str, options, *, runner=None, progress=None, ch
     from workbench.studies.cluster import InProcess
 
     runner = InProcess() if runner is None else runner
-    items = [(str(p), method, options, _bytes_of(str(p)), check) for p in paths]
+    ship = getattr(runner, "ships_files", False)
+    items = [(str(p), method, options, _bytes_of(str(p)) if ship else None, check) for p in paths]
 
     def lost(item, exc):  # the task itself failed (a worker lost more often than the scheduler allows)
         return {"log": {"path": item[0]}, "error": one_line(f"the task failed: {type(exc).__name__}: {exc}"),

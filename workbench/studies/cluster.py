@@ -34,6 +34,9 @@ MISSING_EXTRA = ("--workers and --scheduler need Dask, the optional extra 'distr
 RETRIES = 2
 #: How long connecting to a scheduler may take, s.
 CONNECT_TIMEOUT_S = 20
+#: Dask settings for the workers of ``--workers`` (workers started elsewhere take theirs from
+#: their own configuration, e.g. ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False``).
+LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
 _ADDRESS = re.compile(r"^(tcp|tls|ws|wss|inproc|ucx)://[^\s/]+(:\d{1,5})?/?$")
 
 
@@ -48,6 +51,7 @@ class InProcess:
     """Runs every task here, in order."""
 
     description = "in process"
+    ships_files = False
 
     def map(self, fn, items, *, progress=None, on_error=None) -> list:
         """``[fn(*item) for item in items]``; ``progress(done, total)`` after each;
@@ -67,12 +71,17 @@ class InProcess:
 
 
 class DaskRunner:
-    """Runs tasks on a ``distributed.Client``; results in item order."""
+    """Runs tasks on a ``distributed.Client``; results in item order.
 
-    def __init__(self, client, description: str, retries: int = RETRIES):
+    ``ships_files``: the workers may not see this machine's files (a remote scheduler), so
+    tasks that read a file are given its bytes instead of its path.
+    """
+
+    def __init__(self, client, description: str, retries: int = RETRIES, ships_files: bool = True):
         self.client = client
         self.description = description
         self.retries = retries
+        self.ships_files = ships_files
 
     def map(self, fn, items, *, progress=None, on_error=None) -> list:
         from distributed import as_completed
@@ -88,13 +97,13 @@ class DaskRunner:
         try:
             for future in as_completed(futures):
                 i = index[future.key]
-                if future.status == "finished":
+                try:
                     out[i] = future.result()
-                else:
-                    exc = future.exception()
+                except Exception as exc:  # noqa: BLE001 - the task's error, or the cluster's
                     if on_error is None:
-                        raise exc
+                        raise
                     out[i] = on_error(items[i], exc)
+                future.release()  # its arguments and result need not stay on the cluster
                 done += 1
                 if progress is not None:
                     progress(done, len(items))
@@ -133,15 +142,21 @@ def runner(workers: int | None = None, scheduler: str | None = None, retries: in
         except (OSError, TimeoutError) as exc:
             raise WorkbenchError(f"cannot reach the Dask scheduler at {scheduler}: {one_line(exc, 120)}") from None
         with client:
-            n = len(client.scheduler_info().get("workers", {}))
-            yield DaskRunner(client, f"the Dask scheduler at {scheduler} ({n} workers)", retries)
+            n = len(client.nthreads())  # every worker (scheduler_info lists only the first few)
+            yield DaskRunner(client, f"the Dask scheduler at {scheduler} ({n} workers)", retries, ships_files=True)
         return
+    import dask
+
     # One thread per worker process: the numerics hold the GIL, so threads would not run at once.
-    cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                       host="127.0.0.1", dashboard_address=None,
-                                       silence_logs=logging.ERROR)
+    # The workers' sampling profiler (every 10 ms) costs a large share of their CPU: measured here,
+    # 4.2–4.9 s per 20-min log with it, 2.7–3.0 s without. Off.
+    with dask.config.set(LOCAL_WORKER_CONFIG):
+        cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                           host="127.0.0.1", dashboard_address=None,
+                                           silence_logs=logging.ERROR)
     with cluster, distributed.Client(cluster) as client:
-        yield DaskRunner(client, f"a local Dask cluster of {workers} worker processes", retries)
+        yield DaskRunner(client, f"a local Dask cluster of {workers} worker processes", retries,
+                         ships_files=False)
 
 
 def _duration(seconds: float) -> str:
