@@ -163,3 +163,24 @@ def test_the_omega0_sweep_draws_its_curve_names_the_best_and_uses_it(session):
     assert not session.controls.use_best.disabled
     session._use_best()
     assert session.settings.omega0 == pytest.approx(best, rel=0.012)  # the slider's 0.01 step in log10
+
+
+def test_root_locus_marks_the_current_and_the_critical_gain():
+    """Truths: the closed-loop poles at the current k_p (ap.closed_loop_poles), and stability
+    checked on both sides of the marked critical gain (stable at 0.99·k_crit, not at 1.01·k_crit)."""
+    from workbench.app.views.locus import locus_caption, locus_svg, root_locus
+    from workbench.ship import autopilot as ap
+    from workbench.ship.vessels import CARGO
+
+    for autopilot in (ap.P, ap.suggested(CARGO, "pd")):
+        locus = root_locus(CARGO, autopilot)
+        np.testing.assert_allclose(np.sort_complex(locus.now_poles),
+                                   np.sort_complex(ap.closed_loop_poles(CARGO, autopilot)), rtol=1e-9)
+        k = locus.k_crit
+        assert ap.closed_loop_poles(CARGO.with_(k_p=0.99 * k), autopilot).real.max() < 0
+        assert ap.closed_loop_poles(CARGO.with_(k_p=1.01 * k), autopilot).real.max() > 0
+        assert abs(locus.crit_poles.real.max()) < 1e-3 * abs(locus.crit_poles).max()  # on the axis
+        assert locus.gains[0] == 0.0 and locus.gains[-1] == pytest.approx(2 * k)
+        svg = locus_svg(locus)
+        assert svg.count('class="locus-current"') >= 2 and svg.count('class="locus-critical"') >= 2
+        assert f"k_p = {k:.3g}" in locus_caption(CARGO, locus)

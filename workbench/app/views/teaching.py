@@ -20,6 +20,7 @@ from workbench.ship import autopilot as ap
 from workbench.ship.model import format_poles
 from workbench.experiments.responses import (closed_loop_map, closed_loop_step, critical_gain, open_loop_bode, open_loop_step)
 from workbench.ship.vessels import NomotoParams
+from workbench.app.views.locus import locus_caption, locus_svg, root_locus
 from workbench.app.views.plots import COMMAND, GHOST, PREDICTED, TRUE, Chart, ChartSpec, Series
 
 RUDDER_STEP_DEG = 10.0
@@ -206,6 +207,8 @@ class LoopView:
         self.step = Chart(gui, container, STEP_SPEC, 1.0, height=190)
         with container:
             self.step_text = gui.add_markdown("")
+            self.locus = gui.add_html("")
+            self.locus_text = gui.add_markdown("")
             self.equations = gui.add_markdown("")
         self._shown: NomotoParams | None = None
         self._autopilot: ap.Autopilot | None = None
@@ -220,6 +223,9 @@ class LoopView:
         self.map.content = pole_zero_svg(m.poles, m.zeros)
         self.modes.content = modes_markdown(p, autopilot)
         self.equations.content = equations_markdown(p, autopilot)
+        locus = root_locus(p, autopilot)
+        self.locus.content = locus_svg(locus)
+        self.locus_text.content = locus_caption(p, locus)
         if vessel != self._vessel or self._duration is None:
             stable = m.poles[m.poles.real < 0]
             self._duration = 6.0 / max(float(np.abs(stable.real).min()), 1e-3) if stable.size else 100.0
