@@ -184,3 +184,32 @@ def test_root_locus_marks_the_current_and_the_critical_gain():
         svg = locus_svg(locus)
         assert svg.count('class="locus-current"') >= 2 and svg.count('class="locus-critical"') >= 2
         assert f"k_p = {k:.3g}" in locus_caption(CARGO, locus)
+
+
+def test_a_stale_camera_echo_does_not_grow_the_orbit(server):
+    """The client reports the new target with the previous position (a move in flight): taken as
+    the user's orbit, that would add every move to it until the ship is a speck. Truth: the
+    orbit the view started with, kept over 50 such moves; a real orbit by the user is taken."""
+    from types import SimpleNamespace
+
+    from workbench.app.state.track import Track
+    from workbench.app.views.scene import VesselScene
+
+    camera = SimpleNamespace(update_timestamp=1.0, position=(50.0, -160.0, 90.0), look_at=(0.0, 0.0, 0.0))
+    view = VesselScene(server.scene, "cargo", camera)
+    track = Track()
+    previous = None
+    for step in range(1, 50):
+        track.follow(np.array([step * 20.0]), np.array([0.0]), 1.0)
+        view.update(0.0, 0.0, 0.0, track)
+        sent = tuple(np.asarray(camera.position, dtype=float))
+        if previous is not None:
+            camera.position = previous  # the echo: last move's position, this move's target
+        previous = sent
+    orbit = np.asarray(previous) - np.asarray(camera.look_at)
+    np.testing.assert_allclose(orbit, [50.0, -160.0, 90.0], atol=1.0)
+    camera.position = tuple(np.asarray(camera.look_at) + np.array([0.0, -300.0, 200.0]))  # the user orbits
+    track.follow(np.array([1100.0]), np.array([0.0]), 1.0)
+    view.update(0.0, 0.0, 0.0, track)
+    np.testing.assert_allclose(np.asarray(camera.position) - np.asarray(camera.look_at), [0.0, -300.0, 200.0],
+                               atol=1.0)

@@ -104,6 +104,7 @@ class VesselScene:
         self._target_offset = np.zeros(2)  # camera target relative to the ship (east, north), m
         self._sent_target = None  # the camera target last sent (None: take the client's next report)
         self._orbit = np.zeros(3)  # camera position − target, m
+        self._sent_positions: list = []  # the last camera positions sent (their echoes are not orbits)
         self._trail_revision = -1
         scene.configure_environment_map(hdri=None)  # software WebGL stalls on the default HDRI
         scene.configure_default_lights(enabled=True, cast_shadow=False)
@@ -237,22 +238,32 @@ class VesselScene:
             return
         self._followed = self.position.copy()
         reported = np.asarray(camera.look_at, dtype=float)
-        if self._sent_target is None or np.linalg.norm(reported - self._sent_target) < 0.005 * self.look.length_m:
-            self._orbit = framed_orbit(np.asarray(camera.position, dtype=float) - reported, self.look.length_m)
+        seen = np.asarray(camera.position, dtype=float)
+        tol = 0.005 * self.look.length_m
+        # A position this view sent (the echo of a move, possibly reported with the newer target)
+        # is not the user's orbit: taking it would grow the orbit by every move, until the ship
+        # is a speck on the horizon.
+        echo = any(np.linalg.norm(seen - sent) < tol for sent in self._sent_positions)
+        if self._sent_target is None or (np.linalg.norm(reported - self._sent_target) < tol and not echo):
+            self._orbit = framed_orbit(seen - reported, self.look.length_m)
         target = np.array([self.position[0] + self._target_offset[0], self.position[1] + self._target_offset[1], 0.0])
         camera.position = target + self._orbit  # moves the target along by the same offset ...
         camera.look_at = target  # ... which is then set exactly
         self._sent_target = target
+        self._sent_positions = (self._sent_positions + [target + self._orbit])[-SENT_KEPT:]
 
     def reset_camera(self, client: viser.ClientHandle) -> None:
         """The default view of the preset's ship, wherever it is now."""
         reset_camera(client, self.look, self.position)
         self._followed = self.position.copy()
         self._sent_target = None  # the next report is the reset view: take its orbit
+        self._sent_positions = []
 
 
 #: The camera's distance from the ship, in ship lengths: nearer is inside the hull, farther a speck.
 ORBIT_LENGTHS = (0.6, 6.0)
+#: Camera positions remembered as this view's own (reports of them are echoes, not the user's orbit).
+SENT_KEPT = 6
 #: Least elevation of the camera above the water, rad (below it the ship is seen edge-on or from under).
 MIN_ELEVATION = np.deg2rad(8.0)
 
