@@ -12,7 +12,10 @@ from __future__ import annotations
 
 import math
 
-import viser
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # (type hints only: the tab state imports this module without a GUI)
+    import viser
 
 from workbench.ship.autopilot import KINDS, suggested
 from workbench.errors import InvalidParametersError

@@ -11,15 +11,65 @@ physical range, or the last refused change.
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 
 import numpy as np
 
 from workbench.ship.model import format_poles
 from workbench.simulation.stepping import DELTA_MAX, PSI_MAX, R_DOT_MAX, R_MAX
-from workbench.app.views.page import Frame, TrackSnapshot, status_markdown
 from workbench.app.views.manoeuvre import live_measures
 from workbench.app.controls.steering import gear_text
 from workbench.app.state.text import escape_markdown
+
+
+class TrackSnapshot:
+    """The parts of a :class:`~workbench.app.views.scene.Track` the scene draws, copied."""
+
+    def __init__(self, track):
+        self.position = np.array(track.position, dtype=float)
+        self.revision = track.revision
+        self.serial = track.serial
+        self._trail = track.trail()
+
+    def trail(self) -> np.ndarray:
+        return self._trail
+
+
+@dataclass
+class Frame:
+    """One tick's worth of page content, computed under the session lock."""
+
+    window: dict | None  # decimated plot window (copies), SI, or None: unchanged since the last push
+    window_s: float
+    vessel: str
+    scene: dict | None  # psi, delta, psi_set (rad) and track (TrackSnapshot), or None: not this tick
+    status: str | None  # Markdown of the status line, or None: not this tick
+    job: tuple | None  # IdentifyJob.poll()
+    observer: dict | None = None  # the observer tab's window (copies, SI), or None: not this tick
+    omega0: float | None = None  # ESO bandwidth in bandwidth mode, rad/s
+    detail: bool = False  # observer charts on the short detail window
+    warning: str | None = None  # the warning line ('' for none), or None: leave it as it is
+    gear: str | None = None  # the steering-gear readout, or None: not this tick
+    manoeuvre: object = None  # ManoeuvreReport of the running manoeuvre, or None: not this tick
+    params: object = None  # NomotoParams of the plant now (the ESO's disturbance is read with them)
+    sweep: object = None  # a finished ω0 sweep (Omega0Sweep) to draw, or None
+
+
+def status_markdown(sim_t: float, state: str, warp: float, history, record, dt: float) -> str:
+    """The one-line status: time, run state, warp, heading, rudder, recording length.
+
+    The recording's length counts every sample since it began (or was cleared), those kept
+    in memory and the oldest ones moved to disk, so the part on disk is never more than it.
+    """
+    parts = [f"**t {sim_t:,.0f} s** {state} {warp:g}×"]
+    if len(history):
+        psi = np.rad2deg(history.last("psi")) % 360
+        parts.append(f"ψ {psi:.1f}° δ {np.rad2deg(history.last('delta')):+.1f}°")
+    spilled = getattr(record, "dropped", 0)
+    total = (spilled + len(record)) * dt / 60
+    parts.append(f"rec {total:.1f} min" + (f" ({spilled * dt / 60:.1f} min of it on disk)" if spilled else ""))
+    return " · ".join(parts)
+
 
 #: Reruns of the Kalman filter over the plotted window per second, when shown.
 EKF_HZ = 4.0

@@ -20,7 +20,10 @@ from dataclasses import dataclass
 from types import SimpleNamespace
 
 import numpy as np
-import viser
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # (type hints only: the tab state imports this module without a GUI)
+    import viser
 
 from workbench.experiments import manoeuvres
 from workbench.errors import InvalidParametersError
