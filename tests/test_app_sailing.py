@@ -15,7 +15,7 @@ import pytest
 from scipy import signal
 
 from test_app_session import FakeClient, run_ticks
-from workbench.app.views.frames import scene_hold_ticks
+from workbench.app.state.frames import scene_hold_ticks
 from workbench.app.state import jobs
 from workbench.app.state.settings import SOURCES
 from workbench.app.views.observer import disturbance_estimate

@@ -42,7 +42,7 @@ from workbench.app.state.text import escape_markdown, plain_text
 from workbench.app.controls.lessons import LessonsMixin
 from workbench.app.state.scenarios import DEFAULT_SCENARIO, SCENARIOS
 from workbench.app.controls.binding import bindings, configure, on_setting, read_settings
-from workbench.app.views.frames import build_frame, warning_text
+from workbench.app.state.frames import build_frame, warning_text
 from workbench.app.state.settings import Settings, clean_slider
 from workbench.app.controls.steering import show_physics, suggested_gains
 
