@@ -41,6 +41,7 @@ def test_noise_free_default_is_exact_with_and_without_active_rate_limits(params,
     assert r.settings["input"].startswith("measured rudder")  # the exact channel, no gear model in between
     for k in NAMES:
         assert getattr(r, k) == pytest.approx(getattr(params, k), rel=1e-4), k  # 0.01 %
+    assert "a noise-free log: the estimate is exact" in r.settings["verdict"]
 
 
 def test_the_command_drives_the_model_when_the_rudder_indicator_is_noisy():

@@ -19,6 +19,9 @@ from __future__ import annotations
 
 from workbench.identification.quality.validation import FLOOR_FACTOR, WHITE_P
 
+#: Heading noise floor below which a log is noise-free, deg (a hundredth of the finest gyro-compass step).
+NOISE_FREE_DEG = 1e-4
+
 
 def interval_caveats(result) -> list[str]:
     """Why the 95 % intervals of ``result`` cannot be taken at face value (empty: they can)."""
@@ -57,6 +60,11 @@ def verdict(result) -> str:
     else:
         reason = f", as requested ({result.method})"
     caveats = interval_caveats(result)
+    floor = (result.metrics or {}).get("noise_floor_deg")
+    if floor is not None and floor < NOISE_FREE_DEG:
+        # the residual is the simulation's own rounding: white or not, it says nothing about the intervals
+        return (f"{result.structure} model{reason}; a noise-free log: the estimate is exact to the simulation's "
+                f"accuracy (noise floor {floor:.2g}°), its intervals only bound that rounding")
     trust = ("the 95 % intervals can be trusted" if not caveats else
              "the intervals cannot be taken at face value: " + "; ".join(caveats))
     return f"{result.structure} model{reason}; {trust}"
