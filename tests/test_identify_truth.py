@@ -12,7 +12,7 @@ import pytest
 
 from workbench.experiments import excitation
 from workbench.identification import identify
-from workbench.ship.gear import RudderLimits, vessel_limits
+from workbench.ship.gear import gear_params, RudderLimits, vessel_limits
 from workbench.ship.sensors import SensorModel
 from workbench.ship.vessels import CARGO, PATROL
 from workbench.simulation import run as simulation
@@ -47,10 +47,12 @@ def test_noise_free_default_is_exact_with_and_without_active_rate_limits(params,
 def test_the_command_drives_the_model_when_the_rudder_indicator_is_noisy():
     """The rudder noise's heading random walk (|K|·σδ·√(Δt·D)) is larger than the heading noise
     allows: the command through the gear, fitted at the full rate, drives the model."""
-    _, log = _log(CARGO, 1200.0, vessel_limits("cargo"), 30.0, 0.2, 0.1, seed=3)
+    limits = vessel_limits("cargo")
+    _, log = _log(CARGO, 1200.0, limits, 30.0, 0.2, 0.1, seed=3)
     r = identify(log)
     assert r.settings["input"].startswith("rudder_cmd through gear")
-    assert r.settings["gear"]["T_m"] == pytest.approx(CARGO.T_m, rel=0.05)
+    # the gear the simulator ran: the SOLAS servo's lag stands in for the article's T_m
+    assert r.settings["gear"]["T_m"] == pytest.approx(gear_params(CARGO, limits).T_m, rel=0.05)
 
 
 @pytest.mark.parametrize("seed", [0, 8])
