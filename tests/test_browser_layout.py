@@ -48,8 +48,13 @@ def test_the_charts_and_their_controls_are_on_screen(page_720, size):
                              " if (!p || !p.chart) return null; const r = p.chart.root.getBoundingClientRect();"
                              " return {x: r.x, y: r.y, width: r.width, height: r.height}; }", chart.uuid)
 
+    def drawn_height():  # the height uPlot draws at (its own option, not the legend's rows)
+        return page.evaluate("(u) => { const p = window.__viserTestpoints.uplots[u];"
+                             " return p && p.chart ? p.chart.height : null; }", chart.uuid)
+
     open_tab(page, "Motion")
-    wait_for(lambda: chart_box() is not None and abs(chart_box()["height"] - chart.height) < 0.35 * chart.height, 20)
+    wait_for(lambda: chart_box() is not None and drawn_height() is not None
+             and abs(drawn_height() - chart.height) < 0.35 * chart.height, 20)
     box = chart_box()
     assert _inside(box, width) and box["y"] < height, box
     slider = _box(page, f"[id='{uuid_of(session.controls.warp)}']")
