@@ -80,3 +80,19 @@ def test_switching_pd_to_pid_fills_k_i_in_the_page(page_720):
     assert np.all(ap.closed_loop_poles(session.params, session.settings.autopilot()).real < 0)
     session.controls.controller.value = "p"
     wait_for(lambda: session.settings.controller == "p", 15)
+
+
+def test_no_update_reaches_a_removed_chart(chromium_context, workbench_server):
+    """Console truth: "Tried to update non-existent component" never appears while a tab loads and
+    its chart tabs are visited (before the fix, about one page load in five showed it)."""
+    from workbench.bench.browser import open_workbench
+
+    errors = []
+    chromium_context.on("console", lambda m: errors.append(m.text) if "non-existent component" in m.text else None)
+    page, session = open_workbench(chromium_context, workbench_server)
+    for tab in ("Estimates", "Loop", "Ship", "Validation", "Motion"):
+        open_tab(page, tab)
+        ticks = session.ticks
+        wait_for(lambda: session.ticks > ticks + 8, 20)  # half a second of pushes on each
+    page.close()
+    assert not errors, errors
