@@ -25,16 +25,14 @@ from __future__ import annotations
 import threading
 import time
 import traceback
-from dataclasses import replace
 
-import numpy as np
 import viser
 
 from workbench.errors import InvalidParametersError, WorkbenchError
-from workbench.ship.gear import gear_params, vessel_limits
+from workbench.ship.gear import gear_params
 from workbench.ship.vessels import NomotoParams, preset
 from workbench.app import transfer
-from workbench.app.controls.panel import VESSEL_FIELDS, build_controls, omega0_text, pace, slider_range
+from workbench.app.controls.panel import build_controls, omega0_text
 from workbench.app.state.jobs import IdentifyJob, request_for
 from workbench.app.state.live import LiveLoop
 from workbench.app.views.page import Frame, Page
@@ -43,8 +41,8 @@ from workbench.app.controls.lessons import LessonsMixin
 from workbench.app.state.scenarios import DEFAULT_SCENARIO, SCENARIOS
 from workbench.app.controls.binding import bindings, configure, on_setting, read_settings
 from workbench.app.state.frames import build_frame, warning_text
-from workbench.app.state.settings import Settings, clean_slider
-from workbench.app.controls.steering import show_physics, suggested_gains
+from workbench.app.state.settings import Settings
+from workbench.app.controls.vessel import apply_vessel_sliders, switch_preset
 
 
 
@@ -153,10 +151,6 @@ class Session(LessonsMixin):
             self.live = None
             self.uploaded = self.result = self.result_payload = None
             self.controls = self.client = self.gui = None
-
-    @property
-    def stopped(self) -> bool:
-        return self._stop.is_set()
 
     def _loop(self) -> None:
         next_tick = time.monotonic()
@@ -301,65 +295,10 @@ class Session(LessonsMixin):
 
     def set_preset(self, name: str) -> None:
         """Switch vessel: sliders, pace and excitation follow the preset; the ship starts at rest."""
-        from workbench.experiments import excitation
-
-        p = preset(name)
-        c = self.controls
-        warp, window = pace(name)
-        period = round(excitation.slowest_period(p), 1)
-        self._suspend = True
-        try:
-            for field, handle in c.vessel.items():
-                lo, hi, step = slider_range(field, getattr(p, field), p.K)
-                handle.min, handle.max, handle.step = lo, hi, step
-                handle.value = getattr(p, field)
-            c.warp.value, c.window.value, c.period.value = warp, window, period
-        finally:
-            self._suspend = False
-        with self.lock:
-            gear = vessel_limits(name)
-            self.settings = replace(self.settings, warp=float(warp), window_s=float(window), period_s=float(period),
-                                    rudder_limit_deg=gear.max_angle_deg, rudder_rate_deg_s=gear.max_rate_deg_s,
-                                    servo_lag_s=gear.servo_lag_s)
-            if self.settings.controller != "p":  # another ship's PD/PID gains would not suit this one
-                self.settings = replace(self.settings, **suggested_gains(p, self.settings.controller))
-            self.vessel = name
-            self.params = p
-            self.held = None
-            self.live.set_vessel(name, p, self.settings)
-        self._suspend = True
-        try:
-            show_physics(c, self.settings)  # the gear sliders show the new preset's limits
-        finally:
-            self._suspend = False
-        self._show_poles(p)
-        self._warn(None)
-        self.poke()
+        switch_preset(self, name)
 
     def _apply_vessel_sliders(self) -> None:
-        values = {}
-        for field, handle in self.controls.vessel.items():
-            # The range is the preset's, kept here: a client can overwrite a slider's min and max too.
-            lo, hi, _ = slider_range(field, getattr(preset(self.vessel), field), preset(self.vessel).K)
-            value = clean_slider(handle.value, lo, hi, getattr(self.params, field))
-            if value != handle.value:
-                handle.value = value  # fires this callback again with the clean value
-                return
-            values[field] = value
-        base = preset(self.vessel)
-        same = all(np.isclose(values[f], getattr(base, f)) for f, _ in VESSEL_FIELDS)
-        try:
-            candidate = NomotoParams(**values, name=self.vessel if same else f"{self.vessel} (modified)")
-        except InvalidParametersError as exc:
-            self._hold(f"**Invalid parameters, simulation held.** {exc}")
-            return
-        self._show_poles(candidate)
-        with self.lock:
-            # An unstable loop is not refused: it runs on within the gear's limits (the frame warns).
-            self.live.set_params(candidate)
-            self.params = candidate
-            self.held = None
-        self.poke()
+        apply_vessel_sliders(self)
 
     def _hold(self, message: str) -> None:
         self.held = message

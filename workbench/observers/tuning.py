@@ -53,9 +53,6 @@ class EstimationErrors:
     error: np.ndarray
     rms: np.ndarray
 
-    def rms_of(self, state: str) -> float:
-        return float(self.rms[STATES.index(state)])
-
 
 def estimation_errors(truth, estimate) -> EstimationErrors:
     """Per-state error and RMS of ``estimate`` (n × k) against ``truth`` (n × k); NaN rows skipped."""

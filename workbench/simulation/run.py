@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from workbench.ship import model
 from workbench.ship.autopilot import P, Autopilot, require_stable
 from workbench.ship.environment import CALM, Environment
 from workbench.errors import InvalidParametersError

@@ -19,7 +19,6 @@ from workbench.ship.model import format_poles
 from workbench.simulation.stepping import DELTA_MAX, PSI_MAX, R_DOT_MAX, R_MAX
 from workbench.app.views.manoeuvre import live_measures
 from workbench.app.controls.steering import gear_text
-from workbench.app.state.text import escape_markdown
 
 
 class TrackSnapshot:

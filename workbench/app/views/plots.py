@@ -228,12 +228,6 @@ class Chart:
             if self.handle is not None:
                 self.handle.height = height
 
-    def set_title(self, title: str) -> None:
-        if title != self.title:
-            self.title = title
-            if self.handle is not None:
-                self.handle.title = title
-
     @property
     def uuid(self) -> str | None:
         return None if self.handle is None else self.handle._impl.uuid
