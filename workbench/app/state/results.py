@@ -21,6 +21,7 @@ from workbench.identification import IdentificationResult, IdentifyOptions
 from workbench.data.records import Log, split_index
 from workbench.identification.quality.noise import sensor_sigma
 from workbench.ship.vessels import NomotoParams, first_order_T
+from workbench.app.state.text import escape_markdown
 
 PARAMETERS = (("K", "K (1/s)"), ("T1", "T1 (s)"), ("T2", "T2 (s)"), ("T3", "T3 (s)"), ("T", "T (s)"))
 
@@ -136,10 +137,12 @@ def results_markdown(result: IdentificationResult, nominal: NomotoParams | None,
     lines = [f"**{result.method}** on {source}: {samples} samples, fit on the first 60 %, "
              f"validated on the last 40 % ({result.runtime_s:.2f} s)", "",
              "| | true | identified | 95 % interval | error |", "|---|---|---|---|---|"]
-    structure = getattr(result, "structure", None)
-    selection = getattr(result, "selection", None) or {}
-    if structure:
-        lines.insert(1, f"\nModel: **{structure}**" + (f" ({selection['why']})" if selection.get("why") else ""))
+    # the one verdict the command line prints too: structure, why, and whether the intervals hold
+    verdict = (result.settings or {}).get("verdict")
+    if verdict:
+        lines.insert(1, f"\n**Verdict:** {escape_markdown(verdict)}")
+    elif result.structure:
+        lines.insert(1, f"\nModel: **{result.structure}**")
     for name, label in PARAMETERS:
         interval = ci.get(name)
         value = _value(result, name)
