@@ -4,7 +4,7 @@ Built by the loop thread under the session lock (:func:`build_frame`, copies
 only) and pushed by :meth:`workbench.app.views.page.Page.push` after the lock is
 released. The warning line is derived state (:func:`warning_text`): invalid
 input that holds the loop, an unstable closed loop running on within the
-rudder limits (its poles, issue #8), a loop stopped because a state left its
+rudder limits (its poles), a loop stopped because a state left its
 physical range, or the last refused change.
 """
 

@@ -35,7 +35,7 @@ Fields (units in the name; the app-UI builds its controls from
 ``method``             identification method name (``identification.methods()``)
 ``source``             data Identify uses, one of ``SOURCES``
 
-Steering physics (issue #8; the simulator's options, :mod:`workbench.simulation.streaming`):
+Steering physics (the simulator's options, :mod:`workbench.simulation.streaming`):
 
 ``gear_limits``                rudder angle and rate limits on (the default) or off (the article's gear)
 ``rudder_limit_deg``           rudder angle limit ±, deg, 1–90 (preset default 35°)
