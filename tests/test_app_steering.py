@@ -177,7 +177,8 @@ def test_zigzag_scenario_shows_its_measures_beside_the_imo_criteria(cargo):
         if report is not None and report.done:
             break
     assert report is not None and report.done and cargo.page.manoeuvre_view.text.visible
-    _, offline = manoeuvres.run_manoeuvre("zigzag10", CARGO, particulars("cargo"), vessel_limits("cargo"),
+    # the same gear as the page's (its limits and gear law)
+    _, offline = manoeuvres.run_manoeuvre("zigzag10", CARGO, particulars("cargo"), cargo.settings.limits(),
                                           dt=cargo.dt, duration_s=duration)
     live = report.measures
     assert np.isfinite(offline.second_overshoot_deg)
@@ -214,7 +215,7 @@ def test_turning_circle_measures_match_an_offline_run(cargo):
     assert report.done
     live = report.measures
     duration = manoeuvres.duration_for("turning", CARGO)
-    _, offline = manoeuvres.run_manoeuvre("turning", CARGO, particulars("cargo"), vessel_limits("cargo"),
+    _, offline = manoeuvres.run_manoeuvre("turning", CARGO, particulars("cargo"), cargo.settings.limits(),
                                           dt=cargo.dt, duration_s=duration)
     # The live run turns whichever way its first rudder step points; the measures do not care.
     for name in ("advance_m", "tactical_diameter_m", "steady_radius_m"):

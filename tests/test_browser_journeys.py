@@ -24,6 +24,7 @@ import pytest
 
 from workbench.bench.browser import chart_data, open_tab, type_value, uuid_of, wait_for
 from workbench.experiments.responses import critical_gain
+from workbench.ship.gear import gear_params
 from workbench.ship.vessels import CARGO
 
 pytestmark = pytest.mark.browser
@@ -49,7 +50,7 @@ def test_journey_1_gain_past_the_stability_limit(page_720, shots):
     open_tab(page, "Loop")
     page.locator("svg.pole-zero-map").wait_for(timeout=15000)
     assert page.locator("svg.pole-zero-map .pole-unstable").count() == 0
-    k_crit = critical_gain(CARGO)
+    k_crit = critical_gain(gear_params(CARGO, session.settings.limits()))  # the loop the page simulates
     open_tab(page, "Vessel")
     type_value(page, session.controls.vessel["k_p"], round(1.2 * k_crit, 2))
     page.get_by_text("Unstable closed loop").first.wait_for(timeout=15000)

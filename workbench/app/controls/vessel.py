@@ -40,8 +40,7 @@ def switch_preset(session, name: str) -> None:
     with session.lock:
         gear = vessel_limits(name)
         session.settings = replace(session.settings, warp=float(warp), window_s=float(window), period_s=float(period),
-                                rudder_limit_deg=gear.max_angle_deg, rudder_rate_deg_s=gear.max_rate_deg_s,
-                                servo_lag_s=gear.servo_lag_s)
+                                rudder_limit_deg=gear.max_angle_deg, rudder_rate_deg_s=gear.max_rate_deg_s)
         if session.settings.controller != "p":  # another ship's PD/PID gains would not suit this one
             session.settings = replace(session.settings, **suggested_gains(p, session.settings.controller))
         session.vessel = name

@@ -137,6 +137,7 @@ def request_for(live, settings, uploaded) -> Request:
     from workbench.data.logio import MIN_SAMPLES
     from workbench.app.state.settings import SOURCES
     from workbench.app.state.live import sensor_model
+    from workbench.ship.gear import gear_params
 
     # The identification's own ESO bandwidth (the article's 45 rad/s), never the Observer tab's.
     options = IdentifyOptions(eso_discretisation=settings.discretisation)
@@ -161,6 +162,7 @@ def request_for(live, settings, uploaded) -> Request:
         what = "the recording since the last change"
     else:
         what = "the whole recording" + (" (several parameter sets!)" if len(record.segments) > 1 else "")
+    # the gear the simulator ran: with the SOLAS servo its lag stands in for the article's T_m
     options = IdentifyOptions(eso_omega0=options.eso_omega0, eso_discretisation=options.eso_discretisation,
-                              T_m=params.T_m)
+                              T_m=gear_params(params, settings.limits()).T_m)
     return Request(record.to_log(start, meta), settings.method, options, params, what)

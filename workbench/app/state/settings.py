@@ -145,7 +145,9 @@ class Settings:
     gear_limits: bool = True
     rudder_limit_deg: float = RUDDER_LIMIT_DEG
     rudder_rate_deg_s: float = SOLAS_RATE_DEG_S
-    servo_lag_s: float | None = None  # the preset's gear law: None the article's T_m lag, else a servo
+    # the gear law: None is the article's Eq. 3 (the T_m slider's lag, within the SOLAS rate limit),
+    # which the page's sliders and teaching views describe; a lag makes it the rate-limited servo
+    servo_lag_s: float | None = None
     controller: str = "p"
     k_d: float = 0.0
     k_i: float = 0.0
@@ -165,8 +167,7 @@ class Settings:
         warp, window = pace(vessel)
         gear = vessel_limits(vessel)
         return cls(warp=float(warp), window_s=float(window), scene_hz=float(scene_hz), period_s=float(period_s),
-                   rudder_limit_deg=gear.max_angle_deg, rudder_rate_deg_s=gear.max_rate_deg_s,
-                   servo_lag_s=gear.servo_lag_s)
+                   rudder_limit_deg=gear.max_angle_deg, rudder_rate_deg_s=gear.max_rate_deg_s)
 
     @property
     def eso_bandwidth_mode(self) -> bool:
