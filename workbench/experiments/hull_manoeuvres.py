@@ -53,8 +53,8 @@ def zigzag(ship: mmg.MMGShip, amplitude_deg: float, speed: float, *, duration_s:
     delta = np.zeros_like(t)
     sign = float(first)
     reversals = []
-    # The rudder is decided from the heading one sample at a time, so the run is stepped here:
-    # each step is one RK4 step of the ship with the rudder linear over it.
+    # The rudder is decided from the heading one sample at a time, so the run is stepped here,
+    # one RK4 step of the ship per sample with the rudder linear over it.
     n = mmg.self_propulsion_revs(ship, speed)
     inverse = np.linalg.inv(mmg._mass_matrix(ship))
     states = np.zeros((t.size, 6))
@@ -67,13 +67,7 @@ def zigzag(ship: mmg.MMGShip, amplitude_deg: float, speed: float, *, duration_s:
             reversals.append(float(t[k]))
         order[k] = sign * amp
         delta[k + 1] = delta[k] + float(np.clip(order[k] - delta[k], -rate * dt, rate * dt))
-        d0, d1 = delta[k], delta[k + 1]
-        dm = 0.5 * (d0 + d1)
-        k1 = mmg._state_rate(ship, inverse, x, d0, n)
-        k2 = mmg._state_rate(ship, inverse, x + 0.5 * dt * k1, dm, n)
-        k3 = mmg._state_rate(ship, inverse, x + 0.5 * dt * k2, dm, n)
-        k4 = mmg._state_rate(ship, inverse, x + dt * k3, d1, n)
-        x = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        x = mmg.rk4_step(ship, inverse, x, delta[k], delta[k + 1], n, dt)
         states[k + 1] = x
     order[-1] = sign * amp
     run = mmg.MMGRun(t, *states.T[[0, 1, 2, 3]], states[:, 4], states[:, 5], delta)

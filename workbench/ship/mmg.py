@@ -226,6 +226,17 @@ def _state_rate(s, inverse, x, delta, n):
     return np.array([acc[0], acc[1], acc[2], r, u * c - v * sn, u * sn + v * c])
 
 
+def rk4_step(s: MMGShip, inverse, x, delta0: float, delta1: float, n: float, h: float) -> np.ndarray:
+    """One classical RK4 step of the state [u, v_m, r, ψ, north, east] over ``h`` s, the rudder
+    linear from ``delta0`` to ``delta1`` (``inverse``: the inverse of the mass matrix)."""
+    mid = 0.5 * (delta0 + delta1)
+    k1 = _state_rate(s, inverse, x, delta0, n)
+    k2 = _state_rate(s, inverse, x + 0.5 * h * k1, mid, n)
+    k3 = _state_rate(s, inverse, x + 0.5 * h * k2, mid, n)
+    k4 = _state_rate(s, inverse, x + h * k3, delta1, n)
+    return x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
 def simulate(s: MMGShip, t, delta, speed: float, *, v0: float = 0.0, r0: float = 0.0, psi0: float = 0.0,
              revs: float | None = None, substeps: int = 1) -> MMGRun:
     """The ship driven by the rudder ``delta`` (rad, on the uniform grid ``t``), classical RK4.
@@ -249,14 +260,8 @@ def simulate(s: MMGShip, t, delta, speed: float, *, v0: float = 0.0, r0: float =
     for k in range(t.size - 1):
         h = (t[k + 1] - t[k]) / substeps
         for j in range(substeps):
-            f0 = j / substeps
-            d0 = delta[k] + (delta[k + 1] - delta[k]) * f0
-            dm = delta[k] + (delta[k + 1] - delta[k]) * (f0 + 0.5 / substeps)
-            d1 = delta[k] + (delta[k + 1] - delta[k]) * (f0 + 1.0 / substeps)
-            k1 = _state_rate(s, inverse, x, d0, n)
-            k2 = _state_rate(s, inverse, x + 0.5 * h * k1, dm, n)
-            k3 = _state_rate(s, inverse, x + 0.5 * h * k2, dm, n)
-            k4 = _state_rate(s, inverse, x + h * k3, d1, n)
-            x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+            f0, f1 = j / substeps, (j + 1) / substeps
+            x = rk4_step(s, inverse, x, delta[k] + (delta[k + 1] - delta[k]) * f0,
+                         delta[k] + (delta[k + 1] - delta[k]) * f1, n, h)
         out[k + 1] = x
     return MMGRun(t, out[:, 0], out[:, 1], out[:, 2], out[:, 3], out[:, 4], out[:, 5], np.array(delta))
