@@ -22,7 +22,7 @@ import re
 import numpy as np
 import pytest
 
-from workbench.bench.browser import chart_data, open_tab, type_value, uuid_of, wait_for
+from workbench.bench.browser import chart_data, open_tab, results_rows, type_value, uuid_of, wait_for
 from workbench.experiments.responses import critical_gain
 from workbench.ship.gear import gear_params
 from workbench.ship.vessels import CARGO
@@ -128,12 +128,7 @@ def test_journey_3_identify_under_noise(page_720, shots):
     open_tab(page, "Identify")
     page.get_by_role("button", name="Identify", exact=True).click()
     open_tab(page, "Validation")
-    table = page.locator("table").filter(has_text="K (1/s)")
-    table.wait_for(timeout=120000)
-    rows = {}
-    for row in table.locator("tr").all()[1:]:
-        cells = [c.strip() for c in row.inner_text().split("\t")]
-        rows[cells[0]] = cells
+    rows = results_rows(page, 120.0)
     for label, name in (("K (1/s)", "K"), ("T1 (s)", "T1"), ("T (s)", "T")):
         lo, hi = (float(v) for v in re.findall(r"[-+]?\d[\d.e+-]*", rows[label][3])[:2])
         truth = CARGO.T_first_order if name == "T" else getattr(CARGO, name)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from workbench.bench.browser import open_tab, wait_for
+from workbench.bench.browser import open_tab, results_rows, wait_for
 from workbench.data.logio import read_log_csv
 from workbench.identification import IdentifyOptions, identify
 
@@ -26,13 +26,7 @@ FILES = ("kvlcc2_marin_zz10.csv", "kvlcc2_marin_zz-10.csv", "kvlcc2_marin_zz20.c
 
 
 def _shown_rows(page) -> dict:
-    table = page.locator("table").filter(has_text="K (1/s)")
-    table.wait_for(timeout=120000)
-    rows = {}
-    for row in table.locator("tr").all()[1:]:
-        cells = [c.strip() for c in row.inner_text().split("\t")]
-        rows[cells[0]] = cells
-    return rows
+    return results_rows(page, 120.0)
 
 
 def _same_to_shown_digits(shown: str, value: float) -> bool:

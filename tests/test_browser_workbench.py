@@ -16,7 +16,7 @@ import sys
 import numpy as np
 import pytest
 
-from workbench.bench.browser import chart_data, node_wxyz, open_tab, type_value, uuid_of, wait_for
+from workbench.bench.browser import chart_data, node_wxyz, open_tab, results_rows, type_value, uuid_of, wait_for
 from workbench.data.logio import read_log_csv
 from workbench.ship.vessels import CARGO
 
@@ -133,13 +133,7 @@ def test_identify_overlay_table_and_download_through_cli(workbench_page, tmp_pat
     session.configure(method="output-error")
     page.get_by_role("button", name="Identify", exact=True).click()
     open_tab(page, "Validation")  # the result is in the chart panel
-    table = page.locator("table").filter(has_text="K (1/s)")
-    table.wait_for(timeout=30000)
-
-    rows = {}
-    for row in table.locator("tr").all()[1:]:
-        cells = [c.strip() for c in row.inner_text().split("\t")]
-        rows[cells[0]] = cells
+    rows = results_rows(page, 30.0)
     for label, name in (("K (1/s)", "K"), ("T1 (s)", "T1"), ("T2 (s)", "T2"), ("T3 (s)", "T3")):
         identified = float(rows[label][2])
         assert identified == pytest.approx(getattr(CARGO, name), rel=1e-2), rows[label]

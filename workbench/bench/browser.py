@@ -98,6 +98,17 @@ def open_tab(page, name: str) -> None:
     page.get_by_role("tab", name=name).click()
 
 
+def results_rows(page, timeout_s: float = 120.0) -> dict:
+    """The Validation tab's results table as the page shows it: {row label: [cells]} (waits for it)."""
+    table = page.locator("table").filter(has_text="K (1/s)")
+    table.wait_for(timeout=timeout_s * 1000)
+    rows = {}
+    for row in table.locator("tr").all()[1:]:
+        cells = [c.strip() for c in row.inner_text().split("\t")]
+        rows[cells[0]] = cells
+    return rows
+
+
 def chart_data(page, uuid: str):
     """What the browser plots for uPlot ``uuid`` (list of arrays), or None."""
     return page.evaluate(
