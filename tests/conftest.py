@@ -44,6 +44,20 @@ def server():
     srv.stop()
 
 
+@pytest.fixture
+def session(server):
+    """A patrol-boat session on the bare server's shared APIs, with the controls' plain defaults
+    (driven by :func:`support.run_ticks`, no loop thread)."""
+    from support import FakeClient
+    from workbench.app.session import Session
+
+    s = Session(FakeClient(server), "patrol", scenario=None)
+    yield s
+    s.stop()
+    server.gui.reset()
+    server.scene.reset()
+
+
 @pytest.fixture(scope="session")
 def chromium_context(tmp_path_factory):
     """One persistent headless Chromium context for the whole browser suite."""

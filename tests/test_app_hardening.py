@@ -11,69 +11,43 @@ from __future__ import annotations
 
 import time
 
-import msgspec
 import numpy as np
 import pytest
-import viser
 from viser import _messages
 from websockets.exceptions import InvalidStatus
-from websockets.sync.client import connect
 
+from support import RawClient
 from workbench.bench.browser import wait_for
 from workbench.app.server import serve, shutdown
 from workbench.app.state.settings import LIMITS
 
 
-class RawClient:
-    """A WebSocket client that registers as a viser client and sends whatever it is told to."""
-
-    def __init__(self, port: int, origin: str | None = "same", host: str = "127.0.0.1"):
-        uri = f"ws://{host}:{port}"
-        origin = f"http://{host}:{port}" if origin == "same" else origin
-        headers = {} if origin is None else {"Origin": origin}
-        self.ws = connect(uri, subprotocols=[f"viser-v{viser.__version__}"], additional_headers=headers,
-                          open_timeout=10, close_timeout=0.5, max_size=None)
-        self.send(_messages.ViewerCameraMessage(
-            wxyz=(1.0, 0.0, 0.0, 0.0), position=(0.0, -10.0, 5.0), fov=1.0, near=0.01, far=1000.0,
-            image_height=720, image_width=1280, look_at=(0.0, 0.0, 0.0), up_direction=(0.0, 0.0, 1.0)))
-
-    def send(self, message) -> None:
-        self.ws.send(msgspec.msgpack.encode(message.as_serializable_dict()))
-
-    def set_value(self, handle, value) -> None:
-        """What a client sends when a control changes (any value, no range check)."""
-        self.send(_messages.GuiUpdateMessage(uuid=handle._impl.uuid, updates={"value": value}))
-
-    def close(self) -> None:
-        self.ws.close()
-
-
 @pytest.fixture
-def server(tmp_path):
+def capped_patrol(tmp_path):
     srv = serve(host="127.0.0.1", port=0, vessel="patrol", block=False, recordings=tmp_path, max_sessions=2)
     yield srv
     shutdown(srv)
 
 
-def session_of(server, before: set):
-    wait_for(lambda: set(server.workbench_sessions) - before, 10)
-    return server.workbench_sessions[(set(server.workbench_sessions) - before).pop()]
+def session_of(capped_patrol, before: set):
+    wait_for(lambda: set(capped_patrol.workbench_sessions) - before, 10)
+    return capped_patrol.workbench_sessions[(set(capped_patrol.workbench_sessions) - before).pop()]
 
 
-def test_foreign_origins_are_refused_at_the_handshake(server):
-    port = server.get_port()
+def test_foreign_origins_are_refused_at_the_handshake(capped_patrol):
+    port = capped_patrol.get_port()
     for origin in ("http://evil.example", f"http://evil.example:{port}", "null", "file://",
                    f"http://127.0.0.1:{port + 1}"):
         with pytest.raises(InvalidStatus) as refused:
             RawClient(port, origin=origin)
         assert refused.value.response.status_code == 403, origin
-    assert server.workbench_guard.refused_origins == 5
+    assert capped_patrol.workbench_guard.refused_origins == 5
     # A DNS-rebound name: same netloc as the Host header, but not a loopback name.
     with pytest.raises(InvalidStatus):
         RawClient(port, origin="http://rebound.example", host="127.0.0.1")
-    assert server.workbench_sessions == {}
+    assert capped_patrol.workbench_sessions == {}
     ok = RawClient(port)  # the page's own origin
-    session_of(server, set())
+    session_of(capped_patrol, set())
     ok.close()
 
 
@@ -89,27 +63,27 @@ def test_allow_origin_option_admits_a_listed_origin(tmp_path):
         shutdown(srv)
 
 
-def test_sessions_are_capped_and_the_refused_tab_is_told(server):
-    a, b = RawClient(server.get_port()), RawClient(server.get_port())
-    wait_for(lambda: len(server.workbench_sessions) == 2, 10)
-    c = RawClient(server.get_port())
-    wait_for(lambda: len(server.get_clients()) == 3, 10)
+def test_sessions_are_capped_and_the_refused_tab_is_told(capped_patrol):
+    a, b = RawClient(capped_patrol.get_port()), RawClient(capped_patrol.get_port())
+    wait_for(lambda: len(capped_patrol.workbench_sessions) == 2, 10)
+    c = RawClient(capped_patrol.get_port())
+    wait_for(lambda: len(capped_patrol.get_clients()) == 3, 10)
 
     def refused_texts():
-        refused = [cl for cid, cl in server.get_clients().items() if cid not in server.workbench_sessions]
+        refused = [cl for cid, cl in capped_patrol.get_clients().items() if cid not in capped_patrol.workbench_sessions]
         return [[h.content for h in cl.gui._container_handle_from_uuid["root"]._children.values()
                  if hasattr(h, "content")] for cl in refused]
 
     # The third tab has been handled once it is told it was refused.
     wait_for(lambda: any(any("workbench is full" in t for t in texts) for texts in refused_texts()), 10)
-    assert len(server.workbench_sessions) == 2
+    assert len(capped_patrol.workbench_sessions) == 2
     texts = refused_texts()
     assert len(texts) == 1
     assert any("workbench is full" in t and "2 tabs" in t for t in texts[0]), texts
     a.close()
-    wait_for(lambda: len(server.workbench_sessions) == 1, 10)
-    d = RawClient(server.get_port())  # a slot is free again
-    wait_for(lambda: len(server.workbench_sessions) == 2, 10)
+    wait_for(lambda: len(capped_patrol.workbench_sessions) == 1, 10)
+    d = RawClient(capped_patrol.get_port())  # a slot is free again
+    wait_for(lambda: len(capped_patrol.workbench_sessions) == 2, 10)
     for client in (b, c, d):
         client.close()
 
@@ -126,9 +100,9 @@ def test_sessions_are_capped_and_the_refused_tab_is_told(server):
     ("excitation", "<script>", None),
     ("source", "nonexistent", None),
 ])
-def test_hostile_control_values_are_cleaned_and_the_loop_keeps_running(server, field, value, expected):
-    client = RawClient(server.get_port())
-    session = session_of(server, set())
+def test_hostile_control_values_are_cleaned_and_the_loop_keeps_running(capped_patrol, field, value, expected):
+    client = RawClient(capped_patrol.get_port())
+    session = session_of(capped_patrol, set())
     before = getattr(session.settings, field)
     handle = {"scene_hz": session.controls.scene_rate, "warp": session.controls.warp,
               "window_s": session.controls.window, "omega0": session.controls.omega0,
@@ -149,9 +123,9 @@ def test_hostile_control_values_are_cleaned_and_the_loop_keeps_running(server, f
     client.close()
 
 
-def test_oversized_upload_is_refused_before_its_parts_are_buffered(server):
-    client = RawClient(server.get_port())
-    session = session_of(server, set())
+def test_oversized_upload_is_refused_before_its_parts_are_buffered(capped_patrol):
+    client = RawClient(capped_patrol.get_port())
+    session = session_of(capped_patrol, set())
     gui = session.gui
     upload = session.controls.upload
     client.send(_messages.FileTransferStartUpload(

@@ -8,7 +8,6 @@ compass convention (bow north at ψ = 0, east at ψ = 90°).
 from __future__ import annotations
 
 import numpy as np
-import pytest
 import viser.transforms as tf
 
 from workbench.app.state.recording import NoiseStream, Recorder

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from test_app_session import FakeClient, run_ticks
+from support import FakeClient, run_ticks
 from workbench.app.state.frames import scene_hold_ticks
 from workbench.app.state import jobs
 from workbench.app.state.settings import SOURCES

@@ -21,7 +21,6 @@ import viser
 from workbench.experiments import excitation
 from workbench.simulation import run as simulation
 from workbench.app.state import jobs
-from workbench.app import transfer
 from workbench.app.state.settings import SOURCES
 from workbench.app.controls.panel import slider_range
 from workbench.app.session import Session
@@ -31,40 +30,7 @@ from workbench.data.logio import log_to_csv_bytes, read_log_csv
 from workbench.ship.gear import vessel_limits
 from workbench.ship.vessels import CARGO, PATROL
 
-
-class FakeClient(types.SimpleNamespace):
-    """The parts of a ``viser.ClientHandle`` a session uses, on the server's shared APIs."""
-
-    def __init__(self, server):
-        super().__init__(gui=server.gui, scene=server.scene, client_id=0, camera=None, downloads=[])
-        self.atomic = server.atomic
-
-    def send_file_download(self, name, content, save_immediately=False):
-        self.downloads.append((name, content))
-
-
-@pytest.fixture
-def session(server):
-    s = Session(FakeClient(server), "patrol", scenario=None)
-    yield s
-    s.stop()
-    server.gui.reset()
-    server.scene.reset()
-
-
-def run_ticks(s: Session, n: int) -> None:
-    for _ in range(n):
-        s._last_advance = time.monotonic() - s.tick_s  # one full tick of wall time each
-        s.tick()
-
-
-def finish_job(s: Session, timeout: float = 30.0) -> None:
-    """Wait for the identification thread, then tick once so the page shows its outcome."""
-    deadline = time.monotonic() + timeout
-    while s.identifying and time.monotonic() < deadline:
-        time.sleep(0.05)
-    s._last_advance = time.monotonic()
-    s.tick()
+from support import FakeClient, finish_job, run_ticks
 
 
 @pytest.mark.parametrize("gear_limits", [True, False])
@@ -257,7 +223,6 @@ def test_client_values_are_clamped_or_refused_and_written_back(session):
     assert session.settings.scene_hz == 1.0 and session.controls.scene_rate.value == 1.0
     client_sends(session.controls.warp, 1e6)
     assert session.settings.warp == 200.0 and session.controls.warp.value == 200.0
-    omega0 = session.settings.omega0
     for hostile in (float("nan"), 1e6):  # the slider is log10(ω0): 10**1e6 overflows
         client_sends(session.controls.omega0, hostile)
         assert np.isfinite(session.controls.omega0.value)

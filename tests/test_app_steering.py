@@ -15,7 +15,7 @@ import types
 import numpy as np
 import pytest
 
-from test_app_session import FakeClient, run_ticks
+from support import FakeClient, run_ticks
 from workbench.ship import autopilot as ap
 from workbench.experiments import manoeuvres
 from workbench.app.controls.panel import Controls

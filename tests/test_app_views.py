@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from test_app_session import FakeClient, run_ticks
+from support import FakeClient, run_ticks
 from workbench.app.state.scenarios import SCENARIOS
 from workbench.app.session import Session
 from workbench.observers.eso import ExtendedStateObserver

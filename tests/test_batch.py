@@ -12,22 +12,8 @@ import sys
 import pytest
 
 from fleet_logs import write_fleet
+from support import run_main
 from workbench.studies import batch, cluster
-
-
-def run_main(*argv):
-    """(status, stdout, stderr) of the command line in this process."""
-    import contextlib
-
-    from workbench.cli import commands
-
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            status = commands.main(list(argv))
-        except SystemExit as exc:
-            status = exc.code
-    return status, out.getvalue(), err.getvalue()
 
 
 @pytest.fixture(scope="module")

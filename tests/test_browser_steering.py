@@ -18,7 +18,6 @@ from workbench.bench.browser import open_tab, type_value, uuid_of, wait_for
 
 pytestmark = pytest.mark.browser
 
-from conftest import VIEWPORT
 
 
 def test_steering_controls_are_on_screen_and_move_the_ship(page_720, shots):

@@ -104,7 +104,7 @@ def test_a_worker_lost_mid_run_costs_a_retry_not_the_table(fleet, local_cluster,
 def test_a_scheduler_nobody_listens_on_is_one_error_line(fleet, monkeypatch):
     import socket
 
-    from test_batch import run_main
+    from support import run_main
 
     with socket.socket() as s:  # a port that was free a moment ago
         s.bind(("127.0.0.1", 0))
@@ -127,7 +127,7 @@ def _wait_for(condition, what, timeout_s=120.0):
 def test_identify_on_a_scheduler_and_two_workers_started_as_processes(fleet, tmp_path):
     from distributed import Client
 
-    from test_batch import run_main
+    from support import run_main
 
     folder, _ = fleet
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, (str(REPO), os.environ.get("PYTHONPATH"))))}
@@ -178,7 +178,7 @@ def test_identify_on_a_scheduler_and_two_workers_started_as_processes(fleet, tmp
 def test_compare_quick_on_two_workers_prints_the_in_process_numbers():
     import json
 
-    from test_batch import run_main
+    from support import run_main
 
     runs = {}
     for where, extra in (("here", ()), ("there", ("--workers", "2"))):

@@ -14,7 +14,6 @@ import pytest
 from workbench.experiments import excitation
 from workbench.observers.eso import ExtendedStateObserver
 from workbench.observers.tuning import estimation_errors, sweep_omega0
-from workbench.ship.sensors import SensorModel, measure
 from workbench.ship.vessels import PATROL
 from workbench.simulation.run import StepSimulator
 

@@ -19,7 +19,7 @@ import viser
 from viser import _messages
 from websockets.exceptions import InvalidStatus
 
-from test_app_hardening import RawClient
+from support import RawClient
 from workbench.app import transfer
 from workbench.app.server import give_memory_back, serve, shutdown
 from workbench.bench.browser import wait_for

@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 import zstandard
 
-from test_app_hardening import RawClient
+from support import RawClient
 from workbench.app.server import serve, shutdown
 from workbench.bench.browser import wait_for
 from workbench.data.logio import read_log_csv

@@ -137,7 +137,6 @@ class ObserverView:
                     self.ekf_rms[state] = float(np.sqrt(np.mean(e ** 2)))
         idx, x = window_slice(t, span, self.max_points)
         data = {k: (None if v is None else v[idx]) for k, v in history.items()}
-        deg = 180.0 / np.pi
         for state, truth_key, eso_key, _, _, _ in STATE_ROWS:
             data[f"err_{state}"] = data[eso_key] - data[truth_key]
             chart = self.charts[state]

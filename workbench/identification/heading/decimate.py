@@ -25,7 +25,7 @@ import numpy as np
 from scipy.signal import butter, sosfiltfilt
 
 from workbench.data.records import Log
-from workbench.identification.heading.first_order import fit_first_order
+from workbench.identification.heading.first_order import FirstOrderFit, fit_first_order
 from workbench.identification.quality.noise import hampel
 from workbench.identification.quality.validation import initial_state
 

@@ -33,7 +33,7 @@ def fit_nonlinear(D, first):
     psi = D.psi[:n:q]
     delta = D.delta[:n:q]
     t = D.t[:n:q]
-    psi0, r0 = D.state0[0], D.state0[1]
+    psi0 = D.state0[0]
     # typical yaw rate, rad/s, of the first-order fit's (noise-free) heading: the measured heading's
     # differences are dominated by sensor noise at high rates and would set far too many RK4 substeps
     fitted = D.psi[:n] - first.residual if first.residual.size == n else D.psi[:n]
