@@ -10,18 +10,19 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from workbench.ship.fleet import vessel_named
 
 
 def write_fleet(folder, n: int, minutes: float = 3.0, dt: float = 0.1, vessel: str = "patrol") -> list[Path]:
     from workbench.data.logio import write_log_csv
     from workbench.experiments import excitation
     from workbench.ship.sensors import SensorModel
-    from workbench.ship.vessels import preset
+
     from workbench.simulation import run as simulation
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    params = preset(vessel)
+    params = vessel_named(vessel).params
     paths = []
     for k in range(n):
         exc = excitation.from_name("multisine", params, seed=k)

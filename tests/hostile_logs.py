@@ -28,6 +28,7 @@ import numpy as np
 
 from workbench.errors import MAX_ERROR_LINE, LogFormatError
 from workbench.data.logio import read_log_csv
+from workbench.ship.fleet import vessel_named
 
 HOSTILE_CELLS = [
     "", " ", "nan", "NaN", "inf", "-inf", "1e400", "1e19", "-1e19", "1e308", "1e-300", "5e-324", "abc",
@@ -46,11 +47,11 @@ def base_logs():
     """Two valid logs (patrol 60 s at 20 Hz, cargo 600 s at 2 Hz), lightly noisy, as degree arrays."""
     from workbench.experiments import excitation
     from workbench.simulation import run as simulation
-    from workbench.ship.vessels import preset
+
 
     logs = []
     for vessel, duration, dt in (("patrol", 60.0, 0.05), ("cargo", 600.0, 0.5)):
-        params = preset(vessel)
+        params = vessel_named(vessel).params
         exc = excitation.from_name("multisine", params, seed=1)
         sensor = simulation.SensorModel(heading_sigma_deg=0.02, rudder_sigma_deg=0.02, seed=1)
         _, log = simulation.run(params, exc, duration, dt=dt, sensor=sensor)

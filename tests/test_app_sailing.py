@@ -21,7 +21,7 @@ from workbench.app.state.settings import SOURCES
 from workbench.app.views.observer import disturbance_estimate
 from workbench.app.session import Session
 from workbench.identification.heading.prepare import prepare
-from workbench.ship.vessels import particulars
+
 
 
 @pytest.fixture
@@ -54,7 +54,7 @@ def test_the_vessel_sails_at_the_simulated_position_with_its_track(session):
     np.testing.assert_allclose(scene.vessel.position, (east[-1], north[-1], 0.0), atol=1e-6)
     np.testing.assert_allclose(scene.setpoint.position, (east[-1], north[-1], 0.0), atol=1e-6)
     travelled = np.hypot(east[-1] - east[0], north[-1] - north[0])
-    speed = particulars(session.vessel).speed_mps
+    speed = session.vessel.particulars.speed_mps
     # A multisine weaves about a mean course: the displacement is at most the path U·t, and most of it.
     assert 0.7 * speed * t[-1] < travelled <= speed * t[-1] * (1 + 1e-6)
     trail = scene.trail.points  # segments (n, 2, 3), float32
@@ -75,7 +75,7 @@ def test_reset_brings_the_ship_back_to_the_origin(session):
     session.reset()
     run_ticks(session, 3)
     _settle_scene(session)
-    speed = particulars(session.vessel).speed_mps
+    speed = session.vessel.particulars.speed_mps
     assert np.hypot(*session.page.scene.vessel.position[:2]) <= speed * (len(session.history) + 1) * session.dt
 
 
@@ -189,4 +189,4 @@ def test_a_new_preset_is_drawn_at_once_despite_the_wait(session):
     run_ticks(session, 5)
     session.set_preset("patrol")
     run_ticks(session, int(round(session.push_hz / session.settings.scene_hz)) + 1)
-    assert session.page.vessel_shown == "patrol" and session.page.scene.look.length_m == 30.0
+    assert session.page.vessel_shown.key == "patrol" and session.page.scene.look.length_m == 30.0

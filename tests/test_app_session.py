@@ -27,7 +27,7 @@ from workbench.app.session import Session
 from workbench.app.state.settings import LIMITS
 from workbench.app.state.text import plain_text
 from workbench.data.logio import log_to_csv_bytes, read_log_csv
-from workbench.ship.gear import vessel_limits
+from workbench.ship.fleet import vessel_named
 from workbench.ship.vessels import CARGO, PATROL
 
 from support import FakeClient, finish_job, run_ticks
@@ -44,7 +44,7 @@ def test_stream_equals_one_long_core_run(session, gear_limits):
     assert n == pytest.approx(40 * warp * session.tick_s / session.dt, abs=2)
     exc = excitation.from_name("multisine", PATROL, amplitude_deg=10.0,
                                period_s=session.controls.period.value, seed=0)
-    limits = vessel_limits("patrol") if gear_limits else None
+    limits = vessel_named("patrol").gear if gear_limits else None
     _, log = simulation.run(PATROL, exc, n * session.dt, dt=session.dt, limits=limits)
     np.testing.assert_allclose(session.record.column("heading"), log.heading[:n], atol=1e-9)
     np.testing.assert_allclose(session.record.column("t"), log.t[:n], atol=1e-9)

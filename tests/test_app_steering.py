@@ -23,8 +23,8 @@ from workbench.app.session import Session
 from workbench.app.state.settings import LIMITS
 from workbench.app.controls.steering import PHYSICS_CONTROLS, nondimensional_text
 from workbench.experiments.responses import closed_loop_map, closed_loop_step, critical_gain
-from workbench.ship.gear import vessel_limits
-from workbench.ship.vessels import CARGO, particulars
+from workbench.ship.fleet import FLEET, vessel_named
+from workbench.ship.vessels import CARGO
 
 
 def _session(server, vessel):
@@ -54,7 +54,7 @@ def move(handle, value) -> None:
 
 def test_every_physics_field_has_a_control_with_the_preset_default(cargo):
     c = cargo.controls
-    gear = vessel_limits("cargo")
+    gear = vessel_named("cargo").gear
     for field in PHYSICS_CONTROLS:
         assert getattr(c, field) is not None, field
         assert getattr(c, field).value == pytest.approx(getattr(cargo.settings, field)), field
@@ -67,18 +67,18 @@ def test_every_physics_field_has_a_control_with_the_preset_default(cargo):
 
 def test_preset_switch_moves_the_gear_sliders(cargo):
     cargo.set_preset("patrol")
-    assert cargo.controls.rudder_rate_deg_s.value == pytest.approx(vessel_limits("patrol").max_rate_deg_s)
+    assert cargo.controls.rudder_rate_deg_s.value == pytest.approx(vessel_named("patrol").gear.max_rate_deg_s)
     assert cargo.live.sim.limits.max_rate_deg_s == pytest.approx(10.0)
 
 
 def test_nondimensional_gains_beside_k_and_t(cargo):
     text = cargo.controls.poles.content
-    nd = particulars("cargo").nondimensional(CARGO)
+    nd = vessel_named("cargo").particulars.nondimensional(CARGO)
     k_prime, t_prime = nd["K'"], nd["T'"]
     assert f"{k_prime:.3g}" in text and f"{t_prime:.3g}" in text
     # K' = K·L/U by hand: 0.09 · 150 / (15 · 0.5144)
     assert nd["K'"] == pytest.approx(0.09 * 150 / (15 * 0.5144))
-    assert "K' = K·L/U = **1.75**" in nondimensional_text(CARGO, "cargo (modified)")
+    assert "K' = K·L/U = **1.75**" in nondimensional_text(CARGO.with_(k_p=0.2, name="cargo (modified)"), FLEET["cargo"])
 
 
 def test_only_the_gains_the_controller_reads_are_shown(cargo):
@@ -178,7 +178,7 @@ def test_zigzag_scenario_shows_its_measures_beside_the_imo_criteria(cargo):
             break
     assert report is not None and report.done and cargo.page.manoeuvre_view.text.visible
     # the same gear as the page's (its limits and gear law)
-    _, offline = manoeuvres.run_manoeuvre("zigzag10", CARGO, particulars("cargo"), cargo.settings.limits(),
+    _, offline = manoeuvres.run_manoeuvre("zigzag10", CARGO, vessel_named("cargo").particulars, cargo.settings.limits(),
                                           dt=cargo.dt, duration_s=duration)
     live = report.measures
     assert np.isfinite(offline.second_overshoot_deg)
@@ -215,13 +215,13 @@ def test_turning_circle_measures_match_an_offline_run(cargo):
     assert report.done
     live = report.measures
     duration = manoeuvres.duration_for("turning", CARGO)
-    _, offline = manoeuvres.run_manoeuvre("turning", CARGO, particulars("cargo"), cargo.settings.limits(),
+    _, offline = manoeuvres.run_manoeuvre("turning", CARGO, vessel_named("cargo").particulars, cargo.settings.limits(),
                                           dt=cargo.dt, duration_s=duration)
     # The live run turns whichever way its first rudder step points; the measures do not care.
     for name in ("advance_m", "tactical_diameter_m", "steady_radius_m"):
         assert getattr(live, name) == pytest.approx(getattr(offline, name), rel=2e-3), name
     # The linear steady turn: r = K·δ, radius U/r (the issue's independent truth).
-    radius = particulars("cargo").speed_mps / (CARGO.K * np.deg2rad(35.0))
+    radius = vessel_named("cargo").particulars.speed_mps / (CARGO.K * np.deg2rad(35.0))
     assert live.steady_radius_m == pytest.approx(radius, rel=0.01)
     text = cargo.page.manoeuvre_view.text.content
     assert "tactical diameter" in text and f"≤ {5 * 150:.3g} m" in text

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from support import FakeClient, run_ticks
+from workbench.ship.fleet import FLEET
 from workbench.app.state.scenarios import SCENARIOS
 from workbench.app.session import Session
 from workbench.observers.eso import ExtendedStateObserver
@@ -51,7 +52,7 @@ def test_scenario_sets_every_named_control_and_starts_afresh(session):
     sc = SCENARIOS["10/10 zigzag"]
     session.apply_scenario(sc.name)
     s = session.settings
-    assert session.vessel == sc.vessel and s.excitation == "zigzag" and s.amplitude_deg == sc.amplitude_deg
+    assert session.vessel.key == sc.vessel and s.excitation == "zigzag" and s.amplitude_deg == sc.amplitude_deg
     assert s.heading_noise_deg == sc.heading_noise_deg and s.omega0 == pytest.approx(10 ** sc.log10_omega0)
     assert len(session.history) == 0  # no tail of the previous vessel
     run_ticks(session, 5)
@@ -61,7 +62,7 @@ def test_scenario_sets_every_named_control_and_starts_afresh(session):
 def test_reset_vessel_restores_the_preset_and_ekf_has_a_readout(session):
     session.controls.vessel["k_p"].value = 1.0
     assert session.params.k_p == pytest.approx(1.0)
-    session.set_preset(session.vessel)  # what "Reset K … n3 to the preset" does
+    session.set_preset(session.vessel.key)  # what "Reset K … n3 to the preset" does
     assert session.params == PATROL and session.controls.vessel["T1"].value == PATROL.T1  # 2.0875, unrounded
     session.controls.ekf.value = True
     run_ticks(session, 40)
@@ -133,7 +134,7 @@ def test_the_camera_keeps_the_ship_framed_after_a_far_or_inside_report(server):
         assert 0.6 * L - 1e-6 <= np.linalg.norm(out) <= 6 * L + 1e-6
         assert np.arctan2(out[2], np.hypot(out[0], out[1])) >= MIN_ELEVATION - 1e-9
     camera = SimpleNamespace(update_timestamp=1.0, position=(0.0, -40 * L, 3 * L), look_at=(0.0, 0.0, 0.0))
-    view = VesselScene(server.scene, "cargo", camera)
+    view = VesselScene(server.scene, FLEET["cargo"], camera)
     track = Track()
     for step in range(1, 30):
         track.follow(np.array([step * 20.0]), np.array([0.0]), 1.0)
@@ -199,7 +200,7 @@ def test_a_stale_camera_echo_does_not_grow_the_orbit(server):
     from workbench.app.views.scene import VesselScene
 
     camera = SimpleNamespace(update_timestamp=1.0, position=(50.0, -160.0, 90.0), look_at=(0.0, 0.0, 0.0))
-    view = VesselScene(server.scene, "cargo", camera)
+    view = VesselScene(server.scene, FLEET["cargo"], camera)
     track = Track()
     previous = None
     for step in range(1, 50):

@@ -18,11 +18,12 @@ from workbench.identification.quality.manoeuvre import is_zigzag
 from workbench.studies.synthetic import NonlinearShip, zigzag_log
 from workbench.data.records import Log
 from workbench.ship.gear import RudderLimits
-from workbench.ship.vessels import CARGO, PATROL, particulars
+from workbench.ship.vessels import CARGO, PATROL
+from workbench.ship.fleet import vessel_named
 
 
 def closed_loop_log(params, duration_s, noise_deg, amplitude_deg=None, seed=0, kind="multisine"):
-    part = particulars(params.name)
+    part = vessel_named(params.name).particulars
     limits = RudderLimits(float(np.rad2deg(part.rudder_limit)), float(np.rad2deg(part.rudder_rate_limit)))
     exc = excitation.from_name(kind, params, amplitude_deg=amplitude_deg, seed=seed)
     sensor = simulation.SensorModel(heading_sigma_deg=noise_deg, rudder_sigma_deg=0.1, seed=seed)

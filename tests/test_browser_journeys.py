@@ -79,7 +79,7 @@ def test_journey_2_omega0_trades_lag_against_noise(page_720, shots):
     session.controls.scenario.value = "observer lag vs noise"  # the dropdown, set as the page would
     open_tab(page, "Run")
     page.get_by_role("button", name="Set up / reset to scenario").click()
-    wait_for(lambda: session.vessel == "patrol" and session.settings.heading_noise_deg == pytest.approx(0.1), 15)
+    wait_for(lambda: session.vessel.key == "patrol" and session.settings.heading_noise_deg == pytest.approx(0.1), 15)
     type_value(page, session.controls.warp, 20)
     wait_for(lambda: session.sim.t > 70.0, 60)  # a full 60 s window of patrol-boat data
     open_tab(page, "Observer")

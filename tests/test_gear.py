@@ -6,9 +6,10 @@ import pytest
 
 from workbench.errors import InvalidParametersError
 from workbench.experiments.manoeuvres import ConstantRudder
-from workbench.ship.gear import SERVO_LAG_S, RudderLimits, gear_params, swing_time, vessel_limits
+from workbench.ship.gear import SERVO_LAG_S, RudderLimits, gear_params, swing_time
 from workbench.ship.vessels import CARGO, MARINER, PATROL, SOLAS_RATE_DEG_S
 from workbench.simulation.streaming import StepSimulator
+from workbench.ship.fleet import vessel_named
 
 
 def analytic_rudder(t, start, order, lag, rate):
@@ -36,7 +37,7 @@ def rudder_run(p, limits, start, order, duration, dt):
 
 @pytest.mark.parametrize("p", [CARGO, MARINER], ids=["cargo", "mariner"])
 def test_hard_over_swing_of_the_solas_presets_takes_at_most_28_s(p):
-    limits = vessel_limits(p.name)
+    limits = vessel_named(p.name).gear
     assert limits.servo_lag_s == SERVO_LAG_S and limits.max_rate_deg_s == pytest.approx(65 / 28, rel=1e-12)
     t, delta = rudder_run(p, limits, 35.0, -35.0, 40.0, 0.02)
     swing = crossing(t, delta, -30.0)
@@ -70,7 +71,7 @@ def test_the_simulated_rudder_follows_the_analytic_rate_limited_ramp(lag, start,
 
 
 def test_a_small_order_moves_at_the_servos_rate_and_slowly_through_the_articles_lag():
-    servo, article = vessel_limits("cargo"), RudderLimits(35.0, SOLAS_RATE_DEG_S)
+    servo, article = vessel_named("cargo").gear, RudderLimits(35.0, SOLAS_RATE_DEG_S)
     t, delta = rudder_run(CARGO, servo, 0.0, 10.0, 30.0, 0.01)
     fast = crossing(t, -delta, -9.0)
     assert fast == pytest.approx((10 - 0.5 * SOLAS_RATE_DEG_S) / SOLAS_RATE_DEG_S
@@ -84,13 +85,13 @@ def test_a_small_order_moves_at_the_servos_rate_and_slowly_through_the_articles_
 def test_the_servo_replaces_t_m_only_where_it_is_asked_for():
     assert gear_params(CARGO, None) is CARGO
     assert gear_params(CARGO, RudderLimits()) is CARGO
-    assert gear_params(CARGO, vessel_limits("cargo")).T_m == SERVO_LAG_S
-    assert vessel_limits("patrol").servo_lag_s is None  # the fast craft keeps the article's T_m = 1 s gear
-    assert gear_params(PATROL, vessel_limits("patrol")) is PATROL
-    sim = StepSimulator(CARGO, 0.1, limits=vessel_limits("cargo"))
+    assert gear_params(CARGO, vessel_named("cargo").gear).T_m == SERVO_LAG_S
+    assert vessel_named("patrol").gear.servo_lag_s is None  # the fast craft keeps the article's T_m = 1 s gear
+    assert gear_params(PATROL, vessel_named("patrol").gear) is PATROL
+    sim = StepSimulator(CARGO, 0.1, limits=vessel_named("cargo").gear)
     assert sim.plant.T_m == SERVO_LAG_S and sim.params is CARGO
     sim.set_limits(None)
     assert sim.plant is CARGO
     with pytest.raises(InvalidParametersError, match="servo_lag_s"):
         RudderLimits(servo_lag_s=0.0)
-    assert "2.32°/s" in vessel_limits("cargo").describe()
+    assert "2.32°/s" in vessel_named("cargo").gear.describe()

@@ -12,10 +12,11 @@ import pytest
 
 from workbench.experiments import excitation
 from workbench.identification import identify
-from workbench.ship.gear import gear_params, RudderLimits, vessel_limits
+from workbench.ship.gear import gear_params, RudderLimits
 from workbench.ship.sensors import SensorModel
 from workbench.ship.vessels import CARGO, PATROL
 from workbench.simulation import run as simulation
+from workbench.ship.fleet import vessel_named
 
 NAMES = ("K", "T1", "T2", "T3")
 
@@ -47,7 +48,7 @@ def test_noise_free_default_is_exact_with_and_without_active_rate_limits(params,
 def test_the_command_drives_the_model_when_the_rudder_indicator_is_noisy():
     """The rudder noise's heading random walk (|K|·σδ·√(Δt·D)) is larger than the heading noise
     allows: the command through the gear, fitted at the full rate, drives the model."""
-    limits = vessel_limits("cargo")
+    limits = vessel_named("cargo").gear
     _, log = _log(CARGO, 1200.0, limits, 30.0, 0.2, 0.1, seed=3)
     r = identify(log)
     assert r.settings["input"].startswith("rudder_cmd through gear")
@@ -58,7 +59,7 @@ def test_the_command_drives_the_model_when_the_rudder_indicator_is_noisy():
 @pytest.mark.parametrize("seed", [0, 8])
 def test_demo_case_selects_second_order_and_the_intervals_cover_the_truth(seed):
     # seeds 0 and 8 are those the earlier fixed-margin rule lost to first-order
-    _, log = _log(CARGO, 1200.0, vessel_limits("cargo"), 30.0, 0.2, 0.1, seed=seed)
+    _, log = _log(CARGO, 1200.0, vessel_named("cargo").gear, 30.0, 0.2, 0.1, seed=seed)
     r = identify(log)
     assert r.structure == "second-order", r.selection["why"]
     rows = {row["structure"]: row for row in r.selection["rows"]}
@@ -73,7 +74,7 @@ def test_demo_case_selects_second_order_and_the_intervals_cover_the_truth(seed):
 
 def test_true_first_order_ship_keeps_first_order():
     ship = CARGO.with_(T2=6.0, T3=6.0, name="cargo")  # pole and zero cancel: T·r' + r = K·δ with T = T1
-    _, log = _log(ship, 1200.0, vessel_limits("cargo"), 30.0, 0.2, 0.1, seed=1)
+    _, log = _log(ship, 1200.0, vessel_named("cargo").gear, 30.0, 0.2, 0.1, seed=1)
     r = identify(log)
     assert r.structure == "first-order", r.selection["why"]
     assert r.K == pytest.approx(ship.K, rel=0.02) and r.T1 == pytest.approx(ship.T1, rel=0.05)
@@ -90,7 +91,7 @@ def test_nonlinear_mariner_selects_second_order_norrbin_and_its_linearisation():
     ship = MARINER.with_(n3=2500.0, name="mariner")
     exc = excitation.from_name("rudder-steps", ship, amplitude_deg=1.0, seed=0)
     sensor = SensorModel(heading_sigma_deg=0.01, rudder_sigma_deg=0.005, seed=1)
-    _, log = simulation.run(ship, exc, 3000.0, dt=0.2, sensor=sensor, limits=vessel_limits("mariner"))
+    _, log = simulation.run(ship, exc, 3000.0, dt=0.2, sensor=sensor, limits=vessel_named("mariner").gear)
     r = identify(log)
     assert r.structure == "nonlinear-second-order", r.selection["why"]
     for k in ("K", "T1"):

@@ -7,7 +7,8 @@ from workbench.errors import InvalidParametersError
 from workbench.experiments import manoeuvres as mn
 from workbench.experiments.kempf import kempf_kt
 from workbench.ship.gear import RudderLimits
-from workbench.ship.vessels import NomotoParams, particulars
+from workbench.ship.vessels import NomotoParams
+from workbench.ship.fleet import vessel_named
 
 
 def first_order(K, T):
@@ -22,7 +23,7 @@ def test_kempf_recovers_k_and_t_of_a_first_order_ship(K, T, gear):
     errors = []
     for dt in (0.1 * min(1.0, T / 10), 0.05 * min(1.0, T / 10)):
         duration = max(60.0, 20 * T) * 3
-        traj, _ = mn.run_manoeuvre("zigzag10", p, particulars("cargo"), gear, dt=dt, duration_s=duration)
+        traj, _ = mn.run_manoeuvre("zigzag10", p, vessel_named("cargo").particulars, gear, dt=dt, duration_s=duration)
         res = kempf_kt(traj.t, traj.psi, traj.delta, traj.r)
         assert len(res.K_values) >= 3 and len(res.T_values) >= 3
         errors.append(max(abs(res.K / K - 1), abs(res.T / T - 1),

@@ -100,10 +100,10 @@ def test_the_standards_scope_is_stated_for_ships_under_100_m():
 @pytest.mark.parametrize("manoeuvre", ["zigzag10", "zigzag20"])
 def test_zigzag_measures_do_not_depend_on_the_sample_interval(name, manoeuvre):
     """Executes at the interpolated crossing: Δt 0.05 s and 0.01 s agree within 0.02° (the issue's target)."""
-    from workbench.ship.gear import vessel_limits
-    from workbench.ship.vessels import preset
+    from workbench.ship.fleet import vessel_named
 
-    runs = [mn.run_manoeuvre(manoeuvre, preset(name), PARTICULARS[name], vessel_limits(name), dt=dt)[1]
+
+    runs = [mn.run_manoeuvre(manoeuvre, vessel_named(name).params, PARTICULARS[name], vessel_named(name).gear, dt=dt)[1]
             for dt in (0.05, 0.01)]
     for field in ("first_overshoot_deg", "second_overshoot_deg"):
         assert getattr(runs[0], field) == pytest.approx(getattr(runs[1], field), abs=0.02), field
@@ -143,10 +143,10 @@ def _reference_zigzag(p, limits, rudder_deg, heading_deg, executes=3):
 
 @pytest.mark.parametrize("name, dt", [("cargo", 0.05), ("patrol", 0.02)])
 def test_zigzag_matches_an_independent_integration_with_event_switching(name, dt):
-    from workbench.ship.gear import vessel_limits
-    from workbench.ship.vessels import preset
+    from workbench.ship.fleet import vessel_named
 
-    p, limits = preset(name), vessel_limits(name)
+
+    p, limits = vessel_named(name).params, vessel_named(name).gear
     (first, second), times = _reference_zigzag(p, limits, 10.0, 10.0)
     _, m = mn.run_manoeuvre("zigzag10", p, PARTICULARS[name], limits, dt=dt)
     assert m.first_overshoot_deg == pytest.approx(first, abs=2e-3)
@@ -157,11 +157,11 @@ def test_zigzag_matches_an_independent_integration_with_event_switching(name, dt
 
 
 def test_a_chunked_zigzag_equals_one_run():
-    from workbench.ship.gear import vessel_limits
+    from workbench.ship.fleet import vessel_named
 
     exc = mn.excitation_for("zigzag10")
-    one = StepSimulator(PATROL, 0.05, excitation=exc, limits=vessel_limits("patrol")).step(1200)
-    sim = StepSimulator(PATROL, 0.05, excitation=exc, limits=vessel_limits("patrol"))
+    one = StepSimulator(PATROL, 0.05, excitation=exc, limits=vessel_named("patrol").gear).step(1200)
+    sim = StepSimulator(PATROL, 0.05, excitation=exc, limits=vessel_named("patrol").gear)
     parts = [sim.step(n) for n in [7, 13, 380, 1, 799]]
     np.testing.assert_allclose(np.concatenate([t.psi for t in parts]), one.psi, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(np.concatenate([t.delta_cmd for t in parts]), one.delta_cmd)

@@ -10,7 +10,8 @@ from scipy.integrate import solve_ivp
 from workbench.experiments import manoeuvres as mn
 from workbench.ship import mariner as m3
 from workbench.simulation import hull
-from workbench.ship.gear import RudderLimits, vessel_limits
+from workbench.ship.gear import RudderLimits
+from workbench.ship.fleet import vessel_named
 
 
 def _reference(duration, command, limits, lag):
@@ -21,7 +22,7 @@ def _reference(duration, command, limits, lag):
 
 @pytest.mark.parametrize("rudder", [35.0, -20.0])
 def test_rk4_matches_dop853_at_tight_tolerance(rudder):
-    limits = vessel_limits("mariner")
+    limits = vessel_named("mariner").gear
     run = hull.simulate(400.0, 0.1, rudder_deg=rudder, limits=limits)
     ref = _reference(400.0, math.radians(rudder), limits, limits.servo_lag_s)(run.t)
     # RK4's O(Δt⁴) is spoilt only where the gear's rate limit starts or stops binding (a kink in δ'):
@@ -49,7 +50,7 @@ def test_turning_circle_has_speed_loss_drift_and_the_published_size():
 
 
 def test_zigzag_measures_do_not_depend_on_the_step():
-    limits = vessel_limits("mariner")
+    limits = vessel_named("mariner").gear
     measures = []
     for dt in (0.2, 0.05):
         run = hull.simulate(400.0, dt, zigzag=(10.0, 10.0), limits=limits)

@@ -6,7 +6,8 @@ import pytest
 
 from workbench.ship import autopilot as ap, model
 from workbench.errors import InvalidParametersError, UnstableParametersError
-from workbench.ship.vessels import CARGO, MARINER, PATROL, PRESETS, preset
+from workbench.ship.vessels import CARGO, MARINER, PATROL, PRESETS
+from workbench.ship.fleet import vessel_named
 
 
 def test_closed_loop_equals_python_control_feedback_interconnection():
@@ -73,9 +74,9 @@ def test_invalid_parameters(field, value, message):
 
 
 def test_preset_lookup():
-    assert preset("Cargo") is CARGO
+    assert vessel_named("Cargo").params is CARGO
     with pytest.raises(InvalidParametersError, match="unknown vessel 'ferry'"):
-        preset("ferry")
+        vessel_named("ferry").params
 
 
 @pytest.mark.parametrize("p", [CARGO, PATROL, MARINER], ids=lambda p: p.name)
@@ -106,16 +107,16 @@ def test_manoeuvring_term_and_its_linearisation():
 
 def test_particulars_and_nondimensional_constants():
     """Truth: K' = K·L/U, T' = T·U/L by hand; SOLAS II-1 Reg. 29 gives 65° in 28 s."""
-    from workbench.ship.vessels import PARTICULARS, particulars
+    from workbench.ship.vessels import PARTICULARS
 
-    cargo = particulars("cargo (modified)")
+    cargo = vessel_named("cargo (modified)").particulars
     assert cargo is PARTICULARS["cargo"]
     assert np.rad2deg(cargo.rudder_rate_limit) == pytest.approx(65 / 28)
     assert np.rad2deg(cargo.rudder_limit) == pytest.approx(35.0)
     nd = cargo.nondimensional(CARGO)
     assert nd["K'"] == pytest.approx(0.09 * 150 / (15 * 0.5144))
     assert nd["T'"] == pytest.approx(41.0 * 15 * 0.5144 / 150)
-    assert particulars("mariner").length_m == pytest.approx(160.93)
-    assert np.rad2deg(particulars("patrol").rudder_rate_limit) > 3 * 65 / 28
-    with pytest.raises(InvalidParametersError, match="particulars"):
-        particulars("tanker")
+    assert vessel_named("mariner").particulars.length_m == pytest.approx(160.93)
+    assert np.rad2deg(vessel_named("patrol").particulars.rudder_rate_limit) > 3 * 65 / 28
+    with pytest.raises(InvalidParametersError, match="unknown vessel"):
+        vessel_named("tanker").particulars

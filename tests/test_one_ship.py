@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from workbench.errors import InvalidParametersError
 from workbench.experiments import responses
 from workbench.ship import autopilot as ap
 from workbench.ship import model
@@ -83,3 +84,22 @@ def test_first_order_approximation_of_an_unstable_ship_is_unstable_too():
     K, T = model.first_order_approximation(p)
     assert K == pytest.approx(p.K / p.n1) and T < 0
     assert responses.first_order(p).poles().real.max() > 0
+
+
+def test_each_vessel_record_carries_the_gear_and_particulars_its_sources_give():
+    """The record's gear, built once from SOLAS II-1 Reg. 29.3.2 (35°, 65°/28 s) and the fast-craft
+    10°/s, equals the particulars' limits (the same ship, no second copy), and a modified preset's
+    name finds its base."""
+    from workbench.ship.fleet import FLEET, vessel_named
+    from workbench.ship.gear import SERVO_LAG_S
+
+    for key, ship in FLEET.items():
+        assert ship.params.name == key and ship.base is ship.params
+        assert ship.gear.max_angle_deg == 35.0
+        assert np.deg2rad(ship.gear.max_rate_deg_s) == pytest.approx(ship.particulars.rudder_rate_limit, rel=1e-12)
+        assert np.deg2rad(ship.gear.max_angle_deg) == pytest.approx(ship.particulars.rudder_limit, rel=1e-12)
+    assert FLEET["cargo"].gear.max_rate_deg_s == 65.0 / 28.0 and FLEET["cargo"].gear.servo_lag_s == SERVO_LAG_S
+    assert FLEET["patrol"].gear.servo_lag_s is None  # outside SOLAS: the article's T_m = 1 s gear
+    assert vessel_named("Cargo (modified)") is FLEET["cargo"]
+    with pytest.raises(InvalidParametersError, match="unknown vessel"):
+        vessel_named("tanker")

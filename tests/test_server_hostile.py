@@ -144,7 +144,7 @@ def test_an_unknown_choice_keeps_the_previous_one_and_is_logged_short(tab, contr
 
     wait_for(both_refused, 30)
     err = "".join(err)
-    assert handle.value == before and session.settings == settings and session.vessel == "patrol"
+    assert handle.value == before and session.settings == settings and session.vessel.key == "patrol"
     assert "Traceback" not in err and "Error" not in err, err[-2000:]
     assert session.last_error is None
 

@@ -6,7 +6,7 @@ import pytest
 from workbench.cli.commands import main
 from workbench.errors import InvalidParametersError
 from workbench.experiments import manoeuvres as mn
-from workbench.ship.gear import vessel_limits
+from workbench.ship.fleet import vessel_named
 from workbench.ship.speed import at_speed
 from workbench.ship.vessels import CARGO, MARINER, PARTICULARS, Particulars
 
@@ -38,7 +38,7 @@ def test_the_steady_turning_radius_does_not_depend_on_the_speed():
     for speed in (4.0, 10.0):
         scaling = at_speed(CARGO, speed)
         run_part = Particulars(part.length_m, speed, part.rudder_limit, part.rudder_rate_limit)
-        _, m = mn.run_manoeuvre("turning", scaling.params, run_part, vessel_limits("cargo"), dt=0.1)
+        _, m = mn.run_manoeuvre("turning", scaling.params, run_part, vessel_named("cargo").gear, dt=0.1)
         results[speed] = m
     radius = part.length_m / (part.nondimensional(CARGO)["K'"] * np.deg2rad(35.0))
     for m in results.values():

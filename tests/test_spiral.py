@@ -5,7 +5,7 @@ import pytest
 
 from workbench.errors import InvalidParametersError
 from workbench.experiments.spiral import bech, dieudonne, dieudonne_sequence
-from workbench.ship.gear import vessel_limits
+from workbench.ship.fleet import vessel_named
 from workbench.ship.vessels import CARGO
 
 #: Cargo made directionally unstable: n1 = −0.5, the S's turning points at r_h = √(−n1/(3·n3)) = 0.005 rad/s.
@@ -24,7 +24,7 @@ def test_dieudonnes_spiral_traces_the_stable_branches_and_the_hysteresis_loop():
     delta_h = abs(p.n1 * r_h + p.n3 * r_h ** 3) / p.K  # the rudder where a branch ends (1.06°)
     assert np.rad2deg(delta_h) == pytest.approx(1.06, abs=0.01)
     seq = dieudonne_sequence()
-    res = dieudonne(p, seq, 600.0, 0.2, vessel_limits("cargo"))
+    res = dieudonne(p, seq, 600.0, 0.2, vessel_named("cargo").gear)
     assert np.all(res.settled)
     half = len(seq) // 2
     for i, (d, r) in enumerate(zip(res.delta, res.r)):
@@ -45,7 +45,7 @@ def test_dieudonnes_spiral_traces_the_stable_branches_and_the_hysteresis_loop():
 def test_bechs_reverse_spiral_holds_the_unstable_branch_too():
     p = UNSTABLE
     rates = np.array([-0.011, -0.009, -0.0068, -0.004, 0.004, 0.0068, 0.009, 0.011])
-    res = bech(p, rates, 400.0, 20.0, 0.2, vessel_limits("cargo"))
+    res = bech(p, rates, 400.0, 20.0, 0.2, vessel_named("cargo").gear)
     assert np.all(res.settled)
     expected = (p.n1 * res.r + p.n3 * res.r ** 3) / p.K
     np.testing.assert_allclose(res.delta, expected, atol=np.deg2rad(1e-3))
@@ -64,13 +64,13 @@ def test_bad_spiral_settings_are_refused():
 def test_pull_out_decays_on_the_slowest_pole_or_leaves_the_residual_turn():
     from workbench.experiments.spiral import pull_out
 
-    stable = pull_out(CARGO, 20.0, 600.0, 900.0, 0.2, vessel_limits("cargo"))
+    stable = pull_out(CARGO, 20.0, 600.0, 900.0, 0.2, vessel_named("cargo").gear)
     assert stable.r_steady_turn == pytest.approx(CARGO.K * np.deg2rad(20.0), rel=1e-4)
     # Truth: with δ back at 0 the linear turn decays as e^(−t/T1) once the T2 mode has gone.
     late = stable.t > 300.0
     slope = np.polyfit(stable.t[late], np.log(stable.r[late]), 1)[0]
     assert -1.0 / slope == pytest.approx(CARGO.T1, rel=1e-3)
-    unstable = pull_out(UNSTABLE, 20.0, 600.0, 900.0, 0.2, vessel_limits("cargo"))
+    unstable = pull_out(UNSTABLE, 20.0, 600.0, 900.0, 0.2, vessel_named("cargo").gear)
     assert unstable.residual_r == pytest.approx(np.sqrt(-UNSTABLE.n1 / UNSTABLE.n3), rel=1e-4)
 
 
@@ -83,7 +83,7 @@ def test_the_3dof_mariners_spiral_lands_on_its_steady_turns_and_shows_its_asymme
     from workbench.ship import mariner as m3
 
     seq = [10.0, 2.0, 0.0, -3.0, -10.0, -3.0, 0.0, 2.0, 10.0]
-    res = dieudonne_mariner(seq, 1500.0, 0.5, vessel_limits("mariner"))
+    res = dieudonne_mariner(seq, 1500.0, 0.5, vessel_named("mariner").gear)
     assert np.all(res.settled)
     for d, r in zip(seq, res.r):
         guess = [-1.0, -np.sign(r) * 0.5, r]

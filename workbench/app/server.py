@@ -34,11 +34,11 @@ from pathlib import Path
 
 import viser
 
-from workbench.ship.vessels import preset
 from workbench.app.guard import HandshakeGuard, guarded_server, install_input_filter
 from workbench.app.views.scene import reset_camera
 from workbench.app.session import Session
 from workbench.data.logio import write_log_csv
+from workbench.ship.fleet import vessel_named
 
 #: Where a closed tab's recording is kept unless ``serve(recordings=...)`` says otherwise.
 DEFAULT_RECORDINGS = Path.home() / ".nomoto-workbench" / "recordings"
@@ -60,7 +60,7 @@ def save_recording(session: Session, directory: Path | None) -> Path | None:
                                 include_spilled=True)
     directory.mkdir(parents=True, exist_ok=True)
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    path = directory / f"nomoto_{session.vessel}_{stamp}_tab{session.client_id}.csv"
+    path = directory / f"nomoto_{session.vessel.key}_{stamp}_tab{session.client_id}.csv"
     write_log_csv(log, path)
     session.saved = (path, len(log))
     print(f"Nomoto Workbench: tab {session.client_id} closed; its recording "
@@ -123,7 +123,7 @@ def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", bloc
     -------
     The ``viser.ViserServer``; ``server.workbench_sessions`` maps client ids to sessions.
     """
-    preset(vessel)  # an unknown name fails here, before a server starts
+    vessel_named(vessel).params  # an unknown name fails here, before a server starts
     pin_mmap_threshold()
     if int(max_sessions) < 1:
         raise ValueError(f"max_sessions must be at least 1, got {max_sessions!r}")
@@ -248,7 +248,7 @@ class Tabs:
                 self.ghosts_closed += 1
                 close_session(session, self.recordings)
             return
-        reset_camera(client, vessel)
+        reset_camera(client, session.vessel.look)
         session.start()
 
     def disconnect(self, client_id: int) -> None:

@@ -30,7 +30,7 @@ import viser
 
 from workbench.errors import InvalidParametersError, WorkbenchError
 from workbench.ship.gear import gear_params
-from workbench.ship.vessels import NomotoParams, preset
+from workbench.ship.vessels import NomotoParams
 from workbench.app import transfer
 from workbench.app.controls.panel import build_controls, omega0_text
 from workbench.app.state.jobs import IdentifyJob, request_for
@@ -43,6 +43,7 @@ from workbench.app.controls.binding import bindings, configure, on_setting, read
 from workbench.app.state.frames import build_frame, warning_text
 from workbench.app.state.settings import Settings
 from workbench.app.controls.vessel import apply_vessel_sliders, switch_preset
+from workbench.ship.fleet import Vessel, vessel_named
 
 
 
@@ -56,7 +57,7 @@ class Session(LessonsMixin):
     Parameters
     ----------
     client : the viser client (its own ``gui`` and ``scene``)
-    vessel : preset name to start with
+    vessel : the ship to start with (a :class:`~workbench.ship.fleet.Vessel` or a preset name)
     dt : simulation step, s
     push_hz : loop ticks (plot pushes) per second; 15 is about what a software-rendered page
         draws, and a control change is pushed at once whatever the rate (:meth:`poke`)
@@ -68,7 +69,7 @@ class Session(LessonsMixin):
         (:data:`~workbench.app.state.scenarios.DEFAULT_SCENARIO`; None: noise-free defaults)
     """
 
-    def __init__(self, client: viser.ClientHandle, vessel: str = "cargo", dt: float = 0.02,
+    def __init__(self, client: viser.ClientHandle, vessel: str | Vessel = "cargo", dt: float = 0.02,
                  push_hz: float = 15.0, scene_hz: float = 10.0, record_samples: int = 450_000,
                  scenario: str | None = DEFAULT_SCENARIO):
         self.client = client
@@ -78,20 +79,20 @@ class Session(LessonsMixin):
         self.tick_s = 1.0 / push_hz
         self.push_hz = push_hz
         self.lock = threading.RLock()
-        self.vessel = vessel
-        self.params = preset(vessel)
+        self.vessel = vessel_named(vessel)  # the ship chosen; self.params are its constants now
+        self.params = self.vessel.params
         self.controls = build_controls(self.gui, self.params, scene_hz)
         self.observer_detail = False
         self.manoeuvre = None  # (name, start t, excitation key) of a manoeuvre being measured
         if scenario is not None:  # what a new tab starts with (None: the controls' plain defaults)
             self._scenario_controls(SCENARIOS[scenario], keep_vessel=True)
-        self.settings = read_settings(self.controls, vessel)
-        self.live = LiveLoop(self.params, vessel, self.settings, self.dt, record_samples)
+        self.settings = read_settings(self.controls, self.vessel)
+        self.live = LiveLoop(self.params, self.settings, self.dt, record_samples)
         self.job = IdentifyJob(f"workbench-identify-{client.client_id}")
         self.running = True
         self.held: str | None = None
         self.notice: str | None = None  # the last refused change, shown until the next one succeeds
-        self.page = Page(client, self.controls, vessel, self.settings.window_s)
+        self.page = Page(client, self.controls, self.vessel, self.settings.window_s)
         self.uploaded = None
         self.result = None
         self.result_payload = None
@@ -267,7 +268,7 @@ class Session(LessonsMixin):
         c.sweep.on_click(lambda _: self._on_sweep())
         c.use_best.on_click(lambda _: self._use_best())
         c.apply_scenario.on_click(lambda _: self.apply_scenario(c.scenario.value))
-        c.reset_vessel.on_click(lambda _: self.set_preset(self.vessel))
+        c.reset_vessel.on_click(lambda _: self.set_preset(self.vessel.key))
         c.scenario.on_update(lambda _: self._show_lesson())
         c.identify.on_click(lambda _: self.start_identification())
         c.download_log.on_click(lambda e: self._download_log(e.client or self.client))

@@ -40,7 +40,7 @@ def send_log(session, client) -> None:
         record = session.record
         start = record.segment_start() if session.settings.source == SOURCES[0] else 0
         log = record.to_log(start, {"source": "workbench recording", "vessel": session.params.name})
-        vessel = session.vessel
+        vessel = session.vessel.key
     status = session.controls.upload_status
     if len(log) < 2:
         status.content = "**Nothing recorded yet.**"

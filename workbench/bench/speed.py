@@ -93,12 +93,12 @@ def bench_streaming(simulated_s: float = 200.0, repeats: int = 7) -> dict:
     run starts a new stream, so the set-up is in the cost."""
     from workbench.ship import autopilot
     from workbench.ship.environment import Environment
-    from workbench.ship.gear import vessel_limits
+    from workbench.ship.fleet import vessel_named
     from workbench.simulation.streaming import StepSimulator
 
     exc = excitation.default_excitation(CARGO)
     environment = Environment(offset_deg=2.0, variation_deg=1.0, gust_deg=1.0, wave_std_deg=0.5, seed=1)
-    everything = dict(limits=vessel_limits("cargo"), autopilot=autopilot.suggested(CARGO, "pid"),
+    everything = dict(limits=vessel_named("cargo").gear, autopilot=autopilot.suggested(CARGO, "pid"),
                       environment=environment)
     out = {}
     for warp in (1, 10, 100):

@@ -12,6 +12,7 @@ from __future__ import annotations
 import sys
 
 from workbench.errors import one_line
+from workbench.ship.fleet import vessel_named
 
 
 def simulate(args) -> int:
@@ -29,11 +30,11 @@ def simulate(args) -> int:
     from workbench.errors import InvalidParametersError
     from workbench.data.logio import write_log_csv
     from workbench.data.records import true_columns
-    from workbench.ship.gear import SERVO_LAG_S, RudderLimits, gear_params, vessel_limits
+    from workbench.ship.gear import SERVO_LAG_S, RudderLimits, gear_params
     from workbench.ship.speed import at_speed
-    from workbench.ship.vessels import particulars, preset
 
-    params = preset(args.vessel)
+
+    params = vessel_named(args.vessel).params
     hull = args.hull or ("3dof" if args.vessel.lower() == "mariner" and args.manoeuvre and not any(
         getattr(args, k) is not None for k in ("K", "T1", "T2", "T3", "T_m", "k_p", "nonlinear", "speed"))
         and not args.extra_columns else "nomoto")
@@ -48,12 +49,12 @@ def simulate(args) -> int:
         overrides.update(n1=n1, n3=n3)
     if overrides:
         params = params.with_(**overrides, name=f"{params.name} (modified)")
-    part = particulars(params.name)
+    part = vessel_named(params.name).particulars
     scaling = None
     if args.speed is not None:  # the hull's K', T' held: K and T1, T2, T3 rescale with U
         scaling = at_speed(params, args.speed, part)
         params, part = scaling.params, replace(part, speed_mps=scaling.speed_mps)
-    gear = vessel_limits(params.name)
+    gear = vessel_named(params.name).gear
     servo = {None: gear.servo_lag_s, "servo": SERVO_LAG_S, "article": None}[args.gear]
     limits = None if args.no_limits else RudderLimits(
         gear.max_angle_deg if args.rudder_limit is None else args.rudder_limit,
@@ -124,7 +125,7 @@ def simulate_3dof(args, params) -> int:
 
     from workbench.data.logio import write_log_csv
     from workbench.errors import InvalidParametersError
-    from workbench.ship.gear import SERVO_LAG_S, RudderLimits, vessel_limits
+    from workbench.ship.gear import SERVO_LAG_S, RudderLimits
     from workbench.ship.sensors import SensorModel, measure
     from workbench.simulation import hull
 
@@ -134,7 +135,7 @@ def simulate_3dof(args, params) -> int:
     if args.extra_columns:
         raise InvalidParametersError("--extra-columns is for the Nomoto hull; the 3-DOF log has time, heading, "
                                      "rudder, command and speed")
-    gear = vessel_limits("mariner")
+    gear = vessel_named("mariner").gear
     servo = {None: gear.servo_lag_s, "servo": SERVO_LAG_S, "article": None}[args.gear]
     limits = None if args.no_limits else RudderLimits(
         gear.max_angle_deg if args.rudder_limit is None else args.rudder_limit,

@@ -1,6 +1,8 @@
-"""The ship: one :class:`~workbench.ship.vessels.Vessel` record and the physics of its steering loop.
+"""The ship: one :class:`~workbench.ship.fleet.Vessel` record and the physics of its steering loop.
 
-* ``vessels`` — the vessel record (Nomoto parameters, particulars, gear limits, look) and the presets
+* ``fleet`` — the vessel record (Nomoto parameters, particulars, gear, look), built once per preset;
+  ``vessel_named`` is the only lookup by name
+* ``vessels`` — the Nomoto parameters (Table 3) and particulars the records are built from
 * ``model`` — Eq. 1, 3, 5: the one home of the transfer function, state space, poles and stability limit
 * ``autopilot`` — the article's P controller (Eq. 5) and PD / PID
 * ``gear`` — the steering gear: angle and rate limits, the article's lag or a rate-limited servo (Eq. 3)

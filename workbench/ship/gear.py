@@ -19,9 +19,8 @@ no faster than ±``max_rate``::
 SOLAS II-1 Reg. 29.3.2 asks a main steering gear to go from 35° on one side
 to 30° on the other in at most 28 s (65°/28 s = 2.32°/s); the presets that
 cite it (cargo, mariner) have that rate and the servo, so they meet it with
-equality: 65°/(65°/28 s) = 28 s. The per-vessel defaults and their sources
-are in :data:`workbench.ship.vessels.PARTICULARS`; :func:`vessel_limits` is a
-preset's gear, :func:`gear_params` the vessel the simulator integrates.
+equality: 65°/(65°/28 s) = 28 s. Each vessel's gear is in its record
+(:data:`workbench.ship.fleet.FLEET`); :func:`gear_params` is the vessel the simulator integrates.
 """
 
 from __future__ import annotations
@@ -32,14 +31,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from workbench.errors import InvalidParametersError
-from workbench.ship.vessels import SOLAS_RATE_DEG_S, NomotoParams, particulars
+from workbench.ship.vessels import SOLAS_RATE_DEG_S, NomotoParams
 
 #: Lag of the rate-limited servo of the SOLAS presets, s: a proportional band of 1.16° at 2.32°/s
 #: (a follow-up loop that stops within about a degree of the order); any T_s ≤ 5°/δ'_max = 2.15 s
 #: keeps the 35° → −30° swing on the ramp.
 SERVO_LAG_S = 0.5
-#: Presets whose gear is the rate-limited servo (they cite SOLAS II-1 Reg. 29.3.2).
-SERVO_PRESETS = ("cargo", "mariner")
 
 
 def require_positive(name: str, value: float) -> None:
@@ -87,14 +84,6 @@ class RudderLimits:
     def describe(self) -> str:
         gear = f", servo lag {self.servo_lag_s:g} s" if self.is_servo else ""
         return f"rudder limits ±{self.max_angle_deg:g}°, ±{self.max_rate_deg_s:.3g}°/s{gear}"
-
-
-def vessel_limits(vessel_name: str) -> RudderLimits:
-    """The gear of a preset (``cargo``, ``patrol``, ``mariner``; a modified preset keeps its base's):
-    the rate-limited servo for the presets that cite SOLAS, the article's gear with limits otherwise."""
-    part = particulars(vessel_name)
-    servo = SERVO_LAG_S if vessel_name.lower().split(" (")[0] in SERVO_PRESETS else None
-    return RudderLimits(float(np.rad2deg(part.rudder_limit)), float(np.rad2deg(part.rudder_rate_limit)), servo)
 
 
 def gear_params(params: NomotoParams, limits: RudderLimits | None) -> NomotoParams:

@@ -22,7 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from workbench.errors import InvalidParametersError
-from workbench.ship.vessels import NomotoParams, Particulars, particulars
+from workbench.ship.vessels import NomotoParams, Particulars
+from workbench.ship.fleet import vessel_named
 
 #: Slowest speed the scaling is offered for, m/s (below it the rudder loses its grip on a real hull
 #: and K′, T′ are no longer constant).
@@ -56,7 +57,7 @@ class SpeedScaling:
 def at_speed(params: NomotoParams, speed_mps: float, part: Particulars | None = None) -> SpeedScaling:
     """``params`` (valid at the speed of ``part``, default the preset's particulars) rescaled to
     ``speed_mps`` with K′ = K·L/U and T′ = T·U/L held (see the module docstring)."""
-    part = particulars(params.name) if part is None else part
+    part = vessel_named(params.name).particulars if part is None else part
     if not (np.isfinite(speed_mps) and speed_mps >= MIN_SPEED_MPS):
         raise InvalidParametersError(f"speed must be at least {MIN_SPEED_MPS:g} m/s for the K', T' scaling, "
                                      f"got {speed_mps!r}")

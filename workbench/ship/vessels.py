@@ -197,24 +197,3 @@ PARTICULARS: dict[str, Particulars] = {
                            "L, U of the Mariner class ship (Fossen's handbook); 35° and 65°/28 s "
                            "from SOLAS II-1 Reg. 29"),
 }
-
-
-def particulars(name: str) -> Particulars:
-    """Length, speed and gear limits of the preset ``name``; a modified preset keeps its base's."""
-    key = name.lower().split(" (")[0]
-    try:
-        return PARTICULARS[key]
-    except KeyError:
-        raise InvalidParametersError(
-            f"no particulars for vessel {name!r}; choose one of {', '.join(PARTICULARS)}"
-        ) from None
-
-
-def preset(name: str) -> NomotoParams:
-    """The preset called ``name`` (``cargo``, ``patrol``, ``mariner``)."""
-    try:
-        return PRESETS[name.lower()]
-    except KeyError:
-        raise InvalidParametersError(
-            f"unknown vessel {name!r}; choose one of {', '.join(PRESETS)}"
-        ) from None

@@ -23,6 +23,7 @@ from workbench.ship.gear import RudderLimits
 from workbench.ship.mariner import LENGTH_M, SPEED_MPS, accelerations, derivative, gear_rate
 from workbench.ship.vessels import MARINER, NomotoParams
 from workbench.simulation.switching import crossing_fraction
+from workbench.ship.fleet import vessel_named
 
 
 def _rk4(x, command, h, lag, limits, u0):
@@ -124,10 +125,10 @@ def run_manoeuvre(name: str, limits: RudderLimits | None, dt: float = 0.1, durat
     from dataclasses import replace
 
     from workbench.experiments import manoeuvres
-    from workbench.ship.vessels import particulars
+
 
     exc = manoeuvres.excitation_for(name, limits)
-    part = particulars("mariner")
+    part = vessel_named("mariner").particulars
     if name == "turning":
         run = simulate(1500.0 if duration_s is None else duration_s, dt, rudder_deg=exc.rudder_deg, limits=limits)
         final = float(run.speed[-1])

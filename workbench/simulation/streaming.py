@@ -35,7 +35,8 @@ from workbench.data.records import Trajectory
 from workbench.simulation.stepping import ControllerState, Zigzag, run_chunk
 from workbench.simulation.stretch import run_digital
 from workbench.ship.gear import RudderLimits, gear_params
-from workbench.ship.vessels import NomotoParams, particulars
+from workbench.ship.vessels import NomotoParams
+from workbench.ship.fleet import vessel_named
 
 
 def drive_of(excitation, t, closed_loop: bool):
@@ -51,7 +52,7 @@ def drive_of(excitation, t, closed_loop: bool):
 
 def _default_speed(params: NomotoParams) -> float:
     try:
-        return particulars(params.name).speed_mps
+        return vessel_named(params.name).particulars.speed_mps
     except InvalidParametersError:  # a custom vessel: no particulars, it turns on the spot
         return 0.0
 

@@ -40,7 +40,8 @@ from workbench.identification.quality.loop_bound import crb_closed_loop_exact
 from workbench.identification.quality.uncertainty import crb_output_error
 from workbench.data import metrics
 from workbench.data.records import split_index
-from workbench.ship.vessels import preset
+from workbench.ship.fleet import vessel_named
+
 
 NAMES = ("K", "T1", "T2", "T3")
 #: Scored per method: the four parameters and the first-order constant T.
@@ -57,7 +58,7 @@ def _simulate(vessel, excitation_name, noise_deg, outliers, seed, duration_s):
     from workbench.simulation import run as simulation
     from workbench.ship.sensors import SensorModel
 
-    params = preset(vessel)
+    params = vessel_named(vessel).params
     exc = excitation.from_name(excitation_name, params, seed=seed)
     sensor = SensorModel(heading_sigma_deg=noise_deg, rudder_sigma_deg=noise_deg,
                          outlier_fraction=outliers, seed=1000 + seed)
@@ -152,7 +153,7 @@ def run_comparison(vessels=("cargo", "patrol"), noise_deg=(0.0, 0.1, 0.3),
     tasks = [(*case, seed, names, options, k == 0) for case in grid for k, seed in enumerate(seeds)]
     runner = InProcess() if runner is None else runner
     done = runner.map(seed_task, tasks, progress=progress)
-    cases = [_case(preset(case[0]), *case, done[i * len(seeds):(i + 1) * len(seeds)], names)
+    cases = [_case(vessel_named(case[0]).params, *case, done[i * len(seeds):(i + 1) * len(seeds)], names)
              for i, case in enumerate(grid)]
     return {"settings": {"vessels": list(vessels), "noise_deg": [float(x) for x in noise_deg],
                          "excitations": list(excitations), "outliers": [float(x) for x in outliers],
@@ -168,7 +169,7 @@ def seed_task(vessel, exc_name, noise, share, duration, seed, names, options, wi
     Per method: ``errors`` (relative errors, :func:`_relative_errors`; None when the method found
     no model), ``runtime_s``, ``structure``; ``crb`` = (CRB std %, form) when ``with_bound``.
     """
-    params = preset(vessel)
+    params = vessel_named(vessel).params
     traj, log = _simulate(vessel, exc_name, noise, share, seed, duration)
     out = {"crb": _crb(traj, noise) if with_bound else None, "methods": {}}
     for m in names:

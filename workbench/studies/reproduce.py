@@ -21,7 +21,8 @@ from workbench.identification import IdentifyOptions, identify, methods
 from workbench.ship.autopilot import require_stable
 from workbench.observers.ekf import ekf_estimate
 from workbench.observers.eso import bandwidth_poles, eso_estimate, eso_gains
-from workbench.ship.vessels import preset
+from workbench.ship.fleet import vessel_named
+
 
 DT = 0.02
 DURATION_S = {"cargo": 6000.0, "patrol": 900.0}
@@ -77,7 +78,7 @@ def run_vessel(name: str, *, noise_deg: float = 0.0, rudder_noise_deg: float = 0
     same methods do with a persistently exciting one.
     """
     started = time.perf_counter()
-    params = preset(name)
+    params = vessel_named(name).params
     poles = require_stable(params)
     if excitation_name == "sinusoid":
         setpoint = excitation.article_sinusoid(params)

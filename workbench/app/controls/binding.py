@@ -39,7 +39,7 @@ def bindings(c) -> dict:
     return out
 
 
-def read_settings(c, vessel: str) -> Settings:
+def read_settings(c, vessel) -> Settings:
     """The settings the freshly built controls show (read once, at start)."""
     base = Settings.for_vessel(vessel, c.period.value, c.scene_rate.value)
     values = {name: handle.value for name, handle in bindings(c).items()}

@@ -3,7 +3,7 @@
 Every handle is named like its :class:`~workbench.app.state.settings.Settings`
 field, so :func:`workbench.app.controls.binding.bindings` binds it to the session
 without further wiring. Ranges come from :data:`~workbench.app.state.settings.LIMITS`,
-defaults from the preset (:func:`workbench.ship.gear.vessel_limits`) and from
+defaults from the preset (the vessel record, :data:`workbench.ship.fleet.FLEET`) and from
 :class:`~workbench.app.state.settings.Settings`. Degrees at this edge; the
 simulator works in radians (:mod:`workbench.simulation.streaming`).
 """
@@ -18,9 +18,9 @@ if TYPE_CHECKING:  # (type hints only: the tab state imports this module without
     import viser
 
 from workbench.ship.autopilot import KINDS, suggested
-from workbench.errors import InvalidParametersError
-from workbench.ship.vessels import NomotoParams, particulars
+from workbench.ship.vessels import NomotoParams
 from workbench.app.state.settings import ENVIRONMENT_FIELDS, GEAR_FIELDS, AUTOPILOT_FIELDS, LIMITS, Settings
+from workbench.ship.fleet import Vessel
 
 #: Every physics field that has a control (the order they appear in the page).
 PHYSICS_CONTROLS = GEAR_FIELDS + AUTOPILOT_FIELDS + ENVIRONMENT_FIELDS
@@ -144,12 +144,9 @@ def gear_text(saturated: bool, rate_limited: bool, limits) -> str:
     return f"Rudder within its limits (±{limits.max_angle_deg:g}°, ±{limits.max_rate_deg_s:.3g}°/s)"
 
 
-def nondimensional_text(p: NomotoParams, vessel: str) -> str:
-    """K' = K·L/U and T' = T·U/L of the vessel (its particulars L, U), for the Vessel tab."""
-    try:
-        part = particulars(vessel)
-    except InvalidParametersError:
-        return ""
+def nondimensional_text(p: NomotoParams, vessel: Vessel) -> str:
+    """K' = K·L/U and T' = T·U/L of constants ``p`` at ``vessel``'s particulars L, U, for the Vessel tab."""
+    part = vessel.particulars
     nd = part.nondimensional(p)
     k, t, t1, t2, t3 = (nd[key] for key in ("K'", "T'", "T1'", "T2'", "T3'"))
     return (f"**Nondimensional** (L = {part.length_m:.4g} m, U = {part.speed_mps:.3g} m/s): "

@@ -13,8 +13,8 @@ from dataclasses import replace
 import numpy as np
 
 from workbench.errors import InvalidParametersError
-from workbench.ship.gear import vessel_limits
-from workbench.ship.vessels import NomotoParams, preset
+from workbench.ship.fleet import vessel_named
+from workbench.ship.vessels import NomotoParams
 from workbench.app.controls.panel import VESSEL_FIELDS, pace, slider_range
 from workbench.app.controls.steering import show_physics, suggested_gains
 from workbench.app.state.settings import clean_slider
@@ -24,9 +24,10 @@ def switch_preset(session, name: str) -> None:
     """Switch vessel: sliders, pace and excitation follow the preset; the ship starts at rest."""
     from workbench.experiments import excitation
 
-    p = preset(name)
+    ship = vessel_named(name)
+    p = ship.params
     c = session.controls
-    warp, window = pace(name)
+    warp, window = pace(ship.key)
     period = round(excitation.slowest_period(p), 1)
     session._suspend = True
     try:
@@ -38,15 +39,15 @@ def switch_preset(session, name: str) -> None:
     finally:
         session._suspend = False
     with session.lock:
-        gear = vessel_limits(name)
+        gear = ship.gear
         session.settings = replace(session.settings, warp=float(warp), window_s=float(window), period_s=float(period),
                                 rudder_limit_deg=gear.max_angle_deg, rudder_rate_deg_s=gear.max_rate_deg_s)
         if session.settings.controller != "p":  # another ship's PD/PID gains would not suit this one
             session.settings = replace(session.settings, **suggested_gains(p, session.settings.controller))
-        session.vessel = name
+        session.vessel = ship
         session.params = p
         session.held = None
-        session.live.set_vessel(name, p, session.settings)
+        session.live.set_vessel(p, session.settings)
     session._suspend = True
     try:
         show_physics(c, session.settings)  # the gear sliders show the new preset's limits
@@ -60,16 +61,16 @@ def apply_vessel_sliders(session) -> None:
     values = {}
     for field, handle in session.controls.vessel.items():
         # The range is the preset's, kept here: a client can overwrite a slider's min and max too.
-        lo, hi, _ = slider_range(field, getattr(preset(session.vessel), field), preset(session.vessel).K)
+        lo, hi, _ = slider_range(field, getattr(session.vessel.base, field), session.vessel.base.K)
         value = clean_slider(handle.value, lo, hi, getattr(session.params, field))
         if value != handle.value:
             handle.value = value  # fires this callback again with the clean value
             return
         values[field] = value
-    base = preset(session.vessel)
+    base = session.vessel.base
     same = all(np.isclose(values[f], getattr(base, f)) for f, _ in VESSEL_FIELDS)
     try:
-        candidate = NomotoParams(**values, name=session.vessel if same else f"{session.vessel} (modified)")
+        candidate = NomotoParams(**values, name=base.name if same else f"{base.name} (modified)")
     except InvalidParametersError as exc:
         session._hold(f"**Invalid parameters, simulation held.** {exc}")
         return

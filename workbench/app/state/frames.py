@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from workbench.ship.fleet import Vessel
 from workbench.ship.model import format_poles
 from workbench.simulation.stepping import DELTA_MAX, PSI_MAX, R_DOT_MAX, R_MAX
 from workbench.app.views.manoeuvre import live_measures
@@ -40,7 +41,7 @@ class Frame:
 
     window: dict | None  # decimated plot window (copies), SI, or None: unchanged since the last push
     window_s: float
-    vessel: str
+    vessel: Vessel
     scene: dict | None  # psi, delta, psi_set (rad) and track (TrackSnapshot), or None: not this tick
     status: str | None  # Markdown of the status line, or None: not this tick
     job: tuple | None  # IdentifyJob.poll()

@@ -62,10 +62,9 @@ class LiveLoop:
     record_samples : samples the log keeps in memory (see :class:`Recorder`)
     """
 
-    def __init__(self, params: NomotoParams, vessel: str, settings: Settings, dt: float = 0.02,
+    def __init__(self, params: NomotoParams, settings: Settings, dt: float = 0.02,
                  record_samples: int = 450_000):
         self.dt = float(dt)
-        self.vessel = vessel
         self.params = params
         self.settings = settings
         self.excitation = make_excitation(settings, params)
@@ -123,9 +122,8 @@ class LiveLoop:
         self.record.mark(self.segment_label("reset"))
         self.track = Track()
 
-    def set_vessel(self, vessel: str, params: NomotoParams, settings: Settings) -> None:
+    def set_vessel(self, params: NomotoParams, settings: Settings) -> None:
         """A new preset: new plant and excitation, the ship at rest."""
-        self.vessel = vessel
         self.params = params
         self.settings = settings
         self.excitation = make_excitation(settings, params)

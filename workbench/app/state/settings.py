@@ -65,10 +65,11 @@ from dataclasses import dataclass, fields, replace
 from workbench.experiments import excitation
 from workbench.ship.autopilot import KINDS, Autopilot
 from workbench.ship.environment import Environment
-from workbench.ship.gear import RudderLimits, vessel_limits
+from workbench.ship.gear import RudderLimits
 from workbench.ship.vessels import RUDDER_LIMIT_DEG, SOLAS_RATE_DEG_S
 from workbench.identification import DEFAULT_METHOD, methods
 from workbench.observers import DISCRETISATIONS
+from workbench.ship.fleet import Vessel, vessel_named
 
 #: Which data Identify uses (the dropdown's choices, in its order).
 SOURCES = ("recording since last change", "whole recording", "uploaded file")
@@ -162,10 +163,11 @@ class Settings:
     wave_damping: float = 0.1
 
     @classmethod
-    def for_vessel(cls, vessel: str, period_s: float, scene_hz: float = 10.0) -> "Settings":
-        """Defaults for a tab that starts with preset ``vessel`` (pace as in :func:`pace`)."""
-        warp, window = pace(vessel)
-        gear = vessel_limits(vessel)
+    def for_vessel(cls, vessel: "str | Vessel", period_s: float, scene_hz: float = 10.0) -> "Settings":
+        """Defaults for a tab that starts with ``vessel`` (pace as in :func:`pace`, its own gear's limits)."""
+        ship = vessel_named(vessel)
+        warp, window = pace(ship.key)
+        gear = ship.gear
         return cls(warp=float(warp), window_s=float(window), scene_hz=float(scene_hz), period_s=float(period_s),
                    rudder_limit_deg=gear.max_angle_deg, rudder_rate_deg_s=gear.max_rate_deg_s)
 

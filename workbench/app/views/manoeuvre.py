@@ -6,7 +6,7 @@ the live run itself is measured: :func:`live_measures` hands the plot
 history since the scenario started (t, ψ, r, δc, north, east) to
 :func:`workbench.experiments.manoeuvres.measure`, which finds the executes, overshoots,
 advance and tactical diameter and sets them beside the criteria for the
-ship's length and speed (:func:`workbench.ship.vessels.particulars`). Measures
+ship's length and speed (the vessel record, :mod:`workbench.ship.fleet`). Measures
 not reached yet read "running"; a changed excitation ends the measurement.
 Finished measures stay in the view until the next set-up, whatever the warp
 and window: the plot history they were read from rolls on (at 200× its
@@ -27,7 +27,8 @@ if TYPE_CHECKING:  # (type hints only: the tab state imports this module without
 
 from workbench.experiments import manoeuvres
 from workbench.errors import InvalidParametersError
-from workbench.ship.vessels import particulars
+from workbench.ship.fleet import Vessel
+
 
 TITLES = {"zigzag10": "10/10 zigzag", "zigzag20": "20/20 zigzag", "turning": "Turning circle"}
 COLUMNS = ("t", "psi", "r", "delta_cmd", "north", "east")
@@ -74,13 +75,13 @@ def measures_markdown(name: str, m, elapsed_s: float, duration_s: float, scope: 
     return "\n".join([head, "", *rows, "", *crit, "", note])
 
 
-def measure_history(name: str, columns: dict, vessel: str, duration_s: float) -> ManoeuvreReport:
+def measure_history(name: str, columns: dict, vessel: Vessel, duration_s: float) -> ManoeuvreReport:
     """Measure manoeuvre ``name`` on the history ``columns`` (SI arrays from its start)."""
     t = np.asarray(columns["t"], dtype=float)
     if t.size < 3:
         return ManoeuvreReport(f"**{TITLES[name]}**: waiting for the first samples…")
     traj = SimpleNamespace(**{k: np.asarray(columns[k], dtype=float) for k in COLUMNS[1:]}, t=t - t[0])
-    part = particulars(vessel)
+    part = vessel.particulars
     try:
         m = manoeuvres.measure(name, traj, part)
     except (InvalidParametersError, ValueError, IndexError) as exc:

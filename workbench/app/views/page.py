@@ -12,6 +12,7 @@ import numpy as np
 import viser
 
 from workbench.ship import autopilot as ap
+from workbench.ship.fleet import Vessel
 from workbench.ship.model import format_poles
 from workbench.app.views.layout import configure_page, layout_for, parse_viewport
 from workbench.app.views.manoeuvre import ManoeuvreView
@@ -29,7 +30,7 @@ from workbench.app.state.frames import Frame, TrackSnapshot, status_markdown  # 
 class Page:
     """Controls, plots and scene of one client, and how frames and outcomes reach them."""
 
-    def __init__(self, client: viser.ClientHandle, controls, vessel: str, window_s: float):
+    def __init__(self, client: viser.ClientHandle, controls, vessel: Vessel, window_s: float):
         self.client = client
         self.controls = controls
         self.scene = VesselScene(client.scene, vessel, client.camera)
@@ -50,8 +51,8 @@ class Page:
             self.layout.viewport.on_update(lambda _: self._on_viewport())
 
     @property
-    def vessel_shown(self) -> str:
-        """The preset whose ship the 3D view shows."""
+    def vessel_shown(self) -> Vessel:
+        """The ship the 3D view shows."""
         return self._vessel
 
     # ------------------------------------------------------------------ per tick (loop thread)
@@ -151,7 +152,7 @@ class Page:
         self.controls.warning.content = message or ""
         self.controls.warning.visible = bool(message)
 
-    def show_poles(self, p, vessel: str | None = None, autopilot=None, gear_lag_s: float | None = None) -> None:
+    def show_poles(self, p, vessel: Vessel | None = None, autopilot=None, gear_lag_s: float | None = None) -> None:
         # Drawn by the loop thread's next push; the Loop tab follows the chosen controller.
         self._teach = (p, vessel or self._vessel, autopilot or ap.P)
         poles = ap.closed_loop_poles(p, autopilot or ap.P)

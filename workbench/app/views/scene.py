@@ -23,7 +23,6 @@ import json
 import runpy
 import time
 from importlib import resources
-from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
@@ -31,6 +30,7 @@ import numpy as np
 import viser
 import viser.transforms as tf
 
+from workbench.ship.fleet import Look, Vessel
 from workbench.app.state.track import Track
 
 ASSETS = Path(__file__).resolve().parents[2] / "assets"
@@ -42,27 +42,6 @@ CAMERA_TARGET_OFFSET = -0.1
 #: Least wall time between two sends of the whole trail, s.
 TRAIL_REFRESH_S = 1.0
 #: Trail revisions, shared by every track so a fresh track (after a reset) never repeats one.
-
-
-@dataclass(frozen=True)
-class VesselLook:
-    """How a preset is drawn: which meshes and the view scale (the speed is the vessel's own)."""
-
-    mesh: str
-    length_m: float
-
-
-#: The mariner is a large cargo ship, so it borrows the cargo meshes.
-LOOKS = {
-    "cargo": VesselLook("cargo", length_m=150.0),
-    "mariner": VesselLook("cargo", length_m=150.0),
-    "patrol": VesselLook("patrol", length_m=30.0),
-}
-
-
-def look_for(vessel_name: str) -> VesselLook:
-    """The drawing settings of a preset; custom sets are drawn by size of their T1."""
-    return LOOKS.get(vessel_name, LOOKS["cargo"])
 
 
 def _asset_files():
@@ -96,7 +75,7 @@ def heading_to_wxyz(psi_rad: float) -> np.ndarray:
 class VesselScene:
     """Scene nodes of one client: ``/vessel`` (hull, superstructure, rudder), water, trail, markers."""
 
-    def __init__(self, scene: viser.SceneApi, vessel_name: str, camera=None):
+    def __init__(self, scene: viser.SceneApi, vessel: Vessel, camera=None):
         self.scene = scene
         self.camera = camera  # the client's camera, moved along with the ship (None: left alone)
         self.position = np.zeros(2)  # the ship's (east, north), m, as last drawn
@@ -116,11 +95,11 @@ class VesselScene:
         self.rudder = None
         self.look = None
         self._mesh_nodes = []
-        self.set_vessel(vessel_name)
+        self.set_vessel(vessel)
 
-    def set_vessel(self, vessel_name: str) -> None:
-        """(Re)build the vessel meshes, water and markers for a preset's size."""
-        look = look_for(vessel_name)
+    def set_vessel(self, vessel: Vessel) -> None:
+        """(Re)build the vessel meshes, water and markers for the ship's look and size."""
+        look = vessel.look
         if self.look == look:
             return
         self.look = look
@@ -283,13 +262,12 @@ def framed_orbit(orbit, length_m: float) -> np.ndarray:
                                 np.sin(elevation)])
 
 
-def reset_camera(client: viser.ClientHandle, vessel, target=(0.0, 0.0)) -> None:
+def reset_camera(client: viser.ClientHandle, look: Look, target=(0.0, 0.0)) -> None:
     """Look at the vessel at ``target`` (east, north, m) from astern and above, north up-screen at
     heading 0, the ship filling the narrow 3D view between the two panels.
 
-    ``vessel``: a preset name or its :class:`VesselLook`.
+    ``look``: the vessel's :class:`~workbench.ship.fleet.Look`.
     """
-    look = vessel if isinstance(vessel, VesselLook) else look_for(vessel)
     size = look.length_m
     east, north = float(target[0]), float(target[1])
     client.camera.up_direction = (0.0, 0.0, 1.0)
