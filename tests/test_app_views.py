@@ -13,6 +13,7 @@ import pytest
 from support import FakeClient, run_ticks
 from workbench.ship.fleet import FLEET
 from workbench.app.state.scenarios import SCENARIOS
+from workbench.app.controls import lessons
 from workbench.app.session import Session
 from workbench.observers.eso import ExtendedStateObserver
 from workbench.ship.vessels import PATROL
@@ -154,7 +155,7 @@ def test_the_omega0_sweep_draws_its_curve_names_the_best_and_uses_it(session):
     with session.lock:
         n, _ = session.live.window_index(session.settings.window_s, 1)
         tail = {k: np.array(v) for k, v in session.history.tail(n).items()}  # the window swept
-    session._on_sweep()
+    lessons.on_sweep(session)
     run_ticks(session, 1)
     view = session.page.tuning
     assert view.chart is not None and view.chart.handle is not None
@@ -165,7 +166,7 @@ def test_the_omega0_sweep_draws_its_curve_names_the_best_and_uses_it(session):
     assert f"ψ'' **{best:.3g} rad/s** ({100 * share:.3g} %)" in view.text.content
     assert "lags" in view.text.content and "noise" in view.text.content
     assert not session.controls.use_best.disabled
-    session._use_best()
+    lessons.use_best(session)
     assert session.settings.omega0 == pytest.approx(best, rel=0.012)  # the slider's 0.01 step in log10
 
 

@@ -37,7 +37,7 @@ from workbench.app.state.jobs import IdentifyJob, request_for
 from workbench.app.state.live import LiveLoop
 from workbench.app.views.page import Frame, Page
 from workbench.app.state.text import escape_markdown, plain_text
-from workbench.app.controls.lessons import LessonsMixin
+from workbench.app.controls import lessons
 from workbench.app.state.scenarios import DEFAULT_SCENARIO, SCENARIOS
 from workbench.app.controls.binding import bindings, configure, on_setting, read_settings
 from workbench.app.state.frames import build_frame, warning_text
@@ -51,7 +51,7 @@ from workbench.ship.fleet import Vessel, vessel_named
 SCENE_GAP_S = 0.02
 
 
-class Session(LessonsMixin):
+class Session:
     """The workbench of one client.
 
     Parameters
@@ -85,7 +85,7 @@ class Session(LessonsMixin):
         self.observer_detail = False
         self.manoeuvre = None  # (name, start t, excitation key) of a manoeuvre being measured
         if scenario is not None:  # what a new tab starts with (None: the controls' plain defaults)
-            self._scenario_controls(SCENARIOS[scenario], keep_vessel=True)
+            lessons.scenario_controls(self, SCENARIOS[scenario], keep_vessel=True)
         self.settings = read_settings(self.controls, self.vessel)
         self.live = LiveLoop(self.params, self.settings, self.dt, record_samples)
         self.job = IdentifyJob(f"workbench-identify-{client.client_id}")
@@ -263,13 +263,13 @@ class Session(LessonsMixin):
             handle.on_update(lambda _, f=field, h=handle: on_setting(self, f, h))
         for i, handle in enumerate(c.eso_poles):
             handle.on_update(lambda _, i=i, h=handle: on_setting(self, "eso_poles", h, index=i))
-        c.omega0.on_update(lambda _: self._on_omega0())
-        c.detail.on_update(lambda _: self._on_detail())
-        c.sweep.on_click(lambda _: self._on_sweep())
-        c.use_best.on_click(lambda _: self._use_best())
+        c.omega0.on_update(lambda _: lessons.on_omega0(self))
+        c.detail.on_update(lambda _: lessons.on_detail(self))
+        c.sweep.on_click(lambda _: lessons.on_sweep(self))
+        c.use_best.on_click(lambda _: lessons.use_best(self))
         c.apply_scenario.on_click(lambda _: self.apply_scenario(c.scenario.value))
         c.reset_vessel.on_click(lambda _: self.set_preset(self.vessel.key))
-        c.scenario.on_update(lambda _: self._show_lesson())
+        c.scenario.on_update(lambda _: lessons.show_lesson(self))
         c.identify.on_click(lambda _: self.start_identification())
         c.download_log.on_click(lambda e: self._download_log(e.client or self.client))
         c.download_results.on_click(lambda e: self._download_results(e.client or self.client))
@@ -293,6 +293,10 @@ class Session(LessonsMixin):
         with self.lock:
             self.live.reset()
         self.poke()
+
+    def apply_scenario(self, name: str) -> None:
+        """Every setting the scenario names, the vessel's sliders from its preset, the ship at rest."""
+        lessons.apply_scenario(self, name)
 
     def set_preset(self, name: str) -> None:
         """Switch vessel: sliders, pace and excitation follow the preset; the ship starts at rest."""
