@@ -44,7 +44,7 @@ def run_ticks(s: "Session", n: int) -> None:
 def finish_job(s: "Session", timeout: float = 30.0) -> None:
     """Wait for the identification thread, then tick once so the page shows its outcome."""
     deadline = time.monotonic() + timeout
-    while s.identifying and time.monotonic() < deadline:
+    while s.job.running and time.monotonic() < deadline:
         time.sleep(0.05)
     s._last_advance = time.monotonic()
     s.tick()

@@ -115,11 +115,11 @@ def test_hostile_control_values_are_cleaned_and_the_loop_keeps_running(capped_pa
     wait_for(lambda: getattr(session.settings, field) == want and handle.value == pytest.approx(shown()), 10)
     wait_for(lambda: session.ticks > ticks + 10, 10)  # the loop keeps ticking
     assert session.last_error is None
-    assert np.all(np.isfinite(session.history.column("psi")))
+    assert np.all(np.isfinite(session.live.history.column("psi")))
     if field == "warp":  # a clamped warp costs what the limit costs, no more
-        t0, wall0 = session.sim.t, time.monotonic()
-        wait_for(lambda: session.sim.t - t0 >= want, 10)  # about a second of wall time at that warp
-        assert (session.sim.t - t0) / (time.monotonic() - wall0) <= 1.2 * want
+        t0, wall0 = session.live.sim.t, time.monotonic()
+        wait_for(lambda: session.live.sim.t - t0 >= want, 10)  # about a second of wall time at that warp
+        assert (session.live.sim.t - t0) / (time.monotonic() - wall0) <= 1.2 * want
     client.close()
 
 

@@ -47,7 +47,7 @@ def test_the_vessel_sails_at_the_simulated_position_with_its_track(session):
     session.configure(warp=100.0, excitation="multisine", amplitude_deg=30.0)
     run_ticks(session, 150)
     _settle_scene(session)
-    h = session.history
+    h = session.live.history
     north, east = h.column("north").astype(float), h.column("east").astype(float)
     t = h.column("t") - h.column("t")[0]
     scene = session.page.scene
@@ -76,7 +76,7 @@ def test_reset_brings_the_ship_back_to_the_origin(session):
     run_ticks(session, 3)
     _settle_scene(session)
     speed = session.vessel.particulars.speed_mps
-    assert np.hypot(*session.page.scene.vessel.position[:2]) <= speed * (len(session.history) + 1) * session.dt
+    assert np.hypot(*session.page.scene.vessel.position[:2]) <= speed * (len(session.live.history) + 1) * session.dt
 
 
 def test_the_eso_disturbance_estimate_follows_a_step_disturbance(session):
@@ -86,10 +86,10 @@ def test_the_eso_disturbance_estimate_follows_a_step_disturbance(session):
     session.controls.omega0.value = float(np.log10(omega0))
     assert session.settings.omega0 == pytest.approx(omega0)
     run_ticks(session, 150)  # 60 s of simulated time
-    t_step = session.history.last("t") + session.dt
+    t_step = session.live.history.last("t") + session.dt
     session.configure(disturbance_deg=5.0)
     run_ticks(session, 100)  # 40 s more
-    h = {k: session.history.column(k).astype(float) for k in
+    h = {k: session.live.history.column(k).astype(float) for k in
          ("t", "psi_meas", "disturbance", "z1", "z2", "z3", "z4", "delta_hat", "delta_dot_hat")}
     estimate = disturbance_estimate(session.params, h)
     truth = h["disturbance"]
@@ -148,7 +148,7 @@ def test_a_reset_draws_the_new_track_at_once(session):
     # 4 ticks of 100×: ~27 s of ship time, one trail point per 2 s (the old track had ~200)
     assert len(trail) < 20
     np.testing.assert_allclose(head[0, 0], trail[-1, 1], atol=1e-3)
-    h = session.history
+    h = session.live.history
     np.testing.assert_allclose(head[0, 1, :2], (h.last("east"), h.last("north")), atol=1e-2)
 
 
@@ -157,7 +157,7 @@ def test_the_3d_view_waits_while_a_control_moves_and_the_charts_do_not(session):
     renderer draw continuously for a while, which delays the charts that show the change)."""
     session.configure(warp=100.0)
     run_ticks(session, 20)
-    scene, chart = session.page.scene, session.plots.charts["heading"]
+    scene, chart = session.page.scene, session.page.plots.charts["heading"]
     session.configure(heading_noise_deg=0.3)  # a control change
     held = np.array(scene.vessel.position)
     data = chart.handle.data
@@ -166,7 +166,7 @@ def test_the_3d_view_waits_while_a_control_moves_and_the_charts_do_not(session):
     assert chart.handle.data is not data  # ... the charts move
     session.running = False  # (pausing is no control change: the hold is not renewed)
     run_ticks(session, int(round(session.push_hz / session.settings.scene_hz)) + 2)
-    h = session.history
+    h = session.live.history
     np.testing.assert_allclose(scene.vessel.position[:2], (h.last("east"), h.last("north")), atol=1e-6)
 
 
@@ -174,7 +174,7 @@ def test_a_paused_tab_pushes_only_what_changed(session):
     run_ticks(session, 10)
     session.pause()  # (a control change: every view is drawn once more)
     run_ticks(session, 20)
-    chart, scene = session.plots.charts["heading"], session.page.scene
+    chart, scene = session.page.plots.charts["heading"], session.page.scene
     data, pose = chart.handle.data, np.array(scene.vessel.position)
     run_ticks(session, 30)
     assert chart.handle.data is data  # nothing new to plot: nothing pushed

@@ -39,29 +39,29 @@ def test_stream_equals_one_long_core_run(session, gear_limits):
     with the preset's gear limits (the default) and, switched off, the exact linear path."""
     session.configure(gear_limits=gear_limits)
     run_ticks(session, 40)
-    n = len(session.record)
+    n = len(session.live.record)
     warp = session.controls.warp.value
     assert n == pytest.approx(40 * warp * session.tick_s / session.dt, abs=2)
     exc = excitation.from_name("multisine", PATROL, amplitude_deg=10.0,
                                period_s=session.controls.period.value, seed=0)
     limits = vessel_named("patrol").gear if gear_limits else None
     _, log = simulation.run(PATROL, exc, n * session.dt, dt=session.dt, limits=limits)
-    np.testing.assert_allclose(session.record.column("heading"), log.heading[:n], atol=1e-9)
-    np.testing.assert_allclose(session.record.column("t"), log.t[:n], atol=1e-9)
-    assert np.all(np.isfinite(session.history.column("z4")))
+    np.testing.assert_allclose(session.live.record.column("heading"), log.heading[:n], atol=1e-9)
+    np.testing.assert_allclose(session.live.record.column("t"), log.t[:n], atol=1e-9)
+    assert np.all(np.isfinite(session.live.history.column("z4")))
 
 
 def test_slider_changes_running_plant_immediately(session):
     run_ticks(session, 5)
     session.controls.vessel["K"].value = -0.2
-    assert session.sim.params.K == pytest.approx(-0.2)
+    assert session.live.sim.params.K == pytest.approx(-0.2)
     assert session.params.K == pytest.approx(-0.2)
-    before = len(session.record)
+    before = len(session.live.record)
     run_ticks(session, 2)
-    assert session.record.segment_start() == before  # a new segment starts at the change
+    assert session.live.record.segment_start() == before  # a new segment starts at the change
     session.controls.heading_noise.value = 1.0
     run_ticks(session, 3)
-    recent = session.history.tail(50)
+    recent = session.live.history.tail(50)
     assert np.std(recent["psi_meas"] - recent["psi"]) == pytest.approx(np.deg2rad(1.0), rel=0.4)
 
 
@@ -69,20 +69,20 @@ def test_unstable_setting_runs_on_within_the_rudder_limits_with_a_warning(sessio
     """Issue #8: an unstable gain is not refused; the loop runs on, bounded by the gear, and says why."""
     run_ticks(session, 5)
     session.controls.vessel["k_p"].value = 50.0
-    assert session.sim.params.k_p == pytest.approx(50.0) and session.sim.unstable
-    t_before = session.sim.t
+    assert session.live.sim.params.k_p == pytest.approx(50.0) and session.live.sim.unstable
+    t_before = session.live.sim.t
     run_ticks(session, 60)
-    assert session.sim.t > t_before  # not held
+    assert session.live.sim.t > t_before  # not held
     assert session.controls.warning.visible and "Unstable closed loop" in session.controls.warning.content
     assert "rudder limits (±35°, ±10°/s)" in session.controls.warning.content  # the patrol boat's gear
-    delta = session.history.column("delta")
-    assert np.all(np.isfinite(session.history.column("psi")))
+    delta = session.live.history.column("delta")
+    assert np.all(np.isfinite(session.live.history.column("psi")))
     assert np.max(np.abs(delta)) <= np.deg2rad(35.0) + 1e-9
     assert np.max(np.abs(np.diff(delta))) <= np.deg2rad(10.0) * session.dt * (1 + 1e-5)  # float32 history
     session.controls.vessel["k_p"].value = 1.0
     session.reset()
     run_ticks(session, 2)
-    assert not session.controls.warning.visible and not session.sim.unstable
+    assert not session.controls.warning.visible and not session.live.sim.unstable
 
 
 def test_identify_noise_free_recovers_truth_and_refuses_a_second_job(session):
@@ -96,8 +96,8 @@ def test_identify_noise_free_recovers_truth_and_refuses_a_second_job(session):
     for name in ("K", "T1", "T2", "T3"):
         assert getattr(result, name) == pytest.approx(getattr(PATROL, name), rel=1e-2)
     assert "| K (1/s) |" in session.page.validation.table.content  # the Validation tab
-    assert set(session.validation.charts) == {"r_ddot", "heading"}
-    x, target, pred = session.validation.charts["heading"].handle.data
+    assert set(session.page.validation.charts) == {"r_ddot", "heading"}
+    x, target, pred = session.page.validation.charts["heading"].handle.data
     assert x[-1] == 0.0 and np.max(np.abs(pred - target)) < 0.05  # degrees
     assert session.result_payload["relative_error_percent"]["K"] == pytest.approx(0.0, abs=1.0)
 
@@ -108,8 +108,8 @@ def test_download_round_trip_and_bad_upload(session):
     name, content = session.client.downloads[-1]
     assert name.endswith(".csv")
     log = read_log_csv(content)
-    assert len(log) == len(session.record)
-    np.testing.assert_allclose(log.heading, session.record.column("heading"), atol=1e-6)
+    assert len(log) == len(session.live.record)
+    np.testing.assert_allclose(log.heading, session.live.record.column("heading"), atol=1e-6)
 
     bad = b"time_s,heading_deg\n0,1\n0.02,2\n"
     session.controls.upload._impl.value = viser.UploadedFile("bad.csv", bad)
@@ -132,9 +132,9 @@ def test_stop_mid_identification_leaves_no_thread_behind(server):
         assert s.start_identification()
         s.stop()  # the tab closes while the job runs
         deadline = time.monotonic() + 30
-        while s.identifying and time.monotonic() < deadline:
+        while s.job.running and time.monotonic() < deadline:
             time.sleep(0.05)
-        assert not s.identifying and not s._thread.is_alive()
+        assert not s.job.running and not s._thread.is_alive()
         alive = [t.name for t in threading.enumerate() if t.name.startswith("workbench-")]
         assert alive == []
     finally:
@@ -149,7 +149,7 @@ def test_preset_switch_rescales_sliders_and_restarts_at_rest(session):
     assert session.params == CARGO
     assert session.controls.vessel["T1"].value == pytest.approx(45.0)
     assert session.controls.vessel["T1"].max >= 45.0 >= session.controls.vessel["T1"].min
-    assert session.sim.t == 0.0
+    assert session.live.sim.t == 0.0
     assert "stable" in session.controls.poles.content
 
 
@@ -206,9 +206,9 @@ def test_the_loop_reads_settings_not_handles(session):
     run_ticks(session, 2)
     session.controls.warp._impl.value = 1e6  # a handle changed behind the callbacks' back
     session.controls.scene_rate._impl.value = 0
-    t0 = session.sim.t
+    t0 = session.live.sim.t
     run_ticks(session, 5)  # would raise ZeroDivisionError or take 1e6 × tick seconds if it read handles
-    assert session.sim.t - t0 == pytest.approx(5 * session.settings.warp * session.tick_s, abs=2 * session.dt)
+    assert session.live.sim.t - t0 == pytest.approx(5 * session.settings.warp * session.tick_s, abs=2 * session.dt)
 
 
 def client_sends(handle, value) -> None:
@@ -233,7 +233,7 @@ def test_client_values_are_clamped_or_refused_and_written_back(session):
     assert session.params.T1 == pytest.approx(slider_range("T1", PATROL.T1, PATROL.K)[1])
     assert 5 * PATROL.T1 <= session.params.T1 <= 5.5 * PATROL.T1  # five times the preset, rounded up
     run_ticks(session, 3)
-    assert np.all(np.isfinite(session.history.column("psi")))
+    assert np.all(np.isfinite(session.live.history.column("psi")))
 
 
 def test_upload_failures_are_one_escaped_line_and_forget_the_previous_file(session):
@@ -287,21 +287,21 @@ def test_controller_environment_and_position_reach_the_simulator(session):
 
     session.configure(controller="pd")
     expected = autopilot.suggested(PATROL, "pd")  # shown to three significant digits
-    assert session.sim.autopilot.kind == "pd" and session.settings.k_d == pytest.approx(expected.k_d, rel=5e-3)
+    assert session.live.sim.autopilot.kind == "pd" and session.settings.k_d == pytest.approx(expected.k_d, rel=5e-3)
     shown = session.settings.autopilot()
     assert format_poles(autopilot.closed_loop_poles(PATROL, shown)) in session.controls.poles.content
     session.configure(disturbance_deg=5.0, wave_std_deg=0.5, k_i=1e9)  # k_i clamped to its range
-    assert session.settings.k_i == 10.0 and session.sim.environment.offset_deg == 5.0
+    assert session.settings.k_i == 10.0 and session.live.sim.environment.offset_deg == 5.0
     run_ticks(session, 30)
-    h = session.history
+    h = session.live.history
     np.testing.assert_allclose(h.column("delta_env"), np.deg2rad(5.0), rtol=1e-6)
     true = (PATROL.K * h.column("delta_env")) / (PATROL.T1 * PATROL.T2)  # + (r − H(r)) = 0 for the linear model
     np.testing.assert_allclose(h.column("disturbance"), true, rtol=1e-5)
     assert np.std(h.column("wave_psi")) > 0  # the compass sees the waves...
     np.testing.assert_allclose(h.column("psi_meas") - h.column("psi"), h.column("wave_psi"), atol=1e-6)
     travelled = np.hypot(h.column("north")[-1], h.column("east")[-1])
-    assert travelled <= PARTICULARS["patrol"].speed_mps * session.sim.t * (1 + 1e-9)
-    assert travelled > 0.9 * PARTICULARS["patrol"].speed_mps * session.sim.t  # a ship that sails
+    assert travelled <= PARTICULARS["patrol"].speed_mps * session.live.sim.t * (1 + 1e-9)
+    assert travelled > 0.9 * PARTICULARS["patrol"].speed_mps * session.live.sim.t  # a ship that sails
 
 
 def test_unstable_without_gear_limits_stops_when_a_state_leaves_its_range_and_reset_recovers(session):
@@ -309,9 +309,9 @@ def test_unstable_without_gear_limits_stops_when_a_state_leaves_its_range_and_re
     session.controls.vessel["k_p"].value = 50.0
     for _ in range(100):
         run_ticks(session, 5)
-        if session.sim.diverged:
+        if session.live.sim.diverged:
             break
-    assert session.sim.diverged, "an unstable loop without limits must grow out of its range"
+    assert session.live.sim.diverged, "an unstable loop without limits must grow out of its range"
     run_ticks(session, 1)
     warning = session.controls.warning.content
     # One sentence, the word said once, naming the state in its unit (degrees for the angles).
@@ -319,13 +319,13 @@ def test_unstable_without_gear_limits_stops_when_a_state_leaves_its_range_and_re
     assert re.search(r"the (heading ψ|yaw rate r|yaw acceleration r'|rudder angle δ) reached [-+]?[\d.]+°", warning)
     assert "rad" not in warning
     assert "**stopped**" in session.controls.status.content
-    t_stopped, recorded = session.sim.t, len(session.record)
+    t_stopped, recorded = session.live.sim.t, len(session.live.record)
     run_ticks(session, 3)
     # Stopped: no more (frozen) samples, the clock stands still.
-    assert session.sim.t == t_stopped and len(session.record) == recorded
-    assert np.all(np.isfinite(session.history.column("psi")))  # nothing became NaN
+    assert session.live.sim.t == t_stopped and len(session.live.record) == recorded
+    assert np.all(np.isfinite(session.live.history.column("psi")))  # nothing became NaN
     session.controls.vessel["k_p"].value = 1.0
     session.reset()
     run_ticks(session, 3)
-    assert not session.sim.diverged and not session.controls.warning.visible
-    assert len(session.record) > recorded and "stopped" not in session.controls.status.content
+    assert not session.live.sim.diverged and not session.controls.warning.visible
+    assert len(session.live.record) > recorded and "stopped" not in session.controls.status.content

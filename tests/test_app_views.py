@@ -33,7 +33,7 @@ def session(server, monkeypatch):
 
 def test_a_new_omega0_reruns_the_whole_window_at_once(session):
     run_ticks(session, 40)
-    h = session.history
+    h = session.live.history
     before = h.column("z3").copy()
     z0 = [h.column(k)[0] for k in ("z1", "z2", "z3", "z4")]
     session.controls.omega0.value = 0.5  # log10: ω0 = 3.16 rad/s
@@ -55,7 +55,7 @@ def test_scenario_sets_every_named_control_and_starts_afresh(session):
     s = session.settings
     assert session.vessel.key == sc.vessel and s.excitation == "zigzag" and s.amplitude_deg == sc.amplitude_deg
     assert s.heading_noise_deg == sc.heading_noise_deg and s.omega0 == pytest.approx(10 ** sc.log10_omega0)
-    assert len(session.history) == 0  # no tail of the previous vessel
+    assert len(session.live.history) == 0  # no tail of the previous vessel
     run_ticks(session, 5)
     assert session.page.loop_view._shown.name == "cargo"
 
@@ -154,7 +154,7 @@ def test_the_omega0_sweep_draws_its_curve_names_the_best_and_uses_it(session):
     session.advance(int(70 / session.dt))  # more than the patrol boat's 60 s window
     with session.lock:
         n, _ = session.live.window_index(session.settings.window_s, 1)
-        tail = {k: np.array(v) for k, v in session.history.tail(n).items()}  # the window swept
+        tail = {k: np.array(v) for k, v in session.live.history.tail(n).items()}  # the window swept
     lessons.on_sweep(session)
     run_ticks(session, 1)
     view = session.page.tuning

@@ -48,9 +48,9 @@ def test_a_stopped_simulation_says_so_once_and_records_nothing(page_720):
     type_value(page, session.controls.vessel["k_p"], 9)
     page.get_by_text("Simulation stopped").first.wait_for(timeout=60000)
     wait_for(lambda: "**stopped**" in session.controls.status.content, 15)
-    t, recorded, ticks = session.sim.t, len(session.record), session.ticks
+    t, recorded, ticks = session.live.sim.t, len(session.live.record), session.ticks
     wait_for(lambda: session.ticks > ticks + 30, 30)  # two seconds of the loop: 400 s at 200×
-    assert session.sim.t == t and len(session.record) == recorded
+    assert session.live.sim.t == t and len(session.live.record) == recorded
     warning = page.locator("p", has_text="Simulation stopped").first.inner_text()
     assert warning.lower().count("stopped") == 1 and "°" in warning and "rad" not in warning, warning
     assert page.get_by_text("Simulation stopped").count() == 1
@@ -59,7 +59,7 @@ def test_a_stopped_simulation_says_so_once_and_records_nothing(page_720):
     page.locator(f"[id='{uuid_of(session.controls.gear_limits)}']").first.click()
     open_tab(page, "Run")
     page.get_by_role("button", name="Reset simulation").click()
-    wait_for(lambda: session.sim.diverged is None and len(session.record) > recorded, 15)
+    wait_for(lambda: session.live.sim.diverged is None and len(session.live.record) > recorded, 15)
 
 
 def test_switching_pd_to_pid_fills_k_i_in_the_page(page_720):

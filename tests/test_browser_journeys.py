@@ -69,8 +69,8 @@ def _readout_for(page, session, log10_omega0: float) -> dict:
     lag = f"{4 / 10 ** log10_omega0:.3g} s"
     wait_for(lambda: f"4/ω0 = {lag}" in session.page.observer.readout.content, 15)
     page.get_by_text(f"4/ω0 = {lag}").first.wait_for(timeout=15000)  # what the page shows
-    t = session.sim.t
-    wait_for(lambda: session.sim.t > t + 1.0, 15)  # at least one push after the re-run
+    t = session.live.sim.t
+    wait_for(lambda: session.live.sim.t > t + 1.0, 15)  # at least one push after the re-run
     return dict(session.page.observer.rms)
 
 
@@ -81,7 +81,7 @@ def test_journey_2_omega0_trades_lag_against_noise(page_720, shots):
     page.get_by_role("button", name="Set up / reset to scenario").click()
     wait_for(lambda: session.vessel.key == "patrol" and session.settings.heading_noise_deg == pytest.approx(0.1), 15)
     type_value(page, session.controls.warp, 20)
-    wait_for(lambda: session.sim.t > 70.0, 60)  # a full 60 s window of patrol-boat data
+    wait_for(lambda: session.live.sim.t > 70.0, 60)  # a full 60 s window of patrol-boat data
     open_tab(page, "Observer")
     open_tab(page, "Estimates")
     rms = {w: _readout_for(page, session, w) for w in (-1.0, 0.25, 1.5)}

@@ -40,7 +40,7 @@ def test_the_charts_and_their_controls_are_on_screen(page_720, size):
     for i in range(close.count()):
         close.nth(i).click(timeout=5000)
     open_tab(page, "Run")
-    chart = session.plots.charts["heading"]
+    chart = session.page.plots.charts["heading"]
     wait_for(lambda: chart.handle is not None and chart.height == round(chart.base_height * expected.height_scale), 20)
 
     def chart_box():

@@ -27,11 +27,11 @@ def node_position(page, name: str):
 def test_the_rendered_ship_sails_at_the_simulated_position(page_720, shots):
     page, session = page_720
     session.configure(warp=100.0)
-    wait_for(lambda: len(session.history) > 0 and np.hypot(session.history.last("east"),
-                                                            session.history.last("north")) > 200.0, 30)
+    wait_for(lambda: len(session.live.history) > 0 and np.hypot(session.live.history.last("east"),
+                                                            session.live.history.last("north")) > 200.0, 30)
     page.get_by_role("button", name="Pause").click()
     wait_for(lambda: not session.running, 10)
-    east, north = session.history.last("east"), session.history.last("north")
+    east, north = session.live.history.last("east"), session.live.history.last("north")
 
     def rendered_at_truth():
         xyz = node_position(page, "/vessel")
@@ -45,10 +45,10 @@ def test_the_rendered_ship_sails_at_the_simulated_position(page_720, shots):
     target = np.asarray(session.client.camera.look_at)[:2]
     ship = np.array(node_position(page, "/vessel")[:2])
     assert np.hypot(*(target - ship)) < 3 * 150.0
-    here = np.array([session.history.last("east"), session.history.last("north")])
+    here = np.array([session.live.history.last("east"), session.live.history.last("north")])
     # Let the track grow for the picture: a few hundred metres more of it.
-    wait_for(lambda: np.hypot(session.history.last("east") - here[0],
-                              session.history.last("north") - here[1]) > 300.0, 20)
+    wait_for(lambda: np.hypot(session.live.history.last("east") - here[0],
+                              session.live.history.last("north") - here[1]) > 300.0, 20)
     close = page.locator(".mantine-Notification-closeButton")  # the software-WebGL notice covers the view
     for i in range(close.count()):
         close.nth(i).click(timeout=2000)

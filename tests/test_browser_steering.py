@@ -32,10 +32,10 @@ def test_steering_controls_are_on_screen_and_move_the_ship(page_720, shots):
     session.configure(excitation="steps", amplitude_deg=35.0, warp=200)
     type_value(page, session.controls.rudder_limit_deg, 5)
     wait_for(lambda: session.live.sim.limits is not None and session.live.sim.limits.max_angle_deg == 5.0, 15)
-    start = len(session.history)
-    wait_for(lambda: len(session.history) > start + 3000, 60)
+    start = len(session.live.history)
+    wait_for(lambda: len(session.live.history) > start + 3000, 60)
     with session.lock:
-        delta = np.rad2deg(session.history.tail(3000)["delta"])
+        delta = np.rad2deg(session.live.history.tail(3000)["delta"])
     assert np.max(np.abs(delta)) <= 5.0 + 1e-3
     page.get_by_text("Rudder saturated").first.wait_for(timeout=20000)  # the readout beside the sliders
     session.configure(controller="pd")  # the derivative gains a course starts from
@@ -49,10 +49,10 @@ def test_steering_controls_are_on_screen_and_move_the_ship(page_720, shots):
     page.get_by_text("Sea and wind").first.wait_for(timeout=15000)
     type_value(page, session.controls.wave_std_deg, 2)
     wait_for(lambda: session.live.sim.environment.wave_std_deg == 2.0, 15)
-    start = len(session.history)
-    wait_for(lambda: len(session.history) > start + 3000, 60)
+    start = len(session.live.history)
+    wait_for(lambda: len(session.live.history) > start + 3000, 60)
     with session.lock:
-        tail = session.history.tail(3000)
+        tail = session.live.history.tail(3000)
         seen = np.rad2deg(tail["psi_meas"] - tail["psi"])
         wave = np.rad2deg(tail["wave_psi"])
     # The compass sees ψ + ψ_w + the default scenario's 0.2° noise: what is left is that noise.
@@ -76,8 +76,8 @@ def test_zigzag_scenario_shows_its_measures_in_the_ship_tab(page_720, shots):
     # The measures stay until the next set-up, at any window and after their start has left the
     # plot history (36 min of ship time: 11 s at 200×).
     type_value(page, session.controls.window, 10)
-    wait_for(lambda: session.history.column("t")[0] > 60.0, 90)
-    wait_for(lambda: session.ticks > 0 and session.history.column("t")[0] > 120.0, 30)
+    wait_for(lambda: session.live.history.column("t")[0] > 60.0, 90)
+    wait_for(lambda: session.ticks > 0 and session.live.history.column("t")[0] > 120.0, 30)
     assert session.page.manoeuvre_view.report is not None and session.page.manoeuvre_view.report.measures == m
     page.get_by_text(f"{m.first_overshoot_deg:.3g} °").first.wait_for(timeout=15000)
     assert "not measured" not in session.page.manoeuvre_view.text.content

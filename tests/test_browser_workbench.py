@@ -47,10 +47,10 @@ def _wrap(a):
 def test_page_loads_and_vessel_follows_simulated_heading(workbench_page):
     page, session, server = workbench_page
     assert server.get_port() != 8080 and len(server.get_clients()) >= 1
-    wait_for(lambda: abs(session.history.last("psi")) > np.deg2rad(0.5), 20)
+    wait_for(lambda: abs(session.live.history.last("psi")) > np.deg2rad(0.5), 20)
     page.get_by_role("button", name="Pause").click()
     wait_for(lambda: not session.running, 10)
-    psi, delta = session.history.last("psi"), session.history.last("delta")
+    psi, delta = session.live.history.last("psi"), session.live.history.last("delta")
     expected_yaw = np.pi / 2 - psi  # compass heading, clockwise from north; bow along +x
 
     def rendered_matches():
@@ -60,7 +60,7 @@ def test_page_loads_and_vessel_follows_simulated_heading(workbench_page):
     wait_for(rendered_matches, 10)
     assert abs(_wrap(_yaw(node_wxyz(page, "/vessel/rudder")) - delta)) < 1e-4
     page.get_by_role("button", name="Run", exact=True).click()
-    wait_for(lambda: abs(session.history.last("psi") - psi) > np.deg2rad(0.05), 20)
+    wait_for(lambda: abs(session.live.history.last("psi") - psi) > np.deg2rad(0.05), 20)
     wait_for(lambda: abs(_wrap(_yaw(node_wxyz(page, "/vessel")) - expected_yaw)) > 1e-4, 10)
 
 
@@ -73,7 +73,7 @@ def test_moving_a_slider_changes_the_simulation(workbench_page):
     for _ in range(20):  # 20 steps of 0.01°
         thumb.press("ArrowRight")
     wait_for(lambda: handle.value == pytest.approx(0.2), 15)
-    uuid = session.plots.charts["heading"].uuid
+    uuid = session.page.plots.charts["heading"].uuid
 
     def plotted_noise():
         data = chart_data(page, uuid)
@@ -88,14 +88,14 @@ def test_unstable_setting_shows_warning_and_runs_on_within_the_rudder_limits(wor
     open_tab(page, "Vessel")
     type_value(page, session.controls.vessel["k_p"], 9)
     page.get_by_text("Unstable closed loop").first.wait_for(timeout=15000)
-    t_unstable = session.sim.t
-    wait_for(lambda: session.sim.t > t_unstable + 10.0, 15)  # it runs on
-    assert np.all(np.isfinite(session.history.column("psi")))
-    assert np.max(np.abs(session.history.column("delta"))) <= np.deg2rad(35.0) + 1e-6
+    t_unstable = session.live.sim.t
+    wait_for(lambda: session.live.sim.t > t_unstable + 10.0, 15)  # it runs on
+    assert np.all(np.isfinite(session.live.history.column("psi")))
+    assert np.max(np.abs(session.live.history.column("delta"))) <= np.deg2rad(35.0) + 1e-6
     type_value(page, session.controls.vessel["k_p"], 0.12)
     open_tab(page, "Run")
     page.get_by_role("button", name="Reset simulation").click()
-    wait_for(lambda: not session.sim.unstable and not session.controls.warning.visible, 15)
+    wait_for(lambda: not session.live.sim.unstable and not session.controls.warning.visible, 15)
 
 
 def test_uploaded_markup_is_shown_as_text_never_run(workbench_page):
@@ -126,7 +126,7 @@ def test_identify_overlay_table_and_download_through_cli(workbench_page, tmp_pat
     page, session, _ = workbench_page
     type_value(page, session.controls.warp, 200)
     samples = int(600 / session.dt)  # ten minutes of noise-free data at 50 Hz
-    wait_for(lambda: len(session.record) - session.record.segment_start() >= samples, 60)
+    wait_for(lambda: len(session.live.record) - session.live.record.segment_start() >= samples, 60)
     open_tab(page, "Identify")
     # The second-order fit at full rate, which also draws the jerk comparison
     # (the default auto decimates a log this long and leaves that comparison out).
@@ -139,7 +139,7 @@ def test_identify_overlay_table_and_download_through_cli(workbench_page, tmp_pat
         assert identified == pytest.approx(getattr(CARGO, name), rel=1e-2), rows[label]
 
     for name in ("r_ddot", "heading"):
-        chart = session.validation.charts[name]
+        chart = session.page.validation.charts[name]
         wait_for(lambda: chart_data(page, chart.uuid) is not None, 15)
         x, target, predicted = (np.array(a) for a in chart_data(page, chart.uuid))
         assert len(x) > 100 and x[-1] == 0.0
@@ -180,22 +180,22 @@ def test_tabs_are_independent_and_closing_one_mid_identification_is_harmless(chr
     # Tab A starts an identification and closes while it runs.
     open_tab(page_a, "Run")
     type_value(page_a, session_a.controls.warp, 200)
-    wait_for(lambda: len(session_a.record) - session_a.record.segment_start() > 20_000, 60)
+    wait_for(lambda: len(session_a.live.record) - session_a.live.record.segment_start() > 20_000, 60)
     open_tab(page_a, "Identify")
     page_a.get_by_role("button", name="Identify", exact=True).click()
-    wait_for(lambda: session_a.identifying, 10)
+    wait_for(lambda: session_a.job.running, 10)
     page_a.close()
     wait_for(lambda: session_a not in workbench_server.workbench_sessions.values(), 20)
-    wait_for(lambda: not session_a.identifying, 60)  # the job ends; nothing waits on the closed tab
+    wait_for(lambda: not session_a.job.running, 60)  # the job ends; nothing waits on the closed tab
     # ... and what tab A recorded is on disk, readable as a log.
     saved = list(workbench_server.workbench_recordings.glob(f"*_tab{session_a.client_id}.csv"))
     assert len(saved) == 1 and session_a.saved[0] == saved[0]
     assert len(read_log_csv(saved[0])) == session_a.saved[1] >= 20_000
 
     # Tab B keeps streaming, and a new tab still gets a working session.
-    t_b = session_b.sim.t
-    wait_for(lambda: session_b.sim.t > t_b + 1.0, 15)
+    t_b = session_b.live.sim.t
+    wait_for(lambda: session_b.live.sim.t > t_b + 1.0, 15)
     page_c, session_c = open_workbench(chromium_context, workbench_server)
-    wait_for(lambda: chart_data(page_c, session_c.plots.charts["heading"].uuid) is not None, 20)
+    wait_for(lambda: chart_data(page_c, session_c.page.plots.charts["heading"].uuid) is not None, 20)
     page_b.close()
     page_c.close()

@@ -131,11 +131,11 @@ def test_stop_saves_the_spilled_part_too(tmp_path):
         client = RawClient(srv.get_port())
         wait_for(lambda: len(srv.workbench_sessions) == 1, 30)
         session = next(iter(srv.workbench_sessions.values()))
-        wait_for(lambda: session.record.spilled > 3000, 60)  # more on disk than in memory
+        wait_for(lambda: session.live.record.spilled > 3000, 60)  # more on disk than in memory
     finally:
         with session.lock:
             session.pause()
-        made = round(session.sim.t / DT)
+        made = round(session.live.sim.t / DT)
         shutdown(srv)
     client.close()
     (path,) = tmp_path.glob("*.csv")

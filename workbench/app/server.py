@@ -54,9 +54,9 @@ def save_recording(session: Session, directory: Path | None) -> Path | None:
     A tab that closes (or a browser that disconnects) takes its session with
     it; its recording is kept on disk so nothing the user recorded is lost.
     """
-    if directory is None or session.live is None or len(session.record) < 2:
+    if directory is None or session.live is None or len(session.live.record) < 2:
         return None
-    log = session.record.to_log(0, {"source": "workbench recording", "vessel": session.params.name},
+    log = session.live.record.to_log(0, {"source": "workbench recording", "vessel": session.params.name},
                                 include_spilled=True)
     directory.mkdir(parents=True, exist_ok=True)
     stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -301,9 +301,9 @@ def serve_until_signal(server: viser.ViserServer, ready: str | None = None) -> i
             previous[sig] = signal.signal(sig, on_signal)
     except ValueError:  # not the main thread: Ctrl-C (KeyboardInterrupt) is all there is
         pass
-    if ready:
-        print(ready, flush=True)
     try:
+        if ready:  # inside the try: a signal that lands while this is printed still stops gracefully
+            print(ready, flush=True)
         while True:
             time.sleep(3600)
     except (_StopRequested, KeyboardInterrupt):

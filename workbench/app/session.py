@@ -112,17 +112,6 @@ class Session:
         self._show_eso()
         self._wire()
 
-    # ------------------------------------------------------------------ parts, by their old names
-
-    record = property(lambda self: self.live.record, doc="the log (:class:`~workbench.app.state.recording.Recorder`)")
-    history = property(lambda self: self.live.history, doc="the plot history")
-    sim = property(lambda self: self.live.sim, doc="the simulator")
-    eso = property(lambda self: self.live.eso, doc="the extended state observer")
-    identifying = property(lambda self: self.job.running, doc="an identification is running")
-    plots = property(lambda self: self.page.plots, doc="the live charts")
-    validation = property(lambda self: self.page.validation, doc="the identification overlays")
-    scene = property(lambda self: self.page.scene, doc="the 3D scene")
-
     # ------------------------------------------------------------------ life cycle
 
     def start(self) -> "Session":

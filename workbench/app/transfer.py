@@ -37,7 +37,7 @@ MAX_IN_FLIGHT_BYTES = 3 * MAX_UPLOAD_BYTES
 def send_log(session, client) -> None:
     """Send the recording chosen in 'Identify from' (since the last change, or all) as CSV."""
     with session.lock:
-        record = session.record
+        record = session.live.record
         start = record.segment_start() if session.settings.source == SOURCES[0] else 0
         log = record.to_log(start, {"source": "workbench recording", "vessel": session.params.name})
         vessel = session.vessel.key

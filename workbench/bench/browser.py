@@ -177,7 +177,7 @@ def _slider_latency_ms(page, session, value: float, clock: _ServerClock | None =
     handle = session.controls.heading_noise
     box = number_input(page, handle)
     box_id = page.evaluate("(e) => { if (!e.id) e.id = 'bench-noise-box'; return e.id; }", box.element_handle())
-    chart_uuid = session.plots.charts["heading"].uuid
+    chart_uuid = session.page.plots.charts["heading"].uuid
     probe = page.evaluate_handle(_SLIDER_PROBE, [f"[id='{box_id}']", chart_uuid, value > 0])
     before = len(clock.received) if clock else 0
     box.click()
@@ -210,7 +210,7 @@ def _identify_overlay_s(page, session) -> tuple[float, int]:
         };
         check();
       })})""", [count])
-    n = len(session.record) - session.record.segment_start()
+    n = len(session.live.record) - session.live.record.segment_start()
     button.click()
     return float(page.evaluate("(p) => p.promise", probe)), n
 
@@ -224,7 +224,7 @@ def _job_s(session) -> float:
 
 
 def _pushes_per_s(page, session, seconds: float = 4.0) -> float:
-    uuid = session.plots.charts["heading"].uuid
+    uuid = session.page.plots.charts["heading"].uuid
     return float(page.evaluate("""([u, ms]) => new Promise((resolve) => {
         let last = null, changes = 0; const t0 = performance.now();
         const tick = () => {
@@ -275,10 +275,10 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
             say("gui ready")
             wait_for(lambda: len(server.workbench_sessions) == 1, 10)
             session = next(iter(server.workbench_sessions.values()))
-            wait_for(lambda: session.plots.charts["heading"].uuid is not None, 10)
+            wait_for(lambda: session.page.plots.charts["heading"].uuid is not None, 10)
             page.wait_for_function("(u) => { const p = window.__viserTestpoints.uplots[u];"
                                    " return p && p.chart && p.chart.data[0].length > 1; }",
-                                   arg=session.plots.charts["heading"].uuid, timeout=30000)
+                                   arg=session.page.plots.charts["heading"].uuid, timeout=30000)
             out["page_load_to_first_plot_s"] = time.perf_counter() - t0
             say("first plot")
 
@@ -314,9 +314,9 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
             open_tab(page, "Run")
             type_value(page, session.controls.warp, 200)
             page.get_by_role("button", name="Reset simulation").click()  # a fresh segment
-            wait_for(lambda: len(session.record.segments) > 1, 10)
+            wait_for(lambda: len(session.live.record.segments) > 1, 10)
             samples = int(identify_minutes * 60 / session.dt)
-            wait_for(lambda: len(session.record) - session.record.segment_start() >= samples, 120)
+            wait_for(lambda: len(session.live.record) - session.live.record.segment_start() >= samples, 120)
             # Paused from the server side: a click would land a second later, 200 s of data later.
             session.pause()
             seconds, n = _identify_overlay_s(page, session)
@@ -329,7 +329,7 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
                 # A 2 h live recording at 50 Hz (360 000 samples): identify, then download it.
                 session._toggle_run()
                 samples = int(identify_long_hours * 3600 / session.dt)
-                wait_for(lambda: len(session.record) - session.record.segment_start() >= samples, 600)
+                wait_for(lambda: len(session.live.record) - session.live.record.segment_start() >= samples, 600)
                 session.pause()
                 seconds, n = _identify_overlay_s(page, session)
                 out["identify_long_to_overlay_s"], out["identify_long_samples"] = seconds, n

@@ -45,7 +45,7 @@ def _identify_seconds(session, timeout_s: float = 120.0) -> float:
     t0 = time.perf_counter()
     if not session.start_identification():
         raise RuntimeError(f"identification did not start: {session.controls.identify_status.content}")
-    wait_for(lambda: not session.identifying and session.result is not before, timeout_s, 0.01)
+    wait_for(lambda: not session.job.running and session.result is not before, timeout_s, 0.01)
     return time.perf_counter() - t0
 
 
@@ -80,9 +80,9 @@ def run_tabs(n_tabs: int, minutes: float = 3.0, vessel: str = "cargo", identify_
             first.configure(warp=200.0, source=SOURCES[0])
             first.reset()
             samples = int(identify_minutes * 60 / first.dt)
-            wait_for(lambda: len(first.record) - first.record.segment_start() >= samples, 120)
+            wait_for(lambda: len(first.live.record) - first.live.record.segment_start() >= samples, 120)
             first.pause()
-            out["identify_samples"] = len(first.record) - first.record.segment_start()
+            out["identify_samples"] = len(first.live.record) - first.live.record.segment_start()
             out["identify_idle_s"] = _identify_seconds(first)
             say(f"identify alone {out['identify_idle_s']:.2f} s")
             pages = [first_page]
@@ -96,7 +96,7 @@ def run_tabs(n_tabs: int, minutes: float = 3.0, vessel: str = "cargo", identify_
             if len(sessions) == 1:
                 first._toggle_run()  # resume it: a single tab streams for the CPU figure
             time.sleep(5.0)
-            t_start = {id(s): s.sim.t for s in streaming}
+            t_start = {id(s): s.live.sim.t for s in streaming}
             wall0, cpu0 = time.monotonic(), time.process_time()
             rss_samples = []
             identified = False
@@ -110,7 +110,7 @@ def run_tabs(n_tabs: int, minutes: float = 3.0, vessel: str = "cargo", identify_
             wall = time.monotonic() - wall0
             out["server_cpu_percent"] = 100 * (time.process_time() - cpu0) / wall
             out["loadavg"] = os.getloadavg()
-            rates = [(s.sim.t - t_start[id(s)]) / wall / s.settings.warp for s in streaming]
+            rates = [(s.live.sim.t - t_start[id(s)]) / wall / s.settings.warp for s in streaming]
             out["slowest_tab_warp_ratio"] = min(rates)
             out["median_tab_warp_ratio"] = sorted(rates)[len(rates) // 2]
             out["every_tab_advancing"] = all(r > 0 for r in rates)
