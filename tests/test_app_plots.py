@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from workbench.app.controls.panel import LOG_OMEGA0, exact_step, omega0_text, slider_range
-from workbench.app.views.observer import detail_span, truth_range
+from workbench.app.views.observer import truth_range
+from workbench.observers.tuning import detail_span
 from workbench.app.views.plots import decimate_index, engineering_exponent, unit_label
 from workbench.app.state.results import significant_digits
 from workbench.data.metrics import noise_floor_fit

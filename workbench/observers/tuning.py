@@ -34,6 +34,17 @@ def lag_s(omega0: float) -> float:
     return 4.0 / float(omega0)
 
 
+#: Detail window in multiples of the ψ''' lag 4/ω0, and its bounds in s.
+DETAIL_LAGS = 30.0
+DETAIL_BOUNDS = (2.0, 1800.0)
+
+
+def detail_span(omega0: float, window_s: float) -> float:
+    """The observer's detail window, s: 30 lags of 4/ω0 (long enough for ψ''' to settle and
+    show its lag), within the plot window."""
+    return float(np.clip(DETAIL_LAGS * lag_s(omega0), DETAIL_BOUNDS[0], min(DETAIL_BOUNDS[1], window_s)))
+
+
 def rerun(psi_meas, dt: float, gains, discretisation: str = "tustin", z0=None):
     """(z, observer): ESO estimates over ``psi_meas`` (n × 4) and the observer, ready to continue.
 

@@ -133,17 +133,6 @@ def show_gain_boxes(controls, controller: str) -> None:
             handle.visible = field in GAINS_USED.get(controller, tuple(NUMBERS))
 
 
-def gear_text(saturated: bool, rate_limited: bool, limits) -> str:
-    """The steering-gear readout: which limit the rudder is on right now."""
-    if limits is None:
-        return "Gear limits **off** (the article's unlimited gear)"
-    if saturated:
-        return f"**Rudder saturated** at ±{limits.max_angle_deg:g}°"
-    if rate_limited:
-        return f"**Rudder rate-limited** at ±{limits.max_rate_deg_s:.3g}°/s"
-    return f"Rudder within its limits (±{limits.max_angle_deg:g}°, ±{limits.max_rate_deg_s:.3g}°/s)"
-
-
 def nondimensional_text(p: NomotoParams, vessel: Vessel) -> str:
     """K' = K·L/U and T' = T·U/L of constants ``p`` at ``vessel``'s particulars L, U, for the Vessel tab."""
     part = vessel.particulars

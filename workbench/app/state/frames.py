@@ -17,9 +17,9 @@ import numpy as np
 
 from workbench.ship.fleet import Vessel
 from workbench.ship.model import format_poles
+from workbench.observers.tuning import detail_span
 from workbench.simulation.stepping import DELTA_MAX, PSI_MAX, R_DOT_MAX, R_MAX
 from workbench.app.views.manoeuvre import live_measures
-from workbench.app.controls.steering import gear_text
 
 
 class TrackSnapshot:
@@ -33,6 +33,17 @@ class TrackSnapshot:
 
     def trail(self) -> np.ndarray:
         return self._trail
+
+
+def gear_text(saturated: bool, rate_limited: bool, limits) -> str:
+    """The steering-gear readout: which limit the rudder is on right now."""
+    if limits is None:
+        return "Gear limits **off** (the article's unlimited gear)"
+    if saturated:
+        return f"**Rudder saturated** at ±{limits.max_angle_deg:g}°"
+    if rate_limited:
+        return f"**Rudder rate-limited** at ±{limits.max_rate_deg_s:.3g}°/s"
+    return f"Rudder within its limits (±{limits.max_angle_deg:g}°, ±{limits.max_rate_deg_s:.3g}°/s)"
 
 
 @dataclass
@@ -138,8 +149,6 @@ def build_frame(session, s) -> Frame:
         session.stale.discard("observer")  # (4 charts: the push's largest part)
         span = s.window_s
         if session.observer_detail and s.eso_bandwidth_mode:
-            from workbench.app.views.observer import detail_span
-
             span = detail_span(s.omega0, s.window_s)
         observer = live.window(span, session.page.observer.max_points, extra if span == s.window_s else None)
     if due(session.ticks, MANOEUVRE_HZ, session.push_hz):

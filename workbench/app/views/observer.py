@@ -25,7 +25,7 @@ import numpy as np
 import viser
 
 from workbench.ship.model import unexplained_yaw
-from workbench.observers.tuning import estimation_errors, lag_s
+from workbench.observers.tuning import detail_span, estimation_errors, lag_s
 from workbench.app.views.plots import EKF, ERROR, ESO, TRUE, Chart, ChartSpec, Series, window_slice
 
 #: (state, truth key, ESO key, EKF key, label, unit) per chart.
@@ -35,16 +35,6 @@ STATE_ROWS = (
     ("r_dot", "r_dot", "z3", "ekf_r_dot", "Yaw acceleration ψ''", "°/s²"),
     ("r_ddot", "r_ddot", "z4", None, "ψ''' (the regression target)", "°/s³"),
 )
-
-#: Detail window in multiples of the ψ''' lag 4/ω0, and its bounds in s.
-DETAIL_LAGS = 30.0
-DETAIL_BOUNDS = (2.0, 1800.0)
-
-
-def detail_span(omega0: float, window_s: float) -> float:
-    """The detail window, s: 30 lags of 4/ω0, within the plot window."""
-    return float(np.clip(DETAIL_LAGS * lag_s(omega0), DETAIL_BOUNDS[0], min(DETAIL_BOUNDS[1], window_s)))
-
 
 #: Narrowest y range of an Estimates chart, in displayed units: a truth that is flat (a ship at
 #: rest, a calm sea's zero disturbance) would otherwise get an axis of 10⁻¹³ reading "0, 0, −0".
