@@ -9,10 +9,10 @@ errors are one ``error: ...`` line, and the checks that need the log first
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 
+from workbench.data.checks import finite, positive
 from workbench.errors import InvalidParametersError, one_line
 
 #: Fewest samples the fit and the validation part of a log may each have.
@@ -30,14 +30,20 @@ class Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def _finite_float(text: str) -> float:
+def _checked(check, what: str, text: str, *args) -> float:
+    """``text`` as a number that passes ``check`` (of :mod:`workbench.data.checks`), else argparse's error."""
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
-    return value
+    try:
+        return check(what, value, *args)
+    except InvalidParametersError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _finite_float(text: str) -> float:
+    return _checked(finite, "the value", text)
 
 
 def train_fraction(text: str) -> float:
@@ -57,10 +63,7 @@ def omega0(text: str) -> float:
 
 
 def positive_seconds(text: str) -> float:
-    value = _finite_float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be a positive time in seconds, got {text!r}")
-    return value
+    return _checked(positive, "the time", text, "s")
 
 
 def port(text: str) -> int:

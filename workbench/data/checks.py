@@ -17,10 +17,32 @@ def _number(name: str, value) -> float:
         raise InvalidParametersError(f"{name} must be a number, got {value!r}") from None
 
 
+def is_positive(value) -> bool:
+    """Whether ``value`` is a finite number > 0 (what :func:`positive` insists on), without raising."""
+    if isinstance(value, (bool, np.bool_)):
+        return False
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return False
+    return bool(np.isfinite(v) and v > 0)
+
+
+def finite_or_none(value) -> float | None:
+    """``value`` as a float when it is a finite number, else None (a table's missing entry, JSON null)."""
+    if value is None or isinstance(value, (bool, np.bool_)):
+        return None
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return None
+    return v if np.isfinite(v) else None
+
+
 def positive(name: str, value, unit: str = "") -> float:
     """``value`` as a float, or :class:`InvalidParametersError` unless it is finite and > 0."""
     v = _number(name, value)
-    if not np.isfinite(v) or v <= 0:
+    if not is_positive(v):
         raise InvalidParametersError(f"{name} must be a finite positive number{unit and f' ({unit})'}, "
                                      f"got {value!r}")
     return v

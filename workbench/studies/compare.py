@@ -39,6 +39,7 @@ from workbench.identification import IdentifyOptions, get, methods as registered
 from workbench.identification.quality.loop_bound import crb_closed_loop_exact
 from workbench.identification.quality.uncertainty import crb_output_error
 from workbench.data import metrics
+from workbench.data.checks import finite_or_none
 from workbench.data.records import split_index
 from workbench.ship.vessels import preset
 
@@ -96,10 +97,6 @@ def _seed_list(seeds) -> list:
     if bad or not out:
         raise InvalidParametersError(f"seeds must be one or more non-negative integers, got {out!r:.60}")
     return [int(s) for s in out]
-
-
-def _finite(x):
-    return None if x is None or not np.isfinite(x) else float(x)
 
 
 def comparison_grid(vessels=("cargo", "patrol"), noise_deg=(0.0, 0.1, 0.3),
@@ -198,12 +195,12 @@ def _case(params, vessel, exc_name, noise, share, duration, done, names):
             bias = np.nanmean(e, axis=0) if len(e) else np.full(5, np.nan)
             rmse = metrics.rms(e, axis=0) if len(e) else np.full(5, np.nan)
         out[m] = {
-            "bias_percent": {k: _finite(v) for k, v in zip(SCORED, bias)},
-            "rmse_percent": {k: _finite(v) for k, v in zip(SCORED, rmse)},
-            "rmse_over_crb": {k: _finite(r / crb[k]) if crb[k] > 0 else None for k, r in zip(NAMES, rmse)},
+            "bias_percent": {k: finite_or_none(v) for k, v in zip(SCORED, bias)},
+            "rmse_percent": {k: finite_or_none(v) for k, v in zip(SCORED, rmse)},
+            "rmse_over_crb": {k: finite_or_none(r / crb[k]) if crb[k] > 0 else None for k, r in zip(NAMES, rmse)},
             "structures": {s: structures.count(s) for s in sorted(set(structures))},
             "failures": len(per_seed) - len(errors), "n": len(errors),
-            "runtime_s": _finite(float(np.mean(runtimes))) if runtimes else None,
+            "runtime_s": finite_or_none(float(np.mean(runtimes))) if runtimes else None,
         }
     return {"vessel": vessel, "excitation": exc_name, "noise_deg": noise, "outliers": share,
             "duration_s": duration, "crb_percent": crb, "crb_form": form, "methods": out}

@@ -24,6 +24,7 @@ from dataclasses import replace
 import numpy as np
 from scipy.signal import butter, sosfiltfilt
 
+from workbench.data.checks import is_positive
 from workbench.data.records import Log
 from workbench.identification.heading.first_order import FirstOrderFit, fit_first_order
 from workbench.identification.quality.noise import hampel
@@ -95,7 +96,7 @@ def decimation_factor(log: Log, train_fraction: float) -> tuple[int, float]:
     if n < 2 * MIN_SAMPLES:
         return 1, float("nan")
     T = _probe_T(log, train_fraction)
-    if not np.isfinite(T) or T <= 0:
+    if not is_positive(T):
         return 1, T
     q = int(min(T / (POINTS_PER_T * log.dt), n // MIN_SAMPLES))
     q = max(q, -(-n // MAX_SAMPLES))

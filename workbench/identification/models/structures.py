@@ -75,15 +75,9 @@ class FirstOrderModel:
                           name="first_order_nomoto")
 
 
-@dataclass(frozen=True)
-class SecondOrderModel:
-    K: float
-    T1: float
-    T2: float
-    T3: float
-    rudder_offset: float = 0.0
-    structure = SECOND
-    n_params = 5
+class _Eq1Parameters:
+    """What a model with the fields K, T1, T2, T3 of Eq. 1 derives from them (the linear second-order
+    model and its Norrbin extension, whose linearisation they are)."""
 
     @property
     def T(self) -> float:
@@ -94,10 +88,25 @@ class SecondOrderModel:
         """K/T1, 1/s² (the combination the integrator limit determines; same name in every structure)."""
         return self.K / self.T1
 
-    K_over_T1 = K_over_T
-
     def params(self) -> dict:
         return {"K": self.K, "T1": self.T1, "T2": self.T2, "T3": self.T3}
+
+
+def _rate_bound(model, rudder: np.ndarray, r0: float) -> float:
+    """A bound of |r| for the nonlinear models' RK4 step count: |r0| + |K|·(max |δ| + |δ0|), at most 1 rad/s."""
+    r_max = abs(r0) + abs(model.K * (np.max(np.abs(rudder)) + abs(model.rudder_offset)))
+    return min(r_max, 1.0) if math.isfinite(r_max) else 1.0
+
+
+@dataclass(frozen=True)
+class SecondOrderModel(_Eq1Parameters):
+    K: float
+    T1: float
+    T2: float
+    T3: float
+    rudder_offset: float = 0.0
+    structure = SECOND
+    n_params = 5
 
     def heading(self, t, rudder, psi0: float, r0: float, r_dot0: float = 0.0) -> np.ndarray:
         t = np.asarray(t, dtype=float)
@@ -191,9 +200,7 @@ class NonlinearModel:
         t = np.asarray(t, dtype=float)
         h = float(t[1] - t[0])
         rudder = np.asarray(rudder, dtype=float)
-        if r_max is None:
-            r_max = abs(r0) + abs(self.K * (np.max(np.abs(rudder)) + abs(self.rudder_offset)))
-            r_max = min(r_max, 1.0) if math.isfinite(r_max) else 1.0
+        r_max = _rate_bound(self, rudder, r0) if r_max is None else r_max
         r = nonlinear_rate(rudder, h, self.K_over_T, self.K_over_T * self.rudder_offset, self.n1_over_T,
                            self.n3_over_T, r0, self.substeps(h, r_max))
         return psi0 + integral(r, h)
@@ -242,7 +249,7 @@ def nonlinear_second_heading(delta, h, K, T1, T2, T3, n3, delta0, psi0, r0, r_do
 
 
 @dataclass(frozen=True)
-class NonlinearSecondOrderModel:
+class NonlinearSecondOrderModel(_Eq1Parameters):
     K: float
     T1: float
     T2: float
@@ -252,20 +259,9 @@ class NonlinearSecondOrderModel:
     structure = NONLINEAR_SECOND
     n_params = 6
 
-    @property
-    def T(self) -> float:
-        return first_order_T(self.T1, self.T2, self.T3)
-
-    @property
-    def K_over_T(self) -> float:
-        return self.K / self.T1
-
     def linearised(self) -> SecondOrderModel:
         """The model at r = 0: Eq. 1 with the same K, T1, T2, T3."""
         return SecondOrderModel(self.K, self.T1, self.T2, self.T3, self.rudder_offset)
-
-    def params(self) -> dict:
-        return {"K": self.K, "T1": self.T1, "T2": self.T2, "T3": self.T3}
 
     def substeps(self, h: float, r_max: float) -> int:
         """RK4 steps per sample so that the fastest local time constant spans ≥ 4 steps."""
@@ -277,13 +273,11 @@ class NonlinearSecondOrderModel:
         t = np.asarray(t, dtype=float)
         h = float(t[1] - t[0])
         rudder = np.asarray(rudder, dtype=float)
-        if r_max is None:
-            r_max = abs(r0) + abs(self.K * (np.max(np.abs(rudder)) + abs(self.rudder_offset)))
-            r_max = min(r_max, 1.0) if math.isfinite(r_max) else 1.0
+        r_max = _rate_bound(self, rudder, r0) if r_max is None else r_max
         # the samples pre-corrected as for the linear models (their piecewise-linear interpolant
         # integrates like the smooth rudder), so that at n3 = 0 this is Eq. 1 to RK4's O(Δt⁴)
-        return nonlinear_second_heading(hold_corrected(rudder), h, self.K, self.T1, self.T2, self.T3, self.n3, self.rudder_offset,
-                                        psi0, r0, r_dot0, self.substeps(h, r_max))
+        return nonlinear_second_heading(hold_corrected(rudder), h, self.K, self.T1, self.T2, self.T3, self.n3,
+                                        self.rudder_offset, psi0, r0, r_dot0, self.substeps(h, r_max))
 
     def to_control(self) -> control.TransferFunction:
         return self.linearised().to_control()
