@@ -104,8 +104,8 @@ def test_rw_lssvr_result_is_complete(cargo_multisine_log):
     assert res.T1 >= res.T2 > 0
     n_val = n - int(round(0.6 * n))
     for key in ("t_val", "r_ddot_target", "r_ddot_pred", "heading_val", "heading_sim"):
-        assert res.series[key].shape == (n_val,)
-    np.testing.assert_array_equal(res.series["t_val"], cargo_multisine_log.t[-n_val:])
+        assert res.overlay.validation_series()[key].shape == (n_val,)
+    np.testing.assert_array_equal(res.overlay.validation_series()["t_val"], cargo_multisine_log.t[-n_val:])
     for key in ("C", "eso_omega0", "eso_discretisation", "outliers_removed", "iterations", "n_train", "n_val"):
         assert key in res.settings
     assert res.settings["n_val"] == n_val

@@ -221,9 +221,9 @@ def test_r_ddot_validation_uses_the_article_target():
     r = identify(log, "output-error")
     n = r.settings["train_samples"]
     target = eso_estimate(log.heading, 0.02, eso_gains(bandwidth_poles(45.0))).r_ddot[n:]
-    assert np.array_equal(r.series["r_ddot_target"], target)
+    assert np.array_equal(r.overlay.validation_series()["r_ddot_target"], target)
     for key in ("t_val", "heading_val", "heading_sim", "r_ddot_pred"):
-        assert r.series[key].shape == target.shape
+        assert r.overlay.validation_series()[key].shape == target.shape
     # noise-free and exact parameters: only the ESO's own lag separates prediction and target
     assert r.metrics["r2_r_ddot"] > 0.999
     assert r.metrics["rmse_r_ddot"] < 0.03 * np.std(target)

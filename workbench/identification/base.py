@@ -1,12 +1,24 @@
-"""The one log check every identifier shares (:func:`log_arrays`)."""
+"""What every identifier is (:class:`Identifier`) and the one log check they share (:func:`log_arrays`)."""
 
 from __future__ import annotations
+
+from typing import Protocol
 
 import numpy as np
 
 from workbench.errors import NotIdentifiableError
 from workbench.data.checks import uniform_step
 from workbench.data.records import Log
+from workbench.identification.options import IdentifyOptions
+from workbench.identification.result import IdentificationResult
+
+
+class Identifier(Protocol):
+    """A registered identification method, ``identify_<method>`` (the method's name with ``_`` for ``-``):
+    a log and the shared options in, a frozen result out (or a specific
+    :class:`~workbench.errors.NotIdentifiableError`)."""
+
+    def __call__(self, log: Log, options: IdentifyOptions) -> IdentificationResult: ...
 
 
 def log_arrays(log: Log, min_samples: int = 100) -> tuple[np.ndarray, np.ndarray, float]:

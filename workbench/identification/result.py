@@ -1,16 +1,22 @@
-"""What an identifier returns: one typed result, one meaning per field, JSON-safe on request.
+"""What an identifier returns: one frozen result, one meaning per field, JSON-safe on request.
 
 The model is one of :mod:`workbench.identification.models.structures`; K, T1, T2,
 T3 (and T) are the second-order parameters it is equivalent to. The rudder
 offset δ0 (rad, a constant yaw moment as an equivalent rudder angle) and
 the intercept b of Eq. 29 (rad/s³) are separate fields: each method fills
 the one it estimates and leaves the other None.
+
+A result is never changed once made. The steps of an identifier return typed
+parts — the :class:`Estimate` (method and model), :class:`Findings` (metrics,
+settings, caveats), :class:`Intervals` and :class:`Validation` (with its
+:class:`Overlay`) — and :func:`workbench.identification.assembly.finish`
+builds the result from them in one step. Its dicts are :class:`FrozenDict`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -20,6 +26,32 @@ from workbench.identification.models.structures import NomotoModel, SecondOrderM
 from workbench.ship.vessels import first_order_T
 
 PARAMETER_NAMES = ("K", "T1", "T2", "T3")
+
+
+class FrozenDict(dict):
+    """A dict that cannot be changed (JSON, ``dict(...)``, ``==`` and pickling work as for a dict)."""
+
+    def _frozen(self, *args, **kwargs):
+        raise TypeError("an identification result is frozen: assembly.finish builds a new one")
+
+    __setitem__ = __delitem__ = clear = pop = popitem = setdefault = update = __ior__ = _frozen
+
+    def __reduce__(self):
+        return FrozenDict, (dict(self),)
+
+    def __hash__(self):
+        return id(self)
+
+
+def freeze(value):
+    """``value`` with every dict in it (through lists and tuples) a :class:`FrozenDict`."""
+    if isinstance(value, dict):
+        return FrozenDict({k: freeze(v) for k, v in value.items()})
+    if isinstance(value, list):
+        return [freeze(v) for v in value]
+    if isinstance(value, tuple):
+        return tuple(freeze(v) for v in value)
+    return value
 
 
 @dataclass(frozen=True)
@@ -42,10 +74,65 @@ class Overlay:
     r_ddot_label: str | None = None
     r_ddot_start: int = 0
 
+    def validation_series(self) -> dict:
+        """The overlay on the validation part: ``t_val``, ``heading_val``, ``heading_sim`` and, where
+        the method has a meaningful ψ''' target, ``r_ddot_target``, ``r_ddot_pred``."""
+        v = slice(self.validation_start, None)
+        out = {"t_val": self.t[v], "heading_val": self.heading_measured[v], "heading_sim": self.heading_predicted[v]}
+        if self.r_ddot_target is not None:
+            k = max(self.validation_start - self.r_ddot_start, 0)
+            out.update(r_ddot_target=self.r_ddot_target[k:], r_ddot_pred=self.r_ddot_predicted[k:])
+        return out
 
-@dataclass
+
+@dataclass(frozen=True)
+class Estimate:
+    """What a fit found, the core of a result: the method and the model (δ0 in
+    ``rudder_offset`` for fits of the heading from the rudder; the intercept b of Eq. 29,
+    rad/s³, and θ for the regressions)."""
+
+    method: str
+    model: NomotoModel
+    rudder_offset: float | None = None
+    intercept: float | None = None
+    theta: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class Findings:
+    """What one step adds to a result: numbers, what it used, caveats.
+
+    ``warnings`` follow those before; ``leading`` ones (a disagreeing sign of K,
+    instruments that are not noise-free) go before all others; ``determined``, when
+    not None, the parameter names the data determine after this step.
+    """
+
+    metrics: dict = field(default_factory=dict)
+    settings: dict = field(default_factory=dict)
+    warnings: tuple = ()
+    leading: tuple = ()
+    determined: tuple | None = None
+
+
+@dataclass(frozen=True)
+class Intervals(Findings):
+    """Standard errors and 95 % intervals (``{"K": [lo, hi], ...}``), joining any earlier ones."""
+
+    stderr: dict = field(default_factory=dict)
+    ci95: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Validation(Findings):
+    """The held-out checks (:mod:`~workbench.identification.quality.validation`): metrics, the
+    overlay and, when the record turns out to determine less, what it determines."""
+
+    overlay: Overlay | None = None
+
+
+@dataclass(frozen=True)
 class IdentificationResult:
-    """What an identifier found.
+    """What an identifier found; frozen, built by :func:`~workbench.identification.assembly.finish`.
 
     Attributes
     ----------
@@ -56,10 +143,10 @@ class IdentificationResult:
     theta : Eq. 29 coefficients where the method has them
     determined : the parameter names the data determine (e.g. ("K/T1", "T2", "T3")
         in the integrator limit)
-    stderr, ci95 : standard errors and 95 % intervals (``{"K": (lo, hi), ...}``)
+    stderr, ci95 : standard errors and 95 % intervals (``{"K": [lo, hi], ...}``)
     metrics : validation numbers (``heading_fit_percent``, ...)
     settings : what was used (σ, input, covariance form, ...)
-    warnings : caveats, human-readable
+    warnings : caveats, human-readable (a tuple)
     overlay : :class:`Overlay` for plots
     selection : for ``auto``: one row per structure fitted and the reason for the choice
     runtime_s : wall time of the fit
@@ -73,12 +160,24 @@ class IdentificationResult:
     determined: tuple = PARAMETER_NAMES
     stderr: dict | None = None
     ci95: dict | None = None
-    metrics: dict = field(default_factory=dict)
-    settings: dict = field(default_factory=dict)
-    warnings: list = field(default_factory=list)
+    metrics: dict = field(default_factory=FrozenDict)
+    settings: dict = field(default_factory=FrozenDict)
+    warnings: tuple = ()
     overlay: Overlay | None = None
     selection: dict | None = None
     runtime_s: float = 0.0
+
+    def __post_init__(self):
+        for name in ("stderr", "ci95", "metrics", "settings", "selection"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, freeze(dict(value)))
+        object.__setattr__(self, "warnings", tuple(self.warnings))
+        object.__setattr__(self, "determined", tuple(self.determined))
+
+    def field_values(self) -> dict:
+        """Every field by name (what :func:`~workbench.identification.assembly.finish` starts from)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
 
     @property
     def structure(self) -> str:
@@ -112,19 +211,6 @@ class IdentificationResult:
 
     def params(self) -> dict:
         return dict(self.model.params())
-
-    @property
-    def series(self) -> dict:
-        """The overlay on the validation part under the earlier key names (``t_val``, ``heading_sim``, ...)."""
-        o = self.overlay
-        if o is None:
-            return {}
-        v = slice(o.validation_start, None)
-        out = {"t_val": o.t[v], "heading_val": o.heading_measured[v], "heading_sim": o.heading_predicted[v]}
-        if o.r_ddot_target is not None:
-            k = max(o.validation_start - o.r_ddot_start, 0)
-            out.update(r_ddot_target=o.r_ddot_target[k:], r_ddot_pred=o.r_ddot_predicted[k:])
-        return out
 
     def to_dict(self) -> dict:
         """JSON-safe dict: no NaN or infinity (null, with what was there and why under ``non_finite``)."""

@@ -102,8 +102,13 @@ def identify_log(path, method: str, options, *, data=None, check=None) -> dict:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         result = identification.identify(log, method, options)
-    for text in list(dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught))[:MAX_NUMERIC_WARNINGS]:
-        result.warnings.append(one_line(f"numerical warning during the fit ({text})"))
+    texts = list(dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught))[:MAX_NUMERIC_WARNINGS]
+    if texts:
+        from workbench.identification.assembly import finish
+        from workbench.identification.result import Findings
+
+        result = finish(result, Findings(warnings=tuple(one_line(f"numerical warning during the fit ({text})")
+                                                        for text in texts)))
     out = result.to_dict()
     out["log"] = {"path": str(path), "samples": len(log), "dt_s": log.dt, **log.meta}
     return out

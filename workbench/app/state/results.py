@@ -48,10 +48,11 @@ def overlay_series(result: IdentificationResult, log: Log, options: IdentifyOpti
     ``heading_label`` and ``r_ddot_label`` say what the predictions are. The
     app draws what the identification returns and computes nothing of its own.
     """
-    series = {k: np.asarray(v, dtype=float) for k, v in (result.series or {}).items() if v is not None}
+    overlay = result.overlay
+    drawn = overlay.validation_series() if overlay is not None else {}
+    series = {k: np.asarray(v, dtype=float) for k, v in drawn.items() if v is not None}
     if "t_val" not in series:
         series["t_val"] = log.t[split_index(len(log), options.train_fraction):]
-    overlay = getattr(result, "overlay", None)
     n = len(series["t_val"])
     out = {k: v[-n:] for k, v in series.items()}
     out["heading_label"] = getattr(overlay, "heading_label", None) or "identified model, free run"

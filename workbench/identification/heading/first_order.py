@@ -149,20 +149,20 @@ def first_order_intervals(fit: FirstOrderFit, duration: float):
 
 
 def fit(log_data, options, first=None):
-    """The registered ``first-order`` identifier on prepared log data (see ``methods.py``)."""
-    from workbench.identification.result import IdentificationResult
+    """The ``first-order`` structure's result on prepared log data."""
+    from workbench.identification.assembly import finish
+    from workbench.identification.result import Estimate, Findings, Intervals
     from workbench.identification.quality.validation import validate
 
     started = time.perf_counter()
     D = log_data
     first = first or fit_first_order(D.psi[:D.n_train], D.delta[:D.n_train], D.h, D.state0[:2])
     stderr, ci, determined, warnings = first_order_intervals(first, D.h * D.n_train)
-    res = IdentificationResult(method="first-order", model=first.model, rudder_offset=first.model.rudder_offset,
-                               determined=determined, stderr=stderr, ci95=ci, warnings=list(D.warnings) + warnings)
-    res.settings.update(D.settings, covariance=first.covariance_form, initial_state=
-                        {"psi0": D.state0[0], "r0_measured": D.state0[1], "r0_fitted": first.state0[1],
-                         "source": "cubic fit to the first seconds"})
-    validate(res, D.t, D.psi, D.delta, D.n_train, residual=first.residual, sigma_heading=D.sigma_heading,
-             window=D.window)
-    res.runtime_s = time.perf_counter() - started
-    return res
+    spread = Intervals(warnings=tuple(D.warnings) + tuple(warnings), stderr=stderr, ci95=ci, determined=determined)
+    used = Findings(settings={**D.settings, "covariance": first.covariance_form, "initial_state":
+                              {"psi0": D.state0[0], "r0_measured": D.state0[1], "r0_fitted": first.state0[1],
+                               "source": "cubic fit to the first seconds"}})
+    checked = validate(first.model, D.t, D.psi, D.delta, D.n_train, residual=first.residual,
+                       sigma_heading=D.sigma_heading, window=D.window, determined=determined)
+    return finish(Estimate("first-order", first.model, rudder_offset=first.model.rudder_offset), spread, used,
+                  checked, runtime_s=time.perf_counter() - started)

@@ -20,10 +20,13 @@ from workbench.identification.heading import first_order
 from workbench.identification.heading import nonlinear
 from workbench.identification.heading import nonlinear_second
 from workbench.identification.heading import output_error
+from workbench.data.records import Log
+from workbench.identification.assembly import finish
+from workbench.identification.options import IdentifyOptions
+from workbench.identification.result import IdentificationResult
 from workbench.identification.quality import selection
-from workbench.identification.quality.verdict import verdict
 from workbench.identification.heading.decimate import PROBE_SAMPLES, coarse_first_order, for_fitting
-from workbench.identification.quality.manoeuvre import attach_manoeuvre
+from workbench.identification.quality.manoeuvre import manoeuvre_report
 from workbench.identification.heading.prepare import prepare
 from workbench.identification.models.structures import FIRST, NONLINEAR, NONLINEAR_SECOND, SECOND
 
@@ -68,8 +71,7 @@ def fit_structure(name, log, options, D, fo, linear=None):
         res = nonlinear.fit(D, options, fo)
     else:
         res = output_error.fit_output_error(log, options, D, fo)
-    res.runtime_s = time.perf_counter() - started
-    return res
+    return finish(res, runtime_s=time.perf_counter() - started)
 
 
 def _single(name, log, options):
@@ -77,27 +79,24 @@ def _single(name, log, options):
     D, fo = _first(log, options)
     D.settings["decimation"] = {"factor": 1}
     res = fit_structure(name, log, options, D, fo)
-    if name != FIRST:
-        selection.compare_with_first(res, first_order.fit(D, options, fo))
-    attach_manoeuvre(res, log, D, options)
-    res.settings["verdict"] = verdict(res)
-    res.runtime_s = time.perf_counter() - started
-    return res
+    compared = selection.compare_with_first(res, first_order.fit(D, options, fo)) if name != FIRST else None
+    return finish(res, compared, manoeuvre_report(res, log, D, options), verdict=True,
+                  runtime_s=time.perf_counter() - started)
 
 
-def fit_first_order_method(log, options):
+def identify_first_order(log: Log, options: IdentifyOptions) -> IdentificationResult:
     return _single(FIRST, log, options)
 
 
-def fit_nonlinear_method(log, options):
+def identify_nonlinear(log: Log, options: IdentifyOptions) -> IdentificationResult:
     return _single(NONLINEAR, log, options)
 
 
-def fit_second_order_method(log, options):
+def identify_output_error(log: Log, options: IdentifyOptions) -> IdentificationResult:
     return _single(SECOND, log, options)
 
 
-def fit_nonlinear_second_method(log, options):
+def identify_nonlinear_second_order(log: Log, options: IdentifyOptions) -> IdentificationResult:
     return _single(NONLINEAR_SECOND, log, options)
 
 
@@ -126,7 +125,7 @@ def _second_order_state(D, fo) -> str:
     return "fitted" if resolved else "measured"
 
 
-def fit_auto(log, options):
+def identify_auto(log: Log, options: IdentifyOptions) -> IdentificationResult:
     started = time.perf_counter()
     # every structure starts from the state read from the data, so none can absorb a ramp in it
     # (and, starting from the first-order fit, fewer and shorter probes suffice)
@@ -151,8 +150,6 @@ def fit_auto(log, options):
             if not isinstance(exc, WorkbenchError):
                 raise
             failures[name] = str(exc)
-    res = selection.select(results, failures, D)
-    attach_manoeuvre(res, log, D, options)
-    res.selection["verdict"] = res.settings["verdict"] = verdict(res)
-    res.runtime_s = time.perf_counter() - started
-    return res
+    chosen, table, found = selection.select(results, failures, D)
+    return finish(chosen, *found, manoeuvre_report(chosen, log, D, options), method="auto", selection=table,
+                  verdict=True, runtime_s=time.perf_counter() - started)

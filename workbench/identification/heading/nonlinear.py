@@ -126,15 +126,17 @@ def nonlinear_intervals(model: NonlinearModel, cov: np.ndarray, duration: float)
 
 
 def fit(D, options, first):
-    from workbench.identification.result import IdentificationResult
+    """The ``nonlinear`` (Norrbin) structure's result on prepared log data."""
+    from workbench.identification.assembly import finish
+    from workbench.identification.result import Estimate, Findings, Intervals
     from workbench.identification.quality.validation import validate
 
     started = time.perf_counter()
     model, cov, form, p, e = fit_nonlinear(D, first)
     stderr, ci, determined, warnings = nonlinear_intervals(model, cov, D.h * D.n_train)
-    res = IdentificationResult(method="nonlinear", model=model, rudder_offset=model.rudder_offset,
-                               determined=determined, stderr=stderr, ci95=ci, warnings=list(D.warnings) + warnings)
-    res.settings.update(D.settings, covariance=form, n1=model.n1, n3_s2=model.n3)
-    validate(res, D.t, D.psi, D.delta, D.n_train, residual=e, sigma_heading=D.sigma_heading, window=D.window)
-    res.runtime_s = time.perf_counter() - started
-    return res
+    spread = Intervals(warnings=tuple(D.warnings) + tuple(warnings), stderr=stderr, ci95=ci, determined=determined)
+    used = Findings(settings={**D.settings, "covariance": form, "n1": model.n1, "n3_s2": model.n3})
+    checked = validate(model, D.t, D.psi, D.delta, D.n_train, residual=e, sigma_heading=D.sigma_heading,
+                       window=D.window, determined=determined)
+    return finish(Estimate("nonlinear", model, rudder_offset=model.rudder_offset), spread, used, checked,
+                  runtime_s=time.perf_counter() - started)

@@ -121,9 +121,10 @@ def fit_nonlinear_second(D, linear):
 
 
 def fit(D, options, first, linear):
-    """The registered ``nonlinear-second-order`` identifier on prepared data, from the linear second-order fit."""
+    """The ``nonlinear-second-order`` structure's result on prepared data, from the linear second-order fit."""
+    from workbench.identification.assembly import finish
     from workbench.identification.quality.validation import validate
-    from workbench.identification.result import IdentificationResult
+    from workbench.identification.result import Estimate, Findings, Intervals
 
     started = time.perf_counter()
     model, cov, resid, form = fit_nonlinear_second(D, linear)
@@ -134,12 +135,12 @@ def fit(D, options, first, linear):
     stderr["K/T1"], ci["K/T1"] = ratio_interval(model.K, model.T1, cov[:2, :2])
     s_d0 = float(np.sqrt(max(cov[4, 4], 0.0)))
     stderr["delta0"] = s_d0
-    warnings = list(D.warnings) + identifiability_warnings(values, ci)
-    res = IdentificationResult(method="nonlinear-second-order", model=model, rudder_offset=model.rudder_offset,
-                               stderr=stderr, ci95=ci, warnings=warnings)
-    res.settings.update(D.settings, covariance=form, n3_s2=model.n3,
-                        noise_pole_c=float(linear.settings.get("noise_pole_c", 1.0)),
-                        linearisation="Eq. 1 at r = 0: the same K, T1, T2, T3")
-    validate(res, D.t, D.psi, D.delta, D.n_train, residual=resid, sigma_heading=D.sigma_heading, window=D.window)
-    res.runtime_s = time.perf_counter() - started
-    return res
+    spread = Intervals(warnings=tuple(D.warnings) + tuple(identifiability_warnings(values, ci)), stderr=stderr,
+                       ci95=ci)
+    used = Findings(settings={**D.settings, "covariance": form, "n3_s2": model.n3,
+                              "noise_pole_c": float(linear.settings.get("noise_pole_c", 1.0)),
+                              "linearisation": "Eq. 1 at r = 0: the same K, T1, T2, T3"})
+    checked = validate(model, D.t, D.psi, D.delta, D.n_train, residual=resid, sigma_heading=D.sigma_heading,
+                       window=D.window)
+    return finish(Estimate("nonlinear-second-order", model, rudder_offset=model.rudder_offset), spread, used,
+                  checked, runtime_s=time.perf_counter() - started)

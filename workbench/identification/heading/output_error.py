@@ -94,7 +94,8 @@ from workbench.identification.regression.consistent import svf_regression
 from workbench.identification.quality.noise import noise_pole
 from workbench.identification.models.response import heading_columns, hold_corrected
 from workbench.identification.heading.prepare import LogData
-from workbench.identification.result import IdentificationResult
+from workbench.identification.assembly import finish
+from workbench.identification.result import PARAMETER_NAMES, Estimate, Findings, IdentificationResult, Intervals
 from workbench.identification.models.structures import SecondOrderModel
 from workbench.identification.quality.validation import validate
 from workbench.identification.heading.varpro import HeadingProblem as _Problem
@@ -212,10 +213,9 @@ def fit_output_error(log: Log, options, D: LogData, first) -> IdentificationResu
         warnings.append(f"identified T3 = {T3:.4g} s is not positive: the zero of Eq. 1 is not "
                         f"supported by these data")
     model = SecondOrderModel(K=K, T1=T1, T2=T2, T3=T3, rudder_offset=delta0)
-    result = IdentificationResult(method="output-error", model=model, rudder_offset=delta0, warnings=warnings)
     cols0 = heading_columns(prob.delta[:1], h, T1, T2)
-    result.settings.update(D.settings)
-    result.settings.update({
+    fitted = Findings(settings={
+        **D.settings,
         "noise_pole_c": c, "noise_model": options.output_error.noise_model, "starts_tried": n_starts,
         "nfev": int(nfev), "T1_search_cap_s": cap,
         "initial_state": ("measured: cubic fit to the first seconds" if options.output_error.initial_state
@@ -226,7 +226,7 @@ def fit_output_error(log: Log, options, D: LogData, first) -> IdentificationResu
             "rudder_residual_rms": D.gear.rms_residual},
         "fitted_initial_state": {"psi0": float(cols0[0] @ beta), "free_e1": float(beta[4]),
                                  "free_e2": float(beta[5])},
-    })
+    }, warnings=tuple(warnings))
     input_term = None
     if D.gear is not None and not D.input_label.startswith("measured rudder") and D.gear.sigma_T_m > 0:
         # the fitted T_m is uncertain too: its effect on the plant estimate widens the intervals
@@ -235,33 +235,39 @@ def fit_output_error(log: Log, options, D: LogData, first) -> IdentificationResu
         else:
             sens = D.gear.rudder_sensitivity(np.asarray(log.rudder_cmd, dtype=float)[:n_train], h)
         input_term = (hold_corrected(sens), D.gear.sigma_T_m)
-    cov = uncertainty.attach(result, prob, beta, T1, T2, c, D.sigma_heading, D.sigma_rudder_in_model,
-                             input_term=input_term)
-    _integrator_limit(result, cov, duration, first)
-    validate(result, D.t, D.psi, D.delta, n_train, residual=resid, sigma_heading=D.sigma_heading,
-             r_ddot=_r_ddot_validation(result, log, options, n_train, D), window=D.window)
-    return result
+    spread, cov = uncertainty.output_error_intervals(model, prob, beta, T1, T2, c, D.sigma_heading,
+                                                     D.sigma_rudder_in_model, input_term=input_term,
+                                                     prior_warnings=warnings)
+    limit = _integrator_limit(model, spread.ci95, cov, duration, first)
+    r_ddot, r_ddot_findings = _r_ddot_validation(model, log, options, n_train, D)
+    checked = validate(model, D.t, D.psi, D.delta, n_train, residual=resid, sigma_heading=D.sigma_heading,
+                       r_ddot=r_ddot, window=D.window, determined=limit.determined or PARAMETER_NAMES)
+    return finish(Estimate("output-error", model, rudder_offset=delta0), fitted, spread, limit, r_ddot_findings,
+                  checked)
 
 
-def _integrator_limit(result, cov, duration, first):
+def _integrator_limit(model, ci95, cov, duration, first) -> Intervals:
     """K/T1 with its interval; when T1 exceeds the data, say that only K/T1, T2, T3 are determined."""
-    K, T1 = result.K, result.T1
+    K, T1 = model.K, model.T1
     s, ci = uncertainty.ratio_interval(K, T1, cov[:2, :2])
-    result.stderr["K/T1"], result.ci95["K/T1"] = s, ci
-    if T1 > duration or result.ci95["T1"][1] - result.ci95["T1"][0] > 2 * T1:
-        result.determined = ("K/T1", "T2", "T3")
-        result.warnings.append(
+    determined, warnings, leading = None, [], []
+    if T1 > duration or ci95["T1"][1] - ci95["T1"][0] > 2 * T1:
+        determined = ("K/T1", "T2", "T3")
+        warnings.append(
             f"T1 = {T1:.4g} s is longer than these data can show ({duration:.0f} s of training data): the ship "
             f"acts as an integrator over the record, so only K/T1 = {K / T1:.4g} 1/s² (95 % [{ci[0]:.4g}, "
             f"{ci[1]:.4g}]), T2 and T3 are determined, not K and T1 apart")
     if np.sign(K / T1) != np.sign(first.model.K_over_T):
-        result.warnings.insert(0,
+        leading.append(
             f"SIGN OF K DISAGREES: the second-order fit gives K/T1 = {K / T1:.4g}, the first-order fit "
             f"K/T = {first.model.K_over_T:.4g}; the second-order model is not trustworthy on this log")
+    return Intervals(warnings=tuple(warnings), leading=tuple(leading), stderr={"K/T1": s}, ci95={"K/T1": ci},
+                     determined=determined)
 
 
-def _r_ddot_validation(result, log: Log, options, n_train: int, D: LogData):
-    """(target, predicted, label, start) of ψ''' (Eq. 29 vs the ESO, Eq. 32–33) on the held-out part, or None.
+def _r_ddot_validation(model, log: Log, options, n_train: int, D: LogData):
+    """((target, predicted, label, start) of ψ''' (Eq. 29 vs the ESO, Eq. 32–33) on the held-out part, or None;
+    the Findings of that comparison).
 
     Meaningful only when both poles lie within the data (T2 ≥ 2Δt, T1 ≤ the
     training duration); else θ of Eq. 29 multiplies the ESO's noise by
@@ -273,27 +279,23 @@ def _r_ddot_validation(result, log: Log, options, n_train: int, D: LogData):
     from workbench.identification.regression.form import regressors, theta_from_params
 
     if len(log) - n_train < 2:
-        return None
+        return None, None
     if D.settings.get("decimation", {}).get("factor", 1) > 1:
         # The article's ESO (omega0 = 45 rad/s) on a decimated log rings at the record's ends.
-        result.settings["r_ddot_validation"] = "not meaningful: the log was decimated for fitting"
-        return None
-    if result.T2 < 2 * D.h or result.T1 > n_train * D.h:
-        result.settings["r_ddot_validation"] = "not meaningful: a pole outside the data's time scales"
-        return None
+        return None, Findings(settings={"r_ddot_validation": "not meaningful: the log was decimated for fitting"})
+    if model.T2 < 2 * D.h or model.T1 > n_train * D.h:
+        return None, Findings(settings={"r_ddot_validation": "not meaningful: a pole outside the data's time scales"})
     if D.gear is not None and options.T_m is None:
         options = replace(options, T_m=D.gear.T_m)
     try:
         states = article_states(log, options)
-        theta = theta_from_params(result.K, result.T1, result.T2, result.T3)
+        theta = theta_from_params(model.K, model.T1, model.T2, model.T3)
     except WorkbenchError as exc:
-        result.warnings.append(f"no ψ''' validation for this log: {exc}")
-        return None
+        return None, Findings(warnings=(f"no ψ''' validation for this log: {exc}",))
     X = regressors(states["r_dot"], states["r"], states["delta_dot"], states["delta"])[n_train:]
     target = states["r_ddot"][n_train:]
-    pred = X @ theta + theta[3] * result.rudder_offset  # the rudder offset as the intercept b = θ4·δ0
-    result.metrics["rmse_r_ddot"] = metrics.rmse(target, pred)
-    result.metrics["r2_r_ddot"] = metrics.r2(target, pred)
-    result.settings["r_ddot_validation"] = {"eso_omega0": options.eso_omega0,
-                                            "rudder_rate": states["rudder_rate_source"]}
-    return target, pred, "ψ''' of the model (Eq. 29) vs the ESO's estimate", n_train
+    pred = X @ theta + theta[3] * model.rudder_offset  # the rudder offset as the intercept b = θ4·δ0
+    found = Findings(metrics={"rmse_r_ddot": metrics.rmse(target, pred), "r2_r_ddot": metrics.r2(target, pred)},
+                     settings={"r_ddot_validation": {"eso_omega0": options.eso_omega0,
+                                                     "rudder_rate": states["rudder_rate_source"]}})
+    return (target, pred, "ψ''' of the model (Eq. 29) vs the ESO's estimate", n_train), found

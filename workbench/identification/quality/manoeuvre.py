@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from workbench.identification.result import Findings
+
 
 def rudder_reversals(delta: np.ndarray) -> np.ndarray:
     """Sample indices where the rudder crosses its mid level (hysteresis ± a quarter of its range)."""
@@ -121,17 +123,18 @@ def speed_report(speed, n_train: int, K: float, T: float, length: float | None, 
     return out, warnings
 
 
-def attach_manoeuvre(res, log, D, options) -> None:
-    """Zigzag measures (measured and predicted) and the speed report into ``res``."""
+def manoeuvre_report(res, log, D, options) -> Findings:
+    """Zigzag measures (measured and predicted) and the speed report of ``res`` on ``log``."""
     o = res.overlay
+    metrics, warnings = {}, ()
     if o is not None and is_zigzag(o.heading_measured, D.delta_measured):
         measured = zigzag_measures(o.t, o.heading_measured, D.delta)
         if measured:
             predicted = zigzag_measures(o.t, o.heading_predicted, D.delta)
-            res.metrics["zigzag"] = {"measured": measured, "predicted": predicted}
+            metrics["zigzag"] = {"measured": measured, "predicted": predicted}
     speed = getattr(log, "speed", None)
     if speed is not None:
         T = res.T1 if res.structure != "second-order" else res.T
-        mets, warnings = speed_report(speed, D.n_train, res.K, T, options.ship_length_m, options.speed_drop_warning)
-        res.metrics["speed"] = mets
-        res.warnings.extend(warnings)
+        metrics["speed"], warnings = speed_report(speed, D.n_train, res.K, T, options.ship_length_m,
+                                                  options.speed_drop_warning)
+    return Findings(metrics=metrics, warnings=tuple(warnings))

@@ -45,6 +45,7 @@ from scipy.optimize import minimize_scalar
 
 from workbench.identification.models.response import whiten
 from workbench.identification.models.structures import FIRST, NONLINEAR, NONLINEAR_SECOND, SECOND
+from workbench.identification.result import Findings
 
 #: Innovations RMS below this share of the heading's spread count as exact (no evidence either way).
 LIKELIHOOD_FLOOR = 1e-5
@@ -63,17 +64,19 @@ def _sign(res) -> float:
     return float(np.sign(res.model.K_over_T if hasattr(res.model, "K_over_T") else res.K / res.T1))
 
 
-def compare_with_first(res, first) -> None:
-    """Warn when ``res`` predicts worse than the first-order model or disagrees on the sign of K."""
+def compare_with_first(res, first, selected: bool = False) -> Findings:
+    """What ``res`` shows beside the first-order model: its held-out fit, and a warning when it
+    disagrees on the sign of K or (``selected`` False: a single-structure method, so no likelihood
+    comparison was made) predicts worse."""
     f, f1 = res.metrics.get("heading_fit_percent"), first.metrics.get("heading_fit_percent")
-    res.metrics["first_order_heading_fit_percent"] = f1
+    leading, warnings = [], []
     if _sign(res) != _sign(first) and not any(w.startswith("SIGN OF K") for w in res.warnings):
-        res.warnings.insert(0, f"SIGN OF K DISAGREES with the first-order fit (K/T {first.model.K_over_T:.4g}): "
-                               f"the {res.structure} model is not trustworthy on this log")
-    if res.selection is None and f is not None and f1 is not None and f < f1 - 0.5:
-        # a single-structure method: no likelihood comparison was made, so say what the free runs show
-        res.warnings.append(f"the {res.structure} model's held-out fit {f:.1f} % is below the first-order "
-                            f"model's {f1:.1f} %: prefer the first-order model for this log")
+        leading.append(f"SIGN OF K DISAGREES with the first-order fit (K/T {first.model.K_over_T:.4g}): "
+                       f"the {res.structure} model is not trustworthy on this log")
+    if not selected and f is not None and f1 is not None and f < f1 - 0.5:
+        warnings.append(f"the {res.structure} model's held-out fit {f:.1f} % is below the first-order "
+                        f"model's {f1:.1f} %: prefer the first-order model for this log")
+    return Findings(metrics={"first_order_heading_fit_percent": f1}, warnings=tuple(warnings), leading=tuple(leading))
 
 
 def anchored_run(model, D):
@@ -175,10 +178,10 @@ def _vetoes(r, f) -> list[str]:
     return out
 
 
-def select(results: dict, failures: dict, D):
-    """The chosen result, with ``selection`` = {chosen, why, rows, failures, criterion, verdict}."""
-    from workbench.identification.quality.verdict import verdict
-
+def select(results: dict, failures: dict, D) -> tuple:
+    """(the chosen structure's result, ``selection`` = {chosen, why, rows, failures, n, criterion}, the
+    Findings the choice adds to it): the ``auto`` result is made of these
+    (:func:`~workbench.identification.assembly.finish`, which adds the verdict)."""
     first = results[FIRST]
     rows = {name: _row(name, res, D) for name, res in results.items()}
     f = rows[FIRST]
@@ -204,21 +207,18 @@ def select(results: dict, failures: dict, D):
     for name, msg in failures.items():
         why.append(f"not {name}: {msg}")
     res = results[chosen]
-    res.method = "auto"
-    res.selection = {"chosen": chosen, "why": f"{chosen} — " + "; ".join(why) if why else chosen,
-                     "rows": list(rows.values()), "failures": dict(failures), "n": int(D.n_train),
-                     "criterion": (f"BIC of the prediction-error innovations (ARIMA(0,1,1) noise model, ψ0 and r0 "
-                                   f"refitted) lower by more than {BIC_STRONG:g}; vetoes: held-out free run within "
-                                   f"{HELD_OUT_SLACK:g} of first-order's misfit (≥ {HELD_OUT_FLOOR:g} points), "
-                                   f"whole-run free run ≥ first-order's, same sign of K/T, n3 ≠ 0")}
-    if chosen != FIRST:
-        compare_with_first(res, first)
+    table = {"chosen": chosen, "why": f"{chosen} — " + "; ".join(why) if why else chosen,
+             "rows": list(rows.values()), "failures": dict(failures), "n": int(D.n_train),
+             "criterion": (f"BIC of the prediction-error innovations (ARIMA(0,1,1) noise model, ψ0 and r0 "
+                           f"refitted) lower by more than {BIC_STRONG:g}; vetoes: held-out free run within "
+                           f"{HELD_OUT_SLACK:g} of first-order's misfit (≥ {HELD_OUT_FLOOR:g} points), "
+                           f"whole-run free run ≥ first-order's, same sign of K/T, n3 ≠ 0")}
+    found = [compare_with_first(res, first, selected=True)] if chosen != FIRST else []
     nl = results.get(NONLINEAR)
     if chosen == FIRST and nl is not None and (nl.ci95 or {}).get("n3/T", [0.0])[0] > 0:
-        res.warnings.append(
+        found.append(Findings(warnings=(
             f"the nonlinear fit finds a cubic yaw damping n3/T = {nl.model.n3_over_T:.3g} s (95 % "
             f"[{nl.ci95['n3/T'][0]:.3g}, {nl.ci95['n3/T'][1]:.3g}]): the first-order T is an equivalent "
             f"constant for the yaw rates of this run, not the ship's linear T at r = 0 "
-            f"(nonlinear: 1/T = {nl.model.n1_over_T:.3g} 1/s)")
-    res.selection["verdict"] = verdict(res)  # again after any later caveat (fits.fit_auto)
-    return res
+            f"(nonlinear: 1/T = {nl.model.n1_over_T:.3g} 1/s)",)))
+    return res, table, found

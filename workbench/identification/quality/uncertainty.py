@@ -2,21 +2,21 @@
 
 Three sources of a covariance of (K, T1, T2, T3):
 
-* :func:`attach` — the prediction-error fit (``output_error``): the Gauss–
+* :func:`output_error_intervals` — the prediction-error fit (``output_error``): the Gauss–
   Newton covariance s²·(JᵀJ)⁻¹ of the innovations at the optimum, with J the
   Jacobian of the whitened heading prediction with respect to all fitted
   parameters (K, T1, T2, T3, δ0, ψ0 and two free decays; the nuisance
   parameters widen the intervals as they should) and s² the residual
   variance, plus the effect of a fitted steering-gear T_m when the model is
   driven by the rudder command (:func:`_input_covariance`).
-* :func:`attach_theta_covariance` — a covariance of θ of Eq. 29 (the IV
+* :func:`theta_intervals` — a covariance of θ of Eq. 29 (the IV
   sandwich) mapped through the corrected Eq. 31 by the delta method.
 * the Cramér–Rao bound of the experiment, two forms:
   :func:`crb_output_error` — Fisher information of the heading given the
   rudder, with white heading noise σψ and the random walk K·∫e_δ that white
   rudder noise σδ puts into the heading (the noise model of
   ``output_error``), evaluated at the given parameters; it is stored in
-  ``result.settings["crb_std"]`` by :func:`attach` for the input the fit
+  ``settings["crb_std"]`` by :func:`output_error_intervals` for the input the fit
   used (σδ = 0 for the command through the gear).
   :func:`crb_closed_loop` — ψ and δ both measured outputs of the noise-free
   closed loop driven by the known set-point (steering gear and autopilot
@@ -43,6 +43,7 @@ import numpy as np
 
 from workbench.identification.quality.noise import innovation_variance, ljung_box
 from workbench.identification.models.response import heading_columns, whiten
+from workbench.identification.result import Intervals
 
 NAMES = ("K", "T1", "T2", "T3")
 #: Two-sided 95 % normal quantile.
@@ -184,16 +185,20 @@ def _input_covariance(Dw, c, input_term, K, T3, T1, T2, h):
     return np.outer(g[:4], g[:4]) * sigma_p ** 2
 
 
-def attach(result, prob, beta, T1, T2, c, sigma_heading, sigma_rudder, input_term=None) -> np.ndarray:
-    """Fill stderr, ci95, warnings and settings["crb_std"] of an output-error result.
+def output_error_intervals(model, prob, beta, T1, T2, c, sigma_heading, sigma_rudder, input_term=None,
+                           prior_warnings=()) -> tuple[Intervals, np.ndarray]:
+    """(stderr, ci95, warnings and settings["crb_std"] of an output-error fit of ``model``; the covariance).
 
     ``sigma_rudder`` is the noise of the rudder *that drives the model*
     (0 when it is the logged command through the steering gear);
     ``input_term`` = (∂δ/∂T_m, σ_T_m) adds the uncertainty of a fitted gear
     time constant to the intervals and the bound (:func:`_input_covariance`).
-    Returns the 4×4 covariance of K, T1, T2, T3 behind the intervals.
+    ``prior_warnings``: the fit's caveats so far (none is repeated). The covariance is the
+    4×4 one of K, T1, T2, T3 behind the intervals.
     """
-    K, T3, delta0 = result.K, result.T3, result.rudder_offset
+    values = model.params()
+    K, T3, delta0 = values["K"], values["T3"], model.rudder_offset
+    settings, warnings = {}, []
     D = _sensitivities(prob.delta, prob.h, K, T1, T2, T3, delta0, beta[3:])
     Dw = whiten(D, c)
     resid = whiten(prob.psi, c) - whiten(heading_columns(prob.delta, prob.h, T1, T2), c) @ beta
@@ -201,57 +206,56 @@ def attach(result, prob, beta, T1, T2, c, sigma_heading, sigma_rudder, input_ter
     s2 = float(resid @ resid) / dof
     cov = _param_cov(Dw, s2)
     _, p_white = ljung_box(resid[:: max(1, resid.size // 5000)])
-    result.settings["covariance"] = f"Gauss–Newton (white innovations, Ljung–Box p = {p_white:.2g})"
+    settings["covariance"] = f"Gauss–Newton (white innovations, Ljung–Box p = {p_white:.2g})"
     if p_white < 0.01:
         # the model does not explain everything: intervals from the batch-means sandwich, never narrower
         block = block_length(resid)
         hac = sandwich_covariance(Dw, resid, block)[:4, :4]
         grow = np.sqrt(np.maximum(np.diag(hac), np.diag(cov)) / np.maximum(np.diag(cov), 1e-300))
         cov = cov * np.outer(grow, grow)
-        result.settings["covariance"] = (f"HAC sandwich, blocks of {block} samples (innovations not white, "
+        settings["covariance"] = (f"HAC sandwich, blocks of {block} samples (innovations not white, "
                                          f"Ljung–Box p = {p_white:.2g})")
     cov_input = np.zeros((4, 4))
     if input_term is not None:
         cov_input = _input_covariance(Dw, c, input_term, K, T3, T1, T2, prob.h)
         cov = cov + cov_input
-    values = result.params()
-    result.stderr, result.ci95 = intervals(values, cov)
-    result.warnings.extend(identifiability_warnings(values, result.ci95))
-    if T1 - T2 < 1e-3 * T2 and not any(w.startswith("T2 ") for w in result.warnings):
+    stderr, ci95 = intervals(values, cov)
+    warnings.extend(identifiability_warnings(values, ci95))
+    if T1 - T2 < 1e-3 * T2 and not any(w.startswith("T2 ") for w in (*prior_warnings, *warnings)):
         # on the mirror line T1 = T2 the first-order sensitivity to T1 − T2 vanishes,
         # so a linearised interval cannot show how little the data say about it
-        result.warnings.append(
+        warnings.append(
             f"T2 is not identifiable from this log: the fit put T1 and T2 at the same value "
             f"({T1:.4g} s), where the data cannot separate the two poles (excite the ship over a "
             f"band of frequencies, e.g. a multisine or zigzag)")
     rank, f0 = excitation_rank(prob.delta, prob.h, sigma_rudder)
-    result.settings["excitation_rank"] = rank
+    settings["excitation_rank"] = rank
     if rank <= 2:
         # one frequency: the local intervals cannot show it, at a degenerate optimum they can look tight
         for name in ("T2", "T3"):
-            if not any(w.startswith(f"{name} is not identifiable") for w in result.warnings):
-                result.warnings.append(
+            if not any(w.startswith(f"{name} is not identifiable") for w in (*prior_warnings, *warnings)):
+                warnings.append(
                     f"{name} is not identifiable from this log: the rudder moves at essentially one "
                     f"frequency ({f0:.3g} Hz; {rank} of the 4 directions the four parameters need), so "
                     f"K, T1, T2, T3 are not all determined (excite the ship over a band of frequencies, "
                     f"e.g. a multisine or zigzag)")
-    result.settings["residual_std"] = float(np.sqrt(s2))
+    settings["residual_std"] = float(np.sqrt(s2))
     if sigma_heading > 0 or sigma_rudder > 0:
         c_nom, lam = innovation_variance(sigma_heading, sigma_rudder, K, prob.h)
         crb = _param_cov(whiten(D, c_nom), lam) + cov_input
-        result.settings["crb_std"] = {k: float(np.sqrt(max(crb[i, i], 0.0))) for i, k in enumerate(NAMES)}
+        settings["crb_std"] = {k: float(np.sqrt(max(crb[i, i], 0.0))) for i, k in enumerate(NAMES)}
     else:
-        result.settings["crb_std"] = {k: 0.0 for k in NAMES}
+        settings["crb_std"] = {k: 0.0 for k in NAMES}
     if sigma_rudder > 0:
-        result.settings["crb_form"] = "heading given rudder, white σψ + rudder-noise random walk"
+        settings["crb_form"] = "heading given rudder, white σψ + rudder-noise random walk"
     else:
-        result.settings["crb_form"] = ("heading given a noise-free rudder (the command through the gear), "
+        settings["crb_form"] = ("heading given a noise-free rudder (the command through the gear), "
                                        "white σψ" + (" + fitted-T_m term" if input_term is not None else ""))
-    return cov
+    return Intervals(settings=settings, warnings=tuple(warnings), stderr=stderr, ci95=ci95), cov
 
 
-def attach_theta_covariance(result, theta, cov_theta):
-    """stderr, ci95 and warnings from a covariance of θ (Eq. 29), by the delta method."""
+def theta_intervals(model, theta, cov_theta) -> Intervals:
+    """stderr, ci95 and warnings of ``model`` from a covariance of its θ (Eq. 29), by the delta method."""
     from workbench.identification.regression.form import params_from_theta
 
     theta = np.asarray(theta, dtype=float)
@@ -263,9 +267,9 @@ def attach_theta_covariance(result, theta, cov_theta):
         tm[j] -= step
         J[:, j] = (np.array(params_from_theta(tp)) - np.array(params_from_theta(tm))) / (2 * step)
     cov = J @ np.asarray(cov_theta) @ J.T
-    values = result.params()
-    result.stderr, result.ci95 = intervals(values, cov)
-    result.warnings.extend(identifiability_warnings(values, result.ci95))
+    values = model.params()
+    stderr, ci95 = intervals(values, cov)
+    return Intervals(warnings=tuple(identifiability_warnings(values, ci95)), stderr=stderr, ci95=ci95)
 
 
 def crb_closed_loop(params, t, psi_set, sigma_heading, sigma_rudder, train_fraction=0.6) -> dict:

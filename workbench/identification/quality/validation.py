@@ -2,7 +2,7 @@
 
 For the held-out and short-horizon runs the model's initial state is never a
 free parameter that could absorb a ramp: it is read from the data by a local
-cubic fit of the heading (ψ0, r0, r'0). Reported (``metrics``):
+cubic fit of the heading (ψ0, r0, r'0). Returned as a :class:`~workbench.identification.result.Validation` (its ``metrics``):
 
 * ``heading_fit_percent`` — free run from the state at the start of the
   held-out part, scored on the held-out part (the selection's criterion);
@@ -25,7 +25,7 @@ import numpy as np
 
 from workbench.data.metrics import fit_percent, rms, rmse
 from workbench.identification.quality.noise import ljung_box, quantisation_sigma, sensor_sigma
-from workbench.identification.result import Overlay
+from workbench.identification.result import PARAMETER_NAMES, Overlay, Validation
 
 #: A held-out RMSE more than this many times the noise floor means the model misses the dynamics.
 FLOOR_FACTOR = 10.0
@@ -148,39 +148,40 @@ def noise_floor(psi: np.ndarray, sigma_heading: float | None = None) -> float:
     return float(max(sigma_heading, quantisation_sigma(psi)))
 
 
-def _integrator_check(result, duration: float) -> None:
-    """A second-order T1 longer than the training data: say that only K/T1, T2 and T3 are determined."""
-    if result.structure != "second-order" or "K/T1" in result.determined or not result.T1 > duration:
-        return
-    result.determined = ("K/T1", "T2", "T3")
-    result.warnings.append(
-        f"T1 = {result.T1:.4g} s is longer than these data can show ({duration:.4g} s of training data): the "
-        f"ship acts as an integrator over the record, so only K/T1 = {result.K_over_T:.4g} 1/s², T2 and T3 "
-        f"are determined, not K and T1 apart")
+def _integrator_check(model, determined: tuple, duration: float) -> tuple[tuple | None, list[str]]:
+    """A second-order T1 longer than the training data: only K/T1, T2 and T3 are determined.
+
+    Returns (the names determined, or None when unchanged; the warning)."""
+    if model.structure != "second-order" or "K/T1" in determined or not model.T1 > duration:
+        return None, []
+    return ("K/T1", "T2", "T3"), [
+        f"T1 = {model.T1:.4g} s is longer than these data can show ({duration:.4g} s of training data): the "
+        f"ship acts as an integrator over the record, so only K/T1 = {model.K_over_T:.4g} 1/s², T2 and T3 "
+        f"are determined, not K and T1 apart"]
 
 
-def validate(result, t, psi, delta, n_train: int, residual=None, sigma_heading=None,
+def validate(model, t, psi, delta, n_train: int, residual=None, sigma_heading=None,
              heading_label: str = "model free run from the measured initial state",
-             r_ddot=None, window: int | None = None) -> None:
-    """Fill ``result.metrics``, ``result.overlay`` and the validation warnings (module docstring).
+             r_ddot=None, window: int | None = None, determined: tuple = PARAMETER_NAMES) -> Validation:
+    """The metrics, overlay and validation warnings of ``model`` on the log (module docstring).
 
     ``delta`` is the rudder the model was driven by; ``residual`` the fit's
     training residual (innovations); ``r_ddot`` = (target, predicted, label,
-    start) for the ψ''' overlay where the method has a meaningful one.
+    start) for the ψ''' overlay where the method has a meaningful one; ``determined`` what
+    the fit found determined.
     """
     t = np.asarray(t, dtype=float)
     psi = np.asarray(psi, dtype=float)
     delta = np.asarray(delta, dtype=float)
     h = float(t[1] - t[0])
-    model = result.model
-    _integrator_check(result, n_train * h)
+    determined, warnings = _integrator_check(model, determined, n_train * h)
     if window is None:
         window = noise_window(psi, h, noise_floor(psi[:n_train], sigma_heading),
                               state_window(h, psi.size, model.params()["T1"]))
     whole, start = whole_record_run(model, t, psi, delta, window)
-    m = result.metrics
+    m, settings = {}, {}
     m["heading_fit_whole_percent"] = fit_percent(psi, whole)
-    result.settings["whole_run_start"] = start
+    settings["whole_run_start"] = start
     floor = noise_floor(psi[:n_train], sigma_heading)
     m["noise_floor_deg"] = float(np.rad2deg(floor))
     if psi.size - n_train >= 10:
@@ -192,22 +193,23 @@ def validate(result, t, psi, delta, n_train: int, residual=None, sigma_heading=N
         m["prediction_horizon_s"] = horizon * h
         m["prediction_fit_percent"] = short_horizon_fit(model, t, psi, delta, n_train, horizon, window)
         if m["heading_fit_percent"] < 0:
-            result.warnings.append(
+            warnings.append(
                 f"the free run from the measured initial state fits the held-out heading worse than its mean "
                 f"(fit {m['heading_fit_percent']:.1f} %): the model does not predict this ship")
         if floor > 0 and m["rmse_heading_deg"] > FLOOR_FACTOR * np.rad2deg(floor):
-            result.warnings.append(
+            warnings.append(
                 f"held-out heading error {m['rmse_heading_deg']:.3g}° RMS is "
                 f"{m['rmse_heading_deg'] / np.rad2deg(floor):.0f}× the noise floor {np.rad2deg(floor):.2g}°: "
                 f"the {model.structure} model misses part of the dynamics")
     if residual is not None and np.size(residual) > 20:
         q, p = ljung_box(np.asarray(residual)[:: max(1, np.size(residual) // 5000)])
         m["residual_whiteness_p"] = p
-        result.settings["residuals_white"] = bool(p >= WHITE_P)
+        settings["residuals_white"] = bool(p >= WHITE_P)
     target = predicted = label = None
     start = 0
     if r_ddot is not None:
         target, predicted, label, start = r_ddot
-    result.overlay = Overlay(t=t, heading_measured=psi, heading_predicted=whole, heading_label=heading_label,
-                             validation_start=n_train, r_ddot_target=target, r_ddot_predicted=predicted,
-                             r_ddot_label=label, r_ddot_start=start)
+    overlay = Overlay(t=t, heading_measured=psi, heading_predicted=whole, heading_label=heading_label,
+                      validation_start=n_train, r_ddot_target=target, r_ddot_predicted=predicted,
+                      r_ddot_label=label, r_ddot_start=start)
+    return Validation(metrics=m, settings=settings, warnings=tuple(warnings), overlay=overlay, determined=determined)

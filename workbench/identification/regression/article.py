@@ -46,7 +46,8 @@ from workbench.errors import NotIdentifiableError
 from workbench.data.records import Log, split_index
 from workbench.identification.regression.abc import tune_C
 from workbench.identification.options import IdentifyOptions
-from workbench.identification.result import IdentificationResult
+from workbench.identification.assembly import finish
+from workbench.identification.result import Estimate, Findings, IdentificationResult
 from workbench.identification.models.structures import SecondOrderModel
 from workbench.identification.quality.validation import validate
 from workbench.identification.regression.lssvr import LSSVR, RWLSSVR, column_sums, gram, matvec
@@ -193,7 +194,7 @@ def article_states(log: Log, options: IdentifyOptions) -> dict:
             "eso_gains": gains}
 
 
-def identify_article(log: Log, options: IdentifyOptions, method: str) -> IdentificationResult:
+def _identify_article(log: Log, options: IdentifyOptions, method: str) -> IdentificationResult:
     """Steps 1–4 of the article with the regression solver ``method``."""
     started = time.perf_counter()
     n = len(log)
@@ -214,15 +215,17 @@ def identify_article(log: Log, options: IdentifyOptions, method: str) -> Identif
 
     y_val, y_pred = y[split:], matvec(X[split:], theta) + b
     b_delta = b / theta[3]  # the intercept as a rudder offset: θ4·δ0 = b
-    result = IdentificationResult(method=method, model=SecondOrderModel(K, T1, T2, T3, rudder_offset=b_delta),
-                                  intercept=float(b), theta=np.asarray(theta, dtype=float))
-    mets = result.metrics
-    mets.update(rmse_r_ddot=metrics.rmse(y_val, y_pred), r2_r_ddot=metrics.r2(y_val, y_pred))
+    estimate = Estimate(method, SecondOrderModel(K, T1, T2, T3, rudder_offset=b_delta), intercept=float(b),
+                        theta=np.asarray(theta, dtype=float))
+    equation_error = Findings(metrics={"rmse_r_ddot": metrics.rmse(y_val, y_pred),
+                                       "r2_r_ddot": metrics.r2(y_val, y_pred)})
     resid = y[skip:split] - (matvec(X[skip:split], theta) + b)
-    validate(result, log.t, np.asarray(log.heading, dtype=float), np.asarray(log.rudder, dtype=float), split,
-             residual=resid, r_ddot=(y_val, y_pred, "ψ''' of the model (Eq. 29) vs the ESO's", split))
+    checked = validate(estimate.model, log.t, np.asarray(log.heading, dtype=float),
+                       np.asarray(log.rudder, dtype=float), split,
+                       residual=resid, r_ddot=(y_val, y_pred, "ψ''' of the model (Eq. 29) vs the ESO's", split))
 
-    warnings = result.warnings
+    mets = {**equation_error.metrics, **checked.metrics}
+    warnings = []
     if info["C"] is not None and info["tuning"] is not None:
         if info["C"] >= 0.5e10 or info["C"] <= 2e-2:
             warnings.append(f"tuned C = {info['C']:.3g} is at the edge of the search domain [1e-2, 1e10]")
@@ -248,18 +251,17 @@ def identify_article(log: Log, options: IdentifyOptions, method: str) -> Identif
         "transient_samples_dropped": skip, "n_train": info["n_train"], "n_val": n - split,
         "train_fraction": options.train_fraction, "intercept_as_rudder_offset_rad": b_delta,
     }
-    result.settings.update(settings)
-    result.runtime_s = time.perf_counter() - started
-    return result
+    return finish(estimate, equation_error, checked, Findings(settings=settings, warnings=tuple(warnings)),
+                  runtime_s=time.perf_counter() - started)
 
 
 def identify_rw_lssvr(log: Log, options: IdentifyOptions) -> IdentificationResult:
-    return identify_article(log, options, "rw-lssvr")
+    return _identify_article(log, options, "rw-lssvr")
 
 
 def identify_lssvr(log: Log, options: IdentifyOptions) -> IdentificationResult:
-    return identify_article(log, options, "lssvr")
+    return _identify_article(log, options, "lssvr")
 
 
 def identify_ls(log: Log, options: IdentifyOptions) -> IdentificationResult:
-    return identify_article(log, options, "ls")
+    return _identify_article(log, options, "ls")

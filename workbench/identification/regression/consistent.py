@@ -49,7 +49,8 @@ from workbench.identification.regression.lssvr import LSSVR, RWLSSVR
 from workbench.identification.options import IdentifyOptions
 from workbench.identification.regression.form import params_from_theta
 from workbench.identification.models.response import lag, simulate_heading
-from workbench.identification.result import IdentificationResult
+from workbench.identification.assembly import finish
+from workbench.identification.result import Estimate, Findings, IdentificationResult, Validation
 from workbench.identification.models.structures import SecondOrderModel
 from workbench.identification.quality.validation import validate
 
@@ -139,17 +140,16 @@ def _regress(X, y, method, options):
     return np.asarray(est.coef_), float(est.intercept_), settings
 
 
-def _finish(result, log, psi, delta, h, X, y, theta, b, n_train, k):
-    """Validation metrics (Eq. 32–33 on F·ψ''', heading fit) and plot series."""
+def _validation(model, log, psi, delta, X, y, theta, b, n_train, k) -> tuple[Findings, Validation, Findings]:
+    """(ψ''' metrics, Eq. 32–33 on F·ψ'''; the validation with heading fit and overlay; the samples used)."""
     val = slice(n_train, None)
     pred = X @ theta + b
-    if y[val].size > 1:
-        result.metrics["rmse_r_ddot"] = rmse(y[val], pred[val])
-        result.metrics["r2_r_ddot"] = r2(y[val], pred[val])
+    equation_error = Findings(metrics={"rmse_r_ddot": rmse(y[val], pred[val]), "r2_r_ddot": r2(y[val], pred[val])}
+                              if y[val].size > 1 else {})
     resid = y[k:n_train] - pred[k:n_train]
-    validate(result, log.t, psi, delta, n_train, residual=resid,
-             r_ddot=(y[val], pred[val], "F·ψ''' of the model (Eq. 29) vs the filtered heading's", n_train))
-    result.settings.update(train_samples=n_train, settle_samples_skipped=k)
+    checked = validate(model, log.t, psi, delta, n_train, residual=resid,
+                       r_ddot=(y[val], pred[val], "F·ψ''' of the model (Eq. 29) vs the filtered heading's", n_train))
+    return equation_error, checked, Findings(settings={"train_samples": n_train, "settle_samples_skipped": k})
 
 
 def _fit_svf(log: Log, options: IdentifyOptions, method: str) -> IdentificationResult:
@@ -169,31 +169,30 @@ def _fit_svf(log: Log, options: IdentifyOptions, method: str) -> IdentificationR
     X, y, k = cache[omega0]
     theta, b, settings = _regress(X[k:n_train], y[k:n_train], method, options)
     K, T1, T2, T3 = params_from_theta(theta)
-    result = _regression_result(f"svf-{method}", K, T1, T2, T3, theta, b)
-    result.settings.update(settings, svf_omega0=omega0)
-    _finish(result, log, psi, delta, h, X, y, theta, b, n_train, k)
-    result.runtime_s = time.perf_counter() - started
-    return result
+    estimate = _regression_estimate(f"svf-{method}", K, T1, T2, T3, theta, b)
+    return finish(estimate, Findings(settings={**settings, "svf_omega0": omega0}),
+                  *_validation(estimate.model, log, psi, delta, X, y, theta, b, n_train, k),
+                  runtime_s=time.perf_counter() - started)
 
 
-def fit_svf_ls(log, options):
+def identify_svf_ls(log: Log, options: IdentifyOptions) -> IdentificationResult:
     return _fit_svf(log, options, "ls")
 
 
-def fit_svf_lssvr(log, options):
+def identify_svf_lssvr(log: Log, options: IdentifyOptions) -> IdentificationResult:
     return _fit_svf(log, options, "lssvr")
 
 
-def fit_svf_rw_lssvr(log, options):
+def identify_svf_rw_lssvr(log: Log, options: IdentifyOptions) -> IdentificationResult:
     return _fit_svf(log, options, "rw-lssvr")
 
 
-def _regression_result(method, K, T1, T2, T3, theta, b):
-    """A result of a regression of Eq. 29: the intercept b (rad/s³) is the method's own estimate; the
+def _regression_estimate(method, K, T1, T2, T3, theta, b) -> Estimate:
+    """The estimate of a regression of Eq. 29: the intercept b (rad/s³) is the method's own estimate; the
     model simulates it as the equivalent rudder offset b/θ4."""
     offset = b / theta[3] if theta[3] != 0 else 0.0
-    return IdentificationResult(method=method, model=SecondOrderModel(K, T1, T2, T3, rudder_offset=offset),
-                                intercept=float(b), theta=np.asarray(theta, dtype=float))
+    return Estimate(method, SecondOrderModel(K, T1, T2, T3, rudder_offset=offset), intercept=float(b),
+                    theta=np.asarray(theta, dtype=float))
 
 
 # ----------------------------------------------------------------------------- instrumental variables
@@ -241,7 +240,7 @@ def _iv_covariance(Z, X, e, block):
     return A @ S @ A.T
 
 
-def fit_svf_iv(log: Log, options: IdentifyOptions) -> IdentificationResult:
+def identify_svf_iv(log: Log, options: IdentifyOptions) -> IdentificationResult:
     """SRIVC-style iterated IV estimate of (K, T1, T2, T3) with its covariance (module docstring)."""
     from workbench.identification.quality import uncertainty
 
@@ -289,14 +288,12 @@ def fit_svf_iv(log: Log, options: IdentifyOptions) -> IdentificationResult:
     resid = y[k:n_train] - A @ coef
     block = max(1, int(np.ceil(20.0 / omega0 / h)))
     cov = _iv_covariance(Z, A, resid, block)
-    result = _regression_result("svf-iv", K, T1, T2, T3, theta, b)
-    result.settings.update(svf_omega0=omega0, iterations=iterations, instrument_source=source,
-                           hac_block_samples=block)
-    _finish(result, log, psi, delta, h, X, y, theta, b, n_train, k)
-    uncertainty.attach_theta_covariance(result, theta, cov[:4, :4])
-    result.warnings = warnings + result.warnings
-    result.runtime_s = time.perf_counter() - started
-    return result
+    estimate = _regression_estimate("svf-iv", K, T1, T2, T3, theta, b)
+    used = Findings(settings={"svf_omega0": omega0, "iterations": iterations, "instrument_source": source,
+                              "hac_block_samples": block})
+    return finish(estimate, used, *_validation(estimate.model, log, psi, delta, X, y, theta, b, n_train, k),
+                  uncertainty.theta_intervals(estimate.model, theta, cov[:4, :4]),
+                  Findings(leading=tuple(warnings)), runtime_s=time.perf_counter() - started)
 
 
 def _start_params(theta):
