@@ -14,8 +14,9 @@ from workbench.experiments import manoeuvres as mn
 from workbench.identification import IdentifyOptions
 from workbench.identification.base import Identifier
 from workbench.identification.result import IdentificationResult
-from workbench.ship.vessels import PATROL, particulars
+from workbench.ship.vessels import PATROL
 from workbench.simulation import run as simulation
+from workbench.ship.fleet import vessel_named
 
 #: Methods whose log is a manoeuvre of their own kind; the others get a closed-loop multisine.
 ZIGZAG_ONLY = {"kempf"}
@@ -24,7 +25,7 @@ ZIGZAG_ONLY = {"kempf"}
 @pytest.fixture(scope="module")
 def logs():
     _, multisine = simulation.run(PATROL, excitation.default_excitation(PATROL), 120.0, dt=0.02)
-    traj, _ = mn.run_manoeuvre("zigzag10", PATROL, particulars("patrol"), None, dt=0.02, duration_s=80.0)
+    traj, _ = mn.run_manoeuvre("zigzag10", PATROL, vessel_named("patrol").particulars, None, dt=0.02, duration_s=80.0)
     return {"multisine": multisine, "zigzag": Log(traj.t, traj.psi, traj.delta)}
 
 

@@ -18,14 +18,15 @@ from workbench.experiments import manoeuvres as mn
 from workbench.experiments.kempf import kempf_kt
 from workbench.identification import IdentifyOptions
 from workbench.ship.gear import RudderLimits
-from workbench.ship.vessels import CARGO, NomotoParams, particulars
+from workbench.ship.vessels import CARGO, NomotoParams
 from workbench.simulation import run as simulation
+from workbench.ship.fleet import vessel_named
 
 
 def first_order_zigzag(K, T, dt, duration_s):
     """A 10/10 zigzag of the ship r/δ = K/(1 + T·s) (T2 = T3 cancel), rudder through the servo gear."""
     p = NomotoParams(K=K, T1=T, T2=3.0, T3=3.0, T_m=5.0, k_p=0.1)
-    traj, _ = mn.run_manoeuvre("zigzag10", p, particulars("cargo"), RudderLimits(servo_lag_s=0.5), dt=dt,
+    traj, _ = mn.run_manoeuvre("zigzag10", p, vessel_named("cargo").particulars, RudderLimits(servo_lag_s=0.5), dt=dt,
                                duration_s=duration_s)
     return Log(traj.t, traj.psi, traj.delta)
 
