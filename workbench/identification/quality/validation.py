@@ -1,11 +1,17 @@
 """Honest validation of an identified model (article Step 4, Eq. 32–33; method.md §5).
 
-For the held-out and short-horizon runs the model's initial state is never a
-free parameter that could absorb a ramp: it is read from the data by a local
-cubic fit of the heading (ψ0, r0, r'0). Returned as a :class:`~workbench.identification.result.Validation` (its ``metrics``):
+No run is fitted to the data it is scored on. The held-out run starts at the
+log's start from the state (ψ0, r0, r'0) fitted by least squares on the
+training part only, and runs on through the held-out part: the same run the
+selection scores (:func:`~workbench.identification.quality.selection.anchored_run`).
+A state read at the held-out start by a local cubic fit would be cheaper, but
+its r'0 error δr'0 leaves a heading offset δr'0·T1·T2 (0.7° for the cargo
+ship at 5·10⁻⁵ rad/s², what a cubic through 0.02° of noise gives), which
+says nothing about the model. The short-horizon runs do start from the state
+read locally (a horizon of 2·T1 is too short for a fit). Returned as a :class:`~workbench.identification.result.Validation` (its ``metrics``):
 
-* ``heading_fit_percent`` — free run from the state at the start of the
-  held-out part, scored on the held-out part (the selection's criterion);
+* ``heading_fit_percent`` — the free run from the training-fitted start, scored on the
+  held-out part (the selection's criterion);
 * ``heading_fit_whole_percent`` — free run over the whole log (the overlay), from the
   initial state and rudder offset fitted over the whole record (:func:`whole_record_run`;
   ``settings["whole_run_start"]`` has them beside the measured state);
@@ -78,7 +84,7 @@ def free_run(model, t, psi, delta, k: int, window: int) -> np.ndarray:
     return model.heading(t[k:], delta[k:], psi0, r0, r_dot0)
 
 
-def whole_record_run(model, t, psi, delta, window: int):
+def whole_record_run(model, t, psi, delta, window: int, fit_samples: int | None = None, fit_offset: bool = True):
     """(free run over the whole log, its start): the initial state and the rudder offset fitted over the whole record.
 
     The run starts from the state measured in the first seconds; ψ0, r0 (and r'0 for a
@@ -87,6 +93,9 @@ def whole_record_run(model, t, psi, delta, window: int):
     An error of a few noisy first seconds' r0 or r'0 would otherwise build a transient
     and an offset (or, near the integrator limit, a ramp) into the whole run that says
     nothing about the model; the fitted start is reported beside the measured one.
+
+    ``fit_samples``: fit on the first samples only (the training part; default the whole
+    record); ``fit_offset`` False keeps the model's own rudder offset.
     """
     from dataclasses import replace
 
@@ -109,9 +118,10 @@ def whole_record_run(model, t, psi, delta, window: int):
     d0 = float(getattr(model, "rudder_offset", 0.0) or 0.0)
     step = 1e-3 * max(float(np.std(delta)), 1e-6)
     try:
-        shifted = replace(model, rudder_offset=d0 + step).heading(t, delta, psi0, r0, r_dot0)
-        cols.append((shifted - base) / step)
-        names.append("delta0")
+        if fit_offset:
+            shifted = replace(model, rudder_offset=d0 + step).heading(t, delta, psi0, r0, r_dot0)
+            cols.append((shifted - base) / step)
+            names.append("delta0")
     except (TypeError, ValueError):
         pass
     S = np.column_stack(cols)
@@ -119,7 +129,8 @@ def whole_record_run(model, t, psi, delta, window: int):
         return base, start
     norm = np.linalg.norm(S, axis=0)
     norm[norm == 0] = 1.0
-    coef = np.linalg.lstsq(S / norm, psi - base, rcond=None)[0] / norm
+    rows = slice(0, psi.size if fit_samples is None else int(fit_samples))
+    coef = np.linalg.lstsq(S[rows] / norm, (psi - base)[rows], rcond=None)[0] / norm
     fitted = base + S @ coef
     moved = dict(zip(names, coef))
     start.update(psi0=psi0 + moved["psi0"], r0=r0 + moved["r0"],
@@ -185,7 +196,7 @@ def validate(model, t, psi, delta, n_train: int, residual=None, sigma_heading=No
     floor = noise_floor(psi[:n_train], sigma_heading)
     m["noise_floor_deg"] = float(np.rad2deg(floor))
     if psi.size - n_train >= 10:
-        held = free_run(model, t, psi, delta, n_train, window)
+        held = whole_record_run(model, t, psi, delta, window, fit_samples=n_train, fit_offset=False)[0][n_train:]
         m["heading_fit_percent"] = fit_percent(psi[n_train:], held)
         m["rmse_heading_deg"] = float(np.rad2deg(rmse(psi[n_train:], held)))
         T = abs(model.params()["T1"])
@@ -194,7 +205,7 @@ def validate(model, t, psi, delta, n_train: int, residual=None, sigma_heading=No
         m["prediction_fit_percent"] = short_horizon_fit(model, t, psi, delta, n_train, horizon, window)
         if m["heading_fit_percent"] < 0:
             warnings.append(
-                f"the free run from the measured initial state fits the held-out heading worse than its mean "
+                f"the model's free run fits the held-out heading worse than its mean "
                 f"(fit {m['heading_fit_percent']:.1f} %): the model does not predict this ship")
         if floor > 0 and m["rmse_heading_deg"] > FLOOR_FACTOR * np.rad2deg(floor):
             warnings.append(
