@@ -16,6 +16,7 @@ and window: the plot history they were read from rolls on (at 200× its
 from __future__ import annotations
 
 import math
+import dataclasses
 from dataclasses import dataclass
 from types import SimpleNamespace
 
@@ -30,7 +31,7 @@ from workbench.errors import InvalidParametersError
 from workbench.ship.vessels import particulars
 
 TITLES = {"zigzag10": "10/10 zigzag", "zigzag20": "20/20 zigzag", "turning": "Turning circle"}
-COLUMNS = ("t", "psi", "r", "delta_cmd", "north", "east")
+COLUMNS = ("t", "psi", "r", "delta_cmd", "north", "east", "delta")
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,10 @@ class ManoeuvreReport:
     markdown: str
     measures: object = None
     done: bool = False
+    name: str | None = None
+    vessel: str | None = None
+    run: dict | None = None  # the measured samples (SI copies, t from the start): the plots' data
+    label: str = ""  # the vessel and its parameters, naming a kept zigzag
 
 
 def _value(x: float, unit: str) -> str:
@@ -79,7 +84,8 @@ def measure_history(name: str, columns: dict, vessel: str, duration_s: float) ->
     t = np.asarray(columns["t"], dtype=float)
     if t.size < 3:
         return ManoeuvreReport(f"**{TITLES[name]}**: waiting for the first samples…")
-    traj = SimpleNamespace(**{k: np.asarray(columns[k], dtype=float) for k in COLUMNS[1:]}, t=t - t[0])
+    traj = SimpleNamespace(**{k: np.array(columns[k], dtype=float) for k in COLUMNS[1:] if k in columns},
+                           t=t - t[0])
     part = particulars(vessel)
     try:
         m = manoeuvres.measure(name, traj, part)
@@ -88,7 +94,7 @@ def measure_history(name: str, columns: dict, vessel: str, duration_s: float) ->
     elapsed = float(traj.t[-1])
     done = elapsed >= duration_s - 1e-6
     return ManoeuvreReport(measures_markdown(name, m, elapsed, duration_s, manoeuvres.applicability(part)),
-                           m, done)
+                           m, done, name, vessel, dict(traj.__dict__))
 
 
 def live_measures(session) -> ManoeuvreReport | None:
@@ -119,17 +125,24 @@ def live_measures(session) -> ManoeuvreReport | None:
     end = int(np.searchsorted(t, start_t + duration + session.dt, side="right"))
     columns = {k: h.column(k, 0, end) for k in COLUMNS}
     report = measure_history(name, columns, session.vessel, duration)
+    p = session.params
+    report = dataclasses.replace(report, label=f"{session.vessel}, K {p.K:.3g} 1/s, T1 {p.T1:.3g} T2 {p.T2:.3g} "
+                                               f"T3 {p.T3:.3g} s")
     if report.done:
         session.manoeuvre = None  # finished: the view keeps this report until the next set-up
     return report
 
 
 class ManoeuvreView:
-    """A Markdown table at the top of the Ship tab; hidden until a manoeuvre runs."""
+    """A Markdown table at the top of the Ship tab, and the run's plot below it
+    (:mod:`workbench.app.views.manoeuvre_plots`); hidden until a manoeuvre runs."""
 
     def __init__(self, gui: viser.GuiApi, container):
+        from workbench.app.views.manoeuvre_plots import ManoeuvrePlots
+
         with container:
             self.text = gui.add_markdown("", visible=False)
+        self.plots = ManoeuvrePlots(gui, container)
         self.report: ManoeuvreReport | None = None
 
     def show(self, report: ManoeuvreReport) -> None:
@@ -138,3 +151,9 @@ class ManoeuvreView:
         self.report = report if report.markdown else None
         self.text.content = report.markdown
         self.text.visible = bool(report.markdown)
+        if report.run is not None or not report.markdown:
+            self.plots.show(self.report)
+
+    def refresh(self) -> None:
+        """A keep or clear of the zigzag plot (loop thread, every push)."""
+        self.plots.refresh()

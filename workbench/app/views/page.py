@@ -112,6 +112,8 @@ class Page:
         if teach is not None:
             self.loop_view.update(*teach)
             self.ship_view.update(teach[0])
+        self.loop_view.refresh()
+        self.manoeuvre_view.refresh()
         if frame.status is not None:
             self.controls.status.content = frame.status
         if frame.gear is not None and self.controls.gear_state is not None:

@@ -5,7 +5,10 @@ Loop: a live pole–zero map of plant + steering gear + the chosen autopilot
 to the origin), a table of the modes with damping ratio ζ and natural
 frequency ωn, the closed-loop heading response to a set-point step with a
 grey ghost of the response before the last change, and the model's
-equations with the current numbers. Ship: the open-loop yaw-rate response
+equations with the current numbers; the root loci over k_p (and k_d for PD
+and PID), the open loop's Bode plot with its gain and phase margins
+(:mod:`workbench.app.views.loop_bode`), and kept step responses overlaid
+on the current one (:mod:`workbench.app.views.snapshots`). Ship: the open-loop yaw-rate response
 to a rudder step and the Bode plot of r/δ, second-order Nomoto against the
 first-order approximation T = T1 + T2 − T3. The numbers come from
 :mod:`workbench.experiments.responses`; this module only draws them.
@@ -20,7 +23,9 @@ from workbench.ship import autopilot as ap
 from workbench.ship.model import format_poles
 from workbench.experiments.responses import (closed_loop_map, closed_loop_step, critical_gain, open_loop_bode, open_loop_step)
 from workbench.ship.vessels import NomotoParams
-from workbench.app.views.locus import locus_caption, locus_svg, root_locus
+from workbench.app.views.locus import derivative_locus, locus_caption, locus_svg, root_locus
+from workbench.app.views.loop_bode import loop_bode
+from workbench.app.views.snapshots import COLOURS, DASH, Snapshot, Snapshots, gains_label
 from workbench.app.views.plots import COMMAND, GHOST, PREDICTED, TRUE, Chart, ChartSpec, Series
 
 RUDDER_STEP_DEG = 10.0
@@ -205,11 +210,18 @@ class LoopView:
             self.map = gui.add_html("")
             self.modes = gui.add_markdown("")
         self.step = Chart(gui, container, STEP_SPEC, 1.0, height=190)
+        self.snapshots = Snapshots(gui, container, "step response")
         with container:
             self.step_text = gui.add_markdown("")
             self.locus = gui.add_html("")
             self.locus_text = gui.add_markdown("")
+            self.kd_locus = gui.add_html("", visible=False)
+            self.kd_locus_text = gui.add_markdown("", visible=False)
+            self.bode = gui.add_html("")
+            self.margins_text = gui.add_markdown("")
             self.equations = gui.add_markdown("")
+        self.margins = None  # the margins shown (workbench.experiments.margins.Margins)
+        self._step = None  # (t, ψ shown, label) of the step response shown
         self._shown: NomotoParams | None = None
         self._autopilot: ap.Autopilot | None = None
         self._ghost = None
@@ -226,6 +238,12 @@ class LoopView:
         locus = root_locus(p, autopilot)
         self.locus.content = locus_svg(locus)
         self.locus_text.content = locus_caption(p, locus)
+        self.kd_locus.visible = self.kd_locus_text.visible = autopilot.has_derivative
+        if autopilot.has_derivative:
+            kd = derivative_locus(p, autopilot)
+            self.kd_locus.content = locus_svg(kd)
+            self.kd_locus_text.content = locus_caption(p, kd)
+        self.bode.content, self.margins_text.content, self.margins = loop_bode(p, autopilot)
         if vessel != self._vessel or self._duration is None:
             stable = m.poles[m.poles.real < 0]
             self._duration = 6.0 / max(float(np.abs(stable.real).min()), 1e-3) if stable.size else 100.0
@@ -233,13 +251,31 @@ class LoopView:
         t, psi = closed_loop_step(p, self._duration, autopilot=autopilot)
         self.step_text.content = step_text(t, psi)
         psi = np.clip(psi, -5.0, 5.0)  # an unstable loop diverges: keep the axis readable
-        data = {"now": psi, "ghost": self._ghost if self._ghost is not None else psi}
+        self._step = (t, psi, gains_label(vessel, p.k_p, autopilot))
+        self._draw_step()
+        self._ghost = psi
+        self._shown, self._autopilot = p, autopilot
+
+    def _draw_step(self) -> None:
+        t, psi, _ = self._step
+        kept = self.snapshots.kept
+        self.step.spec = ChartSpec(STEP_SPEC.title, STEP_SPEC.unit, STEP_SPEC.series + tuple(
+            Series(f"kept{i}", f"kept: {k.label}", COLOURS[i], DASH) for i, k in enumerate(kept)),
+            x_label=STEP_SPEC.x_label)
+        data = {"now": psi, "ghost": self._ghost if self._ghost is not None else psi,
+                **{f"kept{i}": k.on(t) for i, k in enumerate(kept)}}
         self.step.window_s = self._duration
         self.step.x_range = (0.0, self._duration)
         self.step.keys = ()  # rebuild: the range changes with the vessel
         self.step.show(t, data)
-        self._ghost = psi
-        self._shown, self._autopilot = p, autopilot
+
+    def refresh(self) -> None:
+        """Carry out a keep or clear asked for since the last push (loop thread)."""
+        if self.snapshots.pending is None or self._step is None:
+            return
+        t, psi, label = self._step
+        if self.snapshots.apply(Snapshot(label, t.copy(), psi.copy())):
+            self._draw_step()
 
 
 class ShipModelView:
