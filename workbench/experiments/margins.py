@@ -139,12 +139,14 @@ def unwrapped_phase_deg(p: NomotoParams, omega, autopilot: ap.Autopilot = ap.P) 
     return phase - 360.0 * np.round((phase[0] - start) / 360.0)
 
 
-def bode_band(p: NomotoParams, autopilot: ap.Autopilot = ap.P, points: int = 240) -> np.ndarray:
-    """ω (rad/s) from a tenth of the slowest corner of L to ten times the fastest, crossovers inside."""
+def bode_band(p: NomotoParams, autopilot: ap.Autopilot = ap.P, points: int = 240,
+              m: Margins | None = None) -> np.ndarray:
+    """ω (rad/s) from a tenth of the slowest corner of L to ten times the fastest, crossovers
+    (``m``, computed when not given) inside."""
     num, den = loop_polynomials(p, autopilot)
     corners = np.abs(np.concatenate([np.roots(num), np.roots(den)]))
     corners = corners[corners > 1e-9]
-    m = margins(p, autopilot)
+    m = margins(p, autopilot) if m is None else m
     corners = np.concatenate([corners, [w for w in (m.phase_crossover, m.gain_crossover) if np.isfinite(w)]])
     return np.logspace(math.log10(corners.min() / 10.0), math.log10(corners.max() * 10.0), points)
 

@@ -75,7 +75,7 @@ def bode_svg(omega: np.ndarray, mag_db: np.ndarray, phase_deg: np.ndarray, m: Ma
     for panel, (lo, hi), label in ((_MAG, (m_lo, m_hi), "|L| (dB)"), (_PHASE, (p_lo, p_hi), "∠L (°)")):
         out.append(f'<rect x="{_LEFT}" y="{panel[0]}" width="{_W - _LEFT - _RIGHT}" height="{panel[1] - panel[0]}" '
                    f'fill="none" stroke="#bbb"/>')
-        out.append(f'<text x="4" y="{panel[0] + 10}" font-size="10">{label}</text>')
+        out.append(f'<text x="{_LEFT + 4}" y="{panel[0] + 11}" font-size="10">{label}</text>')
         out.append(f'<text x="{_LEFT - 3}" y="{panel[0] + 10}" font-size="10" text-anchor="end">{hi:.0f}</text>')
         out.append(f'<text x="{_LEFT - 3}" y="{panel[1]}" font-size="10" text-anchor="end">{lo:.0f}</text>')
     for decade in range(math.ceil(lw0), math.floor(lw1) + 1):
@@ -116,6 +116,6 @@ def bode_svg(omega: np.ndarray, mag_db: np.ndarray, phase_deg: np.ndarray, m: Ma
 def loop_bode(p: NomotoParams, autopilot: ap.Autopilot = ap.P) -> tuple[str, str, Margins]:
     """(SVG, Markdown, margins) of the open loop the simulator runs with ``p`` and ``autopilot``."""
     m = margins(p, autopilot)
-    omega = bode_band(p, autopilot)
+    omega = bode_band(p, autopilot, m=m)
     mag = 20.0 * np.log10(np.abs(loop_response(p, omega, autopilot)))
     return bode_svg(omega, mag, unwrapped_phase_deg(p, omega, autopilot), m), margins_markdown(m), m

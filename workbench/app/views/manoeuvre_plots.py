@@ -52,14 +52,29 @@ def _text(x, y, text, colour="#111", anchor="start", size=10, cls=None) -> str:
     return f'<text{c} x="{x:.1f}" y="{y:.1f}" font-size="{size}" fill="{colour}" text-anchor="{anchor}">{text}</text>'
 
 
+def _first_after(t, change, start: float, sign: float, level: float) -> float:
+    """First t after ``start`` at which sign·change reaches ``level``, or NaN."""
+    if not math.isfinite(start):
+        return math.nan
+    hits = np.flatnonzero((t > start) & (sign * change >= level))
+    return float(t[hits[0]]) if hits.size else math.nan
+
+
 def zigzag_svg(t, psi, delta, m: ZigzagMeasures, kept=()) -> str:
     """Heading change and rudder (deg) against t (s from the first execute), executes and overshoots marked."""
     t = np.asarray(t, dtype=float)
     change = np.rad2deg(np.asarray(psi, dtype=float) - psi[0])
     rudder = np.rad2deg(np.asarray(delta, dtype=float))
     y = m.heading_deg
-    reach = 1.15 * max(float(np.nanmax(np.abs(change))), float(np.nanmax(np.abs(rudder))), y)
+    # Each overshoot ends where the heading change reaches the other side: the 2nd overshoot's at
+    # the fourth crossing of ±y°; the plot runs a little past it.
+    fourth = _first_after(t, change, m.time_to_third_execute_s, 1.0, y)
     t_end = float(t[-1]) if t[-1] > 0 else 1.0
+    if math.isfinite(fourth):
+        t_end = min(t_end, 1.3 * fourth)
+    keep = t <= t_end
+    t, change, rudder = t[keep], change[keep], rudder[keep]
+    reach = 1.15 * max(float(np.nanmax(np.abs(change))), float(np.nanmax(np.abs(rudder))), y)
     px = lambda v: _L + v / t_end * (_W - _L - _R)  # noqa: E731
     py = lambda v: _T + (reach - v) / (2 * reach) * (_H - _T - _B)  # noqa: E731
     out = [f'<rect x="{_L}" y="{_T}" width="{_W - _L - _R}" height="{_H - _T - _B}" fill="none" stroke="#bbb"/>',
@@ -86,15 +101,16 @@ def zigzag_svg(t, psi, delta, m: ZigzagMeasures, kept=()) -> str:
             out.append(_text(px(when) + 3, _H - _B - 4 - 11 * (n - 1), label, MARK, cls="execute-label"))
     for n, overshoot, start, stop, sign in ((1, m.first_overshoot_deg, m.time_to_second_execute_s,
                                              m.time_to_third_execute_s, 1.0),
-                                            (2, m.second_overshoot_deg, m.time_to_third_execute_s, math.inf, -1.0)):
-        if not (math.isfinite(overshoot) and math.isfinite(start)):
+                                            (2, m.second_overshoot_deg, m.time_to_third_execute_s, fourth, -1.0)):
+        if not (math.isfinite(overshoot) and math.isfinite(start) and math.isfinite(stop)):
             continue
         inside = (t >= start) & (t <= stop)
         when = float(t[inside][np.argmax(sign * change[inside])])
         out.append(f'<line class="overshoot" x1="{px(when):.1f}" y1="{py(sign * y):.1f}" x2="{px(when):.1f}" '
                    f'y2="{py(sign * (y + overshoot)):.1f}" stroke="{MARK}" stroke-width="3"/>')
         out.append(_text(px(when) + 4, py(sign * (y + overshoot)) - 4 * sign + (8 if sign < 0 else 0),
-                         f"{'1st' if n == 1 else '2nd'} overshoot {overshoot:.3g}°", MARK, cls="overshoot-label"))
+                         f"{'1st' if n == 1 else '2nd'} overshoot {overshoot:.3g}°", MARK,
+                         "end" if px(when) > 0.7 * _W else "start", cls="overshoot-label"))
     data = (f'data-first-overshoot="{m.first_overshoot_deg!r}" data-second-overshoot="{m.second_overshoot_deg!r}" '
             f'data-second-execute="{m.time_to_second_execute_s!r}" data-third-execute="{m.time_to_third_execute_s!r}"')
     return (f'<svg class="zigzag-plot" {data} width="100%" style="max-width: {_W}px" viewBox="0 0 {_W} {_H}" '
@@ -123,7 +139,7 @@ def turning_svg(t, psi, north, east, m, length_m: float) -> str:
            _text(_L, 14, f"Turning circle ({m.rudder_deg:g}° rudder): track in ship lengths L = {length_m:g} m, "
                          "original course up", size=11),
            _text(_L + size / 2, _H - 8, "across the original course (L)", anchor="middle"),
-           _text(12, _T + size / 2, "along (L)", anchor="middle")]
+           _text(_L - 4, _T + 10, "along", anchor="end"), _text(_L - 4, _T + 22, "(L) ↑", anchor="end")]
     aa, cc = _decimated(along, across)
     out.append(_polyline(px(cc), py(aa), HEADING, "turning-track"))
     out.append(f'<circle cx="{px(0):.1f}" cy="{py(0):.1f}" r="3" fill="{HEADING}"/>')
