@@ -167,5 +167,15 @@ def test_a_kept_step_response_stays_on_the_chart_after_a_change(page_720, shots)
     assert np.max(np.abs(data["kept"] - data["now"])) > 0.05  # two different responses
     page.get_by_text(f"kept: cargo, P k_p {p_before.k_p:.3g}").first.wait_for(timeout=15000)
     page.screenshot(path=str(shots / "loop-kept-step.png"))
+    # On the next vessel the kept response lies on that vessel's time axis (NaN past its own end).
+    session.controls.preset.value = "mariner"  # the dropdown, set as the page would
+    wait_for(lambda: view._vessel == "mariner", 15)
+    open_tab(page, "Loop")
+    wait_for(lambda: drawn() and data["x"][-1] != x[-1], 15)
+    expected = np.interp(data["x"], x, np.clip(before, -5, 5), left=np.nan, right=np.nan)
+    finite = np.isfinite(expected)
+    assert finite.sum() > 10
+    np.testing.assert_allclose(data["kept"][finite], expected[finite], atol=1e-5)
+    assert np.all(np.isnan(data["kept"][~finite]))
     page.get_by_role("button", name="Clear kept curves").click()
     wait_for(lambda: (lambda got: got is not None and len(got) == 3)(chart_data(page, view.step.uuid)), 15)
