@@ -35,6 +35,7 @@ from workbench.app import transfer
 from workbench.app.controls.panel import build_controls, omega0_text
 from workbench.app.state.jobs import IdentifyJob, request_for
 from workbench.app.state.live import LiveLoop
+from workbench.app.state.pacing import Pacer
 from workbench.app.views.page import Frame, Page
 from workbench.app.state.text import escape_markdown, plain_text
 from workbench.app.controls.lessons import LessonsMixin
@@ -105,7 +106,7 @@ class Session(LessonsMixin):
         self.changed_tick = None  # the tick at which a control last changed
         self.stale: set = set()  # views not yet drawn since the loop moved or a control changed
         self._last_advance = None
-        self._owed = 0.0  # simulation steps due but not yet taken
+        self.pacing = Pacer(self.dt, self.tick_s)  # steps owed to wall time; the tick period under load
         self._thread = threading.Thread(target=self._loop, daemon=True, name=f"workbench-session-{client.client_id}")
         self._show_poles(self.params)
         self._show_eso()
@@ -168,7 +169,7 @@ class Session(LessonsMixin):
                                + escape_markdown(self.last_error))
                 except Exception:
                     pass
-            next_tick += self.tick_s
+            next_tick += self.pacing.period()  # longer while the server is loaded
             delay = next_tick - time.monotonic()
             if delay < 0:
                 next_tick = time.monotonic()
@@ -194,17 +195,13 @@ class Session(LessonsMixin):
             s = self.settings
             now = time.monotonic()
             # Simulated time follows wall time × warp, however late or early this tick is.
-            wall = self.tick_s if self._last_advance is None else min(now - self._last_advance, 3 * self.tick_s)
+            wall = self.tick_s if self._last_advance is None else now - self._last_advance
             self._last_advance = now
             # A loop stopped because a state left its physical range takes no more steps: it would
             # only record its frozen last state until Reset.
             if self.running and self.held is None and self.live.sim.diverged is None:
-                self._owed += s.warp * wall / self.dt
-                n = int(self._owed)
-                # At least two samples a chunk: sensors.measure reads Δt from a trajectory's
-                # first two samples, so a one-sample chunk (an early wake-up at 1–5×) raised.
-                if n >= 2:
-                    self._owed -= n
+                n = self.pacing.steps(wall, s.warp)
+                if n:
                     self.live.advance(n)
                     self.mark_stale()
             frame = self._frame(s)
