@@ -38,6 +38,8 @@ from workbench.ship.vessels import preset
 from workbench.app.guard import HandshakeGuard, guarded_server, install_input_filter
 from workbench.app.views.scene import reset_camera
 from workbench.app.session import Session
+from workbench.app.state import unsaved
+from workbench.app.state.recording import recover_unsaved
 from workbench.data.logio import write_log_csv
 
 #: Where a closed tab's recording is kept unless ``serve(recordings=...)`` says otherwise.
@@ -128,6 +130,10 @@ def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", bloc
     if int(max_sessions) < 1:
         raise ValueError(f"max_sessions must be at least 1, got {max_sessions!r}")
     recordings = None if recordings is None else Path(recordings)
+    unsaved.use_folder(None if recordings is None else recordings / unsaved.FOLDER_NAME)
+    for path, samples in [] if recordings is None else recover_unsaved(recordings, recordings / unsaved.FOLDER_NAME):
+        print(f"Nomoto Workbench: recovered a recording a stopped server had not saved "
+              f"({samples} samples): {path}", flush=True)
     # A tab can close between a session's last push and its loop noticing; viser then warns
     # once per undeliverable message. Nothing is lost that anybody could see.
     warnings.filterwarnings("ignore", message="Queued a .* on a closed connection")

@@ -8,8 +8,10 @@ depends on the recorder:
 
 * the plot history (no spill) forgets them: the plots show a window far
   shorter than the capacity;
-* the log (``spill=True``) appends them to an anonymous temporary file
-  (removed by the OS when the session ends), so nothing recorded is lost:
+* the log (``spill=True``) has every chunk also written to a row file
+  as it is recorded (:mod:`~workbench.app.state.unsaved`: named in the
+  server's recordings folder, so a killed server's logs are recovered by
+  the next one, :func:`recover_unsaved`), so nothing recorded is lost:
   :meth:`Recorder.to_log` with ``include_spilled=True`` gives the whole
   recording back (the CSV saved when a tab closes), while identification
   and the EKF read the part in memory.
@@ -32,12 +34,16 @@ chunk of four hundred.
 
 from __future__ import annotations
 
-import tempfile
+import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
+from workbench.data.logio import write_log_csv
+from workbench.errors import WorkbenchError
 from workbench.data.records import Log
+from workbench.app.state.unsaved import RowFile, orphans, read_rows
 
 #: Columns of the recorded log (SI units; the CSV schema of ``identify``).
 LOG_COLUMNS = ("t", "heading", "rudder", "rudder_cmd", "heading_set")
@@ -62,7 +68,7 @@ class Recorder:
     columns : column names
     capacity : samples kept in memory
     dtypes : name → numpy dtype (default float64 for every column)
-    spill : move the oldest samples to a temporary file instead of forgetting them
+    spill : keep every sample in a row file too, so the oldest leave memory without being forgotten
     """
 
     def __init__(self, columns, capacity: int, dtypes: dict | None = None, spill: bool = False):
@@ -74,7 +80,7 @@ class Recorder:
         self.size = 0
         self.dropped = 0
         self.segments: list[Segment] = []
-        self._spill = tempfile.TemporaryFile(prefix="nomoto-recording-") if spill else None
+        self._spill = RowFile(self.columns) if spill else None
 
     def __len__(self) -> int:
         return self.size
@@ -85,7 +91,7 @@ class Recorder:
 
     @property
     def spilled(self) -> int:
-        """Samples moved to the temporary file (0 without spill)."""
+        """Samples no longer in memory, kept in the row file only (0 without spill)."""
         return self.dropped if self._spill is not None else 0
 
     def append(self, chunk: dict) -> None:
@@ -93,10 +99,13 @@ class Recorder:
         n = len(chunk[self.columns[0]])
         if n == 0:
             return
+        if self._spill is not None:
+            self._spill.append(np.column_stack([np.full(n, np.nan) if chunk.get(c) is None
+                                                else np.asarray(chunk[c], self.dtypes[c]).astype(np.float64)
+                                                for c in self.columns]))
         if n > self.capacity:
             self._drop(self.size)  # everything in memory is older than this chunk
-            head = {k: (None if v is None else v[:n - self.capacity]) for k, v in chunk.items()}
-            self._write_spill(head, n - self.capacity)
+            self.dropped += n - self.capacity
             chunk = {k: (None if v is None else v[-self.capacity:]) for k, v in chunk.items()}
             n = self.capacity
         if self.size + n > self.capacity:
@@ -113,20 +122,9 @@ class Recorder:
             column[self.size:self.size + n] = np.nan if value is None else value
         self.size += n
 
-    def _write_spill(self, chunk: dict, n: int) -> None:
-        """``n`` samples leave memory: to the temporary file, or forgotten without one."""
-        if n <= 0:
-            return
-        if self._spill is not None:
-            rows = np.column_stack([np.full(n, np.nan) if chunk.get(c) is None else np.asarray(chunk[c], float)
-                                    for c in self.columns])
-            self._spill.seek(0, 2)
-            rows.tofile(self._spill)
-        self.dropped += n
-
     def _drop(self, n: int) -> None:
         n = min(n, self.size)
-        self._write_spill({name: column[:n] for name, column in self._data.items()}, n)
+        self.dropped += n  # (already in the row file, if any)
         for column in self._data.values():
             column[:self.size - n] = column[n:self.size]
         self.size -= n
@@ -162,15 +160,13 @@ class Recorder:
         self.dropped = 0
         self.segments = []
         if self._spill is not None:
-            self._spill.truncate(0)
+            self._spill.clear()
 
     def spilled_columns(self) -> dict:
-        """The samples in the temporary file, column by column (float64), oldest first."""
+        """The samples no longer in memory, read back from the row file, column by column (float64)."""
         if not self.spilled:
             return {name: np.zeros(0) for name in self.columns}
-        self._spill.flush()
-        self._spill.seek(0)
-        rows = np.fromfile(self._spill, dtype=np.float64).reshape(-1, len(self.columns))
+        rows = self._spill.read(self.dropped)
         return {name: rows[:, i] for i, name in enumerate(self.columns)}
 
     def to_log(self, start: int = 0, meta: dict | None = None, include_spilled: bool = False) -> Log:
@@ -182,20 +178,56 @@ class Recorder:
             recent = self.column(name, start).astype(np.float64)
             return recent if old is None else np.concatenate([old[name], recent])
 
-        heading_set = col("heading_set")
-        rudder_cmd = col("rudder_cmd")
-        return Log(t=col("t"), heading=col("heading"), rudder=col("rudder"),
-                   rudder_cmd=None if np.all(np.isnan(rudder_cmd)) else rudder_cmd,
-                   heading_set=None if np.any(np.isnan(heading_set)) else heading_set,
-                   meta=dict(meta or {}))
+        return log_from_columns({name: col(name) for name in LOG_COLUMNS}, meta)
 
     def close(self) -> None:
-        """Release the memory and the temporary file."""
+        """Release the memory, and close and remove the row file."""
         if self._spill is not None:
             self._spill.close()
             self._spill = None
         self._data = {name: np.empty(0, dtype=dt) for name, dt in self.dtypes.items()}
         self.size = 0
+
+
+def log_from_columns(columns: dict, meta: dict | None = None) -> Log:
+    """A :class:`Log` of float64 :data:`LOG_COLUMNS` (a command column all NaN, or a set-point
+    with any NaN, was not recorded)."""
+    heading_set, rudder_cmd = columns["heading_set"], columns["rudder_cmd"]
+    return Log(t=columns["t"], heading=columns["heading"], rudder=columns["rudder"],
+               rudder_cmd=None if np.all(np.isnan(rudder_cmd)) else rudder_cmd,
+               heading_set=None if np.any(np.isnan(heading_set)) else heading_set,
+               meta=dict(meta or {}))
+
+
+def recover_unsaved(recordings: Path, folder: Path) -> list[tuple[Path, int]]:
+    """Turn the row files in ``folder`` that no live process holds (a killed server's tabs) into
+    saved recordings in ``recordings``, as a closed tab's CSV; ``(path, samples)`` of each.
+
+    A file that is not a log's row file, or holds fewer than two samples, is removed with nothing
+    saved; one whose CSV cannot be written is left for a later start.
+    """
+    recovered = []
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    for k, (path, fh) in enumerate(orphans(folder)):
+        try:
+            try:
+                columns, rows = read_rows(path)
+            except ValueError:
+                columns, rows = (), np.zeros((0, 0))
+            if set(LOG_COLUMNS) <= set(columns) and len(rows) >= 2:
+                log = log_from_columns({name: rows[:, columns.index(name)] for name in LOG_COLUMNS},
+                                       {"source": "workbench recording, recovered after its server stopped"})
+                target = recordings / f"nomoto_recovered_{stamp}_{k}.csv"
+                try:
+                    recordings.mkdir(parents=True, exist_ok=True)
+                    write_log_csv(log, target)
+                except (OSError, WorkbenchError):
+                    continue  # kept for a later start that can write
+                recovered.append((target, len(log)))
+            path.unlink()
+        finally:
+            fh.close()
+    return recovered
 
 
 class NoiseStream:
