@@ -11,7 +11,10 @@ leaves while its session is built takes it along.
 
 A blocking ``serve`` stops on SIGINT, SIGTERM or SIGHUP alike
 (:func:`serve_until_signal`): every open tab's recording is saved, then the
-server stops; a second signal exits at once.
+server stops; a second signal exits at once. A server killed outright
+cannot save; its tabs' row files stay in ``<recordings>/unsaved``
+(:mod:`workbench.app.state.unsaved`), and the next server started on that
+folder saves them as recordings before it serves.
 
 When a tab disconnects its loop stops, its recording is saved as a CSV log,
 and its memory is given back: the session drops every buffer and handle
