@@ -19,7 +19,6 @@ import pytest
 
 from workbench.bench.browser import open_tab, type_value, wait_for
 from workbench.experiments import manoeuvres
-from workbench.ship.fleet import vessel_named
 
 
 pytestmark = pytest.mark.browser
