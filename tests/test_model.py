@@ -81,6 +81,7 @@ def test_preset_lookup():
 @pytest.mark.parametrize("p", [CARGO, PATROL, MARINER], ids=lambda p: p.name)
 def test_r_ddot_is_the_state_space_row_of_eq1(p):
     """Truth: the r'' output of the python-control open-loop system at random states and inputs."""
+    p = p.with_(n3=0.0)  # the state-space system is the linear model (the mariner's cubic term is not in it)
     rng = np.random.default_rng(3)
     x = rng.normal(size=(4, 20)) * [[0.3], [0.01], [0.001], [0.2]]
     cmd, bias = rng.normal(size=20) * 0.2, rng.normal(size=20) * 0.05

@@ -34,8 +34,9 @@ are for orientation only.
 
 The linear Nomoto model carries K out to 35° of rudder and keeps the speed
 constant: its hard-over turns are tighter than a real hull's (a steady
-r' = K'·δ of 1.07 for the cargo preset, 2.36 for the mariner, where merchant
-ships reach 0.3–0.6). Its missing drift angle matters much less (the track
+r' = K'·δ of 1.07 for the cargo preset, 2.36 for a linear mariner, where merchant
+ships reach 0.3–0.6; the mariner preset's cubic term n3, fitted to its 3-DOF
+hull, brings it to 0.31). Its missing drift angle matters much less (the track
 follows the heading, :mod:`workbench.ship.kinematics`).
 """
 

@@ -135,7 +135,14 @@ PATROL = NomotoParams(K=-0.1724, T1=2.0875, T2=0.3179, T3=0.1830, T_m=1.0, k_p=0
 #: cargo preset's; k_p = 0.1 keeps the slow heading pair reasonably damped
 #: (poles −0.204, −0.124, −0.0048 ± 0.0117j 1/s, ζ ≈ 0.38; a P autopilot on a
 #: ship this sluggish gets less damped as k_p grows: ζ ≈ 0.26 at k_p = 0.3).
-MARINER = NomotoParams(K=0.185, T1=118.0, T2=7.8, T3=18.5, T_m=5.0, k_p=0.1, name="mariner")
+#: n3 = 2.9e4 s² (n3′ = n3·(U/L)² = 67) is the Norrbin cubic term fitted so that the preset's 35°
+#: turning circle has the advance and tactical diameter of the 3-DOF Chislett & Strøm-Tejsen model
+#: (:mod:`workbench.ship.mariner`) run with the same gear: 594 m and 1028 m there, within 1 % here
+#: (least squares on the log ratios; tests/test_mariner_calibration.py). Without it the linear K
+#: carries the turn to r′ = K′·35° = 2.36 and a 350 m tactical diameter; with it the steady r
+#: r + n3·r³ = K·δ is within 20 % of the 3-DOF hull's from 5° to 20° of rudder. The small-signal
+#: model (K, T1, T2, T3, the poles) is unchanged; the speed stays constant (no speed loss).
+MARINER = NomotoParams(K=0.185, T1=118.0, T2=7.8, T3=18.5, T_m=5.0, k_p=0.1, name="mariner", n3=2.9e4)
 
 PRESETS: dict[str, NomotoParams] = {p.name: p for p in (CARGO, PATROL, MARINER)}
 

@@ -73,13 +73,14 @@ def slider_range(field: str, value: float, K: float | None = None) -> tuple[floa
     The Norrbin terms of H(r) = n1·r + n3·r³ have ranges of their own: n1
     from −1 (directionally unstable) to 1.5, and n3 from 0 to where the
     cubic term is five times the linear one in a 10° rudder turn,
-    r = K·10° (``K`` is the preset's gain).
+    r = K·10° (``K`` is the preset's gain), or to five times a preset's own
+    n3 (the mariner's, fitted to its 3-DOF hull, is beyond the first).
     """
     if field == "n1":
         return -1.0, 1.5, 0.05
     if field == "n3":
         r_turn = abs(K if K else 0.1) * _N3_TURN_RAD
-        hi = float(f"{5.0 / r_turn ** 2:.1g}")
+        hi = float(f"{max(5.0 / r_turn ** 2, 5.0 * value):.1g}")
         return 0.0, hi, hi / 200
     if field == "k_p":
         hi = max(80 * value, 1.0)
