@@ -170,6 +170,10 @@ class Controls:
     # The ω0 tuning curve (:mod:`workbench.app.views.tuning`).
     sweep: object = None
     use_best: object = None
+    # The gear law (:mod:`workbench.app.controls.steering`) and the hull's speed (:mod:`workbench.app.controls.speed`).
+    gear_law: object = None
+    speed_kn: object = None
+    speed_text: object = None
 
     @property
     def omega0_rad_s(self) -> float:

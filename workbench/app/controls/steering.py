@@ -20,7 +20,8 @@ if TYPE_CHECKING:  # (type hints only: the tab state imports this module without
 from workbench.ship.autopilot import KINDS, suggested
 from workbench.errors import InvalidParametersError
 from workbench.ship.vessels import NomotoParams, particulars
-from workbench.app.state.settings import ENVIRONMENT_FIELDS, GEAR_FIELDS, AUTOPILOT_FIELDS, LIMITS, Settings
+from workbench.app.state.settings import (ENVIRONMENT_FIELDS, GEAR_FIELDS, GEAR_LAWS, AUTOPILOT_FIELDS, LIMITS,
+                                          Settings)
 
 #: Every physics field that has a control (the order they appear in the page).
 PHYSICS_CONTROLS = GEAR_FIELDS + AUTOPILOT_FIELDS + ENVIRONMENT_FIELDS
@@ -63,6 +64,11 @@ def build_physics_controls(gui: viser.GuiApi, params: NomotoParams, vessel_tab, 
         with gui.add_folder("Steering gear", expand_by_default=True):
             h["gear_limits"] = gui.add_checkbox("Rudder angle and rate limits on", initial_value=s.gear_limits,
                                                 hint="Off: the article's unlimited gear")
+            h["gear_law"] = gui.add_dropdown(
+                "Gear law", options=GEAR_LAWS, initial_value=s.gear_law,
+                hint="article gear: the T_m slider's lag within the rate limit (Eq. 3; 35° → −30° in 29.4 s "
+                     "at 2.32°/s); SOLAS servo: a 0.5 s servo in place of T_m, ramping at the rate limit "
+                     "(65°/2.32°/s = 28 s)")
             for field in ("rudder_limit_deg", "rudder_rate_deg_s"):
                 h[field] = _slider(gui, field, getattr(s, field))
             h["gear_state"] = gui.add_markdown("Rudder within its limits")

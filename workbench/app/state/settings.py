@@ -38,6 +38,9 @@ Fields (units in the name; the app-UI builds its controls from
 Steering physics (the simulator's options, :mod:`workbench.simulation.streaming`):
 
 ``gear_limits``                rudder angle and rate limits on (the default) or off (the article's gear)
+``gear_law``                   ``"article gear"`` (Eq. 3, the T_m slider's lag within the limits) or
+                               ``"SOLAS servo"`` (:mod:`workbench.ship.gear`: a rate-limited servo whose
+                               lag ``servo_lag_s``, default 0.5 s, stands in for T_m)
 ``rudder_limit_deg``           rudder angle limit ±, deg, 1–90 (preset default 35°)
 ``rudder_rate_deg_s``          steering-gear rate limit ±, deg/s, 0.1–100 (preset default, SOLAS 2.3°/s)
 ``controller``                 ``"p"`` (the article's Eq. 5), ``"pd"`` or ``"pid"`` (:mod:`workbench.ship.autopilot`)
@@ -53,6 +56,11 @@ Steering physics (the simulator's options, :mod:`workbench.simulation.streaming`
 ``wave_frequency``             wave peak frequency ω_w, rad/s, 0.1–3
 ``wave_damping``               wave response damping λ, 0.01–1
 
+The hull's speed (:mod:`workbench.app.state.speed`):
+
+``speed_kn``                   forward speed, kn, 1–40 (None: the preset's service speed); K and
+                               T1, T2, T3 follow through K′ = K·L/U, T′ = T·U/L (:mod:`workbench.ship.speed`)
+
 Every numeric field has its range in :data:`LIMITS`; a control named like a
 field in ``controls.Controls`` is bound to it by the session automatically.
 """
@@ -65,7 +73,7 @@ from dataclasses import dataclass, fields, replace
 from workbench.experiments import excitation
 from workbench.ship.autopilot import KINDS, Autopilot
 from workbench.ship.environment import Environment
-from workbench.ship.gear import RudderLimits, vessel_limits
+from workbench.ship.gear import SERVO_LAG_S, RudderLimits, vessel_limits
 from workbench.ship.vessels import RUDDER_LIMIT_DEG, SOLAS_RATE_DEG_S
 from workbench.identification import DEFAULT_METHOD, methods
 from workbench.observers import DISCRETISATIONS
@@ -81,6 +89,9 @@ def pace(vessel: str) -> tuple[int, float]:
     """(time warp, plot window in s) a tab starts with for the preset ``vessel``."""
     return PACE.get(vessel, PACE["cargo"])
 
+
+#: The gear laws the page offers: the article's Eq. 3 (the page's default), the SOLAS servo.
+GEAR_LAWS = ("article gear", "SOLAS servo")
 
 #: Bandwidth mode names of the ESO (Eq. 18–20: all poles at −ω0; or four free poles).
 ESO_MODES = ("bandwidth ω0", "four poles")
@@ -110,6 +121,7 @@ LIMITS: dict[str, tuple[float, float]] = {
     "wave_std_deg": (0.0, 10.0),
     "wave_frequency": (0.1, 3.0),
     "wave_damping": (0.01, 1.0),
+    "speed_kn": (1.0, 40.0),
 }
 
 #: Allowed values of every choice field.
@@ -119,6 +131,7 @@ CHOICES: dict[str, tuple] = {
     "discretisation": DISCRETISATIONS,
     "source": tuple(SOURCES),
     "controller": KINDS,
+    "gear_law": GEAR_LAWS,
 }
 
 
@@ -145,8 +158,8 @@ class Settings:
     gear_limits: bool = True
     rudder_limit_deg: float = RUDDER_LIMIT_DEG
     rudder_rate_deg_s: float = SOLAS_RATE_DEG_S
-    # the gear law: None is the article's Eq. 3 (the T_m slider's lag, within the SOLAS rate limit),
-    # which the page's sliders and teaching views describe; a lag makes it the rate-limited servo
+    # the SOLAS servo's lag when ``gear_law`` chooses it (None: SERVO_LAG_S); the article's gear
+    # (the page's default, which its sliders and teaching views describe) uses the T_m slider's
     servo_lag_s: float | None = None
     controller: str = "p"
     k_d: float = 0.0
@@ -160,6 +173,8 @@ class Settings:
     wave_std_deg: float = 0.0
     wave_frequency: float = 0.8
     wave_damping: float = 0.1
+    gear_law: str = GEAR_LAWS[0]
+    speed_kn: float | None = None  # None: the preset's service speed
 
     @classmethod
     def for_vessel(cls, vessel: str, period_s: float, scene_hz: float = 10.0) -> "Settings":
@@ -177,7 +192,9 @@ class Settings:
         """The steering gear's limits, or None when they are switched off."""
         if not self.gear_limits:
             return None
-        return RudderLimits(self.rudder_limit_deg, self.rudder_rate_deg_s, servo_lag_s=self.servo_lag_s)
+        servo = self.gear_law == GEAR_LAWS[1]
+        lag = (SERVO_LAG_S if self.servo_lag_s is None else self.servo_lag_s) if servo else None
+        return RudderLimits(self.rudder_limit_deg, self.rudder_rate_deg_s, servo_lag_s=lag)
 
     def autopilot(self) -> Autopilot:
         return Autopilot(self.controller, k_d=self.k_d, k_i=self.k_i, T_f=self.T_f)
@@ -192,7 +209,7 @@ class Settings:
 FIELD_NAMES = tuple(f.name for f in fields(Settings))
 BOOLEAN_FIELDS = ("show_ekf", "gear_limits")
 #: Fields that configure the simulator's gear, autopilot and environment.
-GEAR_FIELDS = ("gear_limits", "rudder_limit_deg", "rudder_rate_deg_s")
+GEAR_FIELDS = ("gear_limits", "gear_law", "rudder_limit_deg", "rudder_rate_deg_s")
 AUTOPILOT_FIELDS = ("controller", "k_d", "k_i", "T_f")
 ENVIRONMENT_FIELDS = ("disturbance_deg", "disturbance_variation_deg", "disturbance_period_s", "gust_deg",
                       "gust_time_s", "wave_std_deg", "wave_frequency", "wave_damping")
