@@ -43,6 +43,8 @@ from workbench.app.controls.binding import bindings, configure, on_setting, read
 from workbench.app.state.frames import build_frame, warning_text
 from workbench.app.state.settings import Settings
 from workbench.app.controls.vessel import apply_vessel_sliders, switch_preset
+from workbench.app.controls.speed import show_speed_text
+from workbench.app.state.speed import sailing, speed_mps
 
 
 
@@ -235,9 +237,12 @@ class Session(LessonsMixin):
         self.poke()
 
     def _show_poles(self, p: NomotoParams) -> None:
-        # the loop the simulator runs: with the servo gear its lag stands in for T_m
-        self.page.show_poles(gear_params(p, self.settings.limits()), self.vessel, self.settings.autopilot(),
-                             gear_lag_s=self.settings.limits().servo_lag_s if self.settings.limits() else None)
+        # the loop the simulator runs: the hull at the tab's speed; with the servo gear its lag stands in for T_m
+        speed_kn, limits = self.settings.speed_kn, self.settings.limits()
+        self.page.show_poles(gear_params(sailing(p, self.vessel, speed_kn), limits), self.vessel,
+                             self.settings.autopilot(), gear_lag_s=limits.servo_lag_s if limits else None,
+                             speed_mps=speed_mps(speed_kn, self.vessel))
+        show_speed_text(self.controls, p, self.vessel, speed_kn)
 
     def _show_eso(self) -> None:
         self.page.show_eso(self.live.eso, self.dt)

@@ -29,7 +29,8 @@ import numpy as np
 
 from workbench.ship import autopilot as ap
 from workbench.errors import InvalidParametersError
-from workbench.ship.model import first_order_approximation, plant_matrices, plant_poles, rudder_to_yaw_rate
+from workbench.ship.model import (first_order_approximation, plant_matrices, plant_poles, rudder_to_yaw_rate,
+                                  system_name)
 from workbench.ship.vessels import NomotoParams
 
 
@@ -46,7 +47,7 @@ def first_order(p: NomotoParams) -> control.TransferFunction:
         raise InvalidParametersError(
             f"the first-order approximation needs T = (T1 + T2)/n1 − T3 > 0, got {T:.4g} s "
             f"(T3 = {p.T3:g} s exceeds (T1 + T2)/n1)")
-    return control.tf([K], [T, 1.0], inputs="delta", outputs="r", name=f"{p.name}_first_order")
+    return control.tf([K], [T, 1.0], inputs="delta", outputs="r", name=system_name(p, "first_order"))
 
 
 def second_order(p: NomotoParams) -> control.TransferFunction:

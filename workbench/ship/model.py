@@ -78,6 +78,12 @@ def plant_matrices(p: NomotoParams):
     return a, b_cmd, b_bias
 
 
+def system_name(p: NomotoParams, what: str) -> str:
+    """A python-control system name for ``p`` (which refuses '.': a vessel at 5.144 m/s is named
+    ``… 5,144 m/s``)."""
+    return f"{p.name.replace('.', ',')}_{what}"
+
+
 def open_loop(p: NomotoParams) -> control.StateSpace:
     """Plant + steering gear, inputs ``[δ_c, δ0]``, outputs ``OUTPUTS``.
 
@@ -93,7 +99,7 @@ def open_loop(p: NomotoParams) -> control.StateSpace:
     import control
 
     return control.ss(a, b, c, d, inputs=["delta_cmd", "delta_bias"], outputs=list(OUTPUTS),
-                      states=list(STATES), name=f"{p.name}_open_loop")
+                      states=list(STATES), name=system_name(p, "open_loop"))
 
 
 def closed_loop(p: NomotoParams) -> control.StateSpace:
@@ -112,7 +118,7 @@ def closed_loop(p: NomotoParams) -> control.StateSpace:
     import control
 
     return control.ss(a_cl, b_cl, c, d, inputs=list(CLOSED_LOOP_INPUTS), outputs=list(OUTPUTS),
-                      states=list(STATES), name=f"{p.name}_closed_loop")
+                      states=list(STATES), name=system_name(p, "closed_loop"))
 
 
 def yaw_rate_polynomials(K: float, T1: float, T2: float, T3: float, n1: float = 1.0):
@@ -130,7 +136,7 @@ def rudder_to_yaw_rate(p: NomotoParams) -> control.TransferFunction:
     import control
 
     num, den = yaw_rate_polynomials(p.K, p.T1, p.T2, p.T3, p.n1)
-    return control.tf(num, den, inputs="delta", outputs="r", name=f"{p.name}_nomoto")
+    return control.tf(num, den, inputs="delta", outputs="r", name=system_name(p, "nomoto"))
 
 
 def plant_poles(p: NomotoParams) -> np.ndarray:

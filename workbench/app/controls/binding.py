@@ -17,12 +17,14 @@ from workbench.errors import InvalidParametersError
 from workbench.app.state.settings import (AUTOPILOT_FIELDS, ENVIRONMENT_FIELDS, FIELD_NAMES, GEAR_FIELDS, Settings, clean)
 from workbench.app.state.text import escape_markdown
 from workbench.app.controls.steering import show_gain, show_gain_boxes, suggested_gains
+from workbench.app.controls.speed import apply_speed
 
 #: Settings fields whose change rebuilds part of the live loop.
 EXCITATION_FIELDS = ("excitation", "amplitude_deg", "period_s")
 SENSOR_FIELDS = ("heading_noise_deg", "rudder_noise_deg", "outliers_percent")
 ESO_FIELDS = ("eso_mode", "omega0", "eso_poles", "discretisation")
 PHYSICS_FIELDS = GEAR_FIELDS + AUTOPILOT_FIELDS + ENVIRONMENT_FIELDS
+SPEED_FIELDS = ("speed_kn",)
 
 
 def bindings(c) -> dict:
@@ -32,7 +34,7 @@ def bindings(c) -> dict:
            "amplitude_deg": c.amplitude, "period_s": c.period, "heading_noise_deg": c.heading_noise,
            "rudder_noise_deg": c.rudder_noise, "outliers_percent": c.outliers, "eso_mode": c.eso_mode,
            "discretisation": c.discretisation, "show_ekf": c.ekf, "method": c.method, "source": c.source}
-    for field in PHYSICS_FIELDS:
+    for field in PHYSICS_FIELDS + SPEED_FIELDS:
         handle = getattr(c, field, None)
         if handle is not None:
             out[field] = handle
@@ -115,6 +117,8 @@ def apply_setting(session, field: str) -> None:
                 show_gains(session)
         if _apply_or_warn(session, "Steering", live.set_physics, s):
             session._show_poles(session.params)
+    elif field in SPEED_FIELDS:
+        apply_speed(session)
 
 
 def _apply_or_warn(session, what: str, change, settings) -> bool:

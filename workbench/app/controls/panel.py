@@ -24,6 +24,7 @@ from workbench.ship.vessels import PRESETS, NomotoParams
 from workbench.app.state.scenarios import DEFAULT_SCENARIO, SCENARIOS
 from workbench.app.state.settings import LIMITS, SOURCES, pace  # noqa: F401  (re-exported for the shell)
 from workbench.app.controls.steering import build_physics_controls
+from workbench.app.controls.speed import build_speed_controls
 
 #: (field, label) of the vessel sliders.
 VESSEL_FIELDS = (
@@ -220,6 +221,7 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
             lo, hi, step = slider_range(field, value, params.K)
             vessel[field] = gui.add_slider(label, min=lo, max=hi, step=step, initial_value=value)
         poles = gui.add_markdown("")
+        speed = build_speed_controls(gui, params)
     sea_tab = tabs.add_tab("Sensors")
     with sea_tab:
         heading_noise = gui.add_slider("Heading noise σ (deg)", *LIMITS["heading_noise_deg"], step=0.01,
@@ -271,4 +273,4 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
                     scene_rate, preset, reset_vessel, vessel, poles, excitation_choice, amplitude, period, heading_noise,
                     rudder_noise, outliers, eso_mode, omega0_slider, omega0_value, eso_poles, discretisation,
                     detail, eso_gains, ekf, method, source, identify, progress, identify_status, download_log,
-                    download_results, upload, upload_status, **physics, sweep=sweep, use_best=use_best)
+                    download_results, upload, upload_status, **physics, **speed, sweep=sweep, use_best=use_best)

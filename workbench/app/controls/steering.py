@@ -19,7 +19,7 @@ if TYPE_CHECKING:  # (type hints only: the tab state imports this module without
 
 from workbench.ship.autopilot import KINDS, suggested
 from workbench.errors import InvalidParametersError
-from workbench.ship.vessels import NomotoParams, particulars
+from workbench.ship.vessels import NomotoParams, Particulars, particulars
 from workbench.app.state.settings import (ENVIRONMENT_FIELDS, GEAR_FIELDS, GEAR_LAWS, AUTOPILOT_FIELDS, LIMITS,
                                           Settings)
 
@@ -150,12 +150,15 @@ def gear_text(saturated: bool, rate_limited: bool, limits) -> str:
     return f"Rudder within its limits (±{limits.max_angle_deg:g}°, ±{limits.max_rate_deg_s:.3g}°/s)"
 
 
-def nondimensional_text(p: NomotoParams, vessel: str) -> str:
-    """K' = K·L/U and T' = T·U/L of the vessel (its particulars L, U), for the Vessel tab."""
+def nondimensional_text(p: NomotoParams, vessel: str, speed_mps: float | None = None) -> str:
+    """K' = K·L/U and T' = T·U/L of the vessel (its particulars L, U; ``speed_mps`` the speed ``p`` is
+    for, default the preset's), for the Vessel tab."""
     try:
         part = particulars(vessel)
     except InvalidParametersError:
         return ""
+    if speed_mps is not None:
+        part = Particulars(part.length_m, speed_mps, part.rudder_limit, part.rudder_rate_limit, part.source)
     nd = part.nondimensional(p)
     k, t, t1, t2, t3 = (nd[key] for key in ("K'", "T'", "T1'", "T2'", "T3'"))
     return (f"**Nondimensional** (L = {part.length_m:.4g} m, U = {part.speed_mps:.3g} m/s): "

@@ -17,6 +17,7 @@ from workbench.ship.gear import vessel_limits
 from workbench.ship.vessels import NomotoParams, preset
 from workbench.app.controls.panel import VESSEL_FIELDS, pace, slider_range
 from workbench.app.controls.steering import show_physics, suggested_gains
+from workbench.app.controls.speed import show_speed, shown_kn
 from workbench.app.state.settings import clean_slider
 
 
@@ -40,7 +41,8 @@ def switch_preset(session, name: str) -> None:
     with session.lock:
         gear = vessel_limits(name)
         session.settings = replace(session.settings, warp=float(warp), window_s=float(window), period_s=float(period),
-                                rudder_limit_deg=gear.max_angle_deg, rudder_rate_deg_s=gear.max_rate_deg_s)
+                                rudder_limit_deg=gear.max_angle_deg, rudder_rate_deg_s=gear.max_rate_deg_s,
+                                speed_kn=shown_kn(name))  # the new preset at its own service speed
         if session.settings.controller != "p":  # another ship's PD/PID gains would not suit this one
             session.settings = replace(session.settings, **suggested_gains(p, session.settings.controller))
         session.vessel = name
@@ -50,6 +52,7 @@ def switch_preset(session, name: str) -> None:
     session._suspend = True
     try:
         show_physics(c, session.settings)  # the gear sliders show the new preset's limits
+        show_speed(c, name)
     finally:
         session._suspend = False
     session._show_poles(p)

@@ -23,6 +23,7 @@ from workbench.ship.vessels import NomotoParams
 from workbench.app.state.recording import LOG_COLUMNS, LOG_DTYPES, NoiseStream, Recorder
 from workbench.app.state.track import Track
 from workbench.app.state.settings import LIMITS, Settings
+from workbench.app.state.speed import sailing, speed_mps
 
 #: Columns of the plot history (SI units).
 #: ``disturbance`` is the true lumped disturbance (rad/s³, next to the ESO's z4), ``delta_env`` the
@@ -66,10 +67,11 @@ class LiveLoop:
                  record_samples: int = 450_000):
         self.dt = float(dt)
         self.vessel = vessel
-        self.params = params
+        self.hull = params  # at the service speed; ``params`` is the vessel at the tab's speed
+        self.params = sailing(params, vessel, settings.speed_kn)
         self.settings = settings
-        self.excitation = make_excitation(settings, params)
-        self.sim = self._simulator(params, settings)
+        self.excitation = make_excitation(settings, self.params)
+        self.sim = self._simulator(self.params, settings)
         self.noise = NoiseStream(lambda seed: sensor_model(self.settings, seed))
         self.eso = make_eso(settings, self.dt)
         self.rudder_observer = ChainObserver(RUDDER_OBSERVER_OMEGA, self.dt, "tustin", order=2)
@@ -86,7 +88,7 @@ class LiveLoop:
         """An unstable setting runs on (within the gear's limits) instead of being refused."""
         return StepSimulator(params, self.dt, excitation=self.excitation, limits=settings.limits(),
                              autopilot=settings.autopilot(), environment=settings.environment(),
-                             allow_unstable=True)
+                             speed=speed_mps(settings.speed_kn, self.vessel), allow_unstable=True)
 
     # ------------------------------------------------------------------ stepping
 
@@ -126,18 +128,32 @@ class LiveLoop:
     def set_vessel(self, vessel: str, params: NomotoParams, settings: Settings) -> None:
         """A new preset: new plant and excitation, the ship at rest."""
         self.vessel = vessel
-        self.params = params
+        self.hull = params
+        self.params = sailing(params, vessel, settings.speed_kn)
         self.settings = settings
-        self.excitation = make_excitation(settings, params)
-        self.sim = self._simulator(params, settings)
+        self.excitation = make_excitation(settings, self.params)
+        self.sim = self._simulator(self.params, settings)
         self.history.clear()  # the plots start afresh: no tail of the previous vessel
         self.reset()
 
     def set_params(self, params: NomotoParams) -> None:
-        """Change the plant from the next sample on; raises UnstableParametersError (nothing changed)."""
-        self.sim.set_params(params)
-        self.params = params
+        """Change the plant (at the service speed) from the next sample on; raises
+        UnstableParametersError (nothing changed)."""
+        scaled = sailing(params, self.vessel, self.settings.speed_kn)
+        self.sim.set_params(scaled)
+        self.hull, self.params = params, scaled
         self.record.mark(self.segment_label())
+
+    def set_speed(self, settings: Settings) -> None:
+        """Sail at ``settings.speed_kn`` from the next sample on: the hull rescaled through K′, T′ and
+        the path at the new speed, continuing from where the ship is."""
+        scaled = sailing(self.hull, self.vessel, settings.speed_kn)
+        self.sim.set_params(scaled)
+        speed = speed_mps(settings.speed_kn, self.vessel)
+        if speed is not None:
+            self.sim.speed = speed
+        self.settings, self.params = settings, scaled
+        self.record.mark(self.segment_label("speed"))
 
     def set_excitation(self, settings: Settings) -> None:
         """Raises InvalidParametersError (nothing changed) for an impossible manoeuvre."""

@@ -151,7 +151,8 @@ class Page:
         self.controls.warning.content = message or ""
         self.controls.warning.visible = bool(message)
 
-    def show_poles(self, p, vessel: str | None = None, autopilot=None, gear_lag_s: float | None = None) -> None:
+    def show_poles(self, p, vessel: str | None = None, autopilot=None, gear_lag_s: float | None = None,
+                   speed_mps: float | None = None) -> None:
         # Drawn by the loop thread's next push; the Loop tab follows the chosen controller.
         self._teach = (p, vessel or self._vessel, autopilot or ap.P)
         poles = ap.closed_loop_poles(p, autopilot or ap.P)
@@ -160,7 +161,7 @@ class Page:
             f"**Closed-loop poles (1/s):** {format_poles(poles)} — {word if word == 'stable' else f'**{word}**'}  \n"
             f"{(autopilot or ap.P).describe(p.k_p)}, sign follows K"
             + (f"; SOLAS servo gear, lag {gear_lag_s:g} s in place of T_m" if gear_lag_s else "") + "  \n"
-            + nondimensional_text(p, vessel or self._vessel))
+            + nondimensional_text(p, vessel or self._vessel, speed_mps))
 
     def show_eso(self, eso, dt: float) -> None:
         l1, l2, l3, l4 = eso.gains
