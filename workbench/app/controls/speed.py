@@ -29,7 +29,7 @@ def shown_kn(vessel: str) -> float:
 def build_speed_controls(gui: viser.GuiApi, params: NomotoParams) -> dict:
     """The speed slider and its readout (call inside the Vessel tab); field → handle."""
     lo, hi = LIMITS["speed_kn"]
-    slider = gui.add_slider("Speed U (kn; K and T1, T2, T3 follow through K′ = K·L/U, T′ = T·U/L)",
+    slider = gui.add_slider("Speed U (kn)",
                             min=lo, max=hi, step=SPEED_STEP_KN, initial_value=shown_kn(params.name))
     text = gui.add_markdown(speed_markdown(params, params.name, None))
     return {"speed_kn": slider, "speed_text": text}

@@ -16,7 +16,7 @@ and window: the plot history they were read from rolls on (at 200× its
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -74,13 +74,17 @@ def measures_markdown(name: str, m, elapsed_s: float, duration_s: float, scope: 
     return "\n".join([head, "", *rows, "", *crit, "", note])
 
 
-def measure_history(name: str, columns: dict, vessel: str, duration_s: float) -> ManoeuvreReport:
-    """Measure manoeuvre ``name`` on the history ``columns`` (SI arrays from its start)."""
+def measure_history(name: str, columns: dict, vessel: str, duration_s: float,
+                    speed_mps: float | None = None) -> ManoeuvreReport:
+    """Measure manoeuvre ``name`` on the history ``columns`` (SI arrays from its start); ``speed_mps``:
+    the speed sailed when it is not the preset's (the criteria's L/U and the distance run use it)."""
     t = np.asarray(columns["t"], dtype=float)
     if t.size < 3:
         return ManoeuvreReport(f"**{TITLES[name]}**: waiting for the first samples…")
     traj = SimpleNamespace(**{k: np.asarray(columns[k], dtype=float) for k in COLUMNS[1:]}, t=t - t[0])
     part = particulars(vessel)
+    if speed_mps is not None:
+        part = replace(part, speed_mps=float(speed_mps))
     try:
         m = manoeuvres.measure(name, traj, part)
     except (InvalidParametersError, ValueError, IndexError) as exc:
@@ -113,12 +117,12 @@ def live_measures(session) -> ManoeuvreReport | None:
         session.manoeuvre = None
         return ManoeuvreReport(f"**{TITLES[name]}** not measured: the simulation was reset or its start "
                                "left the plot history. Set up the scenario again.")
-    duration = manoeuvres.duration_for(name, session.params)
+    duration = manoeuvres.duration_for(name, session.live.params)  # the hull at the speed sailed
     # Measured over the manoeuvre's own duration: what the run does after it (a later rudder
     # step, say) is not part of it, so the finished measures stay put.
     end = int(np.searchsorted(t, start_t + duration + session.dt, side="right"))
     columns = {k: h.column(k, 0, end) for k in COLUMNS}
-    report = measure_history(name, columns, session.vessel, duration)
+    report = measure_history(name, columns, session.vessel, duration, session.live.sim.speed)
     if report.done:
         session.manoeuvre = None  # finished: the view keeps this report until the next set-up
     return report
