@@ -76,3 +76,29 @@ def test_a_preset_switch_sails_at_the_new_presets_service_speed(session):
     assert session.live.params == PATROL
     session.configure(speed_kn=400.0)  # clamped to the slider's range
     assert session.settings.speed_kn == 40.0 and session.live.sim.speed == pytest.approx(40.0 * KNOT_MPS)
+
+
+def test_a_zigzag_at_another_speed_is_measured_against_that_speeds_criteria(session):
+    """Truth: the same manoeuvre run offline on ``at_speed(CARGO, U)`` with the particulars at U
+    (MSC.137(76)'s 10/10 first-overshoot limit 5° + ½·L/U between L/U of 10 and 30 s)."""
+    from workbench.app.views.manoeuvre import live_measures
+    from workbench.experiments import manoeuvres
+    from workbench.ship.vessels import Particulars
+
+    session.apply_scenario("10/10 zigzag")
+    session.configure(speed_kn=10.0)
+    u = 10.0 * KNOT_MPS
+    scaled = at_speed(CARGO, u).params
+    duration = manoeuvres.duration_for("zigzag10", scaled)
+    session.advance(int(duration / session.dt) + 2)
+    with session.lock:
+        report = live_measures(session)
+    assert report.done
+    part = PARTICULARS["cargo"]
+    at_u = Particulars(part.length_m, u, part.rudder_limit, part.rudder_rate_limit)
+    _, offline = manoeuvres.run_manoeuvre("zigzag10", scaled, at_u, session.settings.limits(), dt=session.dt,
+                                          duration_s=duration)
+    live = report.measures
+    assert live.first_overshoot_deg == pytest.approx(offline.first_overshoot_deg, abs=0.05)
+    assert live.distance_to_second_execute_m == pytest.approx(offline.distance_to_second_execute_m, rel=2e-3)
+    assert live.criteria[0].limit == pytest.approx(5.0 + 0.5 * part.length_m / u, rel=1e-12)
