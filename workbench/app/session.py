@@ -45,6 +45,8 @@ from workbench.app.state.frames import build_frame, warning_text
 from workbench.app.state.settings import Settings
 from workbench.app.controls.vessel import apply_vessel_sliders, switch_preset
 from workbench.ship.fleet import Vessel, vessel_named
+from workbench.app.controls.speed import show_speed_text
+from workbench.app.state.speed import sailing, speed_mps
 
 
 
@@ -82,13 +84,13 @@ class Session:
         self.lock = threading.RLock()
         self.vessel = vessel_named(vessel)  # the ship chosen; self.params are its constants now
         self.params = self.vessel.params
-        self.controls = build_controls(self.gui, self.params, scene_hz)
+        self.controls = build_controls(self.gui, self.vessel, scene_hz)
         self.observer_detail = False
         self.manoeuvre = None  # (name, start t, excitation key) of a manoeuvre being measured
         if scenario is not None:  # what a new tab starts with (None: the controls' plain defaults)
             lessons.scenario_controls(self, SCENARIOS[scenario], keep_vessel=True)
         self.settings = read_settings(self.controls, self.vessel)
-        self.live = LiveLoop(self.params, self.settings, self.dt, record_samples)
+        self.live = LiveLoop(self.params, self.vessel, self.settings, self.dt, record_samples)
         self.job = IdentifyJob(f"workbench-identify-{client.client_id}")
         self.running = True
         self.held: str | None = None
@@ -222,9 +224,12 @@ class Session:
         self.poke()
 
     def _show_poles(self, p: NomotoParams) -> None:
-        # the loop the simulator runs: with the servo gear its lag stands in for T_m
-        self.page.show_poles(gear_params(p, self.settings.limits()), self.vessel, self.settings.autopilot(),
-                             gear_lag_s=self.settings.limits().servo_lag_s if self.settings.limits() else None)
+        # the loop the simulator runs: the hull at the tab's speed; with the servo gear its lag stands in for T_m
+        speed_kn, limits = self.settings.speed_kn, self.settings.limits()
+        self.page.show_poles(gear_params(sailing(p, self.vessel, speed_kn), limits), self.vessel,
+                             self.settings.autopilot(), gear_lag_s=limits.servo_lag_s if limits else None,
+                             speed_mps=speed_mps(speed_kn, self.vessel))
+        show_speed_text(self.controls, p, self.vessel, speed_kn)
 
     def _show_eso(self) -> None:
         self.page.show_eso(self.live.eso, self.dt)

@@ -20,10 +20,12 @@ import viser
 from workbench.experiments import excitation
 from workbench.identification import DEFAULT_METHOD, methods
 from workbench.observers import DISCRETISATIONS
-from workbench.ship.vessels import PRESETS, NomotoParams
+from workbench.ship.fleet import Vessel
+from workbench.ship.vessels import PRESETS
 from workbench.app.state.scenarios import DEFAULT_SCENARIO, SCENARIOS
 from workbench.app.state.settings import LIMITS, SOURCES, pace  # noqa: F401  (re-exported for the shell)
 from workbench.app.controls.steering import build_physics_controls
+from workbench.app.controls.speed import build_speed_controls
 
 #: (field, label) of the vessel sliders.
 VESSEL_FIELDS = (
@@ -73,13 +75,14 @@ def slider_range(field: str, value: float, K: float | None = None) -> tuple[floa
     The Norrbin terms of H(r) = n1·r + n3·r³ have ranges of their own: n1
     from −1 (directionally unstable) to 1.5, and n3 from 0 to where the
     cubic term is five times the linear one in a 10° rudder turn,
-    r = K·10° (``K`` is the preset's gain).
+    r = K·10° (``K`` is the preset's gain), or to five times a preset's own
+    n3 (the mariner's, fitted to its 3-DOF hull, is beyond the first).
     """
     if field == "n1":
         return -1.0, 1.5, 0.05
     if field == "n3":
         r_turn = abs(K if K else 0.1) * _N3_TURN_RAD
-        hi = float(f"{5.0 / r_turn ** 2:.1g}")
+        hi = float(f"{max(5.0 / r_turn ** 2, 5.0 * value):.1g}")
         return 0.0, hi, hi / 200
     if field == "k_p":
         hi = max(80 * value, 1.0)
@@ -169,16 +172,21 @@ class Controls:
     # The ω0 tuning curve (:mod:`workbench.app.views.tuning`).
     sweep: object = None
     use_best: object = None
+    # The gear law (:mod:`workbench.app.controls.steering`) and the hull's speed (:mod:`workbench.app.controls.speed`).
+    gear_law: object = None
+    speed_kn: object = None
+    speed_text: object = None
 
     @property
     def omega0_rad_s(self) -> float:
         return float(10.0 ** self.omega0.value)
 
 
-def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10.0,
+def build_controls(gui: viser.GuiApi, vessel: Vessel, scene_hz: float = 10.0,
                    omega0: float = 45.0) -> Controls:
-    """Add the whole panel to ``gui`` for a session that starts with ``params``."""
-    warp0, window0 = pace(params.name)
+    """Add the whole panel to ``gui`` for a session that starts with ``vessel``."""
+    params = vessel.params
+    warp0, window0 = pace(vessel.key)
     status = gui.add_markdown("Starting…")
     warning = gui.add_markdown("", visible=False)
     tabs = gui.add_tab_group()
@@ -206,7 +214,7 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
                                     initial_value=scene_hz)
     vessel_tab = tabs.add_tab("Vessel")
     with vessel_tab:
-        preset = gui.add_dropdown("Vessel preset", options=tuple(PRESETS), initial_value=params.name)
+        preset = gui.add_dropdown("Vessel preset", options=tuple(PRESETS), initial_value=vessel.key)
         reset_vessel = gui.add_button("Reset K … n3 to the preset", icon=viser.Icon.ARROW_BACK_UP,
                                       hint="Every slider below back to the preset's value; the ship starts at rest")
         vessel = {}
@@ -215,6 +223,7 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
             lo, hi, step = slider_range(field, value, params.K)
             vessel[field] = gui.add_slider(label, min=lo, max=hi, step=step, initial_value=value)
         poles = gui.add_markdown("")
+        speed = build_speed_controls(gui, vessel)
     sea_tab = tabs.add_tab("Sensors")
     with sea_tab:
         heading_noise = gui.add_slider("Heading noise σ (deg)", *LIMITS["heading_noise_deg"], step=0.01,
@@ -224,7 +233,7 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
         outliers = gui.add_slider("Heading outliers (% of samples, 5–20° spikes)", min=0.0, max=10.0,
                                   step=0.1, initial_value=0.0)
 
-    physics = build_physics_controls(gui, params, vessel_tab, sea_tab)
+    physics = build_physics_controls(gui, vessel, vessel_tab, sea_tab)
     with tabs.add_tab("Observer"):
         omega0_slider = gui.add_slider(
             "ESO bandwidth, log10(ω0 in rad/s)", min=LOG_OMEGA0[0], max=LOG_OMEGA0[1], step=0.01,
@@ -266,4 +275,4 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
                     scene_rate, preset, reset_vessel, vessel, poles, excitation_choice, amplitude, period, heading_noise,
                     rudder_noise, outliers, eso_mode, omega0_slider, omega0_value, eso_poles, discretisation,
                     detail, eso_gains, ekf, method, source, identify, progress, identify_status, download_log,
-                    download_results, upload, upload_status, **physics, sweep=sweep, use_best=use_best)
+                    download_results, upload, upload_status, **physics, **speed, sweep=sweep, use_best=use_best)

@@ -17,9 +17,12 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:  # (type hints only: the tab state imports this module without a GUI)
     import viser
 
+from dataclasses import replace
+
 from workbench.ship.autopilot import KINDS, suggested
 from workbench.ship.vessels import NomotoParams
-from workbench.app.state.settings import ENVIRONMENT_FIELDS, GEAR_FIELDS, AUTOPILOT_FIELDS, LIMITS, Settings
+from workbench.app.state.settings import (ENVIRONMENT_FIELDS, GEAR_FIELDS, GEAR_LAWS, AUTOPILOT_FIELDS, LIMITS,
+                                          Settings)
 from workbench.ship.fleet import Vessel
 
 #: Every physics field that has a control (the order they appear in the page).
@@ -54,15 +57,20 @@ def _slider(gui: viser.GuiApi, field: str, value: float):
     return handle
 
 
-def build_physics_controls(gui: viser.GuiApi, params: NomotoParams, vessel_tab, sea_tab) -> dict:
+def build_physics_controls(gui: viser.GuiApi, vessel: Vessel, vessel_tab, sea_tab) -> dict:
     """Add the "Steering gear" and "Autopilot" folders to ``vessel_tab`` and "Sea and wind" to
     ``sea_tab``; returns field → handle."""
-    s = Settings.for_vessel(params.name, 1.0)
+    s = Settings.for_vessel(vessel, 1.0)
     h = {}
     with vessel_tab:
         with gui.add_folder("Steering gear", expand_by_default=True):
             h["gear_limits"] = gui.add_checkbox("Rudder angle and rate limits on", initial_value=s.gear_limits,
                                                 hint="Off: the article's unlimited gear")
+            h["gear_law"] = gui.add_dropdown(
+                "Gear law", options=GEAR_LAWS, initial_value=s.gear_law,
+                hint="article gear: the T_m slider's lag within the rate limit (Eq. 3; 35° → −30° in 29.4 s "
+                     "at 2.32°/s); SOLAS servo: a 0.5 s servo in place of T_m, ramping at the rate limit "
+                     "(65°/2.32°/s = 28 s)")
             for field in ("rudder_limit_deg", "rudder_rate_deg_s"):
                 h[field] = _slider(gui, field, getattr(s, field))
             h["gear_state"] = gui.add_markdown("Rudder within its limits")
@@ -133,9 +141,12 @@ def show_gain_boxes(controls, controller: str) -> None:
             handle.visible = field in GAINS_USED.get(controller, tuple(NUMBERS))
 
 
-def nondimensional_text(p: NomotoParams, vessel: Vessel) -> str:
-    """K' = K·L/U and T' = T·U/L of constants ``p`` at ``vessel``'s particulars L, U, for the Vessel tab."""
+def nondimensional_text(p: NomotoParams, vessel: Vessel, speed_mps: float | None = None) -> str:
+    """K' = K·L/U and T' = T·U/L of constants ``p`` at ``vessel``'s particulars L, U (``speed_mps`` the
+    speed ``p`` is for, default the preset's), for the Vessel tab."""
     part = vessel.particulars
+    if speed_mps is not None:
+        part = replace(part, speed_mps=float(speed_mps))
     nd = part.nondimensional(p)
     k, t, t1, t2, t3 = (nd[key] for key in ("K'", "T'", "T1'", "T2'", "T3'"))
     return (f"**Nondimensional** (L = {part.length_m:.4g} m, U = {part.speed_mps:.3g} m/s): "
