@@ -182,11 +182,11 @@ class Controls:
         return float(10.0 ** self.omega0.value)
 
 
-def build_controls(gui: viser.GuiApi, vessel: Vessel, scene_hz: float = 10.0,
+def build_controls(gui: viser.GuiApi, ship: Vessel, scene_hz: float = 10.0,
                    omega0: float = 45.0) -> Controls:
-    """Add the whole panel to ``gui`` for a session that starts with ``vessel``."""
-    params = vessel.params
-    warp0, window0 = pace(vessel.key)
+    """Add the whole panel to ``gui`` for a session that starts with ``ship``."""
+    params = ship.params
+    warp0, window0 = pace(ship.key)
     status = gui.add_markdown("Starting…")
     warning = gui.add_markdown("", visible=False)
     tabs = gui.add_tab_group()
@@ -214,7 +214,7 @@ def build_controls(gui: viser.GuiApi, vessel: Vessel, scene_hz: float = 10.0,
                                     initial_value=scene_hz)
     vessel_tab = tabs.add_tab("Vessel")
     with vessel_tab:
-        preset = gui.add_dropdown("Vessel preset", options=tuple(PRESETS), initial_value=vessel.key)
+        preset = gui.add_dropdown("Vessel preset", options=tuple(PRESETS), initial_value=ship.key)
         reset_vessel = gui.add_button("Reset K … n3 to the preset", icon=viser.Icon.ARROW_BACK_UP,
                                       hint="Every slider below back to the preset's value; the ship starts at rest")
         vessel = {}
@@ -223,7 +223,7 @@ def build_controls(gui: viser.GuiApi, vessel: Vessel, scene_hz: float = 10.0,
             lo, hi, step = slider_range(field, value, params.K)
             vessel[field] = gui.add_slider(label, min=lo, max=hi, step=step, initial_value=value)
         poles = gui.add_markdown("")
-        speed = build_speed_controls(gui, vessel)
+        speed = build_speed_controls(gui, ship)
     sea_tab = tabs.add_tab("Sensors")
     with sea_tab:
         heading_noise = gui.add_slider("Heading noise σ (deg)", *LIMITS["heading_noise_deg"], step=0.01,
@@ -233,7 +233,7 @@ def build_controls(gui: viser.GuiApi, vessel: Vessel, scene_hz: float = 10.0,
         outliers = gui.add_slider("Heading outliers (% of samples, 5–20° spikes)", min=0.0, max=10.0,
                                   step=0.1, initial_value=0.0)
 
-    physics = build_physics_controls(gui, vessel, vessel_tab, sea_tab)
+    physics = build_physics_controls(gui, ship, vessel_tab, sea_tab)
     with tabs.add_tab("Observer"):
         omega0_slider = gui.add_slider(
             "ESO bandwidth, log10(ω0 in rad/s)", min=LOG_OMEGA0[0], max=LOG_OMEGA0[1], step=0.01,

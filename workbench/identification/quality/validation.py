@@ -35,6 +35,9 @@ from workbench.identification.result import PARAMETER_NAMES, Overlay, Validation
 
 #: A held-out RMSE more than this many times the noise floor means the model misses the dynamics.
 FLOOR_FACTOR = 10.0
+#: A noise floor below this, deg, is a noise-free log: the floor is then no scale for an error (a ratio
+#: of 10⁷ says nothing a noise-free log does not).
+NOISE_FREE_DEG = 1e-3
 #: Ljung–Box p-value below which residuals are called not white.
 WHITE_P = 0.01
 #: Degree of the local polynomial the initial state is read from (a cubic keeps r'0 unbiased
@@ -207,11 +210,12 @@ def validate(model, t, psi, delta, n_train: int, residual=None, sigma_heading=No
             warnings.append(
                 f"the model's free run fits the held-out heading worse than its mean "
                 f"(fit {m['heading_fit_percent']:.1f} %): the model does not predict this ship")
-        if floor > 0 and m["rmse_heading_deg"] > FLOOR_FACTOR * np.rad2deg(floor):
-            warnings.append(
-                f"held-out heading error {m['rmse_heading_deg']:.3g}° RMS is "
-                f"{m['rmse_heading_deg'] / np.rad2deg(floor):.0f}× the noise floor {np.rad2deg(floor):.2g}°: "
-                f"the {model.structure} model misses part of the dynamics")
+        floor_deg = float(np.rad2deg(floor))
+        if m["rmse_heading_deg"] > FLOOR_FACTOR * max(floor_deg, NOISE_FREE_DEG):
+            against = (f"{m['rmse_heading_deg'] / floor_deg:.0f}× the noise floor {floor_deg:.2g}°"
+                       if floor_deg >= NOISE_FREE_DEG else f"on a noise-free log (floor below {NOISE_FREE_DEG:g}°)")
+            warnings.append(f"held-out heading error {m['rmse_heading_deg']:.3g}° RMS is {against}: "
+                            f"the {model.structure} model misses part of the dynamics")
     if residual is not None and np.size(residual) > 20:
         q, p = ljung_box(np.asarray(residual)[:: max(1, np.size(residual) // 5000)])
         m["residual_whiteness_p"] = p
