@@ -35,9 +35,11 @@ from pathlib import Path
 import viser
 
 from workbench.ship.vessels import preset
+from workbench.app.controls.classroom import ClassroomHub
 from workbench.app.guard import HandshakeGuard, guarded_server, install_input_filter
 from workbench.app.views.scene import reset_camera
 from workbench.app.session import Session
+from workbench.app.state.classroom import start_lines as classroom_start_lines
 from workbench.data.logio import write_log_csv
 
 #: Where a closed tab's recording is kept unless ``serve(recordings=...)`` says otherwise.
@@ -104,7 +106,7 @@ def full_message(max_sessions: int) -> str:
 
 def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", block: bool = True,
           recordings: Path | str | None = DEFAULT_RECORDINGS, max_sessions: int = DEFAULT_MAX_SESSIONS,
-          allow_origins=(), **session_options) -> viser.ViserServer:
+          allow_origins=(), classroom: bool = False, **session_options) -> viser.ViserServer:
     """Start the workbench.
 
     Parameters
@@ -117,6 +119,7 @@ def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", bloc
     recordings : folder where a closed tab's recording is saved as CSV (None: not saved)
     max_sessions : tabs served at once; one more is told the server is full
     allow_origins : page origins allowed besides the server's own (``"*"``: any)
+    classroom : one lecturer token, printed at start (:mod:`workbench.app.controls.classroom`)
     session_options : passed to :class:`Session` (``dt``, ``push_hz``, ``record_samples``)
 
     Returns
@@ -152,10 +155,11 @@ def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", bloc
     server.workbench_sessions = tabs.sessions
     server.workbench_recordings = recordings
     server.workbench_guard = guard
+    tabs.classroom = server.workbench_classroom = ClassroomHub(tabs) if classroom else None
     if block:
-        serve_until_signal(server, f"Nomoto Workbench: http://"
-                                   f"{'localhost' if host in ('127.0.0.1', 'localhost') else host}:"
-                                   f"{server.get_port()}  (Ctrl-C to stop)")
+        address = f"http://{'localhost' if host in ('127.0.0.1', 'localhost') else host}:{server.get_port()}"
+        serve_until_signal(server, f"Nomoto Workbench: {address}  (Ctrl-C to stop)" if not classroom else
+                           classroom_start_lines(address, tabs.classroom.state.token))
     return server
 
 
@@ -179,6 +183,7 @@ class Tabs:
         self.lock = threading.Lock()
         self.closing = False
         self.server: viser.ViserServer | None = None
+        self.classroom: ClassroomHub | None = None
         self.ghosts_closed = 0  # sessions whose client left while they were being built
         self._connecting = 0  # connect callbacks running now
         self._unpaired: dict[int, int] = {}  # client → connect callbacks seen minus disconnects seen
@@ -250,12 +255,16 @@ class Tabs:
             return
         reset_camera(client, vessel)
         session.start()
+        if self.classroom is not None:
+            self.classroom.join(session)
 
     def disconnect(self, client_id: int) -> None:
         with self.lock:
             self._pair(client_id, -1)
             session = self.sessions.pop(client_id, None)
             self.refused.discard(client_id)
+        if self.classroom is not None:
+            self.classroom.leave(client_id)
         if session is not None:
             close_session(session, self.recordings)
 

@@ -27,7 +27,7 @@ def _serve(args) -> int:
     if args.max_sessions < 1:
         raise WorkbenchError(f"--max-sessions must be at least 1, got {args.max_sessions}")
     serve(host=args.host, port=args.port, vessel=args.vessel, block=True, max_sessions=args.max_sessions,
-          allow_origins=tuple(args.allow_origin), **saving)
+          allow_origins=tuple(args.allow_origin), classroom=args.classroom, **saving)
     return 0
 
 
@@ -92,6 +92,9 @@ def build_parser() -> Parser:
         p.add_argument("--allow-origin", action="append", default=[], metavar="ORIGIN",
                        help="also accept pages from ORIGIN, e.g. http://lab.example:8080 ('*': any); "
                             "by default only the workbench's own address may connect")
+        p.add_argument("--classroom", action="store_true",
+                       help="one lecturer pushes lessons to every tab and sees a roster; prints the "
+                            "student link and the lecturer token once")
         p.set_defaults(func=_serve)
 
     serve_args(sub.add_parser("serve", help="start the browser workbench"))
