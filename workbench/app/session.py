@@ -39,6 +39,7 @@ from workbench.app.views.page import Frame, Page
 from workbench.app.state.text import escape_markdown, plain_text
 from workbench.app.controls.lessons import LessonsMixin
 from workbench.app.state.scenarios import DEFAULT_SCENARIO, SCENARIOS
+from workbench.app.controls.batch_identify import BatchIdentify
 from workbench.app.controls.binding import bindings, configure, on_setting, read_settings
 from workbench.app.state.frames import build_frame, warning_text
 from workbench.app.state.settings import Settings
@@ -144,6 +145,7 @@ class Session(LessonsMixin):
         plot history stay in memory until a full garbage collection.
         """
         self.stop()
+        self.batch.cancel()
         with self.lock:
             if self.live is not None:
                 self.live.release()
@@ -274,6 +276,7 @@ class Session(LessonsMixin):
         c.download_results.on_click(lambda e: self._download_results(e.client or self.client))
         transfer.guard_uploads(self.gui, c.upload, self._on_upload_start)
         c.upload.on_upload(lambda _: self._on_upload())
+        self.batch = BatchIdentify(self, c.batch)
 
     def _toggle_run(self) -> None:
         with self.lock:

@@ -24,6 +24,7 @@ from workbench.ship.vessels import PRESETS, NomotoParams
 from workbench.app.state.scenarios import DEFAULT_SCENARIO, SCENARIOS
 from workbench.app.state.settings import LIMITS, SOURCES, pace  # noqa: F401  (re-exported for the shell)
 from workbench.app.controls.steering import build_physics_controls
+from workbench.app.controls.batch_identify import build_batch_controls
 
 #: (field, label) of the vessel sliders.
 VESSEL_FIELDS = (
@@ -169,6 +170,8 @@ class Controls:
     # The ω0 tuning curve (:mod:`workbench.app.views.tuning`).
     sweep: object = None
     use_best: object = None
+    # Many uploaded logs, one table (:mod:`workbench.app.controls.batch_identify`).
+    batch: object = None
 
     @property
     def omega0_rad_s(self) -> float:
@@ -262,8 +265,9 @@ def build_controls(gui: viser.GuiApi, params: NomotoParams, scene_hz: float = 10
             upload = gui.add_upload_button("Upload log CSV", icon=viser.Icon.UPLOAD, mime_type="text/csv")
             upload_status = gui.add_markdown("CSV columns: `time_s`, `heading_deg`, `rudder_deg` "
                                              "(optional `rudder_cmd_deg`, `heading_set_deg`).")
+        batch = build_batch_controls(gui)
     return Controls(status, warning, scenario, apply_scenario, scenario_text, run, reset, warp, window, camera,
                     scene_rate, preset, reset_vessel, vessel, poles, excitation_choice, amplitude, period, heading_noise,
                     rudder_noise, outliers, eso_mode, omega0_slider, omega0_value, eso_poles, discretisation,
                     detail, eso_gains, ekf, method, source, identify, progress, identify_status, download_log,
-                    download_results, upload, upload_status, **physics, sweep=sweep, use_best=use_best)
+                    download_results, upload, upload_status, **physics, sweep=sweep, use_best=use_best, batch=batch)
