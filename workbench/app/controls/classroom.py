@@ -30,12 +30,21 @@ from workbench.app.state.scenarios import SCENARIOS
 
 #: Roster refreshes per second.
 ROSTER_HZ = 1.0
-#: Student tabs a push sets up at once (their sessions have locks of their own).
-PUSH_THREADS = 8
+#: Student tabs a push sets up at once, at most (their sessions have locks of their own). One thread
+#: each: while every tab's loop streams, the push's share of the interpreter grows with its threads.
+PUSH_THREADS = 32
 
 
 def apply_lesson(session, lesson: state.Lesson) -> None:
-    """Set ``session`` up as ``lesson`` says: scenario, preset, vessel sliders, then every lesson setting."""
+    """Set ``session`` up as ``lesson`` says: scenario, preset, vessel sliders, then every lesson setting.
+
+    Its page's updates leave as one batch: one wake-up of viser's sender instead of a few hundred.
+    """
+    with session.client.atomic():
+        _apply_lesson(session, lesson)
+
+
+def _apply_lesson(session, lesson: state.Lesson) -> None:
     session.apply_scenario(lesson.scenario)
     if session.vessel != lesson.vessel:
         session.set_preset(lesson.vessel)
@@ -171,7 +180,7 @@ class ClassroomHub:
             panel.show_lesson(lesson)
             with self.lock:
                 students = [p for t, p in self.panels.items() if not self.state.is_lecturer(t)]
-            with ThreadPoolExecutor(PUSH_THREADS, thread_name_prefix="classroom-push") as pool:
+            with ThreadPoolExecutor(max(1, min(PUSH_THREADS, len(students))), thread_name_prefix="classroom-push") as pool:
                 done = list(pool.map(lambda p: self._apply(p, lesson), students))
         self.last_push = {"lesson": lesson.number, "students": len(students), "reached": sum(done)}
         panel.status.content = (f"**Lesson {lesson.number} pushed** to {sum(done)} of {len(students)} "
