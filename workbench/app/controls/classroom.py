@@ -110,12 +110,14 @@ class TabPanel:
         self.status.content = "**You are the lecturer.** Set up your lesson in this tab, then push it."
         gui = self.gui
         with self.folder:
-            self.push_button = gui.add_button("Push my lesson to every student", icon=viser.Icon.SEND,
-                                              hint="Vessel, scenario and settings of this tab, to every student tab")
-            self.download = gui.add_button("Download roster CSV", icon=viser.Icon.DOWNLOAD)
-            self.roster = gui.add_markdown(state.roster_markdown(self.hub.roster()))
-        self.push_button.on_click(lambda _: self.hub.push(self.tab))
-        self.download.on_click(lambda e: self._send_roster(e.client or self.session.client))
+            push = gui.add_button("Push my lesson to every student", icon=viser.Icon.SEND,
+                                  hint="Vessel, scenario and settings of this tab, to every student tab")
+            download = gui.add_button("Download roster CSV", icon=viser.Icon.DOWNLOAD)
+            roster = gui.add_markdown(state.roster_markdown(self.hub.roster()))
+        push.on_click(lambda _: self.hub.push(self.tab))
+        download.on_click(lambda e: self._send_roster(e.client or self.session.client))
+        self.roster, self.download = roster, download
+        self.push_button = push  # last: the lecturer's panel is complete once this is set
         self.hub.start_refresh()
 
     def _send_roster(self, client) -> None:
