@@ -115,18 +115,53 @@ def unlock(client, panel, token: str, timeout_s: float = 20.0) -> None:
     wait_for(lambda: panel.push_button is not None, timeout_s)
 
 
+def _pool_main(port: int, n: int, lessons: int) -> None:
+    """The student tabs, in a process of their own (their reading must not load the server's
+    interpreter): connects ``n`` listening clients, says ``ready``, then prints one JSON line
+    per lesson 1 … ``lessons`` with the time each client's socket carried it."""
+    import json
+
+    clients = []
+    for _ in range(n):
+        client = ListeningClient(port)
+        for k in range(1, lessons + 1):
+            client.watch(lesson_marker(k))
+        clients.append(client)
+    print("ready", flush=True)
+    for k in range(1, lessons + 1):
+        marker = lesson_marker(k)
+        while any(c.seen(marker) is None for c in clients):
+            time.sleep(0.005)
+        print(json.dumps({"lesson": k, "seen": [c.seen(marker) for c in clients]}), flush=True)
+    for client in clients:
+        client.close()
+
+
 def run_push(n_tabs: int, pushes: int = 3, stream_s: float = 10.0, vessel: str = "cargo") -> dict:
-    """Push ``pushes`` lessons to ``n_tabs`` streaming student tabs; the arrival times."""
+    """Push ``pushes`` lessons to ``n_tabs`` streaming student tabs; the arrival times (s from the click).
+
+    The students are raw clients in a separate process; CLOCK_MONOTONIC is the machine's, so
+    their arrival times and the click's compare directly.
+    """
+    import json
+    import subprocess
+    import sys
+
     from workbench.app.server import serve, shutdown
     from workbench.app.state.scenarios import SCENARIOS
     from workbench.bench.browser import wait_for
 
     server = serve(host="127.0.0.1", port=0, vessel=vessel, block=False, recordings=None, classroom=True)
+    pool = None
     try:
         hub = server.workbench_classroom
         (lecturer, lpanel), = open_classroom(server, 1)
         unlock(lecturer, lpanel, hub.state.token)
-        students = open_classroom(server, n_tabs)
+        pool = subprocess.Popen([sys.executable, "-m", "workbench.bench.classroom", "--pool", str(server.get_port()),
+                                 str(n_tabs), str(pushes)], stdout=subprocess.PIPE, text=True)
+        if pool.stdout.readline().strip() != "ready":
+            raise RuntimeError("the student clients did not start")
+        wait_for(lambda: len(hub.panels) == n_tabs + 1, 120)
         cpu0, wall0 = os.times(), time.monotonic()
         time.sleep(stream_s)  # the tabs stream as they would in a lesson
         t = os.times()
@@ -135,22 +170,24 @@ def run_push(n_tabs: int, pushes: int = 3, stream_s: float = 10.0, vessel: str =
         slowest, medians = [], []
         for k in range(pushes):
             lpanel.session.controls.scenario.value = names[(k + 1) % len(names)]
-            marker = lesson_marker((hub.state.lesson.number if hub.state.lesson else 0) + 1)
-            for client, _ in students:
-                client.watch(marker)
             clicked = time.monotonic()
             lecturer.click(lpanel.push_button)
-            wait_for(lambda: all(c.seen(marker) is not None for c, _ in students), 120, 0.01)
-            delays = [c.seen(marker) - clicked for c, _ in students]
+            report = json.loads(pool.stdout.readline())
+            delays = [seen - clicked for seen in report["seen"]]
             slowest.append(max(delays))
             medians.append(statistics.median(delays))
             time.sleep(2.0)
-        for client, _ in students + [(lecturer, lpanel)]:
-            client.close()
+        lecturer.close()
         return {"tabs": n_tabs, "pushes": pushes, "push_to_all_s_max": max(slowest),
                 "push_to_all_s_each": slowest, "push_median_s_each": medians,
                 "server_cpu_percent_streaming": 100 * cpu, "loadavg": os.getloadavg()}
     finally:
+        if pool is not None:
+            try:
+                pool.wait(30)  # it ends by itself after the last lesson
+            except subprocess.TimeoutExpired:
+                pool.kill()  # a run that failed part-way: its clients wait for lessons never pushed
+                pool.wait()
         shutdown(server)
 
 
@@ -158,4 +195,7 @@ if __name__ == "__main__":
     import json
     import sys
 
-    print(json.dumps(run_push(int(sys.argv[1]) if len(sys.argv) > 1 else 10), indent=1))
+    if sys.argv[1:2] == ["--pool"]:
+        _pool_main(*map(int, sys.argv[2:5]))
+    else:
+        print(json.dumps(run_push(int(sys.argv[1]) if len(sys.argv) > 1 else 10), indent=1))

@@ -148,7 +148,7 @@ class ClassroomHub:
             self.panels[session.client_id] = panel
         lesson = self.state.lesson
         if lesson is not None:
-            self._apply(panel, lesson)
+            self._apply(panel, self._hold(session), lesson)
         return panel
 
     def leave(self, tab: int) -> None:
@@ -156,13 +156,25 @@ class ClassroomHub:
             self.panels.pop(tab, None)
         self.state.forget(tab)
 
-    def _apply(self, panel: TabPanel, lesson: state.Lesson) -> bool:
+    @staticmethod
+    def _hold(session) -> bool:
+        """Stop ``session`` stepping (its page still updates); whether it was running."""
+        with session.lock:
+            running, session.running = session.running, False
+        return running
+
+    def _apply(self, panel: TabPanel, running: bool, lesson: state.Lesson) -> bool:
+        session = panel.session
         try:
-            apply_lesson(panel.session, lesson)
+            apply_lesson(session, lesson)
             panel.show_lesson(lesson)
             return True
         except Exception:  # noqa: BLE001 - a tab closing meanwhile: its session is gone, the others go on
             return False
+        finally:
+            with session.lock:
+                session.running = running
+            session.poke()
 
     def push(self, tab: int) -> state.Lesson | None:
         """Push lecturer ``tab``'s lesson to every student tab; None (nothing done) unless ``tab`` is one."""
@@ -182,8 +194,12 @@ class ClassroomHub:
             panel.show_lesson(lesson)
             with self.lock:
                 students = [p for t, p in self.panels.items() if not self.state.is_lecturer(t)]
-            with ThreadPoolExecutor(max(1, min(PUSH_THREADS, len(students))), thread_name_prefix="classroom-push") as pool:
-                done = list(pool.map(lambda p: self._apply(p, lesson), students))
+            # Every student's ship restarts at rest with the lesson anyway: the loops stop stepping
+            # until their tab is set up, so the push has the interpreter mostly to itself.
+            running = [self._hold(p.session) for p in students]
+            with ThreadPoolExecutor(max(1, min(PUSH_THREADS, len(students))),
+                                    thread_name_prefix="classroom-push") as pool:
+                done = list(pool.map(lambda pr: self._apply(*pr, lesson), zip(students, running)))
         self.last_push = {"lesson": lesson.number, "students": len(students), "reached": sum(done)}
         panel.status.content = (f"**Lesson {lesson.number} pushed** to {sum(done)} of {len(students)} "
                                 f"student tab(s).")
