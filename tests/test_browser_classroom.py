@@ -34,7 +34,7 @@ def classroom_server():
 
 def test_the_lecturer_unlocks_in_the_page_and_pushes_to_a_student(chromium_context, classroom_server):
     hub = classroom_server.workbench_classroom
-    page, lecturer = open_workbench(chromium_context, classroom_server)
+    page, lecturer = open_workbench(chromium_context, classroom_server, timeout_s=60)
     (student, spanel), = open_classroom(classroom_server, 1)
     try:
         wait_for(lambda: lecturer.client_id in hub.panels, 20)

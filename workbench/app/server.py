@@ -135,6 +135,7 @@ def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", bloc
     # once per undeliverable message. Nothing is lost that anybody could see.
     warnings.filterwarnings("ignore", message="Queued a .* on a closed connection")
     tabs = Tabs(max_sessions, recordings)
+    tabs.classroom = ClassroomHub(tabs) if classroom else None
     guard = HandshakeGuard(host, allow_origins, tabs.admit_handshake)
     server = guarded_server(guard, host=host, port=port, label="Nomoto Workbench", verbose=False)
     tabs.server = server
@@ -155,7 +156,7 @@ def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", bloc
     server.workbench_sessions = tabs.sessions
     server.workbench_recordings = recordings
     server.workbench_guard = guard
-    tabs.classroom = server.workbench_classroom = ClassroomHub(tabs) if classroom else None
+    server.workbench_classroom = tabs.classroom
     if block:
         address = f"http://{'localhost' if host in ('127.0.0.1', 'localhost') else host}:{server.get_port()}"
         serve_until_signal(server, f"Nomoto Workbench: {address}  (Ctrl-C to stop)" if not classroom else

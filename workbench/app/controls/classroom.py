@@ -146,6 +146,9 @@ class ClassroomHub:
         panel = TabPanel(self, session)
         with self.lock:
             self.panels[session.client_id] = panel
+        if session.client_id not in self.tabs.sessions:  # the tab left while this was built
+            self.leave(session.client_id)
+            return panel
         lesson = self.state.lesson
         if lesson is not None:
             self._apply(panel, self._hold(session), lesson)
