@@ -30,9 +30,9 @@ from workbench.app.state.scenarios import SCENARIOS
 
 #: Roster refreshes per second.
 ROSTER_HZ = 1.0
-#: Student tabs a push sets up at once, at most (their sessions have locks of their own). One thread
-#: each: while every tab's loop streams, the push's share of the interpreter grows with its threads.
-PUSH_THREADS = 32
+#: Student tabs a push sets up at once (their sessions have locks of their own; 4 and 32 measured
+#: the same with 30 tabs: the interpreter, not the threads, is the limit).
+PUSH_THREADS = 8
 
 
 def apply_lesson(session, lesson: state.Lesson) -> None:
