@@ -167,7 +167,7 @@ def run_push(n_tabs: int, pushes: int = 3, stream_s: float = 10.0, vessel: str =
         t = os.times()
         cpu = (t.user + t.system - cpu0.user - cpu0.system) / (time.monotonic() - wall0)
         names = list(SCENARIOS)
-        slowest, medians = [], []
+        slowest, medians, set_up = [], [], []
         for k in range(pushes):
             lpanel.session.controls.scenario.value = names[(k + 1) % len(names)]
             clicked = time.monotonic()
@@ -176,10 +176,12 @@ def run_push(n_tabs: int, pushes: int = 3, stream_s: float = 10.0, vessel: str =
             delays = [seen - clicked for seen in report["seen"]]
             slowest.append(max(delays))
             medians.append(statistics.median(delays))
+            wait_for(lambda: hub.last_push and hub.last_push["lesson"] == report["lesson"], 60)
+            set_up.append(hub.last_push["set_up_s"])
             time.sleep(2.0)
         lecturer.close()
         return {"tabs": n_tabs, "pushes": pushes, "push_to_all_s_max": max(slowest),
-                "push_to_all_s_each": slowest, "push_median_s_each": medians,
+                "push_to_all_s_each": slowest, "push_median_s_each": medians, "set_up_all_s_each": set_up,
                 "server_cpu_percent_streaming": 100 * cpu, "loadavg": os.getloadavg()}
     finally:
         if pool is not None:

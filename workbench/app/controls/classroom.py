@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from concurrent.futures import ThreadPoolExecutor
 
 import viser
@@ -199,11 +200,13 @@ class ClassroomHub:
                 students = [p for t, p in self.panels.items() if not self.state.is_lecturer(t)]
             # Every student's ship restarts at rest with the lesson anyway: the loops stop stepping
             # until their tab is set up, so the push has the interpreter mostly to itself.
+            started = time.monotonic()
             running = [self._hold(p.session) for p in students]
             with ThreadPoolExecutor(max(1, min(PUSH_THREADS, len(students))),
                                     thread_name_prefix="classroom-push") as pool:
                 done = list(pool.map(lambda pr: self._apply(*pr, lesson), zip(students, running)))
-        self.last_push = {"lesson": lesson.number, "students": len(students), "reached": sum(done)}
+        self.last_push = {"lesson": lesson.number, "students": len(students), "reached": sum(done),
+                          "set_up_s": time.monotonic() - started}
         panel.status.content = (f"**Lesson {lesson.number} pushed** to {sum(done)} of {len(students)} "
                                 f"student tab(s).")
         return lesson
