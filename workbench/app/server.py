@@ -37,10 +37,12 @@ from pathlib import Path
 
 import viser
 
+from workbench.app.controls.classroom import ClassroomHub
 from workbench.app.guard import HandshakeGuard, guarded_server, install_input_filter
 from workbench.app.views.scene import reset_camera
 from workbench.app.session import Session
 from workbench.app.state import unsaved
+from workbench.app.state.classroom import start_lines as classroom_start_lines
 from workbench.app.state.recording import recover_unsaved
 from workbench.data.logio import write_log_csv
 from workbench.ship.fleet import vessel_named
@@ -109,7 +111,7 @@ def full_message(max_sessions: int) -> str:
 
 def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", block: bool = True,
           recordings: Path | str | None = DEFAULT_RECORDINGS, max_sessions: int = DEFAULT_MAX_SESSIONS,
-          allow_origins=(), **session_options) -> viser.ViserServer:
+          allow_origins=(), classroom: bool = False, **session_options) -> viser.ViserServer:
     """Start the workbench.
 
     Parameters
@@ -122,13 +124,14 @@ def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", bloc
     recordings : folder where a closed tab's recording is saved as CSV (None: not saved)
     max_sessions : tabs served at once; one more is told the server is full
     allow_origins : page origins allowed besides the server's own (``"*"``: any)
+    classroom : one lecturer token, printed at start (:mod:`workbench.app.controls.classroom`)
     session_options : passed to :class:`Session` (``dt``, ``push_hz``, ``record_samples``)
 
     Returns
     -------
     The ``viser.ViserServer``; ``server.workbench_sessions`` maps client ids to sessions.
     """
-    vessel_named(vessel).params  # an unknown name fails here, before a server starts
+    vessel_named(vessel)  # an unknown name fails here, before a server starts
     pin_mmap_threshold()
     if int(max_sessions) < 1:
         raise ValueError(f"max_sessions must be at least 1, got {max_sessions!r}")
@@ -141,6 +144,7 @@ def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", bloc
     # once per undeliverable message. Nothing is lost that anybody could see.
     warnings.filterwarnings("ignore", message="Queued a .* on a closed connection")
     tabs = Tabs(max_sessions, recordings)
+    tabs.classroom = ClassroomHub(tabs) if classroom else None
     guard = HandshakeGuard(host, allow_origins, tabs.admit_handshake)
     server = guarded_server(guard, host=host, port=port, label="Nomoto Workbench", verbose=False)
     tabs.server = server
@@ -161,10 +165,11 @@ def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", bloc
     server.workbench_sessions = tabs.sessions
     server.workbench_recordings = recordings
     server.workbench_guard = guard
+    server.workbench_classroom = tabs.classroom
     if block:
-        serve_until_signal(server, f"Nomoto Workbench: http://"
-                                   f"{'localhost' if host in ('127.0.0.1', 'localhost') else host}:"
-                                   f"{server.get_port()}  (Ctrl-C to stop)")
+        address = f"http://{'localhost' if host in ('127.0.0.1', 'localhost') else host}:{server.get_port()}"
+        serve_until_signal(server, f"Nomoto Workbench: {address}  (Ctrl-C to stop)" if not classroom else
+                           classroom_start_lines(address, tabs.classroom.state.token))
     return server
 
 
@@ -188,6 +193,7 @@ class Tabs:
         self.lock = threading.Lock()
         self.closing = False
         self.server: viser.ViserServer | None = None
+        self.classroom: ClassroomHub | None = None
         self.ghosts_closed = 0  # sessions whose client left while they were being built
         self._connecting = 0  # connect callbacks running now
         self._unpaired: dict[int, int] = {}  # client → connect callbacks seen minus disconnects seen
@@ -259,12 +265,16 @@ class Tabs:
             return
         reset_camera(client, session.vessel.look)
         session.start()
+        if self.classroom is not None:
+            self.classroom.join(session)
 
     def disconnect(self, client_id: int) -> None:
         with self.lock:
             self._pair(client_id, -1)
             session = self.sessions.pop(client_id, None)
             self.refused.discard(client_id)
+        if self.classroom is not None:
+            self.classroom.leave(client_id)
         if session is not None:
             close_session(session, self.recordings)
 

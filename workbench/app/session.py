@@ -40,6 +40,7 @@ from workbench.app.views.page import Frame, Page
 from workbench.app.state.text import escape_markdown, plain_text
 from workbench.app.controls import lessons
 from workbench.app.state.scenarios import DEFAULT_SCENARIO, SCENARIOS
+from workbench.app.controls.batch_identify import BatchIdentify
 from workbench.app.controls.binding import bindings, configure, on_setting, read_settings
 from workbench.app.state.frames import build_frame, warning_text
 from workbench.app.state.settings import Settings
@@ -137,6 +138,7 @@ class Session:
         plot history stay in memory until a full garbage collection.
         """
         self.stop()
+        self.batch.cancel()
         with self.lock:
             if self.live is not None:
                 self.live.release()
@@ -266,6 +268,7 @@ class Session:
         c.download_results.on_click(lambda e: self._download_results(e.client or self.client))
         transfer.guard_uploads(self.gui, c.upload, self._on_upload_start)
         c.upload.on_upload(lambda _: self._on_upload())
+        self.batch = BatchIdentify(self, c.batch)
 
     def _toggle_run(self) -> None:
         with self.lock:
