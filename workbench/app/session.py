@@ -43,6 +43,7 @@ from workbench.app.controls.binding import bindings, configure, on_setting, read
 from workbench.app.state.frames import build_frame, warning_text
 from workbench.app.state.settings import Settings
 from workbench.app.controls.vessel import apply_vessel_sliders, switch_preset
+from workbench.app.controls.evidence import Evidence
 
 
 
@@ -110,6 +111,7 @@ class Session(LessonsMixin):
         self._show_poles(self.params)
         self._show_eso()
         self._wire()
+        self.evidence = Evidence(self)  # the Validation tab's coverage check and model quality
 
     # ------------------------------------------------------------------ parts, by their old names
 
@@ -133,6 +135,7 @@ class Session(LessonsMixin):
         self._stop.set()
         self._wake.set()
         self.job.cancel()
+        self.evidence.cancel()
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout)
 
@@ -228,6 +231,7 @@ class Session(LessonsMixin):
         if outcome is not None and outcome.error is None:
             self.result = outcome.result
             self.result_payload = outcome.payload
+        self.evidence.push(outcome)
 
     def _warn(self, message: str | None) -> None:
         """Say ``message`` (Markdown; None clears it) in the warning line, below any standing warning."""

@@ -5,7 +5,9 @@ heading fit beside its noise floor (:func:`workbench.app.state.results.results_m
 Below: the measured heading and the identified model's free-run prediction
 over the validation window (both drawn, measured first), and the ψ'''
 comparison of Eq. 32–33 only where it means something (noise-free data),
-labelled with the ESO bandwidth the identification itself used.
+labelled with the ESO bandwidth the identification itself used. Last, the
+evidence a stakeholder can check (:mod:`workbench.app.views.evidence`): a
+coverage check over re-simulations and the residual and structure views.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from dataclasses import replace
 import numpy as np
 import viser
 
+from workbench.app.views.evidence import EvidenceView
 from workbench.app.views.plots import MEASURED, PREDICTED, TRUE, Chart, ChartSpec, Series, decimate_index
 
 HEADING_SPEC = ChartSpec("Validation window: measured heading and the identified model's prediction (deg)", "deg",
@@ -46,6 +49,9 @@ class ValidationView:
                                           "in the Identify tab.")
         self.charts = {"heading": Chart(gui, container, HEADING_SPEC, 1.0, height=230),
                        "r_ddot": Chart(gui, container, R_DDOT_SPEC, 1.0, height=170)}
+        self.evidence = EvidenceView(gui, container, max_points)
+        # the page scales every chart of this tab with the window (its charts())
+        self.charts.update({f"evidence_{name}": chart for name, chart in self.evidence.charts.items()})
 
     def show(self, markdown: str, series: dict, mets: dict) -> list[str]:
         """Draw a finished result; returns the names of the charts drawn."""
@@ -58,7 +64,7 @@ class ValidationView:
         idx = decimate_index(len(t), self.max_points)
         x = t[idx] - t[-1]
         pairs = {"heading": ("heading_val", "heading_sim"), "r_ddot": ("r_ddot_target", "r_ddot_pred")}
-        for name, (target, pred) in pairs.items():
+        for name, (target, pred) in pairs.items():  # (the evidence charts draw themselves)
             chart = self.charts[name]
             # ψ''' only on noise-free data, or when the method says its target is filtered.
             label = str(series.get("r_ddot_label") or "")

@@ -9,6 +9,9 @@
   the band ±z/√N a white residual independent of the input stays in with the given confidence.
 * :func:`innovations` — the residual of an identified result on its held-out part, through the
   noise model's innovations filter (1 − q⁻¹)/(1 − c·q⁻¹) with the fit's noise pole c.
+* :func:`model_quality` — both correlations of a result's held-out innovations, the input
+  being the log's measured rudder on the same samples.
+* :func:`compare_structures` — every structure fitted to one log, each one's free run and fit %.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ def binomial_band(n: int, level: float = 0.95, confidence: float = 0.95) -> tupl
     return int(lo), int(hi)
 
 
-def coverage_check(make_log, truth: dict, n: int, identify_log, names=PARAMETERS) -> dict:
+def coverage_check(make_log, truth: dict, n: int, identify_log, names=PARAMETERS, progress=None) -> dict:
     """Identify ``make_log(seed)`` for seeds 0…n−1 and count the 95 % intervals that hold ``truth``.
 
     ``identify_log(log)`` returns an :class:`~workbench.identification.result.IdentificationResult`
@@ -36,6 +39,7 @@ def coverage_check(make_log, truth: dict, n: int, identify_log, names=PARAMETERS
     the true values. Returns ``{"n", "band": (lo, hi), "covered": {name: count},
     "calibrated": {name: count within the band}, "structures": {structure: count}, "runs": [...]}``;
     a parameter without an interval in a run (a first-order model has no T2) counts as not covered.
+    ``progress(done, n)``, when given, is called after each run (it may raise to stop the check).
     """
     if n < 1:
         raise ValueError(f"coverage_check needs at least one run, got n = {n}")
@@ -52,6 +56,8 @@ def coverage_check(make_log, truth: dict, n: int, identify_log, names=PARAMETERS
             covered[k] += hit
             row[k] = {"estimate": float(res.params().get(k, np.nan)), "ci95": ci, "covered": bool(hit)}
         runs.append(row)
+        if progress is not None:
+            progress(seed + 1, n)
     lo, hi = binomial_band(n)
     return {"n": n, "band": (lo, hi), "covered": covered,
             "calibrated": {k: lo <= c <= hi for k, c in covered.items()}, "structures": structures, "runs": runs}
@@ -118,3 +124,54 @@ def innovations(result) -> np.ndarray:
     k = o.validation_start
     e = np.asarray(o.heading_measured[k:], dtype=float) - np.asarray(o.heading_predicted[k:], dtype=float)
     return whiten(e, c)
+
+
+def model_quality(result, log, max_lag: int = 25, confidence: float = 0.99) -> dict:
+    """:func:`residual_correlation` of ``result``'s held-out innovations against ``log``'s measured rudder.
+
+    The rudder is read at the overlay's instants (a decimated fit draws fewer samples than
+    the log has); ``dt`` is their step, so lags read in seconds as ``lags·dt``.
+    """
+    e = innovations(result)
+    o = result.overlay
+    t = np.asarray(o.t[o.validation_start:], dtype=float)
+    u = np.interp(t, np.asarray(log.t, dtype=float), np.asarray(log.rudder, dtype=float))
+    out = residual_correlation(e, u, max_lag, confidence)
+    out["dt"] = float(np.median(np.diff(t))) if t.size > 1 else float(log.dt)
+    out["samples"] = int(e.size)
+    return out
+
+
+#: The structures :func:`compare_structures` fits, and the method that fits each alone.
+STRUCTURE_METHODS = {"first-order": "first-order", "nonlinear": "nonlinear", "second-order": "output-error",
+                     "nonlinear-second-order": "nonlinear-second-order"}
+
+
+def compare_structures(log, options=None, names=("first-order", "nonlinear", "second-order"), known=None,
+                       progress=None) -> list[dict]:
+    """Each structure of ``names`` fitted alone to ``log``: its free run and validation fit %.
+
+    ``known`` is a result already at hand (its structure is taken from it, not fitted
+    again). Rows: ``{"structure", "fit_percent", "t", "predicted", "measured",
+    "validation_start", "result"}`` or, for a structure that cannot be fitted,
+    ``{"structure", "error"}``. ``progress(done, total)`` after each.
+    """
+    from workbench.errors import WorkbenchError
+    from workbench.identification import identify
+
+    rows = []
+    for i, name in enumerate(names):
+        try:
+            res = known if known is not None and known.structure == name else identify(
+                log, STRUCTURE_METHODS[name], options)
+        except WorkbenchError as exc:
+            rows.append({"structure": name, "error": str(exc)})
+        else:
+            o = res.overlay
+            rows.append({"structure": name, "fit_percent": res.metrics.get("heading_fit_percent"),
+                         "t": np.asarray(o.t, dtype=float), "predicted": np.asarray(o.heading_predicted, dtype=float),
+                         "measured": np.asarray(o.heading_measured, dtype=float),
+                         "validation_start": int(o.validation_start), "result": res})
+        if progress is not None:
+            progress(i + 1, len(names))
+    return rows
