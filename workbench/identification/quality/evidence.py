@@ -39,10 +39,13 @@ def coverage_check(make_log, truth: dict, n: int, identify_log, names=PARAMETERS
     the true values. Returns ``{"n", "band": (lo, hi), "covered": {name: count},
     "calibrated": {name: count within the band}, "structures": {structure: count}, "runs": [...]}``;
     a parameter without an interval in a run (a first-order model has no T2) counts as not covered.
-    ``progress(done, n)``, when given, is called after each run (it may raise to stop the check).
+    ``progress(done, n)``, when given, is called before the first run and after each (it may
+    raise to stop the check).
     """
     if n < 1:
         raise ValueError(f"coverage_check needs at least one run, got n = {n}")
+    if progress is not None:
+        progress(0, n)
     covered = {k: 0 for k in names}
     structures: dict = {}
     runs = []
@@ -154,12 +157,14 @@ def compare_structures(log, options=None, names=("first-order", "nonlinear", "se
     ``known`` is a result already at hand (its structure is taken from it, not fitted
     again). Rows: ``{"structure", "fit_percent", "t", "predicted", "measured",
     "validation_start", "result"}`` or, for a structure that cannot be fitted,
-    ``{"structure", "error"}``. ``progress(done, total)`` after each.
+    ``{"structure", "error"}``. ``progress(done, total)`` before the first and after each.
     """
     from workbench.errors import WorkbenchError
     from workbench.identification import identify
 
     rows = []
+    if progress is not None:
+        progress(0, len(names))
     for i, name in enumerate(names):
         try:
             res = known if known is not None and known.structure == name else identify(
