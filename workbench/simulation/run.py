@@ -111,6 +111,8 @@ def run(params: NomotoParams, excitation, duration_s: float, dt: float = 0.02,
                                   allow_unstable=allow_unstable)
     log = measure(traj, sensor, errors)
     log.meta.update(excitation=excitation.describe(), limits=limits.describe() if limits else "none",
+                    gear_limits=None if limits is None else {"max_angle_deg": limits.max_angle_deg,
+                                                              "max_rate_deg_s": limits.max_rate_deg_s},
                     delta_bias=float(delta_bias), closed_loop=bool(closed_loop and excitation.kind == "heading"),
                     autopilot=autopilot.describe(params.k_p), environment=environment.describe(),
                     duration_s=float(duration_s),

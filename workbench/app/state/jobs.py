@@ -157,7 +157,11 @@ def request_for(live, settings, uploaded) -> Request:
     # recording get the true σψ/σδ, not a sentence to parse.
     meta = {"source": "workbench recording", "vessel": params.name, "params": params.as_dict(),
             "excitation": live.excitation.describe(), "sensor": asdict(sensor),
-            "sensor_description": sensor.describe(), "heading_sigma_deg": settings.heading_noise_deg}
+            "sensor_description": sensor.describe(), "heading_sigma_deg": settings.heading_noise_deg,
+            # the gear the recording ran, as simulation.run states it: identify models the same one
+            "limits": settings.limits().describe() if settings.limits() else "none",
+            "gear_limits": None if settings.limits() is None else {
+                "max_angle_deg": settings.limits().max_angle_deg, "max_rate_deg_s": settings.limits().max_rate_deg_s}}
     if settings.source == SOURCES[0]:
         what = "the recording since the last change"
     else:

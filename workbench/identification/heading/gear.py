@@ -5,7 +5,10 @@ the gear's response to it is a noise-free rudder signal; driving the plant
 model with it instead of the noisy measured rudder removes the
 errors-in-variables random walk that rudder-sensor noise puts into the
 heading. :func:`select_input` decides which rudder the output-error fit
-uses, and says why.
+uses, and says why. The gear is the simulator's own: the lag with its rate
+and angle limits (:mod:`workbench.identification.heading.gear_limits`), the
+limits read from the log's metadata or, when the plain lag does not explain
+the measured rudder, the rate limit fitted — so a rate-limited log is no misfit.
 """
 
 from __future__ import annotations
@@ -20,6 +23,8 @@ from workbench.errors import NotIdentifiableError
 from workbench.data.records import Log
 from workbench.identification.options import IdentifyOptions
 from workbench.identification.models.response import lag
+from workbench.identification.heading.gear_limits import (GearLimits, command_jumps, limited_lag, limits_from_meta,
+                                                          switch_fractions)
 
 #: Gear-model residual accepted: RMS excess over the rudder noise at most this share of σδ ...
 GEAR_EXCESS = 0.5
@@ -35,6 +40,8 @@ RANDOM_WALK_SHARE = 0.05
 GEAR_SAMPLES = 30_000
 #: Range of T_m searched when it is fitted, in sample steps (lower) and log durations (upper).
 GEAR_RANGE = (0.05, 0.2)
+#: Most samples the limited gear's T_m is fitted to (its per-sample loop costs about 1 µs a sample).
+LIMITED_SAMPLES = 10_000
 
 
 def gear_lag(cmd: np.ndarray, T_m: float, h: float, hold: str = "foh") -> np.ndarray:
@@ -58,7 +65,10 @@ class GearFit:
     ``level`` holds δ_c[0] and any offset of the rudder indicator,
     ``decay`` the gear's initial state. ``rms_residual`` is the RMS of
     measured minus model rudder, ``sigma_T_m`` the Gauss–Newton standard
-    error of T_m (0 when T_m was given).
+    error of T_m (0 when T_m was given). With ``limits`` the model rudder is the limited
+    gear's (:func:`~workbench.identification.heading.gear_limits.limited_lag`) from the true
+    rudder ``start``, plus ``level``; ``switches`` are the instants within a step at which
+    a held command changed ({sample: fraction of the step before it}).
     """
 
     T_m: float
@@ -68,8 +78,13 @@ class GearFit:
     rms_residual: float
     sigma_T_m: float
     T_m_source: str
+    limits: GearLimits | None = None
+    start: float = 0.0
+    switches: dict | None = None
 
     def rudder(self, cmd: np.ndarray, h: float) -> np.ndarray:
+        if self.limits is not None:
+            return limited_lag(cmd, self.T_m, h, self.hold, self.limits, self.start, self.switches) + self.level
         t = h * np.arange(cmd.size)
         return gear_lag(cmd, self.T_m, h, self.hold) + self.level + self.decay * np.exp(-t / self.T_m)
 
@@ -133,6 +148,124 @@ def fit_gear(delta: np.ndarray, cmd: np.ndarray, h: float, T_m: float | None = N
                    "fitted" if T_m is None else "options")
 
 
+def _start(delta, cmd, h, T_m, hold, limits, level) -> float:
+    """The true rudder at sample 0 that leads to the measured one at sample 1 (less ``level``).
+
+    Read back through the gear's first step rather than from sample 0 itself, which an
+    outlier filter may have replaced (a rudder starting to move looks like a spike there).
+    """
+    if delta.size < 2:
+        return float(delta[0]) - level
+    d1 = float(delta[1]) - level
+    c0 = float(np.clip(cmd[0], -limits.max_angle, limits.max_angle))
+    c1 = float(np.clip(cmd[1], -limits.max_angle, limits.max_angle))
+    a = float(np.exp(-h / T_m))
+    if hold == "foh" and c0 == cmd[0]:
+        beta = 1.0 - T_m * (1.0 - a) / h
+        lagged = (d1 - beta * c1 - (1.0 - a - beta) * c0) / a
+    else:
+        lagged = c0 + (d1 - c0) / a
+    if -limits.max_rate <= (c0 - lagged) / T_m <= limits.max_rate:
+        return lagged
+    return d1 - np.copysign(limits.max_rate * h, c0 - d1)  # it was ramping towards the command
+
+
+def _limited_cost(delta, cmd, h, T_m, hold, limits, switches=None):
+    """(residual sum of squares from sample 1 on, level, start) of the limited gear with T_m: the
+    level by least squares, the start read back from sample 1 (:func:`_start`)."""
+    level = 0.0
+    for _ in range(2):  # the level moves the start a little: once more with it
+        start = _start(delta, cmd, h, T_m, hold, limits, level)
+        run = limited_lag(cmd, T_m, h, hold, limits, start, switches)
+        shift = float(np.mean(delta[1:] - run[1:] - level))
+        level += shift
+        if abs(shift) <= 1e-12 * max(float(np.std(delta)), 1e-300):
+            break
+    r = delta[1:] - run[1:] - level
+    return float(r @ r), level, start
+
+
+def fit_limited_gear(delta: np.ndarray, cmd: np.ndarray, h: float, limits: GearLimits,
+                     T_m: float | None = None, fit_samples: int = LIMITED_SAMPLES) -> GearFit:
+    """The limited steering gear fitted to measured ``delta`` (T_m unless given, hold, level, start).
+
+    T_m as in :func:`fit_gear`, on the first ``fit_samples`` samples (and the reported residual
+    is theirs); with a held command
+    whose changes fall between samples, the instants of the changes are fitted
+    (:func:`~workbench.identification.heading.gear_limits.switch_fractions`) and T_m again with them.
+    """
+    delta = np.asarray(delta, dtype=float)
+    cmd = np.asarray(cmd, dtype=float)
+    m = max(2, min(delta.size, fit_samples))
+    d, c = delta[:m], cmd[:m]
+    lo, hi = GEAR_RANGE[0] * h, max(GEAR_RANGE[1] * m * h, 10 * h)
+
+    jumps = command_jumps(c, limits).size > 0
+
+    def switches_for(T, hold, delta_part, cmd_part):
+        """The instants of a held command's changes for this T_m (None: no such changes)."""
+        if hold != "zoh" or not jumps:
+            return None
+        # the instants with no indicator offset, then again with the offset they leave
+        switches = switch_fractions(delta_part, cmd_part, T, h, limits,
+                                    _start(delta_part, cmd_part, h, T, hold, limits, 0.0), 0.0)
+        _, level, start = _limited_cost(delta_part, cmd_part, h, T, hold, limits, switches)
+        if abs(level) <= 1e-12 * max(float(np.std(delta_part)), 1e-300):
+            return switches
+        return switch_fractions(delta_part, cmd_part, T, h, limits, start, level)
+
+    def cost(logT, hold, refit):
+        T = float(np.exp(logT))
+        return _limited_cost(d, c, h, T, hold, limits, switches_for(T, hold, d, c) if refit else None)[0]
+
+    best = None
+    for hold in ("foh", "zoh"):
+        if T_m is not None:
+            T = float(T_m)
+        else:
+            # a coarse grid with the changes at the samples, then Brent with their instants refitted
+            grid = np.linspace(np.log(lo), np.log(hi), 13)
+            i = int(np.argmin([cost(v, hold, False) for v in grid]))
+            sol = minimize_scalar(cost, bounds=(grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]),
+                                  args=(hold, True), method="bounded", options={"xatol": 1e-9})
+            T = float(np.exp(sol.x))
+        sse = cost(np.log(T), hold, True)
+        if best is None or sse < best[0]:
+            best = (sse, hold, T)
+    _, hold, T = best
+    switches = switches_for(T, hold, delta, cmd)  # every change of the log
+    sse, level, start = _limited_cost(d, c, h, T, hold, limits, switches)
+    fit = GearFit(T, hold, level, 0.0, float(np.sqrt(sse / (m - 1))), 0.0,
+                  "fitted" if T_m is None else "options", limits, start, switches)
+    if T_m is None:
+        sens = fit.rudder_sensitivity(c, h)
+        sens = sens - sens.mean()
+        fit = replace(fit, sigma_T_m=float(fit.rms_residual / max(np.linalg.norm(sens), 1e-300)))
+    return fit
+
+
+def rate_limit_guess(delta: np.ndarray, h: float) -> float | None:
+    """The rudder's steepest smoothed slope, rad/s (a rate-limited rudder spends a share of its time on
+    its limit), or None for a log too short to tell."""
+    delta = np.asarray(delta, dtype=float)
+    w = max(1, int(round(0.1 / h)))
+    if delta.size <= 4 * w:
+        return None
+    guess = float(np.percentile(np.abs(delta[w:] - delta[:-w]) / (w * h), 99.5))
+    return guess if guess > 0 else None
+
+
+def refined_rate_limit(delta, cmd, h: float, T_m: float, hold: str, guess: float, span: float = 0.3,
+                       switches: dict | None = None) -> float:
+    """The rate limit (rad/s) within ±``span`` of ``guess`` that fits the limited gear with T_m (and the
+    instants of the command's changes) held best."""
+    cost = lambda rate: _limited_cost(delta, cmd, h, T_m, hold, GearLimits(max_rate=float(rate)),  # noqa: E731
+                                      switches)[0]
+    sol = minimize_scalar(cost, bounds=((1 - span) * guess, (1 + span) * guess), method="bounded",
+                          options={"xatol": 1e-12 * guess})
+    return float(sol.x)
+
+
 def gear_agrees(fit: GearFit, sigma_rudder: float, delta: np.ndarray) -> tuple[bool, float]:
     """(model rudder explains the measured one up to its noise, RMS excess over the noise in rad)."""
     excess = float(np.sqrt(max(fit.rms_residual ** 2 - sigma_rudder ** 2, 0.0)))
@@ -184,6 +317,28 @@ def rudder_is_exact_enough(log: Log, delta_meas: np.ndarray, n_train: int, h: fl
     return False, ""
 
 
+def _detected_gear(fit: GearFit, log: Log, delta_meas, cmd, h: float, m: int, options, sigma_rudder) -> GearFit:
+    """The plain lag refitted as the simulator's gear when that explains the measured rudder better:
+    first with the command's changes at their own instants, then with a fitted rate limit."""
+    best = fit_limited_gear(delta_meas, cmd, h, GearLimits(source="none detected"), options.T_m, m)
+    if gear_agrees(best, sigma_rudder, delta_meas[:m])[0]:
+        return best
+    guess = rate_limit_guess(delta_meas[:m], h)
+    if guess is not None:
+        trial = fit_limited_gear(delta_meas, cmd, h, GearLimits(max_rate=guess, source="rate limit fitted"),
+                                 options.T_m, m)
+        if trial.rms_residual < best.rms_residual:
+            best = trial
+        for span in (0.1, 0.01):  # the rate with T_m held, T_m with the rate, once more closer
+            rate = refined_rate_limit(delta_meas[:m], cmd[:m], h, best.T_m, best.hold, guess, span,
+                                      best.switches)
+            trial = fit_limited_gear(delta_meas, cmd, h, GearLimits(max_rate=rate, source="rate limit fitted"),
+                                     options.T_m, m)
+            if trial.rms_residual < best.rms_residual:
+                best, guess = trial, rate
+    return best if best.rms_residual < fit.rms_residual else fit
+
+
 def select_input(log: Log, delta_meas: np.ndarray, n_train: int, h: float, sigma_rudder: float,
                  options: IdentifyOptions):
     """The rudder that drives the model: the command through the fitted gear, or the measured one.
@@ -213,9 +368,16 @@ def select_input(log: Log, delta_meas: np.ndarray, n_train: int, h: float, sigma
         raise NotIdentifiableError(f"options.T_m must be positive, got {options.T_m!r}")
     # T_m from at most GEAR_SAMPLES samples: its error then stays far below the plant's
     m = min(n_train, GEAR_SAMPLES)
-    fit = fit_gear(delta_meas[:m], cmd[:m], h, options.T_m)
+    limits = limits_from_meta(log.meta)
+    if limits is not None:  # the gear the log says it ran, limits or none
+        fit = fit_limited_gear(delta_meas, cmd, h, limits, options.T_m, min(m, LIMITED_SAMPLES))
+    else:
+        fit = fit_gear(delta_meas[:m], cmd[:m], h, options.T_m)
+        if not gear_agrees(fit, sigma_rudder, delta_meas[:m])[0]:
+            fit = _detected_gear(fit, log, delta_meas, cmd, h, min(m, LIMITED_SAMPLES), options, sigma_rudder)
     ok, excess = gear_agrees(fit, sigma_rudder, delta_meas[:m])
-    label = f"rudder_cmd through gear (T_m={fit.T_m:.4g} s, {fit.T_m_source}, {fit.hold} command)"
+    label = f"rudder_cmd through gear (T_m={fit.T_m:.4g} s, {fit.T_m_source}, {fit.hold} command"
+    label += f"; {fit.limits.describe()})" if fit.limits is not None and fit.limits.active else ")"
     if ok:
         return fit.rudder(cmd, h), label, fit, []
     why = (f"the steering-gear model T_m·δ' = δ_c − δ (T_m = {fit.T_m:.4g} s) leaves a rudder residual "
