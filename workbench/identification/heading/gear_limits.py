@@ -108,8 +108,15 @@ def limited_lag(cmd: np.ndarray, T_m: float, h: float, hold: str, limits: GearLi
     inside the limits) or ``"zoh"`` (held). ``switches`` maps a sample index j to the
     fraction s of the step j−1 → j at which the command changed to ``cmd[j]``.
     """
-    if not limits.active and not switches:
-        return _plain_lag(np.asarray(cmd, dtype=float), T_m, h, hold, float(start))
+    if not switches:
+        plain = _plain_lag(np.asarray(cmd, dtype=float), T_m, h, hold, float(start))
+        if not limits.active:
+            return plain
+        # limits that never bind change nothing: the plain lag, as one filter
+        c = np.asarray(cmd, dtype=float)
+        if (np.all(np.abs(c) <= limits.max_angle)
+                and np.all(np.abs(c - plain) <= limits.max_rate * T_m * (1.0 - 1e-12))):
+            return plain
     c = np.clip(np.asarray(cmd, dtype=float), -limits.max_angle, limits.max_angle)
     clipped = (c != np.asarray(cmd, dtype=float)).tolist()
     n = c.size
