@@ -32,8 +32,8 @@ class Evidence:
         with s.lock:
             if self.last is None or self.job.running:
                 return False
-            runs = int(self.view.runs.value if n is None else n)
             try:
+                runs = _whole_number(self.view.runs.value if n is None else n)
                 work = coverage_work(self.last[1], s.settings, s.live.excitation, runs)
             except WorkbenchError as exc:
                 return self._refuse(exc)
@@ -77,3 +77,14 @@ class Evidence:
 
     def cancel(self) -> None:
         self.job.cancel()
+
+
+def _whole_number(value) -> int:
+    """The number of runs the box holds, or a WorkbenchError saying what it holds instead."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = float("nan")
+    if not number.is_integer():
+        raise WorkbenchError(f"the number of runs must be a whole number, got {value!r}")
+    return int(number)
