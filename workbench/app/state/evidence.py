@@ -155,9 +155,14 @@ def coverage_work(request, settings, excitation, n: int):
         raise WorkbenchError(f"the coverage check takes 1 to {MAX_RUNS} runs, got {n}")
     make_log, truth, identify_log = coverage_plan(request, settings, excitation)
 
+    log = request.log
+    setup = (f"{len(log)} samples at Δt = {log.dt:g} s of {excitation.describe()}; heading noise σ "
+             f"{settings.heading_noise_deg:g}°, rudder noise σ {settings.rudder_noise_deg:g}°, outliers "
+             f"{settings.outliers_percent:g} %, sensor seeds {COVERAGE_SEED}–{COVERAGE_SEED + int(n) - 1}")
+
     def work(progress):
         out = coverage_check(make_log, truth, int(n), identify_log, progress=progress)
-        return out, coverage_markdown(out, truth, request.method)
+        return out, coverage_markdown(out, truth, request.method) + f"  \nEach run: {escape_markdown(setup)}"
     return work
 
 
