@@ -63,7 +63,7 @@ def test_the_lecturer_unlocks_in_the_page_and_pushes_to_a_student(chromium_conte
         wait_for(lambda: spanel.lesson_number == 1, 30)
         page.get_by_text("Lesson 1 pushed to 1 of 1 student").wait_for(timeout=20_000)
         got, expected = spanel.session, lecturer
-        assert got.vessel == expected.vessel == "cargo"
+        assert got.vessel.key == expected.vessel.key == "cargo"
         assert {f: getattr(got.settings, f) for f in LESSON_FIELDS} == \
                {f: getattr(expected.settings, f) for f in LESSON_FIELDS}
     finally:

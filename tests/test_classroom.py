@@ -91,7 +91,7 @@ def test_without_the_token_nothing_unlocks_and_nothing_pushes(room):
 
 
 def lesson_view(session) -> dict:
-    return {"vessel": session.vessel,
+    return {"vessel": session.vessel.key,
             "settings": {f: getattr(session.settings, f) for f in state.LESSON_FIELDS},
             "params": {f: getattr(session.params, f) for f in state.PARAM_FIELDS}}
 

@@ -48,6 +48,7 @@ from workbench.app.controls.vessel import apply_vessel_sliders, switch_preset
 from workbench.ship.fleet import Vessel, vessel_named
 from workbench.app.controls.speed import show_speed_text
 from workbench.app.state.speed import sailing, speed_mps
+from workbench.app.controls.evidence import Evidence
 
 
 
@@ -115,6 +116,7 @@ class Session:
         self._show_poles(self.params)
         self._show_eso()
         self._wire()
+        self.evidence = Evidence(self)  # the Validation tab's coverage check and model quality
 
     # ------------------------------------------------------------------ life cycle
 
@@ -127,6 +129,7 @@ class Session:
         self._stop.set()
         self._wake.set()
         self.job.cancel()
+        self.evidence.cancel()
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout)
 
@@ -219,6 +222,7 @@ class Session:
         if outcome is not None and outcome.error is None:
             self.result = outcome.result
             self.result_payload = outcome.payload
+        self.evidence.push(outcome)
 
     def _warn(self, message: str | None) -> None:
         """Say ``message`` (Markdown; None clears it) in the warning line, below any standing warning."""
