@@ -81,7 +81,7 @@ def test_a_preset_switch_sails_at_the_new_presets_service_speed(session):
 def test_a_zigzag_at_another_speed_is_measured_against_that_speeds_criteria(session):
     """Truth: the same manoeuvre run offline on ``at_speed(CARGO, U)`` with the particulars at U
     (MSC.137(76)'s 10/10 first-overshoot limit 5° + ½·L/U between L/U of 10 and 30 s)."""
-    from workbench.app.views.manoeuvre import live_measures
+    from workbench.app.state.manoeuvre import live_measures
     from workbench.experiments import manoeuvres
     from workbench.ship.vessels import Particulars
 

@@ -113,6 +113,15 @@ def test_the_tab_state_imports_no_viser():
     assert out.stdout.strip() == "False"
 
 
+def test_the_tab_state_reads_no_controls_or_views():
+    """The layers go one way: controls and views read the tab state, never the other way round."""
+    names = [name for _, name, _ in MODULES if name.startswith("workbench.app.state")]
+    code = ("import sys\n" + "".join(f"import {n}\n" for n in names)
+            + "print(sorted(m for m in sys.modules if m.startswith(('workbench.app.views', 'workbench.app.controls'))))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
 def test_the_numerical_core_imports_no_gui_and_no_plotting():
     """The command line up to reading a log loads no GUI, plotting or fitting library, so a bad file is
     refused at once; the identifiers' libraries load when a method is first asked for."""

@@ -19,7 +19,7 @@ from workbench.ship.fleet import Vessel
 from workbench.ship.model import format_poles
 from workbench.observers.tuning import detail_span
 from workbench.simulation.stepping import DELTA_MAX, PSI_MAX, R_DOT_MAX, R_MAX
-from workbench.app.views.manoeuvre import live_measures
+from workbench.app.state.manoeuvre import live_measures
 
 
 class TrackSnapshot:
