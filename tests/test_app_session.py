@@ -96,7 +96,7 @@ def test_identify_noise_free_recovers_truth_and_refuses_a_second_job(session):
     for name in ("K", "T1", "T2", "T3"):
         assert getattr(result, name) == pytest.approx(getattr(PATROL, name), rel=1e-2)
     assert "| K (1/s) |" in session.page.validation.table.content  # the Validation tab
-    assert set(session.page.validation.charts) == {"r_ddot", "heading"}
+    assert {"r_ddot", "heading"} <= set(session.page.validation.charts)  # (the evidence charts beside them)
     x, target, pred = session.page.validation.charts["heading"].handle.data
     assert x[-1] == 0.0 and np.max(np.abs(pred - target)) < 0.05  # degrees
     assert session.result_payload["relative_error_percent"]["K"] == pytest.approx(0.0, abs=1.0)
