@@ -139,7 +139,8 @@ class Page:
     def show_outcome(self, outcome) -> None:
         c = self.controls
         if outcome.error is None:
-            drawn = self.validation.show(outcome.markdown, outcome.series, outcome.metrics or {})
+            drawn = self.validation.show(outcome.markdown, outcome.series, outcome.metrics or {}, outcome.result,
+                                         getattr(outcome.request, "nominal", None))
             c.identify_status.content = (f"**Done** in {outcome.elapsed_s:.2f} s: see the chart panel's "
                                          f"**Validation** tab ({', '.join(drawn) or 'no'} overlay)")
             c.download_results.disabled = False

@@ -7,7 +7,9 @@ over the validation window (both drawn, measured first), and the ψ'''
 comparison of Eq. 32–33 only where it means something (noise-free data),
 labelled with the ESO bandwidth the identification itself used. Last, the
 evidence a stakeholder can check (:mod:`workbench.app.views.evidence`): a
-coverage check over re-simulations and the residual and structure views.
+coverage check over re-simulations and the residual and structure views. Between them the
+identified model's Bode curve and poles with their 95 % band beside the true ones
+(:mod:`workbench.app.views.validation_frequency`).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import numpy as np
 import viser
 
 from workbench.app.views.evidence import EvidenceView
+from workbench.app.views.validation_frequency import FrequencyView
 from workbench.app.views.plots import MEASURED, PREDICTED, TRUE, Chart, ChartSpec, Series, decimate_index
 
 HEADING_SPEC = ChartSpec("Validation window: measured heading and the identified model's prediction (deg)", "deg",
@@ -49,13 +52,17 @@ class ValidationView:
                                           "in the Identify tab.")
         self.charts = {"heading": Chart(gui, container, HEADING_SPEC, 1.0, height=230),
                        "r_ddot": Chart(gui, container, R_DDOT_SPEC, 1.0, height=170)}
+        self.frequency = FrequencyView(gui, container)
         self.evidence = EvidenceView(gui, container, max_points)
         # the page scales every chart of this tab with the window (its charts())
         self.charts.update({f"evidence_{name}": chart for name, chart in self.evidence.charts.items()})
 
-    def show(self, markdown: str, series: dict, mets: dict) -> list[str]:
-        """Draw a finished result; returns the names of the charts drawn."""
+    def show(self, markdown: str, series: dict, mets: dict, result=None, nominal=None) -> list[str]:
+        """Draw a finished result (its Bode and pole–zero views too when ``result`` is given, beside
+        ``nominal``, the true ship, when the data were simulated); returns the names of the charts drawn."""
         self.table.content = markdown
+        if result is not None:
+            self.frequency.show(result, nominal)
         t = series.get("t_val")
         drawn = []
         if t is None or len(t) < 2:
