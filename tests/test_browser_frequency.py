@@ -64,3 +64,5 @@ def test_identified_bode_and_poles_are_drawn_with_their_band_beside_the_truth(wo
     page.get_by_text("Identified poles").first.wait_for(timeout=10_000)
     bode.scroll_into_view_if_needed()
     page.screenshot(path=str(shots / "validation-frequency.png"))
+    pz.scroll_into_view_if_needed()
+    page.screenshot(path=str(shots / "validation-pole-zero.png"))

@@ -7,9 +7,9 @@ over the validation window (both drawn, measured first), and the ψ'''
 comparison of Eq. 32–33 only where it means something (noise-free data),
 labelled with the ESO bandwidth the identification itself used. Last, the
 evidence a stakeholder can check (:mod:`workbench.app.views.evidence`): a
-coverage check over re-simulations and the residual and structure views. Between them the
-identified model's Bode curve and poles with their 95 % band beside the true ones
-(:mod:`workbench.app.views.validation_frequency`).
+coverage check over re-simulations and the residual and structure views. The identified
+model's Bode curve and poles with their 95 % band beside the true ones are drawn with the
+table (:mod:`workbench.app.views.validation_frequency`).
 """
 
 from __future__ import annotations

@@ -126,6 +126,8 @@ def pole_zero_svg(ev: fq.FrequencyEvidence, truth: fq.FrequencyEvidence | None =
     out = [f'<line x1="{pad}" y1="{h / 2}" x2="{w - pad}" y2="{h / 2}" stroke="#bbb"/>',
            f'<line x1="{x(0):.1f}" y1="{pad}" x2="{x(0):.1f}" y2="{h - pad}" stroke="#bbb"/>',
            f'<text x="{w - pad}" y="{h / 2 - 4}" font-size="10" text-anchor="end">Re (1/s)</text>',
+           f'<text x="{pad}" y="{pad - 10}" font-size="10">× poles, ○ zeros: identified (black) with their 95 % '
+           f'spread (bars); true ship (green)</text>',
            f'<text x="{pad}" y="{h - 4}" font-size="10">{re_lo:.3g}</text>',
            f'<text x="{w - pad}" y="{h - 4}" font-size="10" text-anchor="end">{re_hi:.3g}</text>']
     for spread, cls in ((ev.pole_spread, "pole-spread"), (ev.zero_spread, "zero-spread")):
