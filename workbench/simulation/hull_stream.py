@@ -1,0 +1,276 @@
+"""The 3-DOF Mariner hull streamed chunk by chunk: :class:`HullSimulator`, a true ship for the live loop.
+
+It has the interface of :class:`workbench.simulation.streaming.StepSimulator`
+(``step(n)``, ``t``, ``state``, ``speed``, ``diverged``, the setters), but the
+ship is the surge–sway–yaw model of :mod:`workbench.ship.mariner`: in a turn
+it loses speed and drifts, and its position comes from its own u, v and ψ.
+The Nomoto ``params`` only supply what the autopilot and the gear read from
+a preset: the gain k_p of Eq. 5, the sign of K and the gear's lag T_m
+(:func:`workbench.ship.gear.gear_params`: a servo's lag in its place).
+
+Each sample k is the digital loop of :mod:`workbench.simulation.stepping`:
+the autopilot (P of Eq. 5, PD or PID with the same filter and anti-windup)
+reads ψ[k] + n[k] (sensor error and wave yaw) and sets δ_c[k]; the command,
+clipped to the angle limit, and the rudder-equivalent disturbance δ_e[k] are
+held while one classical Runge–Kutta step of Δt carries the hull and its
+gear (δ' = clip((δ_c − δ)/T, ±δ'_max)) to k+1 — the step
+:func:`workbench.simulation.hull.simulate` takes offline, so a stream with
+the same rudder command equals that run to rounding. δ_e acts on the hull
+as a rudder offset. A zigzag reverses at the first sample past its threshold.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from workbench.data.records import Trajectory
+from workbench.errors import InvalidParametersError
+from workbench.ship import autopilot as ap
+from workbench.ship import model
+from workbench.ship.environment import CALM, Environment, EnvironmentStream
+from workbench.ship.gear import RudderLimits, gear_params
+from workbench.ship.mariner import SPEED_MPS, accelerations, gear_rate
+from workbench.ship.vessels import NomotoParams
+from workbench.simulation.exact import _series
+from workbench.simulation.stepping import R_MAX, ControllerState, Zigzag
+from workbench.simulation.streaming import drive_of
+
+
+def _derivative(x, command, bias, lag, limits, u0):
+    """[u, v, r, north, east, ψ, δ]' with the command held and δ_e added to the rudder the hull feels."""
+    u, v, r, _, _, psi, delta = x
+    du, dv, dr = accelerations(u, v, r, delta + bias, u0)
+    c, s = math.cos(psi), math.sin(psi)
+    return (du, dv, dr, (u0 + u) * c - v * s, (u0 + u) * s + v * c, r, gear_rate(delta, command, lag, limits))
+
+
+def rk4_step(x, command, bias, h, lag, limits, u0, k1=None):
+    """One classical Runge–Kutta step of the hull and gear (as :func:`workbench.simulation.hull._rk4`);
+    ``k1``: the derivative at ``x``, if already known."""
+    k1 = _derivative(x, command, bias, lag, limits, u0) if k1 is None else k1
+    k2 = _derivative([a + 0.5 * h * b for a, b in zip(x, k1)], command, bias, lag, limits, u0)
+    k3 = _derivative([a + 0.5 * h * b for a, b in zip(x, k2)], command, bias, lag, limits, u0)
+    k4 = _derivative([a + h * b for a, b in zip(x, k3)], command, bias, lag, limits, u0)
+    return [a + h / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
+
+
+class HullSimulator:
+    """Streams the steering loop with the 3-DOF Mariner as the ship (see the module docstring).
+
+    Parameters as :class:`~workbench.simulation.streaming.StepSimulator`; ``speed`` is the approach
+    speed U0 the hull starts at (default the Mariner's 7.7175 m/s), ``x0`` the hull's
+    [u, v, r, north, east, ψ, δ] (default straight ahead at U0).
+    """
+
+    def __init__(self, params: NomotoParams, dt: float = 0.02, excitation=None,
+                 limits: RudderLimits | None = None, closed_loop: bool = True, x0=None, *,
+                 autopilot: ap.Autopilot = ap.P, environment: Environment = CALM,
+                 speed: float | None = None, allow_unstable: bool = False, t0: float = 0.0):
+        if not (np.isfinite(dt) and dt > 0):
+            raise InvalidParametersError(f"dt must be positive, got {dt!r}")
+        self.allow_unstable = bool(allow_unstable)
+        self.dt, self.t0 = float(dt), float(t0)
+        self.limits, self.autopilot = limits, autopilot
+        self._params = params
+        self._check(params, autopilot, limits)
+        self.excitation, self.closed_loop = excitation, bool(closed_loop)
+        self.u0 = SPEED_MPS if speed is None else float(speed)
+        if not self.u0 > 0:
+            raise InvalidParametersError(f"the 3-DOF hull needs a forward speed > 0 m/s, got {speed!r}")
+        self._env = EnvironmentStream(environment, self.dt)
+        self.reset(x0)
+
+    # ------------------------------------------------------------------ properties
+
+    @property
+    def params(self) -> NomotoParams:
+        return self._params
+
+    @property
+    def plant(self) -> NomotoParams:
+        """The Nomoto preset with the gear's lag: the lag the hull's gear integrates, and the linear
+        loop behind :attr:`poles`."""
+        return gear_params(self._params, self.limits)
+
+    @property
+    def environment(self) -> Environment:
+        return self._env.environment
+
+    @property
+    def t(self) -> float:
+        return self.t0 + self._k * self.dt
+
+    @property
+    def hull_state(self) -> list:
+        """[u, v, r, north, east, ψ, δ] at the next sample."""
+        return list(self._x)
+
+    @property
+    def state(self) -> np.ndarray:
+        """[ψ, r, r', δ] at the next sample."""
+        u, v, r, _, _, psi, delta = self._x
+        return np.array([psi, r, accelerations(u, v, r, delta + self._last_bias, self.u0)[2], delta])
+
+    @property
+    def speed(self) -> float:
+        """The hull's speed through the water U = √((U0 + u)² + v²), m/s (falls in a turn)."""
+        return math.hypot(self.u0 + self._x[0], self._x[1])
+
+    @speed.setter
+    def speed(self, value: float) -> None:
+        """A new approach speed U0: the surge velocity U0 + u carries on, only its reference moves."""
+        value = float(value)
+        if not value > 0:
+            raise InvalidParametersError(f"the 3-DOF hull needs a forward speed > 0 m/s, got {value!r}")
+        self._x[0] += self.u0 - value
+        self.u0 = value
+
+    @property
+    def position(self) -> tuple[float, float]:
+        return self._pos
+
+    @property
+    def poles(self) -> np.ndarray:
+        """Closed-loop poles of the linear Nomoto loop the preset describes (the hull has no transfer function)."""
+        return ap.closed_loop_poles(self.plant, self.autopilot)
+
+    @property
+    def unstable(self) -> bool:
+        return not self._stable
+
+    @property
+    def diverged(self) -> str | None:
+        return self._diverged
+
+    # ------------------------------------------------------------------ setters
+
+    def _check(self, params, autopilot, limits) -> None:
+        plant = gear_params(params, limits)
+        if self.allow_unstable:
+            self._stable = ap.is_stable(plant, autopilot)
+        else:
+            ap.require_stable(plant, autopilot)
+            self._stable = True
+
+    def reset(self, x0=None) -> None:
+        x = [0.0] * 7 if x0 is None else [float(v) for v in x0]
+        if len(x) != 7 or not all(math.isfinite(v) for v in x):
+            raise InvalidParametersError(f"x0 must hold 7 finite numbers [u, v, r, north, east, ψ, δ], got {x0!r}")
+        self._x, self._k = x, 0
+        self._pos = (x[3], x[4])
+        self._controller, self._zigzag = ControllerState(), None
+        self._last_bias, self._last_r_dot = 0.0, None
+        self._env.reset()
+        self._diverged = None
+
+    def set_params(self, params: NomotoParams) -> None:
+        self._check(params, self.autopilot, self.limits)
+        self._params = params
+
+    def set_autopilot(self, autopilot: ap.Autopilot) -> None:
+        self._check(self._params, autopilot, self.limits)
+        self.autopilot, self._controller = autopilot, ControllerState()
+
+    def set_excitation(self, excitation, closed_loop: bool | None = None) -> None:
+        self.excitation = excitation
+        if closed_loop is not None:
+            self.closed_loop = bool(closed_loop)
+        self._zigzag = None
+
+    def set_limits(self, limits: RudderLimits | None) -> None:
+        self._check(self._params, self.autopilot, limits)
+        self.limits = limits
+
+    def set_environment(self, environment: Environment) -> None:
+        self._env.set_environment(environment)
+
+    # ------------------------------------------------------------------ stepping
+
+    def step(self, n_steps: int, psi_set=None, psi_noise=None, delta_bias=0.0) -> Trajectory:
+        """Simulate the next ``n_steps`` samples (arguments as :meth:`StepSimulator.step`)."""
+        n = int(n_steps)
+        if n < 1:
+            raise InvalidParametersError(f"n_steps must be at least 1, got {n_steps!r}")
+        h, p, limits, u0 = self.dt, self._params, self.limits, self.u0
+        t = self.t0 + (self._k + np.arange(n)) * h
+        seen = _series("psi_noise", psi_noise, n)
+        delta_env, wave = self._env.take(t)
+        delta_env = delta_env + _series("delta_bias", delta_bias, n)
+        seen = seen + wave
+        if psi_set is not None or self.excitation is None:
+            given = 0.0 if psi_set is None else (psi_set(t) if callable(psi_set) else psi_set)
+            kind, drive = "heading", _series("psi_set", given, n)
+            recorded = drive
+        else:
+            kind, drive, recorded = drive_of(self.excitation, t, self.closed_loop)
+        x = self._x
+        if kind == "zigzag" and self._zigzag is None:
+            self._zigzag = Zigzag(1.0, x[5], math.radians(self.excitation.rudder_deg),
+                                  math.radians(self.excitation.heading_deg))
+        lag = self.plant.T_m
+        sign_k = math.copysign(1.0, p.K)
+        gain, a = sign_k * p.k_p, self.autopilot
+        use_d, use_i, t_t = a.has_derivative, a.has_integral, a.tracking_time(p.k_p)
+        ctl = self._controller
+        integral, deriv, last_meas = ctl.integral, ctl.derivative, ctl.last_meas
+        zig = self._zigzag
+        max_angle = limits.max_angle if limits else math.inf
+        rows, cmds, sats, r_dots, rates = [], [], [], [], []
+        div = np.zeros(n, dtype=bool)
+        for k, (drv, nz, b) in enumerate(zip(drive.tolist(), seen.tolist(), delta_env.tolist())):
+            rows.append(x)
+            if self._diverged is not None:
+                div[k] = True  # the last good state held
+                cmds.append(x[6])
+                sats.append(False)
+                r_dots.append(0.0)
+                rates.append(0.0)
+                continue
+            meas = x[5] + nz
+            if kind == "heading":
+                c = gain * (drv - meas)
+                if use_d:
+                    if last_meas is not None:
+                        deriv = (a.T_f * deriv + (meas - last_meas)) / (a.T_f + h)
+                    c -= sign_k * a.k_d * deriv
+                last_meas = meas
+                if use_i:
+                    c += integral
+            elif kind == "rudder":
+                c = drv
+            else:
+                change = meas - zig.psi0
+                if (zig.sign > 0 and change >= zig.threshold) or (zig.sign < 0 and change <= -zig.threshold):
+                    zig = Zigzag(-zig.sign, zig.psi0, zig.rudder, zig.threshold)
+                c = zig.sign * zig.rudder * sign_k
+            clipped = min(max(c, -max_angle), max_angle)
+            sats.append(clipped != c)
+            if use_i and kind == "heading":
+                integral += h * (sign_k * a.k_i * (drv - meas) + (clipped - c) / t_t)
+            cmds.append(clipped)
+            k1 = _derivative(x, clipped, b, lag, limits, u0)
+            r_dots.append(k1[2])
+            rates.append(k1[6])
+            x = rk4_step(x, clipped, b, h, lag, limits, u0, k1)
+            if not (all(math.isfinite(v) for v in x) and abs(x[2]) <= R_MAX):
+                self._diverged = (f"simulation stopped: the 3-DOF hull left its physical range (r {x[2]:.3g} rad/s); "
+                                  "reset to start again")
+                x = rows[k]
+        self._x, self._zigzag = x, zig
+        self._controller = ControllerState(integral, deriv, last_meas)
+        self._last_bias = float(delta_env[-1])
+        self._k += n
+        u, v, r, north, east, psi, delta = np.array(rows).T
+        r_dot, rate, cmds, sats = np.array(r_dots), np.array(rates), np.array(cmds), np.array(sats, dtype=bool)
+        previous = r_dot[0] if self._last_r_dot is None else self._last_r_dot
+        r_ddot = np.diff(r_dot, prepend=previous) / h  # backward difference, continued across chunks
+        self._last_r_dot = float(r_dot[-1])
+        self._pos = (float(x[3]), float(x[4]))
+        limited = np.zeros(n, dtype=bool) if limits is None else np.abs(rate) >= limits.max_rate
+        return Trajectory(t=t, psi=psi.copy(), r=r.copy(), r_dot=r_dot, r_ddot=r_ddot, delta=delta.copy(),
+                          delta_dot=rate, delta_cmd=cmds, psi_set=recorded, params=p, delta_env=delta_env,
+                          disturbance=model.unexplained_yaw(p, r_ddot, r_dot, r, delta, rate), wave_psi=wave,
+                          north=north.copy(), east=east.copy(), saturated=sats, rate_limited=limited,
+                          diverged=div)
