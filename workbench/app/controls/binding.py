@@ -5,7 +5,7 @@ A callback reads its handle once, cleans the value
 writes the cleaned value back when cleaning changed it, and swaps in a new
 frozen :class:`~workbench.app.state.settings.Settings`; then it rebuilds the part
 of the live loop the field feeds (excitation, sensors, observer, gear,
-autopilot, environment). :func:`configure` does the same for changes made
+autopilot, environment, the true ship). :func:`configure` does the same for changes made
 in code (scenarios, tests).
 """
 
@@ -25,6 +25,7 @@ SENSOR_FIELDS = ("heading_noise_deg", "rudder_noise_deg", "outliers_percent")
 ESO_FIELDS = ("eso_mode", "omega0", "eso_poles", "discretisation")
 PHYSICS_FIELDS = GEAR_FIELDS + AUTOPILOT_FIELDS + ENVIRONMENT_FIELDS
 SPEED_FIELDS = ("speed_kn",)
+SHIP_FIELDS = ("true_ship",)
 
 
 def bindings(c) -> dict:
@@ -34,7 +35,7 @@ def bindings(c) -> dict:
            "amplitude_deg": c.amplitude, "period_s": c.period, "heading_noise_deg": c.heading_noise,
            "rudder_noise_deg": c.rudder_noise, "outliers_percent": c.outliers, "eso_mode": c.eso_mode,
            "discretisation": c.discretisation, "show_ekf": c.ekf, "method": c.method, "source": c.source}
-    for field in PHYSICS_FIELDS + SPEED_FIELDS:
+    for field in PHYSICS_FIELDS + SPEED_FIELDS + SHIP_FIELDS:
         handle = getattr(c, field, None)
         if handle is not None:
             out[field] = handle
@@ -119,6 +120,8 @@ def apply_setting(session, field: str) -> None:
             session._show_poles(session.params)
     elif field in SPEED_FIELDS:
         apply_speed(session)
+    elif field in SHIP_FIELDS:
+        live.set_true_ship(s)
 
 
 def _apply_or_warn(session, what: str, change, settings) -> bool:

@@ -176,6 +176,7 @@ class Controls:
     # The gear law (:mod:`workbench.app.controls.steering`) and the hull's speed (:mod:`workbench.app.controls.speed`).
     gear_law: object = None
     speed_kn: object = None
+    true_ship: object = None
     speed_text: object = None
     # Many uploaded logs, one table (:mod:`workbench.app.controls.batch_identify`).
     batch: object = None

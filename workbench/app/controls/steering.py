@@ -21,8 +21,8 @@ from dataclasses import replace
 
 from workbench.ship.autopilot import KINDS, suggested
 from workbench.ship.vessels import NomotoParams
-from workbench.app.state.settings import (ENVIRONMENT_FIELDS, GEAR_FIELDS, GEAR_LAWS, AUTOPILOT_FIELDS, LIMITS,
-                                          Settings)
+from workbench.app.state.settings import (ENVIRONMENT_FIELDS, GEAR_FIELDS, GEAR_LAWS, AUTOPILOT_FIELDS, HULL_PRESETS,
+                                          LIMITS, TRUE_SHIPS, Settings)
 from workbench.ship.fleet import Vessel
 
 #: Every physics field that has a control (the order they appear in the page).
@@ -63,6 +63,10 @@ def build_physics_controls(gui: viser.GuiApi, vessel: Vessel, vessel_tab, sea_ta
     s = Settings.for_vessel(vessel, 1.0)
     h = {}
     with vessel_tab:
+        h["true_ship"] = gui.add_dropdown(
+            "True ship", options=TRUE_SHIPS, initial_value=s.true_ship, visible=vessel.key in HULL_PRESETS,
+            hint="3-DOF hull: the Mariner's surge, sway and yaw (Chislett & Strøm-Tejsen): it slows and "
+                 "drifts in a turn; the Nomoto constants then only set the autopilot's k_p and the gear's lag")
         with gui.add_folder("Steering gear", expand_by_default=True):
             h["gear_limits"] = gui.add_checkbox("Rudder angle and rate limits on", initial_value=s.gear_limits,
                                                 hint="Off: the article's unlimited gear")
@@ -131,6 +135,13 @@ def show_physics(controls, settings: Settings) -> None:
         elif handle.value != getattr(settings, field):
             handle.value = getattr(settings, field)
     show_gain_boxes(controls, settings.controller)
+
+
+def show_true_ship(controls, vessel: Vessel) -> None:
+    """The true-ship choice is shown only for a preset that has a 3-DOF hull (the others are Nomoto)."""
+    handle = getattr(controls, "true_ship", None)
+    if handle is not None:
+        handle.visible = vessel.key in HULL_PRESETS
 
 
 def show_gain_boxes(controls, controller: str) -> None:

@@ -16,7 +16,7 @@ from workbench.errors import InvalidParametersError
 from workbench.ship.fleet import vessel_named
 from workbench.ship.vessels import NomotoParams
 from workbench.app.controls.panel import VESSEL_FIELDS, pace, slider_range
-from workbench.app.controls.steering import show_physics, suggested_gains
+from workbench.app.controls.steering import show_physics, show_true_ship, suggested_gains
 from workbench.app.controls.speed import show_speed, shown_kn
 from workbench.app.state.settings import clean_slider
 
@@ -54,6 +54,7 @@ def switch_preset(session, name: str) -> None:
     try:
         show_physics(c, session.settings)  # the gear sliders show the new preset's limits
         show_speed(c, ship)
+        show_true_ship(c, ship)
     finally:
         session._suspend = False
     session._show_poles(p)

@@ -19,6 +19,7 @@ from workbench.observers.ekf import ekf_estimate
 from workbench.observers.eso import ChainObserver
 from workbench.ship.sensors import SensorModel, measure
 from workbench.simulation.run import StepSimulator
+from workbench.simulation.hull_stream import HullSimulator
 from workbench.ship.fleet import Vessel
 from workbench.ship.vessels import NomotoParams
 from workbench.app.state.recording import LOG_COLUMNS, LOG_DTYPES, NoiseStream, Recorder
@@ -86,9 +87,11 @@ class LiveLoop:
         self._ekf = None  # (absolute end index, estimates, tick) of the last Kalman run
         self.record.mark(self.segment_label())
 
-    def _simulator(self, params: NomotoParams, settings: Settings) -> StepSimulator:
-        """An unstable setting runs on (within the gear's limits) instead of being refused."""
-        return StepSimulator(params, self.dt, excitation=self.excitation, limits=settings.limits(),
+    def _simulator(self, params: NomotoParams, settings: Settings) -> StepSimulator | HullSimulator:
+        """The Nomoto loop, or the 3-DOF hull when the settings choose it for this preset; an unstable
+        setting runs on (within the gear's limits) instead of being refused."""
+        kind = HullSimulator if settings.uses_hull(self.vessel.key) else StepSimulator
+        return kind(params, self.dt, excitation=self.excitation, limits=settings.limits(),
                              autopilot=settings.autopilot(), environment=settings.environment(),
                              speed=speed_mps(settings.speed_kn, self.vessel), allow_unstable=True)
 
@@ -136,6 +139,13 @@ class LiveLoop:
         self.excitation = make_excitation(settings, self.params)
         self.sim = self._simulator(self.params, settings)
         self.history.clear()  # the plots start afresh: no tail of the previous vessel
+        self.reset()
+
+    def set_true_ship(self, settings: Settings) -> None:
+        """The Nomoto model or the 3-DOF hull as ``settings.true_ship`` says, the ship at rest."""
+        self.settings = settings
+        self.sim = self._simulator(self.params, settings)
+        self.history.clear()
         self.reset()
 
     def set_params(self, params: NomotoParams) -> None:

@@ -61,6 +61,12 @@ The hull's speed (:mod:`workbench.app.state.speed`):
 ``speed_kn``                   forward speed, kn, 1–40 (None: the preset's service speed); K and
                                T1, T2, T3 follow through K′ = K·L/U, T′ = T·U/L (:mod:`workbench.ship.speed`)
 
+The true ship:
+
+``true_ship``                  ``"Nomoto model"`` (the default) or ``"3-DOF hull"``: for the mariner preset the
+                               simulated ship is then the surge–sway–yaw Mariner
+                               (:mod:`workbench.simulation.hull_stream`); other presets stay Nomoto
+
 Every numeric field has its range in :data:`LIMITS`; a control named like a
 field in ``controls.Controls`` is bound to it by the session automatically.
 """
@@ -93,6 +99,11 @@ def pace(vessel: str) -> tuple[int, float]:
 
 #: The gear laws the page offers: the article's Eq. 3 (the page's default), the SOLAS servo.
 GEAR_LAWS = ("article gear", "SOLAS servo")
+
+#: What the live loop simulates as the ship: the Nomoto model (default) or, for the presets in
+#: :data:`HULL_PRESETS`, the 3-DOF hull.
+TRUE_SHIPS = ("Nomoto model", "3-DOF hull")
+HULL_PRESETS = ("mariner",)
 
 #: Bandwidth mode names of the ESO (Eq. 18–20: all poles at −ω0; or four free poles).
 ESO_MODES = ("bandwidth ω0", "four poles")
@@ -133,6 +144,7 @@ CHOICES: dict[str, tuple] = {
     "source": tuple(SOURCES),
     "controller": KINDS,
     "gear_law": GEAR_LAWS,
+    "true_ship": TRUE_SHIPS,
 }
 
 
@@ -176,6 +188,7 @@ class Settings:
     wave_damping: float = 0.1
     gear_law: str = GEAR_LAWS[0]
     speed_kn: float | None = None  # None: the preset's service speed
+    true_ship: str = TRUE_SHIPS[0]
 
     @classmethod
     def for_vessel(cls, vessel: "str | Vessel", period_s: float, scene_hz: float = 10.0) -> "Settings":
@@ -197,6 +210,10 @@ class Settings:
         servo = self.gear_law == GEAR_LAWS[1]
         lag = (SERVO_LAG_S if self.servo_lag_s is None else self.servo_lag_s) if servo else None
         return RudderLimits(self.rudder_limit_deg, self.rudder_rate_deg_s, servo_lag_s=lag)
+
+    def uses_hull(self, vessel: str) -> bool:
+        """Whether the ship simulated for preset ``vessel`` is the 3-DOF hull."""
+        return self.true_ship == TRUE_SHIPS[1] and vessel in HULL_PRESETS
 
     def autopilot(self) -> Autopilot:
         return Autopilot(self.controller, k_d=self.k_d, k_i=self.k_i, T_f=self.T_f)
