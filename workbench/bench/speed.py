@@ -148,6 +148,26 @@ def bench_read_log() -> dict:
             "loadtxt_s": t_loadtxt, "ratio_to_loadtxt": t_read / t_loadtxt}
 
 
+def bench_hull_stream(repeats: int = 5) -> dict:
+    """One wall second of the live stream at warp 50 (``step(2500)`` at Δt = 0.02 s) with the 3-DOF
+    Mariner as the ship, against the Nomoto stream of the same preset, gear and PID autopilot (the
+    cases take turns; each keeps its best round)."""
+    from workbench.ship import autopilot
+    from workbench.ship.fleet import vessel_named
+    from workbench.simulation.hull_stream import HullSimulator
+    from workbench.simulation.streaming import StepSimulator
+
+    ship = vessel_named("mariner")
+    options = dict(limits=ship.gear, autopilot=autopilot.suggested(ship.params, "pid"), allow_unstable=True)
+    sims = {name: kind(ship.params, 0.02, **options) for name, kind in (("hull", HullSimulator),
+                                                                       ("nomoto", StepSimulator))}
+    best = {name: float("inf") for name in sims}
+    for _ in range(repeats):
+        for name, sim in sims.items():
+            best[name] = min(best[name], _best(lambda: sim.step(2500, psi_set=0.5), repeats=1)[0])
+    return {"hull_s": best["hull"], "nomoto_s": best["nomoto"], "ratio": best["hull"] / best["nomoto"]}
+
+
 def _child_cpu(argv: list[str], repeats: int = 5) -> float:
     """Least user + system CPU seconds of ``argv`` as a child process, over ``repeats`` runs."""
     import subprocess
@@ -186,6 +206,7 @@ def run() -> dict:
     structures = bench_identify_structures()
     observers = bench_observers()
     streaming = bench_streaming()
+    hull_stream = bench_hull_stream()
     return {
         "simulate_vs_forced_response": sim,
         "rwlssvr_fit_180k_s": fit["fit_s"],
@@ -197,6 +218,7 @@ def run() -> dict:
         "observers_300k_s": observers,
         "read_log_2h": read,
         "streaming": streaming,
+        "hull_stream": hull_stream,
         "startup": startup,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
@@ -229,6 +251,9 @@ def format_report(result: dict) -> str:
             f"warp {key[5:]}× {v['every_option_ms_per_sim_s']:.2f} vs {v['plain_ms_per_sim_s']:.2f} ms "
             f"({v['ratio']:.2f}×; P with limits and environment {v['p_limits_environment_ratio']:.2f}×)"
             for key, v in result.get("streaming", {}).items()) + "   (target ≤ 2×)",
+        f"live 3-DOF hull, step(2500) = 1 s at warp 50: {result['hull_stream']['hull_s'] * 1e3:.0f} ms vs the "
+        f"Nomoto stream {result['hull_stream']['nomoto_s'] * 1e3:.0f} ms ({result['hull_stream']['ratio']:.1f}×)"
+        "   (target < 500 ms)",
         f"identify refusing a bad 2-line CSV: {result['startup']['identify_bad_csv_cpu_s']:.2f} s of CPU, "
         f"{result['startup']['ratio']:.0f}× a bare python -c pass   (target < 0.5 s)",
         f"peak RSS {result['peak_rss_mb']:.0f} MB   (target < 500 MB)",
