@@ -69,3 +69,24 @@ def test_other_presets_stay_nomoto_and_hide_the_choice(session):
     assert session.live.sim.t > 0 and session.live.sim.diverged is None
     session.set_preset("cargo")
     assert isinstance(session.live.sim, StepSimulator) and session.controls.true_ship.visible is False
+
+
+def test_a_mariner_tab_ticks_with_the_hull_and_sails_on_at_a_new_speed(server):
+    from support import FakeClient, run_ticks
+    from workbench.app.session import Session
+
+    s = Session(FakeClient(server), "mariner", scenario=None)
+    try:
+        s.configure(true_ship="3-DOF hull", excitation="rudder-steps", amplitude_deg=35.0, period_s=5000.0)
+        run_ticks(s, 20)  # the frames (status, poles, gear, 3D view) read the hull's stream
+        assert isinstance(s.live.sim, HullSimulator) and s.live.sim.t > 0 and s.live.sim.diverged is None
+        assert s.live.record.segments[-1].label.endswith("true ship: the 3-DOF hull")
+        before = s.live.sim.speed
+        s.configure(speed_kn=10.0)  # a new approach speed: the hull's velocity carries on
+        assert s.live.sim.speed == before and s.live.sim.u0 == 10.0 * 1852.0 / 3600.0
+        s.advance(200)
+        assert s.live.sim.diverged is None
+    finally:
+        s.stop()
+        server.gui.reset()
+        server.scene.reset()

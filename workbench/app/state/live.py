@@ -228,7 +228,8 @@ class LiveLoop:
 
     def segment_label(self, why: str = "parameters") -> str:
         p = self.params
-        return f"{why}: {p.name} K={p.K:g} T1={p.T1:g} T2={p.T2:g} T3={p.T3:g} T_m={p.T_m:g} k_p={p.k_p:g}"
+        hull = "; true ship: the 3-DOF hull" if isinstance(self.sim, HullSimulator) else ""
+        return f"{why}: {p.name} K={p.K:g} T1={p.T1:g} T2={p.T2:g} T3={p.T3:g} T_m={p.T_m:g} k_p={p.k_p:g}{hull}"
 
     def window_index(self, window_s: float, max_points: int) -> tuple[int, np.ndarray]:
         """(n, idx): the last ``window_s`` seconds are the last n samples; ``idx`` picks at most
