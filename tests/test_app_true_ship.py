@@ -90,3 +90,20 @@ def test_a_mariner_tab_ticks_with_the_hull_and_sails_on_at_a_new_speed(server):
         s.stop()
         server.gui.reset()
         server.scene.reset()
+
+
+def test_identify_on_the_hull_claims_no_nomoto_truth(session):
+    """The hull has no K, T1, T2, T3: Identify's request carries no nominal ship to tick against,
+    and the coverage check says why it cannot run; on the Nomoto mariner the preset is the truth."""
+    import pytest
+
+    from workbench.app.state import evidence, jobs
+    from workbench.errors import WorkbenchError
+
+    _hard_over(session, "3-DOF hull")
+    request = jobs.request_for(session.live, session.settings, None)
+    assert request.nominal is None
+    with pytest.raises(WorkbenchError, match="3-DOF hull"):
+        evidence.coverage_plan(request, session.settings, session.live.excitation)
+    _hard_over(session, "Nomoto model")
+    assert jobs.request_for(session.live, session.settings, None).nominal == session.live.params

@@ -134,7 +134,8 @@ def coverage_plan(request, settings, excitation):
     from workbench.app.state.live import sensor_model
 
     if request.nominal is None:
-        raise WorkbenchError("the coverage check needs a simulated recording (an uploaded log has no true ship)")
+        raise WorkbenchError("the coverage check needs a recording of a simulated Nomoto ship (an uploaded log, or "
+                            "the 3-DOF hull, has no true K, T1, T2, T3 to cover)")
     params, n, dt = request.nominal, len(request.log), float(request.log.dt)
     duration = n * dt
     limits, autopilot, environment = settings.limits(), settings.autopilot(), settings.environment()

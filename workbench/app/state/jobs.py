@@ -30,7 +30,7 @@ class Request:
     log: object
     method: str
     options: object
-    nominal: object  # NomotoParams the data were simulated with, or None (uploaded file)
+    nominal: object  # NomotoParams the data were simulated with, or None (uploaded file, 3-DOF hull)
     source: str  # what the data are, as the page says it
 
 
@@ -169,4 +169,6 @@ def request_for(live, settings, uploaded) -> Request:
     # the gear the simulator ran: with the SOLAS servo its lag stands in for the article's T_m
     options = IdentifyOptions(eso_omega0=options.eso_omega0, eso_discretisation=options.eso_discretisation,
                               T_m=gear_params(params, settings.limits()).T_m)
-    return Request(record.to_log(start, meta), settings.method, options, params, what)
+    # The 3-DOF hull has no K, T1, T2, T3 of its own: nothing to tick the identified ones against.
+    nominal = None if settings.uses_hull(live.vessel.key) else params
+    return Request(record.to_log(start, meta), settings.method, options, nominal, what)
