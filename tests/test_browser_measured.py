@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from workbench.bench.browser import open_tab, results_rows, wait_for
+from workbench.bench.browser import open_tab, results_rows, upload_input, wait_for
 from workbench.data.logio import read_log_csv
 from workbench.identification import IdentifyOptions, identify
 
@@ -46,7 +46,7 @@ def test_a_measured_zigzag_uploaded_and_identified_as_the_cli_does(page_720, nam
         pytest.skip(f"{path} not found: the measured zigzags are third-party data kept outside the project")
     page, session = page_720
     open_tab(page, "Identify")
-    page.locator("input[type=file]").set_input_files(str(path))
+    upload_input(page, session.controls.upload).set_input_files(str(path))
     page.get_by_text(f"Loaded {name}").first.wait_for(timeout=30000)
     wait_for(lambda: session.uploaded is not None and session.settings.source == "uploaded file", 15)
     page.get_by_role("button", name="Identify", exact=True).click()

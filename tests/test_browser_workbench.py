@@ -16,7 +16,8 @@ import sys
 import numpy as np
 import pytest
 
-from workbench.bench.browser import chart_data, node_wxyz, open_tab, results_rows, type_value, uuid_of, wait_for
+from workbench.bench.browser import (chart_data, node_wxyz, open_tab, results_rows, type_value, upload_input,
+                                     uuid_of, wait_for)
 from workbench.data.logio import read_log_csv
 from workbench.ship.vessels import CARGO
 
@@ -102,7 +103,7 @@ def test_uploaded_markup_is_shown_as_text_never_run(workbench_page):
     page, session, _ = workbench_page
     open_tab(page, "Identify")
     cell = '<iframe srcdoc="<script>parent.__pwned = 1</script>"></iframe><img src=x onerror="window.__pwned=2">'
-    page.locator("input[type=file]").set_input_files(files=[{
+    upload_input(page, session.controls.upload).set_input_files(files=[{
         "name": "<b>x</b>.csv", "mimeType": "text/csv", "buffer": f"time_s,{cell}\n0,1\n".encode()}])
     page.get_by_text("<b>x</b>.csv not loaded").first.wait_for(timeout=15000)  # the markup, as text
     # ... and in the red toast, which comes after the panel's line: both have been rendered.
@@ -114,7 +115,7 @@ def test_uploaded_markup_is_shown_as_text_never_run(workbench_page):
 def test_bad_csv_upload_shows_a_message(workbench_page):
     page, session, _ = workbench_page
     open_tab(page, "Identify")
-    page.locator("input[type=file]").set_input_files(
+    upload_input(page, session.controls.upload).set_input_files(
         files=[{"name": "broken.csv", "mimeType": "text/csv", "buffer": b"time_s,heading_deg\n0,1\n0.02,2\n"}])
     page.get_by_text("broken.csv not loaded").first.wait_for(timeout=15000)
     # ... said twice: in the panel and in a red toast beside the browser's "uploaded" (transfer) one.

@@ -104,7 +104,7 @@ def test_a_push_sets_every_student_up_as_the_lecturer_and_a_late_tab_too(room):
     lesson_tab.apply_scenario("turning circle")  # the cargo ship: every student changes preset
     lesson_tab.controls.vessel["k_p"].value = 1.7
     lesson_tab.configure(heading_noise_deg=0.37, warp=77, controller="pd", k_d=30.0, omega0=3.5)
-    assert lesson_tab.vessel == "cargo" and lesson_tab.params.k_p == 1.7
+    assert lesson_tab.vessel.key == "cargo" and lesson_tab.params.k_p == 1.7
     students[0][1].session.configure(source="whole recording")  # a student's own choice
     marker = lesson_marker(1)
     for client, _ in students:

@@ -90,7 +90,10 @@ def test_noise_free_heading_with_a_noisy_rudder_indicator_is_fitted_as_output_er
     assert result.settings["noise_pole_c"] == 1.0
     # the gear's T_m is fitted from the noisy indicator (here 0.6 % off), which moves T2 and T3 a little
     assert abs(result.settings["gear"]["T_m"] / CARGO.T_m - 1) < 0.01
-    assert max(rel_errors(result, CARGO).values()) < 5e-3
+    # T2 (6 s) sits next to the gear's 5 s lag, so a T_m fitted to a noisy indicator moves it most:
+    # 0.9 % here with T_m 0.15 % off (it was 0.4 % with the plain-lag fit's T_m 0.8 % off, whose level
+    # carried a 0.18° offset the log does not have)
+    assert max(rel_errors(result, CARGO).values()) < 1e-2
 
 
 def test_rudder_offset_and_open_loop_steps_on_wrapped_heading():

@@ -78,6 +78,11 @@ def uuid_of(handle) -> str:
     return handle._impl.uuid
 
 
+def upload_input(page, handle):
+    """The file input of an upload button (the page has more than one: single log and batch)."""
+    return page.locator(f"[id='file_upload_{uuid_of(handle)}']")
+
+
 def number_input(page, handle):
     """The text box of a slider or number handle (next to its label)."""
     label = page.locator(f"label[for='{uuid_of(handle)}']")

@@ -22,6 +22,7 @@ import viser
 from workbench.ship import autopilot as ap
 from workbench.ship.model import format_poles
 from workbench.experiments.responses import (closed_loop_map, closed_loop_step, critical_gain, open_loop_bode, open_loop_step)
+from workbench.ship.fleet import Vessel
 from workbench.ship.vessels import NomotoParams
 from workbench.app.views.locus import derivative_locus, locus_caption, locus_svg, root_locus
 from workbench.app.views.loop_bode import loop_bode
@@ -228,7 +229,7 @@ class LoopView:
         self._duration = None
         self._vessel = None
 
-    def update(self, p: NomotoParams, vessel: str, autopilot: ap.Autopilot = ap.P) -> None:
+    def update(self, p: NomotoParams, vessel: Vessel, autopilot: ap.Autopilot = ap.P) -> None:
         if p == self._shown and autopilot == self._autopilot:
             return
         m = closed_loop_map(p, autopilot)
@@ -251,7 +252,7 @@ class LoopView:
         t, psi = closed_loop_step(p, self._duration, autopilot=autopilot)
         self.step_text.content = step_text(t, psi)
         psi = np.clip(psi, -5.0, 5.0)  # an unstable loop diverges: keep the axis readable
-        self._step = (t, psi, gains_label(vessel, p.k_p, autopilot))
+        self._step = (t, psi, gains_label(vessel.key, p.k_p, autopilot))
         self._draw_step()
         self._ghost = psi
         self._shown, self._autopilot = p, autopilot
