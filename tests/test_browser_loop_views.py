@@ -169,7 +169,7 @@ def test_a_kept_step_response_stays_on_the_chart_after_a_change(page_720, shots)
     page.screenshot(path=str(shots / "loop-kept-step.png"))
     # On the next vessel the kept response lies on that vessel's time axis (NaN past its own end).
     session.controls.preset.value = "mariner"  # the dropdown, set as the page would
-    wait_for(lambda: view._vessel == "mariner", 15)
+    wait_for(lambda: view._vessel is not None and view._vessel.key == "mariner", 15)
     open_tab(page, "Loop")
     wait_for(lambda: drawn() and data["x"][-1] != x[-1], 15)
     expected = np.interp(data["x"], x, np.clip(before, -5, 5), left=np.nan, right=np.nan)

@@ -96,7 +96,11 @@ def test_unstable_setting_shows_warning_and_runs_on_within_the_rudder_limits(wor
     type_value(page, session.controls.vessel["k_p"], 0.12)
     open_tab(page, "Run")
     page.get_by_role("button", name="Reset simulation").click()
-    wait_for(lambda: not session.live.sim.unstable and not session.controls.warning.visible, 15)
+    try:
+        wait_for(lambda: not session.live.sim.unstable and not session.controls.warning.visible, 15)
+    except TimeoutError:
+        raise AssertionError((session.live.sim.unstable, session.controls.warning.content, session.params.k_p,
+                              session.controls.vessel["k_p"].value, session.held))
 
 
 def test_uploaded_markup_is_shown_as_text_never_run(workbench_page):

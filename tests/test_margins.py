@@ -77,3 +77,13 @@ def test_k_d_crossings_are_where_the_core_poles_cross(name, k_p_factor):
     for k_d in (0.5 * edges[1], 1.5 * edges[-1]):
         stable = ap.is_stable(p, dataclasses.replace(autopilot, k_d=k_d))
         assert (limits.stable_interval(k_d) is not None) == stable
+
+
+def test_a_loop_without_gain_has_no_crossover():
+    """k_p = 0 (what a number box passes through while "0.12" is typed) opens the loop: no margins,
+    and no error for the page to show."""
+    from workbench.experiments.margins import margins
+    from workbench.ship.vessels import CARGO
+
+    m = margins(CARGO.with_(k_p=0.0))
+    assert m.gain_margin_db == m.phase_margin_deg == float("inf")

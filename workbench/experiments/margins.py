@@ -108,6 +108,8 @@ class Margins:
 def margins(p: NomotoParams, autopilot: ap.Autopilot = ap.P) -> Margins:
     """Gain and phase margins of :func:`loop_polynomials` from its exact crossovers."""
     num, den = loop_polynomials(p, autopilot)
+    if not np.any(np.asarray(num, dtype=float)):  # k_p = 0 (a number box passing through "0."): no loop
+        return Margins(math.inf, math.nan, math.inf, math.nan)
     n_re, n_im = _on_jw(num[::-1])
     d_re, d_im = _on_jw(den[::-1])
     # L = N/D; Im L = 0 ⇔ Im(N·conj D) = n_im·d_re − n_re·d_im = 0
