@@ -361,9 +361,9 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
     finally:
         with contextlib.redirect_stdout(sys.stderr):
             shutdown(server)
-    out["targets"] = {"page_load_to_gui_ready_s": 3.0, "slider_to_plot_ms_median": 150.0,
-                      "identify_to_overlay_s": 2.0, "identify_long_to_overlay_s": 3.0,
-                      "server_cpu_percent_one_tab": 10.0}
+    # what a user should wait at most, on a quiet machine with software WebGL
+    out["targets"] = {"page_load_to_gui_ready_s": 1.2, "slider_to_plot_ms_median": 50.0,
+                      "identify_long_to_overlay_s": 1.5, "server_cpu_percent_one_tab": 6.0}
     return out
 
 
