@@ -16,25 +16,14 @@ import math
 import numpy as np
 import viser
 
+from workbench.app.views.loop_bode import MAG_PANEL, PHASE_PANEL, SVG_W, SVG_H, axis_range, bode_frame, log_x, panel_y
 from workbench.identification.quality import frequency as fq
 
-_W, _H = 550, 300
-_LEFT, _RIGHT = 48, 16
-_MAG = (22, 138)
-_PHASE = (160, 276)
 IDENTIFIED, TRUE_COLOUR, BAND_FILL = "#1f2937", "#16a34a", "#93c5fd"
 
 
 def _json(values) -> str:
     return json.dumps([float(v) for v in np.asarray(values, dtype=float)])
-
-
-def _range(*arrays) -> tuple[float, float]:
-    v = np.concatenate([np.asarray(a, dtype=float).ravel() for a in arrays])
-    v = v[np.isfinite(v)]
-    lo, hi = (float(v.min()), float(v.max())) if v.size else (-1.0, 1.0)
-    pad = 0.06 * max(hi - lo, 1.0)
-    return lo - pad, hi + pad
 
 
 def _db(x) -> np.ndarray:
@@ -50,33 +39,17 @@ def bode_svg(ev: fq.FrequencyEvidence, truth: fq.FrequencyEvidence | None = None
     if truth is not None:
         mags.append(_db(truth.magnitude))
         phases.append(truth.phase_deg)
-    m_lo, m_hi = _range(*mags)
-    p_lo, p_hi = _range(*phases)
+    m_lo, m_hi = axis_range(np.concatenate([np.ravel(a) for a in mags]))
+    p_lo, p_hi = axis_range(np.concatenate([np.ravel(a) for a in phases]))
 
-    def x(v):
-        return _LEFT + (math.log10(v) - lw0) / (lw1 - lw0) * (_W - _LEFT - _RIGHT)
-
-    def y(v, panel, lo, hi):
-        return panel[1] - (v - lo) / (hi - lo) * (panel[1] - panel[0])
+    x = log_x(lw0, lw1)
 
     def line(values, panel, lo, hi):
-        return " ".join(f"{x(a):.1f},{y(b, panel, lo, hi):.1f}" for a, b in zip(w, values))
+        return " ".join(f"{x(a):.1f},{panel_y(b, panel, lo, hi):.1f}" for a, b in zip(w, values))
 
-    out = []
-    for panel, (lo, hi), label in ((_MAG, (m_lo, m_hi), "|r/δ| (dB)"), (_PHASE, (p_lo, p_hi), "∠r/δ (°)")):
-        out.append(f'<rect x="{_LEFT}" y="{panel[0]}" width="{_W - _LEFT - _RIGHT}" height="{panel[1] - panel[0]}" '
-                   f'fill="none" stroke="#bbb"/>')
-        out.append(f'<text x="{_LEFT + 4}" y="{panel[0] + 11}" font-size="10">{label}</text>')
-        out.append(f'<text x="{_LEFT - 3}" y="{panel[0] + 10}" font-size="10" text-anchor="end">{hi:.0f}</text>')
-        out.append(f'<text x="{_LEFT - 3}" y="{panel[1]}" font-size="10" text-anchor="end">{lo:.0f}</text>')
-    for decade in range(math.ceil(lw0), math.floor(lw1) + 1):
-        xd = x(10.0 ** decade)
-        out.append(f'<line x1="{xd:.1f}" y1="{_MAG[0]}" x2="{xd:.1f}" y2="{_PHASE[1]}" stroke="#eee"/>')
-        out.append(f'<text x="{xd:.1f}" y="{_PHASE[1] + 12}" font-size="10" text-anchor="middle">'
-                   f'{10.0 ** decade:g}</text>')
-    out.append(f'<text x="{_W - _RIGHT}" y="{_H - 2}" font-size="10" text-anchor="end">ω (rad/s)</text>')
-    for band, panel, (lo, hi), conv, cls in ((ev.magnitude_band, _MAG, (m_lo, m_hi), _db, "band-magnitude"),
-                                             (ev.phase_band, _PHASE, (p_lo, p_hi), np.asarray, "band-phase")):
+    out = bode_frame(x, lw0, lw1, (m_lo, m_hi, "|r/δ| (dB)"), (p_lo, p_hi, "∠r/δ (°)"))
+    for band, panel, (lo, hi), conv, cls in ((ev.magnitude_band, MAG_PANEL, (m_lo, m_hi), _db, "band-magnitude"),
+                                             (ev.phase_band, PHASE_PANEL, (p_lo, p_hi), np.asarray, "band-phase")):
         if band is None:
             continue
         upper = line(conv(band[1]), panel, lo, hi).split()
@@ -86,9 +59,9 @@ def bode_svg(ev: fq.FrequencyEvidence, truth: fq.FrequencyEvidence | None = None
     curves = [(ev, IDENTIFIED, "", "identified")] + ([(truth, TRUE_COLOUR, ' stroke-dasharray="6 4"', "true")]
                                                       if truth is not None else [])
     for e, colour, dash, name in curves:
-        out.append(f'<polyline class="{name}-magnitude" points="{line(_db(e.magnitude), _MAG, m_lo, m_hi)}" '
+        out.append(f'<polyline class="{name}-magnitude" points="{line(_db(e.magnitude), MAG_PANEL, m_lo, m_hi)}" '
                    f'fill="none" stroke="{colour}" stroke-width="1.6"{dash}/>')
-        out.append(f'<polyline class="{name}-phase" points="{line(e.phase_deg, _PHASE, p_lo, p_hi)}" '
+        out.append(f'<polyline class="{name}-phase" points="{line(e.phase_deg, PHASE_PANEL, p_lo, p_hi)}" '
                    f'fill="none" stroke="{colour}" stroke-width="1.6"{dash}/>')
     data = [f'data-omega=\'{_json(w)}\'', f'data-magnitude=\'{_json(ev.magnitude)}\'',
             f'data-phase=\'{_json(ev.phase_deg)}\'']
@@ -97,8 +70,8 @@ def bode_svg(ev: fq.FrequencyEvidence, truth: fq.FrequencyEvidence | None = None
                  f'data-magnitude-hi=\'{_json(ev.magnitude_band[1])}\'']
     if truth is not None:
         data.append(f'data-true-magnitude=\'{_json(truth.magnitude)}\'')
-    return (f'<svg class="identified-bode" {" ".join(data)} width="100%" style="max-width: {_W}px" '
-            f'viewBox="0 0 {_W} {_H}" xmlns="http://www.w3.org/2000/svg" font-family="sans-serif">'
+    return (f'<svg class="identified-bode" {" ".join(data)} width="100%" style="max-width: {SVG_W}px" '
+            f'viewBox="0 0 {SVG_W} {SVG_H}" xmlns="http://www.w3.org/2000/svg" font-family="sans-serif">'
             f'{"".join(out)}</svg>')
 
 
@@ -114,7 +87,7 @@ def pole_zero_svg(ev: fq.FrequencyEvidence, truth: fq.FrequencyEvidence | None =
         points += [truth.poles, truth.zeros]
     z = np.concatenate([np.asarray(p, dtype=complex).ravel() for p in points])
     z = z[np.isfinite(z)]
-    re_lo, re_hi = _range(z.real, [0.0])
+    re_lo, re_hi = axis_range(np.append(z.real, 0.0))
     half = max(float(np.max(np.abs(z.imag))) if z.size else 0.0, 0.05 * (re_hi - re_lo))
 
     def x(v):
