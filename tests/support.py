@@ -5,12 +5,18 @@
 * :func:`run_ticks`, :func:`finish_job` — drive a session deterministically;
 * :class:`RawClient` — a WebSocket client speaking viser's protocol, sending
   whatever it is told to (what a script or a foreign page can do);
-* :func:`run_main` — the command line in this process.
+* :func:`run_main` — the command line in this process;
+* :func:`identify_in_page` — record five minutes in a browser tab and identify them there;
+* :func:`lines_of`, :func:`wait_line`, :func:`reap` — a server in a subprocess: its output, and its end.
 """
 
 from __future__ import annotations
 
 import io
+import queue
+import re
+import subprocess
+import threading
 import time
 import types
 from typing import TYPE_CHECKING
@@ -87,3 +93,56 @@ def run_main(*argv):
         except SystemExit as exc:
             status = exc.code
     return status, out.getvalue(), err.getvalue()
+
+
+def identify_in_page(page, session, minutes: float = 5.0, method: str = "output-error"):
+    """Record ``minutes`` of the tab's ship at warp 200, Identify with ``method`` in the page, open the
+    Validation tab and wait for the outcome; its (result, request)."""
+    from workbench.bench.browser import open_tab, type_value, wait_for
+
+    type_value(page, session.controls.warp, 200)
+    samples = int(60 * minutes / session.dt)
+    wait_for(lambda: len(session.live.record) - session.live.record.segment_start() >= samples, 60)
+    open_tab(page, "Identify")
+    session.configure(method=method)
+    page.get_by_role("button", name="Identify", exact=True).click()
+    open_tab(page, "Validation")
+    wait_for(lambda: session.evidence.last is not None, 120)
+    return session.evidence.last
+
+
+def lines_of(proc: subprocess.Popen) -> "queue.Queue[str]":
+    """The process's output lines, read by a thread (a pipe's buffered reader and select do not mix)."""
+    lines: queue.Queue = queue.Queue()
+
+    def read():
+        for line in proc.stdout:
+            lines.put(line)
+        lines.put("")  # end of output
+
+    threading.Thread(target=read, daemon=True).start()
+    return lines
+
+
+def wait_line(lines: "queue.Queue[str]", pattern: str, timeout_s: float = 60.0) -> re.Match:
+    """The first output line matching ``pattern``; AssertionError with what was said otherwise."""
+    deadline, said = time.monotonic() + timeout_s, []
+    while time.monotonic() < deadline:
+        try:
+            line = lines.get(timeout=max(deadline - time.monotonic(), 0.01))
+        except queue.Empty:
+            break
+        found = re.search(pattern, line)
+        if found:
+            return found
+        if line == "":
+            break
+        said.append(line)
+    raise AssertionError(f"no line matching {pattern!r}; the process said: {''.join(said)[-2000:]}")
+
+
+def reap(proc: subprocess.Popen) -> None:
+    """Kill ``proc`` if it is still running (a test that failed half-way), and wait for it."""
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait()

@@ -15,7 +15,8 @@ import re
 import numpy as np
 import pytest
 
-from workbench.bench.browser import chart_data, open_tab, type_value, wait_for
+from support import identify_in_page
+from workbench.bench.browser import chart_data, type_value, wait_for
 from workbench.identification import identify
 from workbench.identification.quality.evidence import (STRUCTURE_METHODS, coverage_check, innovations,
                                                        residual_correlation)
@@ -39,21 +40,9 @@ def _table(page, header: str) -> dict:
     return rows
 
 
-def _identify(page, session):
-    type_value(page, session.controls.warp, 200)
-    samples = int(300 / session.dt)  # five minutes of the cargo ship
-    wait_for(lambda: len(session.live.record) - session.live.record.segment_start() >= samples, 60)
-    open_tab(page, "Identify")
-    session.configure(method="output-error")
-    page.get_by_role("button", name="Identify", exact=True).click()
-    open_tab(page, "Validation")
-    wait_for(lambda: session.evidence.last is not None, 120)
-    return session.evidence.last
-
-
 def test_coverage_check_and_model_quality_show_what_the_core_computes(page_720, shots):
     page, session = page_720
-    result, request = _identify(page, session)
+    result, request = identify_in_page(page, session)
     view = session.evidence.view
 
     # model quality: correlations and every structure's fit

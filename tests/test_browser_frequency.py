@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from workbench.bench.browser import open_tab, type_value, wait_for
+from support import identify_in_page
 from workbench.identification.quality import frequency as fq
 
 pytestmark = pytest.mark.browser
@@ -26,15 +26,7 @@ def _numbers(svg, name: str) -> np.ndarray:
 
 def test_identified_bode_and_poles_are_drawn_with_their_band_beside_the_truth(workbench_page, shots):
     page, session, _ = workbench_page
-    type_value(page, session.controls.warp, 200)
-    samples = int(300 / session.dt)
-    wait_for(lambda: len(session.live.record) - session.live.record.segment_start() >= samples, 60)
-    open_tab(page, "Identify")
-    session.configure(method="output-error")
-    page.get_by_role("button", name="Identify", exact=True).click()
-    open_tab(page, "Validation")
-    wait_for(lambda: session.evidence.last is not None, 120)
-    result, request = session.evidence.last
+    result, request = identify_in_page(page, session)
     assert request.nominal is not None  # the demo's data are simulated: the truth is drawn
 
     bode = page.locator("svg.identified-bode").first

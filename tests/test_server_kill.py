@@ -20,8 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from support import RawClient
-from test_server_stop import lines_of, wait_line
+from support import RawClient, lines_of, reap, wait_line
 from workbench.app.state import unsaved
 from workbench.app.state.recording import LOG_COLUMNS, LOG_DTYPES, Recorder, recover_unsaved
 from workbench.data.logio import read_log_csv
@@ -118,9 +117,7 @@ def test_a_killed_servers_spilled_recording_is_recovered_by_the_next_one(tmp_pat
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=30)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+        reap(proc)
     client.close()
     assert not list(recordings.glob("*.csv"))  # killed: it saved nothing itself
     tab = np.load(dump)
@@ -136,9 +133,7 @@ def test_a_killed_servers_spilled_recording_is_recovered_by_the_next_one(tmp_pat
         second.send_signal(signal.SIGTERM)
         second.wait(timeout=60)
     finally:
-        if second.poll() is None:
-            second.kill()
-            second.wait()
+        reap(second)
     (csv,) = recordings.glob("nomoto_recovered_*.csv")
     assert Path(told.group(2)) == csv and int(told.group(1)) == len(tab["t"])
     log = read_log_csv(csv.read_bytes())

@@ -16,7 +16,6 @@ import re
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -24,43 +23,13 @@ import numpy as np
 import pytest
 import zstandard
 
-from support import RawClient
+from support import RawClient, lines_of, reap, wait_line
 from workbench.app.server import serve, shutdown
 from workbench.bench.browser import wait_for
 from workbench.data.logio import read_log_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 DT = 0.02
-
-
-def lines_of(proc: subprocess.Popen) -> "queue.Queue[str]":
-    """The process's output lines, read by a thread (a pipe's buffered reader and select do not mix)."""
-    lines: queue.Queue = queue.Queue()
-
-    def read():
-        for line in proc.stdout:
-            lines.put(line)
-        lines.put("")  # end of output
-
-    threading.Thread(target=read, daemon=True).start()
-    return lines
-
-
-def wait_line(lines: "queue.Queue[str]", pattern: str, timeout_s: float = 60.0) -> re.Match:
-    """The first output line matching ``pattern``; AssertionError with what was said otherwise."""
-    deadline, said = time.monotonic() + timeout_s, []
-    while time.monotonic() < deadline:
-        try:
-            line = lines.get(timeout=max(deadline - time.monotonic(), 0.01))
-        except queue.Empty:
-            break
-        found = re.search(pattern, line)
-        if found:
-            return found
-        if line == "":
-            break
-        said.append(line)
-    raise AssertionError(f"no line matching {pattern!r}; the process said: {''.join(said)[-2000:]}")
 
 
 def start_server(recordings: Path) -> tuple[subprocess.Popen, int, "queue.Queue[str]"]:
@@ -109,9 +78,7 @@ def test_a_stop_signal_saves_every_open_tab_completely(tmp_path, signum):
             said.append(line)
         out = "".join(said)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+        reap(proc)
     assert proc.returncode == 0, out[-3000:]
     assert "Traceback" not in out, out[-3000:]
     saved = sorted(tmp_path.glob("nomoto_patrol_*.csv"))
@@ -169,6 +136,4 @@ def test_a_second_signal_exits_at_once():
         proc.wait(timeout=30)  # not the ten minutes the stop would take
         assert proc.returncode == 128 + signal.SIGTERM
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+        reap(proc)
