@@ -2,6 +2,7 @@
 
 * ``discrete`` — the one home of discretisation: zero/first-order hold, Van Loan, the modal recursion
 * ``exact`` — the linear loop solved exactly, without a Python loop
+* ``controller`` — the digital autopilot and zigzag switch, per sample, for every per-sample loop
 * ``stepping`` — the per-sample loop: digital autopilot, gear limits, disturbance, nonlinear Eq. 1
 * ``switching`` — zigzag reversals at the interpolated instant the heading crosses its threshold
 * ``stretch`` — vectorised stretches of the PD/PID loop between limit events

@@ -2,7 +2,8 @@
 
 Implements Eq. 1 (with H(r) = n1·r + n3·r³, :func:`workbench.ship.model.r_ddot`),
 Eq. 3 with the limits of :mod:`workbench.ship.gear`, and the autopilots of
-:mod:`workbench.ship.autopilot` (or the zigzag logic, or an open-loop command).
+:mod:`workbench.ship.autopilot` (or the zigzag logic, or an open-loop command),
+all through the per-sample law of :mod:`workbench.simulation.controller`.
 
 At each sample k the autopilot reads the measured heading ψ[k] + n[k]
 (sensor error and wave-induced yaw) and computes δ_c[k]; the set-point, the
@@ -46,7 +47,7 @@ samples hold the last good state and are flagged ``diverged``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
@@ -55,31 +56,13 @@ from workbench.ship import model
 from workbench.ship.autopilot import P, Autopilot
 from workbench.simulation.discrete import foh, zoh
 from workbench.simulation.exact import _closed_loop_foh, _plant_foh
+from workbench.simulation.controller import ControllerState, SampledController, Zigzag
 from workbench.simulation.switching import reversal_step
 from workbench.ship.gear import RudderLimits
 from workbench.ship.vessels import NomotoParams
 
 #: Physical range of the states; beyond it the simulation stops (see the module docstring).
 R_MAX, R_DOT_MAX, DELTA_MAX, PSI_MAX = 1.0, 10.0, math.pi / 2, 1e6
-
-
-@dataclass(frozen=True)
-class ControllerState:
-    """Digital autopilot memory: integral I (rad), filtered derivative ψ̇_f (rad/s), last ψ_meas."""
-
-    integral: float = 0.0
-    derivative: float = 0.0
-    last_meas: float | None = None
-
-
-@dataclass(frozen=True)
-class Zigzag:
-    """Zigzag switching memory: rudder sign, initial heading, rudder and threshold (rad)."""
-
-    sign: float
-    psi0: float
-    rudder: float
-    threshold: float
 
 
 @dataclass
@@ -149,20 +132,15 @@ def run_chunk(p: NomotoParams, h: float, x, kind: str, drive: np.ndarray, seen: 
     ((f00, f01, f02, g00, g01), (f10, f11, f12, g10, g11), (f20, f21, f22, g20, g21)) = ramp
     n = drive.size
     states, rates, cmds, sats, rlims = [], [], [], [], []
-    tm, sign_k = p.T_m, math.copysign(1.0, p.K)
-    gain = sign_k * p.k_p
+    tm = p.T_m
     cubic = p.n3 / p.K if p.n3 else 0.0  # residual −n3·r³ of H, as a rudder angle: −n3·r³/K
     analog_p = kind == "heading" and not autopilot.has_derivative and not autopilot.has_integral
     max_angle = limits.max_angle if limits else math.inf
     max_rate = limits.max_rate if limits else math.inf
-    use_d, use_i = autopilot.has_derivative, autopilot.has_integral
-    k_d, k_i, t_f = autopilot.k_d, autopilot.k_i, autopilot.T_f
-    t_t = autopilot.tracking_time(p.k_p)
-    integral, deriv, last_meas = controller.integral, controller.derivative, controller.last_meas
-    zig = zigzag or Zigzag(1.0, 0.0, 0.0, 0.0)
-    zig_sign, zig_psi0, zig_threshold, zig_rudder = zig.sign, zig.psi0, zig.threshold, zig.rudder * sign_k
+    law = SampledController(p, h, autopilot, kind, max_angle, controller, zigzag)
+    command, switch = law.command, law.switch
     psi, r, rd, d = (float(v) for v in x)
-    is_heading, is_rudder, is_zigzag = kind == "heading", kind == "rudder", kind == "zigzag"
+    is_zigzag = kind == "zigzag"
     reason = None
     drives, seens, biases = drive.tolist(), seen.tolist(), bias.tolist()
     pending = False  # the last step still lacks its Γ1·u[n] term (added by the caller)
@@ -175,18 +153,18 @@ def run_chunk(p: NomotoParams, h: float, x, kind: str, drive: np.ndarray, seen: 
     r_max, d_max, rd_max, psi_max = R_MAX, DELTA_MAX, R_DOT_MAX, PSI_MAX
 
     for k, drv, nz, b in zip(range(n), drives, seens, biases):
+        c, u = command(drv, psi + nz)
         if prev is not None:
             # The analog step into this sample assumed the gear stayed inside its limits; if the
             # command here is beyond one, the limit bound within that step: take it again with
             # the previous command held (the same decision whatever the chunking).
-            c = gain * (drv - psi - nz)
-            c_clip = max_angle if c > max_angle else -max_angle if c < -max_angle else c
-            if c != c_clip or abs(c_clip - d) > max_rate * tm:
+            if c != u or abs(c - d) > max_rate * tm:
                 psi0, r0, rd0, d0, c0_, b0_, n0_, n1_ = prev
                 psi, r, rd, d = (a00 * psi0 + a01 * r0 + a02 * rd0 + a03 * d0 + c0 * c0_ + b0 * b0_ + m00 * n0_ + m01 * n1_,
                                  a10 * psi0 + a11 * r0 + a12 * rd0 + a13 * d0 + c1 * c0_ + b1 * b0_ + m10 * n0_ + m11 * n1_,
                                  a20 * psi0 + a21 * r0 + a22 * rd0 + a23 * d0 + c2 * c0_ + b2 * b0_ + m20 * n0_ + m21 * n1_,
                                  a30 * psi0 + a31 * r0 + a32 * rd0 + a33 * d0 + c3 * c0_ + b3 * b0_ + m30 * n0_ + m31 * n1_)
+                c, u = command(drv, psi + nz)  # the P law keeps no memory but the measurement it replaces
             prev = None
         if cubic:
             # Exponential Adams–Bashforth 2: the residual linear between its value now and
@@ -194,29 +172,7 @@ def run_chunk(p: NomotoParams, h: float, x, kind: str, drive: np.ndarray, seen: 
             res = -cubic * r * r * r
             res_next = 2.0 * res - (res if res_prev is None else res_prev)
             res_prev = res
-        meas = psi + nz
-        if is_heading:
-            u = gain * (drv - meas)
-            if use_d:
-                if last_meas is not None:
-                    deriv = (t_f * deriv + (meas - last_meas)) / (t_f + h)
-                u -= sign_k * k_d * deriv
-            last_meas = meas
-            if use_i:
-                u += integral
-        elif is_rudder:
-            u = drv
-        else:
-            change = meas - zig_psi0
-            if zig_sign > 0 and change >= zig_threshold:
-                zig_sign = -1.0
-            elif zig_sign < 0 and change <= -zig_threshold:
-                zig_sign = 1.0
-            u = zig_sign * zig_rudder
-        c = max_angle if u > max_angle else -max_angle if u < -max_angle else u
         sat = c != u
-        if use_i and is_heading:
-            integral += h * (sign_k * k_i * (drv - meas) + (c - u) / t_t)
         rate = (c - d) / tm
         add_state((psi, r, rd, d))
         add_cmd(c)
@@ -257,15 +213,11 @@ def run_chunk(p: NomotoParams, h: float, x, kind: str, drive: np.ndarray, seen: 
                           f10 * psi + f11 * r + f12 * rd + g10 * u0 + g11 * u1,
                           f20 * psi + f21 * r + f22 * rd + g20 * u0 + g21 * u1)
             d = d1
-        if is_zigzag:
+        if is_zigzag and (crossed := switch(psi, nz)) is not None:
             # The execute at the crossing instant, not at the next sample (workbench.simulation.switching).
-            level = zig_psi0 - nz + zig_sign * zig_threshold  # ψ where the seen change reaches ±ψz
-            if (psi - level) * zig_sign >= 0.0:
-                new = -zig_sign * zig_rudder
-                new = max_angle if new > max_angle else -max_angle if new < -max_angle else new
-                (psi, r, rd, d), _ = reversal_step(p, h, states[-1], (psi, r, rd, d), level, zig_sign, c, new,
-                                                   b + res, max_rate)
-                zig_sign = -zig_sign
+            level, direction, new = crossed
+            (psi, r, rd, d), _ = reversal_step(p, h, states[-1], (psi, r, rd, d), level, direction, c, new,
+                                               b + res, max_rate)
         if not (-r_max <= r <= r_max and -d_max <= d <= d_max and -rd_max <= rd <= rd_max
                 and -psi_max <= psi <= psi_max):
             reason = _out_of_range(psi, r, rd, d)
@@ -281,7 +233,7 @@ def run_chunk(p: NomotoParams, h: float, x, kind: str, drive: np.ndarray, seen: 
         sats += [sats[-1]] * (n - done)
         rlims += [False] * (n - done)
     ok = pending and not reason
+    memory, zig_memory = law.memory()
     return Chunk(np.array(states).reshape(n, 4), np.array(rates), np.array(cmds), np.array(sats, dtype=bool),
-                 np.array(rlims, dtype=bool), diverged, np.array([psi, r, rd, d]),
-                 ControllerState(integral, deriv, last_meas),
-                 replace(zig, sign=zig_sign) if zigzag else None, reason, ok, prev if ok else None, res_prev)
+                 np.array(rlims, dtype=bool), diverged, np.array([psi, r, rd, d]), memory, zig_memory, reason, ok,
+                 prev if ok else None, res_prev)
