@@ -1,6 +1,7 @@
 """The streamed 3-DOF Mariner (:mod:`workbench.simulation.hull_stream`). Truths: the offline run of
 :func:`workbench.simulation.hull.simulate` (RK4, itself checked against DOP853 in tests/test_mariner.py)
-and scipy's DOP853 at rtol 1e-10 on the hull's equations; one long chunk for the chunked stream."""
+and scipy's DOP853 at rtol 1e-10 on the hull's equations (for the zigzag, with exact switching
+events); one long chunk for the chunked stream."""
 
 from __future__ import annotations
 
@@ -10,6 +11,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from workbench.experiments.excitation import Zigzag
+from workbench.experiments.manoeuvres import zigzag_measures
 from workbench.ship import mariner as m3
 from workbench.ship.autopilot import Autopilot
 from workbench.ship.environment import Environment
@@ -86,3 +89,56 @@ def test_a_new_approach_speed_keeps_the_ships_velocity():
     before = sim.speed
     sim.speed = 5.0
     assert sim.speed == pytest.approx(before, rel=1e-12)
+
+
+def _zigzag_by_events(rudder_deg, heading_deg, limits, duration):
+    """The Mariner's zigzag by DOP853 at rtol 1e-11, each reversal at an exact event ψ − ψ0 = ±ψz, the
+    heading's extremes at the events r = 0: (execute times, overshoots in degrees)."""
+    lag, command, threshold, sign = limits.servo_lag_s, math.radians(rudder_deg), math.radians(heading_deg), 1.0
+    t, x, executes, turns = 0.0, np.zeros(7), [], []
+    while True:
+        def crossing(_, y, s=sign):
+            return y[5] - s * threshold
+        crossing.terminal, crossing.direction = True, sign
+
+        def turn(_, y):
+            return y[2]
+        sol = solve_ivp(lambda _, y, s=sign: m3.derivative(y, s * command, lag, limits), (t, duration), x,
+                        method="DOP853", rtol=1e-11, atol=1e-12, events=(crossing, turn))
+        turns += [(float(when), float(y[5])) for when, y in zip(sol.t_events[1], sol.y_events[1])]
+        if sol.status != 1:
+            break
+        t, x, sign = float(sol.t_events[0][0]), sol.y_events[0][0].copy(), -sign
+        executes.append(t)
+    first = max(psi for when, psi in turns if executes[0] < when < executes[1]) - threshold
+    second = max(-psi for when, psi in turns if executes[1] < when < executes[2]) - threshold
+    return executes, (math.degrees(first), math.degrees(second))
+
+
+@pytest.mark.parametrize("angle, duration", [(10.0, 230.0), (20.0, 280.0)])
+def test_the_zigzag_reverses_at_the_crossing_instant(angle, duration):
+    """Truth: the event-switched DOP853 run above. Reversals at the sample past the threshold were
+    0–Δt late (overshoots 0.014° and the third execute 0.036 s off at Δt 0.05 s); at the interpolated
+    crossing both Δt agree with it within 1e-3° and 1e-3 s (measured: ≤ 2e-5), so within 0.002 of each other."""
+    executes, overshoots = _zigzag_by_events(angle, angle, MARINER.gear, duration)
+    for dt in (0.05, 0.01):
+        sim = HullSimulator(MARINER.params, dt, excitation=Zigzag(angle, angle), limits=MARINER.gear)
+        n = int(round(duration / dt))
+        traj = [sim.step(m) for m in (n // 3, n - n // 3)]  # the run crosses a chunk boundary
+        t, psi = np.concatenate([tr.t for tr in traj]), np.concatenate([tr.psi for tr in traj])
+        m = zigzag_measures(t, psi, angle, angle)
+        assert abs(m.first_overshoot_deg - overshoots[0]) < 1e-3, dt
+        assert abs(m.second_overshoot_deg - overshoots[1]) < 1e-3, dt
+        assert abs(m.time_to_second_execute_s - executes[0]) < 1e-3, dt
+        assert abs(m.time_to_third_execute_s - executes[1]) < 1e-3, dt
+
+
+def test_a_chunked_zigzag_continues_exactly():
+    def run(sizes):
+        sim = HullSimulator(MARINER.params, 0.05, excitation=Zigzag(10.0, 10.0), limits=MARINER.gear,
+                            environment=Environment(offset_deg=1.0, gust_deg=1.0, seed=4))
+        return np.concatenate([sim.step(n).psi for n in sizes])
+
+    whole, parts = run([5000]), run([617, 1, 1900, 2482])
+    assert np.array_equal(whole, parts)
+    assert np.max(whole) > math.radians(10.0) and np.min(whole) < -math.radians(10.0)  # two reversals at least

@@ -16,7 +16,13 @@ held while one classical Runge–Kutta step of Δt carries the hull and its
 gear (δ' = clip((δ_c − δ)/T, ±δ'_max)) to k+1 — the step
 :func:`workbench.simulation.hull.simulate` takes offline, so a stream with
 the same rudder command equals that run to rounding. δ_e acts on the hull
-as a rudder offset. A zigzag reverses at the first sample past its threshold.
+as a rudder offset. The law at each sample is the Nomoto loop's own
+(:class:`workbench.simulation.controller.SampledController`). A zigzag
+reverses at the interpolated instant the seen heading crosses its threshold:
+the step that carries it through is taken again in two Runge–Kutta parts,
+the old command to the crossing and the new one after it, the crossing found
+on the cubic Hermite interpolant of ψ and r (:func:`workbench.simulation.switching.crossing_fraction`),
+so the zigzag's measures do not depend on Δt.
 """
 
 from __future__ import annotations
@@ -34,7 +40,9 @@ from workbench.ship.gear import RudderLimits, gear_params
 from workbench.ship.mariner import SPEED_MPS, accelerations, gear_rate
 from workbench.ship.vessels import NomotoParams
 from workbench.simulation.exact import _series
-from workbench.simulation.stepping import R_MAX, ControllerState, Zigzag
+from workbench.simulation.controller import ControllerState, SampledController, Zigzag
+from workbench.simulation.stepping import R_MAX
+from workbench.simulation.switching import crossing_fraction
 from workbench.simulation.streaming import drive_of
 
 
@@ -210,13 +218,10 @@ class HullSimulator:
             self._zigzag = Zigzag(1.0, x[5], math.radians(self.excitation.rudder_deg),
                                   math.radians(self.excitation.heading_deg))
         lag = self.plant.T_m
-        sign_k = math.copysign(1.0, p.K)
-        gain, a = sign_k * p.k_p, self.autopilot
-        use_d, use_i, t_t = a.has_derivative, a.has_integral, a.tracking_time(p.k_p)
-        ctl = self._controller
-        integral, deriv, last_meas = ctl.integral, ctl.derivative, ctl.last_meas
-        zig = self._zigzag
         max_angle = limits.max_angle if limits else math.inf
+        law = SampledController(p, h, self.autopilot, kind, max_angle, self._controller, self._zigzag)
+        command, switch = law.command, law.switch
+        is_zigzag = kind == "zigzag"
         rows, cmds, sats, r_dots, rates = [], [], [], [], []
         div = np.zeros(n, dtype=bool)
         for k, (drv, nz, b) in enumerate(zip(drive.tolist(), seen.tolist(), delta_env.tolist())):
@@ -228,38 +233,27 @@ class HullSimulator:
                 r_dots.append(0.0)
                 rates.append(0.0)
                 continue
-            meas = x[5] + nz
-            if kind == "heading":
-                c = gain * (drv - meas)
-                if use_d:
-                    if last_meas is not None:
-                        deriv = (a.T_f * deriv + (meas - last_meas)) / (a.T_f + h)
-                    c -= sign_k * a.k_d * deriv
-                last_meas = meas
-                if use_i:
-                    c += integral
-            elif kind == "rudder":
-                c = drv
-            else:
-                change = meas - zig.psi0
-                if (zig.sign > 0 and change >= zig.threshold) or (zig.sign < 0 and change <= -zig.threshold):
-                    zig = Zigzag(-zig.sign, zig.psi0, zig.rudder, zig.threshold)
-                c = zig.sign * zig.rudder * sign_k
-            clipped = min(max(c, -max_angle), max_angle)
-            sats.append(clipped != c)
-            if use_i and kind == "heading":
-                integral += h * (sign_k * a.k_i * (drv - meas) + (clipped - c) / t_t)
-            cmds.append(clipped)
-            k1 = _derivative(x, clipped, b, lag, limits, u0)
+            c, u = command(drv, x[5] + nz)
+            sats.append(c != u)
+            cmds.append(c)
+            k1 = _derivative(x, c, b, lag, limits, u0)
             r_dots.append(k1[2])
             rates.append(k1[6])
-            x = rk4_step(x, clipped, b, h, lag, limits, u0, k1)
+            start, x = x, rk4_step(x, c, b, h, lag, limits, u0, k1)
+            if is_zigzag and (crossed := switch(x[5], nz)) is not None:
+                # The execute at the crossing instant: the step again, to it on the old command
+                # and from it on the new (as workbench.simulation.hull.simulate).
+                level, direction, new = crossed
+                frac = crossing_fraction(direction * start[5], direction * start[2], direction * x[5],
+                                      direction * x[2], h, direction * level)
+                mid = rk4_step(start, c, b, frac * h, lag, limits, u0, k1)
+                x = rk4_step(mid, new, b, (1.0 - frac) * h, lag, limits, u0)
             if not (all(math.isfinite(v) for v in x) and abs(x[2]) <= R_MAX):
                 self._diverged = (f"simulation stopped: the 3-DOF hull left its physical range (r {x[2]:.3g} rad/s); "
                                   "reset to start again")
                 x = rows[k]
-        self._x, self._zigzag = x, zig
-        self._controller = ControllerState(integral, deriv, last_meas)
+        self._controller, self._zigzag = law.memory()
+        self._x = x
         self._last_bias = float(delta_env[-1])
         self._k += n
         u, v, r, north, east, psi, delta = np.array(rows).T
