@@ -29,12 +29,11 @@ import traceback
 import viser
 
 from workbench.errors import InvalidParametersError, WorkbenchError
-from workbench.ship.gear import gear_params
 from workbench.ship.vessels import NomotoParams
 from workbench.app import transfer
 from workbench.app.controls.panel import build_controls, omega0_text
 from workbench.app.state.jobs import IdentifyJob, request_for
-from workbench.app.state.live import LiveLoop
+from workbench.app.state.live import LiveLoop, true_plant
 from workbench.app.state.pacing import Pacer
 from workbench.app.views.page import Frame, Page
 from workbench.app.state.text import escape_markdown, plain_text
@@ -47,7 +46,7 @@ from workbench.app.state.settings import Settings
 from workbench.app.controls.vessel import apply_vessel_sliders, switch_preset
 from workbench.ship.fleet import Vessel, vessel_named
 from workbench.app.controls.speed import show_speed_text
-from workbench.app.state.speed import sailing, speed_mps
+from workbench.app.state.speed import speed_mps
 from workbench.app.controls.evidence import Evidence
 
 
@@ -230,9 +229,10 @@ class Session:
         self.poke()
 
     def _show_poles(self, p: NomotoParams) -> None:
-        # the loop the simulator runs: the hull at the tab's speed; with the servo gear its lag stands in for T_m
+        # the loop the simulator runs (true_plant): the hull at the tab's speed; with the servo gear its lag
+        # stands in for T_m; the 3-DOF hull's own linearisation when it is the true ship
         speed_kn, limits = self.settings.speed_kn, self.settings.limits()
-        self.page.show_poles(gear_params(sailing(p, self.vessel, speed_kn), limits), self.vessel,
+        self.page.show_poles(true_plant(p, self.vessel, self.settings), self.vessel,
                              self.settings.autopilot(), gear_lag_s=limits.servo_lag_s if limits else None,
                              speed_mps=speed_mps(speed_kn, self.vessel))
         show_speed_text(self.controls, p, self.vessel, speed_kn)

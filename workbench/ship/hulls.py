@@ -113,3 +113,17 @@ KVLCC2_SPEED_MPS = 1.179 * math.sqrt(45.7)
 def kvlcc2(speed: float = KVLCC2_SPEED_MPS) -> MMGHull:
     """The full-scale KVLCC2 (L = 320 m, :data:`workbench.ship.mmg.KVLCC2`) approaching at ``speed``."""
     return MMGHull(mmg.KVLCC2, speed)
+
+
+#: The presets that have a 3-DOF hull, and how to make it at an approach speed (m/s).
+HULL_MAKERS = {"mariner": MarinerHull, "kvlcc2": kvlcc2}
+
+
+def hull_for(key: str, speed: float | None = None) -> Hull:
+    """The 3-DOF hull of preset ``key`` approaching at ``speed`` (None: the hull's own approach speed)."""
+    try:
+        make = HULL_MAKERS[key]
+    except KeyError:
+        raise InvalidParametersError(f"the preset {key!r} has no 3-DOF hull; those that do: "
+                                     f"{', '.join(HULL_MAKERS)}") from None
+    return make() if speed is None else make(speed)

@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from workbench.errors import InvalidParametersError
+from workbench.ship.gear import RudderLimits, gear_params
 from workbench.ship.vessels import NomotoParams
 
 #: Relative step of the central differences (their error is O(step²) on a smooth hull).
@@ -121,3 +122,23 @@ def linearise(hull, side: int = 0) -> LinearHull:
     T1 = 0.5 * (total + np.sqrt(spread))
     return LinearHull(A=A, B=b, speed=float(hull.speed), K=n1 * zero / det, T1=float(T1), T2=float(product / T1),
                       T3=float(b[1]) / zero, n1=n1)
+
+
+def hull_plant(hull, params: NomotoParams, limits: RudderLimits | None = None) -> NomotoParams:
+    """The linear loop a streamed hull runs: its own Nomoto model at its approach speed (central slopes),
+    with the gear's lag (the servo's in place of T_m, :func:`workbench.ship.gear.gear_params`) and the
+    autopilot gain k_p of ``params``."""
+    lag = gear_params(params, limits).T_m
+    return _linear_at(hull).nomoto(T_m=lag, k_p=params.k_p, name=f"{hull.name} linearised at {hull.speed:.4g} m/s")
+
+
+_CACHE: dict = {}
+
+
+def _linear_at(hull) -> LinearHull:
+    """:func:`linearise` of ``hull``, remembered (hulls are frozen; a tab asks at every frame)."""
+    if hull not in _CACHE:
+        if len(_CACHE) > 256:
+            _CACHE.clear()
+        _CACHE[hull] = linearise(hull)
+    return _CACHE[hull]

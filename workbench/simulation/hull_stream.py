@@ -1,12 +1,16 @@
-"""The 3-DOF Mariner hull streamed chunk by chunk: :class:`HullSimulator`, a true ship for the live loop.
+"""A 3-DOF hull streamed chunk by chunk: :class:`HullSimulator`, a true ship for the live loop.
 
 It has the interface of :class:`workbench.simulation.streaming.StepSimulator`
 (``step(n)``, ``t``, ``state``, ``speed``, ``diverged``, the setters), but the
-ship is the surge–sway–yaw model of :mod:`workbench.ship.mariner`: in a turn
-it loses speed and drifts, and its position comes from its own u, v and ψ.
+ship is a surge–sway–yaw hull (:mod:`workbench.ship.hulls`: the Mariner of
+:mod:`workbench.ship.mariner` by default, or the KVLCC2 of :mod:`workbench.ship.mmg`):
+in a turn it loses speed and drifts, and its position comes from its own u, v and ψ.
 The Nomoto ``params`` only supply what the autopilot and the gear read from
 a preset: the gain k_p of Eq. 5, the sign of K and the gear's lag T_m
-(:func:`workbench.ship.gear.gear_params`: a servo's lag in its place).
+(:func:`workbench.ship.gear.gear_params`: a servo's lag in its place). The
+linear loop (:attr:`HullSimulator.plant`, its poles, the true disturbance's
+model) is the hull's own linearisation at its approach speed
+(:func:`workbench.ship.linearised.hull_plant`), not the preset's constants.
 
 Each sample k is the digital loop of :mod:`workbench.simulation.stepping`:
 the autopilot (P of Eq. 5, PD or PID with the same filter and anti-windup)
@@ -30,55 +34,59 @@ from workbench.errors import InvalidParametersError
 from workbench.ship import autopilot as ap
 from workbench.ship import model
 from workbench.ship.environment import CALM, Environment, EnvironmentStream
-from workbench.ship.gear import RudderLimits, gear_params
-from workbench.ship.mariner import SPEED_MPS, accelerations, gear_rate
+from workbench.ship.gear import RudderLimits
+from workbench.ship.hulls import Hull, MarinerHull
+from workbench.ship.linearised import hull_plant
+from workbench.ship.mariner import gear_rate
 from workbench.ship.vessels import NomotoParams
 from workbench.simulation.exact import _series
 from workbench.simulation.stepping import R_MAX, ControllerState, Zigzag
 from workbench.simulation.streaming import drive_of
 
 
-def _derivative(x, command, bias, lag, limits, u0):
+def _derivative(x, command, bias, lag, limits, hull):
     """[u, v, r, north, east, ψ, δ]' with the command held and δ_e added to the rudder the hull feels."""
     u, v, r, _, _, psi, delta = x
-    du, dv, dr = accelerations(u, v, r, delta + bias, u0)
+    du, dv, dr = hull.accelerations(u, v, r, delta + bias)
+    u0 = hull.speed
     c, s = math.cos(psi), math.sin(psi)
     return (du, dv, dr, (u0 + u) * c - v * s, (u0 + u) * s + v * c, r, gear_rate(delta, command, lag, limits))
 
 
-def rk4_step(x, command, bias, h, lag, limits, u0, k1=None):
+def rk4_step(x, command, bias, h, lag, limits, hull, k1=None):
     """One classical Runge–Kutta step of the hull and gear (as :func:`workbench.simulation.hull._rk4`);
     ``k1``: the derivative at ``x``, if already known."""
-    k1 = _derivative(x, command, bias, lag, limits, u0) if k1 is None else k1
-    k2 = _derivative([a + 0.5 * h * b for a, b in zip(x, k1)], command, bias, lag, limits, u0)
-    k3 = _derivative([a + 0.5 * h * b for a, b in zip(x, k2)], command, bias, lag, limits, u0)
-    k4 = _derivative([a + h * b for a, b in zip(x, k3)], command, bias, lag, limits, u0)
+    k1 = _derivative(x, command, bias, lag, limits, hull) if k1 is None else k1
+    k2 = _derivative([a + 0.5 * h * b for a, b in zip(x, k1)], command, bias, lag, limits, hull)
+    k3 = _derivative([a + 0.5 * h * b for a, b in zip(x, k2)], command, bias, lag, limits, hull)
+    k4 = _derivative([a + h * b for a, b in zip(x, k3)], command, bias, lag, limits, hull)
     return [a + h / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
 
 
 class HullSimulator:
-    """Streams the steering loop with the 3-DOF Mariner as the ship (see the module docstring).
+    """Streams the steering loop with a 3-DOF hull as the ship (see the module docstring).
 
-    Parameters as :class:`~workbench.simulation.streaming.StepSimulator`; ``speed`` is the approach
-    speed U0 the hull starts at (default the Mariner's 7.7175 m/s), ``x0`` the hull's
-    [u, v, r, north, east, ψ, δ] (default straight ahead at U0).
+    Parameters as :class:`~workbench.simulation.streaming.StepSimulator`; ``hull`` the ship
+    (:class:`~workbench.ship.hulls.Hull`, default the Mariner), ``speed`` the approach speed U0 it
+    starts at (default the hull's own), ``x0`` the hull's [u, v, r, north, east, ψ, δ] (default
+    straight ahead at U0), ``t0`` the time of its first sample.
     """
 
     def __init__(self, params: NomotoParams, dt: float = 0.02, excitation=None,
                  limits: RudderLimits | None = None, closed_loop: bool = True, x0=None, *,
                  autopilot: ap.Autopilot = ap.P, environment: Environment = CALM,
-                 speed: float | None = None, allow_unstable: bool = False, t0: float = 0.0):
+                 speed: float | None = None, allow_unstable: bool = False, t0: float = 0.0,
+                 hull: Hull | None = None):
         if not (np.isfinite(dt) and dt > 0):
             raise InvalidParametersError(f"dt must be positive, got {dt!r}")
         self.allow_unstable = bool(allow_unstable)
         self.dt, self.t0 = float(dt), float(t0)
         self.limits, self.autopilot = limits, autopilot
         self._params = params
+        hull = MarinerHull() if hull is None else hull
+        self.hull = hull if speed is None else hull.at_speed(speed)
         self._check(params, autopilot, limits)
         self.excitation, self.closed_loop = excitation, bool(closed_loop)
-        self.u0 = SPEED_MPS if speed is None else float(speed)
-        if not self.u0 > 0:
-            raise InvalidParametersError(f"the 3-DOF hull needs a forward speed > 0 m/s, got {speed!r}")
         self._env = EnvironmentStream(environment, self.dt)
         self.reset(x0)
 
@@ -90,9 +98,14 @@ class HullSimulator:
 
     @property
     def plant(self) -> NomotoParams:
-        """The Nomoto preset with the gear's lag: the lag the hull's gear integrates, and the linear
-        loop behind :attr:`poles`."""
-        return gear_params(self._params, self.limits)
+        """The hull's own linear model at its approach speed with the gear's lag and the preset's k_p:
+        the linear loop behind :attr:`poles` and the true disturbance (:func:`hull_plant`)."""
+        return hull_plant(self.hull, self._params, self.limits)
+
+    @property
+    def u0(self) -> float:
+        """The approach speed U0, m/s (the surge velocity is U0 + u)."""
+        return self.hull.speed
 
     @property
     def environment(self) -> Environment:
@@ -111,7 +124,7 @@ class HullSimulator:
     def state(self) -> np.ndarray:
         """[ψ, r, r', δ] at the next sample."""
         u, v, r, _, _, psi, delta = self._x
-        return np.array([psi, r, accelerations(u, v, r, delta + self._last_bias, self.u0)[2], delta])
+        return np.array([psi, r, self.hull.accelerations(u, v, r, delta + self._last_bias)[2], delta])
 
     @property
     def speed(self) -> float:
@@ -121,11 +134,9 @@ class HullSimulator:
     @speed.setter
     def speed(self, value: float) -> None:
         """A new approach speed U0: the surge velocity U0 + u carries on, only its reference moves."""
-        value = float(value)
-        if not value > 0:
-            raise InvalidParametersError(f"the 3-DOF hull needs a forward speed > 0 m/s, got {value!r}")
-        self._x[0] += self.u0 - value
-        self.u0 = value
+        hull = self.hull.at_speed(value)  # raises InvalidParametersError for a speed ≤ 0
+        self._x[0] += self.u0 - hull.speed
+        self.hull = hull
 
     @property
     def position(self) -> tuple[float, float]:
@@ -133,7 +144,7 @@ class HullSimulator:
 
     @property
     def poles(self) -> np.ndarray:
-        """Closed-loop poles of the linear Nomoto loop the preset describes (the hull has no transfer function)."""
+        """Closed-loop poles of the hull's linearised loop (:attr:`plant`), 1/s."""
         return ap.closed_loop_poles(self.plant, self.autopilot)
 
     @property
@@ -147,7 +158,7 @@ class HullSimulator:
     # ------------------------------------------------------------------ setters
 
     def _check(self, params, autopilot, limits) -> None:
-        plant = gear_params(params, limits)
+        plant = hull_plant(self.hull, params, limits)
         if self.allow_unstable:
             self._stable = ap.is_stable(plant, autopilot)
         else:
@@ -193,7 +204,7 @@ class HullSimulator:
         n = int(n_steps)
         if n < 1:
             raise InvalidParametersError(f"n_steps must be at least 1, got {n_steps!r}")
-        h, p, limits, u0 = self.dt, self._params, self.limits, self.u0
+        h, p, limits, hull = self.dt, self._params, self.limits, self.hull
         t = self.t0 + (self._k + np.arange(n)) * h
         seen = _series("psi_noise", psi_noise, n)
         delta_env, wave = self._env.take(t)
@@ -250,10 +261,10 @@ class HullSimulator:
             if use_i and kind == "heading":
                 integral += h * (sign_k * a.k_i * (drv - meas) + (clipped - c) / t_t)
             cmds.append(clipped)
-            k1 = _derivative(x, clipped, b, lag, limits, u0)
+            k1 = _derivative(x, clipped, b, lag, limits, hull)
             r_dots.append(k1[2])
             rates.append(k1[6])
-            x = rk4_step(x, clipped, b, h, lag, limits, u0, k1)
+            x = rk4_step(x, clipped, b, h, lag, limits, hull, k1)
             if not (all(math.isfinite(v) for v in x) and abs(x[2]) <= R_MAX):
                 self._diverged = (f"simulation stopped: the 3-DOF hull left its physical range (r {x[2]:.3g} rad/s); "
                                   "reset to start again")
@@ -271,6 +282,6 @@ class HullSimulator:
         limited = np.zeros(n, dtype=bool) if limits is None else np.abs(rate) >= limits.max_rate
         return Trajectory(t=t, psi=psi.copy(), r=r.copy(), r_dot=r_dot, r_ddot=r_ddot, delta=delta.copy(),
                           delta_dot=rate, delta_cmd=cmds, psi_set=recorded, params=p, delta_env=delta_env,
-                          disturbance=model.unexplained_yaw(p, r_ddot, r_dot, r, delta, rate), wave_psi=wave,
+                          disturbance=model.unexplained_yaw(self.plant, r_ddot, r_dot, r, delta, rate), wave_psi=wave,
                           north=north.copy(), east=east.copy(), saturated=sats, rate_limited=limited,
                           diverged=div)

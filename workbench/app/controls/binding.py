@@ -122,6 +122,7 @@ def apply_setting(session, field: str) -> None:
         apply_speed(session)
     elif field in SHIP_FIELDS:
         live.set_true_ship(s)
+        session._show_poles(session.params)
 
 
 def _apply_or_warn(session, what: str, change, settings) -> bool:

@@ -155,7 +155,7 @@ def build_frame(session, s) -> Frame:
         manoeuvre = live_measures(session)
     return Frame(window, s.window_s, session.vessel, scene, status, job, observer,
                  s.omega0 if s.eso_bandwidth_mode else None, session.observer_detail, session.warning_text(),
-                 gear, manoeuvre, params=live.params, sweep=_take_sweep(session))
+                 gear, manoeuvre, params=live.plant, sweep=_take_sweep(session))
 
 
 def _take_sweep(session):

@@ -21,6 +21,9 @@ from workbench.ship.sensors import SensorModel, measure
 from workbench.simulation.run import StepSimulator
 from workbench.simulation.hull_stream import HullSimulator
 from workbench.ship.fleet import Vessel
+from workbench.ship.gear import gear_params
+from workbench.ship.hulls import hull_for
+from workbench.ship.linearised import hull_plant
 from workbench.ship.vessels import NomotoParams
 from workbench.app.state.recording import LOG_COLUMNS, LOG_DTYPES, NoiseStream, Recorder
 from workbench.app.state.track import Track
@@ -52,6 +55,19 @@ def make_excitation(settings: Settings, params: NomotoParams):
 def make_eso(settings: Settings, dt: float) -> ExtendedStateObserver:
     gains = settings.omega0 if settings.eso_bandwidth_mode else eso_gains(list(settings.eso_poles))
     return ExtendedStateObserver(gains, dt, settings.discretisation)
+
+
+def true_plant(params: NomotoParams, vessel: Vessel, settings: Settings) -> NomotoParams:
+    """The linear loop of the ship a tab simulates, ``params`` at the vessel's service speed: the Nomoto
+    model at the tab's speed with the gear's lag, or, when the true ship is the 3-DOF hull, the hull's
+    own linearisation at the tab's speed (:func:`workbench.ship.linearised.hull_plant`). The poles,
+    root locus and margins, the ESO's true disturbance and the Kalman filter all read this one plant
+    (:attr:`LiveLoop.plant` is the simulator's, the same)."""
+    speed = speed_mps(settings.speed_kn, vessel)
+    scaled = sailing(params, vessel, settings.speed_kn)
+    if settings.uses_hull(vessel.key):
+        return hull_plant(hull_for(vessel.key, speed), scaled, settings.limits())
+    return gear_params(scaled, settings.limits())
 
 
 class LiveLoop:
@@ -90,10 +106,12 @@ class LiveLoop:
     def _simulator(self, params: NomotoParams, settings: Settings) -> StepSimulator | HullSimulator:
         """The Nomoto loop, or the 3-DOF hull when the settings choose it for this preset; an unstable
         setting runs on (within the gear's limits) instead of being refused."""
-        kind = HullSimulator if settings.uses_hull(self.vessel.key) else StepSimulator
-        return kind(params, self.dt, excitation=self.excitation, limits=settings.limits(),
-                             autopilot=settings.autopilot(), environment=settings.environment(),
-                             speed=speed_mps(settings.speed_kn, self.vessel), allow_unstable=True)
+        options = dict(excitation=self.excitation, limits=settings.limits(), autopilot=settings.autopilot(),
+                       environment=settings.environment(), speed=speed_mps(settings.speed_kn, self.vessel),
+                       allow_unstable=True)
+        if settings.uses_hull(self.vessel.key):
+            return HullSimulator(params, self.dt, hull=hull_for(self.vessel.key), **options)
+        return StepSimulator(params, self.dt, **options)
 
     # ------------------------------------------------------------------ stepping
 
@@ -226,6 +244,11 @@ class LiveLoop:
 
     # ------------------------------------------------------------------ reading
 
+    @property
+    def plant(self) -> NomotoParams:
+        """The linear loop of the simulated ship now (:func:`true_plant`; the simulator's own)."""
+        return self.sim.plant
+
     def segment_label(self, why: str = "parameters") -> str:
         p = self.params
         hull = "; true ship: the 3-DOF hull" if isinstance(self.sim, HullSimulator) else ""
@@ -267,7 +290,7 @@ class LiveLoop:
             try:
                 # With gear limits δ_c → δ is not the linear gear the filter models: it then takes
                 # the measured rudder as its input instead.
-                est = ekf_estimate(record.to_log(len(record) - warm), self.params,
+                est = ekf_estimate(record.to_log(len(record) - warm), self.plant,
                                    use_command=self.sim.limits is None)
             except WorkbenchError:
                 return {}

@@ -80,6 +80,7 @@ from workbench.experiments import excitation
 from workbench.ship.autopilot import KINDS, Autopilot
 from workbench.ship.environment import Environment
 from workbench.ship.gear import SERVO_LAG_S, RudderLimits
+from workbench.ship.hulls import HULL_MAKERS
 from workbench.ship.vessels import RUDDER_LIMIT_DEG, SOLAS_RATE_DEG_S
 from workbench.identification import DEFAULT_METHOD, methods
 from workbench.observers import DISCRETISATIONS
@@ -103,7 +104,7 @@ GEAR_LAWS = ("article gear", "SOLAS servo")
 #: What the live loop simulates as the ship: the Nomoto model (default) or, for the presets in
 #: :data:`HULL_PRESETS`, the 3-DOF hull.
 TRUE_SHIPS = ("Nomoto model", "3-DOF hull")
-HULL_PRESETS = ("mariner",)
+HULL_PRESETS = tuple(HULL_MAKERS)
 
 #: Bandwidth mode names of the ESO (Eq. 18–20: all poles at −ω0; or four free poles).
 ESO_MODES = ("bandwidth ω0", "four poles")
