@@ -81,8 +81,9 @@ def test_the_true_disturbance_is_read_with_the_hulls_model(session):
     plant = live.plant
     expected = unexplained_yaw(plant, columns["r_ddot"], columns["r_dot"], columns["r"], columns["delta"],
                                columns["delta_dot"])
-    assert np.allclose(columns["disturbance"], expected, rtol=1e-4, atol=1e-12)  # (float32 history)
     scale = abs(plant.theta[3]) * math.radians(0.5)
+    # the recorded one is the same (to the float32 history's rounding of r, r', δ)
+    assert np.max(np.abs(columns["disturbance"] - expected)) < 1e-3 * scale
     quiet = np.abs(columns["delta_dot"]) < 1e-6  # away from the rudder's moves (r'' is differenced there)
     assert quiet.mean() > 0.5
     # the hull's nonlinearity: at r′ ≈ 0.03 its r after a step is 3 % off the linear model's

@@ -130,6 +130,14 @@ class StepSimulator:
         return self._pos
 
     @property
+    def next_position(self) -> tuple[float, float]:
+        """(north, east) of the next sample, m: the last one's carried one step along the track."""
+        if self._last_psi is None:
+            return self._pos
+        north, east = track(np.array([self.state[0]]), self.dt, self.speed, self._pos, self._last_psi)
+        return float(north[0]), float(east[0])
+
+    @property
     def poles(self) -> np.ndarray:
         """Closed-loop poles of the simulated loop (vessel, gear lag, autopilot; continuous, linearised), 1/s."""
         return ap.closed_loop_poles(self._plant, self.autopilot)
@@ -155,9 +163,9 @@ class StepSimulator:
             ap.require_stable(plant, autopilot)
             self._stable = True
 
-    def reset(self, x0=None) -> None:
-        """Back to t = t0 with state ``x0`` (default zeros): zigzag, controller, environment,
-        position and any divergence start again."""
+    def reset(self, x0=None, position=(0.0, 0.0)) -> None:
+        """Back to t = t0 with state ``x0`` (default zeros) at ``position`` (north, east, m): zigzag,
+        controller, environment and any divergence start again."""
         self._k = 0
         self._xi = _initial_state(x0)
         self._g_ref = np.zeros((4, 3))
@@ -165,7 +173,7 @@ class StepSimulator:
         self._zigzag = None
         self._controller = ControllerState()
         self._env.reset()
-        self._pos = (0.0, 0.0)
+        self._pos = (float(position[0]), float(position[1]))
         self._last_psi = None
         self._diverged = None
         self._analog_step = None

@@ -19,6 +19,7 @@ from workbench.observers.ekf import ekf_estimate
 from workbench.observers.eso import ChainObserver
 from workbench.ship.sensors import SensorModel, measure
 from workbench.simulation.run import StepSimulator
+from workbench.simulation.handover import hull_to_nomoto, nomoto_to_hull
 from workbench.simulation.hull_stream import HullSimulator
 from workbench.ship.fleet import Vessel
 from workbench.ship.gear import gear_params
@@ -103,15 +104,18 @@ class LiveLoop:
         self._ekf = None  # (absolute end index, estimates, tick) of the last Kalman run
         self.record.mark(self.segment_label())
 
-    def _simulator(self, params: NomotoParams, settings: Settings) -> StepSimulator | HullSimulator:
-        """The Nomoto loop, or the 3-DOF hull when the settings choose it for this preset; an unstable
-        setting runs on (within the gear's limits) instead of being refused."""
-        options = dict(excitation=self.excitation, limits=settings.limits(), autopilot=settings.autopilot(),
-                       environment=settings.environment(), speed=speed_mps(settings.speed_kn, self.vessel),
-                       allow_unstable=True)
+    def _simulator(self, params: NomotoParams, settings: Settings, t0: float = 0.0) -> StepSimulator | HullSimulator:
+        """The Nomoto loop, or the 3-DOF hull when the settings choose it for this preset, at rest at
+        ``t0``; an unstable setting runs on (within the gear's limits) instead of being refused."""
+        options = dict(self._options(settings), t0=t0)
         if settings.uses_hull(self.vessel.key):
             return HullSimulator(params, self.dt, hull=hull_for(self.vessel.key), **options)
         return StepSimulator(params, self.dt, **options)
+
+    def _options(self, settings: Settings) -> dict:
+        return dict(excitation=self.excitation, limits=settings.limits(), autopilot=settings.autopilot(),
+                    environment=settings.environment(), speed=speed_mps(settings.speed_kn, self.vessel),
+                    allow_unstable=True)
 
     # ------------------------------------------------------------------ stepping
 
@@ -143,8 +147,8 @@ class LiveLoop:
         self.sim.set_excitation(self.excitation)
         self.eso.reset()
         self.rudder_observer.reset()
-        if len(self.record):
-            self.time_offset = self.record.last("t") + self.dt
+        if len(self.record):  # (a simulator that took over under way starts at its own t0)
+            self.time_offset = self.record.last("t") + self.dt - self.sim.t0
         self.record.mark(self.segment_label("reset"))
         self.track = Track()
 
@@ -160,11 +164,20 @@ class LiveLoop:
         self.reset()
 
     def set_true_ship(self, settings: Settings) -> None:
-        """The Nomoto model or the 3-DOF hull as ``settings.true_ship`` says, the ship at rest."""
+        """The Nomoto model or the 3-DOF hull as ``settings.true_ship`` says, taking over where the ship
+        is (:mod:`workbench.simulation.handover`): time, heading, yaw rate, rudder and position run on,
+        and the recording and plots keep every sample."""
+        old, hull = self.sim, settings.uses_hull(self.vessel.key)
         self.settings = settings
-        self.sim = self._simulator(self.params, settings)
-        self.history.clear()
-        self.reset()
+        if hull == isinstance(old, HullSimulator):
+            return
+        if old.t == old.t0:  # no sample made since the start: the new ship starts at rest
+            self.sim = self._simulator(self.params, settings, old.t0)
+        elif hull:
+            self.sim = nomoto_to_hull(old, hull_for(self.vessel.key), **self._options(settings))
+        else:
+            self.sim = hull_to_nomoto(old, self.params, **self._options(settings))
+        self.record.mark(self.segment_label("true ship"))
 
     def set_params(self, params: NomotoParams) -> None:
         """Change the plant (at the service speed) from the next sample on; raises
