@@ -20,8 +20,7 @@ import viser
 from workbench.experiments import excitation
 from workbench.identification import DEFAULT_METHOD, methods
 from workbench.observers import DISCRETISATIONS
-from workbench.ship.fleet import Vessel
-from workbench.ship.vessels import PRESETS
+from workbench.ship.fleet import FLEET, Vessel
 from workbench.app.state.scenarios import DEFAULT_SCENARIO, SCENARIOS
 from workbench.app.state.settings import LIMITS, SOURCES, pace  # noqa: F401  (re-exported for the shell)
 from workbench.app.controls.steering import build_physics_controls
@@ -218,7 +217,7 @@ def build_controls(gui: viser.GuiApi, ship: Vessel, scene_hz: float = 10.0,
                                     initial_value=scene_hz)
     vessel_tab = tabs.add_tab("Vessel")
     with vessel_tab:
-        preset = gui.add_dropdown("Vessel preset", options=tuple(PRESETS), initial_value=ship.key)
+        preset = gui.add_dropdown("Vessel preset", options=tuple(FLEET), initial_value=ship.key)
         reset_vessel = gui.add_button("Reset K … n3 to the preset", icon=viser.Icon.ARROW_BACK_UP,
                                       hint="Every slider below back to the preset's value; the ship starts at rest")
         vessel = {}

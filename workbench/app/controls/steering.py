@@ -22,6 +22,7 @@ from dataclasses import replace
 from workbench.ship.autopilot import KINDS, suggested
 from workbench.ship.vessels import NomotoParams
 from workbench.app.state.settings import (ENVIRONMENT_FIELDS, GEAR_FIELDS, GEAR_LAWS, AUTOPILOT_FIELDS, HULL_PRESETS,
+                                          default_true_ship,
                                           LIMITS, TRUE_SHIPS, Settings)
 from workbench.ship.fleet import Vessel
 
@@ -65,8 +66,9 @@ def build_physics_controls(gui: viser.GuiApi, vessel: Vessel, vessel_tab, sea_ta
     with vessel_tab:
         h["true_ship"] = gui.add_dropdown(
             "True ship", options=TRUE_SHIPS, initial_value=s.true_ship, visible=vessel.key in HULL_PRESETS,
-            hint="3-DOF hull: the Mariner's surge, sway and yaw (Chislett & Strøm-Tejsen): it slows and "
-                 "drifts in a turn; the Nomoto constants then only set the autopilot's k_p and the gear's lag")
+            hint="3-DOF hull: surge, sway and yaw (the Mariner: Chislett & Strøm-Tejsen; the KVLCC2: the MMG "
+                 "method): it slows and drifts in a turn; the sliders then set only the autopilot's k_p and "
+                 "the gear's lag, and the Loop tab shows the hull's own linearisation")
         with gui.add_folder("Steering gear", expand_by_default=True):
             h["gear_limits"] = gui.add_checkbox("Rudder angle and rate limits on", initial_value=s.gear_limits,
                                                 hint="Off: the article's unlimited gear")
@@ -138,10 +140,13 @@ def show_physics(controls, settings: Settings) -> None:
 
 
 def show_true_ship(controls, vessel: Vessel) -> None:
-    """The true-ship choice is shown only for a preset that has a 3-DOF hull (the others are Nomoto)."""
+    """The true-ship choice is shown only for a preset that has a 3-DOF hull (the others are Nomoto),
+    on the preset's default (the caller suspends the callbacks)."""
     handle = getattr(controls, "true_ship", None)
     if handle is not None:
         handle.visible = vessel.key in HULL_PRESETS
+        if handle.value != default_true_ship(vessel):
+            handle.value = default_true_ship(vessel)
 
 
 def show_gain_boxes(controls, controller: str) -> None:

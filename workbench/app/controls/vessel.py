@@ -18,7 +18,7 @@ from workbench.ship.vessels import NomotoParams
 from workbench.app.controls.panel import VESSEL_FIELDS, pace, slider_range
 from workbench.app.controls.steering import show_physics, show_true_ship, suggested_gains
 from workbench.app.controls.speed import show_speed, shown_kn
-from workbench.app.state.settings import clean_slider
+from workbench.app.state.settings import clean_slider, default_true_ship
 
 
 def switch_preset(session, name: str) -> None:
@@ -43,7 +43,8 @@ def switch_preset(session, name: str) -> None:
         gear = ship.gear
         session.settings = replace(session.settings, warp=float(warp), window_s=float(window), period_s=float(period),
                                 rudder_limit_deg=gear.max_angle_deg, rudder_rate_deg_s=gear.max_rate_deg_s,
-                                speed_kn=shown_kn(ship))  # the new preset at its own service speed
+                                speed_kn=shown_kn(ship),  # the new preset at its own service speed
+                                true_ship=default_true_ship(ship))  # (the KVLCC2's is its 3-DOF hull)
         if session.settings.controller != "p":  # another ship's PD/PID gains would not suit this one
             session.settings = replace(session.settings, **suggested_gains(p, session.settings.controller))
         session.vessel = ship

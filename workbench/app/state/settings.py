@@ -63,9 +63,10 @@ The hull's speed (:mod:`workbench.app.state.speed`):
 
 The true ship:
 
-``true_ship``                  ``"Nomoto model"`` (the default) or ``"3-DOF hull"``: for the mariner preset the
-                               simulated ship is then the surge–sway–yaw Mariner
-                               (:mod:`workbench.simulation.hull_stream`); other presets stay Nomoto
+``true_ship``                  ``"Nomoto model"`` or ``"3-DOF hull"``: for the mariner and kvlcc2 presets the
+                               simulated ship is then the surge–sway–yaw hull
+                               (:mod:`workbench.simulation.hull_stream`); other presets stay Nomoto.
+                               The default: :func:`default_true_ship` (the hull for the KVLCC2)
 
 Every numeric field has its range in :data:`LIMITS`; a control named like a
 field in ``controls.Controls`` is bound to it by the session automatically.
@@ -90,7 +91,7 @@ from workbench.ship.fleet import Vessel, vessel_named
 SOURCES = ("recording since last change", "whole recording", "uploaded file")
 
 #: Default time warp and plot window per preset: the cargo ship is slow.
-PACE = {"cargo": (50, 600.0), "mariner": (100, 900.0), "patrol": (5, 60.0)}
+PACE = {"cargo": (50, 600.0), "mariner": (100, 900.0), "patrol": (5, 60.0), "kvlcc2": (50, 900.0)}
 
 
 def pace(vessel: str) -> tuple[int, float]:
@@ -105,6 +106,12 @@ GEAR_LAWS = ("article gear", "SOLAS servo")
 #: :data:`HULL_PRESETS`, the 3-DOF hull.
 TRUE_SHIPS = ("Nomoto model", "3-DOF hull")
 HULL_PRESETS = tuple(HULL_MAKERS)
+
+def default_true_ship(vessel: "str | Vessel") -> str:
+    """The true ship a tab with ``vessel`` starts with: the Nomoto model for the article's presets and
+    the Mariner, the 3-DOF hull for a vessel that has it by default (the KVLCC2)."""
+    return TRUE_SHIPS[1] if vessel_named(vessel).hull_by_default else TRUE_SHIPS[0]
+
 
 #: Bandwidth mode names of the ESO (Eq. 18–20: all poles at −ω0; or four free poles).
 ESO_MODES = ("bandwidth ω0", "four poles")
@@ -198,7 +205,8 @@ class Settings:
         warp, window = pace(ship.key)
         gear = ship.gear
         return cls(warp=float(warp), window_s=float(window), scene_hz=float(scene_hz), period_s=float(period_s),
-                   rudder_limit_deg=gear.max_angle_deg, rudder_rate_deg_s=gear.max_rate_deg_s)
+                   rudder_limit_deg=gear.max_angle_deg, rudder_rate_deg_s=gear.max_rate_deg_s,
+                   true_ship=default_true_ship(ship))
 
     @property
     def eso_bandwidth_mode(self) -> bool:
