@@ -168,6 +168,31 @@ def bench_hull_stream(repeats: int = 5) -> dict:
     return {"hull_s": best["hull"], "nomoto_s": best["nomoto"], "ratio": best["hull"] / best["nomoto"]}
 
 
+def bench_kvlcc2_tab(repeats: int = 5) -> dict:
+    """One wall second of a whole tab at warp 50 (``LiveLoop.advance(2500)``: simulate, measure, observe,
+    record) with the KVLCC2's 3-DOF MMG hull as the true ship, against the same tab on its Nomoto model
+    (a 10/10 zigzag, the preset's gear; the cases take turns, each keeps its best round)."""
+    from dataclasses import replace
+
+    from workbench.app.state.live import LiveLoop
+    from workbench.app.state.settings import TRUE_SHIPS, Settings
+    from workbench.ship.fleet import vessel_named
+
+    ship = vessel_named("kvlcc2")
+    base = replace(Settings.for_vessel(ship, 300.0), excitation="zigzag", amplitude_deg=10.0)
+    loops = {name: LiveLoop(ship.params, ship, replace(base, true_ship=true_ship), record_samples=100_000)
+             for name, true_ship in (("hull", TRUE_SHIPS[1]), ("nomoto", TRUE_SHIPS[0]))}
+    best = {name: float("inf") for name in loops}
+    try:
+        for _ in range(repeats):
+            for name, loop in loops.items():
+                best[name] = min(best[name], _best(lambda: loop.advance(2500), repeats=1)[0])
+    finally:
+        for loop in loops.values():
+            loop.release()
+    return {"hull_s": best["hull"], "nomoto_s": best["nomoto"], "ratio": best["hull"] / best["nomoto"]}
+
+
 def _child_cpu(argv: list[str], repeats: int = 5) -> float:
     """Least user + system CPU seconds of ``argv`` as a child process, over ``repeats`` runs."""
     import subprocess
@@ -207,6 +232,7 @@ def run() -> dict:
     observers = bench_observers()
     streaming = bench_streaming()
     hull_stream = bench_hull_stream()
+    kvlcc2_tab = bench_kvlcc2_tab()
     return {
         "simulate_vs_forced_response": sim,
         "rwlssvr_fit_180k_s": fit["fit_s"],
@@ -219,6 +245,7 @@ def run() -> dict:
         "read_log_2h": read,
         "streaming": streaming,
         "hull_stream": hull_stream,
+        "kvlcc2_tab": kvlcc2_tab,
         "startup": startup,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
@@ -253,6 +280,9 @@ def format_report(result: dict) -> str:
             for key, v in result.get("streaming", {}).items()) + "   (target ≤ 2×)",
         f"live 3-DOF hull, step(2500) = 1 s at warp 50: {result['hull_stream']['hull_s'] * 1e3:.0f} ms vs the "
         f"Nomoto stream {result['hull_stream']['nomoto_s'] * 1e3:.0f} ms ({result['hull_stream']['ratio']:.1f}×)"
+        "   (target < 500 ms)",
+        f"KVLCC2 tab, LiveLoop.advance(2500) = 1 s at warp 50: 3-DOF MMG hull {result['kvlcc2_tab']['hull_s'] * 1e3:.0f} ms "
+        f"vs its Nomoto model {result['kvlcc2_tab']['nomoto_s'] * 1e3:.0f} ms ({result['kvlcc2_tab']['ratio']:.1f}×)"
         "   (target < 500 ms)",
         f"identify refusing a bad 2-line CSV: {result['startup']['identify_bad_csv_cpu_s']:.2f} s of CPU, "
         f"{result['startup']['ratio']:.0f}× a bare python -c pass   (target < 0.5 s)",

@@ -82,7 +82,7 @@ def build_parser() -> Parser:
     def serve_args(p):
         p.add_argument("--host", type=cli_args.host, default="127.0.0.1", help="address to bind (default 127.0.0.1)")
         p.add_argument("--port", type=cli_args.port, default=8080, help="port (default 8080; 0 = any free port)")
-        p.add_argument("--vessel", default="cargo", help="initial preset: cargo, patrol or mariner")
+        p.add_argument("--vessel", default="cargo", help="initial preset: cargo, patrol, mariner or kvlcc2")
         p.add_argument("--recordings", default=None,
                        help="folder where a closed tab's recording is saved as CSV "
                             "(default ~/.nomoto-workbench/recordings)")

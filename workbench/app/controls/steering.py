@@ -22,7 +22,6 @@ from dataclasses import replace
 from workbench.ship.autopilot import KINDS, suggested
 from workbench.ship.vessels import NomotoParams
 from workbench.app.state.settings import (ENVIRONMENT_FIELDS, GEAR_FIELDS, GEAR_LAWS, AUTOPILOT_FIELDS, HULL_PRESETS,
-                                          default_true_ship,
                                           LIMITS, TRUE_SHIPS, Settings)
 from workbench.ship.fleet import Vessel
 
@@ -139,14 +138,14 @@ def show_physics(controls, settings: Settings) -> None:
     show_gain_boxes(controls, settings.controller)
 
 
-def show_true_ship(controls, vessel: Vessel) -> None:
+def show_true_ship(controls, vessel: Vessel, true_ship: str | None = None) -> None:
     """The true-ship choice is shown only for a preset that has a 3-DOF hull (the others are Nomoto),
-    on the preset's default (the caller suspends the callbacks)."""
+    on ``true_ship`` if given (the caller suspends the callbacks)."""
     handle = getattr(controls, "true_ship", None)
     if handle is not None:
         handle.visible = vessel.key in HULL_PRESETS
-        if handle.value != default_true_ship(vessel):
-            handle.value = default_true_ship(vessel)
+        if true_ship is not None and handle.value != true_ship:
+            handle.value = true_ship
 
 
 def show_gain_boxes(controls, controller: str) -> None:

@@ -18,7 +18,7 @@ from workbench.ship.vessels import NomotoParams
 from workbench.app.controls.panel import VESSEL_FIELDS, pace, slider_range
 from workbench.app.controls.steering import show_physics, show_true_ship, suggested_gains
 from workbench.app.controls.speed import show_speed, shown_kn
-from workbench.app.state.settings import clean_slider, default_true_ship
+from workbench.app.state.settings import clean_slider, true_ship_after
 
 
 def switch_preset(session, name: str) -> None:
@@ -44,7 +44,7 @@ def switch_preset(session, name: str) -> None:
         session.settings = replace(session.settings, warp=float(warp), window_s=float(window), period_s=float(period),
                                 rudder_limit_deg=gear.max_angle_deg, rudder_rate_deg_s=gear.max_rate_deg_s,
                                 speed_kn=shown_kn(ship),  # the new preset at its own service speed
-                                true_ship=default_true_ship(ship))  # (the KVLCC2's is its 3-DOF hull)
+                                true_ship=true_ship_after(session.vessel, ship, session.settings.true_ship))
         if session.settings.controller != "p":  # another ship's PD/PID gains would not suit this one
             session.settings = replace(session.settings, **suggested_gains(p, session.settings.controller))
         session.vessel = ship
@@ -55,7 +55,7 @@ def switch_preset(session, name: str) -> None:
     try:
         show_physics(c, session.settings)  # the gear sliders show the new preset's limits
         show_speed(c, ship)
-        show_true_ship(c, ship)
+        show_true_ship(c, ship, session.settings.true_ship)
     finally:
         session._suspend = False
     session._show_poles(p)

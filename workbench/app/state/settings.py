@@ -113,6 +113,15 @@ def default_true_ship(vessel: "str | Vessel") -> str:
     return TRUE_SHIPS[1] if vessel_named(vessel).hull_by_default else TRUE_SHIPS[0]
 
 
+def true_ship_after(previous: "str | Vessel", vessel: "str | Vessel", chosen: str) -> str:
+    """The true ship after switching from preset ``previous`` (true ship ``chosen``) to ``vessel``: a
+    vessel whose default is its hull starts on it, leaving one returns to the Nomoto model, and the
+    user's choice carries between the others."""
+    if vessel_named(vessel).hull_by_default:
+        return TRUE_SHIPS[1]
+    return TRUE_SHIPS[0] if vessel_named(previous).hull_by_default else chosen
+
+
 #: Bandwidth mode names of the ESO (Eq. 18–20: all poles at −ω0; or four free poles).
 ESO_MODES = ("bandwidth ω0", "four poles")
 
