@@ -81,3 +81,38 @@ def test_switching_both_ways_continues_the_run(mariner_tab):
     for k in (k1, k2):
         for series in (heading, r, delta, north, east):
             _jump_within_steps(series, k)
+
+
+def test_the_kvlcc2_hands_its_hull_to_its_nomoto_model_and_back(server):
+    """The KVLCC2 starts on its MMG hull: hull → Nomoto → hull, every sample kept, nothing jumps."""
+    from support import FakeClient
+    from workbench.app.session import Session
+
+    s = Session(FakeClient(server), "kvlcc2", scenario=None)
+    try:
+        s.configure(excitation="zigzag", amplitude_deg=10.0)
+        assert isinstance(s.live.sim, HullSimulator)
+        s.advance(10_000)
+        state, position, nomoto = _switch(s, "Nomoto model")
+        assert np.allclose(nomoto.state, state, rtol=0, atol=1e-12)
+        assert np.allclose(nomoto.position, position, rtol=0, atol=1e-9)
+        k1 = len(s.live.record)
+        s.advance(10_000)
+        state, position, hull = _switch(s, "3-DOF hull")
+        assert np.allclose(np.array(hull.state)[[0, 1, 3]], state[[0, 1, 3]], rtol=0, atol=1e-12)
+        assert abs(hull.state[2] - state[2]) <= 1e-9 * abs(state[2])
+        assert np.allclose(hull.position, position, rtol=0, atol=1e-9)
+        k2 = len(s.live.record)
+        s.advance(5_000)
+        record, history = s.live.record, s.live.history
+        n = len(record)
+        assert n == 25_000 and len(history) == n
+        assert np.max(np.abs(record.column("t") - s.dt * np.arange(n))) < 1e-9
+        for k in (k1, k2):
+            for series in (record.column("heading"), history.column("r").astype(float),
+                           history.column("delta").astype(float), history.column("north"), history.column("east")):
+                _jump_within_steps(series, k)
+    finally:
+        s.stop()
+        server.gui.reset()
+        server.scene.reset()
