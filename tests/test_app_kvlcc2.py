@@ -40,3 +40,21 @@ def test_the_kvlcc2_is_a_preset_that_sails_its_mmg_hull(session):
     # the article's presets and the Mariner keep the Nomoto model by default
     session.set_preset("mariner")
     assert session.settings.true_ship == "Nomoto model" and isinstance(session.live.sim, StepSimulator)
+
+
+@pytest.mark.parametrize("name", ["zigzag10", "zigzag20"])
+def test_a_zigzag_of_the_nomoto_kvlcc2_fits_its_manoeuvre_duration(name):
+    """Its constants are in the n1 = −1 form (the nearly neutral pole: T1 16 182 s): the manoeuvre's
+    duration must not follow that pole. Truth: the same zigzag run four times as long has its third
+    execute at the same instant, inside the duration."""
+    from workbench.experiments import manoeuvres
+    from workbench.ship.fleet import vessel_named
+
+    ship = vessel_named("kvlcc2")
+    duration = manoeuvres.duration_for(name, ship.params)
+    assert duration < 2000.0
+    _, m = manoeuvres.run_manoeuvre(name, ship.params, ship.particulars, ship.gear)
+    _, long = manoeuvres.run_manoeuvre(name, ship.params, ship.particulars, ship.gear, duration_s=4 * duration)
+    assert m.time_to_third_execute_s < duration
+    assert m.time_to_third_execute_s == pytest.approx(long.time_to_third_execute_s, abs=1e-9)
+    assert m.second_overshoot_deg == pytest.approx(long.second_overshoot_deg, abs=1e-9)

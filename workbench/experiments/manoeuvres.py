@@ -229,8 +229,10 @@ def excitation_for(name: str, limits: RudderLimits | None = None):
 
 def duration_for(name: str, params: NomotoParams) -> float:
     """Long enough for the measures: three executes of a zigzag; for the turning circle the
-    settling time 30·T plus two circles at the linear model's rate |K|·35°."""
-    t = max(params.T_first_order, params.T2)
+    settling time 30·T plus two circles at the linear model's rate |K|·35°. A directionally
+    unstable model (n1 < 0, as the KVLCC2's) has no first-order T: its rudder acts through
+    T2 + T3 instead (the nearly neutral pole would ask for hours)."""
+    t = max(params.T_first_order, params.T2) if params.n1 > 0 else params.T2 + params.T3
     if name == "turning":
         return float(30.0 * t + 2 * 2 * np.pi / (abs(params.K) * np.deg2rad(35.0)))
     return float(max(60.0, 20.0 * t))
