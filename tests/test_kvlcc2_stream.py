@@ -101,3 +101,22 @@ def test_the_presets_rudder_gain_is_the_mmg_rudder_derivative():
     p = vessel_named("kvlcc2").params
     assert p.K * p.T3 / (p.T1 * p.T2) == pytest.approx(r_dot_per_delta, rel=1e-6)
     assert vessel_named("kvlcc2").particulars.length_m == pytest.approx(7.00 * 45.7)
+
+
+@pytest.mark.parametrize("ship, speed", [(mmg.KVLCC2, KVLCC2_SPEED_MPS), (mmg.KVLCC2, 3.0), (mmg.KVLCC2_MODEL, 1.179)])
+def test_the_hulls_propeller_turns_at_the_self_propulsion_point(ship, speed):
+    """The closed form the hull uses against mmg's root-finding on X = 0 (brentq, xtol 1e-12)."""
+    from workbench.ship.hulls import MMGHull, self_propulsion_revs
+
+    assert self_propulsion_revs(ship, speed) == pytest.approx(mmg.self_propulsion_revs(ship, speed), rel=1e-11)
+    assert abs(MMGHull(ship, speed).accelerations(0.0, 0.0, 0.0, 0.0)[0]) < 1e-12 * speed
+
+
+def test_the_fleet_builds_the_kvlcc2_without_a_root_finder():
+    """The KVLCC2 record is built at import: scipy.optimize stays out of every process that knows the fleet."""
+    import subprocess
+    import sys
+
+    code = "import sys, workbench.ship.fleet; print('scipy.optimize' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

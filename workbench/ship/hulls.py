@@ -65,6 +65,20 @@ class MarinerHull:
         return replace(self, speed=speed)
 
 
+def self_propulsion_revs(s: mmg.MMGShip, speed: float) -> float:
+    """The propeller revolutions (1/s) of :func:`workbench.ship.mmg.self_propulsion_revs` in closed form.
+
+    Straight ahead the wake is w_P0 and the rudder has no drag, so X = 0 is
+    (1 − t_P)·ρ·D_P⁴·(k0·n² + k1·a·n + k2·a²) = R_0·½ρ·L·d·U² with a = U·(1 − w_P0)/D_P
+    (Yasukawa & Yoshimura 2015, Eq. 9, 13–15): a quadratic in n. (No root finder: the page
+    builds the KVLCC2 record at import, and scipy.optimize would cost it a second.)
+    """
+    a = speed * (1.0 - s.w_P0) / s.D_P
+    resistance = s.R_0 * 0.5 * s.rho * s.L * s.d * speed * speed
+    c = s.k2 * a * a - resistance / ((1.0 - s.t_P) * s.rho * s.D_P ** 4)
+    return (-s.k1 * a + math.sqrt(s.k1 * s.k1 * a * a - 4.0 * s.k0 * c)) / (2.0 * s.k0)
+
+
 @dataclass(frozen=True)
 class MMGHull:
     """An MMG hull approaching at ``speed`` m/s, its propeller at that speed's self-propulsion revs."""
@@ -76,7 +90,7 @@ class MMGHull:
 
     def __post_init__(self):
         object.__setattr__(self, "speed", _require_speed(self.speed))
-        object.__setattr__(self, "revs", mmg.self_propulsion_revs(self.ship, self.speed))
+        object.__setattr__(self, "revs", self_propulsion_revs(self.ship, self.speed))
         # the mass matrix's inverse as nested floats: a 3×3 product by hand is several times
         # cheaper than numpy's on one state, and the stream calls this four times a sample
         inverse = np.linalg.inv(mmg._mass_matrix(self.ship))
