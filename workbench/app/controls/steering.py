@@ -65,8 +65,9 @@ def build_physics_controls(gui: viser.GuiApi, vessel: Vessel, vessel_tab, sea_ta
     with vessel_tab:
         h["true_ship"] = gui.add_dropdown(
             "True ship", options=TRUE_SHIPS, initial_value=s.true_ship, visible=vessel.key in HULL_PRESETS,
-            hint="3-DOF hull: the Mariner's surge, sway and yaw (Chislett & Strøm-Tejsen): it slows and "
-                 "drifts in a turn; the Nomoto constants then only set the autopilot's k_p and the gear's lag")
+            hint="3-DOF hull: surge, sway and yaw (the Mariner: Chislett & Strøm-Tejsen; the KVLCC2: the MMG "
+                 "method): it slows and drifts in a turn; the sliders then set only the autopilot's k_p and "
+                 "the gear's lag, and the Loop tab shows the hull's own linearisation")
         with gui.add_folder("Steering gear", expand_by_default=True):
             h["gear_limits"] = gui.add_checkbox("Rudder angle and rate limits on", initial_value=s.gear_limits,
                                                 hint="Off: the article's unlimited gear")
@@ -137,11 +138,14 @@ def show_physics(controls, settings: Settings) -> None:
     show_gain_boxes(controls, settings.controller)
 
 
-def show_true_ship(controls, vessel: Vessel) -> None:
-    """The true-ship choice is shown only for a preset that has a 3-DOF hull (the others are Nomoto)."""
+def show_true_ship(controls, vessel: Vessel, true_ship: str | None = None) -> None:
+    """The true-ship choice is shown only for a preset that has a 3-DOF hull (the others are Nomoto),
+    on ``true_ship`` if given (the caller suspends the callbacks)."""
     handle = getattr(controls, "true_ship", None)
     if handle is not None:
         handle.visible = vessel.key in HULL_PRESETS
+        if true_ship is not None and handle.value != true_ship:
+            handle.value = true_ship
 
 
 def show_gain_boxes(controls, controller: str) -> None:
