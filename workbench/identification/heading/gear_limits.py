@@ -10,6 +10,12 @@ step (the simulator takes it again so), and a command that changed between
 two samples (a zigzag's execute) changes at its own instant within the step
 (:func:`switch_fractions` finds the instants from the measured rudder).
 
+The rudder is computed run by run (:class:`_Runs`): between events — entering or
+leaving the rate limit, a clipped command, a change between samples — it is a
+closed form over many steps (the lag's linear recursion as one filter, the ramp a
+running sum), each run checked against the step rule as a whole, so only the event
+steps are taken one at a time; the result is the step-by-step one to rounding.
+
 The limits come from the log's metadata (:func:`limits_from_meta`: a
 simulated log or a workbench recording says which gear it ran) or, for a log
 that does not say, are detected: the rate limit is fitted when the plain lag
@@ -118,35 +124,150 @@ def limited_lag(cmd: np.ndarray, T_m: float, h: float, hold: str, limits: GearLi
                 and np.all(np.abs(c - plain) <= limits.max_rate * T_m * (1.0 - 1e-12))):
             return plain
     c = np.clip(np.asarray(cmd, dtype=float), -limits.max_angle, limits.max_angle)
-    clipped = (c != np.asarray(cmd, dtype=float)).tolist()
-    n = c.size
-    rate = limits.max_rate
+    clipped = c != np.asarray(cmd, dtype=float)
+    if c.size > _Runs.FIRST:
+        return _Runs(c, clipped, T_m, h, hold == "foh", limits.max_rate, switches or {}).rudder(float(start))
+    # too short for runs to pay: step by step
     a = math.exp(-h / T_m)
     beta = 1.0 - T_m * (1.0 - a) / h
-    foh = hold == "foh"
-    switches = switches or {}
-    cs = c.tolist()
-    out = [0.0] * n
-    d = float(start)
-    for k in range(n):
-        out[k] = d
-        if k + 1 == n:
-            break
-        ck = cs[k]
-        if switches and k + 1 in switches:
-            s = switches[k + 1]
-            d = _part(_part(d, ck, s * h, T_m, rate), cs[k + 1], (1.0 - s) * h, T_m, rate)
-        elif not -rate <= (ck - d) / T_m <= rate:
-            d1 = d + (rate if ck > d else -rate) * h
-            d = ck if (d1 - ck) * (d - ck) < 0 else d1
-        elif foh and not clipped[k]:
-            c1 = cs[k + 1]
-            d_new = a * d + beta * c1 + (1.0 - a - beta) * ck
-            # entering a limit at k+1: the simulator takes this step again with the command held
-            d = d_new if not clipped[k + 1] and abs(c1 - d_new) <= rate * T_m else ck + (d - ck) * a
-        else:
-            d = ck + (d - ck) * a
+    cs, cl, switches = c.tolist(), clipped.tolist(), switches or {}
+    out, d = [], float(start)
+    for k in range(c.size):
+        out.append(d)
+        if k + 1 < c.size:
+            d = _step(d, cs[k], cs[k + 1], cl[k], cl[k + 1], switches.get(k + 1), T_m, h, limits.max_rate, a,
+                      beta, hold == "foh")
     return np.array(out)
+
+
+def _step(d, ck, c1, clipped_k, clipped_1, switch, T_m, h, rate, a, beta, foh) -> float:
+    """The rudder one step on from ``d`` under the command ``ck`` → ``c1`` (changing at the fraction
+    ``switch`` of the step, or None), by the rule as the simulator takes it."""
+    if switch is not None:
+        return _part(_part(d, ck, switch * h, T_m, rate), c1, (1.0 - switch) * h, T_m, rate)
+    if not -rate <= (ck - d) / T_m <= rate:
+        d1 = d + (rate if ck > d else -rate) * h
+        return ck if (d1 - ck) * (d - ck) < 0 else d1
+    if foh and not clipped_k:
+        d_new = a * d + beta * c1 + (1.0 - a - beta) * ck
+        # entering a limit at k+1: the simulator takes this step again with the command held
+        return d_new if not clipped_1 and abs(c1 - d_new) <= rate * T_m else ck + (d - ck) * a
+    return ck + (d - ck) * a
+
+
+class _Runs:
+    """The limited gear taken run by run: between events (entering or leaving the rate limit, a
+    clipped command, a change between samples) the rudder is a closed form over many steps — the
+    lag's linear recursion (one ``lfilter``) or the ramp d + k·δ'_max·Δt (a running sum) — checked
+    against the step-by-step rule as a whole; only the event steps are taken one by one."""
+
+    #: Steps tried at once (doubling while a run lasts, back to the first after an event; at least up
+    #: to the held command's next change).
+    FIRST, LONGEST = 32, 8192
+
+    def __init__(self, c, clipped, T_m, h, foh, rate, switches):
+        self.c, self.clipped, self.T_m, self.h, self.foh, self.rate = c, clipped, T_m, h, foh, rate
+        self.a = math.exp(-h / T_m)
+        self.beta = 1.0 - T_m * (1.0 - self.a) / h
+        self.switches = switches
+        self.special = np.zeros(c.size, dtype=bool)  # steps j → j+1 with a change inside them
+        for j in switches:
+            if 1 <= j < c.size:
+                self.special[j - 1] = True
+        # where the command changes: a held command's runs end there (a run is tried up to it at once)
+        self.changes = np.flatnonzero(c[1:] != c[:-1]) + 1
+
+    def rudder(self, start: float) -> np.ndarray:
+        n = self.c.size
+        out = np.empty(n)
+        d, k, width = start, 0, self.FIRST
+        while True:
+            out[k] = d
+            if k + 1 == n:
+                return out
+            ck = float(self.c[k])
+            taken = 0
+            if not self.special[k]:
+                i = int(np.searchsorted(self.changes, k, side="right"))
+                held = int(self.changes[i]) - k if i < self.changes.size else n - 1 - k
+                span = min(max(width, held), self.LONGEST)
+                if -self.rate <= (ck - d) / self.T_m <= self.rate:
+                    taken = self._lag_run(out, k, d, span)
+                else:
+                    taken = self._ramp_run(out, k, d, span)
+            if taken:
+                width = min(2 * width, self.LONGEST) if taken == min(span, n - 1 - k) else self.FIRST
+                k += taken
+                d = float(out[k])
+                continue
+            d = self._step(k, d)
+            k += 1
+            width = self.FIRST
+
+    def _step(self, k: int, d: float) -> float:
+        c, clipped = self.c, self.clipped
+        return _step(d, float(c[k]), float(c[k + 1]), bool(clipped[k]), bool(clipped[k + 1]),
+                     self.switches[k + 1] if self.special[k] else None, self.T_m, self.h, self.rate, self.a,
+                     self.beta, self.foh)
+
+    def _end(self, k: int, width: int, foh_run: bool) -> int:
+        """The last sample a run from k may reach: before the next change within a step and, for the
+        linear-command lag, before a clipped sample (held steps, the step into a limit)."""
+        stop = min(self.c.size - 1, k + width)
+        blocked = self.special[k:stop]
+        if self.foh:
+            clip = self.clipped[k:stop + 1]
+            if foh_run:
+                blocked = blocked | clip[:-1] | clip[1:]
+            else:
+                blocked = blocked | ~clip[:-1]
+        hit = np.flatnonzero(blocked)
+        return k + int(hit[0]) if hit.size else stop
+
+    def _lag_run(self, out, k: int, d: float, width: int) -> int:
+        """Steps taken from k on the lag (the rate limit not reached at any step's start)."""
+        from scipy.signal import lfilter
+
+        foh_run = self.foh and not self.clipped[k]
+        end = self._end(k, width, foh_run)
+        if end <= k:
+            return 0
+        x = self.c[k:end + 1]
+        a = self.a
+        if foh_run:
+            b = [self.beta, 1.0 - a - self.beta]
+            y = lfilter(b, [1.0, -a], x, zi=[d - self.beta * x[0]])[0]
+        else:
+            y = lfilter([0.0, 1.0 - a], [1.0, -a], x, zi=[d])[0]
+        gap = (x - y) / self.T_m
+        inside = (-self.rate <= gap) & (gap <= self.rate)
+        if foh_run:  # the step j → j+1 also needs the rudder within the band at j+1 (else held)
+            inside = inside[:-1] & (np.abs(x[1:] - y[1:]) <= self.rate * self.T_m)
+        else:
+            inside = inside[:-1]
+        bad = np.flatnonzero(~inside)
+        taken = int(bad[0]) if bad.size else end - k
+        out[k + 1:k + 1 + taken] = y[1:1 + taken]
+        return taken
+
+    def _ramp_run(self, out, k: int, d: float, width: int) -> int:
+        """Steps taken from k at the rate limit (beyond the lag's band at every step's start, no overshoot)."""
+        end = min(self.c.size - 1, k + width)
+        special = np.flatnonzero(self.special[k:end])
+        if special.size:
+            end = k + int(special[0])
+        if end <= k:
+            return 0
+        x = self.c[k:end + 1]
+        sign = 1.0 if x[0] > d else -1.0
+        y = np.cumsum(np.concatenate(([d], np.full(end - k, sign * self.rate * self.h))))
+        gap = (x - y) / self.T_m
+        outside = ~((-self.rate <= gap) & (gap <= self.rate)) & ((x > y) == (sign > 0))
+        ok = outside[:-1] & ((y[1:] - x[:-1]) * (y[:-1] - x[:-1]) >= 0)
+        bad = np.flatnonzero(~ok)
+        taken = int(bad[0]) if bad.size else end - k
+        out[k + 1:k + 1 + taken] = y[1:1 + taken]
+        return taken
 
 
 def command_jumps(cmd: np.ndarray, limits: GearLimits) -> np.ndarray:
