@@ -22,7 +22,8 @@ def finish(base: Estimate | IdentificationResult, *parts: Findings | None, metho
 
     Metrics and settings of a later part add to (and override) earlier ones; warnings
     follow in order, a part's ``leading`` ones before all; intervals join the earlier
-    ones; the last ``determined`` and overlay given hold. ``method``, ``selection`` and
+    ones; the last ``determined``, overlay and covariance of (K, T1, T2, T3) given hold (standard
+    errors of those four given without a covariance drop the earlier one). ``method``, ``selection`` and
     ``runtime_s`` replace those of ``base``; ``verdict`` puts the one-line verdict under
     ``settings["verdict"]`` (and ``selection["verdict"]``). ``None`` parts are skipped.
     """
@@ -32,7 +33,7 @@ def finish(base: Estimate | IdentificationResult, *parts: Findings | None, metho
         f = {"method": base.method, "model": base.model, "rudder_offset": base.rudder_offset,
              "intercept": base.intercept, "theta": base.theta, "determined": PARAMETER_NAMES,
              "stderr": None, "ci95": None, "metrics": {}, "settings": {}, "warnings": (), "overlay": None,
-             "selection": None, "runtime_s": 0.0}
+             "selection": None, "runtime_s": 0.0, "covariance": None}
     metrics, settings, warnings = dict(f["metrics"]), dict(f["settings"]), list(f["warnings"])
     for part in parts:
         if part is None:
@@ -43,6 +44,10 @@ def finish(base: Estimate | IdentificationResult, *parts: Findings | None, metho
         if isinstance(part, Intervals):
             f["stderr"] = {**(f["stderr"] or {}), **part.stderr}
             f["ci95"] = {**(f["ci95"] or {}), **part.ci95}
+            if part.covariance is not None:
+                f["covariance"] = part.covariance
+            elif any(name in part.stderr for name in PARAMETER_NAMES):
+                f["covariance"] = None  # new standard errors without their covariance: the old one no longer fits
         if isinstance(part, Validation) and part.overlay is not None:
             f["overlay"] = part.overlay
         if part.determined is not None:

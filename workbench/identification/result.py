@@ -116,10 +116,15 @@ class Findings:
 
 @dataclass(frozen=True)
 class Intervals(Findings):
-    """Standard errors and 95 % intervals (``{"K": [lo, hi], ...}``), joining any earlier ones."""
+    """Standard errors and 95 % intervals (``{"K": [lo, hi], ...}``), joining any earlier ones.
+
+    ``covariance``, when given, is the 4×4 covariance of (K, T1, T2, T3) the standard
+    errors of those four come from (its diagonal is their square).
+    """
 
     stderr: dict = field(default_factory=dict)
     ci95: dict = field(default_factory=dict)
+    covariance: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -144,6 +149,9 @@ class IdentificationResult:
     determined : the parameter names the data determine (e.g. ("K/T1", "T2", "T3")
         in the integrator limit)
     stderr, ci95 : standard errors and 95 % intervals (``{"K": [lo, hi], ...}``)
+    covariance : 4×4 covariance of (K, T1, T2, T3) in that order (:data:`PARAMETER_NAMES`),
+        from the same computation as their standard errors (diagonal = stderr²), or None
+        when the method gives only standard errors; the frequency band uses it
     metrics : validation numbers (``heading_fit_percent``, ...)
     settings : what was used (σ, input, covariance form, ...)
     warnings : caveats, human-readable (a tuple)
@@ -166,6 +174,7 @@ class IdentificationResult:
     overlay: Overlay | None = None
     selection: dict | None = None
     runtime_s: float = 0.0
+    covariance: np.ndarray | None = None
 
     def __post_init__(self):
         for name in ("stderr", "ci95", "metrics", "settings", "selection"):
@@ -174,6 +183,13 @@ class IdentificationResult:
                 object.__setattr__(self, name, freeze(dict(value)))
         object.__setattr__(self, "warnings", tuple(self.warnings))
         object.__setattr__(self, "determined", tuple(self.determined))
+        if self.covariance is not None:
+            cov = np.array(self.covariance, dtype=float)
+            if cov.shape != (len(PARAMETER_NAMES),) * 2:
+                raise ValueError(f"the covariance must be 4×4 over {PARAMETER_NAMES}, not of shape {cov.shape}")
+            cov = 0.5 * (cov + cov.T)  # symmetric to the last digit (a product J·Σ·Jᵀ is so only to rounding)
+            cov.setflags(write=False)
+            object.__setattr__(self, "covariance", cov)
 
     def field_values(self) -> dict:
         """Every field by name (what :func:`~workbench.identification.assembly.finish` starts from)."""
@@ -222,7 +238,9 @@ class IdentificationResult:
                "model": model, "determined": list(self.determined),
                "theta": self.theta, "stderr": self.stderr, "ci95": self.ci95, "metrics": self.metrics,
                "settings": self.settings, "warnings": list(self.warnings), "selection": self.selection,
-               "runtime_s": self.runtime_s}
+               "runtime_s": self.runtime_s,
+               "covariance": None if self.covariance is None else
+               {"names": list(PARAMETER_NAMES), "matrix": self.covariance.tolist()}}
         if isinstance(self.model, SecondOrderModel) or hasattr(self.model, "n3"):
             out["model"]["T"] = self.model.T
         clean, replaced = to_jsonable(out, explain=lambda path, value: _why_not_finite(path, value, self))

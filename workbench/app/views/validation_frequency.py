@@ -135,8 +135,14 @@ def _roots_text(z) -> str:
 
 def frequency_caption(ev: fq.FrequencyEvidence, truth: fq.FrequencyEvidence | None) -> str:
     """What the two plots show, in words, with the poles and zeros as numbers."""
-    band = (f"shaded: 95 % band of {ev.draws} parameter draws (σ from the result's {ev.source}, independent)"
-            if ev.magnitude_band is not None else ev.source)
+    if ev.magnitude_band is None:
+        band = ev.source
+    elif ev.source == "covariance":
+        band = ("shaded: 95 % band, delta method with the result's covariance of K, T1, T2, T3 "
+                f"(pole spread from {ev.draws} draws)")
+    else:
+        band = (f"shaded: 95 % band, delta method with σ from the result's {ev.source}, taken as independent "
+                f"(the method gives no covariance; pole spread from {ev.draws} draws)")
     text = (f"**Identified r/δ = K(1 + T3·s)/((1 + T1·s)(1 + T2·s))**, {band}"
             + ("; dashed green: the true ship the data were simulated with" if truth is not None else "")
             + f".  \nIdentified poles {_roots_text(ev.poles)} 1/s, zeros {_roots_text(ev.zeros)}")

@@ -148,6 +148,18 @@ def first_order_intervals(fit: FirstOrderFit, duration: float):
     return stderr, ci, ("K", "T1", "K/T1"), warnings
 
 
+def first_order_covariance(fit: FirstOrderFit, determined) -> np.ndarray | None:
+    """4×4 covariance of (K, T1, T2, T3) = (g/a, 1/a, 0, 0) from that of (g = K/T, a = 1/T) by the
+    delta method (the same gradients as :func:`first_order_intervals`); None in the integrator limit."""
+    if "K" not in determined:
+        return None
+    g, a = fit.model.K_over_T, fit.model.inv_T
+    J = np.array([[1.0 / a, -g / a ** 2], [0.0, -1.0 / a ** 2]])
+    cov = np.zeros((4, 4))
+    cov[:2, :2] = J @ np.asarray(fit.cov, dtype=float)[:2, :2] @ J.T
+    return cov
+
+
 def fit(log_data, options, first=None):
     """The ``first-order`` structure's result on prepared log data."""
     from workbench.identification.assembly import finish
@@ -158,7 +170,8 @@ def fit(log_data, options, first=None):
     D = log_data
     first = first or fit_first_order(D.psi[:D.n_train], D.delta[:D.n_train], D.h, D.state0[:2])
     stderr, ci, determined, warnings = first_order_intervals(first, D.h * D.n_train)
-    spread = Intervals(warnings=tuple(D.warnings) + tuple(warnings), stderr=stderr, ci95=ci, determined=determined)
+    spread = Intervals(warnings=tuple(D.warnings) + tuple(warnings), stderr=stderr, ci95=ci, determined=determined,
+                       covariance=first_order_covariance(first, determined))
     used = Findings(settings={**D.settings, "covariance": first.covariance_form, "initial_state":
                               {"psi0": D.state0[0], "r0_measured": D.state0[1], "r0_fitted": first.state0[1],
                                "source": "cubic fit to the first seconds"}})

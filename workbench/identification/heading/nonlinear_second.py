@@ -136,7 +136,7 @@ def fit(D, options, first, linear):
     s_d0 = float(np.sqrt(max(cov[4, 4], 0.0)))
     stderr["delta0"] = s_d0
     spread = Intervals(warnings=tuple(D.warnings) + tuple(identifiability_warnings(values, ci)), stderr=stderr,
-                       ci95=ci)
+                       ci95=ci, covariance=cov[:4, :4])
     used = Findings(settings={**D.settings, "covariance": form, "n3_s2": model.n3,
                               "noise_pole_c": float(linear.settings.get("noise_pole_c", 1.0)),
                               "linearisation": "Eq. 1 at r = 0: the same K, T1, T2, T3"})

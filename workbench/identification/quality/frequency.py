@@ -2,11 +2,22 @@
 
 The rudder → yaw-rate transfer function of Eq. 1, r/δ = K·(1 + T3·s)/((1 + T1·s)(1 + T2·s)),
 comes from its one home, :func:`workbench.ship.model.yaw_rate_polynomials`, for the
-identified model and for the true ship alike. The band is propagated by sampling:
-parameter draws from N(θ̂, Σ) with a fixed seed, each draw's |G(jω)|, ∠G(jω), poles
-and zero, and the 2.5 / 97.5 % quantiles over the draws. Σ is the diagonal of the
-result's standard errors (an identification result carries no cross-covariances), or,
-without them, the 95 % intervals read as ±1.96 σ; a result without intervals has no band.
+identified model and for the true ship alike.
+
+Σ is the result's covariance of (K, T1, T2, T3) — the same Gauss–Newton / HAC
+computation its standard errors come from, cross-covariances included — or, for a
+method that gives only standard errors, their diagonal (the 95 % intervals read as
+±1.96 σ without those); a result without intervals has no band. The cross terms
+matter: T2 and T3 (a near-cancelling pole–zero pair) and K and T1 are strongly
+correlated, so a diagonal Σ makes the band far wider than the data allow.
+
+The Bode band is the delta method on ln G(jω) = ln|G| + j∠G: with the gradient
+g(ω) = ∂ln G/∂(K, T1, T2, T3) (closed form, :func:`log_response_gradient`), the
+standard deviations of ln|G| and ∠G are √(Re gᵀ Σ Re g) and √(Im gᵀ Σ Im g), and
+the band is |G|·exp(±1.96 σ), ∠G ± 1.96 σ. The poles and zero, nonlinear in the
+parameters, get their spread by sampling: draws from N(θ̂, Σ) with a fixed seed and
+the 2.5 / 97.5 % quantiles over the draws (the draws' Bode quantiles are kept as
+the sampled check of the delta-method band).
 """
 
 from __future__ import annotations
@@ -33,7 +44,9 @@ class FrequencyEvidence:
     low-frequency value; ``*_band`` are (lo, hi) arrays or None. ``poles`` sorted by real
     part, ``zeros`` (none when T3 = 0); ``*_spread`` (lo, hi) 95 % quantiles of each
     pole's real and imaginary part over the draws, as complex arrays lo.real+1j·lo.imag.
-    ``source`` says where Σ came from ("stderr", "ci95") or why there is no band.
+    ``source`` says where Σ came from ("covariance", "stderr", "ci95") or why there is no band;
+    ``magnitude_band``/``phase_band`` are the delta-method band, ``sampled_*_band`` the same
+    quantiles over the parameter draws.
     """
 
     params: dict
@@ -48,6 +61,8 @@ class FrequencyEvidence:
     pole_spread: tuple | None = None
     zero_spread: tuple | None = None
     draws: int = 0
+    sampled_magnitude_band: tuple | None = None
+    sampled_phase_band: tuple | None = None
 
 
 def polynomials(params: dict):
@@ -62,6 +77,28 @@ def response(params: dict, omega) -> np.ndarray:
     num, den = polynomials(params)
     s = 1j * np.asarray(omega, dtype=float)
     return np.polyval(num, s) / np.polyval(den, s)
+
+
+def log_response_gradient(params: dict, omega) -> np.ndarray:
+    """∂ ln G(jω)/∂(K, T1, T2, T3), shape (4, len(ω)), of r/δ = K(1 + T3 s)/(T1T2 s² + (T1+T2) s + n1)."""
+    K, T1, T2, T3 = (float(params[k]) for k in PARAMETER_NAMES)
+    s = 1j * np.asarray(omega, dtype=float)
+    den = T1 * T2 * s ** 2 + (T1 + T2) * s + float(params.get("n1", 1.0))
+    return np.array([np.full_like(s, 1.0 / K), -(T2 * s ** 2 + s) / den, -(T1 * s ** 2 + s) / den,
+                     s / (1.0 + T3 * s)])
+
+
+def linearised_band(params: dict, covariance, omega, z: float = Z95) -> tuple[tuple, tuple]:
+    """((|G| lo, hi), (∠G° lo, hi)): the delta-method band of ln G with the full ``covariance``,
+    ±``z`` standard deviations (1.96: the 95 % band)."""
+    omega = np.asarray(omega, dtype=float)
+    cov = np.asarray(covariance, dtype=float)
+    grad = log_response_gradient(params, omega)
+    g = response(params, omega)
+    sd_log = np.sqrt(np.maximum(np.einsum("iw,ij,jw->w", grad.real, cov, grad.real), 0.0))
+    sd_phase = np.rad2deg(np.sqrt(np.maximum(np.einsum("iw,ij,jw->w", grad.imag, cov, grad.imag), 0.0)))
+    mag, ph = np.abs(g), phase_deg(g)
+    return (mag * np.exp(-z * sd_log), mag * np.exp(z * sd_log)), (ph - z * sd_phase, ph + z * sd_phase)
 
 
 def phase_deg(g: np.ndarray) -> np.ndarray:
@@ -85,7 +122,7 @@ def omega_grid(*param_sets: dict, points: int = 200) -> np.ndarray:
 
 
 def parameter_sigma(result) -> tuple[np.ndarray | None, str]:
-    """(σ of K, T1, T2, T3, where Σ came from): the standard errors, else the 95 % intervals / (2·1.96).
+    """(σ of K, T1, T2, T3, where it came from): the standard errors, else the 95 % intervals / (2·1.96).
 
     A parameter the result gives no uncertainty for is held at its estimate (σ = 0).
     """
@@ -107,21 +144,30 @@ def parameter_sigma(result) -> tuple[np.ndarray | None, str]:
     return None, "no band: the method gives no intervals"
 
 
+def parameter_covariance(result) -> tuple[np.ndarray | None, str]:
+    """(Σ of K, T1, T2, T3, where it came from): the result's covariance, else diag(σ²) of
+    :func:`parameter_sigma` (the parameters then taken as independent)."""
+    sigma, source = parameter_sigma(result)
+    cov = getattr(result, "covariance", None)
+    if cov is not None and sigma is not None:
+        cov = np.asarray(cov, dtype=float)
+        if np.all(np.isfinite(cov)):
+            return cov, "covariance"
+    return (None if sigma is None else np.diag(sigma ** 2)), source
+
+
 def frequency_evidence(result, omega=None, covariance=None, draws: int = DRAWS, seed: int = SEED,
                        source: str | None = None) -> FrequencyEvidence:
     """The identified model's Bode data, poles and zeros with their 95 % spread.
 
     ``covariance`` (4×4, of K, T1, T2, T3) replaces the one read from the result
-    (:func:`parameter_sigma`) when given.
+    (:func:`parameter_covariance`) when given.
     """
     params = {k: float(v) for k, v in result.model.params().items() if k in PARAMETER_NAMES}
-    return evidence_of(params, covariance if covariance is not None else _result_covariance(result),
-                       omega, draws, seed, source or parameter_sigma(result)[1])
-
-
-def _result_covariance(result):
-    sigma, _ = parameter_sigma(result)
-    return None if sigma is None else np.diag(sigma ** 2)
+    cov, found = parameter_covariance(result)
+    if covariance is not None:
+        cov, found = covariance, "covariance"
+    return evidence_of(params, cov, omega, draws, seed, source or found)
 
 
 def evidence_of(params: dict, covariance, omega=None, draws: int = DRAWS, seed: int = SEED,
@@ -140,21 +186,40 @@ def evidence_of(params: dict, covariance, omega=None, draws: int = DRAWS, seed: 
     mean = np.array([params[k] for k in PARAMETER_NAMES])
     rng = np.random.default_rng(seed)
     samples = rng.multivariate_normal(mean, np.asarray(covariance, dtype=float), size=draws, method="eigh")
-    mags, phases, pole_draws, zero_draws = [], [], [], []
-    for theta in samples:
-        p = dict(zip(PARAMETER_NAMES, theta), n1=n1)
-        gi = response(p, omega)
-        mags.append(np.abs(gi))
-        phases.append(phase_deg(gi))
-        pi, zi = roots(p)
-        if pi.size == poles.size:
-            pole_draws.append(pi)
-        if zi.size == zeros.size:
-            zero_draws.append(zi)
-    out.update(magnitude_band=_quantiles(np.array(mags)), phase_band=_quantiles(np.array(phases)),
+    K, T1, T2, T3 = samples.T
+    jw = 1j * omega
+    g_draws = (K * (1.0 + T3 * jw[:, None]) / (T1 * T2 * jw[:, None] ** 2 + (T1 + T2) * jw[:, None] + n1)).T
+    mags, phases = np.abs(g_draws), phase_deg(g_draws)
+    pole_draws, zero_draws = _drawn_roots(poles.size, zeros.size, K, T1, T2, T3, n1)
+    magnitude_band, phase_band = linearised_band(params, covariance, omega)
+    out.update(magnitude_band=magnitude_band, phase_band=phase_band,
+               sampled_magnitude_band=_quantiles(np.array(mags)), sampled_phase_band=_quantiles(np.array(phases)),
                pole_spread=_complex_quantiles(pole_draws), zero_spread=_complex_quantiles(zero_draws),
                draws=draws)
     return FrequencyEvidence(**out)
+
+
+def _drawn_roots(n_poles: int, n_zeros: int, K, T1, T2, T3, n1):
+    """(poles sorted by real part, zeros) of every draw with as many of each as the estimate has
+    (as :func:`roots` per draw: the eigenvalues of the companion matrix, all draws at once)."""
+    a, b = T1 * T2, T1 + T2
+    if n_poles == 2:
+        keep = a != 0.0
+        comp = np.zeros((int(keep.sum()), 2, 2))
+        comp[:, 0, 0], comp[:, 0, 1], comp[:, 1, 0] = -b[keep] / a[keep], -n1 / a[keep], 1.0
+        p = np.linalg.eigvals(comp).astype(complex)
+        p = np.take_along_axis(p, np.argsort(p.real, axis=1), axis=1)
+    elif n_poles == 1:
+        keep = (a == 0.0) & (b != 0.0)
+        p = (-n1 / b[keep]).astype(complex)[:, None]
+    else:
+        p = np.zeros((0, n_poles), dtype=complex)
+    if n_zeros == 1:
+        keep = K * T3 != 0.0
+        z = (-1.0 / T3[keep]).astype(complex)[:, None]
+    else:
+        z = np.zeros((0, n_zeros), dtype=complex)
+    return list(p), list(z)
 
 
 def _quantiles(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

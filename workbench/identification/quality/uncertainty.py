@@ -251,7 +251,7 @@ def output_error_intervals(model, prob, beta, T1, T2, c, sigma_heading, sigma_ru
     else:
         settings["crb_form"] = ("heading given a noise-free rudder (the command through the gear), "
                                        "white σψ" + (" + fitted-T_m term" if input_term is not None else ""))
-    return Intervals(settings=settings, warnings=tuple(warnings), stderr=stderr, ci95=ci95), cov
+    return Intervals(settings=settings, warnings=tuple(warnings), stderr=stderr, ci95=ci95, covariance=cov), cov
 
 
 def theta_intervals(model, theta, cov_theta) -> Intervals:
@@ -269,7 +269,8 @@ def theta_intervals(model, theta, cov_theta) -> Intervals:
     cov = J @ np.asarray(cov_theta) @ J.T
     values = model.params()
     stderr, ci95 = intervals(values, cov)
-    return Intervals(warnings=tuple(identifiability_warnings(values, ci95)), stderr=stderr, ci95=ci95)
+    return Intervals(warnings=tuple(identifiability_warnings(values, ci95)), stderr=stderr, ci95=ci95,
+                     covariance=cov)
 
 
 def crb_closed_loop(params, t, psi_set, sigma_heading, sigma_rudder, train_fraction=0.6) -> dict:
