@@ -58,3 +58,14 @@ def test_view_says_why_it_draws_nothing_for_a_model_that_is_not_finite():
     assert view.bode.content.startswith("<svg") and view.shown is not None
     view.show(IdentificationResult("output-error", SecondOrderModel(K=0.09, T1=float("inf"), T2=6.0, T3=0.0)), None)
     assert "not finite" in view.caption.content and view.bode.content == "" and view.shown is None
+
+
+def test_caption_says_whether_the_band_has_the_covariance_or_independent_errors():
+    stderr = {"K": 0.004, "T1": 3.0, "T2": 0.8, "T3": 1.2}
+    cov = np.diag([v ** 2 for v in stderr.values()])
+    cov[2, 3] = cov[3, 2] = 0.9 * 0.8 * 1.2
+    with_cov = fq.frequency_evidence(IdentificationResult("output-error", MODEL, stderr=stderr, covariance=cov))
+    only_errors = fq.frequency_evidence(IdentificationResult("output-error", MODEL, stderr=stderr))
+    assert with_cov.source == "covariance" and only_errors.source == "stderr"
+    assert "covariance of K, T1, T2, T3" in vf.frequency_caption(with_cov, None)
+    assert "taken as independent" in vf.frequency_caption(only_errors, None)
