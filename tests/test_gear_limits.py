@@ -64,7 +64,10 @@ def test_a_log_that_does_not_say_its_gear_has_the_rate_limit_and_the_executes_fo
     assert "rate limit fitted" in label and not warnings
     assert math.degrees(fit.limits.max_rate) == pytest.approx(9.0, rel=1e-6)
     assert fit.T_m == pytest.approx(PATROL.T_m, rel=1e-6)
-    assert np.max(np.abs(np.rad2deg(rudder - traj.delta))) < 1e-6  # the simulator's rudder, every sample
+    gear_rudder = fit.rudder(np.asarray(log.rudder_cmd, dtype=float), log.dt)
+    assert np.max(np.abs(np.rad2deg(gear_rudder - traj.delta))) < 1e-6  # the simulator's rudder, every sample
+    # the model's samples differ only where the command changed within a step (the kink's share)
+    assert np.max(np.abs(np.rad2deg(rudder - traj.delta))) < 0.05
 
 
 def test_the_gear_a_log_states_is_read_from_its_metadata():

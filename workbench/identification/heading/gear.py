@@ -23,8 +23,8 @@ from workbench.errors import NotIdentifiableError
 from workbench.data.records import Log
 from workbench.identification.options import IdentifyOptions
 from workbench.identification.models.response import lag
-from workbench.identification.heading.gear_limits import (GearLimits, command_jumps, limited_lag, limits_from_meta,
-                                                          switch_fractions)
+from workbench.identification.heading.gear_limits import (GearLimits, command_jumps, kink_corrected, limited_lag,
+                                                          limits_from_meta, switch_fractions, switch_kinks)
 
 #: Gear-model residual accepted: RMS excess over the rudder noise at most this share of σδ ...
 GEAR_EXCESS = 0.5
@@ -87,6 +87,15 @@ class GearFit:
             return limited_lag(cmd, self.T_m, h, self.hold, self.limits, self.start, self.switches) + self.level
         t = h * np.arange(cmd.size)
         return gear_lag(cmd, self.T_m, h, self.hold) + self.level + self.decay * np.exp(-t / self.T_m)
+
+    def model_rudder(self, cmd: np.ndarray, h: float) -> np.ndarray:
+        """:meth:`rudder` as the plant model's samples: with the command's changes within a step
+        folded in for the first-order hold (:func:`~workbench.identification.heading.gear_limits.kink_corrected`)."""
+        rudder = self.rudder(cmd, h)
+        if self.limits is None or not self.switches:
+            return rudder
+        kinks = switch_kinks(rudder, cmd, self.T_m, h, self.limits, self.switches, self.level)
+        return kink_corrected(rudder, h, kinks)
 
     def rudder_sensitivity(self, cmd: np.ndarray, h: float) -> np.ndarray:
         """∂(model rudder)/∂T_m (central difference; level and decay held)."""
@@ -343,7 +352,8 @@ def select_input(log: Log, delta_meas: np.ndarray, n_train: int, h: float, sigma
                  options: IdentifyOptions):
     """The rudder that drives the model: the command through the fitted gear, or the measured one.
 
-    Returns (rudder over the whole log, label, GearFit or None, warnings).
+    Returns (rudder over the whole log, label, GearFit or None, warnings); the command's rudder is
+    :meth:`GearFit.model_rudder` (the samples the plant model's first-order hold needs).
     ``options.output_error.input``: ``"auto"`` (the measured rudder when its noise
     does not matter, :func:`rudder_is_exact_enough`; else the command when logged and
     the gear explains the measured rudder), ``"measured"``, ``"command"``.
@@ -379,10 +389,10 @@ def select_input(log: Log, delta_meas: np.ndarray, n_train: int, h: float, sigma
     label = f"rudder_cmd through gear (T_m={fit.T_m:.4g} s, {fit.T_m_source}, {fit.hold} command"
     label += f"; {fit.limits.describe()})" if fit.limits is not None and fit.limits.active else ")"
     if ok:
-        return fit.rudder(cmd, h), label, fit, []
+        return fit.model_rudder(cmd, h), label, fit, []
     why = (f"the steering-gear model T_m·δ' = δ_c − δ (T_m = {fit.T_m:.4g} s) leaves a rudder residual "
            f"{np.rad2deg(fit.rms_residual):.3g}° RMS, {np.rad2deg(excess):.3g}° above the rudder noise "
            f"{np.rad2deg(sigma_rudder):.3g}° (rate limit, saturation, or rudder_cmd is not the gear's input)")
     if mode == "command":
-        return fit.rudder(cmd, h), label, fit, [why + "; using the command anyway (output_error.input = 'command')"]
+        return fit.model_rudder(cmd, h), label, fit, [why + "; using the command anyway (output_error.input = 'command')"]
     return delta_meas, "measured rudder", fit, [why + ": using the measured rudder"]

@@ -309,3 +309,64 @@ def switch_fractions(delta: np.ndarray, cmd: np.ndarray, T_m: float, h: float, l
         fractions[int(j)] = float(sol.x)
         origin, d_origin, s_origin = int(j) - 1, d0, float(sol.x)
     return fractions
+
+
+def _slope(d: float, c: float, T_m: float, max_rate: float) -> float:
+    """δ' of the gear at δ = ``d`` under the command ``c``: the lag's, or the rate limit beyond its band."""
+    lag_rate = (c - d) / T_m
+    return lag_rate if abs(lag_rate) <= max_rate else math.copysign(max_rate, lag_rate)
+
+
+def switch_kinks(rudder: np.ndarray, cmd: np.ndarray, T_m: float, h: float, limits: GearLimits,
+                 switches: dict, level: float = 0.0) -> dict:
+    """{j: (s, J)}: each change of the held command within the step j−1 → j, at the fraction s, and the
+    jump J of the rudder's rate δ' it makes there (rad/s), from the gear's rudder samples ``rudder``."""
+    c = np.clip(np.asarray(cmd, dtype=float), -limits.max_angle, limits.max_angle)
+    out = {}
+    for j, s in switches.items():
+        if 1 <= j < c.size:
+            d = _part(float(rudder[j - 1]) - level, float(c[j - 1]), s * h, T_m, limits.max_rate)
+            out[int(j)] = (float(s), _slope(d, float(c[j]), T_m, limits.max_rate)
+                           - _slope(d, float(c[j - 1]), T_m, limits.max_rate))
+    return out
+
+
+def kink_corrected(delta: np.ndarray, h: float, kinks: dict) -> np.ndarray:
+    """Rudder samples whose :func:`~workbench.identification.models.response.hold_corrected` integrates
+    like the gear's rudder with the kinks ``kinks`` ({j: (s, J)}, :func:`switch_kinks`) inside steps.
+
+    ``hold_corrected`` subtracts Δ²δ/12, the h²δ''/12 of a smooth rudder. A kink of δ' by J at
+    t_{j−1} + s·h is not smooth: there Δ²δ is of order J·h (not h²), and the first-order hold
+    between δ_{j−1} and δ_j misses the area J·h²·s(1−s)/2 — an error of order h² in the heading
+    at every change of the command, which a zigzag's T3 shows (patrol boat, Δt = 0.02 s: −0.04 %).
+    The filters see the right input when the two nodes of the step carry the kink's projection on
+    their hat functions, −J·h·s(1−s)(2−s)/6 at j−1 and −J·h·s(1−s)(1+s)/6 at j (their sum over the
+    two steps is the missed area), and the smooth curvature of their outer side only. Those target
+    values are reached through ``hold_corrected`` by solving its tridiagonal operator
+    (I − Δ²/12, end samples kept) for the change of the samples, which decays by 0.07 per sample.
+    """
+    from scipy.linalg import solve_banded
+
+    from workbench.identification.models.response import hold_corrected
+
+    delta = np.asarray(delta, dtype=float)
+    n = delta.size
+    if not kinks or n < 5:
+        return delta.copy()
+    held = hold_corrected(delta)
+    target = held.copy()
+    second = np.zeros(n)
+    second[1:-1] = delta[2:] - 2.0 * delta[1:-1] + delta[:-2]
+    for j, (s, J) in kinks.items():
+        if not 2 <= j <= n - 3:
+            continue
+        target[j - 1] = delta[j - 1] - second[j - 2] / 12.0 - J * h * s * (1.0 - s) * (2.0 - s) / 6.0
+        target[j] = delta[j] - second[j + 1] / 12.0 - J * h * s * (1.0 - s) * (1.0 + s) / 6.0
+    r = target - held
+    # (I − Δ²/12) x = r on the interior, x = r at the ends
+    bands = np.zeros((3, n))
+    bands[1] = 1.0 + 2.0 / 12.0
+    bands[0, 2:] = bands[2, :-2] = -1.0 / 12.0
+    bands[1, 0] = bands[1, -1] = 1.0
+    bands[0, 1] = bands[2, -2] = 0.0
+    return delta + solve_banded((1, 1), bands, r)
