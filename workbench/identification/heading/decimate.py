@@ -63,6 +63,26 @@ def decimate_log(log: Log, q: int) -> Log:
                    rudder_cmd=take(log.rudder_cmd), heading_set=heading_set, speed=take(log.speed), meta=meta)
 
 
+def white_noise_acf(q: int, lags: int) -> np.ndarray:
+    """ρ_0 … ρ_lags, at the decimated rate, of white noise after :func:`decimate_log`'s low-pass.
+
+    The zero-phase filter's power response is |H|⁴ of the Butterworth H; the autocorrelation
+    is its inverse transform, read every q-th full-rate lag. What a model that explains the
+    data leaves on a decimated log is this, not white noise.
+    """
+    from scipy.signal import sosfreqz
+
+    if q <= 1:
+        out = np.zeros(lags + 1)
+        out[0] = 1.0
+        return out
+    sos = butter(8, CUTOFF_SHARE / q, output="sos")
+    size = 1 << int(np.ceil(np.log2(max(4 * (lags + 1), 512) * q)))  # fine enough for the filter's ringing
+    _, H = sosfreqz(sos, worN=size // 2 + 1, whole=False)
+    r = np.fft.irfft(np.abs(H) ** 4, n=size)
+    return r[: (lags + 1) * q: q] / r[0]
+
+
 def coarse_first_order(psi, delta, h: float, state0) -> "FirstOrderFit | None":
     """A first-order fit to a low-passed copy of ~``PROBE_SAMPLES`` samples (None: no usable fit).
 

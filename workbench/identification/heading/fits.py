@@ -28,6 +28,7 @@ from workbench.identification.quality import selection
 from workbench.identification.heading.decimate import PROBE_SAMPLES, coarse_first_order, for_fitting
 from workbench.identification.quality.manoeuvre import manoeuvre_report
 from workbench.identification.heading.prepare import prepare
+from workbench.identification.quality.validation import full_rate_whiteness
 from workbench.identification.models.structures import FIRST, NONLINEAR, NONLINEAR_SECOND, SECOND
 
 
@@ -129,6 +130,7 @@ def identify_auto(log: Log, options: IdentifyOptions) -> IdentificationResult:
     started = time.perf_counter()
     # every structure starts from the state read from the data, so none can absorb a ramp in it
     # (and, starting from the first-order fit, fewer and shorter probes suffice)
+    full_rate = log
     log, decimation = for_fitting(log, options)
     D, fo = _first(log, options)
     _note_decimation(D, decimation)
@@ -151,5 +153,6 @@ def identify_auto(log: Log, options: IdentifyOptions) -> IdentificationResult:
                 raise
             failures[name] = str(exc)
     chosen, table, found = selection.select(results, failures, D)
-    return finish(chosen, *found, manoeuvre_report(chosen, log, D, options), method="auto", selection=table,
+    whiteness = full_rate_whiteness(chosen.model, full_rate, D)
+    return finish(chosen, *found, whiteness, manoeuvre_report(chosen, log, D, options), method="auto", selection=table,
                   verdict=True, runtime_s=time.perf_counter() - started)

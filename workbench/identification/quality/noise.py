@@ -15,6 +15,9 @@
   K·∫e_δ that white rudder noise puts into the heading; its difference
   ``e_ψ,k − e_ψ,k−1 + K·Δt·e_δ,k`` is MA(1), ``ε_k − c·ε_{k−1}``.
 * :func:`ljung_box` — residual whiteness test (portmanteau statistic).
+* :func:`sample_acf`; :func:`band_whiteness` — whiteness below 0.6 of the Nyquist frequency (Bartlett's
+  cumulative periodogram), the test a decimated log's residual can pass (its anti-alias low-pass
+  colours white noise near the Nyquist frequency, where the Ljung–Box test sees it).
 """
 
 from __future__ import annotations
@@ -129,3 +132,40 @@ def ljung_box(e: np.ndarray, lags: int = 20) -> tuple[float, float]:
     from scipy.stats import chi2
 
     return q, float(chi2.sf(q, lags))
+
+
+def sample_acf(e: np.ndarray, lags: int) -> np.ndarray:
+    """ρ̂_1 … ρ̂_lags of ``e`` (mean removed, the biased estimator the Ljung–Box test uses)."""
+    e = np.asarray(e, dtype=float)
+    e = e - e.mean()
+    den = float(e @ e)
+    if den == 0.0:
+        return np.zeros(lags)
+    return np.array([float(e[k:] @ e[:-k]) / den if k < e.size else 0.0 for k in range(1, lags + 1)])
+
+
+def band_whiteness(e: np.ndarray, band_share: float = 0.6) -> float:
+    """p-value of Bartlett's cumulative-periodogram test that ``e`` is white below ``band_share`` of
+    the Nyquist frequency.
+
+    The periodogram's running sum over the Fourier frequencies 0 < f ≤ band_share·f_N, divided
+    by its total, stays within the Kolmogorov–Smirnov band of a straight line for white noise.
+    The band leaves out what a zero-phase anti-alias low-pass (cut-off 0.8 f_N) does near f_N,
+    so white noise after a decimation passes it, while a misfit (which lives at the low
+    frequencies of the dynamics) does not.
+    """
+    from scipy.stats import kstwobign
+
+    e = np.asarray(e, dtype=float)
+    e = e - e.mean()
+    power = np.abs(np.fft.rfft(e)) ** 2
+    m = int(band_share * (power.size - 1))
+    if m < 4 or not np.any(power[1:m + 1] > 0):
+        return 1.0
+    cum = np.cumsum(power[1:m + 1])
+    cum /= cum[-1]
+    line = np.arange(1, m + 1) / m
+    d = float(np.max(np.abs(cum - line)))
+    root = np.sqrt(m - 1)
+    return float(kstwobign.sf(d * (root + 0.12 + 0.11 / root)))
+

@@ -19,7 +19,9 @@ read locally (a horizon of 2·T1 is too short for a fit). Returned as a :class:`
   part, each from its own measured state, ``prediction_horizon_s`` long;
 * ``rmse_heading_deg`` of the held-out free run and ``noise_floor_deg``
   (the larger of the heading noise σ and the quantisation floor q/√12);
-* ``residual_whiteness_p`` — Ljung–Box p-value of the fit's residual.
+* ``residual_whiteness_p`` — Ljung–Box p-value of the fit's residual; ``residual_band_whiteness_p``
+  the cumulative-periodogram p-value below 0.6 of Nyquist (:func:`~workbench.identification.quality.noise.band_whiteness`),
+  ``residual_acf1`` its lag-1 autocorrelation.
 
 Warnings: a negative held-out fit, an error far above the noise floor
 (more than ``FLOOR_FACTOR`` times), non-white residuals.
@@ -30,8 +32,9 @@ from __future__ import annotations
 import numpy as np
 
 from workbench.data.metrics import fit_percent, rms, rmse
-from workbench.identification.quality.noise import ljung_box, quantisation_sigma, sensor_sigma
-from workbench.identification.result import PARAMETER_NAMES, Overlay, Validation
+from workbench.identification.quality.noise import (band_whiteness, ljung_box, quantisation_sigma, sample_acf,
+                                                   sensor_sigma)
+from workbench.identification.result import PARAMETER_NAMES, Findings, Overlay, Validation
 
 #: A held-out RMSE more than this many times the noise floor means the model misses the dynamics.
 FLOOR_FACTOR = 10.0
@@ -219,6 +222,9 @@ def validate(model, t, psi, delta, n_train: int, residual=None, sigma_heading=No
     if residual is not None and np.size(residual) > 20:
         q, p = ljung_box(np.asarray(residual)[:: max(1, np.size(residual) // 5000)])
         m["residual_whiteness_p"] = p
+        # below 0.6 of Nyquist: what a decimated log's anti-alias low-pass leaves white
+        m["residual_band_whiteness_p"] = band_whiteness(residual)
+        m["residual_acf1"] = float(sample_acf(residual, 1)[0])
         settings["residuals_white"] = bool(p >= WHITE_P)
     target = predicted = label = None
     start = 0
@@ -228,3 +234,38 @@ def validate(model, t, psi, delta, n_train: int, residual=None, sigma_heading=No
                       validation_start=n_train, r_ddot_target=target, r_ddot_predicted=predicted,
                       r_ddot_label=label, r_ddot_start=start)
     return Validation(metrics=m, settings=settings, warnings=tuple(warnings), overlay=overlay, determined=determined)
+
+
+def full_rate_whiteness(model, log, D) -> Findings | None:
+    """``residual_full_rate_whiteness_p``: Ljung–Box p of ``model``'s residual on the log at its own rate.
+
+    A fit on a decimated log (``D``, :mod:`~workbench.identification.heading.decimate`) sees the
+    heading through a zero-phase low-pass, which colours white sensor noise (and, in a closed
+    loop, ties it to the low-passed rudder); the question whether the model leaves structure
+    is asked here of the full-rate record instead: the free run over the training part from
+    its fitted start, driven by the full-rate model input (the measured rudder, or the command
+    through the fitted gear), whitened by the noise model at that rate. None for a log fitted
+    at its own rate or a model that has no free run.
+    """
+    from workbench.identification.models.response import whiten
+    from workbench.identification.quality.noise import noise_pole
+    from workbench.data.records import split_index
+
+    if (D.settings.get("decimation") or {}).get("factor", 1) <= 1:
+        return None
+    t, psi = np.asarray(log.t, dtype=float), np.asarray(log.heading, dtype=float)
+    h = float(t[1] - t[0])
+    if D.input_label.startswith("measured rudder") or D.gear is None or log.rudder_cmd is None:
+        delta = np.asarray(log.rudder, dtype=float)
+    else:
+        delta = D.gear.model_rudder(np.asarray(log.rudder_cmd, dtype=float), h)
+    n_train = split_index(psi.size, D.n_train / max(D.psi.size, 1))
+    window = max(10, int(round(D.window * D.h / h)))
+    run = whole_record_run(model, t[:n_train], psi[:n_train], delta[:n_train], window)[0]
+    if not np.all(np.isfinite(run)):
+        return None
+    K = float(model.params()["K"])
+    c = noise_pole(D.sigma_heading, D.sigma_rudder_in_model, K, h) if np.isfinite(K) else 1.0
+    resid = whiten(psi[:n_train] - run, c)[1:]
+    _, p = ljung_box(resid[:: max(1, resid.size // 5000)])
+    return Findings(metrics={"residual_full_rate_whiteness_p": p})
