@@ -174,4 +174,5 @@ def for_fitting(log: Log, options) -> tuple[Log, dict]:
     return small, {
         "factor": q, "outliers_replaced": replaced, "fit_dt_s": q * h, "original_samples": len(log), "probe_first_order_T_s": T,
         "filter": f"zero-phase Butterworth order 8, cut-off {CUTOFF_SHARE * 0.5 / (q * h):.3g} Hz",
+        "white_noise_lag1_autocorrelation": float(white_noise_acf(q, 1)[1]),
         "rule": f"{POINTS_PER_T} samples per first-order T, {MIN_SAMPLES}–{MAX_SAMPLES} samples"}

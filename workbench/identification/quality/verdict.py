@@ -73,11 +73,10 @@ def decimation_colour(result) -> str | None:
         where = f"below 0.6 of the Nyquist frequency it is white (p = {band:.2g})"
     else:
         return None
-    from workbench.identification.heading.decimate import white_noise_acf
-
     acf1 = m.get("residual_acf1")
-    lag1 = "" if acf1 is None else (f"; lag-1 autocorrelation {acf1:.2f}, the low-pass's on white noise "
-                                    f"{white_noise_acf(int(factor), 1)[1]:.2f}")
+    filter_acf1 = ((result.settings or {}).get("decimation") or {}).get("white_noise_lag1_autocorrelation")
+    lag1 = "" if acf1 is None or filter_acf1 is None else (
+        f"; lag-1 autocorrelation {acf1:.2f}, the low-pass's on white noise {filter_acf1:.2f}")
     return (f"the decimated fit's residual is coloured (Ljung–Box p = {p:.2g}{lag1}) by the decimation's "
             f"anti-alias low-pass, not by the model: {where}, and the HAC intervals allow for that colour")
 
