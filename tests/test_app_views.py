@@ -120,30 +120,50 @@ def test_heading_step_lesson_shows_overshoot_and_settling_time(session):
 
 def test_the_camera_keeps_the_ship_framed_after_a_far_or_inside_report(server):
     """Truth: geometry. Whatever orbit the client reports (a speck 40 ship lengths off, inside
-    the hull, under the water), the followed camera ends 0.6 … 6 lengths from the ship, above
-    the water, looking at it; a sensible orbit is kept as the user left it."""
+    the hull, under the water), the followed camera ends 0.8 … 4 lengths from its target, above
+    the water, looking at the ship; a sensible orbit is kept as the user left it."""
     from types import SimpleNamespace
 
     from workbench.app.state.track import Track
-    from workbench.app.views.scene import MIN_ELEVATION, VesselScene, framed_orbit
+    from workbench.app.views.scene import CAMERA_TARGET_OFFSET, MIN_ELEVATION, VesselScene, framed_orbit
 
     L = 150.0
     kept = np.array([100.0, -200.0, 120.0])
     np.testing.assert_allclose(framed_orbit(kept, L), kept)
     for orbit in ([6000.0, 0.0, 500.0], [1.0, 0.0, 0.5], [300.0, 0.0, -50.0], [0.0, 0.0, 0.0]):
         out = framed_orbit(np.array(orbit), L)
-        assert 0.6 * L - 1e-6 <= np.linalg.norm(out) <= 6 * L + 1e-6
+        assert 0.8 * L - 1e-6 <= np.linalg.norm(out) <= 4 * L + 1e-6
         assert np.arctan2(out[2], np.hypot(out[0], out[1])) >= MIN_ELEVATION - 1e-9
-    camera = SimpleNamespace(update_timestamp=1.0, position=(0.0, -40 * L, 3 * L), look_at=(0.0, 0.0, 0.0))
+    start = (CAMERA_TARGET_OFFSET * L, 0.0, 0.0)  # the default view's target, as the server sets it
+    camera = SimpleNamespace(update_timestamp=1.0, position=(0.0, -40 * L, 3 * L), look_at=start)
     view = VesselScene(server.scene, FLEET["cargo"], camera)
     track = Track()
     for step in range(1, 30):
         track.follow(np.array([step * 20.0]), np.array([0.0]), 1.0)
         view.update(0.0, 0.0, 0.0, track)
     ship = np.array([*view.position, 0.0])
-    distance = np.linalg.norm(np.asarray(camera.position) - ship)
-    assert 0.6 * L <= distance <= 6.05 * L and camera.position[2] > 0  # (it follows in 2 % steps)
-    assert np.linalg.norm(np.asarray(camera.look_at)[:2] - ship[:2]) < 0.5 * L
+    distance = np.linalg.norm(np.asarray(camera.position) - np.asarray(camera.look_at))
+    assert 0.8 * L - 1e-6 <= distance <= 4 * L + 1e-6 and camera.position[2] > 0
+    assert np.linalg.norm(np.asarray(camera.look_at)[:2] - ship[:2]) < 0.5 * L  # (it follows in 2 % steps)
+
+
+def test_a_report_from_before_the_first_reset_is_not_taken_for_the_orbit(server):
+    """A new tab's browser may report viser's start-up camera (a short diagonal onto the origin)
+    after the server reset its view: taken as the user's orbit, the camera rode 0.6 lengths from
+    the ship's centre, at its superstructure. Truth: the default view's orbit, kept."""
+    from types import SimpleNamespace
+
+    from workbench.app.state.track import Track
+    from workbench.app.views.scene import VesselScene, default_orbit
+
+    L = 150.0
+    camera = SimpleNamespace(update_timestamp=1.0, position=(3.0, 3.0, 3.0), look_at=(0.0, 0.0, 0.0))
+    view = VesselScene(server.scene, FLEET["cargo"], camera)
+    track = Track()
+    for step in range(1, 10):
+        track.follow(np.array([step * 20.0]), np.array([0.0]), 1.0)
+        view.update(0.0, 0.0, 0.0, track)
+    np.testing.assert_allclose(np.asarray(camera.position) - np.asarray(camera.look_at), default_orbit(L), atol=1e-6)
 
 
 def test_the_omega0_sweep_draws_its_curve_names_the_best_and_uses_it(session):
@@ -198,9 +218,10 @@ def test_a_stale_camera_echo_does_not_grow_the_orbit(server):
     from types import SimpleNamespace
 
     from workbench.app.state.track import Track
-    from workbench.app.views.scene import VesselScene
+    from workbench.app.views.scene import CAMERA_TARGET_OFFSET, VesselScene
 
-    camera = SimpleNamespace(update_timestamp=1.0, position=(50.0, -160.0, 90.0), look_at=(0.0, 0.0, 0.0))
+    start = np.array([CAMERA_TARGET_OFFSET * 150.0, 0.0, 0.0])  # the default view's target
+    camera = SimpleNamespace(update_timestamp=1.0, position=tuple(start + [50.0, -160.0, 90.0]), look_at=start)
     view = VesselScene(server.scene, FLEET["cargo"], camera)
     track = Track()
     previous = None

@@ -80,10 +80,13 @@ class VesselScene:
         self.camera = camera  # the client's camera, moved along with the ship (None: left alone)
         self.position = np.zeros(2)  # the ship's (east, north), m, as last drawn
         self._followed = np.zeros(2)  # where the camera was last moved to follow
-        self._target_offset = np.zeros(2)  # camera target relative to the ship (east, north), m
-        self._sent_target = None  # the camera target last sent (None: take the client's next report)
-        self._orbit = np.zeros(3)  # camera position − target, m
-        self._sent_positions: list = []  # the last camera positions sent (their echoes are not orbits)
+        # The server resets each new tab's camera to the default view as it connects (reset_camera):
+        # start from that view's target and orbit, so a report the browser sent before the reset
+        # arrived (viser's own start-up camera, a short diagonal into the hull) is not taken
+        # for the user's orbit.
+        self._sent_target = camera_target(vessel.look.length_m)
+        self._orbit = default_orbit(vessel.look.length_m)  # camera position − target, m
+        self._sent_positions: list = [self._sent_target + self._orbit]  # their echoes are not orbits
         self._trail_revision = -1
         scene.configure_environment_map(hdri=None)  # software WebGL stalls on the default HDRI
         scene.configure_default_lights(enabled=True, cast_shadow=False)
@@ -103,7 +106,6 @@ class VesselScene:
         if self.look == look:
             return
         self.look = look
-        self._target_offset = np.array([CAMERA_TARGET_OFFSET * look.length_m, 0.0])
         for node in reversed(self._mesh_nodes):  # children before parents
             node.remove()
         parts, pivot = load_meshes(look.mesh)
@@ -225,7 +227,7 @@ class VesselScene:
         echo = any(np.linalg.norm(seen - sent) < tol for sent in self._sent_positions)
         if self._sent_target is None or (np.linalg.norm(reported - self._sent_target) < tol and not echo):
             self._orbit = framed_orbit(seen - reported, self.look.length_m)
-        target = np.array([self.position[0] + self._target_offset[0], self.position[1] + self._target_offset[1], 0.0])
+        target = camera_target(self.look.length_m, self.position)
         camera.position = target + self._orbit  # moves the target along by the same offset ...
         camera.look_at = target  # ... which is then set exactly
         self._sent_target = target
@@ -234,26 +236,41 @@ class VesselScene:
     def reset_camera(self, client: viser.ClientHandle) -> None:
         """The default view of the preset's ship, wherever it is now."""
         reset_camera(client, self.look, self.position)
+        target = camera_target(self.look.length_m, self.position)
         self._followed = self.position.copy()
-        self._sent_target = None  # the next report is the reset view: take its orbit
-        self._sent_positions = []
+        # The reset view is known here: reports of it are echoes, and reports from before it
+        # arrived carry the old target, so neither is taken for the user's orbit.
+        self._orbit = default_orbit(self.look.length_m)
+        self._sent_target = target
+        self._sent_positions = [target + self._orbit]
 
 
-#: The camera's distance from the ship, in ship lengths: nearer is inside the hull, farther a speck.
-ORBIT_LENGTHS = (0.6, 6.0)
+#: The camera's distance from its target, in ship lengths. The hull with its superstructure fits
+#: in a sphere of 0.55 lengths about the ship's centre and the target is 0.1 length off it, so
+#: at 0.8 the camera is always outside the hull; at 4 the ship still spans a fifth of the
+#: narrow 3D view (75° vertical field of view, about half as wide as tall).
+ORBIT_LENGTHS = (0.8, 4.0)
 #: Camera positions remembered as this view's own (reports of them are echoes, not the user's orbit).
 SENT_KEPT = 6
 #: Least elevation of the camera above the water, rad (below it the ship is seen edge-on or from under).
 MIN_ELEVATION = np.deg2rad(8.0)
+#: The default view: astern and above, in ship lengths from the target (1.33 lengths away; the
+#: camera 0.35 length east of the ship, the target 0.1 length west of it).
+DEFAULT_ORBIT_LENGTHS = (0.35 - CAMERA_TARGET_OFFSET, -1.1, 0.6)
+
+
+def default_orbit(length_m: float) -> np.ndarray:
+    """Camera position − target of the default view, m."""
+    return np.array(DEFAULT_ORBIT_LENGTHS) * length_m
 
 
 def framed_orbit(orbit, length_m: float) -> np.ndarray:
     """``orbit`` (camera position − target, m) as close to the user's as keeps the ship framed:
-    its direction, at 0.6 … 6 ship lengths and at least 8° above the water."""
+    its direction, at :data:`ORBIT_LENGTHS` ship lengths and at least 8° above the water."""
     orbit = np.asarray(orbit, dtype=float)
     distance = float(np.linalg.norm(orbit))
     if not np.isfinite(distance) or distance < 1e-9:
-        return np.array([0.35, -1.1, 0.6]) * length_m  # the default view
+        return default_orbit(length_m)
     horizontal = float(np.hypot(orbit[0], orbit[1]))
     elevation = max(float(np.arctan2(orbit[2], horizontal)), MIN_ELEVATION)
     bearing = np.arctan2(orbit[1], orbit[0]) if horizontal > 1e-9 else -np.pi / 2
@@ -262,14 +279,28 @@ def framed_orbit(orbit, length_m: float) -> np.ndarray:
                                 np.sin(elevation)])
 
 
+def camera_target(length_m: float, ship=(0.0, 0.0)) -> np.ndarray:
+    """The point (x, y, z), m, the camera looks at for a ship at ``ship`` (east, north, m)."""
+    return np.array([float(ship[0]) + CAMERA_TARGET_OFFSET * length_m, float(ship[1]), 0.0])
+
+
 def reset_camera(client: viser.ClientHandle, look: Look, target=(0.0, 0.0)) -> None:
     """Look at the vessel at ``target`` (east, north, m) from astern and above, north up-screen at
     heading 0, the ship filling the narrow 3D view between the two panels.
 
+    The browser's own orbit controls are bounded to :data:`ORBIT_LENGTHS` too, so a user who
+    zooms cannot put the camera inside the hull or lose the ship on the horizon, even while
+    the ship lies still.
+
     ``look``: the vessel's :class:`~workbench.ship.fleet.Look`.
     """
     size = look.length_m
-    east, north = float(target[0]), float(target[1])
-    client.camera.up_direction = (0.0, 0.0, 1.0)
-    client.camera.position = (east + 0.35 * size, north - 1.1 * size, 0.6 * size)
-    client.camera.look_at = (east + CAMERA_TARGET_OFFSET * size, north, 0.0)
+    camera = client.camera
+    camera.up_direction = (0.0, 0.0, 1.0)
+    # The minimum is lowered first so that, from another ship's bounds, it never exceeds the maximum.
+    camera.min_orbit_distance = 1e-3 * size
+    camera.max_orbit_distance = ORBIT_LENGTHS[1] * size
+    camera.min_orbit_distance = ORBIT_LENGTHS[0] * size
+    aim = camera_target(size, target)
+    camera.position = aim + default_orbit(size)
+    camera.look_at = aim

@@ -1,0 +1,157 @@
+"""In headless Chromium: the 3D view keeps the ship framed after the runs that used to lose it.
+
+After the stability journey's limit cycle (k_p past the critical gain, gear limits on), a long
+run at warp 200, Identify at warp 200, and a scenario and a vessel switch, the ship's position
+projected through the camera the browser reports (``client.camera``: position, look-at, up,
+vertical field of view, canvas aspect) is inside the 3D view, its length spans 0.25 … 2 view
+widths at its distance (an orientation-free measure of its apparent size: 1.0 in the default
+view of the narrow canvas at 1280×720), and the camera is outside the hull's bounding box.
+
+Truths: the simulated position and heading the session holds (history), the bounding box of the
+vessel's own meshes (read with trimesh), and a pinhole projection written out here.
+"""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+
+from workbench.bench.browser import open_tab, results_rows, type_value, wait_for
+from workbench.experiments.responses import critical_gain
+from workbench.ship.gear import gear_params
+from workbench.ship.vessels import CARGO
+
+pytestmark = pytest.mark.browser
+
+#: The ship's length over the view's width at its distance, least and most.
+APPARENT_LENGTH = (0.25, 2.0)
+#: The ship's centre stays within this share of the half-width and half-height from the view's centre.
+VIEW_MARGIN = 0.9
+
+
+def hull_box(mesh: str) -> tuple[np.ndarray, np.ndarray]:
+    """Corners (lo, hi) of the hull and superstructure in the vessel frame (bow +x, up +z), m."""
+    import trimesh
+
+    from workbench.app.views.scene import load_meshes
+
+    parts, _ = load_meshes(mesh)
+    bounds = [trimesh.load(io.BytesIO(parts[p]), file_type="glb").bounds for p in ("hull", "superstructure")]
+    return np.min([b[0] for b in bounds], axis=0), np.max([b[1] for b in bounds], axis=0)
+
+
+def project(camera, point) -> tuple[float, float, float]:
+    """(x, y, depth): ``point`` in the camera's normalised view (±1 at the edges), depth in m."""
+    position = np.asarray(camera.position, dtype=float)
+    forward = np.asarray(camera.look_at, dtype=float) - position
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, np.asarray(camera.up_direction, dtype=float))
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    d = np.asarray(point, dtype=float) - position
+    depth = float(d @ forward)
+    half_height = np.tan(camera.fov / 2) * depth
+    aspect = camera.image_width / camera.image_height
+    return float(d @ right) / (half_height * aspect), float(d @ up) / half_height, depth
+
+
+def settled(session) -> bool:
+    """The browser reports looking where the view last aimed for the ship where it now lies."""
+    from workbench.app.views.scene import camera_target
+
+    length = session.vessel.look.length_m
+    history = session.live.history
+    ship = (history.last("east"), history.last("north")) if len(history) else (0.0, 0.0)
+    aim = camera_target(length, ship)
+    return np.linalg.norm(np.asarray(session.client.camera.look_at) - aim) < 0.03 * length
+
+
+def framing(session) -> dict:
+    """Where the paused ship is in the browser's view: centre (x, y), apparent length, camera in hull."""
+    session.pause()
+    wait_for(lambda: not session.running, 10)
+    wait_for(lambda: settled(session), 15)
+    camera = session.client.camera
+    look = session.vessel.look
+    history = session.live.history
+    ship = np.array([history.last("east"), history.last("north"), 0.0]) if len(history) else np.zeros(3)
+    psi = history.last("psi") if len(history) else 0.0
+    x, y, depth = project(camera, ship)
+    half_width = np.tan(camera.fov / 2) * depth * camera.image_width / camera.image_height
+    # The camera in the vessel frame: bow along (sin ψ, cos ψ) east-north, as the scene yaws it.
+    bow, port = np.array([np.sin(psi), np.cos(psi)]), np.array([-np.cos(psi), np.sin(psi)])
+    offset = np.asarray(camera.position, dtype=float) - ship
+    local = np.array([offset[:2] @ bow, offset[:2] @ port, offset[2]])
+    lo, hi = hull_box(look.mesh)
+    return {"x": x, "y": y, "depth": depth, "length_share": look.length_m / (2 * half_width),
+            "in_hull": bool(np.all(local >= lo) and np.all(local <= hi)), "local": local}
+
+
+def assert_framed(session, when: str) -> dict:
+    f = framing(session)
+    assert f["depth"] > 0 and abs(f["x"]) < VIEW_MARGIN and abs(f["y"]) < VIEW_MARGIN, (when, f)
+    assert APPARENT_LENGTH[0] <= f["length_share"] <= APPARENT_LENGTH[1], (when, f)
+    assert not f["in_hull"], (when, f)
+    return f
+
+
+def resume(page, session) -> None:
+    if not session.running:
+        open_tab(page, "Run")
+        page.get_by_role("button", name="Run", exact=True).click()
+        wait_for(lambda: session.running, 10)
+
+
+def advance_by(session, seconds: float, timeout_s: float = 60.0) -> None:
+    t = session.live.sim.t
+    wait_for(lambda: session.live.sim.t > t + seconds, timeout_s)
+
+
+def test_the_ship_stays_framed_through_a_limit_cycle_a_long_run_and_identify(page_720):
+    page, session = page_720
+    assert_framed(session, "page load")
+    # The lecturer's journey: k_p past the critical gain with the gear's limits on, a limit cycle.
+    resume(page, session)
+    k_crit = critical_gain(gear_params(CARGO, session.settings.limits()))
+    open_tab(page, "Vessel")
+    type_value(page, session.controls.vessel["k_p"], round(1.5 * k_crit, 2))
+    page.get_by_text("Unstable closed loop").first.wait_for(timeout=15000)
+    session.configure(warp=200.0)
+    advance_by(session, 2000.0)
+    assert_framed(session, "limit cycle")
+    # A long run at warp 200 with the preset's gain (tens of kilometres sailed).
+    type_value(page, session.controls.vessel["k_p"], CARGO.k_p)
+    resume(page, session)
+    advance_by(session, 4000.0)
+    assert_framed(session, "long run at warp 200")
+    # Identify while the ship sails on at warp 200.
+    resume(page, session)
+    open_tab(page, "Identify")
+    page.get_by_role("button", name="Identify", exact=True).click()
+    open_tab(page, "Validation")
+    results_rows(page, 120.0)
+    assert_framed(session, "identify at warp 200")
+
+
+def test_the_ship_stays_framed_after_a_scenario_and_a_vessel_switch(page_720):
+    page, session = page_720
+    session.configure(warp=200.0)
+    advance_by(session, 2000.0)  # far from the origin the next ship starts at
+    session.controls.scenario.value = "observer lag vs noise"  # the dropdown, set as the page would
+    open_tab(page, "Run")
+    page.get_by_role("button", name="Set up / reset to scenario").click()
+    wait_for(lambda: session.vessel.key == "patrol", 15)
+    advance_by(session, 20.0)
+    patrol = assert_framed(session, "scenario switch to the patrol boat")
+    resume(page, session)
+    session.configure(warp=200.0)
+    advance_by(session, 600.0)
+    session.controls.preset.value = "cargo"  # the vessel dropdown, set as the page would
+    wait_for(lambda: session.vessel.key == "cargo", 15)
+    resume(page, session)
+    advance_by(session, 200.0)
+    cargo = assert_framed(session, "vessel switch to the cargo ship")
+    # Each ship is framed for its own size, not the other's: the same share of the view.
+    assert cargo["length_share"] == pytest.approx(patrol["length_share"], rel=0.5), (patrol, cargo)
