@@ -101,6 +101,12 @@ def unit_label(unit: str, exponent: int) -> str:
     return unit if not exponent else f"10{str(exponent).translate(_SUPERSCRIPT)} {unit}"
 
 
+def _log_axis(axis: dict, log: bool) -> dict:
+    """A log axis without tick marks: uPlot marks 1 … 9 of every decade, which at a few decades
+    over 150 px runs together into a black bar beside the labels; the grid keeps them."""
+    return {**axis, "ticks": {"show": False}} if log else axis
+
+
 def _usable(column) -> bool:
     return column is not None and len(column) > 0 and np.isfinite(column[0])
 
@@ -132,6 +138,8 @@ class Chart:
     def _scales(self) -> dict:
         if self.spec.log_x:
             x = {"time": False, "distr": 3}
+            if self.x_range is not None:
+                x.update({"auto": False, "range": list(self.x_range)})
         else:
             x = {"time": False, "range": list(self.x_range or (-self.window_s, 0.0))}
         y = {"auto": True} if self.y_range is None else {"auto": False, "range": list(self.y_range)}
@@ -156,8 +164,8 @@ class Chart:
         with self.container:
             self.handle = self.gui.add_uplot(
                 data=(x, *columns), series=tuple(series), title=self.title, scales=self._scales(),
-                axes=({} if self.spec.compact else {"label": self.spec.x_label},
-                      {"label": unit_label(self.spec.unit, self.exponent)}),
+                axes=(_log_axis({} if self.spec.compact else {"label": self.spec.x_label}, self.spec.log_x),
+                      _log_axis({"label": unit_label(self.spec.unit, self.exponent)}, self.spec.log_y)),
                 legend={"show": not self.spec.compact}, cursor={"show": True}, height=self.height,
                 order=self.order)
         self.keys = keys

@@ -20,7 +20,13 @@ from workbench.observers.tuning import STATES
 from workbench.app.views.plots import COMMAND, ERROR, ESO, TRUE, Chart, ChartSpec, Series
 
 NAMES = {"psi": "ψ", "r": "r", "r_dot": "ψ''", "r_ddot": "ψ'''"}
-CURVE_SPEC = ChartSpec("RMS ESO error vs ω0 (% of each state's own RMS, log axes)", "%",
+#: The curve's ceiling, % of a state's own RMS: an error ten times the signal says all there is to
+#: say, and the noise-dominated ends (up to 10⁸ % for ψ''' at 200 rad/s) would otherwise spread
+#: the axis over eight decades with labels too wide for it.
+CEILING_PERCENT = 1000.0
+#: The y axis ends this many times above the ceiling.
+CEILING_HEADROOM = 2.0
+CURVE_SPEC = ChartSpec("RMS ESO error vs ω0 (log axes; over 1,000 % drawn at 1,000 %)", "% of own RMS",
                        (Series("psi", "ψ", TRUE), Series("r", "r", COMMAND), Series("r_dot", "ψ''", ESO, width=2.5),
                         Series("r_ddot", "ψ'''", ERROR)), x_label="ω0 (rad/s)", log_x=True, log_y=True,
                        scaled=False)
@@ -46,6 +52,18 @@ def curve_text(sweep, window_s: float) -> str:
     return "  \n".join(lines)
 
 
+def curve_values(relative) -> tuple[np.ndarray, tuple[float, float]]:
+    """(% drawn, y range): shares of RMS as %, from the whole decade under the smallest value (at
+    least 0.001 %: a log axis takes no zeros) up to :data:`CEILING_PERCENT`, where larger ones are drawn."""
+    percent = 100.0 * np.asarray(relative, dtype=float)
+    finite = percent[np.isfinite(percent) & (percent > 0)]
+    smallest = float(finite.min()) if finite.size else 1.0
+    floor = 10.0 ** np.floor(np.log10(min(max(smallest, 1e-3), CEILING_PERCENT / 10)))
+    # The axis reaches a little above the ceiling: uPlot centres a label on its value, so a label at
+    # the very top of the plot would be cut in half by the title.
+    return np.clip(percent, floor, CEILING_PERCENT), (float(floor), CEILING_HEADROOM * CEILING_PERCENT)
+
+
 class Omega0CurveView:
     """Text and chart of the last sweep, built at the first one (so they follow the Estimates charts)."""
 
@@ -64,8 +82,9 @@ class Omega0CurveView:
             self.chart = Chart(self.gui, self.container, CURVE_SPEC, 1.0, self.height)
         self.sweep = sweep
         self.text.content = curve_text(sweep, window_s)
-        relative = np.clip(100.0 * sweep.relative, 1e-3, None)  # a log axis takes no zeros
+        relative, y_range = curve_values(sweep.relative)
         self.chart.x_range = (float(sweep.omegas[0]), float(sweep.omegas[-1]))
+        self.chart.y_range = y_range
         self.chart.keys = ()  # a new sweep: rebuild, the axes follow its range
         self.chart.show(sweep.omegas, {s: relative[:, i] for i, s in enumerate(STATES)})
 

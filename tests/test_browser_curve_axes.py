@@ -1,0 +1,71 @@
+"""In headless Chromium: the ω0 tuning curve's axes read cleanly (no clipped "0,000,000").
+
+Truths: the page's own text metrics (the canvas measures each tick label in the axis' font
+and it must fit the space uPlot gives the axis, and lie inside the canvas), and the sweep the
+session holds (every value drawn is at or below the top label).
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+from workbench.bench.browser import chart_data, open_tab, type_value, wait_for
+
+pytestmark = pytest.mark.browser
+
+#: Per axis: the tick labels shown, each one's width in the axis' font, the room uPlot leaves for
+#: them (axis size less the gap and the tick marks), and the label's canvas position (px).
+AXES_JS = """(u) => {
+  const c = window.__viserTestpoints.uplots[u].chart;
+  const ctx = document.createElement('canvas').getContext('2d');
+  const dpr = c.pxRatio || window.devicePixelRatio || 1;
+  return c.axes.map((a, i) => {
+    ctx.font = a.font[0];
+    const scale = c.scales[a.scale];
+    const ticks = (a.ticks && a.ticks.show) ? a.ticks.size : 0;
+    const shown = (a._values || []).map((v, k) => [v, a._splits[k]]).filter(([v]) => v !== '' && v != null);
+    return {label: a.label, room: a._size - a.gap - ticks, fontPx: a.font[1],
+            canvas: [c.ctx.canvas.width / dpr, c.ctx.canvas.height / dpr],
+            labels: shown.map(([v, split]) => ({text: v, value: split, width: ctx.measureText(v).width,
+                                               at: c.valToPos(split, a.scale, true) / dpr}))};
+  });
+}"""
+
+
+def test_the_omega0_curve_axes_show_decades_that_fit(page_720):
+    page, session = page_720
+    session.controls.scenario.value = "observer lag vs noise"  # the dropdown, set as the page would
+    open_tab(page, "Run")
+    page.get_by_role("button", name="Set up / reset to scenario").click()
+    wait_for(lambda: session.vessel.key == "patrol", 15)
+    type_value(page, session.controls.warp, 20)
+    wait_for(lambda: session.live.sim.t > 70.0, 60)
+    open_tab(page, "Observer")
+    open_tab(page, "Estimates")
+    page.get_by_role("button", name="Sweep ω0 over the plotted window").click()
+    page.get_by_text("ω0 tuning curve").first.wait_for(timeout=30000)
+    curve = session.page.tuning.chart
+    wait_for(lambda: curve.uuid is not None and chart_data(page, curve.uuid) is not None, 15)
+    # The sweep reaches far above its own RMS at high ω0 (ψ''' noise ~ω0³): the case that clipped.
+    assert 100 * np.nanmax(session.page.tuning.sweep.relative) > 1e4
+    wait_for(lambda: all(a["labels"] for a in page.evaluate(AXES_JS, curve.uuid)), 15)
+    x_axis, y_axis = page.evaluate(AXES_JS, curve.uuid)
+    assert "%" in y_axis["label"] and "rad/s" in x_axis["label"]
+    for axis in (x_axis, y_axis):
+        values = [float(a["text"].replace(",", "")) for a in axis["labels"]]
+        assert len(values) >= 3, axis  # at least three decades labelled
+        np.testing.assert_allclose(np.log10(values), np.round(np.log10(values)), atol=1e-9)  # whole decades
+    # y: every label fits beside the axis and lies wholly inside the canvas (not under the title).
+    for label in y_axis["labels"]:
+        assert label["width"] <= y_axis["room"], (label, y_axis["room"])
+        assert y_axis["fontPx"] / 2 <= label["at"] <= y_axis["canvas"][1] - y_axis["fontPx"] / 2, label
+    # x: neighbouring labels do not overlap.
+    for left, right in zip(x_axis["labels"], x_axis["labels"][1:]):
+        assert left["at"] + left["width"] / 2 < right["at"] - right["width"] / 2, (left, right)
+    # Nothing is drawn above the top label, so no curve leaves the labelled range.
+    drawn = np.concatenate([np.asarray(c, dtype=float) for c in chart_data(page, curve.uuid)[1:]])
+    top = max(float(a["text"].replace(",", "")) for a in y_axis["labels"])
+    assert np.nanmax(drawn) <= top * (1 + 1e-9), (np.nanmax(drawn), top)
