@@ -34,6 +34,8 @@ DESIGN_HEIGHT_PX = 720
 MIN_CHART_PX = 300
 #: The narrowest 3D canvas viser leaves between docked panels, px (measured at 800×500).
 MIN_CANVAS_PX = 130
+#: Windows narrower than this, px, get the narrow layout (a 3D view under 200 px is of no use).
+NARROW_BELOW_PX = CHART_PANEL_PX + CONTROL_PANEL_PX + 200
 
 #: Reports the window's inner size ("1280x720") to the hidden text handle whose uuid replaces
 #: UUID, on load and (debounced) on every resize, through viser's own message channel.
@@ -51,6 +53,20 @@ VIEWPORT_JS = r"""
 })();
 """
 
+#: In the narrow layout (:func:`layout_for`: below 1120 px) the chart panel is about 310 px
+#: wide, and its five tabs at viser's padding need 318: the last wrapped onto a second row.
+#: Half the side padding keeps every tab row on one line (265 px) without smaller text.
+NARROW_TABS_JS = r"""
+(() => {
+  if (document.getElementById('workbench-narrow-tabs')) return;
+  const style = document.createElement('style');
+  style.id = 'workbench-narrow-tabs';
+  style.textContent = '@media (max-width: NARROW_PXpx) { [role=tablist] { flex-wrap: nowrap !important; }'
+    + ' [role=tablist] > [role=tab] { padding-left: 6px !important; padding-right: 6px !important; } }';
+  document.head.appendChild(style);
+})();
+"""
+
 
 @dataclass(frozen=True)
 class Layout:
@@ -64,7 +80,7 @@ class Layout:
 def layout_for(width: int, height: int) -> Layout:
     """The layout that keeps the charts and their controls on screen in a ``width``×``height`` window."""
     control = CONTROL_PANEL_PX  # five tabs on one row need 360 px
-    if width < CHART_PANEL_PX + control + 200:  # too narrow for a useful 3D view: the panels share it
+    if width < NARROW_BELOW_PX:  # too narrow for a useful 3D view: the panels share it
         # (viser keeps the 3D canvas at least ~120 px wide and squeezes both panels beyond that)
         chart = max(MIN_CHART_PX, width - control - MIN_CANVAS_PX)
     elif width >= 1600:
@@ -116,4 +132,5 @@ def configure_page(client: viser.ClientHandle) -> ChartPanel:
     panel.dock_left()
     panel.set_width(CHART_PANEL_PX)
     run_script(client, VIEWPORT_JS.replace("UUID", viewport._impl.uuid))
+    run_script(client, NARROW_TABS_JS.replace("NARROW_PX", str(NARROW_BELOW_PX - 1)))
     return ChartPanel(panel, tabs, viewport, Layout(CHART_PANEL_PX, CONTROL_PANEL_PX, 1.0))
