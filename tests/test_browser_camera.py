@@ -155,3 +155,31 @@ def test_the_ship_stays_framed_after_a_scenario_and_a_vessel_switch(page_720):
     cargo = assert_framed(session, "vessel switch to the cargo ship")
     # Each ship is framed for its own size, not the other's: the same share of the view.
     assert cargo["length_share"] == pytest.approx(patrol["length_share"], rel=0.5), (patrol, cargo)
+
+
+def test_zooming_with_the_wheel_neither_enters_the_hull_nor_loses_the_ship(page_720):
+    """The browser's own orbit controls are bounded: a user who scrolls all the way in or out,
+    with the ship lying still (so no follow move re-frames it), still sees it framed."""
+    page, session = page_720
+    session.pause()
+    wait_for(lambda: settled(session), 15)
+    camera = session.client.camera
+    box = page.locator("canvas").first.bounding_box()
+    page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+
+    def distance() -> float:
+        return float(np.linalg.norm(np.asarray(camera.position) - np.asarray(camera.look_at)))
+
+    for direction, when in ((-1, "scrolled all the way in"), (1, "scrolled all the way out")):
+        before = distance()
+        for _ in range(60):
+            page.mouse.wheel(0, direction * 400)
+        wait_for(lambda: abs(distance() - before) > 0.2 * before, 15)  # the wheel did dolly
+        last = [distance()]
+
+        def still() -> bool:  # two reports a moment apart agree: the dolly has ended
+            now, last[0] = last[0], distance()
+            return abs(now - last[0]) < 1e-6 * before
+
+        wait_for(still, 15, interval_s=0.5)
+        assert_framed(session, when)
