@@ -180,7 +180,22 @@ def _show_on_truth_range(chart, x, data: dict, truth_key: str) -> None:
     rng = truth_range(truth, floor=max(MIN_SPAN, spread if flat else 0.0))
     if rng is not None and (chart.y_range is None or not _contains(chart.y_range, rng)
                             or _span(chart.y_range) > 3 * _span(rng)):
-        chart.set_y_range(_widen(rng))
+        chart.set_y_range(tick_range(*_widen(rng)))
+
+
+def tick_range(lo: float, hi: float) -> tuple[float, float]:
+    """(lo, hi) widened to whole multiples of a round step (1, 2 or 5 × 10^k) at least half the span.
+
+    The Estimates charts' plots are ~80 px tall at 1280×720 and uPlot keeps 30 px between labels,
+    so a range such as −6.9 … 6.5° got a tick every 10° and one label, "0". On round ends two
+    steps apart uPlot labels both ends and the middle.
+    """
+    half = (hi - lo) / 2
+    if not (np.isfinite(half) and half > 0):
+        return lo, hi
+    exponent = np.floor(np.log10(half))
+    step = next(m * 10.0 ** exponent for m in (1.0, 2.0, 5.0, 10.0) if m * 10.0 ** exponent >= half * (1 - 1e-9))
+    return float(np.floor(lo / step + 1e-9) * step), float(np.ceil(hi / step - 1e-9) * step)
 
 
 def _span(r) -> float:

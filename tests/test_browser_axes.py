@@ -1,8 +1,10 @@
-"""In headless Chromium: the ω0 tuning curve's axes read cleanly (no clipped "0,000,000").
+"""In headless Chromium at 1280×720: the axes of the observer tuner's charts read cleanly.
 
+The ω0 tuning curve's y labels once ran to "100,000,000" and were clipped ("0,000,000"); the
+Estimates charts, ~80 px of plot each, got one tick label "0" on a heading of ±7°.
 Truths: the page's own text metrics (the canvas measures each tick label in the axis' font
-and it must fit the space uPlot gives the axis, and lie inside the canvas), and the sweep the
-session holds (every value drawn is at or below the top label).
+and it must fit the space uPlot gives the axis, and lie inside the canvas), the labels uPlot
+drew, and the sweep the session holds (every value drawn is at or below the top label).
 """
 
 from __future__ import annotations
@@ -35,8 +37,8 @@ AXES_JS = """(u) => {
 }"""
 
 
-def test_the_omega0_curve_axes_show_decades_that_fit(page_720):
-    page, session = page_720
+def _observer_lesson(page, session) -> None:
+    """The tuner's lesson (patrol boat, σψ = 0.1°) with a full 60 s window, Estimates shown."""
     session.controls.scenario.value = "observer lag vs noise"  # the dropdown, set as the page would
     open_tab(page, "Run")
     page.get_by_role("button", name="Set up / reset to scenario").click()
@@ -45,6 +47,29 @@ def test_the_omega0_curve_axes_show_decades_that_fit(page_720):
     wait_for(lambda: session.live.sim.t > 70.0, 60)
     open_tab(page, "Observer")
     open_tab(page, "Estimates")
+
+
+def test_every_estimates_chart_labels_at_least_three_values(page_720):
+    page, session = page_720
+    _observer_lesson(page, session)
+    charts = session.page.observer.charts
+    assert {"psi", "r", "r_dot", "r_ddot", "disturbance"} <= set(charts)
+
+    def labels(chart):
+        return [a["text"] for a in page.evaluate(AXES_JS, chart.uuid)[1]["labels"]] if chart.uuid else []
+
+    t = session.live.sim.t
+    wait_for(lambda: session.live.sim.t > t + 2.0 and all(labels(c) for c in charts.values()), 20)
+    for name, chart in charts.items():
+        shown = labels(chart)
+        values = [float(v.replace(",", "").replace("−", "-")) for v in shown]
+        # three labels, all different ("0, 0, −0" is no axis).
+        assert len(values) >= 3 and len(set(values)) == len(values), (name, shown)
+
+
+def test_the_omega0_curve_axes_show_decades_that_fit(page_720):
+    page, session = page_720
+    _observer_lesson(page, session)
     page.get_by_role("button", name="Sweep ω0 over the plotted window").click()
     page.get_by_text("ω0 tuning curve").first.wait_for(timeout=30000)
     curve = session.page.tuning.chart
