@@ -94,3 +94,20 @@ def test_the_omega0_curve_axes_show_decades_that_fit(page_720):
     drawn = np.concatenate([np.asarray(c, dtype=float) for c in chart_data(page, curve.uuid)[1:]])
     top = max(float(a["text"].replace(",", "")) for a in y_axis["labels"])
     assert np.nanmax(drawn) <= top * (1 + 1e-9), (np.nanmax(drawn), top)
+
+
+def test_no_tick_label_is_cut_at_the_top_of_a_chart(page_720):
+    """The Ship tab's Bode phase runs up to 0°, which uPlot labels at the very top edge: its
+    label was drawn half above the canvas. Every y label of the Ship and Loop charts lies wholly
+    inside its canvas."""
+    page, session = page_720
+    view = session.page
+    for tab, charts in (("Ship", (view.ship_view.step, view.ship_view.magnitude, view.ship_view.phase)),
+                        ("Loop", (view.loop_view.step,))):
+        open_tab(page, tab)
+        wait_for(lambda: all(c.uuid and page.evaluate(AXES_JS, c.uuid)[1]["labels"] for c in charts), 20)
+        for chart in charts:
+            y_axis = page.evaluate(AXES_JS, chart.uuid)[1]
+            for label in y_axis["labels"]:
+                assert y_axis["fontPx"] / 2 - 0.5 <= label["at"] <= y_axis["canvas"][1] - y_axis["fontPx"] / 2 + 0.5, \
+                    (chart.title, label)

@@ -36,6 +36,12 @@ GHOST = "#c4c4c4"
 #: the browser may apply several seconds of messages as one batch while the page is loading.
 RETIRE_S = 10.0
 
+#: uPlot padding (top, right, bottom, left), px; None sides are uPlot's own. uPlot centres a tick
+#: label on its value and leaves no room above the plot, so a label at the top of the range
+#: (a phase of 0°, an auto range's round end) was cut in half: half a label's height (12 px) and
+#: a little more on top.
+PADDING = (8, None, None, None)
+
 _SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 
@@ -167,7 +173,7 @@ class Chart:
                 axes=(_log_axis({} if self.spec.compact else {"label": self.spec.x_label}, self.spec.log_x),
                       _log_axis({"label": unit_label(self.spec.unit, self.exponent)}, self.spec.log_y)),
                 legend={"show": not self.spec.compact}, cursor={"show": True}, height=self.height,
-                order=self.order)
+                padding=PADDING, order=self.order)
         self.keys = keys
 
     def _retire(self, handle) -> None:
