@@ -239,3 +239,19 @@ def test_a_stale_camera_echo_does_not_grow_the_orbit(server):
     view.update(0.0, 0.0, 0.0, track)
     np.testing.assert_allclose(np.asarray(camera.position) - np.asarray(camera.look_at), [0.0, -300.0, 200.0],
                                atol=1.0)
+
+
+def test_the_default_view_backs_off_to_fit_a_narrow_3d_view():
+    """Truth: the pinhole relation — a length L at distance d spans L / (2 d tan(fov/2) aspect)
+    of the view's width. In the narrow layout's strip (aspect 0.24) the ship spans 1.2 widths;
+    in a wide view the default 1.33-length orbit is kept; never beyond 4 lengths."""
+    from workbench.app.views.scene import MAX_VIEW_SHARE, default_orbit, fitted_orbit
+
+    L, fov = 150.0, np.deg2rad(75.0)
+    narrow = fitted_orbit(L, fov, 91 / 375)
+    np.testing.assert_allclose(L / (2 * np.linalg.norm(narrow) * np.tan(fov / 2) * 91 / 375), MAX_VIEW_SHARE)
+    direction = default_orbit(L) / np.linalg.norm(default_orbit(L))
+    np.testing.assert_allclose(narrow / np.linalg.norm(narrow), direction)  # the same bearing and elevation
+    np.testing.assert_allclose(fitted_orbit(L, fov, 486 / 810), default_orbit(L))
+    assert np.linalg.norm(fitted_orbit(L, fov, 0.01)) == pytest.approx(4 * L)
+    np.testing.assert_allclose(fitted_orbit(L, np.nan, 0.5), default_orbit(L))  # no report yet

@@ -183,3 +183,18 @@ def test_zooming_with_the_wheel_neither_enters_the_hull_nor_loses_the_ship(page_
 
         wait_for(still, 15, interval_s=0.5)
         assert_framed(session, when)
+
+
+@pytest.mark.parametrize("size", ((800, 500), (1920, 1080)), ids=("800x500", "1920x1080"))
+def test_the_ship_stays_framed_in_the_narrowest_and_the_widest_layout(page_720, size):
+    """At 800×500 the 3D view is a strip about 120 px wide: the default view backs off so the
+    ship still fits; at 1920×1080 it is wide and the ship keeps its size."""
+    from workbench.app.views.layout import layout_for
+
+    page, session = page_720
+    page.set_viewport_size({"width": size[0], "height": size[1]})
+    wait_for(lambda: session.page.layout.layout == layout_for(*size), 20)
+    session.configure(warp=200.0)
+    advance_by(session, 1500.0)
+    assert_framed(session, f"warp 200 at {size[0]}×{size[1]}")
+    page.set_viewport_size({"width": 1280, "height": 720})

@@ -87,6 +87,7 @@ class VesselScene:
         self._sent_target = camera_target(vessel.look.length_m)
         self._orbit = default_orbit(vessel.look.length_m)  # camera position − target, m
         self._sent_positions: list = [self._sent_target + self._orbit]  # their echoes are not orbits
+        self._user_orbit = False  # the user has orbited since the last reset (else: the default view)
         self._trail_revision = -1
         scene.configure_environment_map(hdri=None)  # software WebGL stalls on the default HDRI
         scene.configure_default_lights(enabled=True, cast_shadow=False)
@@ -227,6 +228,10 @@ class VesselScene:
         echo = any(np.linalg.norm(seen - sent) < tol for sent in self._sent_positions)
         if self._sent_target is None or (np.linalg.norm(reported - self._sent_target) < tol and not echo):
             self._orbit = framed_orbit(seen - reported, self.look.length_m)
+            self._user_orbit = True
+        elif not self._user_orbit:  # the default view, backed off as far as the 3D view's width asks
+            self._orbit = fitted_orbit(self.look.length_m, getattr(camera, "fov", np.nan),
+                                       getattr(camera, "image_width", 0) / max(getattr(camera, "image_height", 0), 1))
         target = camera_target(self.look.length_m, self.position)
         camera.position = target + self._orbit  # moves the target along by the same offset ...
         camera.look_at = target  # ... which is then set exactly
@@ -243,6 +248,7 @@ class VesselScene:
         self._orbit = default_orbit(self.look.length_m)
         self._sent_target = target
         self._sent_positions = [target + self._orbit]
+        self._user_orbit = False
 
 
 #: The camera's distance from its target, in ship lengths. The hull with its superstructure fits
@@ -262,6 +268,23 @@ DEFAULT_ORBIT_LENGTHS = (0.35 - CAMERA_TARGET_OFFSET, -1.1, 0.6)
 def default_orbit(length_m: float) -> np.ndarray:
     """Camera position − target of the default view, m."""
     return np.array(DEFAULT_ORBIT_LENGTHS) * length_m
+
+
+#: The default view's ship spans at most this many widths of the 3D view at its distance.
+MAX_VIEW_SHARE = 1.2
+
+
+def fitted_orbit(length_m: float, fov: float, aspect: float) -> np.ndarray:
+    """The default view's orbit, backed off along its direction until the ship spans at most
+    :data:`MAX_VIEW_SHARE` of a view ``aspect`` (width / height) wide with vertical field of view
+    ``fov`` (rad), and no farther than :data:`ORBIT_LENGTHS` allows. The narrow layout's 3D view
+    (about 120 px beside 500 px of height at 800×500) otherwise shows a ship twice its width."""
+    orbit = default_orbit(length_m)
+    if not (np.isfinite(fov) and fov > 0 and np.isfinite(aspect) and aspect > 0):
+        return orbit
+    distance = float(np.linalg.norm(orbit))
+    need = length_m / (2 * MAX_VIEW_SHARE * np.tan(fov / 2) * aspect)
+    return orbit * min(max(need, distance), ORBIT_LENGTHS[1] * length_m) / distance
 
 
 def framed_orbit(orbit, length_m: float) -> np.ndarray:
