@@ -8,8 +8,10 @@ meshes are built bow-along-+x, hence the vessel's yaw about z is
 its track is drawn behind it, and the set-point course is a line from the
 ship along ψ_set. The camera follows by moving its position and target
 together by the ship's displacement, so a user who orbits keeps the view
-they chose; the water grid jumps by whole cells under the ship, so it looks
-endless.
+they chose, at 0.8–4 ship lengths from its target (the browser's own zoom is
+bounded alike): never inside the hull, never a speck. The untouched default
+view backs off in a narrow 3D view until the ship fits. The water grid jumps
+by whole cells under the ship, so it looks endless.
 
 The meshes are package data (``workbench.assets``, the top-level ``assets/``
 folder, built by ``assets/make_meshes.py``), so an installed workbench
