@@ -255,8 +255,8 @@ class VesselScene:
 
 #: The camera's distance from its target, in ship lengths. The hull with its superstructure fits
 #: in a sphere of 0.55 lengths about the ship's centre and the target is 0.1 length off it, so
-#: at 0.8 the camera is always outside the hull; at 4 the ship still spans a fifth of the
-#: narrow 3D view (75° vertical field of view, about half as wide as tall).
+#: at 0.8 the camera is always outside the hull; at 4 the ship still spans a third of the
+#: 3D view at 1280×720 (75° vertical field of view, the view about half as wide as tall).
 ORBIT_LENGTHS = (0.8, 4.0)
 #: Camera positions remembered as this view's own (reports of them are echoes, not the user's orbit).
 SENT_KEPT = 6
