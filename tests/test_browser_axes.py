@@ -9,7 +9,6 @@ drew, and the sweep the session holds (every value drawn is at or below the top 
 
 from __future__ import annotations
 
-import re
 
 import numpy as np
 import pytest
