@@ -251,7 +251,7 @@ class Tabs:
             return
         session = None
         try:
-            session = Session(client, vessel, **session_options)
+            session = Session(client, vessel, **{"staged": True, **session_options})
         finally:
             with self.lock:
                 self.building.discard(cid)

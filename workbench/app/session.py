@@ -49,6 +49,7 @@ from workbench.ship.fleet import Vessel, vessel_named
 from workbench.app.controls.speed import show_speed_text
 from workbench.app.state.speed import sailing, speed_mps
 from workbench.app.controls.evidence import Evidence
+from workbench.app.controls.staging import DrawnSignal
 
 
 
@@ -72,11 +73,13 @@ class Session:
         older samples are spilled to a temporary file)
     scenario : scenario preset whose sensors, excitation and observer the tab starts with
         (:data:`~workbench.app.state.scenarios.DEFAULT_SCENARIO`; None: noise-free defaults)
+    staged : send the control panel first, and the charts and 3D view once the page has drawn it
+        (:mod:`~workbench.app.controls.staging`; the server's tabs are staged)
     """
 
     def __init__(self, client: viser.ClientHandle, vessel: str | Vessel = "cargo", dt: float = 0.02,
                  push_hz: float = 15.0, scene_hz: float = 10.0, record_samples: int = 450_000,
-                 scenario: str | None = DEFAULT_SCENARIO):
+                 scenario: str | None = DEFAULT_SCENARIO, staged: bool = False):
         self.client = client
         self.client_id = client.client_id
         self.gui = client.gui
@@ -97,7 +100,7 @@ class Session:
         self.running = True
         self.held: str | None = None
         self.notice: str | None = None  # the last refused change, shown until the next one succeeds
-        self.page = Page(client, self.controls, self.vessel, self.settings.window_s)
+        self.page = Page(client, self.controls, self.vessel, self.settings.window_s, scene=not staged)
         self.uploaded = None
         self.result = None
         self.result_payload = None
@@ -117,6 +120,8 @@ class Session:
         self._show_eso()
         self._wire()
         self.evidence = Evidence(self)  # the Validation tab's coverage check and model quality
+        # Last of the first stage: the page reports once it has drawn everything sent so far.
+        self.staging = DrawnSignal(client) if staged else None
 
     # ------------------------------------------------------------------ life cycle
 
@@ -151,6 +156,8 @@ class Session:
             self.controls = self.client = self.gui = None
 
     def _loop(self) -> None:
+        if self.staging is not None:
+            self.staging.wait()  # the second stage (charts, scene) once the controls are on screen
         next_tick = time.monotonic()
         while not self._stop.is_set():
             try:
@@ -252,7 +259,7 @@ class Session:
         c = self.controls
         c.run.on_click(lambda _: self._toggle_run())
         c.reset.on_click(lambda _: self.reset())
-        c.camera.on_click(lambda e: self.page.scene.reset_camera(e.client or self.client))
+        c.camera.on_click(lambda e: self.page.scene and self.page.scene.reset_camera(e.client or self.client))
         c.preset.on_update(lambda _: None if self._suspend else self.set_preset(c.preset.value))
         for handle in c.vessel.values():
             handle.on_update(lambda _: None if self._suspend else self._apply_vessel_sliders())

@@ -30,10 +30,13 @@ from workbench.app.state.frames import Frame, TrackSnapshot, status_markdown  # 
 class Page:
     """Controls, plots and scene of one client, and how frames and outcomes reach them."""
 
-    def __init__(self, client: viser.ClientHandle, controls, vessel: Vessel, window_s: float):
+    def __init__(self, client: viser.ClientHandle, controls, vessel: Vessel, window_s: float,
+                 scene: bool = True):
         self.client = client
         self.controls = controls
-        self.scene = VesselScene(client.scene, vessel, client.camera)
+        # scene=False: the 3D view is built by the first push_scene (the page's second stage,
+        # :mod:`workbench.app.controls.staging`)
+        self.scene = VesselScene(client.scene, vessel, client.camera) if scene else None
         self.layout = configure_page(client)
         tabs = self.layout.tabs
         self.plots = LivePlots(client.gui, tabs["Motion"], window_s)
@@ -71,6 +74,8 @@ class Page:
     def push_scene(self, frame: Frame) -> None:
         """Pose the ship, its marks and the camera from ``frame`` (which must carry a scene)."""
         with self.client.atomic():
+            if self.scene is None:
+                self.scene = VesselScene(self.client.scene, self._vessel, self.client.camera)
             switched = frame.vessel != self._vessel
             if switched:
                 self.scene.set_vessel(frame.vessel)
