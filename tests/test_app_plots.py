@@ -118,3 +118,31 @@ def test_interval_ends_share_the_value_decimals():
     assert (fmt(0.1034), fmt(0.095), fmt(0.12)) == ("0.10", "0.10", "0.12")
     fmt = shown_with(45.12, 3)
     assert (fmt(45.12), fmt(44.61), fmt(45.98)) == ("45.1", "44.6", "46.0")
+
+
+def test_chart_data_assigned_directly_is_what_viser_itself_would_send(server):
+    """The fast data path queues the message, and keeps the props, that ``handle.data = …`` does."""
+    from viser.infra._async_message_buffer import AsyncMessageBuffer
+
+    from workbench.app.views.plots import assign_data
+
+    plot = server.gui.add_uplot(data=(np.arange(3.0), np.zeros(3)), series=({}, {}))
+    sent = []
+    original = AsyncMessageBuffer.push
+    AsyncMessageBuffer.push = lambda buffer, message: (sent.append(message), original(buffer, message))[1]
+    try:
+        x, y = np.arange(5, dtype=np.float32), np.array([1, 2, 3, 4, 5])  # not float64: both must cast
+        plot.data = (x, y)
+        assign_data(plot, (x, y))
+    finally:
+        AsyncMessageBuffer.push = original
+    by_viser, direct = sent
+    assert type(by_viser) is type(direct) and by_viser.uuid == direct.uuid
+    assert by_viser.updates.keys() == direct.updates.keys() == {"data"}
+    for a, b in zip(by_viser.updates["data"], direct.updates["data"], strict=True):
+        assert a.dtype == b.dtype == np.float64 and np.array_equal(a, b)
+    x[0] = 99.0  # the caller's arrays are copied, not kept
+    assert plot.data[0][0] == 0.0 and all(a.dtype == np.float64 for a in plot.data)
+    plot.remove()
+    with pytest.raises(RuntimeError, match="removed"):
+        assign_data(plot, (x, y))

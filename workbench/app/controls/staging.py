@@ -56,6 +56,6 @@ class DrawnSignal:
     def drawn(self) -> bool:
         return self._drawn.is_set()
 
-    def wait(self, timeout_s: float = STAGE_WAIT_S) -> bool:
-        """Wait until the page reported (True) or ``timeout_s`` passed (False)."""
-        return self._drawn.wait(timeout_s)
+    def wait(self, timeout_s: float | None = None) -> bool:
+        """Wait until the page reported (True) or ``timeout_s`` (:data:`STAGE_WAIT_S`) passed (False)."""
+        return self._drawn.wait(STAGE_WAIT_S if timeout_s is None else timeout_s)

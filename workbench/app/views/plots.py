@@ -203,7 +203,7 @@ class Chart:
         if keys != self.keys or self.handle is None:
             self._build(keys, x, columns)
         else:
-            self.handle.data = (x, *columns)
+            assign_data(self.handle, (x, *columns))
 
     def set_y_range(self, y_range) -> None:
         """Fix the y axis to (lo, hi) in displayed units (None: automatic)."""
@@ -238,6 +238,21 @@ class Chart:
             self.handle.remove()
             self.handle = None
             self.keys = ()
+
+
+def assign_data(handle, data) -> None:
+    """``handle.data = data`` for a uPlot handle, without viser's type-hint walk.
+
+    viser 1.1 casts each array of the tuple by comparing its type hint with
+    freshly subscripted ``npt.NDArray[...]`` aliases, which costs more than the
+    arrays themselves (a third of a streaming tab's loop); the float64 copies
+    that cast ends in, and the update it queues, are made here directly.
+    """
+    if handle._impl.removed:
+        raise RuntimeError("Cannot assign data to a removed uPlot chart.")
+    value = tuple(np.array(a, dtype=np.float64) for a in data)
+    handle._impl.props.data = value
+    handle._queue_update("data", value)
 
 
 def window_slice(t: np.ndarray, span_s: float, max_points: int) -> tuple[np.ndarray, np.ndarray]:
