@@ -102,3 +102,21 @@ def test_eso_follows_a_step_disturbance_with_the_lag_its_poles_predict():
     estimate = model.unexplained_yaw(CARGO, z[:, 3], z[:, 2], z[:, 1], traj.delta, traj.delta_dot)
     half = t[np.argmax(estimate > 0.5 * traj.disturbance[-1])] - t_step
     assert half == pytest.approx(3.672 / omega0, abs=0.08)
+
+
+
+def test_the_live_loops_sensor_readings_are_what_the_compass_and_rudder_sensor_see():
+    """A live chunk's readings (no log metadata built): heading = ψ + ψ_w + error, rudder = δ + error,
+    and the same columns ``measure`` logs."""
+    from workbench.ship.sensors import measure, sensor_readings
+
+    traj = StepSimulator(CARGO, 0.02, environment=Environment(wave_std_deg=1.0, seed=2)).step(400)
+    assert traj.wave_psi is not None and np.max(np.abs(traj.wave_psi)) > 1e-3  # the waves are in it
+    sensor = SensorModel(heading_sigma_deg=0.3, rudder_sigma_deg=0.2, seed=4)
+    heading_err, rudder_err = sensor.draw(len(traj))
+    heading, rudder = sensor_readings(traj, heading_err, rudder_err)
+    np.testing.assert_allclose(heading, traj.psi + traj.wave_psi + heading_err, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(rudder, traj.delta + rudder_err, rtol=0, atol=1e-15)
+    log = measure(traj, sensor, (heading_err, rudder_err))
+    np.testing.assert_array_equal(log.heading, heading)
+    np.testing.assert_array_equal(log.rudder, rudder)

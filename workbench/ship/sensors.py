@@ -72,6 +72,14 @@ class SensorModel:
         return text + f" (seed {self.seed})"
 
 
+def sensor_readings(traj: Trajectory, heading_err, rudder_err) -> tuple[np.ndarray, np.ndarray]:
+    """(heading, rudder) the sensors read along ``traj`` with these errors, rad, without a log's
+    metadata (what a live loop needs every chunk). The compass measures the ship's heading plus
+    the wave-induced yaw ψ_w."""
+    heading = traj.psi if traj.wave_psi is None else traj.psi + traj.wave_psi
+    return heading + heading_err, traj.delta + rudder_err
+
+
 def measure(traj: Trajectory, sensor: SensorModel, errors=None) -> Log:
     """The log the sensors record along ``traj``.
 
@@ -80,14 +88,13 @@ def measure(traj: Trajectory, sensor: SensorModel, errors=None) -> Log:
     error that the autopilot saw (``psi_noise``) so the log and the loop agree.
     """
     heading_err, rudder_err = sensor.draw(len(traj)) if errors is None else errors
-    # The compass measures the ship's heading plus the wave-induced yaw ψ_w.
-    heading = traj.psi if traj.wave_psi is None else traj.psi + traj.wave_psi
+    heading, rudder = sensor_readings(traj, heading_err, rudder_err)
     has_set = not np.all(np.isnan(traj.psi_set))
     meta = {"source": "simulation", "vessel": traj.params.name, "params": traj.params.as_dict(),
             "sensor": asdict(sensor), "sensor_description": sensor.describe(),
             "heading_wrapped": bool(sensor.wrap_heading),
             # A live chunk may hold one sample, which has no interval of its own.
             "dt": traj.dt if len(traj) > 1 else None}
-    return Log(t=traj.t, heading=heading + heading_err, rudder=traj.delta + rudder_err,
+    return Log(t=traj.t, heading=heading, rudder=rudder,
                rudder_cmd=traj.delta_cmd.copy(), heading_set=traj.psi_set.copy() if has_set else None,
                meta=meta)

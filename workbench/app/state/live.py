@@ -2,7 +2,7 @@
 
 :class:`LiveLoop` streams the closed loop (:class:`~workbench.simulation.run.StepSimulator`,
 article Eq. 1, 3, 5) chunk by chunk, measures it with the core's sensor
-model (:func:`workbench.ship.sensors.measure`), runs the ESO (Eq. 7–9, 18–20)
+model (:func:`workbench.ship.sensors.sensor_readings`), runs the ESO (Eq. 7–9, 18–20)
 and a rudder observer on the measurements, and keeps two records: the log
 (what ``identify`` reads) and the recent history behind the plots. It
 knows nothing of viser; the session holds its lock while calling it.
@@ -17,7 +17,7 @@ from workbench.errors import WorkbenchError
 from workbench.observers.eso import ExtendedStateObserver, eso_gains
 from workbench.observers.ekf import ekf_estimate
 from workbench.observers.eso import ChainObserver
-from workbench.ship.sensors import SensorModel, measure
+from workbench.ship.sensors import SensorModel, sensor_readings
 from workbench.simulation.run import StepSimulator
 from workbench.simulation.hull_stream import HullSimulator
 from workbench.ship.fleet import Vessel
@@ -101,15 +101,15 @@ class LiveLoop:
         """Simulate ``n_steps`` samples, measure, observe and record them."""
         heading_error, rudder_error = self.noise.take(n_steps)
         traj = self.sim.step(n_steps, psi_noise=heading_error)
-        log = measure(traj, sensor_model(self.settings, 0), (heading_error, rudder_error))
-        z = self.eso.run(log.heading)
-        d = self.rudder_observer.run(log.rudder)
+        heading, rudder = sensor_readings(traj, heading_error, rudder_error)
+        z = self.eso.run(heading)
+        d = self.rudder_observer.run(rudder)
         t = traj.t + self.time_offset
-        self.record.append({"t": t, "heading": log.heading, "rudder": log.rudder, "rudder_cmd": log.rudder_cmd,
+        self.record.append({"t": t, "heading": heading, "rudder": rudder, "rudder_cmd": traj.delta_cmd,
                             "heading_set": traj.psi_set})
-        self.history.append({"t": t, "psi": traj.psi, "psi_meas": log.heading, "psi_set": traj.psi_set,
+        self.history.append({"t": t, "psi": traj.psi, "psi_meas": heading, "psi_set": traj.psi_set,
                              "r": traj.r, "r_dot": traj.r_dot, "r_ddot": traj.r_ddot, "delta": traj.delta,
-                             "delta_meas": log.rudder, "delta_cmd": traj.delta_cmd,
+                             "delta_meas": rudder, "delta_cmd": traj.delta_cmd,
                              "delta_dot": traj.delta_dot, "z1": z[:, 0], "z2": z[:, 1], "z3": z[:, 2],
                              "z4": z[:, 3], "delta_hat": d[:, 0], "delta_dot_hat": d[:, 1],
                              "disturbance": traj.disturbance, "delta_env": traj.delta_env,
