@@ -333,3 +333,27 @@ def test_reset_with_both_psi0_and_z0_starts_at_z0():
     assert np.all(relative < 1e-9), relative
     with pytest.raises(InvalidParametersError, match="z0"):
         eso.reset(z0=[0.0, 1.0])
+
+
+@pytest.mark.parametrize("discretisation", ["tustin", "euler"])
+@pytest.mark.parametrize("order,gains", [(4, 0.2), (4, 45.0), (2, 8.0)])
+def test_chunked_runs_equal_scipys_own_sosfilt_bit_for_bit(monkeypatch, discretisation, order, gains):
+    """The observer's direct filter loop gives what ``signal.sosfilt`` (with its checks) gives, chunk after chunk."""
+    from workbench.observers import eso as eso_module
+    from workbench.observers.eso import ChainObserver
+
+    if eso_module._sos_kernel is None:
+        pytest.skip("this SciPy has no separate sosfilt kernel: the public function is used anyway")
+    rng = np.random.default_rng(7)
+    y = np.cumsum(rng.normal(size=2000)) * 1e-3 + 0.3
+    cuts = np.cumsum(rng.integers(1, 300, size=40))
+    chunks = np.split(y, cuts[cuts < len(y)])
+
+    def run_all():
+        obs = ChainObserver(gains, 0.02, discretisation, order=order)
+        return np.vstack([obs.run(c) for c in chunks])
+
+    fast = run_all()
+    monkeypatch.setattr(eso_module, "_sos_kernel", None)
+    assert np.array_equal(fast, run_all())
+    assert np.all(np.isfinite(fast)) and fast.shape == (len(y), order)

@@ -31,6 +31,11 @@ import numpy as np
 from scipy import signal
 
 from workbench.errors import InvalidParametersError, LogFormatError
+
+try:  # the C loop that signal.sosfilt runs once it has checked and reshaped its inputs
+    from scipy.signal._sosfilt import _sosfilt as _sos_kernel
+except ImportError:  # another SciPy layout: the public function does the same, checks included
+    _sos_kernel = None
 from workbench.observers import DISCRETISATIONS
 from workbench.data.checks import finite_series, positive
 
@@ -267,7 +272,7 @@ class ChainObserver:
             self._last = y[-1]
         z = np.empty((y.size, self.order))
         for i, sos in enumerate(self._sos):
-            z[:, i], self._zi[i] = signal.sosfilt(sos, feed, zi=self._zi[i])
+            z[:, i], self._zi[i] = _sosfilt_chunk(sos, feed, self._zi[i])
         if self._pending is not None:
             free, self._pending = _free_response(self._phi, self._pending, y.size)
             z += free
@@ -275,6 +280,18 @@ class ChainObserver:
                 self._pending = None
         self.z = z[-1].copy()
         return z
+
+
+def _sosfilt_chunk(sos: np.ndarray, x: np.ndarray, zi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``signal.sosfilt(sos, x, zi=zi)`` for one float signal whose sections were checked when the
+    observer was made: the same C loop without its per-call checks, which cost a live tab's
+    short chunks ten times the filtering itself."""
+    if _sos_kernel is None:
+        return signal.sosfilt(sos, x, zi=zi)
+    out = np.array(x, dtype=np.float64, order="C").reshape(1, -1)
+    state = np.array(zi, dtype=np.float64, order="C").reshape(1, -1, 2)
+    _sos_kernel(np.ascontiguousarray(sos, dtype=np.float64), out, state)
+    return out[0], state[0]
 
 
 class ExtendedStateObserver(ChainObserver):
