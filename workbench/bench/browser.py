@@ -19,7 +19,12 @@ server on an ephemeral port, opens one tab and measures
   saved, ``download_log_mb``);
 * ``server_cpu_percent_one_tab``: CPU time of the server process over wall
   time while one tab streams (the browser runs in its own processes), and
-  ``pushes_per_s`` as the page saw them.
+  ``pushes_per_s`` as the page saw them; ``server_cpu_ms_per_tick`` is the
+  same CPU per loop tick (a loaded machine ticks less often);
+* ``gui_ready_median_s`` over ``viser_floor_s``: page → GUI ready of fresh
+  tabs, interleaved with the same load of a bare viser server with one button
+  in the same Chromium (viser's own floor here), and their ratio
+  ``gui_ready_over_floor``; ``load_average`` before and after.
 
 The helpers (launch flags, selectors, test hooks) are shared with the
 browser tests in ``tests/``.
@@ -28,6 +33,7 @@ browser tests in ``tests/``.
 from __future__ import annotations
 
 import contextlib
+import os
 import statistics
 import sys
 import tempfile
@@ -245,7 +251,7 @@ def _pushes_per_s(page, session, seconds: float = 4.0) -> float:
 def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, identify_minutes: float = 10.0,
         identify_long_hours: float = 2.0,
         screenshot: str | Path | None = None, verbose: bool = False, query: str = "",
-        viewport=(1280, 800)) -> dict:
+        viewport=(1280, 800), floor_loads: int = 5) -> dict:
     """Measure the workbench in headless Chromium; returns the numbers as a dict.
 
     ``screenshot``: also save a picture of the page there (e.g. ``docs/screenshot.png``).
@@ -258,7 +264,8 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
 
     if not Path(CHROMIUM).exists():
         raise FileNotFoundError(f"{CHROMIUM} not found: apt-get install -y chromium chromium-driver")
-    out: dict = {"vessel": vessel, "viewport": list(viewport), "url_query": query}
+    out: dict = {"vessel": vessel, "viewport": list(viewport), "url_query": query,
+                 "load_average": [round(x, 2) for x in os.getloadavg()]}
 
     def say(what):
         if verbose:
@@ -272,6 +279,12 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
     try:
         with tempfile.TemporaryDirectory() as profile, sync_playwright() as pw:
             context = launch(pw, profile, viewport)
+            if floor_loads:
+                from workbench.bench.floor import floor_ratio
+
+                out.update(floor_ratio(context, server.get_port(), floor_loads))
+                wait_for(lambda: not server.workbench_sessions, 10)  # the closed tabs' sessions are gone
+                say("floor")
             page = context.new_page()
             t0 = time.perf_counter()
             page.goto(f"http://127.0.0.1:{server.get_port()}/" + (f"?{query}" if query else ""))
@@ -289,9 +302,11 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
 
             time.sleep(2.0)  # let the page settle before timing the steady state
             out["pushes_per_s"] = _pushes_per_s(page, session)
-            cpu0, wall0 = time.process_time(), time.perf_counter()
+            cpu0, wall0, ticks0 = time.process_time(), time.perf_counter(), session.ticks
             time.sleep(cpu_seconds)
-            out["server_cpu_percent_one_tab"] = 100 * (time.process_time() - cpu0) / (time.perf_counter() - wall0)
+            cpu = time.process_time() - cpu0
+            out["server_cpu_percent_one_tab"] = 100 * cpu / (time.perf_counter() - wall0)
+            out["server_cpu_ms_per_tick"] = 1000 * cpu / max(session.ticks - ticks0, 1)
             out["warp_during_cpu"] = session.controls.warp.value
             say("cpu")
 
@@ -362,6 +377,7 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
         with contextlib.redirect_stdout(sys.stderr):
             shutdown(server)
     # what a user should wait at most, on a quiet machine with software WebGL
+    out["load_average_after"] = [round(x, 2) for x in os.getloadavg()]
     out["targets"] = {"page_load_to_gui_ready_s": 1.2, "slider_to_plot_ms_median": 50.0,
                       "identify_long_to_overlay_s": 1.5, "server_cpu_percent_one_tab": 6.0}
     return out
