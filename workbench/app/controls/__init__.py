@@ -4,4 +4,5 @@
 * ``steering`` — the steering physics' controls (gear, autopilot, sea and wind)
 * ``binding`` — controls → settings, and what a change rebuilds
 * ``lessons`` — the Observer tab's ω0 and the scenario presets
+* ``staging`` — the control panel first, the charts and 3D view once the page has drawn it
 """
