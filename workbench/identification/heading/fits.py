@@ -28,6 +28,7 @@ from workbench.identification.quality import selection
 from workbench.identification.heading.decimate import PROBE_SAMPLES, coarse_first_order, for_fitting
 from workbench.identification.quality.manoeuvre import manoeuvre_report
 from workbench.identification.heading.prepare import prepare
+from workbench.identification.quality.validation import held_out_fit
 from workbench.identification.models.structures import FIRST, NONLINEAR, NONLINEAR_SECOND, SECOND
 
 
@@ -74,12 +75,20 @@ def fit_structure(name, log, options, D, fo, linear=None):
     return finish(res, runtime_s=time.perf_counter() - started)
 
 
+def _first_held_out(D, fo):
+    """The first-order ``heading_fit_percent`` its validation would give (None without a held-out part)."""
+    if D.psi.size - D.n_train < 10:
+        return None
+    return held_out_fit(fo.model, D.t, D.psi, D.delta, D.n_train, D.window)
+
+
 def _single(name, log, options):
     started = time.perf_counter()
     D, fo = _first(log, options)
     D.settings["decimation"] = {"factor": 1}
     res = fit_structure(name, log, options, D, fo)
-    compared = selection.compare_with_first(res, first_order.fit(D, options, fo)) if name != FIRST else None
+    # beside the first-order model only its held-out fit is read: no full validation of it
+    compared = None if name == FIRST else selection.compare_with_first_model(res, fo.model, _first_held_out(D, fo))
     return finish(res, compared, manoeuvre_report(res, log, D, options), verdict=True,
                   runtime_s=time.perf_counter() - started)
 

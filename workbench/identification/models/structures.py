@@ -134,6 +134,25 @@ def nonlinear_rate(delta: np.ndarray, h: float, g: float, c: float, a1: float, a
     k = h / substeps
     half = 0.5 * k
     limit = 1e6
+    if substeps == 1:  # the common case, the same arithmetic without the inner loop
+        for i in range(n - 1):
+            u0 = d[i]
+            du = d[i + 1] - u0
+            ua = g * u0 + c
+            um = ua + 0.5 * g * du
+            ub = ua + g * du
+            k1 = ua - a1 * r - a3 * r * r * r
+            x = r + half * k1
+            k2 = um - a1 * x - a3 * x * x * x
+            x = r + half * k2
+            k3 = um - a1 * x - a3 * x * x * x
+            x = r + k * k3
+            k4 = ub - a1 * x - a3 * x * x * x
+            r += k * (k1 + 2.0 * (k2 + k3) + k4) / 6.0
+            if not -limit < r < limit:
+                r = math.copysign(limit, r) if r == r else limit
+            out[i + 1] = r
+        return np.array(out)
     for i in range(n - 1):
         u0, u1 = d[i], d[i + 1]
         du = (u1 - u0) / substeps
@@ -225,20 +244,27 @@ def nonlinear_second_heading(delta, h, K, T1, T2, T3, n3, delta0, psi0, r0, r_do
     k = h / substeps
     limit = 1e6
 
-    def f(r, z, u):
-        rd = (z + kt3 * u) / p
-        return r, rd, K * (u + delta0) - s * rd - r - n3 * r * r * r
-
     for i in range(n - 1):
         u0, du = d[i], (d[i + 1] - d[i]) / substeps
         for j in range(substeps):
             ua = u0 + j * du
             um, ub = ua + 0.5 * du, ua + du
-            a1, b1, c1 = f(r, z, ua)
-            a2, b2, c2 = f(r + 0.5 * k * b1, z + 0.5 * k * c1, um)
-            a3, b3, c3 = f(r + 0.5 * k * b2, z + 0.5 * k * c2, um)
-            a4, b4, c4 = f(r + k * b3, z + k * c3, ub)
-            psi += k * (a1 + 2.0 * (a2 + a3) + a4) / 6.0
+            # the four RK4 stages of f(r, z, u) = (r, rd, K·(u + δ0) − s·rd − r − n3·r³), rd = (z + K·T3·u)/p,
+            # written out: a call per stage costs as much as its arithmetic
+            b1 = (z + kt3 * ua) / p
+            c1 = K * (ua + delta0) - s * b1 - r - n3 * r * r * r
+            x = r + 0.5 * k * b1
+            b2 = (z + 0.5 * k * c1 + kt3 * um) / p
+            c2 = K * (um + delta0) - s * b2 - x - n3 * x * x * x
+            a2 = x
+            x = r + 0.5 * k * b2
+            b3 = (z + 0.5 * k * c2 + kt3 * um) / p
+            c3 = K * (um + delta0) - s * b3 - x - n3 * x * x * x
+            a3 = x
+            x = r + k * b3
+            b4 = (z + k * c3 + kt3 * ub) / p
+            c4 = K * (ub + delta0) - s * b4 - x - n3 * x * x * x
+            psi += k * (r + 2.0 * (a2 + a3) + x) / 6.0
             r += k * (b1 + 2.0 * (b2 + b3) + b4) / 6.0
             z += k * (c1 + 2.0 * (c2 + c3) + c4) / 6.0
         if not (-limit < r < limit and -limit < z < limit):  # a diverging trial: hold the bound

@@ -65,13 +65,19 @@ def _sign(res) -> float:
 
 
 def compare_with_first(res, first, selected: bool = False) -> Findings:
-    """What ``res`` shows beside the first-order model: its held-out fit, and a warning when it
-    disagrees on the sign of K or (``selected`` False: a single-structure method, so no likelihood
-    comparison was made) predicts worse."""
-    f, f1 = res.metrics.get("heading_fit_percent"), first.metrics.get("heading_fit_percent")
+    """What ``res`` shows beside the first-order result ``first`` (:func:`compare_with_first_model`)."""
+    return compare_with_first_model(res, first.model, first.metrics.get("heading_fit_percent"), selected)
+
+
+def compare_with_first_model(res, first_model, first_fit, selected: bool = False) -> Findings:
+    """What ``res`` shows beside the first-order model (``first_fit``: its held-out fit %): its held-out
+    fit, and a warning when it disagrees on the sign of K or (``selected`` False: a single-structure
+    method, so no likelihood comparison was made) predicts worse."""
+    f, f1 = res.metrics.get("heading_fit_percent"), first_fit
     leading, warnings = [], []
-    if _sign(res) != _sign(first) and not any(w.startswith("SIGN OF K") for w in res.warnings):
-        leading.append(f"SIGN OF K DISAGREES with the first-order fit (K/T {first.model.K_over_T:.4g}): "
+    if _sign(res) != float(np.sign(first_model.K_over_T)) and not any(w.startswith("SIGN OF K")
+                                                                      for w in res.warnings):
+        leading.append(f"SIGN OF K DISAGREES with the first-order fit (K/T {first_model.K_over_T:.4g}): "
                        f"the {res.structure} model is not trustworthy on this log")
     if not selected and f is not None and f1 is not None and f < f1 - 0.5:
         warnings.append(f"the {res.structure} model's held-out fit {f:.1f} % is below the first-order "

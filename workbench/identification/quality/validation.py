@@ -87,18 +87,14 @@ def free_run(model, t, psi, delta, k: int, window: int) -> np.ndarray:
     return model.heading(t[k:], delta[k:], psi0, r0, r_dot0)
 
 
-def whole_record_run(model, t, psi, delta, window: int, fit_samples: int | None = None, fit_offset: bool = True):
-    """(free run over the whole log, its start): the initial state and the rudder offset fitted over the whole record.
+def free_run_columns(model, t, psi, delta, window: int, fit_offset: bool = True):
+    """(free run from the measured start, its sensitivity columns, their names, the measured start).
 
-    The run starts from the state measured in the first seconds; ψ0, r0 (and r'0 for a
-    second-order structure) and the rudder offset δ0 are then moved by least squares
-    over the whole record, their effects found by finite differences of the free run.
-    An error of a few noisy first seconds' r0 or r'0 would otherwise build a transient
-    and an offset (or, near the integrator limit, a ramp) into the whole run that says
-    nothing about the model; the fitted start is reported beside the measured one.
-
-    ``fit_samples``: fit on the first samples only (the training part; default the whole
-    record); ``fit_offset`` False keeps the model's own rudder offset.
+    The run starts from the state measured in the first seconds; the columns are the
+    effects of ψ0, r0 (and r'0 for a second-order structure) and of the rudder offset δ0
+    (``fit_offset``), each by a finite difference of the free run (None: the run is not
+    finite). One set of columns serves every fit of the start
+    (:func:`start_fitted_run`), so a validation simulates the record once per column.
     """
     from dataclasses import replace
 
@@ -107,7 +103,7 @@ def whole_record_run(model, t, psi, delta, window: int, fit_samples: int | None 
     base = model.heading(t, delta, psi0, r0, r_dot0)
     start = {"psi0_measured": psi0, "r0_measured": r0, "r_dot0_measured": r_dot0}
     if not np.all(np.isfinite(base)):
-        return base, start
+        return base, None, None, start
     scale = max(abs(r0), float(np.std(np.diff(base))) / h, 1e-6)
     cols, names = [np.ones_like(base)], ["psi0"]
     dr = 1e-3 * scale
@@ -127,7 +123,20 @@ def whole_record_run(model, t, psi, delta, window: int, fit_samples: int | None 
             names.append("delta0")
     except (TypeError, ValueError):
         pass
-    S = np.column_stack(cols)
+    return base, np.column_stack(cols), names, start
+
+
+def start_fitted_run(model, psi, columns, fit_samples: int | None = None, fit_offset: bool = True):
+    """(free run, its start) of :func:`free_run_columns` ``columns`` with the start moved by least squares.
+
+    ``fit_samples``: fit on the first samples only; ``fit_offset`` False leaves δ0 out.
+    """
+    base, S, names, start = columns
+    start = dict(start)
+    if S is None:
+        return base, start
+    if not fit_offset and names[-1] == "delta0":
+        S, names = S[:, :-1], names[:-1]
     if not np.all(np.isfinite(S)):
         return base, start
     norm = np.linalg.norm(S, axis=0)
@@ -136,9 +145,34 @@ def whole_record_run(model, t, psi, delta, window: int, fit_samples: int | None 
     coef = np.linalg.lstsq(S[rows] / norm, (psi - base)[rows], rcond=None)[0] / norm
     fitted = base + S @ coef
     moved = dict(zip(names, coef))
-    start.update(psi0=psi0 + moved["psi0"], r0=r0 + moved["r0"],
-                 r_dot0=r_dot0 + moved.get("r_dot0", 0.0), rudder_offset=d0 + moved.get("delta0", 0.0))
+    d0 = float(getattr(model, "rudder_offset", 0.0) or 0.0)
+    start.update(psi0=start["psi0_measured"] + moved["psi0"], r0=start["r0_measured"] + moved["r0"],
+                 r_dot0=start["r_dot0_measured"] + moved.get("r_dot0", 0.0), rudder_offset=d0 + moved.get("delta0", 0.0))
     return fitted, start
+
+
+def whole_record_run(model, t, psi, delta, window: int, fit_samples: int | None = None, fit_offset: bool = True):
+    """(free run over the whole log, its start): the initial state and the rudder offset fitted over the whole record.
+
+    The run starts from the state measured in the first seconds; ψ0, r0 (and r'0 for a
+    second-order structure) and the rudder offset δ0 are then moved by least squares
+    over the whole record, their effects found by finite differences of the free run.
+    An error of a few noisy first seconds' r0 or r'0 would otherwise build a transient
+    and an offset (or, near the integrator limit, a ramp) into the whole run that says
+    nothing about the model; the fitted start is reported beside the measured one.
+
+    ``fit_samples``: fit on the first samples only (the training part; default the whole
+    record); ``fit_offset`` False keeps the model's own rudder offset.
+    """
+    columns = free_run_columns(model, t, psi, delta, window, fit_offset)
+    return start_fitted_run(model, psi, columns, fit_samples, fit_offset)
+
+
+def held_out_fit(model, t, psi, delta, n_train: int, window: int) -> float:
+    """The ``heading_fit_percent`` of :func:`validate` alone: the free run from the start fitted on the
+    training part (rudder offset kept), scored on the held-out part."""
+    held = whole_record_run(model, t, psi, delta, window, fit_samples=n_train, fit_offset=False)[0][n_train:]
+    return fit_percent(psi[n_train:], held)
 
 
 def short_horizon_fit(model, t, psi, delta, start: int, horizon: int, window: int) -> float:
@@ -192,14 +226,16 @@ def validate(model, t, psi, delta, n_train: int, residual=None, sigma_heading=No
     if window is None:
         window = noise_window(psi, h, noise_floor(psi[:n_train], sigma_heading),
                               state_window(h, psi.size, model.params()["T1"]))
-    whole, start = whole_record_run(model, t, psi, delta, window)
+    columns = free_run_columns(model, t, psi, delta, window)
+    whole, start = start_fitted_run(model, psi, columns)
     m, settings = {}, {}
     m["heading_fit_whole_percent"] = fit_percent(psi, whole)
     settings["whole_run_start"] = start
     floor = noise_floor(psi[:n_train], sigma_heading)
     m["noise_floor_deg"] = float(np.rad2deg(floor))
     if psi.size - n_train >= 10:
-        held = whole_record_run(model, t, psi, delta, window, fit_samples=n_train, fit_offset=False)[0][n_train:]
+        # the same columns, without δ0 and fitted on the training part only
+        held = start_fitted_run(model, psi, columns, fit_samples=n_train, fit_offset=False)[0][n_train:]
         m["heading_fit_percent"] = fit_percent(psi[n_train:], held)
         m["rmse_heading_deg"] = float(np.rad2deg(rmse(psi[n_train:], held)))
         T = abs(model.params()["T1"])
