@@ -224,6 +224,10 @@ def quality_markdown(quality: dict, rows: list, result) -> str:
         bic = sel.get("bic")
         lines.append(f"| {name}{mark} | {_percent(row['fit_percent'])} | {_percent(held)} | "
                      f"{'—' if bic is None else f'{bic:.1f}'} |")
+    q = max((row.get("decimated_by", 1) for row in rows if "error" not in row), default=1)
+    if q > 1:
+        lines += ["", f"A long log: the structures not identified were fitted on every {q}th sample of the low-passed "
+                      f"log, as **auto** fits it; every validation fit is scored on all the samples."]
     return "\n".join(lines)
 
 

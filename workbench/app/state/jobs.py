@@ -4,7 +4,9 @@ An :class:`IdentifyJob` owns the worker thread of one session and the
 state the page shows about it. The worker never touches the page: it
 computes (article §3.3 or the project's methods, then the overlay series,
 the metrics of Eq. 32–33 and the results table) and posts an
-:class:`Outcome`. The session's loop is the only writer of the status
+:class:`Outcome`; then, on the same thread, the evidence drawn below them
+(the Bode and pole–zero band, :class:`Later`), so the table and the overlay
+never wait for it. The session's loop is the only writer of the status
 line, and it reads the job through :meth:`IdentifyJob.poll`, which
 returns "working" or the finished outcome (once) from one locked state,
 so a late "Working…" can never overwrite "Done".
@@ -46,6 +48,32 @@ class Outcome:
     markdown: str = ""
     payload: dict | None = None
     error: str | None = None
+    later: "Later | None" = None  # computed after the outcome is posted
+
+
+class Later:
+    """Work the page draws after a result's table and overlay: run once, read from any thread."""
+
+    def __init__(self, work):
+        self._work = work
+        self._done = threading.Event()
+        self.value = None
+        self.error: str | None = None
+
+    def run(self) -> None:
+        try:
+            self.value = self._work()
+        except Exception as exc:  # the table is up already: say what failed below it
+            traceback.print_exc()
+            self.error = f"{type(exc).__name__}: {exc}"
+        finally:
+            self._done.set()
+
+    def ready(self) -> bool:
+        return self._done.is_set()
+
+    def wait(self, timeout: float | None = None) -> bool:
+        return self._done.wait(timeout)
 
 
 def run_request(request: Request) -> dict:
@@ -57,7 +85,8 @@ def run_request(request: Request) -> dict:
     return {"result": result, "series": series, "metrics": mets,
             "markdown": results.results_markdown(result, request.nominal, mets, escape_markdown(request.source),
                                                  len(request.log)),
-            "payload": results.results_payload(result, request.nominal, mets, request.source, request.log)}
+            "payload": results.results_payload(result, request.nominal, mets, request.source, request.log),
+            "later": Later(lambda: results.frequency_pair(result, request.nominal))}
 
 
 class IdentifyJob:
@@ -98,6 +127,10 @@ class IdentifyJob:
             if not self._cancelled:
                 self._outcome = Outcome(time.monotonic() - self._started, request, **fields)
             self._request = None  # running ends in the same step that posts the outcome
+            cancelled = self._cancelled
+        later = fields.get("later")
+        if later is not None and not cancelled:
+            later.run()
 
     @property
     def running(self) -> bool:

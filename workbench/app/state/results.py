@@ -182,3 +182,19 @@ def results_payload(result: IdentificationResult, nominal: NomotoParams | None, 
     out["log"] = {"source": source, "samples": len(log), "dt_s": log.dt,
                   "duration_s": float(log.t[-1] - log.t[0])}
     return out
+
+
+def frequency_pair(result: IdentificationResult, nominal: NomotoParams | None):
+    """(identified, true or None) frequency evidence of ``result`` on one ω grid, or None when a parameter
+    is not finite (:func:`workbench.identification.quality.frequency.frequency_evidence`; the Validation
+    tab's Bode and pole–zero views draw it)."""
+    from workbench.identification.quality import frequency as fq
+
+    params = result.model.params()
+    if not all(np.isfinite(float(v)) for v in params.values()):
+        return None
+    true_params = None if nominal is None else {k: float(getattr(nominal, k)) for k in (*fq.PARAMETER_NAMES, "n1")}
+    omega = fq.omega_grid(params, *([true_params] if true_params else []))
+    ev = fq.frequency_evidence(result, omega)
+    truth = None if true_params is None else fq.evidence_of(true_params, None, omega, source="true")
+    return ev, truth

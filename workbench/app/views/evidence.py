@@ -106,7 +106,9 @@ class EvidenceView:
         if not rows:
             chart.remove()
             return
-        first = rows[0]
+        # the measured heading and the instants from the row with the most samples (a full-rate
+        # fit's rather than a decimated one's low-passed copy)
+        first = max(rows, key=lambda r: len(r["t"]))
         k = first["validation_start"]
         t = first["t"][k:]
         idx = decimate_index(t.size, self.max_points)

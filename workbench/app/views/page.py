@@ -115,6 +115,7 @@ class Page:
             self.ship_view.update(teach[0])
         self.loop_view.refresh()
         self.manoeuvre_view.refresh()
+        self.validation.refresh()
         if frame.status is not None:
             self.controls.status.content = frame.status
         if frame.gear is not None and self.controls.gear_state is not None:
@@ -140,7 +141,7 @@ class Page:
         c = self.controls
         if outcome.error is None:
             drawn = self.validation.show(outcome.markdown, outcome.series, outcome.metrics or {}, outcome.result,
-                                         getattr(outcome.request, "nominal", None))
+                                         getattr(outcome.request, "nominal", None), getattr(outcome, "later", None))
             c.identify_status.content = (f"**Done** in {outcome.elapsed_s:.2f} s: see the chart panel's "
                                          f"**Validation** tab ({', '.join(drawn) or 'no'} overlay)")
             c.download_results.disabled = False

@@ -53,15 +53,25 @@ class ValidationView:
         self.charts = {"heading": Chart(gui, container, HEADING_SPEC, 1.0, height=230),
                        "r_ddot": Chart(gui, container, R_DDOT_SPEC, 1.0, height=170)}
         self.frequency = FrequencyView(gui, container)
+        self._later = None  # the frequency evidence still being computed for the shown result
         self.evidence = EvidenceView(gui, container, max_points)
         # the page scales every chart of this tab with the window (its charts())
         self.charts.update({f"evidence_{name}": chart for name, chart in self.evidence.charts.items()})
 
-    def show(self, markdown: str, series: dict, mets: dict, result=None, nominal=None) -> list[str]:
+    def show(self, markdown: str, series: dict, mets: dict, result=None, nominal=None, later=None) -> list[str]:
         """Draw a finished result (its Bode and pole–zero views too when ``result`` is given, beside
-        ``nominal``, the true ship, when the data were simulated); returns the names of the charts drawn."""
+        ``nominal``, the true ship, when the data were simulated); returns the names of the charts drawn.
+
+        ``later``: a :class:`~workbench.app.state.jobs.Later` computing those views' evidence after
+        the result: they are drawn by :meth:`refresh` once it is ready, so the table and the
+        overlay leave without waiting for the band.
+        """
         self.table.content = markdown
-        if result is not None:
+        self._later = None
+        if result is not None and later is not None:
+            self._later = later
+            self.frequency.show_pending()
+        elif result is not None:
             self.frequency.show(result, nominal)
         t = series.get("t_val")
         drawn = []
@@ -87,3 +97,14 @@ class ValidationView:
             chart.show(x, data, scale=180.0 / np.pi)
             drawn.append(name)
         return drawn
+
+    def refresh(self) -> None:
+        """Loop thread, every push: draw the Bode and pole–zero views once their evidence is ready."""
+        later = self._later
+        if later is None or not later.ready():
+            return
+        self._later = None
+        if later.error is not None:
+            self.frequency.caption.content = f"**Bode and pole–zero:** not drawn ({later.error})"
+            return
+        self.frequency.show_pair(later.value)

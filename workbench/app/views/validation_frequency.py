@@ -17,6 +17,7 @@ import numpy as np
 import viser
 
 from workbench.app.views.loop_bode import MAG_PANEL, PHASE_PANEL, SVG_W, SVG_H, axis_range, bode_frame, log_x, panel_y
+from workbench.app.state.results import frequency_pair
 from workbench.identification.quality import frequency as fq
 
 IDENTIFIED, TRUE_COLOUR, BAND_FILL = "#1f2937", "#16a34a", "#93c5fd"
@@ -159,16 +160,22 @@ class FrequencyView:
 
     def show(self, result, nominal) -> None:
         """Draw ``result``'s frequency evidence, with ``nominal`` (NomotoParams or None) as the truth."""
-        params = result.model.params()
-        if not all(math.isfinite(float(v)) for v in params.values()):
+        self.show_pair(frequency_pair(result, nominal))
+
+    def show_pending(self) -> None:
+        """Say the views are on their way (their evidence is computed after the table and overlay)."""
+        self.caption.content = "**Bode and pole–zero:** computing the band…"
+        self.bode.content = self.pole_zero.content = ""
+        self.shown = None
+
+    def show_pair(self, pair) -> None:
+        """Draw a :func:`~workbench.app.state.results.frequency_pair` (None: a parameter is not finite)."""
+        if pair is None:
             self.caption.content = "**Bode and pole–zero:** not drawn, the model has a parameter that is not finite."
             self.bode.content = self.pole_zero.content = ""
             self.shown = None
             return
-        true_params = None if nominal is None else {k: float(getattr(nominal, k)) for k in (*fq.PARAMETER_NAMES, "n1")}
-        omega = fq.omega_grid(params, *([true_params] if true_params else []))
-        ev = fq.frequency_evidence(result, omega)
-        truth = None if true_params is None else fq.evidence_of(true_params, None, omega, source="true")
+        ev, truth = pair
         self.caption.content = frequency_caption(ev, truth)
         self.bode.content = bode_svg(ev, truth)
         self.pole_zero.content = pole_zero_svg(ev, truth)

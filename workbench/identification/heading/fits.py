@@ -134,8 +134,12 @@ def _second_order_state(D, fo) -> str:
     return "fitted" if resolved else "measured"
 
 
-def identify_auto(log: Log, options: IdentifyOptions) -> IdentificationResult:
-    started = time.perf_counter()
+def _fit_all(log: Log, options: IdentifyOptions, names, only_needed: bool = True, progress=None):
+    """(the log fitted, prepared data, each structure's result, the ones not fitted and why) of ``auto``.
+
+    ``only_needed`` False fits the second-order Norrbin model even where the linear fits show no
+    need of it; ``progress(done, total)`` after each structure.
+    """
     # every structure starts from the state read from the data, so none can absorb a ramp in it
     # (and, starting from the first-order fit, fewer and shorter probes suffice)
     log, decimation = for_fitting(log, options)
@@ -145,9 +149,8 @@ def identify_auto(log: Log, options: IdentifyOptions) -> IdentificationResult:
                                                     starts=2, probe_samples=2_000))
     results = {}
     failures = {}
-    names = options.structures if FIRST in options.structures else (FIRST, *options.structures)
-    for name in names:
-        if name == NONLINEAR_SECOND and SECOND in results and not _cubic_worth_fitting(results):
+    for i, name in enumerate(names):
+        if only_needed and name == NONLINEAR_SECOND and SECOND in results and not _cubic_worth_fitting(results):
             failures[name] = ("not fitted: the second-order innovations are white and the first-order Norrbin "
                               "fit shows no cubic yaw damping")
             continue
@@ -159,6 +162,25 @@ def identify_auto(log: Log, options: IdentifyOptions) -> IdentificationResult:
             if not isinstance(exc, WorkbenchError):
                 raise
             failures[name] = str(exc)
+        if progress is not None:
+            progress(i + 1, len(names))
+    return log, D, results, failures
+
+
+def fit_structures(log: Log, options: IdentifyOptions, names, progress=None) -> tuple[dict, dict]:
+    """({structure: its result}, {structure: why it was not fitted}) of each of ``names``, fitted as
+    ``auto`` fits them: on the decimated log (:mod:`~workbench.identification.heading.decimate`) from
+    one prepared log and one first-order start. The results' overlays are on the decimated instants."""
+    names = tuple(names)
+    wanted = names if FIRST in names else (FIRST, *names)
+    _, _, results, failures = _fit_all(log, options, wanted, only_needed=False, progress=progress)
+    return {k: v for k, v in results.items() if k in names}, {k: v for k, v in failures.items() if k in names}
+
+
+def identify_auto(log: Log, options: IdentifyOptions) -> IdentificationResult:
+    started = time.perf_counter()
+    names = options.structures if FIRST in options.structures else (FIRST, *options.structures)
+    log, D, results, failures = _fit_all(log, options, names)
     chosen, table, found = selection.select(results, failures, D)
     return finish(chosen, *found, manoeuvre_report(chosen, log, D, options), method="auto", selection=table,
                   verdict=True, runtime_s=time.perf_counter() - started)

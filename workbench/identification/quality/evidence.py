@@ -12,6 +12,9 @@
 * :func:`model_quality` — both correlations of a result's held-out innovations, the input
   being the log's measured rudder on the same samples.
 * :func:`compare_structures` — every structure fitted to one log, each one's free run and fit %.
+  A long log is fitted decimated, as ``auto`` fits it (:func:`decimated_structures`): a free run
+  at 50 samples per first-order T is finer than the chart's points, and each fit % is still
+  scored at the full rate.
 """
 
 from __future__ import annotations
@@ -158,13 +161,19 @@ def compare_structures(log, options=None, names=("first-order", "nonlinear", "se
     again). Rows: ``{"structure", "fit_percent", "t", "predicted", "measured",
     "validation_start", "result"}`` or, for a structure that cannot be fitted,
     ``{"structure", "error"}``. ``progress(done, total)`` before the first and after each.
+    A log long enough for ``auto`` to decimate is compared by :func:`decimated_structures`.
     """
     from workbench.errors import WorkbenchError
     from workbench.identification import identify
+    from workbench.identification.heading.decimate import decimation_factor
+    from workbench.identification.options import IdentifyOptions
 
-    rows = []
+    options = options or IdentifyOptions()
     if progress is not None:
         progress(0, len(names))
+    if decimation_factor(log, options.train_fraction)[0] > 1:
+        return decimated_structures(log, options, names, known, progress)
+    rows = []
     for i, name in enumerate(names):
         try:
             res = known if known is not None and known.structure == name else identify(
@@ -172,11 +181,57 @@ def compare_structures(log, options=None, names=("first-order", "nonlinear", "se
         except WorkbenchError as exc:
             rows.append({"structure": name, "error": str(exc)})
         else:
-            o = res.overlay
-            rows.append({"structure": name, "fit_percent": res.metrics.get("heading_fit_percent"),
-                         "t": np.asarray(o.t, dtype=float), "predicted": np.asarray(o.heading_predicted, dtype=float),
-                         "measured": np.asarray(o.heading_measured, dtype=float),
-                         "validation_start": int(o.validation_start), "result": res})
+            rows.append(_row(name, res, res.metrics.get("heading_fit_percent")))
         if progress is not None:
             progress(i + 1, len(names))
+    return rows
+
+
+def _row(name, res, fit) -> dict:
+    o = res.overlay
+    return {"structure": name, "fit_percent": fit, "t": np.asarray(o.t, dtype=float),
+            "predicted": np.asarray(o.heading_predicted, dtype=float),
+            "measured": np.asarray(o.heading_measured, dtype=float), "validation_start": int(o.validation_start),
+            "result": res}
+
+
+def decimated_structures(log, options, names, known=None, progress=None) -> list[dict]:
+    """:func:`compare_structures` of a long log: the structures fitted as ``auto`` fits them, on the
+    decimated log (:func:`~workbench.identification.heading.fits.fit_structures`), their free runs
+    drawn at its instants, and each fit % the held-out fit of that model at the full rate
+    (:func:`~workbench.identification.quality.validation.held_out_fit`, the start fitted on the
+    training part from the full-rate data), so it reads on the same scale as ``known``'s.
+
+    Fitting every structure alone at the full rate would simulate each nonlinear one a few hundred
+    times over every sample (minutes for 2 h at 50 Hz); a fit on the decimated log moves the
+    full-rate fit % by less than 0.25 points (0.03 or less on noisy multisine cargo logs; tested).
+    """
+    from workbench.identification.heading.fits import fit_structures
+    from workbench.identification.heading.prepare import prepare
+    from workbench.identification.quality.validation import held_out_fit, noise_floor, noise_window, state_window
+
+    names = tuple(names)
+    todo = tuple(n for n in names if known is None or known.structure != n)
+    step = (lambda done, total: progress(min(done, len(names) - 1), len(names))) if progress else None
+    fitted, failures = fit_structures(log, options, todo, progress=step) if todo else ({}, {})
+    D = prepare(log, options)
+    rows = []
+    for name in names:
+        res = known if known is not None and known.structure == name else fitted.get(name)
+        if res is None:
+            rows.append({"structure": name, "error": failures.get(name, "not fitted")})
+            continue
+        factor = int((res.settings.get("decimation") or {}).get("factor", 1))
+        if factor == 1:  # fitted at the full rate: its own held-out fit
+            fit = res.metrics.get("heading_fit_percent")
+        else:
+            T = res.model.params()["T1"]
+            window = noise_window(D.psi, D.h, noise_floor(D.psi[:D.n_train], D.sigma_heading),
+                                  state_window(D.h, D.psi.size, T))
+            fit = held_out_fit(res.model, D.t, D.psi, D.delta, D.n_train, window)
+        row = _row(name, res, fit)
+        row["decimated_by"] = factor
+        rows.append(row)
+    if progress is not None:
+        progress(len(names), len(names))
     return rows
