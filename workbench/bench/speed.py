@@ -148,6 +148,33 @@ def bench_read_log() -> dict:
             "loadtxt_s": t_loadtxt, "ratio_to_loadtxt": t_read / t_loadtxt}
 
 
+#: What the long-log identifications are held to on a quiet machine.
+LONG_TARGETS = {"2h_auto": "target < 1 s", "2h_output-error": "the page's method; Identify → overlay < 1.5 s",
+                "20min_auto": "target < 2 s"}
+
+
+def bench_identify_long() -> dict:
+    """Identify a 2 h 50 Hz log read from its CSV (cargo, multisine, σψ = σδ = 0.1°) with the default
+    method and with the page's output-error, and ``auto`` on its first 20 min, each as a ratio to
+    reading that CSV (from memory) in the same process; best of 3."""
+    from workbench.data.logio import read_log_csv
+    from workbench.identification import DEFAULT_METHOD, identify
+
+    exc = excitation.from_name("multisine", CARGO, seed=1)
+    sensor = simulation.SensorModel(heading_sigma_deg=0.1, rudder_sigma_deg=0.1, seed=1)
+    _, log = simulation.run(CARGO, exc, 7200.0, dt=0.02, sensor=sensor)
+    out = {}
+    for key, part in (("2h", log), ("20min", log.slice(0, 60_000))):
+        data = read_log_cases(part)["read_log_csv"]
+        t_read, read = _best(data)
+        methods = (DEFAULT_METHOD, "output-error") if key == "2h" else ("auto",)
+        for method in methods:
+            t_id, res = _best(lambda: identify(read, method))
+            out[f"{key}_{method}"] = {"samples": len(read), "read_s": t_read, "identify_s": t_id,
+                                     "ratio_to_read": t_id / t_read, "structure": res.structure}
+    return out
+
+
 def bench_hull_stream(repeats: int = 5) -> dict:
     """One wall second of the live stream at warp 50 (``step(2500)`` at Δt = 0.02 s) with the 3-DOF
     Mariner as the ship, against the Nomoto stream of the same preset, gear and PID autopilot (the
@@ -199,6 +226,7 @@ def bench_startup() -> dict:
 def run() -> dict:
     startup = bench_startup()
     read = bench_read_log()
+    long_identify = bench_identify_long()
     sim = bench_simulation()
     fit = bench_rwlssvr()
     rep = bench_reproduce_cargo()
@@ -217,6 +245,7 @@ def run() -> dict:
         "identify_structures_6k": structures,
         "observers_300k_s": observers,
         "read_log_2h": read,
+        "identify_long": long_identify,
         "streaming": streaming,
         "hull_stream": hull_stream,
         "startup": startup,
@@ -247,6 +276,10 @@ def format_report(result: dict) -> str:
         f"read a 2 h 50 Hz log ({result['read_log_2h']['rows']} rows, {result['read_log_2h']['megabytes']:.0f} MB): "
         f"{result['read_log_2h']['read_log_csv_s']:.2f} s ({result['read_log_2h']['ratio_to_loadtxt']:.1f}× a bare "
         "np.loadtxt of it)",
+        *(f"identify {key.replace('_', ' ')} ({v['samples']} samples at 50 Hz, read from CSV): {v['identify_s']:.2f} s = "
+          f"{v['ratio_to_read']:.1f}× reading the file ({v['read_s']:.2f} s), chose {v['structure']}"
+          f"   ({LONG_TARGETS.get(key, '')})"
+          for key, v in result.get("identify_long", {}).items()),
         "live stream, every option on vs plain linear, per simulated second: " + ", ".join(
             f"warp {key[5:]}× {v['every_option_ms_per_sim_s']:.2f} vs {v['plain_ms_per_sim_s']:.2f} ms "
             f"({v['ratio']:.2f}×; P with limits and environment {v['p_limits_environment_ratio']:.2f}×)"
