@@ -4,7 +4,7 @@
   one set of simulated sensitivity columns; the truth is two separate
   :func:`~workbench.identification.quality.validation.whole_record_run` calls, each simulating
   its own columns: equal to the last bit.
-* The model-quality comparison of a long log fits the structures on the decimated log
+* The model-quality comparison of a long log (over ``LONG_LOG_SAMPLES``) fits the structures on the decimated log
   (:func:`~workbench.identification.quality.evidence.decimated_structures`); the truth is each
   structure identified alone at the full rate: every fit % within 0.25 points.
 """
@@ -17,6 +17,7 @@ import pytest
 from workbench.experiments import excitation
 from workbench.identification import IdentifyOptions, identify
 from workbench.identification.models.structures import NonlinearModel, SecondOrderModel
+from workbench.identification.quality import evidence
 from workbench.identification.quality.evidence import STRUCTURE_METHODS, compare_structures
 from workbench.identification.quality.validation import held_out_fit, validate, whole_record_run
 from workbench.ship.vessels import CARGO
@@ -54,7 +55,8 @@ def test_validation_shares_its_columns_without_changing_a_bit(long_log, model):
     assert not np.allclose(held, whole, rtol=0, atol=1e-9)
 
 
-def test_long_log_structures_fitted_decimated_score_like_full_rate_fits(long_log):
+def test_long_log_structures_fitted_decimated_score_like_full_rate_fits(long_log, monkeypatch):
+    monkeypatch.setattr(evidence, "LONG_LOG_SAMPLES", len(long_log) - 1)  # this log counts as long
     names = ("first-order", "nonlinear", "second-order")
     progress = []
     rows = compare_structures(long_log, IdentifyOptions(), names, progress=lambda done, total: progress.append(
@@ -70,7 +72,8 @@ def test_long_log_structures_fitted_decimated_score_like_full_rate_fits(long_log
         assert row["fit_percent"] == pytest.approx(alone.metrics["heading_fit_percent"], abs=FIT_TOLERANCE)
 
 
-def test_long_log_keeps_the_known_result_and_its_own_fit(long_log):
+def test_long_log_keeps_the_known_result_and_its_own_fit(long_log, monkeypatch):
+    monkeypatch.setattr(evidence, "LONG_LOG_SAMPLES", len(long_log) - 1)
     known = identify(long_log, "output-error")
     rows = compare_structures(long_log, IdentifyOptions(), ("first-order", "second-order"), known=known)
     second = rows[1]
@@ -78,6 +81,10 @@ def test_long_log_keeps_the_known_result_and_its_own_fit(long_log):
     assert second["fit_percent"] == known.metrics["heading_fit_percent"]
     assert second["t"].size == len(long_log)
     assert rows[0]["decimated_by"] > 1
+    monkeypatch.setattr(evidence, "LONG_LOG_SAMPLES", len(long_log))  # not long: each fitted alone, as before
+    alone = compare_structures(long_log, IdentifyOptions(), ("first-order",))[0]
+    assert "decimated_by" not in alone and alone["t"].size == len(long_log)
+    assert alone["fit_percent"] == identify(long_log, "first-order").metrics["heading_fit_percent"]
 
 
 def test_the_bode_band_drawn_after_the_result_is_the_one_computed_with_it(session):

@@ -153,6 +153,11 @@ STRUCTURE_METHODS = {"first-order": "first-order", "nonlinear": "nonlinear", "se
                      "nonlinear-second-order": "nonlinear-second-order"}
 
 
+#: Samples above which :func:`compare_structures` fits the structures decimated (33 min at 50 Hz):
+#: below it every structure fitted alone at the full rate takes a few seconds at most.
+LONG_LOG_SAMPLES = 100_000
+
+
 def compare_structures(log, options=None, names=("first-order", "nonlinear", "second-order"), known=None,
                        progress=None) -> list[dict]:
     """Each structure of ``names`` fitted alone to ``log``: its free run and validation fit %.
@@ -161,7 +166,8 @@ def compare_structures(log, options=None, names=("first-order", "nonlinear", "se
     again). Rows: ``{"structure", "fit_percent", "t", "predicted", "measured",
     "validation_start", "result"}`` or, for a structure that cannot be fitted,
     ``{"structure", "error"}``. ``progress(done, total)`` before the first and after each.
-    A log long enough for ``auto`` to decimate is compared by :func:`decimated_structures`.
+    A log of more than ``LONG_LOG_SAMPLES`` that ``auto`` decimates is compared by
+    :func:`decimated_structures`.
     """
     from workbench.errors import WorkbenchError
     from workbench.identification import identify
@@ -171,7 +177,7 @@ def compare_structures(log, options=None, names=("first-order", "nonlinear", "se
     options = options or IdentifyOptions()
     if progress is not None:
         progress(0, len(names))
-    if decimation_factor(log, options.train_fraction)[0] > 1:
+    if len(log) > LONG_LOG_SAMPLES and decimation_factor(log, options.train_fraction)[0] > 1:
         return decimated_structures(log, options, names, known, progress)
     rows = []
     for i, name in enumerate(names):
@@ -202,9 +208,10 @@ def decimated_structures(log, options, names, known=None, progress=None) -> list
     (:func:`~workbench.identification.quality.validation.held_out_fit`, the start fitted on the
     training part from the full-rate data), so it reads on the same scale as ``known``'s.
 
-    Fitting every structure alone at the full rate would simulate each nonlinear one a few hundred
-    times over every sample (minutes for 2 h at 50 Hz); a fit on the decimated log moves the
-    full-rate fit % by less than 0.25 points (0.03 or less on noisy multisine cargo logs; tested).
+    Fitting every structure alone at the full rate validates each over every sample, several
+    times (on a 2 h 50 Hz cargo recording 8.8 s of CPU against 2.8 s this way); a fit on the
+    decimated log moves the full-rate fit % by less than 0.25 points (0.03 or less on noisy
+    multisine cargo logs, 0.01 on that recording; tested).
     """
     from workbench.identification.heading.fits import fit_structures
     from workbench.identification.heading.prepare import prepare
