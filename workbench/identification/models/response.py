@@ -138,13 +138,22 @@ def simulate_heading(K: float, T1: float, T2: float, T3: float, delta: np.ndarra
     The start is ψ(0) = psi0, r(0) = r0 and r'(0) = r_dot0; without r0 the
     steady turn of the first rudder sample (r(0) = K·(δ(0) + δ0), r'(0) = 0).
     """
+    return heading_runs(K, T1, T2, T3, delta, h)(psi0, r0, r_dot0, delta_bias)
+
+
+def heading_runs(K: float, T1: float, T2: float, T3: float, delta: np.ndarray, h: float):
+    """``run(psi0, r0, r_dot0, delta_bias)``: :func:`simulate_heading` from any start and rudder offset,
+    the rudder filtered once (r0 None: the steady turn of the first sample)."""
     T1, T2 = (T1, T2) if T1 >= T2 else (T2, T1)
     delta = np.asarray(delta, dtype=float)
     cols = heading_columns(hold_corrected(delta), h, T1, T2)
-    e1 = e2 = 0.0
-    if r0 is not None:
-        e1, e2 = decays_from_state(K, T1, T2, r0, r_dot0, delta[0] + delta_bias)
-    return cols @ beta_from_physical(K, T3, delta_bias, psi0 - e1 - e2, e1, e2)
+
+    def run(psi0: float = 0.0, r0: float | None = None, r_dot0: float = 0.0, delta_bias: float = 0.0):
+        e1 = e2 = 0.0
+        if r0 is not None:
+            e1, e2 = decays_from_state(K, T1, T2, r0, r_dot0, delta[0] + delta_bias)
+        return cols @ beta_from_physical(K, T3, delta_bias, psi0 - e1 - e2, e1, e2)
+    return run
 
 
 def first_order_columns(delta: np.ndarray, h: float, a: float) -> np.ndarray:

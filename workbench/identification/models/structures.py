@@ -27,7 +27,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from workbench.ship.model import yaw_rate_polynomials
-from workbench.identification.models.response import first_order_columns, hold_corrected, integral, simulate_heading
+from workbench.identification.models.response import (first_order_columns, heading_runs, hold_corrected, integral,
+                                                       simulate_heading)
 from workbench.ship.vessels import first_order_T
 
 if TYPE_CHECKING:  # python-control loads matplotlib: only a caller of to_control() pays for it
@@ -62,11 +63,16 @@ class FirstOrderModel:
         return {"K": self.K, "T1": self.T, "T2": 0.0, "T3": 0.0}
 
     def heading(self, t, rudder, psi0: float, r0: float, r_dot0: float = 0.0) -> np.ndarray:
+        return self.free_runs(t, rudder)(psi0, r0, r_dot0, self.rudder_offset)
+
+    def free_runs(self, t, rudder):
+        """``run(psi0, r0, r_dot0, rudder_offset)``: the heading from any start and offset, the
+        rudder's columns filtered once (each run equal to :meth:`heading` of that model, bit for bit)."""
         t = np.asarray(t, dtype=float)
         h = float(t[1] - t[0])
         cols = first_order_columns(hold_corrected(np.asarray(rudder, dtype=float)), h, self.inv_T)
         g = self.K_over_T
-        return cols @ np.array([g, g * self.rudder_offset, psi0, r0])
+        return lambda psi0, r0, r_dot0, offset: cols @ np.array([g, g * offset, psi0, r0])
 
     def to_control(self) -> control.TransferFunction:
         import control
@@ -112,6 +118,12 @@ class SecondOrderModel(_Eq1Parameters):
         t = np.asarray(t, dtype=float)
         return simulate_heading(self.K, self.T1, self.T2, self.T3, rudder, float(t[1] - t[0]), psi0=psi0,
                                 delta_bias=self.rudder_offset, r0=r0, r_dot0=r_dot0)
+
+    def free_runs(self, t, rudder):
+        """``run(psi0, r0, r_dot0, rudder_offset)``: the heading from any start and offset, the
+        rudder's columns filtered once (each run equal to :meth:`heading` of that model, bit for bit)."""
+        t = np.asarray(t, dtype=float)
+        return heading_runs(self.K, self.T1, self.T2, self.T3, rudder, float(t[1] - t[0]))
 
     def to_control(self) -> control.TransferFunction:
         import control

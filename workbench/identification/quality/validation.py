@@ -100,25 +100,30 @@ def free_run_columns(model, t, psi, delta, window: int, fit_offset: bool = True)
 
     h = float(t[1] - t[0])
     psi0, r0, r_dot0 = initial_state(psi, h, 0, window)
-    base = model.heading(t, delta, psi0, r0, r_dot0)
+    # a linear model filters the rudder once for every start (free_runs); the others simulate each
+    runs = model.free_runs(t, delta) if hasattr(model, "free_runs") else None
+    run = (lambda p, r, rd: runs(p, r, rd, model.rudder_offset)) if runs else (
+        lambda p, r, rd: model.heading(t, delta, p, r, rd))
+    base = run(psi0, r0, r_dot0)
     start = {"psi0_measured": psi0, "r0_measured": r0, "r_dot0_measured": r_dot0}
     if not np.all(np.isfinite(base)):
         return base, None, None, start
     scale = max(abs(r0), float(np.std(np.diff(base))) / h, 1e-6)
     cols, names = [np.ones_like(base)], ["psi0"]
     dr = 1e-3 * scale
-    cols.append((model.heading(t, delta, psi0, r0 + dr, r_dot0) - base) / dr)
+    cols.append((run(psi0, r0 + dr, r_dot0) - base) / dr)
     names.append("r0")
     T2 = getattr(model, "T2", 0.0)
     if T2 and T2 > 0:
         dd = 1e-3 * max(abs(r_dot0), scale / max(T2, h))
-        cols.append((model.heading(t, delta, psi0, r0, r_dot0 + dd) - base) / dd)
+        cols.append((run(psi0, r0, r_dot0 + dd) - base) / dd)
         names.append("r_dot0")
     d0 = float(getattr(model, "rudder_offset", 0.0) or 0.0)
     step = 1e-3 * max(float(np.std(delta)), 1e-6)
     try:
         if fit_offset:
-            shifted = replace(model, rudder_offset=d0 + step).heading(t, delta, psi0, r0, r_dot0)
+            shifted = (runs(psi0, r0, r_dot0, d0 + step) if runs else
+                       replace(model, rudder_offset=d0 + step).heading(t, delta, psi0, r0, r_dot0))
             cols.append((shifted - base) / step)
             names.append("delta0")
     except (TypeError, ValueError):
