@@ -16,7 +16,7 @@ import pytest
 
 from workbench.experiments import excitation
 from workbench.identification import IdentifyOptions, identify
-from workbench.identification.models.structures import NonlinearModel, SecondOrderModel
+from workbench.identification.models.structures import FirstOrderModel, NonlinearModel, SecondOrderModel
 from workbench.identification.quality import evidence
 from workbench.identification.quality.evidence import STRUCTURE_METHODS, compare_structures
 from workbench.identification.quality.validation import held_out_fit, validate, whole_record_run
@@ -112,3 +112,18 @@ def test_the_bode_band_drawn_after_the_result_is_the_one_computed_with_it(sessio
     assert view.frequency.pole_zero.content == vf.pole_zero_svg(ev, truth)
     assert view.frequency.caption.content == vf.frequency_caption(ev, truth)
     assert view._later is None
+
+
+@pytest.mark.parametrize("model", [SecondOrderModel(0.09, 45.0, 6.0, 10.0, 0.001),
+                                   FirstOrderModel(0.002, 0.025, -0.002)])
+def test_runs_of_one_filtered_rudder_equal_fresh_simulations_bit_for_bit(long_log, model):
+    """Every start and offset from one filtering of the rudder, against a fresh simulation of each:
+    nothing of one run leaks into the next."""
+    from dataclasses import replace
+
+    t, delta = long_log.t, long_log.rudder
+    runs = model.free_runs(t, delta)
+    for psi0, r0, r_dot0, offset in ((0.1, 0.0, 0.0, 0.0), (0.0, 0.003, -1e-4, 0.01), (-0.2, -0.001, 2e-5, -0.004)):
+        fresh = replace(model, rudder_offset=offset).heading(t, delta, psi0, r0, r_dot0)
+        assert np.array_equal(runs(psi0, r0, r_dot0, offset), fresh)
+        assert fresh[0] == pytest.approx(psi0, abs=1e-12)
