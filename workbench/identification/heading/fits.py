@@ -28,7 +28,7 @@ from workbench.identification.quality import selection
 from workbench.identification.heading.decimate import PROBE_SAMPLES, coarse_first_order, for_fitting
 from workbench.identification.quality.manoeuvre import manoeuvre_report
 from workbench.identification.heading.prepare import prepare
-from workbench.identification.quality.validation import full_rate_whiteness
+from workbench.identification.quality.validation import full_rate_whiteness, held_out_fit
 from workbench.identification.models.structures import FIRST, NONLINEAR, NONLINEAR_SECOND, SECOND
 
 
@@ -75,12 +75,20 @@ def fit_structure(name, log, options, D, fo, linear=None):
     return finish(res, runtime_s=time.perf_counter() - started)
 
 
+def _first_held_out(D, fo):
+    """The first-order ``heading_fit_percent`` its validation would give (None without a held-out part)."""
+    if D.psi.size - D.n_train < 10:
+        return None
+    return held_out_fit(fo.model, D.t, D.psi, D.delta, D.n_train, D.window)
+
+
 def _single(name, log, options):
     started = time.perf_counter()
     D, fo = _first(log, options)
     D.settings["decimation"] = {"factor": 1}
     res = fit_structure(name, log, options, D, fo)
-    compared = selection.compare_with_first(res, first_order.fit(D, options, fo)) if name != FIRST else None
+    # beside the first-order model only its held-out fit is read: no full validation of it
+    compared = None if name == FIRST else selection.compare_with_first_model(res, fo.model, _first_held_out(D, fo))
     return finish(res, compared, manoeuvre_report(res, log, D, options), verdict=True,
                   runtime_s=time.perf_counter() - started)
 
@@ -126,11 +134,14 @@ def _second_order_state(D, fo) -> str:
     return "fitted" if resolved else "measured"
 
 
-def identify_auto(log: Log, options: IdentifyOptions) -> IdentificationResult:
-    started = time.perf_counter()
+def _fit_all(log: Log, options: IdentifyOptions, names, only_needed: bool = True, progress=None):
+    """(the log fitted, prepared data, each structure's result, the ones not fitted and why) of ``auto``.
+
+    ``only_needed`` False fits the second-order Norrbin model even where the linear fits show no
+    need of it; ``progress(done, total)`` after each structure.
+    """
     # every structure starts from the state read from the data, so none can absorb a ramp in it
     # (and, starting from the first-order fit, fewer and shorter probes suffice)
-    full_rate = log
     log, decimation = for_fitting(log, options)
     D, fo = _first(log, options)
     _note_decimation(D, decimation)
@@ -138,9 +149,8 @@ def identify_auto(log: Log, options: IdentifyOptions) -> IdentificationResult:
                                                     starts=2, probe_samples=2_000))
     results = {}
     failures = {}
-    names = options.structures if FIRST in options.structures else (FIRST, *options.structures)
-    for name in names:
-        if name == NONLINEAR_SECOND and SECOND in results and not _cubic_worth_fitting(results):
+    for i, name in enumerate(names):
+        if only_needed and name == NONLINEAR_SECOND and SECOND in results and not _cubic_worth_fitting(results):
             failures[name] = ("not fitted: the second-order innovations are white and the first-order Norrbin "
                               "fit shows no cubic yaw damping")
             continue
@@ -152,6 +162,26 @@ def identify_auto(log: Log, options: IdentifyOptions) -> IdentificationResult:
             if not isinstance(exc, WorkbenchError):
                 raise
             failures[name] = str(exc)
+        if progress is not None:
+            progress(i + 1, len(names))
+    return log, D, results, failures
+
+
+def fit_structures(log: Log, options: IdentifyOptions, names, progress=None) -> tuple[dict, dict]:
+    """({structure: its result}, {structure: why it was not fitted}) of each of ``names``, fitted as
+    ``auto`` fits them: on the decimated log (:mod:`~workbench.identification.heading.decimate`) from
+    one prepared log and one first-order start. The results' overlays are on the decimated instants."""
+    names = tuple(names)
+    wanted = names if FIRST in names else (FIRST, *names)
+    _, _, results, failures = _fit_all(log, options, wanted, only_needed=False, progress=progress)
+    return {k: v for k, v in results.items() if k in names}, {k: v for k, v in failures.items() if k in names}
+
+
+def identify_auto(log: Log, options: IdentifyOptions) -> IdentificationResult:
+    started = time.perf_counter()
+    names = options.structures if FIRST in options.structures else (FIRST, *options.structures)
+    full_rate = log
+    log, D, results, failures = _fit_all(log, options, names)
     chosen, table, found = selection.select(results, failures, D)
     whiteness = full_rate_whiteness(chosen.model, full_rate, D)
     return finish(chosen, *found, whiteness, manoeuvre_report(chosen, log, D, options), method="auto", selection=table,
