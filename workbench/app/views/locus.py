@@ -124,7 +124,7 @@ def locus_svg(locus: RootLocus) -> str:
                        f'y1="{y - 5:.1f}" x2="{x + 5:.1f}" y2="{y + 5:.1f}"/><line x1="{x - 5:.1f}" y1="{y + 5:.1f}" '
                        f'x2="{x + 5:.1f}" y2="{y - 5:.1f}"/></g>')
     crit = "" if locus.k_crit is None else f' data-critical="{locus.k_crit!r}"'
-    return (f'<svg class="root-locus" data-gain="{locus.gain}" data-current="{locus.now!r}"{crit} width="100%" style="max-width: {_W}px" viewBox="0 0 {_W} {_H}" '
+    return (f'<svg class="root-locus" data-gain="{locus.gain}" data-current="{locus.now!r}"{crit} width="100%" viewBox="0 0 {_W} {_H}" '
             f'xmlns="http://www.w3.org/2000/svg" font-family="sans-serif">{"".join(out)}</svg>')
 
 

@@ -122,7 +122,7 @@ def bode_svg(omega: np.ndarray, mag_db: np.ndarray, phase_deg: np.ndarray, m: Ma
                    f'PM {m.phase_margin_deg:.3g}° at ωc {m.gain_crossover:.3g}</text>')
     data = (f'data-gm-db="{m.gain_margin_db!r}" data-w180="{m.phase_crossover!r}" '
             f'data-pm-deg="{m.phase_margin_deg!r}" data-wc="{m.gain_crossover!r}"')
-    return (f'<svg class="loop-bode" {data} width="100%" style="max-width: {SVG_W}px" viewBox="0 0 {SVG_W} {SVG_H}" '
+    return (f'<svg class="loop-bode" {data} width="100%" viewBox="0 0 {SVG_W} {SVG_H}" '
             f'xmlns="http://www.w3.org/2000/svg" font-family="sans-serif">{"".join(out)}</svg>')
 
 

@@ -112,7 +112,7 @@ def zigzag_svg(t, psi, delta, m: ZigzagMeasures, kept=()) -> str:
                          "end" if px(when) > 0.7 * _W else "start", cls="overshoot-label"))
     data = (f'data-first-overshoot="{m.first_overshoot_deg!r}" data-second-overshoot="{m.second_overshoot_deg!r}" '
             f'data-second-execute="{m.time_to_second_execute_s!r}" data-third-execute="{m.time_to_third_execute_s!r}"')
-    return (f'<svg class="zigzag-plot" {data} width="100%" style="max-width: {_W}px" viewBox="0 0 {_W} {_H}" '
+    return (f'<svg class="zigzag-plot" {data} width="100%" viewBox="0 0 {_W} {_H}" '
             f'xmlns="http://www.w3.org/2000/svg" font-family="sans-serif">{"".join(out)}</svg>')
 
 
@@ -159,7 +159,7 @@ def turning_svg(t, psi, north, east, m, length_m: float) -> str:
                          cls="turning-label"))
     data = (f'data-advance-m="{m.advance_m!r}" data-transfer-m="{m.transfer_m!r}" '
             f'data-tactical-diameter-m="{m.tactical_diameter_m!r}" data-length-m="{length_m!r}"')
-    return (f'<svg class="turning-plot" {data} width="100%" style="max-width: {_W}px" viewBox="0 0 {_W} {_H}" '
+    return (f'<svg class="turning-plot" {data} width="100%" viewBox="0 0 {_W} {_H}" '
             f'xmlns="http://www.w3.org/2000/svg" font-family="sans-serif">{"".join(out)}</svg>')
 
 

@@ -99,7 +99,7 @@ def pole_zero_svg(poles: np.ndarray, zeros: np.ndarray) -> str:
     body = (_svg_panel(poles, zeros, reach, "all poles ✕ and zeros ○", 0)
             + _svg_panel(poles, zeros, min(slow, reach), "zoom on the slowest mode", _W + 10))
     # As wide as the panel allows (viewBox keeps the proportions): no scrollbar in a narrow window.
-    return (f'<svg class="pole-zero-map" width="100%" style="max-width: {2 * _W + 10}px" '
+    return (f'<svg class="pole-zero-map" width="100%" '
             f'viewBox="0 0 {2 * _W + 10} {_H}" '
             f'xmlns="http://www.w3.org/2000/svg" font-family="sans-serif">{body}</svg>')
 

@@ -70,7 +70,7 @@ def bode_svg(ev: fq.FrequencyEvidence, truth: fq.FrequencyEvidence | None = None
                  f'data-magnitude-hi=\'{_json(ev.magnitude_band[1])}\'']
     if truth is not None:
         data.append(f'data-true-magnitude=\'{_json(truth.magnitude)}\'')
-    return (f'<svg class="identified-bode" {" ".join(data)} width="100%" style="max-width: {SVG_W}px" '
+    return (f'<svg class="identified-bode" {" ".join(data)} width="100%" '
             f'viewBox="0 0 {SVG_W} {SVG_H}" xmlns="http://www.w3.org/2000/svg" font-family="sans-serif">'
             f'{"".join(out)}</svg>')
 
@@ -124,7 +124,7 @@ def pole_zero_svg(ev: fq.FrequencyEvidence, truth: fq.FrequencyEvidence | None =
                  f'data-pole-hi=\'{_complex_json(ev.pole_spread[1])}\'']
     if truth is not None:
         data.append(f'data-true-poles=\'{_complex_json(truth.poles)}\'')
-    return (f'<svg class="identified-pole-zero" {" ".join(data)} width="100%" style="max-width: {w}px" '
+    return (f'<svg class="identified-pole-zero" {" ".join(data)} width="100%" '
             f'viewBox="0 0 {w} {h}" xmlns="http://www.w3.org/2000/svg" font-family="sans-serif">'
             f'{"".join(out)}</svg>')
 
