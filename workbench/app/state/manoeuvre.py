@@ -7,7 +7,11 @@ the live run itself is measured: :func:`live_measures` hands the plot
 history since the scenario started (t, ψ, r, δc, north, east) to
 :func:`workbench.experiments.manoeuvres.measure`, which finds the executes, overshoots,
 advance and tactical diameter and sets them beside the criteria for the
-ship's length and speed (the vessel record, :mod:`workbench.ship.fleet`). Measures
+ship's length and speed (the vessel record, :mod:`workbench.ship.fleet`). The report names
+the true ship (:func:`true_ship_label`): the Nomoto constants of the sliders, or, when the
+3-DOF hull is sailed, the hull and the constants of its own linearisation
+(:attr:`workbench.simulation.hull_stream.HullSimulator.plant`), since the sliders do not
+steer it. Measures
 not reached yet read "running"; a changed excitation ends the measurement.
 Finished measures stay in the view until the next set-up, whatever the warp
 and window: the plot history they were read from rolls on (at 200× its
@@ -25,6 +29,7 @@ import numpy as np
 from workbench.experiments import manoeuvres
 from workbench.errors import InvalidParametersError
 from workbench.ship.fleet import Vessel
+from workbench.simulation.hull_stream import HullSimulator
 
 
 TITLES = {"zigzag10": "10/10 zigzag", "zigzag20": "20/20 zigzag", "turning": "Turning circle"}
@@ -48,8 +53,32 @@ def _value(x: float, unit: str) -> str:
     return f"{x:.3g} {unit}" if math.isfinite(x) else "running…"
 
 
-def measures_markdown(name: str, m, elapsed_s: float, duration_s: float, scope: str | None = None) -> str:
-    """Measures and criteria as a table, with the run's progress."""
+def _constants(p) -> str:
+    return f"K {p.K:.3g} 1/s, T1 {p.T1:.3g} T2 {p.T2:.3g} T3 {p.T3:.3g} s" + (", n1 −1" if p.n1 < 0 else "")
+
+
+def true_ship_label(live) -> str:
+    """The ship ``live`` (:class:`~workbench.app.state.live.LiveLoop`) sails, as a kept zigzag is named:
+    the Nomoto constants of the sliders, or the 3-DOF hull and its linearised constants."""
+    if isinstance(live.sim, HullSimulator):
+        return f"{live.vessel.name}, 3-DOF hull (linearised {_constants(live.plant)})"
+    return f"{live.params.name}, {_constants(live.params)}"
+
+
+def hull_note(live) -> str | None:
+    """Which hull is the true ship and its linearisation, in words (None for the Nomoto model)."""
+    sim = live.sim
+    if not isinstance(sim, HullSimulator):
+        return None
+    return (f"True ship: the 3-DOF hull {sim.hull.name} (surge, sway and yaw: it loses speed and drifts "
+            f"in the turn), not the Nomoto constants of the sliders. Its own linear model about "
+            f"straight-ahead at {sim.u0:.3g} m/s: {_constants(live.plant)}.")
+
+
+def measures_markdown(name: str, m, elapsed_s: float, duration_s: float, scope: str | None = None,
+                      hull: str | None = None) -> str:
+    """Measures and criteria as a table, with the run's progress; ``hull``: the :func:`hull_note` of
+    a 3-DOF true ship (in place of the note on the linear model's hard-over turns)."""
     done = elapsed_s >= duration_s - 1e-6
     head = (f"**{TITLES[name]}** measured on this run ({elapsed_s:.0f} s of {duration_s:.0f} s"
             f"{', done' if done else ''})")
@@ -68,18 +97,19 @@ def measures_markdown(name: str, m, elapsed_s: float, duration_s: float, scope: 
     for c in m.criteria:
         verdict = ("**meets**" if c.passed else "**exceeds**") if math.isfinite(c.value) else "running…"
         crit.append(f"| {c.name} | {_value(c.value, c.unit)} | ≤ {c.limit:.3g} {c.unit} | {verdict} |")
-    note = ("The linear Nomoto model carries K out to hard-over rudder at constant speed, so its turns are "
-            "tighter than a real hull's (no speed loss, no stall of the turn rate): the criteria are for "
-            "orientation.")
+    note = hull or ("The linear Nomoto model carries K out to hard-over rudder at constant speed, so its turns "
+                    "are tighter than a real hull's (no speed loss, no stall of the turn rate): the criteria "
+                    "are for orientation.")
     if scope:
         note += f" {scope[0].upper()}{scope[1:]}."
     return "\n".join([head, "", *rows, "", *crit, "", note])
 
 
 def measure_history(name: str, columns: dict, vessel: Vessel, duration_s: float,
-                    speed_mps: float | None = None) -> ManoeuvreReport:
+                    speed_mps: float | None = None, hull: str | None = None) -> ManoeuvreReport:
     """Measure manoeuvre ``name`` on the history ``columns`` (SI arrays from its start); ``speed_mps``:
-    the speed sailed when it is not the preset's (the criteria's L/U and the distance run use it)."""
+    the speed sailed when it is not the preset's (the criteria's L/U and the distance run use it);
+    ``hull``: the :func:`hull_note` when the true ship is a 3-DOF hull."""
     t = np.asarray(columns["t"], dtype=float)
     if t.size < 3:
         return ManoeuvreReport(f"**{TITLES[name]}**: waiting for the first samples…")
@@ -94,7 +124,7 @@ def measure_history(name: str, columns: dict, vessel: Vessel, duration_s: float,
         return ManoeuvreReport(f"**{TITLES[name]}**: not measured ({exc})")
     elapsed = float(traj.t[-1])
     done = elapsed >= duration_s - 1e-6
-    return ManoeuvreReport(measures_markdown(name, m, elapsed, duration_s, manoeuvres.applicability(part)),
+    return ManoeuvreReport(measures_markdown(name, m, elapsed, duration_s, manoeuvres.applicability(part), hull),
                            m, done, name, vessel, dict(traj.__dict__))
 
 
@@ -125,9 +155,9 @@ def live_measures(session) -> ManoeuvreReport | None:
     # step, say) is not part of it, so the finished measures stay put.
     end = int(np.searchsorted(t, start_t + duration + session.dt, side="right"))
     columns = {k: h.column(k, 0, end) for k in COLUMNS}
-    report = measure_history(name, columns, session.vessel, duration, session.live.sim.speed)
-    p = session.live.params
-    report = replace(report, label=f"{p.name}, K {p.K:.3g} 1/s, T1 {p.T1:.3g} T2 {p.T2:.3g} T3 {p.T3:.3g} s")
+    live = session.live
+    report = measure_history(name, columns, session.vessel, duration, live.sim.speed, hull_note(live))
+    report = replace(report, label=true_ship_label(live))
     if report.done:
         session.manoeuvre = None  # finished: the view keeps this report until the next set-up
     return report

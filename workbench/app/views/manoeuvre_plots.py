@@ -11,7 +11,8 @@
   original course at 90° of heading change), transfer (across at 90°) and
   tactical diameter (across at 180°) drawn as dimension lines.
 * The IMO summary: the last finished measures of each manoeuvre of each
-  vessel run in this tab, with their criteria, as JSON.
+  vessel run in this tab, with their criteria and the true ship they were
+  measured on (the Nomoto constants or the 3-DOF hull), as JSON.
 
 The plots are SVG with the measures also in ``data-*`` attributes (exact
 values; the labels round to 3 digits).
@@ -163,12 +164,13 @@ def turning_svg(t, psi, north, east, m, length_m: float) -> str:
             f'xmlns="http://www.w3.org/2000/svg" font-family="sans-serif">{"".join(out)}</svg>')
 
 
-def summary_entry(measures) -> dict:
-    """One manoeuvre's measures and criteria as plain data (for the IMO summary)."""
+def summary_entry(measures, true_ship: str = "") -> dict:
+    """One manoeuvre's measures and criteria as plain data (for the IMO summary), with the ship they were
+    measured on (``true_ship``: the report's label, the Nomoto constants or the 3-DOF hull)."""
     values = {k: v for k, v in dataclasses.asdict(measures).items() if k != "criteria"}
     criteria = [{"name": c.name, "value": c.value, "limit": c.limit, "unit": c.unit, "passed": c.passed}
                 for c in measures.criteria]
-    return {"measures": values, "criteria": criteria}
+    return {"true_ship": true_ship, "measures": values, "criteria": criteria}
 
 
 def summary_json(summary: dict) -> str:
@@ -227,7 +229,7 @@ class ManoeuvrePlots:
         self.snapshots.keep_button.visible = zigzag
         self.snapshots.clear_button.visible = zigzag or bool(self.snapshots.kept)
         if report.done:
-            self.summary.setdefault(report.vessel, {})[report.name] = summary_entry(m)
+            self.summary.setdefault(report.vessel, {})[report.name] = summary_entry(m, report.label)
             self.download.visible = True
 
     def send(self, client) -> None:
