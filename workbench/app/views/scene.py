@@ -74,6 +74,28 @@ def heading_to_wxyz(psi_rad: float) -> np.ndarray:
     return tf.SO3.from_z_radians(np.pi / 2 - psi_rad).wxyz
 
 
+#: The compass and set-point labels, by node name (under ``/labels``).
+LABEL_TEXTS = {"north": "N (0°)", "east": "E (90°)", "setpoint": "set-point course"}
+#: Within this angle of north the set-point label is moved aside, clear of the "N (0°)" label.
+NORTH_CLEAR_DEG = 15.0
+
+
+def label_offsets(psi_set: float, radius: float) -> dict[str, np.ndarray]:
+    """Offsets (east, north, up), m, from the ship of the labels of :data:`LABEL_TEXTS`, ``radius`` the
+    compass ring's. The set-point label sits on its course near the ship (where the narrow view between
+    the panels still shows it); a course within :data:`NORTH_CLEAR_DEG` of north would put it on the
+    north label, so it is then moved 0.6 radius abeam, to the side of the course away from north."""
+    psi = float(psi_set) if np.isfinite(psi_set) else 0.0
+    along = np.array([np.sin(psi), np.cos(psi), 0.0])
+    setpoint = 1.2 * radius * along + np.array([0.0, 0.0, 1.0])
+    off_north = (np.rad2deg(psi) + 180.0) % 360.0 - 180.0
+    if abs(off_north) < NORTH_CLEAR_DEG:
+        starboard = np.array([along[1], -along[0], 0.0])
+        setpoint += (1.0 if off_north >= 0 else -1.0) * 0.6 * radius * starboard
+    return {"north": np.array([0.0, 1.5 * radius, 0.3]), "east": np.array([1.1 * radius, 0.0, 0.3]),
+            "setpoint": setpoint}
+
+
 class VesselScene:
     """Scene nodes of one client: ``/vessel`` (hull, superstructure, rudder), water, trail, markers."""
 
@@ -148,8 +170,11 @@ class VesselScene:
         self.scene.add_line_segments("/compass/north", np.array([[[0, 1.25 * radius, 0.3], [0, 1.45 * radius, 0.3]]]),
                                      colors=(220, 40, 40), thickness=4.0,
                                      thickness_units="screen")
-        self.scene.add_label("/compass/N", "N (0°)", position=(0.0, 1.5 * radius, 0.3))
-        self.scene.add_label("/compass/E", "E (90°)", position=(1.1 * radius, 0.0, 0.3))
+        # The labels are top-level nodes placed absolutely with the hull (update), not children of a
+        # moving frame: a child label is drawn where its parent was, out of place at high warp.
+        self._label_radius = radius
+        self.labels = {name: self.scene.add_label(f"/labels/{name}", text, position=tuple(offset))
+                       for (name, text), offset in zip(LABEL_TEXTS.items(), label_offsets(0.0, radius).values())}
         # The set-point course: a line from the ship's bow along ψ_set, three ship lengths long.
         self.setpoint = self.scene.add_frame("/setpoint", show_axes=False)
         reach_set = 3.0 * size
@@ -158,8 +183,6 @@ class VesselScene:
                                      thickness_units="screen")
         self.scene.add_icosphere("/setpoint/tip", radius=0.03 * size, color=(40, 200, 90),
                                  position=(reach_set, 0.0, 0.5))
-        # The label near the ship, where the narrow view between the panels still shows it.
-        self.scene.add_label("/setpoint/label", "set-point course", position=(1.2 * radius, 0.0, 1.0))
         self.trail = self.scene.add_line_segments("/trail", np.zeros((1, 2, 3)), colors=(70, 70, 95),
                                                   thickness=2.5, thickness_units="screen")
         self.trail_head = self.scene.add_line_segments("/trail_head", np.zeros((1, 2, 3)), colors=(70, 70, 95),
@@ -186,6 +209,10 @@ class VesselScene:
             self.setpoint.wxyz = heading_to_wxyz(psi_set)
         else:
             self.setpoint.visible = False
+        ship = np.array([east, north, 0.0])
+        for name, offset in label_offsets(psi_set, self._label_radius).items():
+            self.labels[name].position = tuple(ship + offset)
+        self.labels["setpoint"].visible = bool(np.isfinite(psi_set))
         cell = np.round(position / self.grid_section) * self.grid_section
         self.water.position = (float(cell[0]), float(cell[1]), 0.0)
         # The long trail (up to 900 segments) is resent at most once a second: each send rebuilds

@@ -1,0 +1,45 @@
+"""The 3D view's compass and set-point labels stay with the ship at warp 200 (a real session, no browser).
+
+Truth: the ship's position the server holds for the ``/vessel`` node and the set-point course it
+draws (the ``/setpoint`` node's yaw, ψ_set = π/2 − yaw), with the offsets stated here in units of
+the compass ring's radius r = 0.9 ship lengths: "N (0°)" at 1.5 r north of the ship, "E (90°)" at
+1.1 r east, "set-point course" at 1.2 r along the course, or, within 15° of north, at least 0.5 r
+clear of the north label. Exact to 1e-6 m (the positions are float arithmetic of the same numbers).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from support import run_ticks
+
+
+def _course(scene) -> float:
+    w, _, _, z = scene.setpoint.wxyz
+    return float(np.pi / 2 - 2.0 * np.arctan2(z, w))
+
+
+@pytest.mark.parametrize(("amplitude_deg", "near_north"), [(5.0, True), (40.0, False)])
+def test_the_labels_sit_at_the_ships_position_plus_their_offsets_after_a_run_at_warp_200(session, amplitude_deg,
+                                                                                          near_north):
+    session.configure(excitation="steps", amplitude_deg=amplitude_deg, warp=200)
+    run_ticks(session, 40)
+    scene = session.page.scene
+    length = scene.look.length_m
+    r = 0.9 * length
+    ship = np.array(scene.vessel.position, dtype=float)
+    assert np.hypot(*ship[:2]) > 5 * length  # it sailed far from where the labels started
+    labels = {name: np.array(scene.labels[name].position, dtype=float) for name in ("north", "east", "setpoint")}
+    np.testing.assert_allclose(labels["north"], ship + [0.0, 1.5 * r, 0.3], atol=1e-6)
+    np.testing.assert_allclose(labels["east"], ship + [1.1 * r, 0.0, 0.3], atol=1e-6)
+    psi_set = _course(scene)
+    off_north = (np.rad2deg(psi_set) + 180.0) % 360.0 - 180.0
+    assert (abs(off_north) < 15.0) == near_north  # the steps put the set-point where this case needs it
+    along = 1.2 * r * np.array([np.sin(psi_set), np.cos(psi_set), 0.0]) + [0.0, 0.0, 1.0]
+    if abs(off_north) >= 15.0:
+        np.testing.assert_allclose(labels["setpoint"], ship + along, atol=1e-6)
+    else:
+        assert np.hypot(*(labels["setpoint"] - labels["north"])[:2]) >= 0.5 * r
+        assert np.hypot(*(labels["setpoint"] - ship)[:2]) <= 1.5 * r  # still beside the ship
+    assert scene.labels["setpoint"].visible
