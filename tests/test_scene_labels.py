@@ -43,3 +43,45 @@ def test_the_labels_sit_at_the_ships_position_plus_their_offsets_after_a_run_at_
         assert np.hypot(*(labels["setpoint"] - labels["north"])[:2]) >= 0.5 * r
         assert np.hypot(*(labels["setpoint"] - ship)[:2]) <= 1.5 * r  # still beside the ship
     assert scene.labels["setpoint"].visible
+
+
+
+#: The poses the page holds for scene nodes (viser's own store, what it draws them at), by name.
+_POSES = """(names) => names.map((n) => {
+  const d = window.__viserMutable.nodePoseData[n];
+  return d ? d.position : null;
+})"""
+
+
+@pytest.mark.browser
+def test_the_page_holds_the_labels_beside_the_ship_after_a_run_at_warp_200(page_720, shots):
+    """The same offsets in the page: the positions Chromium holds for the label nodes after a run at
+    warp 200 with the set-point 5° off north, paused (float32 transport: 1e-3 m)."""
+    from workbench.bench.browser import type_value, wait_for
+
+    page, session = page_720
+    session.configure(excitation="steps", amplitude_deg=5.0)
+    type_value(page, session.controls.warp, 200)
+    scene = session.page.scene
+    length = scene.look.length_m
+    wait_for(lambda: np.hypot(*scene.position) > 5 * length, 60)
+    page.get_by_role("button", name="Pause").click()
+    names = ["/vessel", "/labels/north", "/labels/east", "/labels/setpoint"]
+
+    def held():
+        got = page.evaluate(_POSES, names)
+        return None if any(g is None for g in got) else np.array(got, dtype=float)
+
+    def settled():  # paused, and the page holds the ship where the server last put it
+        poses = held()
+        return (not session.running and poses is not None
+                and np.allclose(poses[0], np.array(scene.vessel.position, dtype=float), atol=1e-3))
+
+    wait_for(settled, 20)
+    vessel, north, east, setpoint = held()
+    assert np.hypot(*vessel[:2]) > 5 * length
+    r = 0.9 * length
+    np.testing.assert_allclose(north, vessel + [0.0, 1.5 * r, 0.3], atol=1e-3)
+    np.testing.assert_allclose(east, vessel + [1.1 * r, 0.0, 0.3], atol=1e-3)
+    assert np.hypot(*(setpoint - north)[:2]) >= 0.5 * r and np.hypot(*(setpoint - vessel)[:2]) <= 1.5 * r
+    page.screenshot(path=str(shots / "scene-labels-near-north.png"))

@@ -84,14 +84,14 @@ def label_offsets(psi_set: float, radius: float) -> dict[str, np.ndarray]:
     """Offsets (east, north, up), m, from the ship of the labels of :data:`LABEL_TEXTS`, ``radius`` the
     compass ring's. The set-point label sits on its course near the ship (where the narrow view between
     the panels still shows it); a course within :data:`NORTH_CLEAR_DEG` of north would put it on the
-    north label, so it is then moved 0.6 radius abeam, to the side of the course away from north."""
+    north label, so it is then moved 0.8 radius to port of the course (seen from astern: to the left,
+    into the open water of that view; to starboard it would leave it)."""
     psi = float(psi_set) if np.isfinite(psi_set) else 0.0
     along = np.array([np.sin(psi), np.cos(psi), 0.0])
     setpoint = 1.2 * radius * along + np.array([0.0, 0.0, 1.0])
     off_north = (np.rad2deg(psi) + 180.0) % 360.0 - 180.0
     if abs(off_north) < NORTH_CLEAR_DEG:
-        starboard = np.array([along[1], -along[0], 0.0])
-        setpoint += (1.0 if off_north >= 0 else -1.0) * 0.6 * radius * starboard
+        setpoint += 0.8 * radius * np.array([-along[1], along[0], 0.0])
     return {"north": np.array([0.0, 1.5 * radius, 0.3]), "east": np.array([1.1 * radius, 0.0, 0.3]),
             "setpoint": setpoint}
 
