@@ -157,7 +157,6 @@ def bench_identify_long() -> dict:
     """Identify a 2 h 50 Hz log read from its CSV (cargo, multisine, σψ = σδ = 0.1°) with the default
     method and with the page's output-error, and ``auto`` on its first 20 min, each as a ratio to
     reading that CSV (from memory) in the same process; best of 3."""
-    from workbench.data.logio import read_log_csv
     from workbench.identification import DEFAULT_METHOD, identify
 
     exc = excitation.from_name("multisine", CARGO, seed=1)
