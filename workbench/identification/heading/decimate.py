@@ -27,6 +27,7 @@ from scipy.signal import butter, sosfiltfilt
 from workbench.data.checks import is_positive
 from workbench.data.records import Log
 from workbench.identification.heading.first_order import FirstOrderFit, fit_first_order
+from workbench.identification.heading.rudder_kinks import rudder_spikes
 from workbench.identification.quality.noise import hampel
 from workbench.identification.quality.validation import initial_state
 
@@ -124,26 +125,28 @@ def decimation_factor(log: Log, train_fraction: float) -> tuple[int, float]:
 
 
 def _full_rate_input(log: Log, options, q: int):
-    """The command through the steering gear, chosen and fitted at the full rate, decimated (or None).
+    """The rudder that drives the model, chosen at the full rate, and its decimated samples.
 
     The gear's time constant T_m is often a few samples of the decimated log, where its
     first-order-hold response to a decimated command would miss; fitted at the full rate
     the gear rudder is a noise-free input, and the same low-pass keeps it aligned with
-    the heading. None: no command, or the measured rudder drives the model.
+    the heading. The measured rudder's corners (:mod:`~workbench.identification.heading.rudder_kinks`)
+    are sharp only at the full rate: folded in there, then low-passed. ``"rudder"`` is None when the
+    decimated measured rudder itself drives the model.
     """
     from workbench.data.records import split_index
     from workbench.identification.heading.gear import select_input
     from workbench.identification.quality.noise import sensor_sigma
 
-    if log.rudder_cmd is None or options.output_error.input == "measured":
-        return None
     delta = np.asarray(log.rudder, dtype=float)
     n_train = split_index(delta.size, options.train_fraction)
     s_delta = options.sigma_rudder if options.sigma_rudder is not None else sensor_sigma(delta[:n_train])
     model_delta, label, gear, warnings = select_input(log, delta, n_train, log.dt, s_delta, options)
-    if label.startswith("measured rudder"):
-        return {"label": label, "gear": gear, "warnings": warnings, "rudder": None, "sensitivity": None}
     sos = butter(8, CUTOFF_SHARE / q, output="sos")
+    if label.startswith("measured rudder"):
+        # the measured rudder with its corners folded in at the full rate, where they are sharp
+        folded = None if np.array_equal(model_delta, delta) else sosfiltfilt(sos, model_delta)[::q]
+        return {"label": label, "gear": gear, "warnings": warnings, "rudder": folded, "sensitivity": None}
     cmd = np.asarray(log.rudder_cmd, dtype=float)
     sens = gear.rudder_sensitivity(cmd, log.dt) if gear is not None and gear.sigma_T_m > 0 else None
     return {"label": label, "gear": gear, "warnings": warnings, "rudder": sosfiltfilt(sos, model_delta)[::q],
@@ -164,7 +167,7 @@ def for_fitting(log: Log, options) -> tuple[Log, dict]:
     replaced = 0
     if options.output_error.outliers == "hampel":
         heading, bad = hampel(np.asarray(log.heading, dtype=float))
-        rudder, bad_d = hampel(np.asarray(log.rudder, dtype=float))
+        rudder, bad_d = rudder_spikes(np.asarray(log.rudder, dtype=float))
         replaced = int(bad.sum() + bad_d.sum())
         log = replace(log, heading=heading, rudder=rudder)
     model_input = _full_rate_input(log, options, q)

@@ -19,6 +19,7 @@ import numpy as np
 from workbench.data.records import Log, split_index
 from workbench.identification.base import log_arrays
 from workbench.identification.heading.gear import select_input
+from workbench.identification.heading.rudder_kinks import rudder_spikes
 from workbench.identification.quality.noise import hampel, sensor_sigma
 from workbench.identification.options import IdentifyOptions
 from workbench.identification.quality.validation import initial_state, noise_floor, noise_window, state_window
@@ -63,7 +64,7 @@ def prepare(log: Log, options: IdentifyOptions, min_samples: int = 50) -> LogDat
     n_outliers = 0
     if options.output_error.outliers == "hampel":
         psi, bad = hampel(psi)
-        delta, bad_d = hampel(delta)
+        delta, bad_d = rudder_spikes(delta)
         n_outliers = int(bad.sum() + bad_d.sum())
     n_train = split_index(psi.size, options.train_fraction)
     if n_train < 20 or psi.size - n_train < 10:

@@ -1,0 +1,95 @@
+"""Kinks of a measured rudder: where its rate jumps within a sample step, and the samples that say so.
+
+A zigzag or step command changes part-way through a sample step; the gear's rudder then has a
+corner there (its rate δ' jumps by J, from the lag's or the rate limit's slope before the change to
+the one after it). Between samples the plant model assumes a first-order hold with smooth
+curvature (:func:`~workbench.identification.models.response.hold_corrected`), which misses the
+area J·h²·s(1−s)/2 of each corner: an O(Δt²) heading error at every change, seen in T2 and T3.
+
+On an exact rudder channel the corners are read from the samples themselves. A corner at the
+fraction s of the step j−1 → j leaves the second differences Δ²δ_{j−1} = J·h·(1−s) and
+Δ²δ_j = J·h·s on top of the smooth h²·δ'' (the samples on either side lie on the straight line of
+their own side), so J = (Δ²δ_{j−1} + Δ²δ_j)/h and s = Δ²δ_j/(Δ²δ_{j−1} + Δ²δ_j), the smooth part
+taken from the second differences two samples further out. The kinks are then folded into the
+samples by :func:`~workbench.identification.heading.gear_limits.kink_corrected`, as on the
+command path.
+
+The same corners look like spikes to a running-median outlier filter (the median of five samples
+around a corner cuts it off): :func:`rudder_spikes` keeps a flagged sample that lies on the
+straight line through its two neighbours on one side.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from workbench.identification.heading.gear_limits import kink_corrected
+from workbench.identification.quality.noise import hampel
+
+#: A second difference is a corner's when it exceeds this many times the smooth ones two samples away ...
+KINK_RATIO = 20.0
+#: ... and this share of the rudder's largest |δ| (the samples' rounding), and this many rudder-noise σ.
+KINK_FLOOR, KINK_NOISE = 1e-8, 20.0
+#: A flagged sample is a corner, not a spike, when it lies this close to one side's straight line (as a
+#: share of its distance from the running median).
+ON_LINE_SHARE = 0.1
+
+
+def rudder_spikes(delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(cleaned copy, mask of replaced samples): :func:`~workbench.identification.quality.noise.hampel`,
+    less the samples at a corner of the rudder (each lies on its left or its right neighbours' line)."""
+    delta = np.asarray(delta, dtype=float)
+    cleaned, bad = hampel(delta)
+    k = np.flatnonzero(bad)
+    k = k[(k >= 2) & (k <= delta.size - 3)]
+    if k.size:
+        med_dev = np.abs(delta[k] - cleaned[k])
+        left = np.abs(delta[k] - (2.0 * delta[k - 1] - delta[k - 2]))
+        right = np.abs(delta[k] - (2.0 * delta[k + 1] - delta[k + 2]))
+        bad[k[np.minimum(left, right) <= ON_LINE_SHARE * med_dev]] = False
+    out = delta.copy()
+    out[bad] = cleaned[bad]
+    return out, bad
+
+
+def measured_kinks(delta: np.ndarray, h: float, sigma: float = 0.0) -> dict:
+    """{j: (s, J)}: the corners of the rudder samples ``delta`` inside steps j−1 → j (module docstring),
+    in the form :func:`~workbench.identification.heading.gear_limits.kink_corrected` takes; none where
+    the rudder noise ``sigma`` (rad) would hide them.
+
+    The step's excess E = Δ²δ_{j−1} + Δ²δ_j − Δ²δ_{j−2} − Δ²δ_{j+1} is J·h up to O(h³) (the outer
+    two lie wholly on one side of the corner), while away from corners the second differences
+    change by O(h³) a sample; of neighbouring steps that pass, the one with the largest |E| holds
+    the corner (its neighbours' excess is J·h·|1 − 2s|).
+    """
+    delta = np.asarray(delta, dtype=float)
+    n = delta.size
+    if n < 12:
+        return {}
+    d2 = np.zeros(n)
+    d2[1:-1] = delta[2:] - 2.0 * delta[1:-1] + delta[:-2]
+    k = np.arange(3, n - 5)  # the step k → k+1, with d2 from k−2 to k+3 inside the samples
+    excess = d2[k] + d2[k + 1] - d2[k - 1] - d2[k + 2]
+    smooth = np.abs(d2[k - 1] - d2[k - 2]) + np.abs(d2[k + 3] - d2[k + 2])
+    floor = max(KINK_FLOOR * float(np.max(np.abs(delta))), KINK_NOISE * sigma)
+    passed = np.flatnonzero(np.abs(excess) > KINK_RATIO * smooth + floor)
+    kinks: dict = {}
+    if passed.size == 0:
+        return kinks
+    runs = np.split(passed, np.flatnonzero(np.diff(passed) > 2) + 1)
+    for run in runs:
+        i = run[np.argmax(np.abs(excess[run]))]
+        a = int(k[i])
+        left, right = d2[a] - d2[a - 1], d2[a + 1] - d2[a + 2]
+        total = left + right
+        if total != 0.0:
+            kinks[a + 1] = (float(np.clip(right / total, 0.0, 1.0)), float(excess[i] / h))
+    return kinks
+
+
+def kink_folded(delta: np.ndarray, h: float, sigma: float = 0.0) -> tuple[np.ndarray, int]:
+    """(the measured rudder with its corners folded in for the first-order hold, how many corners)."""
+    kinks = measured_kinks(delta, h, sigma)
+    if not kinks:
+        return np.asarray(delta, dtype=float), 0
+    return kink_corrected(delta, h, kinks), len(kinks)
