@@ -4,7 +4,7 @@ command path identified exactly.
 Truths: the closed-form integral of the gear's rudder (constant, then the lag's exponential from the
 change at t*), against the trapezoidal integral of the samples the plant model's first-order hold
 sees (its error second order in Δt without the kink's share, third order with it); and the patrol boat the noise-free zigzag was simulated with (no active limits), every
-parameter to 0.01 %, where the same samples without the kink's share miss T3 by 0.04–0.2 %.
+parameter to 0.01 %, through the command and through the measured rudder alike.
 """
 
 import math
@@ -58,6 +58,7 @@ def test_a_noise_free_zigzag_through_the_command_is_exact(dt):
     assert "rudder_cmd through gear" in via_command.settings["input"]
     errors = {k: via_command.params()[k] / getattr(PATROL, k) - 1.0 for k in NAMES}
     assert all(abs(e) < 1e-4 for e in errors.values()), errors
-    # the measured rudder is the same samples without the kink's share: T3 misses by the hold's error
+    # the measured rudder, its corners read from its own samples, is as exact
     measured = identify(log, "output-error", IdentifyOptions(output_error=OutputErrorOptions(input="measured")))
-    assert abs(measured.T3 / PATROL.T3 - 1.0) > 1e-4
+    errors = {k: measured.params()[k] / getattr(PATROL, k) - 1.0 for k in NAMES}
+    assert all(abs(e) < 1e-4 for e in errors.values()), errors

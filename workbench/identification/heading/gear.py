@@ -25,7 +25,7 @@ from workbench.identification.options import IdentifyOptions
 from workbench.identification.models.response import lag
 from workbench.identification.heading.gear_limits import (GearLimits, command_jumps, kink_corrected, limited_lag,
                                                           limits_from_meta, switch_fractions, switch_kinks)
-from workbench.identification.heading.rudder_kinks import kink_folded
+from workbench.identification.heading.rudder_kinks import measured_model_rudder
 
 #: Gear-model residual accepted: RMS excess over the rudder noise at most this share of σδ ...
 GEAR_EXCESS = 0.5
@@ -349,15 +349,6 @@ def _detected_gear(fit: GearFit, log: Log, delta_meas, cmd, h: float, m: int, op
     return best if best.rms_residual < fit.rms_residual else fit
 
 
-def measured_model_rudder(log: Log, delta_meas: np.ndarray, h: float, sigma_rudder: float) -> np.ndarray:
-    """The measured rudder as the plant model's samples: its corners within steps folded in for the
-    first-order hold (:mod:`~workbench.identification.heading.rudder_kinks`). A decimated log's rudder
-    was low-passed, so its corners were folded in at the full rate or are gone."""
-    if "decimated_by" in log.meta:
-        return delta_meas
-    return kink_folded(delta_meas, h, sigma_rudder)[0]
-
-
 def select_input(log: Log, delta_meas: np.ndarray, n_train: int, h: float, sigma_rudder: float,
                  options: IdentifyOptions):
     """The rudder that drives the model: the command through the fitted gear, or the measured one.
@@ -375,7 +366,8 @@ def select_input(log: Log, delta_meas: np.ndarray, n_train: int, h: float, sigma
     if mode == "auto":
         exact, why = rudder_is_exact_enough(log, delta_meas, n_train, h, sigma_rudder, options)
         if exact:
-            return measured_model_rudder(log, delta_meas, h, sigma_rudder), f"measured rudder ({why})", None, []
+            return (measured_model_rudder(log, delta_meas, h, sigma_rudder), f"measured rudder ({why})",
+                    None, [])
     if cmd is None:
         raise NotIdentifiableError("output_error.input = 'command' but the log has no rudder_cmd")
     cmd = np.asarray(cmd, dtype=float)

@@ -40,12 +40,14 @@ def rudder_spikes(delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     less the samples at a corner of the rudder (each lies on its left or its right neighbours' line)."""
     delta = np.asarray(delta, dtype=float)
     cleaned, bad = hampel(delta)
+    n = delta.size
     k = np.flatnonzero(bad)
-    k = k[(k >= 2) & (k <= delta.size - 3)]
-    if k.size:
+    if k.size and n >= 3:
         med_dev = np.abs(delta[k] - cleaned[k])
-        left = np.abs(delta[k] - (2.0 * delta[k - 1] - delta[k - 2]))
-        right = np.abs(delta[k] - (2.0 * delta[k + 1] - delta[k + 2]))
+        # an end sample has one side only (the running median mirrors it into a corner)
+        lo, hi = np.clip(k - 1, 1, n - 1), np.clip(k + 1, 0, n - 2)
+        left = np.where(k >= 2, np.abs(delta[k] - (2.0 * delta[lo] - delta[lo - 1])), np.inf)
+        right = np.where(k <= n - 3, np.abs(delta[k] - (2.0 * delta[hi] - delta[hi + 1])), np.inf)
         bad[k[np.minimum(left, right) <= ON_LINE_SHARE * med_dev]] = False
     out = delta.copy()
     out[bad] = cleaned[bad]
@@ -68,7 +70,7 @@ def measured_kinks(delta: np.ndarray, h: float, sigma: float = 0.0) -> dict:
         return {}
     d2 = np.zeros(n)
     d2[1:-1] = delta[2:] - 2.0 * delta[1:-1] + delta[:-2]
-    k = np.arange(3, n - 5)  # the step k → k+1, with d2 from k−2 to k+3 inside the samples
+    k = np.arange(4, n - 6)  # the step k → k+1: d2 from k−2 to k+3 and the cubics' samples inside
     excess = d2[k] + d2[k + 1] - d2[k - 1] - d2[k + 2]
     smooth = np.abs(d2[k - 1] - d2[k - 2]) + np.abs(d2[k + 3] - d2[k + 2])
     floor = max(KINK_FLOOR * float(np.max(np.abs(delta))), KINK_NOISE * sigma)
@@ -80,11 +82,32 @@ def measured_kinks(delta: np.ndarray, h: float, sigma: float = 0.0) -> dict:
     for run in runs:
         i = run[np.argmax(np.abs(excess[run]))]
         a = int(k[i])
-        left, right = d2[a] - d2[a - 1], d2[a + 1] - d2[a + 2]
-        total = left + right
-        if total != 0.0:
-            kinks[a + 1] = (float(np.clip(right / total, 0.0, 1.0)), float(excess[i] / h))
+        s, J = _corner(delta[a - 3:a + 5], h)
+        # a corner near a sample may have the larger excess on the step beside its own
+        side = 1 if s > 1.0 - 1e-6 else -1 if s < 1e-6 else 0
+        if side and 4 <= a + side <= n - 7 and a + side + 1 not in kinks:
+            s_side, J_side = _corner(delta[a + side - 3:a + side + 5], h)
+            if 0.0 < s_side < 1.0:
+                a, s, J = a + side, s_side, J_side
+        kinks[a + 1] = (s, J)
     return kinks
+
+
+def _corner(x: np.ndarray, h: float) -> tuple[float, float]:
+    """(s, J) of the corner between x[3] and x[4]: where the cubic through x[0:4] meets the one through
+    x[4:8] (each side smooth, so each is good to O(h⁴) over the step), and the jump of their slopes there."""
+    left = np.polyfit([-3.0, -2.0, -1.0, 0.0], x[:4], 3)
+    right = np.polyfit([1.0, 2.0, 3.0, 4.0], x[4:], 3)
+    gap = np.polysub(left, right)
+    slope = np.polyder(gap)
+    v = 0.5
+    for _ in range(4):  # Newton on the cubic, from mid-step
+        g = float(np.polyval(slope, v))
+        if g == 0.0:
+            break
+        v = float(np.clip(v - np.polyval(gap, v) / g, -0.5, 1.5))
+    v = float(np.clip(v, 0.0, 1.0))
+    return v, float(-np.polyval(slope, v) / h)
 
 
 def kink_folded(delta: np.ndarray, h: float, sigma: float = 0.0) -> tuple[np.ndarray, int]:
@@ -93,3 +116,12 @@ def kink_folded(delta: np.ndarray, h: float, sigma: float = 0.0) -> tuple[np.nda
     if not kinks:
         return np.asarray(delta, dtype=float), 0
     return kink_corrected(delta, h, kinks), len(kinks)
+
+
+def measured_model_rudder(log, delta_meas: np.ndarray, h: float, sigma_rudder: float) -> np.ndarray:
+    """The measured rudder of ``log`` as the plant model's samples: its corners folded in
+    (:func:`kink_folded`). A decimated log's rudder was low-passed, so its corners were folded in at
+    the full rate or are gone."""
+    if "decimated_by" in log.meta:
+        return delta_meas
+    return kink_folded(delta_meas, h, sigma_rudder)[0]
