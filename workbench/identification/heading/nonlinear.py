@@ -8,7 +8,8 @@ initial state read from the first seconds; the parameters are found by
 bounded trust-region least squares from the first-order fit (a3 = 0), on at
 most ``FIT_SAMPLES`` samples of the training part (every q-th sample, the
 RK4 step then q·Δt, sub-stepped for the model's fastest time constant).
-Intervals as for the first-order fit (Gauss–Newton or HAC sandwich).
+Intervals as for the first-order fit (Gauss–Newton or HAC sandwich); the covariance of the
+linearisation (K, T1, T2, T3) follows from the same one by the delta method.
 """
 
 from __future__ import annotations
@@ -125,6 +126,18 @@ def nonlinear_intervals(model: NonlinearModel, cov: np.ndarray, duration: float)
     return stderr, ci, ("K/T1", "K", "T1", "n3/T"), warnings
 
 
+def nonlinear_covariance(model: NonlinearModel, cov: np.ndarray, determined) -> np.ndarray | None:
+    """4×4 covariance of the linearisation (K, T1, T2, T3) = (g/a1, 1/a1, 0, 0) from that of (g, a1) by
+    the delta method (the gradients of :func:`nonlinear_intervals`); None where n1/T is not determined."""
+    if "K" not in determined:
+        return None
+    g, a1 = model.K_over_T, model.n1_over_T
+    J = np.array([[1.0 / a1, -g / a1 ** 2], [0.0, -1.0 / a1 ** 2]])
+    out = np.zeros((4, 4))
+    out[:2, :2] = J @ np.asarray(cov, dtype=float)[:2, :2] @ J.T
+    return out
+
+
 def fit(D, options, first):
     """The ``nonlinear`` (Norrbin) structure's result on prepared log data."""
     from workbench.identification.assembly import finish
@@ -134,7 +147,8 @@ def fit(D, options, first):
     started = time.perf_counter()
     model, cov, form, p, e = fit_nonlinear(D, first)
     stderr, ci, determined, warnings = nonlinear_intervals(model, cov, D.h * D.n_train)
-    spread = Intervals(warnings=tuple(D.warnings) + tuple(warnings), stderr=stderr, ci95=ci, determined=determined)
+    spread = Intervals(warnings=tuple(D.warnings) + tuple(warnings), stderr=stderr, ci95=ci, determined=determined,
+                       covariance=nonlinear_covariance(model, cov, determined))
     used = Findings(settings={**D.settings, "covariance": form, "n1": model.n1, "n3_s2": model.n3})
     checked = validate(model, D.t, D.psi, D.delta, D.n_train, residual=e, sigma_heading=D.sigma_heading,
                        window=D.window, determined=determined)
