@@ -22,17 +22,18 @@ straight line through its two neighbours on one side.
 from __future__ import annotations
 
 import numpy as np
+from scipy.ndimage import median_filter
 
 from workbench.identification.heading.gear_limits import kink_corrected
-from workbench.identification.quality.noise import hampel
+from workbench.identification.quality.noise import hampel, mad_sigma
 
-#: A second difference is a corner's when it exceeds this many times the smooth ones two samples away ...
+#: A step holds a corner when its excess exceeds this many times the third differences beside it ...
 KINK_RATIO = 20.0
 #: ... and this share of the rudder's largest |δ| (the samples' rounding), and this many rudder-noise σ.
 KINK_FLOOR, KINK_NOISE = 1e-8, 20.0
 #: A flagged sample is a corner, not a spike, when it lies this close to one side's straight line (as a
-#: share of its distance from the running median).
-ON_LINE_SHARE = 0.1
+#: share of its distance from the running median), and that distance is this many noise σ or more.
+ON_LINE_SHARE, CLEAR_OF_NOISE = 0.1, 100.0
 
 
 def rudder_spikes(delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -48,7 +49,9 @@ def rudder_spikes(delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         lo, hi = np.clip(k - 1, 1, n - 1), np.clip(k + 1, 0, n - 2)
         left = np.where(k >= 2, np.abs(delta[k] - (2.0 * delta[lo] - delta[lo - 1])), np.inf)
         right = np.where(k <= n - 3, np.abs(delta[k] - (2.0 * delta[hi] - delta[hi + 1])), np.inf)
-        bad[k[np.minimum(left, right) <= ON_LINE_SHARE * med_dev]] = False
+        # only where the corner stands far above the noise: a spike on a noisy rudder stays a spike
+        clear = med_dev >= CLEAR_OF_NOISE * mad_sigma(delta - median_filter(delta, size=5, mode="mirror"))
+        bad[k[(np.minimum(left, right) <= ON_LINE_SHARE * med_dev) & clear]] = False
     out = delta.copy()
     out[bad] = cleaned[bad]
     return out, bad
