@@ -72,6 +72,21 @@ def test_corners_are_no_spikes_but_a_spike_is():
     assert cleaned[400] == pytest.approx(rudder[400], abs=math.radians(0.05))
 
 
+def test_a_quantised_rudder_is_left_alone():
+    """A 0.001° indicator: its steps are corners too; they are no information on the gear's."""
+    from types import SimpleNamespace
+
+    from workbench.identification.heading.rudder_kinks import measured_model_rudder
+    from workbench.identification.quality.noise import sensor_sigma
+
+    rudder, *_ = _rudder(0.4, 0.02)
+    exact = SimpleNamespace(meta={})
+    assert not np.array_equal(measured_model_rudder(exact, rudder, 0.02, sensor_sigma(rudder)), rudder)
+    step = math.radians(0.001)
+    quantised = np.round(rudder / step) * step
+    assert np.array_equal(measured_model_rudder(exact, quantised, 0.02, sensor_sigma(quantised)), quantised)
+
+
 @pytest.mark.parametrize("vessel", ["cargo", "patrol"])
 @pytest.mark.parametrize("excitation", ["zigzag", "multisine"])
 def test_default_identify_on_noise_free_logs_is_exact(tmp_path, vessel, excitation):

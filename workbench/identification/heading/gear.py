@@ -25,15 +25,12 @@ from workbench.identification.options import IdentifyOptions
 from workbench.identification.models.response import lag
 from workbench.identification.heading.gear_limits import (GearLimits, command_jumps, kink_corrected, limited_lag,
                                                           limits_from_meta, switch_fractions, switch_kinks)
-from workbench.identification.heading.rudder_kinks import measured_model_rudder
+from workbench.identification.heading.rudder_kinks import exact_rudder, measured_model_rudder
 
 #: Gear-model residual accepted: RMS excess over the rudder noise at most this share of σδ ...
 GEAR_EXCESS = 0.5
 #: ... plus this share of the rudder's standard deviation (the floor for noise-free logs).
 GEAR_FLOOR = 1e-5
-#: Rudder noise below this share of the rudder's spread counts as none (a real indicator's noise
-#: is 1e-3 of it or more; a simulated or 12-digit log's, 1e-10 or less).
-EXACT_RUDDER = 1e-6
 #: The measured rudder drives the model when its noise's heading random walk is below this share
 #: of the heading noise (:func:`rudder_is_exact_enough`).
 RANDOM_WALK_SHARE = 0.05
@@ -314,10 +311,7 @@ def rudder_is_exact_enough(log: Log, delta_meas: np.ndarray, n_train: int, h: fl
         from workbench.identification.quality.noise import sensor_sigma
 
         s_psi = sensor_sigma(np.asarray(log.heading, dtype=float)[:n_train])
-    from workbench.identification.quality.noise import smooth_noise_sigma
-
-    scale = float(np.std(delta_meas[:n_train]))
-    if min(sigma_rudder, smooth_noise_sigma(delta_meas[:n_train])) <= EXACT_RUDDER * max(scale, 1e-300):
+    if exact_rudder(delta_meas[:n_train], sigma_rudder):
         return True, "exact: no rudder-sensor noise"
     psi = np.asarray(log.heading, dtype=float)[:n_train]
     walk = _rough_gain(np.unwrap(psi), delta_meas[:n_train], h) * sigma_rudder * np.sqrt(h * n_train * h)

@@ -27,6 +27,9 @@ from scipy.ndimage import median_filter
 from workbench.identification.heading.gear_limits import kink_corrected
 from workbench.identification.quality.noise import hampel, mad_sigma
 
+#: Rudder noise below this share of the rudder's spread counts as none (a real indicator's noise
+#: is 1e-3 of it or more; a simulated or 12-digit log's, 1e-10 or less).
+EXACT_RUDDER = 1e-6
 #: A step holds a corner when its excess exceeds this many times the third differences beside it ...
 KINK_RATIO = 20.0
 #: ... and this share of the rudder's largest |δ| (the samples' rounding), and this many rudder-noise σ.
@@ -121,10 +124,22 @@ def kink_folded(delta: np.ndarray, h: float, sigma: float = 0.0) -> tuple[np.nda
     return kink_corrected(delta, h, kinks), len(kinks)
 
 
+def exact_rudder(delta: np.ndarray, sigma_rudder: float) -> bool:
+    """Whether the rudder channel carries no sensor noise (σδ, or the smooth-signal estimate, below
+    ``EXACT_RUDDER`` of its spread)."""
+    from workbench.identification.quality.noise import smooth_noise_sigma
+
+    scale = float(np.std(delta))
+    return min(sigma_rudder, smooth_noise_sigma(delta)) <= EXACT_RUDDER * max(scale, 1e-300)
+
+
 def measured_model_rudder(log, delta_meas: np.ndarray, h: float, sigma_rudder: float) -> np.ndarray:
-    """The measured rudder of ``log`` as the plant model's samples: its corners folded in
-    (:func:`kink_folded`). A decimated log's rudder was low-passed, so its corners were folded in at
-    the full rate or are gone."""
-    if "decimated_by" in log.meta:
+    """The measured rudder of ``log`` as the plant model's samples: on an exact channel, its corners
+    folded in (:func:`kink_folded`). A noisy or quantised rudder's corners are not read, its noise
+    or its steps would set them: the channel's σδ (with its quantisation floor) must itself be below
+    ``EXACT_RUDDER`` of its spread, not only its smooth-signal noise (zero between a quantiser's steps).
+    A decimated log's rudder was low-passed, so its corners were folded in at the full rate or are gone."""
+    exact = sigma_rudder <= EXACT_RUDDER * max(float(np.std(delta_meas)), 1e-300)
+    if "decimated_by" in log.meta or not exact:
         return delta_meas
     return kink_folded(delta_meas, h, sigma_rudder)[0]
