@@ -2,10 +2,12 @@
 
 One place for what ``first-order``, ``nonlinear``, ``output-error`` and
 ``auto`` share: the checks of :func:`~workbench.identification.base.log_arrays`,
-the outlier filter (:func:`~workbench.identification.quality.noise.hampel`), the
+the outlier filter (:func:`~workbench.identification.quality.noise.hampel`; on the rudder
+:func:`~workbench.identification.heading.rudder_kinks.rudder_spikes`, which keeps its corners), the
 train/held-out split (article Step 4), the sensor σ (options, else estimated
 from third differences, floored by the quantisation step), the rudder that
-drives the model (measured, or the command through the fitted steering gear,
+drives the model (measured, its corners folded in on an exact channel, or the command through
+the fitted steering gear,
 :func:`~workbench.identification.heading.gear.select_input`), and the initial state
 (ψ0, r0, r'0) from the first seconds (:func:`~workbench.identification.quality.validation.initial_state`).
 """
