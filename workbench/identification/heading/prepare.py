@@ -2,10 +2,12 @@
 
 One place for what ``first-order``, ``nonlinear``, ``output-error`` and
 ``auto`` share: the checks of :func:`~workbench.identification.base.log_arrays`,
-the outlier filter (:func:`~workbench.identification.quality.noise.hampel`), the
+the outlier filter (:func:`~workbench.identification.quality.noise.hampel`; on the rudder
+:func:`~workbench.identification.heading.rudder_kinks.rudder_spikes`, which keeps its corners), the
 train/held-out split (article Step 4), the sensor σ (options, else estimated
 from third differences, floored by the quantisation step), the rudder that
-drives the model (measured, or the command through the fitted steering gear,
+drives the model (measured, its corners folded in on an exact channel, or the command through
+the fitted steering gear,
 :func:`~workbench.identification.heading.gear.select_input`), and the initial state
 (ψ0, r0, r'0) from the first seconds (:func:`~workbench.identification.quality.validation.initial_state`).
 """
@@ -19,6 +21,7 @@ import numpy as np
 from workbench.data.records import Log, split_index
 from workbench.identification.base import log_arrays
 from workbench.identification.heading.gear import select_input
+from workbench.identification.heading.rudder_kinks import rudder_spikes
 from workbench.identification.quality.noise import hampel, sensor_sigma
 from workbench.identification.options import IdentifyOptions
 from workbench.identification.quality.validation import initial_state, noise_floor, noise_window, state_window
@@ -63,7 +66,7 @@ def prepare(log: Log, options: IdentifyOptions, min_samples: int = 50) -> LogDat
     n_outliers = 0
     if options.output_error.outliers == "hampel":
         psi, bad = hampel(psi)
-        delta, bad_d = hampel(delta)
+        delta, bad_d = rudder_spikes(delta)
         n_outliers = int(bad.sum() + bad_d.sum())
     n_train = split_index(psi.size, options.train_fraction)
     if n_train < 20 or psi.size - n_train < 10:
