@@ -43,7 +43,8 @@ RUDDER_SCALE = 2.5
 CAMERA_TARGET_OFFSET = -0.1
 #: Least wall time between two sends of the whole trail, s.
 TRAIL_REFRESH_S = 1.0
-#: Trail revisions, shared by every track so a fresh track (after a reset) never repeats one.
+#: Least wall time between two sends of the rudder's text label, s: a readout, read at a few Hz.
+RUDDER_TEXT_S = 0.25
 
 
 def _asset_files():
@@ -96,6 +97,36 @@ def label_offsets(psi_set: float, radius: float) -> dict[str, np.ndarray]:
             "setpoint": setpoint}
 
 
+def _yaw_wxyz(angle: float) -> tuple:
+    """(w, x, y, z) of a rotation by ``angle`` (rad) about +z, as plain floats."""
+    return (float(np.cos(angle / 2)), 0.0, 0.0, float(np.sin(angle / 2)))
+
+
+class ChangedWrites:
+    """Property writes to viser handles, made only when the value differs from the one last
+    written through here. Each write is one message, and the browser's sender pays per message,
+    so a pose that did not move (the water grid between cell jumps, a steady course's set-point,
+    a rudder at its stop) sends nothing. ``enabled = False`` writes everything (the old cost)."""
+
+    def __init__(self):
+        self.enabled = True
+        self._last: dict = {}  # (id of handle, property) → value last written
+
+    def write(self, handle, name: str, value) -> bool:
+        """``setattr(handle, name, value)`` unless ``value`` equals the last one written (a tuple
+        of floats, a string or a bool); True if written."""
+        key = (id(handle), name)
+        if self.enabled and key in self._last and self._last[key] == value:
+            return False
+        setattr(handle, name, value)
+        self._last[key] = value
+        return True
+
+    def forget(self) -> None:
+        """Write everything next time (the handles were replaced)."""
+        self._last.clear()
+
+
 class VesselScene:
     """Scene nodes of one client: ``/vessel`` (hull, superstructure, rudder), water, trail, markers."""
 
@@ -113,6 +144,9 @@ class VesselScene:
         self._sent_positions: list = [self._sent_target + self._orbit]  # their echoes are not orbits
         self._user_orbit = False  # the user has orbited since the last reset (else: the default view)
         self._trail_revision = -1
+        self.writes = ChangedWrites()
+        self.rudder_text_s = RUDDER_TEXT_S  # 0: the label's text follows every update
+        self._rudder_text_at = -np.inf
         scene.configure_environment_map(hdri=None)  # software WebGL stalls on the default HDRI
         scene.configure_default_lights(enabled=True, cast_shadow=False)
         scene.set_up_direction("+z")
@@ -131,6 +165,8 @@ class VesselScene:
         if self.look == look:
             return
         self.look = look
+        self.writes.forget()  # the nodes are new
+        self._rudder_text_at = -np.inf
         for node in reversed(self._mesh_nodes):  # children before parents
             node.remove()
         parts, pivot = load_meshes(look.mesh)
@@ -197,29 +233,32 @@ class VesselScene:
         and move the camera with the ship."""
         position = np.asarray(track.position, dtype=float)
         east, north = float(position[0]), float(position[1])
-        self.vessel.position = (east, north, 0.0)
-        self.vessel.wxyz = heading_to_wxyz(psi)
+        write = self.writes.write
+        write(self.vessel, "position", (east, north, 0.0))
+        write(self.vessel, "wxyz", _yaw_wxyz(np.pi / 2 - psi))
         # Positive δ turns the trailing edge to starboard (−y in the vessel frame).
-        self.rudder.wxyz = tf.SO3.from_z_radians(delta).wxyz
-        self.rudder_label.text = f"rudder δ {np.rad2deg(delta):+.1f}°"
-        self.compass.position = (east, north, 0.0)
+        write(self.rudder, "wxyz", _yaw_wxyz(delta))
+        now = time.monotonic()
+        if now - self._rudder_text_at >= self.rudder_text_s:  # the blade shows δ at once; its text at a few Hz
+            if write(self.rudder_label, "text", f"rudder δ {np.rad2deg(delta):+.1f}°"):
+                self._rudder_text_at = now
+        write(self.compass, "position", (east, north, 0.0))
         if np.isfinite(psi_set):
-            self.setpoint.visible = True
-            self.setpoint.position = (east, north, 0.0)
-            self.setpoint.wxyz = heading_to_wxyz(psi_set)
+            write(self.setpoint, "visible", True)
+            write(self.setpoint, "position", (east, north, 0.0))
+            write(self.setpoint, "wxyz", _yaw_wxyz(np.pi / 2 - psi_set))
         else:
-            self.setpoint.visible = False
-        ship = np.array([east, north, 0.0])
+            write(self.setpoint, "visible", False)
+        ship = (east, north, 0.0)
         for name, offset in label_offsets(psi_set, self._label_radius).items():
-            self.labels[name].position = tuple(ship + offset)
-        self.labels["setpoint"].visible = bool(np.isfinite(psi_set))
+            write(self.labels[name], "position", tuple(float(a + b) for a, b in zip(ship, offset)))
+        write(self.labels["setpoint"], "visible", bool(np.isfinite(psi_set)))
         cell = np.round(position / self.grid_section) * self.grid_section
-        self.water.position = (float(cell[0]), float(cell[1]), 0.0)
+        write(self.water, "position", (float(cell[0]), float(cell[1]), 0.0))
         # The long trail (up to 900 segments) is resent at most once a second: each send rebuilds
         # its line in the browser, which under software WebGL slows every frame that follows.
         # A one-segment head joins its end to the ship in between. A new track (a reset) is
         # drawn at once, so no head reaches back to the old one.
-        now = time.monotonic()
         new_track = track.serial != self._trail_serial
         if track.revision != self._trail_revision and (new_track or now - self._trail_sent_at >= TRAIL_REFRESH_S):
             trail = track.trail()
