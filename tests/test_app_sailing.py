@@ -52,7 +52,10 @@ def test_the_vessel_sails_at_the_simulated_position_with_its_track(session):
     t = h.column("t") - h.column("t")[0]
     scene = session.page.scene
     np.testing.assert_allclose(scene.vessel.position, (east[-1], north[-1], 0.0), atol=1e-6)
-    np.testing.assert_allclose(scene.setpoint.position, (east[-1], north[-1], 0.0), atol=1e-6)
+    # the set-point course rides on the compass frame, which sits at the ship and never turns
+    np.testing.assert_allclose(scene.compass.position, (east[-1], north[-1], 0.0), atol=1e-6)
+    np.testing.assert_allclose(scene.compass.wxyz, (1.0, 0.0, 0.0, 0.0), atol=0.0)
+    np.testing.assert_allclose(scene.setpoint.position, (0.0, 0.0, 0.0), atol=0.0)
     travelled = np.hypot(east[-1] - east[0], north[-1] - north[0])
     speed = session.vessel.particulars.speed_mps
     # A multisine weaves about a mean course: the displacement is at most the path U·t, and most of it.

@@ -211,13 +211,14 @@ class VesselScene:
         self._label_radius = radius
         self.labels = {name: self.scene.add_label(f"/labels/{name}", text, position=tuple(offset))
                        for (name, text), offset in zip(LABEL_TEXTS.items(), label_offsets(0.0, radius).values())}
-        # The set-point course: a line from the ship's bow along ψ_set, three ship lengths long.
-        self.setpoint = self.scene.add_frame("/setpoint", show_axes=False)
+        # The set-point course: a line from the ship's bow along ψ_set, three ship lengths long. It
+        # rides on the compass frame (which never turns), so the ship's move costs it no message.
+        self.setpoint = self.scene.add_frame("/compass/setpoint", show_axes=False)
         reach_set = 3.0 * size
-        self.scene.add_line_segments("/setpoint/line", np.array([[[0.6 * radius, 0, 0.5], [reach_set, 0, 0.5]]]),
+        self.scene.add_line_segments("/compass/setpoint/line", np.array([[[0.6 * radius, 0, 0.5], [reach_set, 0, 0.5]]]),
                                      colors=(40, 200, 90), thickness=3.0,
                                      thickness_units="screen")
-        self.scene.add_icosphere("/setpoint/tip", radius=0.03 * size, color=(40, 200, 90),
+        self.scene.add_icosphere("/compass/setpoint/tip", radius=0.03 * size, color=(40, 200, 90),
                                  position=(reach_set, 0.0, 0.5))
         self.trail = self.scene.add_line_segments("/trail", np.zeros((1, 2, 3)), colors=(70, 70, 95),
                                                   thickness=2.5, thickness_units="screen")
@@ -245,7 +246,6 @@ class VesselScene:
         write(self.compass, "position", (east, north, 0.0))
         if np.isfinite(psi_set):
             write(self.setpoint, "visible", True)
-            write(self.setpoint, "position", (east, north, 0.0))
             write(self.setpoint, "wxyz", _yaw_wxyz(np.pi / 2 - psi_set))
         else:
             write(self.setpoint, "visible", False)
