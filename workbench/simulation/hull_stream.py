@@ -1,7 +1,8 @@
 """A 3-DOF hull streamed chunk by chunk: :class:`HullSimulator`, a true ship for the live loop.
 
 It has the interface of :class:`workbench.simulation.streaming.StepSimulator`
-(``step(n)``, ``t``, ``state``, ``speed``, ``diverged``, the setters), but the
+(``step(n)``, ``t``, ``state``, ``speed``, ``diverged``, the setters; the loop's clock,
+stability and manoeuvre come from their shared :class:`workbench.simulation.loop_stream.LoopStream`), but the
 ship is a surge–sway–yaw hull (:mod:`workbench.ship.hulls`: the Mariner of
 :mod:`workbench.ship.mariner` by default, or the KVLCC2 of :mod:`workbench.ship.mmg`):
 in a turn it loses speed and drifts, and its position comes from its own u, v and ψ.
@@ -39,7 +40,7 @@ from workbench.data.records import Trajectory
 from workbench.errors import InvalidParametersError
 from workbench.ship import autopilot as ap
 from workbench.ship import model
-from workbench.ship.environment import CALM, Environment, EnvironmentStream
+from workbench.ship.environment import CALM, Environment
 from workbench.ship.gear import RudderLimits
 from workbench.ship.hulls import Hull, MarinerHull
 from workbench.ship.linearised import hull_plant
@@ -49,6 +50,7 @@ from workbench.simulation.exact import _series
 from workbench.simulation.controller import ControllerState, SampledController, Zigzag
 from workbench.simulation.stepping import R_MAX
 from workbench.simulation.switching import crossing_fraction
+from workbench.simulation.loop_stream import LoopStream
 from workbench.simulation.streaming import drive_of
 
 
@@ -71,7 +73,7 @@ def rk4_step(x, command, bias, h, lag, limits, hull, k1=None):
     return [a + h / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
 
 
-class HullSimulator:
+class HullSimulator(LoopStream):
     """Streams the steering loop with a 3-DOF hull as the ship (see the module docstring).
 
     Parameters as :class:`~workbench.simulation.streaming.StepSimulator`; ``hull`` the ship
@@ -85,43 +87,22 @@ class HullSimulator:
                  autopilot: ap.Autopilot = ap.P, environment: Environment = CALM,
                  speed: float | None = None, allow_unstable: bool = False, t0: float = 0.0,
                  hull: Hull | None = None):
-        if not (np.isfinite(dt) and dt > 0):
-            raise InvalidParametersError(f"dt must be positive, got {dt!r}")
-        self.allow_unstable = bool(allow_unstable)
-        self.dt, self.t0 = float(dt), float(t0)
-        self.limits, self.autopilot = limits, autopilot
-        self._params = params
         hull = MarinerHull() if hull is None else hull
         self.hull = hull if speed is None else hull.at_speed(speed)
-        self._check(params, autopilot, limits)
-        self.excitation, self.closed_loop = excitation, bool(closed_loop)
-        self._env = EnvironmentStream(environment, self.dt)
+        self._start_loop(params, dt, t0, excitation, closed_loop, autopilot, limits, environment, allow_unstable)
         self.reset(x0)
 
     # ------------------------------------------------------------------ properties
 
-    @property
-    def params(self) -> NomotoParams:
-        return self._params
-
-    @property
-    def plant(self) -> NomotoParams:
-        """The hull's own linear model at its approach speed with the gear's lag and the preset's k_p:
-        the linear loop behind :attr:`poles` and the true disturbance (:func:`hull_plant`)."""
-        return hull_plant(self.hull, self._params, self.limits)
+    def _plant_for(self, params: NomotoParams, limits: RudderLimits | None) -> NomotoParams:
+        """The hull's own linear model at its approach speed with the gear's lag and the preset's k_p
+        (:func:`hull_plant`), not the preset's constants."""
+        return hull_plant(self.hull, params, limits)
 
     @property
     def u0(self) -> float:
         """The approach speed U0, m/s (the surge velocity is U0 + u)."""
         return self.hull.speed
-
-    @property
-    def environment(self) -> Environment:
-        return self._env.environment
-
-    @property
-    def t(self) -> float:
-        return self.t0 + self._k * self.dt
 
     @property
     def hull_state(self) -> list:
@@ -146,33 +127,6 @@ class HullSimulator:
         self._x[0] += self.u0 - hull.speed
         self.hull = hull
 
-    @property
-    def position(self) -> tuple[float, float]:
-        return self._pos
-
-    @property
-    def poles(self) -> np.ndarray:
-        """Closed-loop poles of the hull's linearised loop (:attr:`plant`), 1/s."""
-        return ap.closed_loop_poles(self.plant, self.autopilot)
-
-    @property
-    def unstable(self) -> bool:
-        return not self._stable
-
-    @property
-    def diverged(self) -> str | None:
-        return self._diverged
-
-    # ------------------------------------------------------------------ setters
-
-    def _check(self, params, autopilot, limits) -> None:
-        plant = hull_plant(self.hull, params, limits)
-        if self.allow_unstable:
-            self._stable = ap.is_stable(plant, autopilot)
-        else:
-            ap.require_stable(plant, autopilot)
-            self._stable = True
-
     def reset(self, x0=None) -> None:
         x = [0.0] * 7 if x0 is None else [float(v) for v in x0]
         if len(x) != 7 or not all(math.isfinite(v) for v in x):
@@ -192,18 +146,9 @@ class HullSimulator:
         self._check(self._params, autopilot, self.limits)
         self.autopilot, self._controller = autopilot, ControllerState()
 
-    def set_excitation(self, excitation, closed_loop: bool | None = None) -> None:
-        self.excitation = excitation
-        if closed_loop is not None:
-            self.closed_loop = bool(closed_loop)
-        self._zigzag = None
-
     def set_limits(self, limits: RudderLimits | None) -> None:
         self._check(self._params, self.autopilot, limits)
         self.limits = limits
-
-    def set_environment(self, environment: Environment) -> None:
-        self._env.set_environment(environment)
 
     # ------------------------------------------------------------------ stepping
 

@@ -27,12 +27,13 @@ import numpy as np
 
 from workbench.ship import autopilot as ap
 from workbench.ship import model
-from workbench.ship.environment import CALM, Environment, EnvironmentStream
+from workbench.ship.environment import CALM, Environment
 from workbench.errors import InvalidParametersError
 from workbench.simulation.exact import _closed_loop_foh, _initial_state, _series, exact_chunk
 from workbench.ship.kinematics import track
 from workbench.data.records import Trajectory
 from workbench.simulation.stepping import ControllerState, Zigzag, run_chunk
+from workbench.simulation.loop_stream import LoopStream
 from workbench.simulation.stretch import run_digital
 from workbench.ship.gear import RudderLimits, gear_params
 from workbench.ship.vessels import NomotoParams
@@ -57,7 +58,7 @@ def _default_speed(params: NomotoParams) -> float:
         return 0.0
 
 
-class StepSimulator:
+class StepSimulator(LoopStream):
     """Streams the steering loop chunk by chunk.
 
     Parameters
@@ -81,20 +82,9 @@ class StepSimulator:
                  limits: RudderLimits | None = None, closed_loop: bool = True, x0=None, *,
                  autopilot: ap.Autopilot = ap.P, environment: Environment = CALM,
                  speed: float | None = None, allow_unstable: bool = False, t0: float = 0.0):
-        if not (np.isfinite(dt) and dt > 0):
-            raise InvalidParametersError(f"dt must be positive, got {dt!r}")
-        self.allow_unstable = bool(allow_unstable)
-        self.autopilot = autopilot
-        self.limits = limits
-        self._check(params, autopilot)
-        self._params = params
-        self._plant = gear_params(params, limits)
-        self.dt = float(dt)
-        self.t0 = float(t0)
-        self.excitation = excitation
-        self.closed_loop = bool(closed_loop)
+        self._start_loop(params, dt, t0, excitation, closed_loop, autopilot, limits, environment, allow_unstable)
+        self._plant = self._plant_for(params, limits)
         self.speed = _default_speed(params) if speed is None else float(speed)
-        self._env = EnvironmentStream(environment, self.dt)
         #: PD/PID heading chunks by vectorised stretches between limit events (False: per sample only).
         self.vectorise = True
         self.reset(x0)
@@ -102,32 +92,18 @@ class StepSimulator:
     # ------------------------------------------------------------------ properties
 
     @property
-    def params(self) -> NomotoParams:
-        return self._params
-
-    @property
     def plant(self) -> NomotoParams:
-        """The vessel as integrated: ``params`` with the gear's lag (:func:`workbench.ship.gear.gear_params`)."""
+        """The vessel as integrated: ``params`` with the gear's lag (:func:`workbench.ship.gear.gear_params`),
+        kept rather than rebuilt because every chunk reads it."""
         return self._plant
 
-    @property
-    def environment(self) -> Environment:
-        return self._env.environment
-
-    @property
-    def t(self) -> float:
-        """Time of the next sample, s."""
-        return self.t0 + self._k * self.dt
+    def _plant_for(self, params: NomotoParams, limits: RudderLimits | None) -> NomotoParams:
+        return gear_params(params, limits)
 
     @property
     def state(self) -> np.ndarray:
         """[ψ, r, r', δ] at the next sample (the set-point taken as the last one used)."""
         return self._xi + self._g_ref @ self._last_u
-
-    @property
-    def position(self) -> tuple[float, float]:
-        """(north, east) of the last sample, m."""
-        return self._pos
 
     @property
     def next_position(self) -> tuple[float, float]:
@@ -136,32 +112,6 @@ class StepSimulator:
             return self._pos
         north, east = track(np.array([self.state[0]]), self.dt, self.speed, self._pos, self._last_psi)
         return float(north[0]), float(east[0])
-
-    @property
-    def poles(self) -> np.ndarray:
-        """Closed-loop poles of the simulated loop (vessel, gear lag, autopilot; continuous, linearised), 1/s."""
-        return ap.closed_loop_poles(self._plant, self.autopilot)
-
-    @property
-    def unstable(self) -> bool:
-        return not self._stable
-
-    @property
-    def diverged(self) -> str | None:
-        """Why the simulation stopped (a state left its physical range), or None."""
-        return self._diverged
-
-    # ------------------------------------------------------------------ setters
-
-    def _check(self, params: NomotoParams, autopilot: ap.Autopilot, plant: NomotoParams | None = None) -> None:
-        """Stability of the loop as simulated (``plant``: the vessel with its gear's lag; default the
-        vessel ``params`` with the current gear)."""
-        plant = gear_params(params, self.limits) if plant is None else plant
-        if self.allow_unstable:
-            self._stable = ap.is_stable(plant, autopilot)
-        else:
-            ap.require_stable(plant, autopilot)
-            self._stable = True
 
     def reset(self, x0=None, position=(0.0, 0.0)) -> None:
         """Back to t = t0 with state ``x0`` (default zeros) at ``position`` (north, east, m): zigzag,
@@ -185,37 +135,26 @@ class StepSimulator:
         Raises UnstableParametersError (and keeps the current parameters and
         state) when the closed loop is unstable and ``allow_unstable`` is off.
         """
-        self._check(params, self.autopilot)
+        self._check(params, self.autopilot, self.limits)
         self._params = params
-        self._plant = gear_params(params, self.limits)
+        self._plant = self._plant_for(params, self.limits)
         self._analog_step = None
 
     def set_autopilot(self, autopilot: ap.Autopilot) -> None:
         """Change the controller (its integral and derivative memory start from zero)."""
-        self._check(self._params, autopilot)
+        self._check(self._params, autopilot, self.limits)
         self.autopilot = autopilot
         self._controller = ControllerState()
         self._analog_step = None
 
-    def set_excitation(self, excitation, closed_loop: bool | None = None) -> None:
-        """Change the manoeuvre from the next sample on (a zigzag starts from the current heading)."""
-        self.excitation = excitation
-        if closed_loop is not None:
-            self.closed_loop = bool(closed_loop)
-        self._zigzag = None
-
     def set_limits(self, limits: RudderLimits | None) -> None:
         """Change the gear from the next sample on (a servo's lag replaces T_m; an unstable loop with
         the new gear is refused unless ``allow_unstable``)."""
-        plant = gear_params(self._params, limits)
+        plant = self._plant_for(self._params, limits)
         if plant != self._plant:
-            self._check(self._params, self.autopilot, plant)
+            self._check(self._params, self.autopilot, limits, plant)
             self._analog_step = None
         self.limits, self._plant = limits, plant
-
-    def set_environment(self, environment: Environment) -> None:
-        """Change wind, gusts and waves from the next sample on (the random processes restart)."""
-        self._env.set_environment(environment)
 
     # ------------------------------------------------------------------ stepping
 
