@@ -6,6 +6,9 @@
 * ``stepping`` — the per-sample loop: digital autopilot, gear limits, disturbance, nonlinear Eq. 1
 * ``switching`` — zigzag reversals at the interpolated instant the heading crosses its threshold
 * ``stretch`` — vectorised stretches of the PD/PID loop between limit events
+* ``loop_stream`` — what both streamed loops share: clock, stability check, poles, manoeuvre setters
 * ``streaming`` — chunked simulation for the live app
+* ``hull``, ``hull_stream`` — a 3-DOF hull as the true ship, offline and streamed chunk by chunk
+* ``handover`` — switching the live loop's true ship, so the run continues
 * ``run`` — :func:`~workbench.simulation.run.run`, the entry point: true trajectory and measured log
 """
