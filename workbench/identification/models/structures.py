@@ -98,9 +98,35 @@ class _Eq1Parameters:
         return {"K": self.K, "T1": self.T1, "T2": self.T2, "T3": self.T3}
 
 
-def _rate_bound(model, rudder: np.ndarray, r0: float) -> float:
-    """A bound of |r| for the nonlinear models' RK4 step count: |r0| + |K|·(max |δ| + |δ0|), at most 1 rad/s."""
-    r_max = abs(r0) + abs(model.K * (np.max(np.abs(rudder)) + abs(model.rudder_offset)))
+def _steady_rate(a1: float, a3: float, drive: float) -> float:
+    """An upper bound of the largest r ≥ 0 with ``a1·r + a3·r³ = drive`` (drive ≥ 0): the steady turn
+    rate of ``r' = drive − a1·r − a3·r³``; inf where neither term bounds it (a3 ≤ 0 and a1 ≤ 0).
+
+    For a3 > 0 the cubic f(r) = a3·r³ + a1·r − drive is convex for r > 0, so Newton's method
+    started above the root stays above it: every iterate is a bound, each closer than the last.
+    """
+    if not a3 > 0:
+        return drive / a1 if a1 > 0 else math.inf
+    r = (drive / a3) ** (1.0 / 3.0)  # f ≥ 0 here when a1 ≥ 0; a1 < 0 needs √(|a1|/a3) more
+    if a1 > 0:
+        r = min(r, drive / a1)
+    else:
+        r += math.sqrt(-a1 / a3)
+    for _ in range(4):
+        slope = 3.0 * a3 * r * r + a1
+        if not slope > 0:
+            break
+        r -= (a3 * r * r * r + a1 * r - drive) / slope
+    return r
+
+
+def _rate_bound(a1: float, a3: float, gain: float, model, rudder: np.ndarray, r0: float) -> float:
+    """A bound of |r| for the nonlinear models' RK4 step count, at most 1 rad/s: |r0| plus the steady
+    rate of ``a1·r + a3·r³ = |gain|·(max |δ| + |δ0|)`` (the cubic, where it damps, caps the turn: a
+    linearisation with a huge K, whose turn the cubic alone limits, would otherwise ask for the most
+    substeps on every run)."""
+    drive = abs(gain) * (float(np.max(np.abs(rudder))) + abs(model.rudder_offset))
+    r_max = abs(r0) + _steady_rate(a1, a3, drive)
     return min(r_max, 1.0) if math.isfinite(r_max) else 1.0
 
 
@@ -231,9 +257,21 @@ class NonlinearModel:
         t = np.asarray(t, dtype=float)
         h = float(t[1] - t[0])
         rudder = np.asarray(rudder, dtype=float)
-        r_max = _rate_bound(self, rudder, r0) if r_max is None else r_max
-        r = nonlinear_rate(rudder, h, self.K_over_T, self.K_over_T * self.rudder_offset, self.n1_over_T,
-                           self.n3_over_T, r0, self.substeps(h, r_max))
+        bound = r_max is None
+        if bound:
+            r_max = _rate_bound(self.n1_over_T, self.n3_over_T, self.K_over_T, self, rudder, r0)
+        steps = self.substeps(h, r_max)
+
+        def run(steps):
+            return nonlinear_rate(rudder, h, self.K_over_T, self.K_over_T * self.rudder_offset, self.n1_over_T,
+                                  self.n3_over_T, r0, steps)
+
+        r = run(steps)
+        if bound:  # the a priori bound checked on the run: a faster turn than it allowed sets the step
+            peak = float(np.max(np.abs(r)))
+            more = self.substeps(h, min(peak, 1.0)) if peak == peak else 50
+            if more > steps:
+                r = run(more)
         return psi0 + integral(r, h)
 
     def to_control(self) -> control.TransferFunction:
@@ -247,12 +285,18 @@ def nonlinear_second_heading(delta, h, K, T1, T2, T3, n3, delta0, psi0, r0, r_do
     ψ' = r, r' = (z + K·T3·δ)/(T1·T2), z' = K·(δ + δ0) − (T1 + T2)·r' − r − n3·r³;
     δ linear between samples, ``substeps`` RK4 steps per sample.
     """
+    return _nonlinear_second_run(delta, h, K, T1, T2, T3, n3, delta0, psi0, r0, r_dot0, substeps)[0]
+
+
+def _nonlinear_second_run(delta, h, K, T1, T2, T3, n3, delta0, psi0, r0, r_dot0, substeps=1):
+    """(:func:`nonlinear_second_heading`, the largest |r| at the samples)."""
     d = np.asarray(delta, dtype=float).tolist()
     n = len(d)
     p, s, kt3 = T1 * T2, T1 + T2, K * T3
     psi, r, z = float(psi0), float(r0), p * float(r_dot0) - kt3 * d[0]
     out = [0.0] * n
     out[0] = psi
+    peak = abs(r)
     k = h / substeps
     limit = 1e6
 
@@ -283,7 +327,9 @@ def nonlinear_second_heading(delta, h, K, T1, T2, T3, n3, delta0, psi0, r0, r_do
             r = math.copysign(limit, r) if r == r else limit
             z = math.copysign(limit, z) if z == z else limit
         out[i + 1] = psi
-    return np.array(out)
+        if not -peak <= r <= peak:
+            peak = abs(r) if r == r else math.inf
+    return np.array(out), peak
 
 
 @dataclass(frozen=True)
@@ -311,11 +357,24 @@ class NonlinearSecondOrderModel(_Eq1Parameters):
         t = np.asarray(t, dtype=float)
         h = float(t[1] - t[0])
         rudder = np.asarray(rudder, dtype=float)
-        r_max = _rate_bound(self, rudder, r0) if r_max is None else r_max
+        bound = r_max is None
+        if bound:
+            r_max = _rate_bound(1.0, self.n3, self.K, self, rudder, r0)
+        steps = self.substeps(h, r_max)
         # the samples pre-corrected as for the linear models (their piecewise-linear interpolant
         # integrates like the smooth rudder), so that at n3 = 0 this is Eq. 1 to RK4's O(Δt⁴)
-        return nonlinear_second_heading(hold_corrected(rudder), h, self.K, self.T1, self.T2, self.T3, self.n3,
-                                        self.rudder_offset, psi0, r0, r_dot0, self.substeps(h, r_max))
+        held = hold_corrected(rudder)
+
+        def run(steps):
+            return _nonlinear_second_run(held, h, self.K, self.T1, self.T2, self.T3, self.n3, self.rudder_offset,
+                                         psi0, r0, r_dot0, steps)
+
+        psi, peak = run(steps)
+        if bound:  # the a priori bound checked on the run: a faster turn than it allowed sets the step
+            more = self.substeps(h, min(peak, 1.0)) if peak == peak else 50
+            if more > steps:
+                psi, _ = run(more)
+        return psi
 
     def to_control(self) -> control.TransferFunction:
         return self.linearised().to_control()

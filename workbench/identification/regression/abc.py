@@ -236,7 +236,7 @@ def tune_C(X, y, weights=None, method: str = "abc", seed: int = 0, scale: bool =
     std = Standardised.of(X, y, scale)
     n = std.Z.shape[0]
     stride = max(1, -(-n // max_samples))
-    Zs = std.Z[::stride] / std.s
+    Zs = np.ascontiguousarray(std.Z[::stride] / std.s)  # rows contiguous, as gram() reads them
     w = None if weights is None else np.asarray(weights, dtype=float).ravel()
     if w is not None and w.size != n:
         raise ValueError(f"weights has {w.size} entries, expected {n}")

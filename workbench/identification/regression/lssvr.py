@@ -40,7 +40,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.stats import median_abs_deviation
 
 from workbench.errors import NotIdentifiableError
 
@@ -53,13 +52,21 @@ class Standardised:
     """Centred ``Z = [X − mu_x, y − mu_y]`` and the column scales ``s``.
 
     The scaling is applied to the d×d moment matrices, never to a copy of
-    the data: the standardised problem is the one on ``Z / s``.
+    the data: the standardised problem is the one on ``Z / s``. The data are
+    held column by column (``Zt``, (d+1) × n, each column contiguous; ``Z`` is
+    its transposed view): the weighted moments and residuals of every
+    reweighting pass then stream along rows, about twice as fast as across them.
     """
 
-    Z: np.ndarray
+    Zt: np.ndarray
     mu: np.ndarray
     s: np.ndarray
     _last_moments: list = field(default_factory=lambda: [None], repr=False, compare=False)
+
+    @property
+    def Z(self) -> np.ndarray:
+        """The centred data as (n, d+1) (a view of ``Zt``)."""
+        return self.Zt.T
 
     @classmethod
     def of(cls, X, y, scale: bool = True) -> "Standardised":
@@ -72,47 +79,48 @@ class Standardised:
                 f"{y.size} samples cannot determine {X.shape[1]} coefficients and an intercept")
         if not (np.isfinite(X).all() and np.isfinite(y).all()):
             raise NotIdentifiableError("regressors or target contain NaN or infinite values")
-        Z = np.column_stack([X, y])
-        n = Z.shape[0]
-        mu = column_sums(Z) / n
-        Z -= mu
+        n, d = X.shape
+        Zt = np.empty((d + 1, n))
+        Zt[:d] = X.T
+        Zt[d] = y
+        mu = row_sums(Zt) / n
+        Zt -= mu[:, None]
         if scale:
-            s = np.sqrt(np.einsum("ij,ij->j", Z, Z) / n)
+            s = np.sqrt(np.einsum("ji,ji->j", Zt, Zt) / n)
             s[s == 0] = 1.0  # a constant column stays zero; the excitation check reports it
         else:
-            s = np.ones(Z.shape[1])
-        return cls(Z, mu, s)
+            s = np.ones(d + 1)
+        return cls(Zt, mu, s)
 
     def solve(self, C: float, w: np.ndarray | None = None):
         """Weighted ridge of Eq. 23 on the standardised data.
 
-        One pass forms ``Zᵀ·diag(w)·Z``; the d×d system ``(Sxx + I/C)·W = Sxy``
-        of the weighted-centred, scaled moments gives W; b follows from the
-        weighted means (the intercept is unpenalised).
+        One pass forms ``Zᵀ·diag(w)·Z`` and the weighted sums; the d×d system
+        ``(Sxx + I/C)·W = Sxy`` of the weighted-centred, scaled moments gives W;
+        b follows from the weighted means (the intercept is unpenalised).
 
         Returns
         -------
         W_std, b_std : solution of the standardised problem
         e : residuals y_i − W·x_i − b in the original units
         """
-        Z, s = self.Z, self.s
-        d = Z.shape[1] - 1
+        Zt, s = self.Zt, self.s
+        d = Zt.shape[0] - 1
         if w is None:
-            sw = float(Z.shape[0])
-            m = column_sums(Z) / sw
-            G = gram(Z)
+            sw = float(Zt.shape[1])
         else:
             sw = float(w.sum())
             if sw <= 0:
                 raise NotIdentifiableError("all sample weights are zero")
-            m = column_sums(Z, w) / sw
-            G = gram(Z, w)
+        G, sums = gram_rows(Zt, w)
+        m = sums / sw
         Gs = (G - sw * np.outer(m, m)) / np.outer(s, s)
         ms = m / s
         W_std = _solve_spd(Gs[:d, :d] + np.eye(d) / C, Gs[:d, d])
         b_std = float(ms[d] - ms[:d] @ W_std)
         W_c = s[d] * W_std / s[:d]
-        e = matvec(Z, np.append(-W_c, 1.0)) - s[d] * b_std
+        e = np.einsum("j,ji->i", np.append(-W_c, 1.0), Zt)
+        e -= s[d] * b_std
         self._last_moments[:] = [Gs[:d, :d]]
         return W_std, b_std, e
 
@@ -141,6 +149,11 @@ def column_sums(Z: np.ndarray, w: np.ndarray | None = None) -> np.ndarray:
     return np.einsum("ij->j", Z) if w is None else np.einsum("i,ij->j", w, Z)
 
 
+def row_sums(Zt: np.ndarray) -> np.ndarray:
+    """Σ_i Zt_ji: the column sums of data held as rows."""
+    return np.einsum("ji->j", Zt)
+
+
 def matvec(Z: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Z·v for a tall Z."""
     return np.einsum("ij,j->i", Z, v)
@@ -153,6 +166,19 @@ def gram(Z: np.ndarray, w: np.ndarray | None = None, block: int = 8192) -> np.nd
         z = Z[i:i + block]
         G += (z.T @ z) if w is None else (z * w[i:i + block, None]).T @ z
     return G
+
+
+def gram_rows(Zt: np.ndarray, w: np.ndarray | None = None, block: int = 16384) -> tuple[np.ndarray, np.ndarray]:
+    """(Zt·Ztᵀ, Zt's row sums), or with the weights w on every column of Zt (Zt·diag(w)·Ztᵀ, Zt·w),
+    accumulated over blocks of columns: the weighted block, still in cache, gives both."""
+    G = np.zeros((Zt.shape[0], Zt.shape[0]))
+    sums = np.zeros(Zt.shape[0])
+    for i in range(0, Zt.shape[1], block):
+        z = Zt[:, i:i + block]
+        zw = z if w is None else z * w[i:i + block]
+        G += zw @ z.T
+        sums += np.einsum("ji->j", zw)
+    return G, sums
 
 
 def _solve_spd(A, rhs):
@@ -171,8 +197,21 @@ def mad_inliers(d) -> np.ndarray:
     d_med = median(d), S_MAD = 1.4826·median|d − d_med| (Eq. 21).
     """
     d = np.asarray(d, dtype=float).ravel()
-    s_mad = median_abs_deviation(d, scale=1.0 / MAD_TO_SIGMA)  # 1.4826·median|d − d_med|
-    return np.abs(d - np.median(d)) <= 3.0 * s_mad
+    median = _median if np.isfinite(d).all() else np.median
+    # scipy.stats.median_abs_deviation's arithmetic, without its wrapper (the deviations formed once)
+    dev = np.abs(d - median(d))
+    s_mad = median(dev) / (1.0 / MAD_TO_SIGMA)  # 1.4826·median|d − d_med|
+    return dev <= 3.0 * s_mad
+
+
+def _median(a: np.ndarray) -> float:
+    """``np.median`` of a finite 1-D array, equal to it, by one single-rank partition: numpy's own
+    partitions at two ranks (and the last, for NaN), which is ten times slower on residuals."""
+    m = a.size // 2
+    p = np.partition(a, m)
+    if a.size % 2:
+        return float(p[m])
+    return float((np.max(p[:m]) + p[m]) / 2.0)
 
 
 def pseudo_median_scale(abs_e) -> float:
@@ -252,7 +291,7 @@ class LSSVR:
         std = Standardised.of(X, y, self.scale)
         w = None if sample_weight is None else np.asarray(sample_weight, dtype=float).ravel()
         W, b, e = std.solve(self.C, w)
-        n = std.Z.shape[0]
+        n = std.Zt.shape[1]
         self._finish(std, W, b, e, np.ones(n) if w is None else w, np.ones(n, bool), 0, True)
         return self
 
@@ -294,7 +333,7 @@ class RWLSSVR(LSSVR):
     def fit(self, X, y, sample_weight=None) -> "RWLSSVR":
         self._check_C()
         std = Standardised.of(X, y, self.scale)
-        n = std.Z.shape[0]
+        n = std.Zt.shape[1]
         base = np.ones(n) if sample_weight is None else np.asarray(sample_weight, float).ravel()
         W, b, e = std.solve(self.C, None if sample_weight is None else base)
         inliers = mad_inliers(e) if self.outlier_rule else np.ones(n, bool)
