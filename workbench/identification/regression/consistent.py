@@ -219,15 +219,49 @@ def noise_free_rudder(log: Log, n_lags: int = 12):
         return delta.copy(), source
     h = log.dt
     duration = h * delta.size
-    cols = [s, np.ones_like(s)]
-    for tau in np.geomspace(5 * h, max(duration / 5, 10 * h), n_lags):
-        one = lag(s, tau, h) + s[0]
-        cols += [one, lag(one, tau, h)]
-    B = np.column_stack(cols)
-    scale = np.linalg.norm(B, axis=0)
+    taus = np.geomspace(5 * h, max(duration / 5, 10 * h), n_lags)
+
+    def basis():
+        yield s
+        yield np.ones_like(s)
+        for tau in taus:
+            one = lag(s, tau, h) + s[0]
+            yield one
+            yield lag(one, tau, h)
+
+    # The basis of a long log is large (26 columns of 300 000 samples: 62 MB): it is built once, in
+    # LAPACK's column order, and solved in place; the projection sums its columns made again.
+    B = np.empty((delta.size, 2 + 2 * n_lags), order="F")
+    scale = np.empty(B.shape[1])
+    for j, col in enumerate(basis()):
+        B[:, j] = col
+        scale[j] = np.linalg.norm(col)
     scale[scale == 0] = 1.0
-    coef, *_ = np.linalg.lstsq(B / scale, delta, rcond=1e-10)
-    return (B / scale) @ coef, source
+    B /= scale
+    coef = _lstsq_in_place(B, delta, rcond=1e-10)
+    del B
+    fitted = np.zeros(delta.size)
+    for c, col in zip(coef / scale, basis()):
+        fitted += c * col
+    return fitted, source
+
+
+def _lstsq_in_place(A: np.ndarray, b: np.ndarray, rcond: float) -> np.ndarray:
+    """``np.linalg.lstsq(A, b, rcond)[0]`` (LAPACK's gelsd, the same singular-value cut) on a
+    Fortran-ordered A that it overwrites: numpy, and scipy's wrapper of gelsd, copy A first."""
+    from scipy.linalg import lapack
+
+    m, n = A.shape
+    gelsd, gelsd_lwork = lapack.get_lapack_funcs(("gelsd", "gelsd_lwork"), (A,))
+    work, iwork, info = gelsd_lwork(m, n, 1, rcond)
+    if info != 0:
+        raise NotIdentifiableError(f"the least-squares workspace query failed (LAPACK info {info})")
+    rhs = np.zeros((max(m, n), 1))
+    rhs[:m, 0] = b
+    x, _, _, info = gelsd(A, rhs, int(work), int(iwork), rcond, overwrite_a=1, overwrite_b=1)
+    if info != 0:
+        raise NotIdentifiableError(f"the least-squares solve did not converge (LAPACK info {info})")
+    return x[:n, 0]
 
 
 def _iv_covariance(Z, X, e, block):
