@@ -164,6 +164,9 @@ def nonlinear_rate(delta: np.ndarray, h: float, g: float, c: float, a1: float, a
 
     A plain loop over floats (the ODE is scalar); ``substeps`` RK4 steps per sample.
     """
+    # Python floats: the parameters often arrive as numpy scalars (from an optimiser's x), whose
+    # arithmetic is ten times slower in a scalar loop; the rounding is the same
+    h, g, c, a1, a3 = float(h), float(g), float(c), float(a1), float(a3)
     d = np.asarray(delta, dtype=float).tolist()
     n = len(d)
     out = [0.0] * n
@@ -290,6 +293,8 @@ def nonlinear_second_heading(delta, h, K, T1, T2, T3, n3, delta0, psi0, r0, r_do
 
 def _nonlinear_second_run(delta, h, K, T1, T2, T3, n3, delta0, psi0, r0, r_dot0, substeps=1):
     """(:func:`nonlinear_second_heading`, the largest |r| at the samples)."""
+    # Python floats, as in nonlinear_rate: numpy scalars would slow the scalar loop tenfold
+    h, K, T1, T2, T3, n3, delta0 = (float(v) for v in (h, K, T1, T2, T3, n3, delta0))
     d = np.asarray(delta, dtype=float).tolist()
     n = len(d)
     p, s, kt3 = T1 * T2, T1 + T2, K * T3
