@@ -99,3 +99,37 @@ def test_second_order_norrbin_model_reduces_to_eq_1_and_converges_with_its_step(
     fine = cubic.heading(t, rudder, 0.0, 0.0, 0.0)[::2]
     assert np.max(np.abs(coarse - fine)) < 1e-4 * np.ptp(fine)
     assert np.max(np.abs(fine - linear.heading(t, rudder, 0.0, 0.0, 0.0)[::2] + 0.0)) > 1e-3 * np.ptp(fine)
+
+
+@pytest.mark.parametrize("a1, a3, drive", [(1.0, 0.0, 0.3), (1.0, 2500.0, 0.05), (1.0, 1.6e5, 1.67),
+                                           (-0.017, 119.0, 0.001), (0.0, 50.0, 0.02), (0.2, 8.0, 0.0)])
+def test_steady_rate_bounds_the_largest_real_root_closely(a1, a3, drive):
+    from workbench.identification.models.structures import _steady_rate
+
+    # truth: numpy's companion-matrix roots of a3·r³ + a1·r − drive (or the linear root)
+    roots = np.roots([a3, 0.0, a1, -drive]) if a3 > 0 else np.array([drive / a1])
+    largest = max(float(r.real) for r in np.atleast_1d(roots) if abs(r.imag) <= 1e-9 * max(abs(r), 1e-300))
+    bound = _steady_rate(a1, a3, drive)
+    assert bound >= largest * (1 - 1e-12) - 1e-15
+    assert bound <= largest * 1.01 + 1e-12  # a bound, and a close one (four Newton steps from above)
+
+
+def test_stiff_norrbin_linearisation_takes_few_substeps_and_keeps_the_fine_answer():
+    """A second-order Norrbin trial with a huge K whose turn the cubic alone limits (the kind the fit
+    visits on a zigzag): the step count follows the actual turn rate, not K·δ, and the heading is the
+    one of the capped 50-substep RK4 run to RK4 accuracy."""
+    from workbench.identification.models.structures import (NonlinearSecondOrderModel, _rate_bound,
+                                                            nonlinear_second_heading)
+    from workbench.identification.models.response import hold_corrected
+
+    t = np.arange(3001) * 0.1
+    rudder = np.deg2rad(20.0) * np.sign(np.sin(2 * np.pi * t / 60.0)) * (1 - np.exp(-t / 3.0))
+    model = NonlinearSecondOrderModel(K=4.6, T1=2120.0, T2=6.06, T3=3.77, n3=1.586e5, rudder_offset=0.001)
+    r_bound = 1.0  # the old bound: |K|·max|δ| > 1 rad/s, clipped
+    assert model.substeps(0.1, r_bound) == 50
+    assert model.substeps(0.1, _rate_bound(1.0, model.n3, model.K, rudder, model.rudder_offset, 0.0)) == 1
+    fine = nonlinear_second_heading(hold_corrected(rudder), 0.1, model.K, model.T1, model.T2, model.T3, model.n3,
+                                    model.rudder_offset, 0.0, 0.0, 0.0, substeps=50)
+    auto = model.heading(t, rudder, 0.0, 0.0, 0.0)
+    assert np.max(np.abs(auto - fine)) < 1e-7 * np.ptp(fine)
+    assert np.max(np.abs(np.gradient(fine, 0.1))) < 0.03  # the cubic holds the turn near 0.022 rad/s

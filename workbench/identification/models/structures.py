@@ -120,12 +120,12 @@ def _steady_rate(a1: float, a3: float, drive: float) -> float:
     return r
 
 
-def _rate_bound(a1: float, a3: float, gain: float, model, rudder: np.ndarray, r0: float) -> float:
+def _rate_bound(a1: float, a3: float, gain: float, rudder: np.ndarray, offset: float, r0: float) -> float:
     """A bound of |r| for the nonlinear models' RK4 step count, at most 1 rad/s: |r0| plus the steady
     rate of ``a1·r + a3·r³ = |gain|·(max |δ| + |δ0|)`` (the cubic, where it damps, caps the turn: a
     linearisation with a huge K, whose turn the cubic alone limits, would otherwise ask for the most
     substeps on every run)."""
-    drive = abs(gain) * (float(np.max(np.abs(rudder))) + abs(model.rudder_offset))
+    drive = abs(gain) * (float(np.max(np.abs(rudder))) + abs(offset))
     r_max = abs(r0) + _steady_rate(a1, a3, drive)
     return min(r_max, 1.0) if math.isfinite(r_max) else 1.0
 
@@ -262,7 +262,7 @@ class NonlinearModel:
         rudder = np.asarray(rudder, dtype=float)
         bound = r_max is None
         if bound:
-            r_max = _rate_bound(self.n1_over_T, self.n3_over_T, self.K_over_T, self, rudder, r0)
+            r_max = _rate_bound(self.n1_over_T, self.n3_over_T, self.K_over_T, rudder, self.rudder_offset, r0)
         steps = self.substeps(h, r_max)
 
         def run(steps):
@@ -364,7 +364,7 @@ class NonlinearSecondOrderModel(_Eq1Parameters):
         rudder = np.asarray(rudder, dtype=float)
         bound = r_max is None
         if bound:
-            r_max = _rate_bound(1.0, self.n3, self.K, self, rudder, r0)
+            r_max = _rate_bound(1.0, self.n3, self.K, rudder, self.rudder_offset, r0)
         steps = self.substeps(h, r_max)
         # the samples pre-corrected as for the linear models (their piecewise-linear interpolant
         # integrates like the smooth rudder), so that at n3 = 0 this is Eq. 1 to RK4's O(Δt⁴)
