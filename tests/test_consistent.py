@@ -64,3 +64,16 @@ def test_iv_is_consistent_where_least_squares_is_biased():
     assert ls_error > 3 * abs(iv.T1 / PATROL.T1 - 1)
     lo, hi = iv.ci95["K"]
     assert lo < PATROL.K < hi
+
+
+def test_in_place_least_squares_equals_numpy_lstsq_also_rank_deficient():
+    from workbench.identification.regression.consistent import _lstsq_in_place
+
+    rng = np.random.default_rng(3)
+    A = rng.standard_normal((500, 6))
+    A[:, 5] = A[:, 4] * (1 + 1e-14)  # numerically rank 5: the singular-value cut decides
+    y = rng.standard_normal(500)
+    for matrix in (A, A[:, :5]):
+        expected = np.linalg.lstsq(matrix, y, rcond=1e-10)[0]
+        got = _lstsq_in_place(np.asfortranarray(matrix), y, rcond=1e-10)
+        assert np.allclose(got, expected, rtol=1e-12, atol=1e-14 * np.max(np.abs(expected)))

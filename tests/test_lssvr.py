@@ -133,3 +133,12 @@ def test_bad_C():
     X, y, _ = _small_problem()
     with pytest.raises(ValueError, match="C must be"):
         LSSVR(-1.0).fit(X, y)
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 10, 1000, 1001])
+def test_single_partition_median_equals_numpy_median(n):
+    from workbench.identification.regression.lssvr import _median
+
+    rng = np.random.default_rng(n)
+    for a in (rng.standard_normal(n), np.round(rng.standard_normal(n), 1), np.abs(rng.standard_normal(n))):
+        assert _median(a.copy()) == np.median(a)  # exact: the same two order statistics, the same mean
