@@ -168,7 +168,7 @@ def gram(Z: np.ndarray, w: np.ndarray | None = None, block: int = 8192) -> np.nd
     return G
 
 
-def gram_rows(Zt: np.ndarray, w: np.ndarray | None = None, block: int = 16384) -> tuple[np.ndarray, np.ndarray]:
+def gram_rows(Zt: np.ndarray, w: np.ndarray | None = None, block: int = 8192) -> tuple[np.ndarray, np.ndarray]:
     """(Zt·Ztᵀ, Zt's row sums), or with the weights w on every column of Zt (Zt·diag(w)·Ztᵀ, Zt·w),
     accumulated over blocks of columns: the weighted block, still in cache, gives both."""
     G = np.zeros((Zt.shape[0], Zt.shape[0]))
