@@ -257,7 +257,12 @@ def adaptive_weights(e, T: float | None = None) -> np.ndarray:
     T = pseudo_median_scale(a) if T is None else T
     if T <= 0:
         return np.ones_like(a)
-    return 2.0 / (1.0 + np.exp(np.minimum(a / T, 700.0)))
+    # 2/(1 + exp(min(|e|/T', 700))) in place: one array for a reweighting pass, not five
+    a /= T
+    np.minimum(a, 700.0, out=a)
+    np.exp(a, out=a)
+    a += 1.0
+    return np.divide(2.0, a, out=a)
 
 
 class LSSVR:
@@ -347,7 +352,8 @@ class RWLSSVR(LSSVR):
         for n_iter in range(1, self.max_iter + 1):
             abs_e = np.abs(e)
             # T' (Eq. 27) is a statistic of the kept samples only
-            w = mask * adaptive_weights(abs_e, None if all_in else pseudo_median_scale(abs_e[inliers]))
+            w = adaptive_weights(abs_e, None if all_in else pseudo_median_scale(abs_e[inliers]))
+            w *= mask
             W_new, b, e = std.solve(self.C, w)
             change = np.linalg.norm(W_new - W) / max(np.linalg.norm(W_new), 1e-300)
             W = W_new
