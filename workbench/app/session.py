@@ -114,6 +114,7 @@ class Session:
         self.stale: set = set()  # views not yet drawn since the loop moved or a control changed
         self._last_advance = None
         self.pacing = Pacer(self.dt, self.tick_s)  # steps owed to wall time; the tick period under load
+        self.page.on_tab_shown = self.redraw
         self._thread = threading.Thread(target=self._loop, daemon=True, name=f"workbench-session-{client.client_id}")
         self._show_poles(self.params)
         self._show_eso()
@@ -186,6 +187,12 @@ class Session:
         """Push the next update now, every view (called after a control changed the system)."""
         self.urgent = True
         self.changed_tick = self.ticks
+        self._wake.set()
+
+    def redraw(self) -> None:
+        """Push every view now, without holding the 3D view as a control change does (the page
+        shows another chart tab, whose charts were not fed while hidden)."""
+        self.urgent = True
         self._wake.set()
 
     def mark_stale(self) -> None:

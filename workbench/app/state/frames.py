@@ -114,10 +114,12 @@ def build_frame(session, s) -> Frame:
         session.mark_stale()
     n, idx = live.window_index(s.window_s, session.page.plots.max_points)
     every = max(1, round(session.push_hz / EKF_HZ))
-    charts_stale = bool(session.stale & {"plots", "observer"})
+    # The charts of a chart tab the page does not show stay stale, and are drawn once it is shown.
+    motion, estimates = session.page.tab_shown("Motion"), session.page.tab_shown("Estimates")
+    charts_stale = ("plots" in session.stale and motion) or ("observer" in session.stale and estimates)
     extra = live.ekf_columns(n, session.ticks, every) if s.show_ekf and n > 10 and charts_stale else {}
     window = None
-    if "plots" in session.stale:
+    if "plots" in session.stale and motion:
         window = live.window(s.window_s, session.page.plots.max_points, extra, keys=session.page.plots.keys)
         session.stale.discard("plots")
     scene = None
@@ -145,7 +147,7 @@ def build_frame(session, s) -> Frame:
             status += " · rudder at its rate limit"
         gear = gear_text(saturated, rate_limited, s.limits())
     observer = None
-    if "observer" in session.stale and (urgent or due(session.ticks, OBSERVER_HZ, session.push_hz)):
+    if "observer" in session.stale and estimates and (urgent or due(session.ticks, OBSERVER_HZ, session.push_hz)):
         session.stale.discard("observer")  # (4 charts: the push's largest part)
         span = s.window_s
         if session.observer_detail and s.eso_bandwidth_mode:

@@ -53,6 +53,30 @@ VIEWPORT_JS = r"""
 })();
 """
 
+#: Reports the labels of the selected tabs ("Motion|Run") to the hidden text handle whose uuid
+#: replaces UUID whenever they change: viser does not tell the server which tab is shown, and a
+#: chart in a tab that is not shown need not be fed (the browser does not draw it either).
+#: DOM changes are looked at at most every 50 ms, and only a changed set is sent.
+SHOWN_TABS_JS = r"""
+(() => {
+  let last = null, timer = null;
+  const report = () => {
+    timer = null;
+    const m = window.__viserMutable;
+    if (!m || !m.sendMessage) { timer = setTimeout(report, 250); return; }
+    const shown = [...document.querySelectorAll('[role=tab][aria-selected=true]')]
+      .map((e) => e.textContent.trim()).join('|');
+    if (shown === last) return;
+    last = shown;
+    m.sendMessage({type: "GuiUpdateMessage", uuid: "UUID", updates: {value: shown}});
+  };
+  const later = () => { if (timer === null) timer = setTimeout(report, 50); };
+  new MutationObserver(later).observe(document.body, {subtree: true, childList: true, attributes: true,
+                                                       attributeFilter: ['aria-selected']});
+  later();
+})();
+"""
+
 #: In the narrow layout (:func:`layout_for`: below 1120 px) the chart panel is about 310 px
 #: wide, and its five tabs at viser's padding need 318: the last wrapped onto a second row.
 #: Half the side padding keeps every tab row on one line (265 px) without smaller text.
@@ -92,6 +116,16 @@ def layout_for(width: int, height: int) -> Layout:
     return Layout(int(chart), int(control), round(scale, 2))
 
 
+def parse_shown_tabs(text) -> frozenset | None:
+    """The chart panel's tab that is shown, as a one-name set, from the page's report of its selected
+    tabs ("Motion|Run"); None when the report names none of :data:`CHART_TABS` (not reported yet,
+    or the panel is not on the page): then every tab counts as shown."""
+    if not isinstance(text, str):
+        return None
+    shown = frozenset(text.split("|")) & frozenset(CHART_TABS)
+    return shown or None
+
+
 def parse_viewport(text) -> tuple[int, int] | None:
     """(width, height) from the page's "WxH" report, or None for anything else (never raises)."""
     match = re.fullmatch(r"(\d{2,5})x(\d{2,5})", text) if isinstance(text, str) else None
@@ -107,6 +141,7 @@ class ChartPanel:
     tabs: dict  # tab label → tab handle (a container for ``with``)
     viewport: object = None  # hidden text handle the page reports its size to
     layout: Layout | None = None  # the layout applied last
+    shown: object = None  # hidden text handle the page reports its selected tabs to
 
     def apply(self, gui, layout: Layout) -> bool:
         """Set the panel widths of ``layout``; False when it is the one already shown."""
@@ -127,10 +162,12 @@ def configure_page(client: viser.ClientHandle) -> ChartPanel:
     gui.main_panel.dock_right()
     gui.main_panel.set_width(CONTROL_PANEL_PX)
     viewport = gui.add_text("viewport", initial_value="", visible=False)
+    shown = gui.add_text("shown tabs", initial_value="", visible=False)
     panel = gui.add_panel()
     tabs = {name: panel.add_tab(name) for name in CHART_TABS}
     panel.dock_left()
     panel.set_width(CHART_PANEL_PX)
     run_script(client, VIEWPORT_JS.replace("UUID", viewport._impl.uuid))
     run_script(client, NARROW_TABS_JS.replace("NARROW_PX", str(NARROW_BELOW_PX - 1)))
-    return ChartPanel(panel, tabs, viewport, Layout(CHART_PANEL_PX, CONTROL_PANEL_PX, 1.0))
+    run_script(client, SHOWN_TABS_JS.replace("UUID", shown._impl.uuid))
+    return ChartPanel(panel, tabs, viewport, Layout(CHART_PANEL_PX, CONTROL_PANEL_PX, 1.0), shown)

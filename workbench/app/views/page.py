@@ -14,7 +14,7 @@ import viser
 from workbench.ship import autopilot as ap
 from workbench.ship.fleet import Vessel
 from workbench.ship.model import format_poles
-from workbench.app.views.layout import configure_page, layout_for, parse_viewport
+from workbench.app.views.layout import configure_page, layout_for, parse_shown_tabs, parse_viewport
 from workbench.app.views.manoeuvre import ManoeuvreView
 from workbench.app.controls.steering import nondimensional_text
 from workbench.app.views.observer import ObserverView
@@ -50,8 +50,12 @@ class Page:
         self._warning = ""
         self._teach = None  # (params, vessel) the teaching views should show next
         self._layout = None  # a Layout the page's size asks for, applied by the next push
+        self._shown_tabs = None  # the chart panel's tab the page shows (None: not reported, all count)
+        self.on_tab_shown = None  # called (any thread) when the page shows another chart tab
         if self.layout.viewport is not None:
             self.layout.viewport.on_update(lambda _: self._on_viewport())
+        if self.layout.shown is not None:
+            self.layout.shown.on_update(lambda _: self._on_shown_tabs())
 
     @property
     def vessel_shown(self) -> Vessel:
@@ -90,6 +94,20 @@ class Page:
         size = parse_viewport(self.layout.viewport.value)
         if size is not None:
             self._layout = layout_for(*size)
+
+    def _on_shown_tabs(self) -> None:
+        """The page reported its selected tabs (any thread): a chart tab just shown is drawn at once."""
+        shown = parse_shown_tabs(self.layout.shown.value)
+        if shown != self._shown_tabs:
+            self._shown_tabs = shown
+            if self.on_tab_shown is not None:
+                self.on_tab_shown()
+
+    def tab_shown(self, name: str) -> bool:
+        """Whether the chart panel's tab ``name`` is on screen (True until the page says which is):
+        the charts of a tab not shown are not fed, the browser would not draw them anyway."""
+        shown = self._shown_tabs
+        return shown is None or name in shown
 
     def charts(self) -> list:
         """Every chart of the chart panel."""
