@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 import viser
 import viser.transforms as tf
+from viser import _messages
 
 from workbench.ship.fleet import Look, Vessel
 from workbench.app.state.track import Track
@@ -102,6 +103,10 @@ def _yaw_wxyz(angle: float) -> tuple:
     return (float(np.cos(angle / 2)), 0.0, 0.0, float(np.sin(angle / 2)))
 
 
+#: The message each pose property of a scene node is sent as.
+_POSE_MESSAGES = {"position": _messages.SetPositionMessage, "wxyz": _messages.SetOrientationMessage}
+
+
 class ChangedWrites:
     """Property writes to viser handles, made only when the value differs from the one last
     written through here. Each write is one message, and the browser's sender pays per message,
@@ -118,7 +123,15 @@ class ChangedWrites:
         key = (id(handle), name)
         if self.enabled and key in self._last and self._last[key] == value:
             return False
-        setattr(handle, name, value)
+        make = _POSE_MESSAGES.get(name)
+        impl = getattr(handle, "_impl", None)
+        if make is not None and impl is not None:
+            # viser's pose setters cast, compare (np.allclose) and copy again what is already a
+            # tuple of floats known to differ: a fifth of the scene's time. Same state, same message.
+            getattr(impl, name)[:] = value
+            impl.api._queue_scene_message(make(impl.name, value))
+        else:
+            setattr(handle, name, value)
         self._last[key] = value
         return True
 
@@ -301,8 +314,7 @@ class VesselScene:
             self._orbit = fitted_orbit(self.look.length_m, getattr(camera, "fov", np.nan),
                                        getattr(camera, "image_width", 0) / max(getattr(camera, "image_height", 0), 1))
         target = camera_target(self.look.length_m, self.position)
-        camera.position = target + self._orbit  # moves the target along by the same offset ...
-        camera.look_at = target  # ... which is then set exactly
+        move_camera(camera, target + self._orbit, target)
         self._sent_target = target
         self._sent_positions = (self._sent_positions + [target + self._orbit])[-SENT_KEPT:]
 
@@ -373,6 +385,26 @@ def framed_orbit(orbit, length_m: float) -> np.ndarray:
 def camera_target(length_m: float, ship=(0.0, 0.0)) -> np.ndarray:
     """The point (x, y, z), m, the camera looks at for a ship at ``ship`` (east, north, m)."""
     return np.array([float(ship[0]) + CAMERA_TARGET_OFFSET * length_m, float(ship[1]), 0.0])
+
+
+def move_camera(camera, position, look_at) -> None:
+    """Put ``camera`` at ``position`` looking at ``look_at`` (m): the two messages viser's setters
+    send (position, then look-at), without their work per follow step (an orientation from
+    rotation matrices, recomputed by the browser anyway, which reports the pose back).
+    A camera that is not viser's (no ``_state``) gets its attributes set."""
+    position = tuple(float(v) for v in position)
+    look_at = tuple(float(v) for v in look_at)
+    state = getattr(camera, "_state", None)
+    if state is None:
+        camera.position, camera.look_at = position, look_at
+        return
+    if not all(np.isfinite(position + look_at)) or position == look_at:
+        raise ValueError(f"camera position {position} and look-at {look_at} must be finite and apart")
+    state.position, state.look_at = np.array(position), np.array(look_at)
+    send = state.client._websock_connection.queue_message
+    send(_messages.SetCameraPositionMessage(position))
+    send(_messages.SetCameraLookAtMessage(look_at))
+    state.update_timestamp = time.time()
 
 
 def reset_camera(client: viser.ClientHandle, look: Look, target=(0.0, 0.0)) -> None:
