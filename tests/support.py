@@ -36,6 +36,7 @@ class FakeClient(types.SimpleNamespace):
     def __init__(self, server):
         super().__init__(gui=server.gui, scene=server.scene, client_id=0, camera=None, downloads=[])
         self.atomic = server.atomic
+        self.flush = server.flush
 
     def send_file_download(self, name, content, save_immediately=False):
         self.downloads.append((name, content))

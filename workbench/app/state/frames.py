@@ -64,6 +64,7 @@ class Frame:
     manoeuvre: object = None  # ManoeuvreReport of the running manoeuvre, or None: not this tick
     params: object = None  # NomotoParams of the plant now (the ESO's disturbance is read with them)
     sweep: object = None  # a finished ω0 sweep (Omega0Sweep) to draw, or None
+    urgent: bool = False  # the first frame, or one after a control change: sent without viser's window delay
 
 
 def status_markdown(sim_t: float, state: str, warp: float, history, record, dt: float) -> str:
@@ -157,7 +158,7 @@ def build_frame(session, s) -> Frame:
         manoeuvre = live_measures(session)
     return Frame(window, s.window_s, session.vessel, scene, status, job, observer,
                  s.omega0 if s.eso_bandwidth_mode else None, session.observer_detail, session.warning_text(),
-                 gear, manoeuvre, params=live.plant, sweep=_take_sweep(session))
+                 gear, manoeuvre, params=live.plant, sweep=_take_sweep(session), urgent=urgent)
 
 
 def _take_sweep(session):

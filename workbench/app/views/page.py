@@ -71,9 +71,15 @@ class Page:
         One tick's GUI updates leave as one batch: viser wakes its sender once per batch instead
         of once per property (a cross-thread wake-up each, a tenth of the server's time at 25
         pushes a second), and a batch of GUI updates only is applied by the browser on arrival.
+        An urgent frame (after a control change) is flushed at once.
         """
         with self.client.atomic():
-            return self._push(frame)
+            outcome = self._push(frame)
+        if frame.urgent:
+            # viser holds a batch that follows another within 1/60 s (its message window, spent
+            # e.g. on the slider's own echo): the frame that shows a control's effect leaves now.
+            self.client.flush()
+        return outcome
 
     def push_scene(self, frame: Frame) -> None:
         """Pose the ship, its marks and the camera from ``frame`` (which must carry a scene)."""
