@@ -34,9 +34,17 @@ def _run(page, session, scenario: str, name: str, warp: float):
     type_value(page, session.controls.warp, warp)
     open_tab(page, "Ship")
     view = session.page.manoeuvre_view
-    wait_for(lambda: view.report is not None and view.report.done and view.report.name == name, 120)
-    open_tab(page, "Run")
-    page.get_by_role("button", name="Pause").click()
+
+    def measured_then_paused() -> bool:
+        # Paused from the server side the moment the measures are done: a click through the page
+        # lands seconds later on a loaded machine, hundreds of simulated seconds on at this warp,
+        # and the truth below is read from the plot history, which keeps only its window.
+        if view.report is not None and view.report.done and view.report.name == name:
+            session.pause()
+            return True
+        return False
+
+    wait_for(measured_then_paused, 120)
     wait_for(lambda: not session.running, 15)
     duration = manoeuvres.duration_for(name, session.params)
     with session.lock:
