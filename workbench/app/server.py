@@ -44,6 +44,8 @@ from workbench.app.session import Session
 from workbench.app.state import unsaved
 from workbench.app.state.classroom import start_lines as classroom_start_lines
 from workbench.app.state.recording import recover_unsaved
+# (the pin lives beside the identification job's window, which lifts it while a job runs)
+from workbench.app.state.process_settings import pin_mmap_threshold
 from workbench.data.logio import write_log_csv
 from workbench.ship.fleet import vessel_named
 
@@ -73,26 +75,6 @@ def save_recording(session: Session, directory: Path | None) -> Path | None:
     print(f"Nomoto Workbench: tab {session.client_id} closed; its recording "
           f"({len(log)} samples) is in {path}", flush=True)
     return path
-
-
-#: glibc's ``M_MMAP_THRESHOLD`` (mallopt parameter −3), and the size it is pinned to.
-_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES = -3, 256 * 1024
-
-
-def pin_mmap_threshold() -> bool:
-    """Serve every allocation over 256 KB from its own mapping, returned to the OS when freed.
-
-    By default glibc raises this threshold to the size of each large block
-    freed (up to 32 MB), so after a tab's first columns and log copies are
-    freed the next ones come from the heap, which fragments and cannot be
-    trimmed: ten 3-minute tabs at 50× left the server 275 MB above idle a
-    minute after they closed, with no session or array alive. Pinned, the
-    same left it within a few MB. False where this is not glibc.
-    """
-    try:
-        return bool(ctypes.CDLL("libc.so.6").mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES))
-    except (OSError, AttributeError):
-        return False
 
 
 def give_memory_back() -> None:

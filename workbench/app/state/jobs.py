@@ -9,7 +9,9 @@ the metrics of Eq. 32–33 and the results table) and posts an
 never wait for it. The session's loop is the only writer of the status
 line, and it reads the job through :meth:`IdentifyJob.poll`, which
 returns "working" or the finished outcome (once) from one locked state,
-so a late "Working…" can never overwrite "Done".
+so a late "Working…" can never overwrite "Done". While it computes, the
+process's heap and BLAS settings suit one large job
+(:func:`~workbench.app.state.process_settings.job_window`).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from dataclasses import asdict, dataclass
 from workbench.errors import WorkbenchError
 from workbench.identification import identify
 from workbench.app.state import results
+from workbench.app.state.process_settings import job_window
 from workbench.app.state.text import escape_markdown
 
 
@@ -114,6 +117,12 @@ class IdentifyJob:
             return True
 
     def _run(self, request: Request, work) -> None:
+        # Heap blocks and one BLAS thread while the job computes: the server's pinned mmap
+        # threshold otherwise costs a 2 h job ~2 s of page faults (process_settings).
+        with job_window():
+            self._compute(request, work)
+
+    def _compute(self, request: Request, work) -> None:
         fields: dict = {}
         try:
             fields = work(request)
