@@ -192,7 +192,9 @@ def test_tabs_are_independent_and_closing_one_mid_identification_is_harmless(chr
     page_a.close()
     wait_for(lambda: session_a not in workbench_server.workbench_sessions.values(), 20)
     wait_for(lambda: not session_a.job.running, 60)  # the job ends; nothing waits on the closed tab
-    # ... and what tab A recorded is on disk, readable as a log.
+    # ... and what tab A recorded is on disk, readable as a log (the save follows the tab's removal,
+    # and a short job can end before it).
+    wait_for(lambda: session_a.saved is not None, 30)
     saved = list(workbench_server.workbench_recordings.glob(f"*_tab{session_a.client_id}.csv"))
     assert len(saved) == 1 and session_a.saved[0] == saved[0]
     assert len(read_log_csv(saved[0])) == session_a.saved[1] >= 20_000
