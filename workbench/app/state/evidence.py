@@ -28,6 +28,7 @@ import numpy as np
 
 from workbench.errors import WorkbenchError
 from workbench.app.state.text import escape_markdown
+from workbench.app.state.process_settings import job_window
 
 #: Sensor seeds of the coverage runs start here (the live recording draws block 0 upwards).
 COVERAGE_SEED = 10_000
@@ -88,7 +89,8 @@ class EvidenceJob:
     def _run(self, kind: str, work) -> None:
         fields: dict = {}
         try:
-            data, markdown = work(self._progress)
+            with job_window():  # the Identify job's heap and BLAS settings: these are identifications too
+                data, markdown = work(self._progress)
             fields = {"data": data, "markdown": markdown}
         except _Cancelled:
             pass
