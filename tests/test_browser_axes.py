@@ -48,7 +48,10 @@ def _observer_lesson(page, session) -> None:
     open_tab(page, "Estimates")
 
 
-def test_every_estimates_chart_labels_at_least_three_values(page_720):
+def test_the_observer_lessons_estimates_and_omega0_curve_axes_read_cleanly(page_720):
+    """One observer lesson (the costly part: 70 s simulated at warp 20) serves both checks, in the order
+    a student meets them: every Estimates chart labels at least three values, then the ω0 tuning
+    curve's axes show whole decades that fit."""
     page, session = page_720
     _observer_lesson(page, session)
     charts = session.page.observer.charts
@@ -65,10 +68,7 @@ def test_every_estimates_chart_labels_at_least_three_values(page_720):
         # three labels, all different ("0, 0, −0" is no axis).
         assert len(values) >= 3 and len(set(values)) == len(values), (name, shown)
 
-
-def test_the_omega0_curve_axes_show_decades_that_fit(page_720):
-    page, session = page_720
-    _observer_lesson(page, session)
+    # The ω0 tuning curve, swept over the same lesson's plotted window.
     page.get_by_role("button", name="Sweep ω0 over the plotted window").click()
     page.get_by_text("ω0 tuning curve").first.wait_for(timeout=30000)
     curve = session.page.tuning.chart

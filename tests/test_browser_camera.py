@@ -121,10 +121,11 @@ def test_the_ship_stays_framed_through_a_limit_cycle_a_long_run_and_identify(pag
     session.configure(warp=200.0)
     advance_by(session, 2000.0)
     assert_framed(session, "limit cycle")
-    # A long run at warp 200 with the preset's gain (tens of kilometres sailed).
+    # A long run at warp 200 with the preset's gain: with the limit cycle's 2000 s, 4000 s at 7.7 m/s,
+    # some 30 km (about 190 lengths) from the origin; a longer run (it was 4000 s) only adds wall time.
     type_value(page, session.controls.vessel["k_p"], CARGO.k_p)
     resume(page, session)
-    advance_by(session, 4000.0)
+    advance_by(session, 2000.0)
     assert_framed(session, "long run at warp 200")
     # Identify while the ship sails on at warp 200.
     resume(page, session)
@@ -138,7 +139,7 @@ def test_the_ship_stays_framed_through_a_limit_cycle_a_long_run_and_identify(pag
 def test_the_ship_stays_framed_after_a_scenario_and_a_vessel_switch(page_720):
     page, session = page_720
     session.configure(warp=200.0)
-    advance_by(session, 2000.0)  # far from the origin the next ship starts at
+    advance_by(session, 1000.0)  # far from the origin the next ship starts at: ~7.7 km, ~48 lengths
     session.controls.scenario.value = "observer lag vs noise"  # the dropdown, set as the page would
     open_tab(page, "Run")
     page.get_by_role("button", name="Set up / reset to scenario").click()
@@ -195,6 +196,8 @@ def test_the_ship_stays_framed_in_the_narrowest_and_the_widest_layout(page_720, 
     page.set_viewport_size({"width": size[0], "height": size[1]})
     wait_for(lambda: session.page.layout.layout == layout_for(*size), 20)
     session.configure(warp=200.0)
-    advance_by(session, 1500.0)
+    # 750 s at warp 200 (was 1500 s): the ship sails ~5.8 km, some 36 lengths, so the follow camera
+    # has had to track it well out of the view it started with.
+    advance_by(session, 750.0)
     assert_framed(session, f"warp 200 at {size[0]}×{size[1]}")
     page.set_viewport_size({"width": 1280, "height": 720})

@@ -2,7 +2,7 @@
 
 A real server with 20 raw viser clients, each a full session reading every
 push (what a browser gets, without the rendering), streaming at the cargo
-ship's default 50× for half a minute. Truths: wall time × warp (each tab's
+ship's default 50× for a quarter of a minute. Truths: wall time × warp (each tab's
 simulated time must reach 0.95 of it), and each tab's own step count (its
 log must hold every sample its simulator made, memory and disk together).
 """
@@ -19,7 +19,12 @@ from workbench.app.server import serve, shutdown
 from workbench.bench.browser import wait_for
 
 TABS = 20
-STREAM_S = 30.0
+#: Wall time the tabs stream for (30 s before). A tab's clock moves once a tick, so each end of the window
+#: can lag by one tick (1/15 s, stretched 2-3x by the governor under this load): ≲ 3 % of 15 s for both ends
+#: together, when the clocks are not read in step, against the 5 % the check allows. No other check depends
+#: on the length: 15 s at 50x is ~37 500 samples a tab, far below the 450 000 the log keeps in memory, so
+#: neither length reached the disk spill.
+STREAM_S = 15.0
 
 
 def read_everything(client: RawClient, received: list, index: int) -> None:
