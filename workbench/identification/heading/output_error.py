@@ -172,7 +172,9 @@ def _search(D: LogData, options, c0, starts, cap):
         # no rudder noise in the input: c = 1 a priori; keep a c < 1 only if it lowers the innovations
         # (not on noise-free data, whose residual is the simulation's own error: a c < 1 lowers it
         # further at the cost of a hundred full-length iterations, and moves no parameter)
-        cost = {cc: float(np.sum(prob.solve(T1, T2, cc)[1] ** 2)) for cc in (1.0, 0.999, 0.99, 0.9)}
+        # at c = 1 the innovations are the final search's own residual (MINPACK returns it at x)
+        cost = {1.0: float(final.fun @ final.fun)}
+        cost.update({cc: float(np.dot(r, r)) for cc in (0.999, 0.99, 0.9) for r in [prob.solve(T1, T2, cc)[1]]})
         c_best = min(cost, key=cost.get)
         if c_best < 1.0:
             final = refine(prob, prob.pack(T1, T2, c_best, cap), 200, True)
