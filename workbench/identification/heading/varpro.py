@@ -83,19 +83,12 @@ class HeadingProblem:
             m.append(lfilter([beta, 1.0 - a - beta], [1.0, -a], wd))
         gap = T1 - T2
         cw = np.empty((self.psi.size, 6), order="F")
-        # written into the columns in place (no whole-length temporaries; the same sums)
-        np.multiply(m[0], T1 * T1 / gap, out=cw[:, 0])
-        cw[:, 0] -= m[1] * (T2 * T2 / gap)
-        np.subtract(wI, cw[:, 0], out=cw[:, 0])
-        np.multiply(m[0], T1 / gap, out=cw[:, 1])
-        cw[:, 1] -= m[1] * (T2 / gap)
+        cw[:, 0] = wI - (T1 * T1 * m[0] - T2 * T2 * m[1]) / gap
+        cw[:, 1] = (T1 * m[0] - T2 * m[1]) / gap
         cw[:, 2] = wt
         cw[:, 3] = w1
-        for k, T in ((4, T1), (5, T2)):
-            np.multiply(self.t, -1.0 / T, out=cw[:, k])
-            np.exp(cw[:, k], out=cw[:, k])
-            if c < 1.0:
-                cw[:, k] = whiten(cw[:, k], c)
+        cw[:, 4] = whiten(np.exp(-self.t / T1), c)
+        cw[:, 5] = whiten(np.exp(-self.t / T2), c)
         return cw
 
     def solve(self, T1, T2, c):
@@ -104,8 +97,12 @@ class HeadingProblem:
         cw = self.whitened_columns(T1, T2, c)
         if self.state is not None:
             return self._solve_with_state(T1, T2, yw, cw)
-        beta = scaled_lstsq(cw, yw)
-        return beta, yw - cw @ beta
+        scale = np.linalg.norm(cw, axis=0)
+        scale[scale == 0] = 1.0
+        cw /= scale
+        beta = lstsq_refined(cw, yw)
+        resid = yw - cw @ beta
+        return beta / scale, resid
 
     def _solve_with_state(self, T1, T2, yw, cw):
         """β with ψ(0), r(0), r'(0) fixed at the measured state: three linear constraints on β.
@@ -152,22 +149,3 @@ def lstsq_refined(A, y):
     beta = cho_solve(factor, A.T @ y, check_finite=False)
     r = y - A @ beta
     return beta + cho_solve(factor, A.T @ r, check_finite=False)
-
-
-def scaled_lstsq(A, y):
-    """:func:`lstsq_refined` of A with its columns normalised, the solution in A's own units.
-
-    The same normal equations, with the column norms read off the Gram matrix's diagonal and
-    applied to the 6×6 system and the short vectors rather than to A itself: two passes over
-    the whole columns fewer per trial. Falls back to an SVD solve if the Gram matrix is singular.
-    """
-    G = A.T @ A
-    scale = np.sqrt(np.diag(G))
-    scale[~(scale > 0)] = 1.0
-    try:
-        factor = cho_factor(G / np.outer(scale, scale), check_finite=False)
-    except (np.linalg.LinAlgError, ValueError):
-        return np.linalg.lstsq(A / scale, y, rcond=1e-13)[0] / scale
-    z = cho_solve(factor, (A.T @ y) / scale, check_finite=False)
-    r = y - A @ (z / scale)
-    return (z + cho_solve(factor, (A.T @ r) / scale, check_finite=False)) / scale

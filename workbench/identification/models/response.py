@@ -63,9 +63,10 @@ def pole_filter(u: np.ndarray, a: float, h: float) -> np.ndarray:
         E2 = (np.expm1(x) - x) / (x * x)
     b_new = h * E2          # weight of u[k+1]
     b_old = h * (E1 - E2)   # weight of u[k]
-    # lfilter would start with y_0 = b_new·u_0; the response from rest has y_0 = 0, so the filter
-    # state cancels that start (cheaper than subtracting its free decay b_new·u_0·φ^k afterwards)
-    return lfilter([b_new, b_old], [1.0, -phi], u, zi=[-b_new * u[0]])[0]
+    # lfilter starts with y_0 = b_new·u_0; the response from rest has y_0 = 0, so remove that start
+    y = lfilter([b_new, b_old], [1.0, -phi], u)
+    with np.errstate(over="ignore"):
+        return y - b_new * u[0] * phi ** np.arange(u.size)
 
 
 def hold_corrected(delta: np.ndarray) -> np.ndarray:
