@@ -22,6 +22,7 @@ from workbench.studies import batch, cluster, compare  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 RTOL = 1e-9
+PERCENT_ATOL = 1e-9
 
 
 def assert_same(a, b, where="result"):
@@ -36,7 +37,11 @@ def assert_same(a, b, where="result"):
         for i, (x, y) in enumerate(zip(a, b)):
             assert_same(x, y, f"{where}[{i}]")
     elif isinstance(a, float) and not isinstance(b, bool):
-        assert isinstance(b, (int, float)) and math.isclose(a, b, rel_tol=RTOL, abs_tol=1e-300), (where, a, b)
+        # Dask's workers run BLAS on one thread, this process on several: a sum taken in another
+        # order. That moves a noise-free bias of ~1e-8 % in its fifth digit — rounding of the
+        # parameter at 1e-13 — so percentages also pass within 1e-9 percentage points.
+        floor = PERCENT_ATOL if "_percent" in where else 1e-300
+        assert isinstance(b, (int, float)) and math.isclose(a, b, rel_tol=RTOL, abs_tol=floor), (where, a, b)
     else:
         assert a == b, (where, a, b)
 

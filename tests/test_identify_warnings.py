@@ -19,8 +19,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_numpy_warnings_of_a_successful_fit_are_in_the_results_warnings(tmp_path):
-    path = tmp_path / "case162.csv"
-    path.write_bytes(case(162)[0])
+    # A hostile log whose fit succeeds while numpy warns (a division by zero on the way); the
+    # Norrbin loops run on Python floats, so their overflows no longer warn and case 162 is quiet.
+    path = tmp_path / "case38-gentle.csv"
+    path.write_bytes(case(38, gentle=True)[0])
     done = subprocess.run([sys.executable, "-m", "workbench", "identify", str(path), "--json"], cwd=ROOT,
                           env=dict(os.environ, PYTHONPATH=str(ROOT)), capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]

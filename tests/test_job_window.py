@@ -1,6 +1,6 @@
 """The identification job's window: heap blocks and one OpenBLAS thread while it runs, the server's pin after.
 
-Truths: the kernel's count of this thread's minor page faults
+Truths: the kernel's count of a fresh interpreter's minor page faults
 (``/proc/thread-self/stat``; a freshly mapped block faults in every page it
 writes, a block reused from the heap none), OpenBLAS's own thread count, and
 ``identify`` called directly on the same log (the command line's path).
@@ -8,14 +8,18 @@ writes, a block reused from the heap none), OpenBLAS's own thread count, and
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
 import threading
+from pathlib import Path
 
-import numpy as np
 import pytest
 
 from workbench.app.state import jobs, process_settings
 from workbench.bench.browser import wait_for
-from workbench.app.state.process_settings import job_window, job_window_open, pin_mmap_threshold
+from workbench.app.state.process_settings import job_window, job_window_open
 from workbench.experiments import excitation
 from workbench.identification import IdentifyOptions, identify
 from workbench.simulation import run as simulation
@@ -24,6 +28,7 @@ from workbench.ship.vessels import CARGO
 BLOCK_SAMPLES = 375_000  # 3 MB of float64: over the pinned 256 KB, under numpy's 4 MB huge-page advice
 ROUNDS = 20
 PAGES_PER_BLOCK = BLOCK_SAMPLES * 8 // 4096
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(autouse=True)
@@ -32,30 +37,46 @@ def no_job_running():
     wait_for(lambda: not job_window_open(), 120)
 
 
-def minor_faults() -> int:
+HEAP_CHECK = """
+import json
+import numpy as np
+from workbench.app.state.process_settings import job_window, job_window_open, pin_mmap_threshold
+
+def minor_faults():
     with open("/proc/thread-self/stat") as stat:
         return int(stat.read().rsplit(")", 1)[1].split()[7])
 
-
-def faults_per_block() -> float:
-    """Minor faults per 3 MB block written and freed, over ROUNDS blocks (after one to warm up)."""
-    np.ones(BLOCK_SAMPLES)
+def faults_per_block():
+    np.ones({samples})
     before = minor_faults()
-    for _ in range(ROUNDS):
-        np.ones(BLOCK_SAMPLES)
-    return (minor_faults() - before) / ROUNDS
+    for _ in range({rounds}):
+        np.ones({samples})
+    return (minor_faults() - before) / {rounds}
+
+if not pin_mmap_threshold():  # what serve() does
+    print(json.dumps(None))
+else:
+    pinned = faults_per_block()
+    with job_window():
+        opened = job_window_open()
+        during = faults_per_block()
+    print(json.dumps([pinned, during, faults_per_block(), opened, job_window_open()]))
+"""
 
 
 def test_a_job_reuses_heap_blocks_and_the_pin_comes_back_after():
-    if not pin_mmap_threshold():  # what serve() does
+    # In a fresh interpreter, as a server starts: after a whole suite in one process the heap's
+    # state (arenas, blocks other tests left) decides where a block comes from, not the settings.
+    script = HEAP_CHECK.format(samples=BLOCK_SAMPLES, rounds=ROUNDS)
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120,
+                          env=dict(os.environ, PYTHONPATH=str(ROOT)), cwd=ROOT)
+    assert done.returncode == 0, done.stderr[-2000:]
+    measured = json.loads(done.stdout)
+    if measured is None:
         pytest.skip("not glibc: no mmap threshold to pin")
-    pinned = faults_per_block()
-    with job_window():
-        assert job_window_open()
-        during = faults_per_block()
-    assert not job_window_open()
-    after = faults_per_block()
+    pinned, during, after, opened, still_open = measured
     print(f"faults per 3 MB block: pinned {pinned:.0f}, in a job {during:.0f}, after {after:.0f}")
+    assert opened and not still_open
     assert pinned > 0.8 * PAGES_PER_BLOCK  # each block a fresh mapping
     assert during < 0.05 * PAGES_PER_BLOCK  # each block the one freed before it
     assert after > 0.8 * PAGES_PER_BLOCK
