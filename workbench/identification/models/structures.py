@@ -215,6 +215,21 @@ def nonlinear_rate(delta: np.ndarray, h: float, g: float, c: float, a1: float, a
     return np.array(out)
 
 
+def _run_with_checked_step(run, substeps, h: float, r_max: float, checked: bool):
+    """``run(steps)`` → (result, largest |r|) at the RK4 steps ``substeps(h, r_max)`` asks for.
+
+    With ``checked``, ``r_max`` was an a priori bound: the run's own peak is checked against it, and
+    a faster turn than the bound allowed sets the step for a second run.
+    """
+    steps = substeps(h, r_max)
+    result, peak = run(steps)
+    if checked:
+        more = substeps(h, min(peak, 1.0)) if peak == peak else 50
+        if more > steps:
+            result, _ = run(more)
+    return result
+
+
 @dataclass(frozen=True)
 class NonlinearModel:
     K_over_T: float
@@ -263,19 +278,13 @@ class NonlinearModel:
         bound = r_max is None
         if bound:
             r_max = _rate_bound(self.n1_over_T, self.n3_over_T, self.K_over_T, rudder, self.rudder_offset, r0)
-        steps = self.substeps(h, r_max)
 
         def run(steps):
-            return nonlinear_rate(rudder, h, self.K_over_T, self.K_over_T * self.rudder_offset, self.n1_over_T,
-                                  self.n3_over_T, r0, steps)
+            r = nonlinear_rate(rudder, h, self.K_over_T, self.K_over_T * self.rudder_offset, self.n1_over_T,
+                               self.n3_over_T, r0, steps)
+            return r, float(np.max(np.abs(r)))
 
-        r = run(steps)
-        if bound:  # the a priori bound checked on the run: a faster turn than it allowed sets the step
-            peak = float(np.max(np.abs(r)))
-            more = self.substeps(h, min(peak, 1.0)) if peak == peak else 50
-            if more > steps:
-                r = run(more)
-        return psi0 + integral(r, h)
+        return psi0 + integral(_run_with_checked_step(run, self.substeps, h, r_max, bound), h)
 
     def to_control(self) -> control.TransferFunction:
         return self.linearised().to_control()
@@ -365,7 +374,6 @@ class NonlinearSecondOrderModel(_Eq1Parameters):
         bound = r_max is None
         if bound:
             r_max = _rate_bound(1.0, self.n3, self.K, rudder, self.rudder_offset, r0)
-        steps = self.substeps(h, r_max)
         # the samples pre-corrected as for the linear models (their piecewise-linear interpolant
         # integrates like the smooth rudder), so that at n3 = 0 this is Eq. 1 to RK4's O(Δt⁴)
         held = hold_corrected(rudder)
@@ -374,12 +382,7 @@ class NonlinearSecondOrderModel(_Eq1Parameters):
             return _nonlinear_second_run(held, h, self.K, self.T1, self.T2, self.T3, self.n3, self.rudder_offset,
                                          psi0, r0, r_dot0, steps)
 
-        psi, peak = run(steps)
-        if bound:  # the a priori bound checked on the run: a faster turn than it allowed sets the step
-            more = self.substeps(h, min(peak, 1.0)) if peak == peak else 50
-            if more > steps:
-                psi, _ = run(more)
-        return psi
+        return _run_with_checked_step(run, self.substeps, h, r_max, bound)
 
     def to_control(self) -> control.TransferFunction:
         return self.linearised().to_control()
