@@ -6,11 +6,13 @@ never taken, a row cut by a kill is dropped. Then for real: a server
 subprocess whose tab has spilled most of its log (``record_samples``
 2 000) dumps what the tab recorded, is killed with SIGKILL, and a new
 ``serve`` on the same folder must say it recovered that recording and
-hold it as a CSV equal to the dump, sample for sample (CSV precision).
+hold it as a CSV equal to the dump, sample for sample (CSV precision), stating
+the vessel, sensor and gear the tab ran (truth: the tab's own metadata, dumped).
 """
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -86,6 +88,8 @@ KILLED = """
 import sys, time
 import numpy as np
 from workbench.app import server as workbench
+from workbench.app.state.recording_meta import recording_meta
+from workbench.data.jsonsafe import dumps
 srv = workbench.serve(host="127.0.0.1", port=0, vessel="patrol", block=False, recordings=sys.argv[1],
                       record_samples=2000)
 print(f"Nomoto Workbench: http://127.0.0.1:{srv.get_port()}", flush=True)
@@ -98,6 +102,9 @@ session.pause()  # under the tab's lock: no step is taken from here on
 with session.lock:
     log = session.live.record.to_log(0, include_spilled=True)
     np.savez(sys.argv[2], t=log.t, heading=log.heading, rudder=log.rudder, spilled=session.live.record.spilled)
+    meta = recording_meta(session.live, session.settings)
+with open(sys.argv[2] + ".json", "w") as fh:
+    fh.write(dumps(meta))
 print("dumped", flush=True)
 time.sleep(600)
 """
@@ -142,3 +149,9 @@ def test_a_killed_servers_spilled_recording_is_recovered_by_the_next_one(tmp_pat
     np.testing.assert_allclose(log.heading, tab["heading"], rtol=1e-11, atol=1e-12)
     np.testing.assert_allclose(log.rudder, tab["rudder"], rtol=1e-11, atol=1e-12)
     assert not list((recordings / "unsaved").glob("*.rows"))
+    assert not list((recordings / "unsaved").glob("*.meta.json"))
+    # and it says what the tab ran, as a closed tab's CSV does: identify models the same gear
+    stated = json.loads(Path(str(dump) + ".json").read_text())
+    assert log.meta["source"] != stated["source"] and "recovered" in log.meta["log_source"]
+    for key in ("vessel", "gear_limits", "T_m_s", "heading_sigma_deg", "params", "segments"):
+        assert log.meta[key] == stated[key], key

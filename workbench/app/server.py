@@ -44,6 +44,7 @@ from workbench.app.session import Session
 from workbench.app.state import unsaved
 from workbench.app.state.classroom import start_lines as classroom_start_lines
 from workbench.app.state.recording import recover_unsaved
+from workbench.app.state.recording_meta import recording_meta
 # (the pin lives beside the identification job's window, which lifts it while a job runs)
 from workbench.app.state.process_settings import pin_mmap_threshold
 from workbench.data.logio import write_log_csv
@@ -65,8 +66,7 @@ def save_recording(session: Session, directory: Path | None) -> Path | None:
     """
     if directory is None or session.live is None or len(session.live.record) < 2:
         return None
-    log = session.live.record.to_log(0, {"source": "workbench recording", "vessel": session.params.name},
-                                include_spilled=True)
+    log = session.live.record.to_log(0, recording_meta(session.live, session.settings), include_spilled=True)
     directory.mkdir(parents=True, exist_ok=True)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     path = directory / f"nomoto_{session.vessel.key}_{stamp}_tab{session.client_id}.csv"

@@ -23,6 +23,7 @@ import weakref
 
 
 from workbench.data.logio import UPLOAD_LIMIT_BYTES, log_to_csv_bytes, read_log_csv
+from workbench.app.state.recording_meta import recording_meta
 from workbench.app.state.settings import SOURCES
 from workbench.app.state.text import escape_markdown
 
@@ -39,7 +40,7 @@ def send_log(session, client) -> None:
     with session.lock:
         record = session.live.record
         start = record.segment_start() if session.settings.source == SOURCES[0] else 0
-        log = record.to_log(start, {"source": "workbench recording", "vessel": session.params.name})
+        log = record.to_log(start, recording_meta(session.live, session.settings, start))
         vessel = session.vessel.key
     status = session.controls.upload_status
     if len(log) < 2:

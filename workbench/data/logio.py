@@ -10,7 +10,8 @@ Schema (one header row, comma separated, one sample per row)::
     heading_set_deg | _rad       optional, heading set-point
 
 Other columns are ignored. Empty lines and lines starting with ``#`` are
-skipped; line ends may be LF, CRLF or CR alone, whatever the source (a path,
+skipped, except the workbench's own metadata line (:mod:`workbench.data.logmeta`:
+the recording's vessel, sensor and gear, which comes back in ``Log.meta``); line ends may be LF, CRLF or CR alone, whatever the source (a path,
 an upload's bytes or text). Physically impossible values (|heading| > 1e6°,
 |rudder| > 90°, a median time step outside 1e-4–10 s, |time_s| > 1e10 s)
 are refused. Every problem raises :class:`~workbench.errors.LogFormatError`
@@ -32,6 +33,7 @@ import numpy as np
 from workbench.errors import LogFileError, LogFormatError, quoted, shown_name
 from workbench.data.checks import uniform_step
 from workbench.data.logtable import (MAX_ABS_HEADING_DEG, MAX_ABS_RUDDER_DEG, MAX_ABS_TIME_S, Column, check_time, parse_numeric_block)
+from workbench.data.logmeta import is_metadata_line, metadata_line, read_metadata
 from workbench.data.records import Log
 
 #: Fewest samples any identifier can work with (four parameters, an intercept
@@ -104,6 +106,10 @@ def read_log_csv(source, *, min_samples: int = MIN_SAMPLES, max_bytes: int = MAX
         held = f"lines {data_lines[0]}–{data_lines[-1]} hold data" if data_lines else \
             f"only the header, line {header_line}"
         raise LogFormatError(f"{where}: {len(data_lines)} data rows; at least {min_samples} are needed ({held})")
+    # the file's own metadata: a comment line before the header or after the last row
+    stated = [(i, line) for i, line in list(enumerate(lines[:header_line - 1], start=1))
+              + list(enumerate(lines[data_lines[-1]:], start=data_lines[-1] + 1)) if is_metadata_line(line)]
+    file_meta = read_metadata(stated[-1][1], stated[-1][0], where) if stated else {}
     if data_lines[-1] - data_lines[0] == len(data_lines) - 1:  # no comment or blank line among the data
         rows = lines[data_lines[0] - 1: data_lines[-1]]
     else:
@@ -114,7 +120,7 @@ def read_log_csv(source, *, min_samples: int = MIN_SAMPLES, max_bytes: int = MAX
 
     t = arrays["time"]
     steps, dt = check_time(t, data_lines, where)
-    meta = {"source": where}
+    meta = {**file_meta, "source": where}
     heading = np.unwrap(arrays["heading"])
     if uniform_step(t) is None:
         # Identifiers assume a uniform grid; small logger jitter is resampled away.
@@ -236,7 +242,9 @@ def csv_columns(log: Log, *, wrap_heading: bool = False) -> dict:
 
 
 def csv_blocks(log: Log, *, wrap_heading: bool = False):
-    """The CSV file of ``log`` as blocks of bytes: the one writer (files and downloads), ``%.12g``.
+    """The CSV file of ``log`` as blocks of bytes: the one writer (files and downloads), ``%.12g``,
+    ending with the metadata line of :func:`~workbench.data.logmeta.metadata_line` when ``log.meta``
+    states any of the recording's keys.
 
     A block of rows is formatted in C by one ``%`` (about twice as fast as
     ``np.savetxt``'s per-row Python loop, with the same text), read from the
@@ -250,6 +258,9 @@ def csv_blocks(log: Log, *, wrap_heading: bool = False):
         block = np.column_stack([np.asarray(c[start:start + _ROWS_PER_BLOCK], dtype=float)
                                  for c in columns.values()])
         yield ((row * len(block)) % tuple(block.ravel().tolist())).encode()
+    stated = metadata_line(log.meta)
+    if stated:
+        yield stated.encode()
 
 
 def log_to_csv_bytes(log: Log, *, wrap_heading: bool = False) -> bytes:

@@ -101,7 +101,17 @@ def get(name: str) -> Identifier:
 
 
 def identify(log, method: str = DEFAULT_METHOD, options: IdentifyOptions | None = None) -> IdentificationResult:
-    """Identify the Nomoto model of ``log`` with the named method."""
+    """Identify the Nomoto model of ``log`` with the named method.
+
+    A steering-gear time constant the log's metadata states (``T_m_s``, what the workbench's
+    recordings write) is used when ``options`` gives none, as the page's Identify does.
+    """
+    from dataclasses import replace
+
     from workbench.identification.options import IdentifyOptions
 
-    return get(method)(log, options or IdentifyOptions())
+    options = options or IdentifyOptions()
+    stated = log.meta.get("T_m_s") if isinstance(getattr(log, "meta", None), dict) else None
+    if options.T_m is None and stated is not None:
+        options = replace(options, T_m=float(stated))
+    return get(method)(log, options)

@@ -133,7 +133,6 @@ def coverage_plan(request, settings, excitation):
     """
     from workbench.identification import identify
     from workbench.simulation import run as simulation
-    from workbench.app.state.live import sensor_model
 
     if request.nominal is None:
         raise WorkbenchError("the coverage check needs a recording of a simulated Nomoto ship (an uploaded log, or "
@@ -143,7 +142,7 @@ def coverage_plan(request, settings, excitation):
     limits, autopilot, environment = settings.limits(), settings.autopilot(), settings.environment()
 
     def make_log(seed: int):
-        return simulation.run(params, excitation, duration, dt, sensor=sensor_model(settings, COVERAGE_SEED + seed),
+        return simulation.run(params, excitation, duration, dt, sensor=settings.sensor(COVERAGE_SEED + seed),
                               limits=limits, autopilot=autopilot, environment=environment, allow_unstable=True)[1]
 
     truth = {k: float(getattr(params, k)) for k in ("K", "T1", "T2", "T3")}

@@ -19,7 +19,7 @@ from __future__ import annotations
 import threading
 import time
 import traceback
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 from workbench.errors import WorkbenchError
 from workbench.identification import identify
@@ -178,8 +178,7 @@ def request_for(live, settings, uploaded) -> Request:
     from workbench.identification import IdentifyOptions
     from workbench.data.logio import MIN_SAMPLES
     from workbench.app.state.settings import SOURCES
-    from workbench.app.state.live import sensor_model
-    from workbench.ship.gear import gear_params
+    from workbench.app.state.recording_meta import recording_meta
 
     # The identification's own ESO bandwidth (the article's 45 rad/s), never the Observer tab's.
     options = IdentifyOptions(eso_discretisation=settings.discretisation)
@@ -194,23 +193,12 @@ def request_for(live, settings, uploaded) -> Request:
         raise WorkbenchError(f"only {len(record) - start} samples recorded since the last change; "
                              f"need at least {MIN_SAMPLES} ({MIN_SAMPLES * live.dt:g} s): let it run longer")
     params = live.params
-    sensor = sensor_model(settings, 0)
-    # The sensor's fields, as sensors.measure writes them for a simulated log: readers of the
-    # recording get the true σψ/σδ, not a sentence to parse.
-    meta = {"source": "workbench recording", "vessel": params.name, "params": params.as_dict(),
-            "excitation": live.excitation.describe(), "sensor": asdict(sensor),
-            "sensor_description": sensor.describe(), "heading_sigma_deg": settings.heading_noise_deg,
-            # the gear the recording ran, as simulation.run states it: identify models the same one
-            "limits": settings.limits().describe() if settings.limits() else "none",
-            "gear_limits": None if settings.limits() is None else {
-                "max_angle_deg": settings.limits().max_angle_deg, "max_rate_deg_s": settings.limits().max_rate_deg_s}}
+    meta = recording_meta(live, settings, start)
     if settings.source == SOURCES[0]:
         what = "the recording since the last change"
     else:
         what = "the whole recording" + (" (several parameter sets!)" if len(record.segments) > 1 else "")
-    # the gear the simulator ran: with the SOLAS servo its lag stands in for the article's T_m
-    options = IdentifyOptions(eso_omega0=options.eso_omega0, eso_discretisation=options.eso_discretisation,
-                              T_m=gear_params(params, settings.limits()).T_m)
+    # (the gear the simulator ran, its lag included, travels in the log's metadata: recording_meta)
     # The 3-DOF hull has no K, T1, T2, T3 of its own: nothing to tick the identified ones against.
     nominal = None if settings.uses_hull(live.vessel.key) else params
     return Request(record.to_log(start, meta), settings.method, options, nominal, what)

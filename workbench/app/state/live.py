@@ -17,7 +17,7 @@ from workbench.errors import WorkbenchError
 from workbench.observers.eso import ExtendedStateObserver, eso_gains
 from workbench.observers.ekf import ekf_estimate
 from workbench.observers.eso import ChainObserver
-from workbench.ship.sensors import SensorModel, sensor_readings
+from workbench.ship.sensors import sensor_readings
 from workbench.simulation.run import StepSimulator
 from workbench.simulation.handover import hull_to_nomoto, nomoto_to_hull
 from workbench.simulation.hull_stream import HullSimulator
@@ -27,6 +27,7 @@ from workbench.ship.hulls import hull_for
 from workbench.ship.linearised import hull_plant
 from workbench.ship.vessels import NomotoParams
 from workbench.app.state.recording import LOG_COLUMNS, LOG_DTYPES, NoiseStream, Recorder
+from workbench.app.state.recording_meta import recording_meta
 from workbench.app.state.track import Track
 from workbench.app.state.settings import LIMITS, Settings
 from workbench.app.state.speed import sailing, speed_mps
@@ -40,12 +41,6 @@ HISTORY_COLUMNS = ("t", "psi", "psi_meas", "psi_set", "r", "r_dot", "r_ddot", "d
                    "disturbance", "delta_env", "wave_psi", "north", "east", "saturated", "rate_limited")
 #: Bandwidth of the rudder observer that estimates δ and δ' for the plots, rad/s.
 RUDDER_OBSERVER_OMEGA = 10.0
-
-
-def sensor_model(settings: Settings, seed: int) -> SensorModel:
-    """The sensors a tab's settings describe, drawing block ``seed``."""
-    return SensorModel(heading_sigma_deg=settings.heading_noise_deg, rudder_sigma_deg=settings.rudder_noise_deg,
-                       outlier_fraction=settings.outliers_percent / 100.0, seed=seed)
 
 
 def make_excitation(settings: Settings, params: NomotoParams):
@@ -92,7 +87,7 @@ class LiveLoop:
         self.settings = settings
         self.excitation = make_excitation(settings, self.params)
         self.sim = self._simulator(self.params, settings)
-        self.noise = NoiseStream(lambda seed: sensor_model(self.settings, seed))
+        self.noise = NoiseStream(lambda seed: self.settings.sensor(seed))
         self.eso = make_eso(settings, self.dt)
         self.rudder_observer = ChainObserver(RUDDER_OBSERVER_OMEGA, self.dt, "tustin", order=2)
         self.record = Recorder(LOG_COLUMNS, record_samples, LOG_DTYPES, spill=True)
@@ -102,6 +97,7 @@ class LiveLoop:
         self.time_offset = 0.0
         self.track = Track()
         self._ekf = None  # (absolute end index, estimates, tick) of the last Kalman run
+        self._stated = None  # (settings, segment) the row file's metadata was last written for
         self.record.mark(self.segment_label())
 
     def _simulator(self, params: NomotoParams, settings: Settings, t0: float = 0.0) -> StepSimulator | HullSimulator:
@@ -138,6 +134,10 @@ class LiveLoop:
                              "wave_psi": traj.wave_psi, "north": traj.north, "east": traj.east,
                              "saturated": traj.saturated, "rate_limited": traj.rate_limited})
         self.track.follow(traj.north, traj.east, self.dt)
+        stated = (self.settings, self.record.segments[-1].label if self.record.segments else "")
+        if stated != self._stated:  # what a recovery of the row file would say has changed
+            self._stated = stated
+            self.record.describe(recording_meta(self, self.settings))
 
     # ------------------------------------------------------------------ changes
 
@@ -227,7 +227,7 @@ class LiveLoop:
 
     def set_sensors(self, settings: Settings) -> None:
         self.settings = settings
-        self.noise = NoiseStream(lambda seed: sensor_model(self.settings, seed))
+        self.noise = NoiseStream(lambda seed: self.settings.sensor(seed))
 
     def set_eso(self, settings: Settings) -> ExtendedStateObserver:
         """Swap the observer, continuing from the current estimate (no jump); raises InvalidParametersError."""

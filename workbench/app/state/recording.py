@@ -43,7 +43,8 @@ import numpy as np
 from workbench.data.logio import write_log_csv
 from workbench.errors import WorkbenchError
 from workbench.data.records import Log
-from workbench.app.state.unsaved import RowFile, orphans, read_rows
+from workbench.app.state.recording_meta import RECOVERED_SOURCE
+from workbench.app.state.unsaved import RowFile, metadata_path, orphans, read_metadata, read_rows
 
 #: Columns of the recorded log (SI units; the CSV schema of ``identify``).
 LOG_COLUMNS = ("t", "heading", "rudder", "rudder_cmd", "heading_set")
@@ -54,10 +55,12 @@ LOG_DTYPES = {"t": np.float64, "heading": np.float64, "rudder": np.float32, "rud
 
 @dataclass
 class Segment:
-    """Samples from ``start`` on were made by one plant; ``label`` says which."""
+    """Samples from ``start`` on were made by one plant; ``label`` says which, ``t_s`` the time of
+    its first sample (kept when that sample has left memory; None until it is recorded)."""
 
     start: int
     label: str
+    t_s: float | None = None
 
 
 class Recorder:
@@ -121,6 +124,9 @@ class Recorder:
             value = chunk.get(name)
             column[self.size:self.size + n] = np.nan if value is None else value
         self.size += n
+        last = self.segments[-1] if self.segments else None
+        if last is not None and last.t_s is None and "t" in self._data and last.start < self.size:
+            last.t_s = float(self._data["t"][last.start])
 
     def _drop(self, n: int) -> None:
         n = min(n, self.size)
@@ -128,7 +134,7 @@ class Recorder:
         for column in self._data.values():
             column[:self.size - n] = column[n:self.size]
         self.size -= n
-        kept = [Segment(max(s.start - n, 0), s.label) for s in self.segments]
+        kept = [Segment(max(s.start - n, 0), s.label, s.t_s) for s in self.segments]
         # Of segments pushed before the new start, only the last one still has data.
         self.segments = [s for i, s in enumerate(kept) if i + 1 == len(kept) or kept[i + 1].start > 0]
 
@@ -151,6 +157,11 @@ class Recorder:
             self.segments[-1] = Segment(self.size, label)
         else:
             self.segments.append(Segment(self.size, label))
+
+    def describe(self, meta: dict) -> None:
+        """State the recording's metadata beside its row file (spill only), for a later recovery."""
+        if self._spill is not None:
+            self._spill.describe(meta)
 
     def segment_start(self) -> int:
         return self.segments[-1].start if self.segments else 0
@@ -216,7 +227,7 @@ def recover_unsaved(recordings: Path, folder: Path) -> list[tuple[Path, int]]:
                 columns, rows = (), np.zeros((0, 0))
             if set(LOG_COLUMNS) <= set(columns) and len(rows) >= 2:
                 log = log_from_columns({name: rows[:, columns.index(name)] for name in LOG_COLUMNS},
-                                       {"source": "workbench recording, recovered after its server stopped"})
+                                       {**read_metadata(path), "source": RECOVERED_SOURCE})
                 target = recordings / f"nomoto_recovered_{stamp}_{k}.csv"
                 try:
                     recordings.mkdir(parents=True, exist_ok=True)
@@ -225,6 +236,7 @@ def recover_unsaved(recordings: Path, folder: Path) -> list[tuple[Path, int]]:
                     continue  # kept for a later start that can write
                 recovered.append((target, len(log)))
             path.unlink()
+            metadata_path(path).unlink(missing_ok=True)
         finally:
             fh.close()
     return recovered

@@ -82,6 +82,7 @@ from workbench.ship.autopilot import KINDS, Autopilot
 from workbench.ship.environment import Environment
 from workbench.ship.gear import SERVO_LAG_S, RudderLimits
 from workbench.ship.hulls import HULL_MAKERS
+from workbench.ship.sensors import SensorModel
 from workbench.ship.vessels import RUDDER_LIMIT_DEG, SOLAS_RATE_DEG_S
 from workbench.identification import DEFAULT_METHOD, methods
 from workbench.observers import DISCRETISATIONS
@@ -241,6 +242,11 @@ class Settings:
                            variation_period_s=self.disturbance_period_s, gust_deg=self.gust_deg,
                            gust_time_s=self.gust_time_s, wave_std_deg=self.wave_std_deg,
                            wave_frequency=self.wave_frequency, wave_damping=self.wave_damping)
+
+    def sensor(self, seed: int = 0) -> SensorModel:
+        """The sensors these settings describe, drawing block ``seed``."""
+        return SensorModel(heading_sigma_deg=self.heading_noise_deg, rudder_sigma_deg=self.rudder_noise_deg,
+                           outlier_fraction=self.outliers_percent / 100.0, seed=seed)
 
 
 FIELD_NAMES = tuple(f.name for f in fields(Settings))

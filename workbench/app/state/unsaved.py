@@ -15,17 +15,22 @@ kernel drops a dead process's locks, :func:`orphans` finds them unlocked:
 the next server on the same folder turns each into an ordinary saved
 recording (:func:`~workbench.app.state.recording.recover_unsaved`). A file
 still locked belongs to a live server sharing the folder and is left alone.
-Rows a kill cut in half are dropped.
+Rows a kill cut in half are dropped. Beside each named row file, a small JSON
+file states what the recording ran (:meth:`RowFile.describe`), so the
+recovered CSV names the vessel, sensor and gear as a closed tab's does.
 """
 
 from __future__ import annotations
 
 import itertools
+import json
 import os
 import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from workbench.data.jsonsafe import to_jsonable
 
 try:
     import fcntl
@@ -93,6 +98,19 @@ class RowFile:
         np.ascontiguousarray(rows, dtype=np.float64).tofile(self._fh)
         self._fh.flush()
 
+    def describe(self, meta: dict) -> None:
+        """State what the rows are (the recording's metadata) in a file beside them, for a recovery;
+        replaced whole, so a kill mid-write leaves the previous statement."""
+        if self.path is None:
+            return
+        target = metadata_path(self.path)
+        try:
+            scratch = target.with_name(target.name + ".new")
+            scratch.write_text(json.dumps(to_jsonable(meta)[0]))
+            os.replace(scratch, target)
+        except OSError:
+            pass  # the rows themselves are what must survive; a recovery without it names less
+
     def read(self, n_rows: int) -> np.ndarray:
         """The first ``n_rows`` rows (n × columns)."""
         self._fh.flush()
@@ -109,10 +127,25 @@ class RowFile:
         self._fh.close()
         self._fh = None
         if self.path is not None:
-            try:
-                self.path.unlink()
-            except FileNotFoundError:
-                pass
+            for path in (self.path, metadata_path(self.path)):
+                try:
+                    path.unlink()
+                except FileNotFoundError:
+                    pass
+
+
+def metadata_path(path: Path) -> Path:
+    """Where :meth:`RowFile.describe` states what the row file ``path`` holds."""
+    return path.with_name(path.name + ".meta.json")
+
+
+def read_metadata(path: Path) -> dict:
+    """What :meth:`RowFile.describe` stated of the row file ``path``; {} when nothing readable was."""
+    try:
+        meta = json.loads(metadata_path(path).read_text())
+    except (OSError, ValueError):
+        return {}
+    return meta if isinstance(meta, dict) else {}
 
 
 def read_rows(path: Path) -> tuple[tuple[str, ...], np.ndarray]:
