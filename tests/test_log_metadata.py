@@ -17,6 +17,7 @@ import pytest
 
 from workbench.app.server import save_recording
 from workbench.app.state import jobs
+from workbench.app.state.recording_meta import recording_meta
 from workbench.app.transfer import send_log
 from workbench.data.logio import log_to_csv_bytes, read_log_csv
 from workbench.data.logmeta import PREFIX
@@ -126,3 +127,20 @@ def test_the_pages_download_and_saved_csv_identify_as_the_pages_own_request(sess
     # same file without its line fits another gear, and T2 and T3 move by tens of percent
     assert relative_change(identify(downloaded, request.method).params(), page) < 1e-4
     assert relative_change(identify(read_log_csv(stripped(content)), request.method).params(), page) > 1e-2
+
+
+def test_a_gear_change_starts_a_new_part_so_the_data_since_it_fit_one_gear(session):
+    run_ticks(session, 20)
+    before = len(session.live.record)
+    session.configure(gear_limits=False)
+    run_ticks(session, 20)
+    record = session.live.record
+    assert record.segment_start() == before and record.segments[-1].label.startswith("gear:")
+    with session.lock:
+        since, whole = (recording_meta(session.live, session.settings, start)
+                        for start in (record.segment_start(), 0))
+    assert since["gear_limits"] is None and since["limits"] == "none"
+    assert [s["label"].split(":")[0] for s in since["segments"]] == ["gear"]
+    assert [s["label"].split(":")[0] for s in whole["segments"]] == ["parameters", "gear"]
+    assert whole["segments"][1]["t_s"] == pytest.approx(record.column("t")[before])
+    assert "rudder limits" in whole["segments"][0]["label"] and "no rudder limits" in whole["segments"][1]["label"]

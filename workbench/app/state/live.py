@@ -209,11 +209,14 @@ class LiveLoop:
         """Gear limits, autopilot and environment from ``settings`` (raises InvalidParametersError,
         with nothing changed, for an impossible combination)."""
         limits, autopilot, environment = settings.limits(), settings.autopilot(), settings.environment()
+        gear_changed = limits != self.settings.limits()
         self.sim.set_limits(limits)
         self.sim.set_autopilot(autopilot)
         if environment != self.sim.environment:
             self.sim.set_environment(environment)
         self.settings = settings
+        if gear_changed:  # the rudder's path from the command changed: data on either side fit different gears
+            self.record.mark(self.segment_label("gear"))
 
     @property
     def condition(self) -> str | None:
@@ -265,7 +268,10 @@ class LiveLoop:
     def segment_label(self, why: str = "parameters") -> str:
         p = self.params
         hull = "; true ship: the 3-DOF hull" if isinstance(self.sim, HullSimulator) else ""
-        return f"{why}: {p.name} K={p.K:g} T1={p.T1:g} T2={p.T2:g} T3={p.T3:g} T_m={p.T_m:g} k_p={p.k_p:g}{hull}"
+        limits = self.settings.limits()
+        gear = f"; {limits.describe()}" if limits is not None else "; no rudder limits"
+        return (f"{why}: {p.name} K={p.K:g} T1={p.T1:g} T2={p.T2:g} T3={p.T3:g} T_m={p.T_m:g} k_p={p.k_p:g}"
+                f"{gear}{hull}")
 
     def window_index(self, window_s: float, max_points: int) -> tuple[int, np.ndarray]:
         """(n, idx): the last ``window_s`` seconds are the last n samples; ``idx`` picks at most
