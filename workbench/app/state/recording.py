@@ -22,8 +22,8 @@ grow large), the rudder columns float32 (7 significant digits, far below
 any rudder indicator's resolution), 28 bytes a sample; the default
 450 000 samples (2.5 h at 50 Hz) is 12.6 MB per tab.
 
-Segments mark where the plant changed (vessel, K, T1, T2, T3, T_m, k_p, or
-a reset): identification uses the data since the last change by default,
+Segments mark where the plant changed (vessel, K, T1, T2, T3, T_m, k_p, the
+rudder gear, speed, the true ship, or a reset): identification uses the data since the last change by default,
 since one log with two plants in it fits neither.
 
 :class:`NoiseStream` hands out sensor errors chunk by chunk from blocks the
