@@ -87,3 +87,19 @@ def test_a_loop_without_gain_has_no_crossover():
 
     m = margins(CARGO.with_(k_p=0.0))
     assert m.gain_margin_db == m.phase_margin_deg == float("inf")
+
+
+def test_the_loop_tab_says_there_is_no_loop_when_every_gain_is_0_and_draws_no_curve():
+    """L = 0 at every ω: the Bode view says so instead of a flat line at the axis floor (what −∞ dB
+    clipped drew), and raises no numpy warning; a PID with k_p = 0 but k_i > 0 still has a loop."""
+    import warnings
+
+    from workbench.app.views.loop_bode import NO_LOOP_TEXT, loop_bode
+    from workbench.ship.vessels import CARGO
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        svg, text, m = loop_bode(CARGO.with_(k_p=0.0))
+    assert text == NO_LOOP_TEXT and "bode-magnitude" not in svg and "no loop to plot" in svg
+    svg, text, _ = loop_bode(CARGO.with_(k_p=0.0), ap.Autopilot("pid", k_i=1e-3))
+    assert "bode-magnitude" in svg and text != NO_LOOP_TEXT

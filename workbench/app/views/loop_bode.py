@@ -130,5 +130,24 @@ def loop_bode(p: NomotoParams, autopilot: ap.Autopilot = ap.P) -> tuple[str, str
     """(SVG, Markdown, margins) of the open loop the simulator runs with ``p`` and ``autopilot``."""
     m = margins(p, autopilot)
     omega = bode_band(p, autopilot, m=m)
-    mag = 20.0 * np.log10(np.abs(loop_response(p, omega, autopilot)))
+    gain = np.abs(loop_response(p, omega, autopilot))
+    if not np.any(gain > 0):  # every controller gain 0: the ship steers open loop, there is no L to draw
+        return no_loop_svg(), NO_LOOP_TEXT, m
+    with np.errstate(divide="ignore"):  # a zero of L on the band is −∞ dB, left off the curve
+        mag = 20.0 * np.log10(gain)
     return bode_svg(omega, mag, unwrapped_phase_deg(p, omega, autopilot), m), margins_markdown(m), m
+
+
+#: What the Loop tab says when the controller's gains are all 0.
+NO_LOOP_TEXT = ("**Open loop L = controller × gear × ship:** the autopilot's gains are all 0, so nothing closes "
+                "the loop (L = 0): no margins to read. The ship steers on its rudder programme alone.")
+
+
+def no_loop_svg() -> str:
+    """The Bode plot's frame with a note in place of curves."""
+    return (f'<svg class="loop-bode" data-gm-db="inf" data-pm-deg="inf" width="100%" '
+            f'viewBox="0 0 {SVG_W} {SVG_H}" xmlns="http://www.w3.org/2000/svg" font-family="sans-serif">'
+            f'<rect x="{SVG_LEFT}" y="{MAG_PANEL[0]}" width="{SVG_W - SVG_LEFT - SVG_RIGHT}" '
+            f'height="{PHASE_PANEL[1] - MAG_PANEL[0]}" fill="none" stroke="#bbb"/>'
+            f'<text class="no-loop" x="{SVG_W / 2:.0f}" y="{SVG_H / 2:.0f}" font-size="13" text-anchor="middle">'
+            f'the autopilot\'s gains are 0: no loop to plot (L = 0)</text></svg>')
