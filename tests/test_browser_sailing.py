@@ -50,6 +50,8 @@ def test_the_rendered_ship_sails_at_the_simulated_position(page_720, shots):
     wait_for(lambda: np.hypot(session.live.history.last("east") - here[0],
                               session.live.history.last("north") - here[1]) > 300.0, 20)
     close = page.locator(".mantine-Notification-closeButton")  # the software-WebGL notice covers the view
-    for i in range(close.count()):
-        close.nth(i).click(timeout=2000)
+    for _ in range(5):  # each click removes one notice, and the next is then the first
+        if not close.count():
+            break
+        close.first.click(timeout=10000)
     page.screenshot(path=str(shots / "ship-sails.png"))

@@ -137,12 +137,17 @@ def test_omega0_outside_its_range_is_refused(patrol_log, value):
 
 
 def test_identify_on_a_directory_a_missing_file_or_a_hostile_name(tmp_path):
+    # a folder deep enough that its path is cut: the message keeps the file's own name
+    deep = tmp_path.joinpath(*["folder-of-logs"] * 8)
+    deep.mkdir(parents=True)
     for path, message in ((tmp_path, "is a directory, not a CSV log"),
                           (tmp_path / "nope.csv", "nope.csv: cannot read it: no such file"),
-                          (tmp_path / "a\nb\x1b[2J.csv", r"a\nb\x1b[2J.csv': cannot read it: no such file")):
+                          (deep / "nope.csv", "folder-of-logs/nope.csv: cannot read it: no such file"),
+                          (tmp_path / "a\nb\x1b[2J.csv", r"a\nb\x1b[2J.csv'"),
+                          (deep / "a\nb\x1b[2J.csv", r"a\nb\x1b[2J.csv' (")):
         status, _, err = run_main("identify", str(path))
         assert status == 2
-        assert_one_error_line(err, message)
+        assert_one_error_line(err, message, "cannot read it" if path.name != tmp_path.name else "")
 
 
 def test_simulate_into_a_directory_is_refused(tmp_path):

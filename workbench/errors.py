@@ -61,11 +61,17 @@ def quoted(text, limit: int = 40) -> str:
 
 
 def shown_name(name, limit: int = 80) -> str:
-    """A file name for a message: as it is when plain and short, else :func:`quoted`."""
+    """A file name for a message: as it is when plain, escaped and quoted as ``repr`` would when not.
+
+    A longer name keeps its end (the file's own name and the folders nearest it, what tells one
+    log from another) after an ellipsis; an escaped one also says how long it was.
+    """
     name = str(name)
-    if name.isprintable() and len(name) <= limit and "'" not in name:
-        return name
-    return quoted(name, limit)
+    plain = name.isprintable() and "'" not in name
+    if len(name) <= limit:
+        return name if plain else repr(name)
+    tail = name[-(limit - 1):]
+    return "…" + tail if plain else f"…{tail!r} ({len(name)} characters)"
 
 
 def one_line(message, limit: int = MAX_ERROR_LINE - len("error: ")) -> str:
