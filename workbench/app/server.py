@@ -26,7 +26,6 @@ the operating system.
 
 from __future__ import annotations
 
-import ctypes
 import gc
 import os
 import signal
@@ -46,7 +45,7 @@ from workbench.app.state.classroom import start_lines as classroom_start_lines
 from workbench.app.state.recording import recover_unsaved
 from workbench.app.state.recording_meta import recording_meta
 # (the pin lives beside the identification job's window, which lifts it while a job runs)
-from workbench.app.state.process_settings import pin_mmap_threshold
+from workbench.app.state.process_settings import pin_mmap_threshold, trim_heap
 from workbench.data.logio import write_log_csv
 from workbench.ship.fleet import vessel_named
 
@@ -78,12 +77,9 @@ def save_recording(session: Session, directory: Path | None) -> Path | None:
 
 
 def give_memory_back() -> None:
-    """Collect reference cycles now and hand freed heap pages back to the OS (glibc only)."""
+    """Collect reference cycles now and hand freed heap pages back to the OS (:func:`trim_heap`)."""
     gc.collect()
-    try:
-        ctypes.CDLL("libc.so.6").malloc_trim(0)
-    except (OSError, AttributeError):
-        pass  # not glibc: the pages are reused by the process instead
+    trim_heap()
 
 
 def full_message(max_sessions: int) -> str:

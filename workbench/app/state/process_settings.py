@@ -119,9 +119,15 @@ def _leave() -> None:
         if _pinned:
             _mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)
             _mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES)
-            libc = _libc()
-            if libc is not None and hasattr(libc, "malloc_trim"):
-                libc.malloc_trim(0)
+            trim_heap()
+
+
+def trim_heap() -> None:
+    """Hand the heap's free pages back to the OS (glibc's ``malloc_trim``; elsewhere nothing: the
+    pages are reused by the process instead)."""
+    libc = _libc()
+    if libc is not None and hasattr(libc, "malloc_trim"):
+        libc.malloc_trim(0)
 
 
 @contextmanager
