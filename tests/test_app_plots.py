@@ -146,3 +146,33 @@ def test_chart_data_assigned_directly_is_what_viser_itself_would_send(server):
     plot.remove()
     with pytest.raises(RuntimeError, match="removed"):
         assign_data(plot, (x, y))
+
+
+def test_a_motion_chart_shows_each_series_in_degrees_as_float64_rows_of_the_samples_given(server):
+    """The block the charts fill is what the series say: float32 history × 180/π in float64, the
+    x axis relative to the newest sample; a tiny yaw rate in a power-of-ten unit. Truth: the same
+    products computed here, and the relative axis by hand."""
+    from workbench.app.views.plots import LivePlots
+
+    plots = LivePlots(server.gui, server.gui.add_folder("Motion"), window_s=10.0, max_points=50)
+    t = np.arange(20) * 0.5 + 100.0
+    rng = np.random.default_rng(1)
+    history = {k: rng.normal(size=20).astype(np.float32) for k in plots.keys}
+    history["t"] = t
+    history["r"] = (history["r"] * 1e-5).astype(np.float32)  # ~10⁻³ deg/s
+    history["psi_set"] = None  # no set-point: the heading chart draws two series
+    plots.show(history)
+    heading = plots.charts["heading"].handle.data
+    assert len(heading) == 3 and all(a.dtype == np.float64 for a in heading)
+    np.testing.assert_array_equal(heading[0], t - t[-1])
+    np.testing.assert_array_equal(heading[1], history["psi"].astype(np.float64) * (180 / np.pi))
+    np.testing.assert_array_equal(heading[2], history["psi_meas"].astype(np.float64) * (180 / np.pi))
+    yaw = plots.charts["yaw_rate"]
+    assert yaw.exponent == -3
+    np.testing.assert_allclose(yaw.handle.data[1], history["r"] * (180 / np.pi) * 1e3, rtol=1e-12)
+    history["psi"] = history["psi"] + np.float32(1.0)
+    plots.show(history)  # an update of the same series: new values, the same chart
+    np.testing.assert_array_equal(plots.charts["heading"].handle.data[1],
+                                  history["psi"].astype(np.float64) * (180 / np.pi))
+    for chart in plots.charts.values():
+        chart.remove()

@@ -205,19 +205,26 @@ class Chart:
         keys = tuple(s.key for s in self.spec.series if _usable(data.get(s.key)))
         if not keys or len(x) < 2:
             return
-        columns = [np.asarray(data[k], dtype=float) * scale for k in keys]
+        # One float64 block, x then the series, each row what the chart draws: a few numpy calls a
+        # chart instead of a few a series, and its rows go out as they are (no second copy).
+        block = np.empty((len(keys) + 1, len(x)))
+        block[0] = x
+        for row, k in zip(block[1:], keys):
+            row[:] = data[k]
+        block[1:] *= scale
         # The first series sets the unit; angles stay in plain degrees, so the chart a ship starting
         # from rest draws first is not rebuilt (under a new uuid) as the heading grows.
-        exponent = engineering_exponent(columns[:1], self.exponent) if self.spec.scaled else 0
+        exponent = engineering_exponent(block[1:2], self.exponent) if self.spec.scaled else 0
         if exponent != self.exponent:
             self.exponent = exponent
             self.keys = ()
         if self.exponent:
-            columns = [c * 10.0 ** -self.exponent for c in columns]
+            block[1:] *= 10.0 ** -self.exponent
+        rows = tuple(block)
         if keys != self.keys or self.handle is None:
-            self._build(keys, x, columns)
+            self._build(keys, rows[0], rows[1:])
         else:
-            assign_data(self.handle, (x, *columns))
+            assign_rows(self.handle, rows)
 
     def set_y_range(self, y_range) -> None:
         """Fix the y axis to (lo, hi) in displayed units (None: automatic)."""
@@ -269,6 +276,15 @@ def assign_data(handle, data) -> None:
     handle._queue_update("data", value)
 
 
+def assign_rows(handle, rows: tuple) -> None:
+    """:func:`assign_data` for float64 rows the caller made for this update and never writes again
+    (the rows of a fresh block): they are kept and sent as they are, without a copy."""
+    if handle._impl.removed:
+        raise RuntimeError("Cannot assign data to a removed uPlot chart.")
+    handle._impl.props.data = rows
+    handle._queue_update("data", rows)
+
+
 def window_slice(t: np.ndarray, span_s: float, max_points: int) -> tuple[np.ndarray, np.ndarray]:
     """(indices, x = t − t_now) of the last ``span_s`` seconds of ``t``, decimated to ``max_points``."""
     keep = int(np.count_nonzero(t >= t[-1] - span_s))
@@ -298,6 +314,9 @@ class LivePlots:
         if len(t) < 2:
             return
         idx, x = window_slice(t, self.window_s, self.max_points)
-        data = {k: (None if v is None else v[idx]) for k, v in history.items()}
+        if len(idx) == len(t):  # the window the loop sent is already the one drawn: no copies
+            data = history
+        else:
+            data = {k: (None if v is None else v[idx]) for k, v in history.items()}
         for chart in self.charts.values():
             chart.show(x, data, scale=180.0 / np.pi)

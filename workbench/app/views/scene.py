@@ -241,6 +241,18 @@ class VesselScene:
         self._trail_sent_at = -np.inf
         self._trail_serial = None
         self._trail_end = None
+        self._trail_head_sent = None  # (trail end, ship) of the head segment last sent
+        self._label_psi_set = self._label_offset_cache = None
+
+    def _label_offsets(self, psi_set: float) -> dict[str, tuple]:
+        """:func:`label_offsets` as plain float tuples, recomputed only when the set-point moved
+        (a steady course keeps them; the ship's move is added per update)."""
+        if self._label_offset_cache is None or not (psi_set == self._label_psi_set or (
+                np.isnan(psi_set) and np.isnan(self._label_psi_set))):
+            self._label_psi_set = psi_set
+            self._label_offset_cache = {name: tuple(float(v) for v in offset)
+                                        for name, offset in label_offsets(psi_set, self._label_radius).items()}
+        return self._label_offset_cache
 
     def update(self, psi: float, delta: float, psi_set: float, track: Track) -> None:
         """Place and yaw the vessel, deflect the rudder, draw the set-point course and the track,
@@ -262,9 +274,8 @@ class VesselScene:
             write(self.setpoint, "wxyz", _yaw_wxyz(np.pi / 2 - psi_set))
         else:
             write(self.setpoint, "visible", False)
-        ship = (east, north, 0.0)
-        for name, offset in label_offsets(psi_set, self._label_radius).items():
-            write(self.labels[name], "position", tuple(float(a + b) for a, b in zip(ship, offset)))
+        for name, (de, dn, up) in self._label_offsets(psi_set).items():
+            write(self.labels[name], "position", (east + de, north + dn, up))
         write(self.labels["setpoint"], "visible", bool(np.isfinite(psi_set)))
         cell = np.round(position / self.grid_section) * self.grid_section
         write(self.water, "position", (float(cell[0]), float(cell[1]), 0.0))
@@ -281,7 +292,11 @@ class VesselScene:
                 self.trail.points = np.stack([pts[:-1], pts[1:]], axis=1)
                 self._trail_end = trail[-1]
         if self._trail_end is not None:
-            self.trail_head.points = np.array([[[*self._trail_end, 0.2], [east, north, 0.2]]], dtype=np.float32)
+            head = (float(self._trail_end[0]), float(self._trail_end[1]), east, north)
+            if head != self._trail_head_sent:
+                self._trail_head_sent = head
+                write_points(self.trail_head, np.array([[[head[0], head[1], 0.2], [east, north, 0.2]]],
+                                                       dtype=np.float32))
         self.position = position.copy()
         self._follow_camera()
 
@@ -306,7 +321,7 @@ class VesselScene:
         # A position this view sent (the echo of a move, possibly reported with the newer target)
         # is not the user's orbit: taking it would grow the orbit by every move, until the ship
         # is a speck on the horizon.
-        echo = any(np.linalg.norm(seen - sent) < tol for sent in self._sent_positions)
+        echo = bool(np.any(np.sum((np.asarray(self._sent_positions) - seen) ** 2, axis=1) < tol * tol))
         if self._sent_target is None or (np.linalg.norm(reported - self._sent_target) < tol and not echo):
             self._orbit = framed_orbit(seen - reported, self.look.length_m)
             self._user_orbit = True
@@ -385,6 +400,18 @@ def framed_orbit(orbit, length_m: float) -> np.ndarray:
 def camera_target(length_m: float, ship=(0.0, 0.0)) -> np.ndarray:
     """The point (x, y, z), m, the camera looks at for a ship at ``ship`` (east, north, m)."""
     return np.array([float(ship[0]) + CAMERA_TARGET_OFFSET * length_m, float(ship[1]), 0.0])
+
+
+def write_points(handle, points: np.ndarray) -> None:
+    """``handle.points = points`` for line segments whose ``points`` is a new float32 array: the
+    update message viser's setter queues, without its type-hint cast and its comparison with the
+    old array (the caller sends only what moved)."""
+    impl = getattr(handle, "_impl", None)
+    if impl is None or impl.removed or points.dtype != np.float32:
+        handle.points = points
+        return
+    impl.props.points = points
+    handle._queue_update("points", points)
 
 
 def move_camera(camera, position, look_at) -> None:
