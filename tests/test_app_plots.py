@@ -159,7 +159,7 @@ def test_a_motion_chart_shows_each_series_in_degrees_as_float64_rows_of_the_samp
     rng = np.random.default_rng(1)
     history = {k: rng.normal(size=20).astype(np.float32) for k in plots.keys}
     history["t"] = t
-    history["r"] = (history["r"] * 1e-5).astype(np.float32)  # ~10⁻³ deg/s
+    history["r"] = np.linspace(-2e-5, 4e-5, 20, dtype=np.float32)  # peak 2.3·10⁻³ deg/s
     history["psi_set"] = None  # no set-point: the heading chart draws two series
     plots.show(history)
     heading = plots.charts["heading"].handle.data
@@ -169,7 +169,8 @@ def test_a_motion_chart_shows_each_series_in_degrees_as_float64_rows_of_the_samp
     np.testing.assert_array_equal(heading[2], history["psi_meas"].astype(np.float64) * (180 / np.pi))
     yaw = plots.charts["yaw_rate"]
     assert yaw.exponent == -3
-    np.testing.assert_allclose(yaw.handle.data[1], history["r"] * (180 / np.pi) * 1e3, rtol=1e-12)
+    np.testing.assert_allclose(yaw.handle.data[1], history["r"].astype(np.float64) * (180 / np.pi) * 1e3,
+                               rtol=1e-12)
     history["psi"] = history["psi"] + np.float32(1.0)
     plots.show(history)  # an update of the same series: new values, the same chart
     np.testing.assert_array_equal(plots.charts["heading"].handle.data[1],
