@@ -66,3 +66,20 @@ def test_hidden_chart_tabs_are_not_fed_and_a_shown_one_is_drawn_at_once(session,
     assert uuids(session.page.plots.charts) <= fed
     shown = session.page.plots.charts["heading"].handle.data
     np.testing.assert_allclose(shown[1][-1], np.rad2deg(session.live.history.last("psi")), rtol=1e-5)
+
+
+def test_each_fed_chart_view_sits_in_the_tab_it_names(session):
+    """The Motion and Estimates views name their own tab (one of the panel's tabs), their charts are
+    built inside it, and the page shows a view exactly when the page reports that tab."""
+    from workbench.app.views.layout import CHART_TABS
+
+    page = session.page
+    run_ticks(session, 3)
+    for view in (page.plots, page.observer):
+        assert view.tab in CHART_TABS
+        tab = page.layout.tabs[view.tab]
+        assert all(chart.container is tab for chart in view.charts.values())
+    page.layout.shown.value = f"{page.observer.tab}|Run"
+    assert page.shows(page.observer) and not page.shows(page.plots)
+    page.layout.shown.value = f"{page.plots.tab}|Run"
+    assert page.shows(page.plots) and not page.shows(page.observer)

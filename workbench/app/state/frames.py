@@ -116,7 +116,7 @@ def build_frame(session, s) -> Frame:
     n, idx = live.window_index(s.window_s, session.page.plots.max_points)
     every = max(1, round(session.push_hz / EKF_HZ))
     # The charts of a chart tab the page does not show stay stale, and are drawn once it is shown.
-    motion, estimates = session.page.tab_shown("Motion"), session.page.tab_shown("Estimates")
+    motion, estimates = session.page.shows(session.page.plots), session.page.shows(session.page.observer)
     charts_stale = ("plots" in session.stale and motion) or ("observer" in session.stale and estimates)
     extra = live.ekf_columns(n, session.ticks, every) if s.show_ekf and n > 10 and charts_stale else {}
     window = None

@@ -28,6 +28,8 @@ from workbench.app.views.inputs import keep_minus_sign, run_script
 CHART_PANEL_PX = 560
 CONTROL_PANEL_PX = 360
 CHART_TABS = ("Motion", "Estimates", "Loop", "Ship", "Validation")
+#: The chart tabs by what they show (the names above are the only spelling of them).
+MOTION, ESTIMATES, LOOP, SHIP, VALIDATION = CHART_TABS
 #: The chart heights are set for this window height; a taller window scales them up to 1.6×.
 DESIGN_HEIGHT_PX = 720
 #: Narrowest chart panel, px: below it the charts' axes and legends no longer fit.

@@ -26,6 +26,7 @@ import viser
 
 from workbench.ship.model import unexplained_yaw
 from workbench.observers.tuning import detail_span, estimation_errors, lag_s
+from workbench.app.views.layout import ESTIMATES
 from workbench.app.views.plots import EKF, ERROR, ESO, TRUE, Chart, ChartSpec, Series, window_slice
 
 #: (state, truth key, ESO key, EKF key, label, unit) per chart.
@@ -71,6 +72,8 @@ def _percent(x: float) -> str:
 
 class ObserverView:
     """Charts and readout of the observer tab, fed from the session's history window."""
+
+    tab = ESTIMATES  # the chart tab they are placed in, and fed only while it is shown
 
     def __init__(self, gui: viser.GuiApi, container, window_s: float, max_points: int = 360, height: int = 128):
         self.gui = gui

@@ -14,7 +14,8 @@ import viser
 from workbench.ship import autopilot as ap
 from workbench.ship.fleet import Vessel
 from workbench.ship.model import format_poles
-from workbench.app.views.layout import configure_page, layout_for, parse_shown_tabs, parse_viewport
+from workbench.app.views.layout import (ESTIMATES, LOOP, SHIP, VALIDATION, configure_page, layout_for,
+                                        parse_shown_tabs, parse_viewport)
 from workbench.app.views.manoeuvre import ManoeuvreView
 from workbench.app.controls.steering import nondimensional_text
 from workbench.app.views.observer import ObserverView
@@ -39,13 +40,13 @@ class Page:
         self.scene = VesselScene(client.scene, vessel, client.camera) if scene else None
         self.layout = configure_page(client)
         tabs = self.layout.tabs
-        self.plots = LivePlots(client.gui, tabs["Motion"], window_s)
-        self.observer = ObserverView(client.gui, tabs["Estimates"], window_s)
-        self.loop_view = LoopView(client.gui, tabs["Loop"])
-        self.manoeuvre_view = ManoeuvreView(client.gui, tabs["Ship"])
-        self.ship_view = ShipModelView(client.gui, tabs["Ship"])
-        self.validation = ValidationView(client.gui, tabs["Validation"])
-        self.tuning = Omega0CurveView(client.gui, tabs["Estimates"])
+        self.plots = LivePlots(client.gui, tabs[LivePlots.tab], window_s)
+        self.observer = ObserverView(client.gui, tabs[ObserverView.tab], window_s)
+        self.loop_view = LoopView(client.gui, tabs[LOOP])
+        self.manoeuvre_view = ManoeuvreView(client.gui, tabs[SHIP])
+        self.ship_view = ShipModelView(client.gui, tabs[SHIP])
+        self.validation = ValidationView(client.gui, tabs[VALIDATION])
+        self.tuning = Omega0CurveView(client.gui, tabs[ESTIMATES])  # the ω0 sweep, beside the estimates
         self._vessel = vessel
         self._warning = ""
         self._teach = None  # (params, vessel) the teaching views should show next
@@ -108,6 +109,10 @@ class Page:
             self._shown_tabs = shown
             if self.on_tab_shown is not None:
                 self.on_tab_shown()
+
+    def shows(self, view) -> bool:
+        """Whether the chart tab ``view`` (``plots``, ``observer``) was placed in is on screen."""
+        return self.tab_shown(view.tab)
 
     def tab_shown(self, name: str) -> bool:
         """Whether the chart panel's tab ``name`` is on screen (True until the page says which is):

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
+from workbench.app.views.layout import MOTION
+
 #: Colours chosen to stay distinguishable for common colour-vision deficiencies.
 TRUE = "#1f2937"
 MEASURED = "#9ca3af"
@@ -294,6 +296,8 @@ def window_slice(t: np.ndarray, span_s: float, max_points: int) -> tuple[np.ndar
 
 class LivePlots:
     """The rolling charts of :data:`LIVE_CHARTS` (the Motion tab), fed from the session's history."""
+
+    tab = MOTION  # the chart tab they are placed in, and fed only while it is shown
 
     def __init__(self, gui: viser.GuiApi, container, window_s: float, max_points: int = 450,
                  height: int = 190):
