@@ -177,3 +177,26 @@ def test_a_motion_chart_shows_each_series_in_degrees_as_float64_rows_of_the_samp
                                   history["psi"].astype(np.float64) * (180 / np.pi))
     for chart in plots.charts.values():
         chart.remove()
+
+
+def test_an_estimates_chart_is_given_its_range_ends_and_middle_as_its_y_labels(server):
+    """uPlot's own label step comes from the pixels and may span the whole range (two labels); the
+    Estimates charts are given theirs: the range's round ends, two round steps apart, and the middle.
+    Truth: the ends read back as whole multiples of a 1, 2 or 5 × 10^k step."""
+    from workbench.app.views.observer import ObserverView, _show_on_truth_range
+
+    view = ObserverView(server.gui, server.gui.add_folder("Estimates"), window_s=10.0)
+    chart = view.charts["psi"]
+    x = np.linspace(-10.0, 0.0, 50)
+    for peak_deg in (6.9, 21.0):
+        truth = np.deg2rad(np.linspace(-peak_deg, peak_deg * 0.9, 50))
+        _show_on_truth_range(chart, x, {"psi": truth, "z1": truth, "err_psi": np.zeros(50)}, "psi")
+        lo, hi = chart.y_range
+        step = (hi - lo) / 2
+        mantissa = step / 10.0 ** np.floor(np.log10(step))
+        assert any(np.isclose(mantissa, m) for m in (1.0, 2.0, 5.0)), (lo, hi)
+        assert np.isclose(lo / step, round(lo / step)) and lo <= -peak_deg and hi >= 0.9 * peak_deg
+        assert chart.handle.axes[1]["splits"] == [lo, (lo + hi) / 2, hi]
+    chart.set_y_range(None)  # an automatic range: uPlot's own labels again
+    assert chart.y_splits is None and "splits" not in chart.handle.axes[1]
+    chart.remove()

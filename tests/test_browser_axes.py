@@ -50,7 +50,7 @@ def _observer_lesson(page, session) -> None:
 
 def test_the_observer_lessons_estimates_and_omega0_curve_axes_read_cleanly(page_720):
     """One observer lesson (the costly part: 70 s simulated at warp 20) serves both checks, in the order
-    a student meets them: every Estimates chart labels at least two different values, then the ω0 tuning
+    a student meets them: every Estimates chart labels its range's two ends and middle, then the ω0 tuning
     curve's axes show whole decades that fit."""
     page, session = page_720
     _observer_lesson(page, session)
@@ -65,11 +65,13 @@ def test_the_observer_lessons_estimates_and_omega0_curve_axes_read_cleanly(page_
     for name, chart in charts.items():
         shown = labels(chart)
         values = [float(v.replace(",", "").replace("−", "-")) for v in shown]
-        # Labels all different ("0, 0, −0" is no axis) and more than the lone "0" of the defect.
-        # tick_range aims at three (round ends two steps apart), but uPlot picks its own step from
-        # the pixels it has, and one CI run in three showed the third derivative's at "−2, 0":
-        # two is what the page assures.
-        assert len(values) >= 2 and len(set(values)) == len(values), (name, shown)
+        # Labels all different ("0, 0, −0" is no axis) and more than the lone "0" of the defect:
+        # the chart is given its labels, both round ends of its range and the middle (uPlot's own
+        # step from the pixels once left "−2, 0" on the third derivative).
+        assert len(values) == 3 and len(set(values)) == 3, (name, shown)
+        lo, hi = charts[name].y_range
+        assert values[0] == pytest.approx(lo, rel=0.01, abs=1e-3), (name, shown, (lo, hi))
+        assert values[-1] == pytest.approx(hi, rel=0.01, abs=1e-3), (name, shown, (lo, hi))
 
     # The ω0 tuning curve, swept over the same lesson's plotted window.
     page.get_by_role("button", name="Sweep ω0 over the plotted window").click()

@@ -183,7 +183,8 @@ def _show_on_truth_range(chart, x, data: dict, truth_key: str) -> None:
     rng = truth_range(truth, floor=max(MIN_SPAN, spread if flat else 0.0))
     if rng is not None and (chart.y_range is None or not _contains(chart.y_range, rng)
                             or _span(chart.y_range) > 3 * _span(rng)):
-        chart.set_y_range(tick_range(*_widen(rng)))
+        lo, hi = tick_range(*_widen(rng))
+        chart.set_y_range((lo, hi), splits=(lo, (lo + hi) / 2, hi))
 
 
 def tick_range(lo: float, hi: float) -> tuple[float, float]:
@@ -191,7 +192,8 @@ def tick_range(lo: float, hi: float) -> tuple[float, float]:
 
     The Estimates charts' plots are ~80 px tall at 1280×720 and uPlot keeps 30 px between labels,
     so a range such as −6.9 … 6.5° got a tick every 10° and one label, "0". On round ends two
-    steps apart uPlot labels both ends and the middle.
+    steps apart the chart is given both ends and the middle as its labels (uPlot's own step,
+    chosen from the pixels, may be the whole span: two labels).
     """
     half = (hi - lo) / 2
     if not (np.isfinite(half) and half > 0):

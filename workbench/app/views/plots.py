@@ -139,6 +139,7 @@ class Chart:
         self.order = None
         self.exponent = 0  # values shown × 10^-exponent, so tiny third derivatives get readable ticks
         self.y_range = None
+        self.y_splits = None  # y values to label (None: uPlot picks its step from the pixels)
         self.x_range = None  # None: [−window, 0] for time charts, auto for others
         self.title = spec.title
         self._retired: list = []  # (time, handle) of replaced charts, hidden, to remove later
@@ -154,6 +155,13 @@ class Chart:
         if self.spec.log_y:
             y["distr"] = 3
         return {"x": x, "y": y}
+
+    def _axes(self) -> tuple:
+        y = {"label": unit_label(self.spec.unit, self.exponent)}
+        if self.y_splits is not None:
+            y["splits"] = list(self.y_splits)
+        return (_log_axis({} if self.spec.compact else {"label": self.spec.x_label}, self.spec.log_x),
+                _log_axis(y, self.spec.log_y))
 
     def _build(self, keys: tuple, x, columns) -> None:
         series = [{"label": self.spec.x_label}]
@@ -172,8 +180,7 @@ class Chart:
         with self.container:
             self.handle = self.gui.add_uplot(
                 data=(x, *columns), series=tuple(series), title=self.title, scales=self._scales(),
-                axes=(_log_axis({} if self.spec.compact else {"label": self.spec.x_label}, self.spec.log_x),
-                      _log_axis({"label": unit_label(self.spec.unit, self.exponent)}, self.spec.log_y)),
+                axes=self._axes(),
                 legend={"show": not self.spec.compact}, cursor={"show": True}, height=self.height,
                 padding=PADDING, order=self.order)
         self.keys = keys
@@ -228,9 +235,15 @@ class Chart:
         else:
             assign_rows(self.handle, rows)
 
-    def set_y_range(self, y_range) -> None:
-        """Fix the y axis to (lo, hi) in displayed units (None: automatic)."""
+    def set_y_range(self, y_range, splits=None) -> None:
+        """Fix the y axis to (lo, hi) in displayed units (None: automatic), labelled at ``splits``
+        (values inside it; None: where uPlot's own step from the pixels falls)."""
         y_range = None if y_range is None else (float(y_range[0]), float(y_range[1]))
+        splits = None if splits is None or y_range is None else tuple(float(v) for v in splits)
+        if splits != self.y_splits:
+            self.y_splits = splits
+            if self.handle is not None:
+                self.handle.axes = self._axes()
         if y_range != self.y_range:
             self.y_range = y_range
             if self.handle is not None:
