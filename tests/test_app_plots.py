@@ -146,3 +146,57 @@ def test_chart_data_assigned_directly_is_what_viser_itself_would_send(server):
     plot.remove()
     with pytest.raises(RuntimeError, match="removed"):
         assign_data(plot, (x, y))
+
+
+def test_a_motion_chart_shows_each_series_in_degrees_as_float64_rows_of_the_samples_given(server):
+    """The block the charts fill is what the series say: float32 history × 180/π in float64, the
+    x axis relative to the newest sample; a tiny yaw rate in a power-of-ten unit. Truth: the same
+    products computed here, and the relative axis by hand."""
+    from workbench.app.views.plots import LivePlots
+
+    plots = LivePlots(server.gui, server.gui.add_folder("Motion"), window_s=10.0, max_points=50)
+    t = np.arange(20) * 0.5 + 100.0
+    rng = np.random.default_rng(1)
+    history = {k: rng.normal(size=20).astype(np.float32) for k in plots.keys}
+    history["t"] = t
+    history["r"] = np.linspace(-2e-5, 4e-5, 20, dtype=np.float32)  # peak 2.3·10⁻³ deg/s
+    history["psi_set"] = None  # no set-point: the heading chart draws two series
+    plots.show(history)
+    heading = plots.charts["heading"].handle.data
+    assert len(heading) == 3 and all(a.dtype == np.float64 for a in heading)
+    np.testing.assert_array_equal(heading[0], t - t[-1])
+    np.testing.assert_array_equal(heading[1], history["psi"].astype(np.float64) * (180 / np.pi))
+    np.testing.assert_array_equal(heading[2], history["psi_meas"].astype(np.float64) * (180 / np.pi))
+    yaw = plots.charts["yaw_rate"]
+    assert yaw.exponent == -3
+    np.testing.assert_allclose(yaw.handle.data[1], history["r"].astype(np.float64) * (180 / np.pi) * 1e3,
+                               rtol=1e-12)
+    history["psi"] = history["psi"] + np.float32(1.0)
+    plots.show(history)  # an update of the same series: new values, the same chart
+    np.testing.assert_array_equal(plots.charts["heading"].handle.data[1],
+                                  history["psi"].astype(np.float64) * (180 / np.pi))
+    for chart in plots.charts.values():
+        chart.remove()
+
+
+def test_an_estimates_chart_is_given_its_range_ends_and_middle_as_its_y_labels(server):
+    """uPlot's own label step comes from the pixels and may span the whole range (two labels); the
+    Estimates charts are given theirs: the range's round ends, two round steps apart, and the middle.
+    Truth: the ends read back as whole multiples of a 1, 2 or 5 × 10^k step."""
+    from workbench.app.views.observer import ObserverView, _show_on_truth_range
+
+    view = ObserverView(server.gui, server.gui.add_folder("Estimates"), window_s=10.0)
+    chart = view.charts["psi"]
+    x = np.linspace(-10.0, 0.0, 50)
+    for peak_deg in (6.9, 21.0):
+        truth = np.deg2rad(np.linspace(-peak_deg, peak_deg * 0.9, 50))
+        _show_on_truth_range(chart, x, {"psi": truth, "z1": truth, "err_psi": np.zeros(50)}, "psi")
+        lo, hi = chart.y_range
+        step = (hi - lo) / 2
+        mantissa = step / 10.0 ** np.floor(np.log10(step))
+        assert any(np.isclose(mantissa, m) for m in (1.0, 2.0, 5.0)), (lo, hi)
+        assert np.isclose(lo / step, round(lo / step)) and lo <= -peak_deg and hi >= 0.9 * peak_deg
+        assert chart.handle.axes[1]["splits"] == [lo, (lo + hi) / 2, hi]
+    chart.set_y_range(None)  # an automatic range: uPlot's own labels again
+    assert chart.y_splits is None and "splits" not in chart.handle.axes[1]
+    chart.remove()

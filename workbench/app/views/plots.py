@@ -21,6 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
+from workbench.app.views.layout import MOTION
+
 #: Colours chosen to stay distinguishable for common colour-vision deficiencies.
 TRUE = "#1f2937"
 MEASURED = "#9ca3af"
@@ -137,6 +139,7 @@ class Chart:
         self.order = None
         self.exponent = 0  # values shown × 10^-exponent, so tiny third derivatives get readable ticks
         self.y_range = None
+        self.y_splits = None  # y values to label (None: uPlot picks its step from the pixels)
         self.x_range = None  # None: [−window, 0] for time charts, auto for others
         self.title = spec.title
         self._retired: list = []  # (time, handle) of replaced charts, hidden, to remove later
@@ -152,6 +155,13 @@ class Chart:
         if self.spec.log_y:
             y["distr"] = 3
         return {"x": x, "y": y}
+
+    def _axes(self) -> tuple:
+        y = {"label": unit_label(self.spec.unit, self.exponent)}
+        if self.y_splits is not None:
+            y["splits"] = list(self.y_splits)
+        return (_log_axis({} if self.spec.compact else {"label": self.spec.x_label}, self.spec.log_x),
+                _log_axis(y, self.spec.log_y))
 
     def _build(self, keys: tuple, x, columns) -> None:
         series = [{"label": self.spec.x_label}]
@@ -170,8 +180,7 @@ class Chart:
         with self.container:
             self.handle = self.gui.add_uplot(
                 data=(x, *columns), series=tuple(series), title=self.title, scales=self._scales(),
-                axes=(_log_axis({} if self.spec.compact else {"label": self.spec.x_label}, self.spec.log_x),
-                      _log_axis({"label": unit_label(self.spec.unit, self.exponent)}, self.spec.log_y)),
+                axes=self._axes(),
                 legend={"show": not self.spec.compact}, cursor={"show": True}, height=self.height,
                 padding=PADDING, order=self.order)
         self.keys = keys
@@ -205,23 +214,36 @@ class Chart:
         keys = tuple(s.key for s in self.spec.series if _usable(data.get(s.key)))
         if not keys or len(x) < 2:
             return
-        columns = [np.asarray(data[k], dtype=float) * scale for k in keys]
+        # One float64 block, x then the series, each row what the chart draws: a few numpy calls a
+        # chart instead of a few a series, and its rows go out as they are (no second copy).
+        block = np.empty((len(keys) + 1, len(x)))
+        block[0] = x
+        for row, k in zip(block[1:], keys):
+            row[:] = data[k]
+        block[1:] *= scale
         # The first series sets the unit; angles stay in plain degrees, so the chart a ship starting
         # from rest draws first is not rebuilt (under a new uuid) as the heading grows.
-        exponent = engineering_exponent(columns[:1], self.exponent) if self.spec.scaled else 0
+        exponent = engineering_exponent(block[1:2], self.exponent) if self.spec.scaled else 0
         if exponent != self.exponent:
             self.exponent = exponent
             self.keys = ()
         if self.exponent:
-            columns = [c * 10.0 ** -self.exponent for c in columns]
+            block[1:] *= 10.0 ** -self.exponent
+        rows = tuple(block)
         if keys != self.keys or self.handle is None:
-            self._build(keys, x, columns)
+            self._build(keys, rows[0], rows[1:])
         else:
-            assign_data(self.handle, (x, *columns))
+            assign_rows(self.handle, rows)
 
-    def set_y_range(self, y_range) -> None:
-        """Fix the y axis to (lo, hi) in displayed units (None: automatic)."""
+    def set_y_range(self, y_range, splits=None) -> None:
+        """Fix the y axis to (lo, hi) in displayed units (None: automatic), labelled at ``splits``
+        (values inside it; None: where uPlot's own step from the pixels falls)."""
         y_range = None if y_range is None else (float(y_range[0]), float(y_range[1]))
+        splits = None if splits is None or y_range is None else tuple(float(v) for v in splits)
+        if splits != self.y_splits:
+            self.y_splits = splits
+            if self.handle is not None:
+                self.handle.axes = self._axes()
         if y_range != self.y_range:
             self.y_range = y_range
             if self.handle is not None:
@@ -269,6 +291,15 @@ def assign_data(handle, data) -> None:
     handle._queue_update("data", value)
 
 
+def assign_rows(handle, rows: tuple) -> None:
+    """:func:`assign_data` for float64 rows the caller made for this update and never writes again
+    (the rows of a fresh block): they are kept and sent as they are, without a copy."""
+    if handle._impl.removed:
+        raise RuntimeError("Cannot assign data to a removed uPlot chart.")
+    handle._impl.props.data = rows
+    handle._queue_update("data", rows)
+
+
 def window_slice(t: np.ndarray, span_s: float, max_points: int) -> tuple[np.ndarray, np.ndarray]:
     """(indices, x = t − t_now) of the last ``span_s`` seconds of ``t``, decimated to ``max_points``."""
     keep = int(np.count_nonzero(t >= t[-1] - span_s))
@@ -278,6 +309,8 @@ def window_slice(t: np.ndarray, span_s: float, max_points: int) -> tuple[np.ndar
 
 class LivePlots:
     """The rolling charts of :data:`LIVE_CHARTS` (the Motion tab), fed from the session's history."""
+
+    tab = MOTION  # the chart tab they are placed in, and fed only while it is shown
 
     def __init__(self, gui: viser.GuiApi, container, window_s: float, max_points: int = 450,
                  height: int = 190):
@@ -298,6 +331,9 @@ class LivePlots:
         if len(t) < 2:
             return
         idx, x = window_slice(t, self.window_s, self.max_points)
-        data = {k: (None if v is None else v[idx]) for k, v in history.items()}
+        if len(idx) == len(t):  # the window the loop sent is already the one drawn: no copies
+            data = history
+        else:
+            data = {k: (None if v is None else v[idx]) for k, v in history.items()}
         for chart in self.charts.values():
             chart.show(x, data, scale=180.0 / np.pi)
