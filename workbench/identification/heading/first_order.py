@@ -10,8 +10,9 @@ from the measured state. For fixed a the heading is linear in (g, g·δ0)
 (:func:`~workbench.identification.models.response.first_order_columns`); a is found
 by a grid over its possible range, from −10/duration (unstable) to 1/(2Δt),
 refined by a bounded scalar search — no start value needed; a long log is
-searched near the answer of a coarse copy instead (``a_guess``, five trials
-rather than 31, with the whole range as the fallback).
+polished from the answer of a coarse copy instead (``a_guess``: Newton steps on
+three-point parabolas, six trials rather than the grid's 31 and the bounded
+search's dozen, with the search as the fallback).
 
 Intervals: Gauss–Newton, or the HAC sandwich when the residuals are not
 white (:func:`~workbench.identification.quality.uncertainty.least_squares_covariance`).
@@ -94,6 +95,41 @@ def _trial_rss(cols, y):
 
 #: Trials of a = 1/T around a guess (ratio 1.41 between neighbours).
 NEAR_GUESS = 5
+#: Spacing of the first three-point parabola around a guess, as a share of a.
+POLISH_SPACING = 1e-3
+#: Most parabola steps of the polish from a guess.
+POLISH_STEPS = 4
+#: The polish stops once its spacing and its step are both below this share of a: the next step's
+#: error (their squares over a) lies below 1e-8·a, where the cost no longer resolves a.
+POLISH_DONE = 1e-4
+#: Rise of the cost, as a share of itself, that a parabola's spacing must give (rounding stays
+#: far below it).
+POLISH_RISE = 1e-8
+
+
+def _polish(cost, a_guess: float) -> float | None:
+    """a = 1/T at the cost's minimum by Newton steps on three-point parabolas from a nearby guess.
+
+    Each step fits a parabola to the cost at a and a ± s and moves to its vertex; the next
+    spacing is the step just taken, so the error falls quadratically (a guess 1e-6 off lands
+    within 1e-8 in two steps, six trials where the grid and the bounded search take nineteen).
+    The spacing never falls below where the cost rises by ``POLISH_RISE`` of itself, which keeps
+    rounding out of the vertex. None when the guess does not bracket a minimum (the first
+    parabola's middle is not its lowest point): the caller then searches as without a guess.
+    """
+    a, s = a_guess, POLISH_SPACING * abs(a_guess)
+    for i in range(POLISH_STEPS):
+        fm, f0, fp = cost(a - s), cost(a), cost(a + s)
+        curvature = fp - 2.0 * f0 + fm
+        if not (np.isfinite(curvature) and curvature > 0.0 and f0 <= min(fm, fp)):
+            return None if i == 0 else a
+        step = -s * (fp - fm) / (2.0 * curvature)
+        floor = s * np.sqrt(2.0 * POLISH_RISE * max(f0, 0.0) / curvature)  # cost(a ± floor) ≈ (1 + rise)·f0
+        a += step
+        if max(s, abs(step)) < POLISH_DONE * abs(a):
+            break
+        s = max(abs(step), floor)
+    return a
 
 
 def _search_grid(a_guess, duration: float, a_max: float) -> np.ndarray:
@@ -123,6 +159,10 @@ def fit_first_order(psi: np.ndarray, delta: np.ndarray, h: float, state0: tuple,
         return _trial_rss(first_order_columns(d, h, a), y)
 
     a_max = 0.5 / h
+    if a_guess is not None and _search_grid(a_guess, duration, a_max).size == NEAR_GUESS:
+        a = _polish(cost, a_guess)
+        if a is not None:
+            return _fit_at(psi, d, h, state0, a, duration)
     grid = _search_grid(a_guess, duration, a_max)
     costs = np.array([cost(a) for a in grid])
     costs[~np.isfinite(costs)] = np.inf
@@ -138,6 +178,11 @@ def fit_first_order(psi: np.ndarray, delta: np.ndarray, h: float, state0: tuple,
         sol = minimize_scalar(cost, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10 * max(abs(a), 1.0 / duration)})
         if sol.fun <= costs[i]:
             a = float(sol.x)
+    return _fit_at(psi, d, h, state0, a, duration)
+
+
+def _fit_at(psi, d, h, state0, a, duration) -> FirstOrderFit:
+    """The fit at the searched a: the linear parameters, residual and covariance."""
     cols = first_order_columns(d, h, a)
     beta, e = _solve(cols, psi, state0)
     g, c = float(beta[0]), float(beta[1])
