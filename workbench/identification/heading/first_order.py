@@ -26,10 +26,10 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve
 from scipy.optimize import minimize_scalar
 
 from workbench.errors import NotIdentifiableError
+from workbench.identification.heading.varpro import lstsq_normal
 from workbench.identification.models.response import first_order_columns, hold_corrected
 from workbench.identification.models.structures import FirstOrderModel
 from workbench.identification.quality.uncertainty import Z95, least_squares_covariance
@@ -66,30 +66,13 @@ def _solve(cols, psi, state0):
 def _trial_rss(cols, y):
     """Residual sum of squares of :func:`_solve` at a trial a (``y`` = ψ − ψ0 measured), for the search.
 
-    By the normal equations of the column-scaled [g, g·δ0, r0] columns with one step of
-    iterative refinement (as :func:`~workbench.identification.heading.varpro.lstsq_refined`):
-    at the least-squares β the sum of squares is second-order in any error of β, so it agrees
-    with the orthogonal solve to rounding, at a fraction of the cost of an SVD of the
-    whole (n, 3) matrix at each of the search's trials. The fitted a is then solved by
-    :func:`_solve` itself. Falls back to :func:`_solve` if the Gram matrix is singular.
+    By the normal equations of the column-scaled [g, g·δ0, r0] columns with one step of iterative
+    refinement (:func:`~workbench.identification.heading.varpro.lstsq_normal`): at the
+    least-squares β the sum of squares is second-order in any error of β, so it agrees with the
+    orthogonal solve to rounding, at a fraction of the cost of an SVD of the whole (n, 3) matrix
+    at each of the search's trials. The fitted a is then solved by :func:`_solve` itself.
     """
-    G = cols.T @ cols
-    b = cols.T @ y
-    keep = [0, 1, 3]
-    scale = np.sqrt(np.diag(G)[keep])
-    scale[~(scale > 0)] = 1.0
-    Gs = G[np.ix_(keep, keep)] / np.outer(scale, scale)
-    try:
-        factor = cho_factor(Gs, check_finite=False)
-    except (np.linalg.LinAlgError, ValueError):
-        return float(np.sum(_solve(cols, y, (0.0,))[1] ** 2))
-    z = cho_solve(factor, b[keep] / scale, check_finite=False)
-    beta = np.zeros(4)
-    beta[keep] = z / scale
-    r = y - cols @ beta
-    z = z + cho_solve(factor, (cols.T @ r)[keep] / scale, check_finite=False)
-    beta[keep] = z / scale
-    r = y - cols @ beta
+    r = lstsq_normal(cols, y, keep=(0, 1, 3))[1]
     return float(r @ r)
 
 

@@ -97,12 +97,7 @@ class HeadingProblem:
         cw = self.whitened_columns(T1, T2, c)
         if self.state is not None:
             return self._solve_with_state(T1, T2, yw, cw)
-        scale = np.linalg.norm(cw, axis=0)
-        scale[scale == 0] = 1.0
-        cw /= scale
-        beta = lstsq_refined(cw, yw)
-        resid = yw - cw @ beta
-        return beta / scale, resid
+        return lstsq_normal(cw, yw)
 
     def _solve_with_state(self, T1, T2, yw, cw):
         """β with ψ(0), r(0), r'(0) fixed at the measured state: three linear constraints on β.
@@ -121,10 +116,7 @@ class HeadingProblem:
         F = D1 * m[0] + D2 * m[1]
         A = np.column_stack([cw[:, 0] - d0 * F, cw[:, 1], cw[:, 2] - F])
         y = yw - cw[:, 3] * psi0 - D1 * e_p[0] - D2 * e_p[1]
-        scale = np.linalg.norm(A, axis=0)
-        scale[scale == 0] = 1.0
-        z = lstsq_refined(A / scale, y) / scale
-        resid = y - A @ z
+        z, resid = lstsq_normal(A, y)
         e = e_p - m * (d0 * z[0] + z[2])
         beta = np.array([z[0], z[1], z[2], psi0 - e[0] - e[1], e[0], e[1]])
         return beta, resid
@@ -132,6 +124,33 @@ class HeadingProblem:
     def residual(self, u):
         T1, T2, c = self.unpack(u, self.cap)
         return self.solve(T1, T2, c)[1]
+
+
+def lstsq_normal(A, y, keep=None):
+    """(β, y − A·β): least squares over the columns ``keep`` of A (all by default; β is 0 elsewhere).
+
+    The normal equations of the columns scaled to unit norm, with one step of iterative
+    refinement (as :func:`lstsq_refined`); the scaling is applied to the small Gram matrix,
+    not to A, so each call reads A five times and writes nothing of its size. Falls back to
+    an SVD solve of the scaled columns if their Gram matrix is singular.
+    """
+    G = A.T @ A
+    b = A.T @ y
+    idx = np.arange(A.shape[1]) if keep is None else np.asarray(keep)
+    scale = np.sqrt(np.diag(G)[idx])
+    scale[~(scale > 0)] = 1.0
+    beta = np.zeros(A.shape[1])
+    try:
+        factor = cho_factor(G[np.ix_(idx, idx)] / np.outer(scale, scale), check_finite=False)
+    except (np.linalg.LinAlgError, ValueError):
+        beta[idx] = np.linalg.lstsq(A[:, idx] / scale, y, rcond=1e-13)[0] / scale
+        return beta, y - A @ beta
+    z = cho_solve(factor, b[idx] / scale, check_finite=False)
+    beta[idx] = z / scale
+    r = y - A @ beta
+    z = z + cho_solve(factor, (A.T @ r)[idx] / scale, check_finite=False)
+    beta[idx] = z / scale
+    return beta, y - A @ beta
 
 
 def lstsq_refined(A, y):
