@@ -1,7 +1,7 @@
 """Noise statistics of heading and rudder logs: sensor σ, outliers, the heading noise model, whiteness.
 
 * :func:`mad_sigma` — robust σ, 1.4826·median|x − median x| (the MAD of
-  the article's Eq. 21), through :func:`scipy.stats.median_abs_deviation`.
+  the article's Eq. 21), as :func:`scipy.stats.median_abs_deviation` computes it.
 * :func:`white_noise_sigma` — σ of white sensor noise on a smooth signal
   from third differences (Var Δ³e = 20σ²).
 * :func:`smooth_noise_sigma` — the same from the lowest of the 3rd, 5th and 7th differences:
@@ -25,6 +25,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import median_filter
 
+#: The MAD of a unit normal, Φ⁻¹(0.75) (what scipy.stats divides by for ``scale="normal"``).
+MAD_NORMAL = 0.6744897501960817
 #: Heading deviations below this are never called outliers, rad (0.05°).
 OUTLIER_FLOOR = np.deg2rad(0.05)
 
@@ -34,9 +36,10 @@ def mad_sigma(x) -> float:
     x = np.asarray(x, dtype=float).ravel()
     if x.size == 0:
         return 0.0
-    from scipy.stats import median_abs_deviation  # scipy.stats costs ~0.3 s to import; only fits need it
-
-    return float(median_abs_deviation(x, scale="normal"))
+    # scipy.stats.median_abs_deviation(x, scale="normal") to the last bit, without its argument
+    # handling, and the deviations (a temporary) partitioned in place
+    deviation = np.abs(x - np.median(x))
+    return float(np.median(deviation, overwrite_input=True) / MAD_NORMAL)
 
 
 def white_noise_sigma(x: np.ndarray) -> float:

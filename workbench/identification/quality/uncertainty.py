@@ -42,7 +42,7 @@ from __future__ import annotations
 import numpy as np
 
 from workbench.identification.quality.noise import innovation_variance, ljung_box
-from workbench.identification.models.response import heading_columns, whiten
+from workbench.identification.models.response import heading_columns, integral, lag, separated, whiten
 from workbench.identification.result import Intervals
 
 NAMES = ("K", "T1", "T2", "T3")
@@ -111,21 +111,43 @@ def excitation_rank(delta, h: float, sigma: float = 0.0) -> tuple[int, float]:
 
 
 def _sensitivities(delta, h, K, T1, T2, T3, delta0, linear):
-    """∂ψ/∂[K, T1, T2, T3, δ0, ψ0, e1, e2] of the rudder-driven heading model (unwhitened)."""
+    """(∂ψ/∂[K, T1, T2, T3, δ0, ψ0, e1, e2] of the rudder-driven heading model (unwhitened),
+    the heading columns at T1, T2).
+
+    ∂/∂T1 and ∂/∂T2 are central differences of the heading; a step in one time constant
+    leaves the other's lag and decay as they are, so each step filters the rudder once.
+    """
     cols = heading_columns(delta, h, T1, T2)
     psi0, e1, e2 = linear
     beta = np.array([K, K * T3, K * delta0, psi0, e1, e2])
+    t = h * np.arange(delta.size)
+    parts = {}
+
+    def lag_and_decay(T):
+        if T not in parts:
+            parts[T] = (lag(delta, T, h), np.exp(-t / T))
+        return parts[T]
+
+    def heading(a, b):
+        # heading_columns(delta, h, a, b) @ beta, with the rudder's integral and t computed once
+        a, b = separated(a, b)
+        (m1, x1), (m2, x2) = lag_and_decay(a), lag_and_decay(b)
+        gap = a - b
+        return (beta[0] * (rudder_integral - (a * a * m1 - b * b * m2) / gap) + beta[1] * ((a * m1 - b * m2) / gap)
+                + beta[2] * t + beta[3] + beta[4] * x1 + beta[5] * x2)
+
+    rudder_integral = integral(delta, h)
     D = np.empty((delta.size, 8))
     D[:, 0] = cols[:, 0] + T3 * cols[:, 1] + delta0 * cols[:, 2]
     for j, (a, b) in ((1, (T1, T2)), (2, (T1, T2))):
         step = _STEP * (a if j == 1 else b)
         plus = (a + step, b) if j == 1 else (a, b + step)
         minus = (a - step, b) if j == 1 else (a, b - step)
-        D[:, j] = (heading_columns(delta, h, *plus) @ beta - heading_columns(delta, h, *minus) @ beta) / (2 * step)
+        D[:, j] = (heading(*plus) - heading(*minus)) / (2 * step)
     D[:, 3] = K * cols[:, 1]
     D[:, 4] = K * cols[:, 2]
     D[:, 5:] = cols[:, 3:]
-    return D
+    return D, cols
 
 
 def _param_cov(Dw, scale2):
@@ -160,7 +182,7 @@ def crb_output_error(K, T1, T2, T3, delta, h, sigma_heading, sigma_rudder, delta
     if sigma_heading <= 0 and sigma_rudder <= 0:
         return {k: 0.0 for k in NAMES}
     c, lam = innovation_variance(sigma_heading, sigma_rudder, K, h)
-    D = _sensitivities(delta, h, K, T1, T2, T3, delta0, linear)
+    D, _ = _sensitivities(delta, h, K, T1, T2, T3, delta0, linear)
     cov = _param_cov(whiten(D, c), lam)
     return {k: float(np.sqrt(max(cov[i, i], 0.0))) for i, k in enumerate(NAMES)}
 
@@ -199,9 +221,9 @@ def output_error_intervals(model, prob, beta, T1, T2, c, sigma_heading, sigma_ru
     values = model.params()
     K, T3, delta0 = values["K"], values["T3"], model.rudder_offset
     settings, warnings = {}, []
-    D = _sensitivities(prob.delta, prob.h, K, T1, T2, T3, delta0, beta[3:])
+    D, cols = _sensitivities(prob.delta, prob.h, K, T1, T2, T3, delta0, beta[3:])
     Dw = whiten(D, c)
-    resid = whiten(prob.psi, c) - whiten(heading_columns(prob.delta, prob.h, T1, T2), c) @ beta
+    resid = whiten(prob.psi, c) - whiten(cols, c) @ beta
     dof = max(resid.size - D.shape[1], 1)
     s2 = float(resid @ resid) / dof
     cov = _param_cov(Dw, s2)

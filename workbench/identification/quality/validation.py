@@ -34,6 +34,7 @@ import numpy as np
 from workbench.data.metrics import fit_percent, rms, rmse
 from workbench.identification.quality.noise import (band_whiteness, ljung_box, quantisation_sigma, sample_acf,
                                                    sensor_sigma)
+from workbench.identification.heading.varpro import lstsq_normal
 from workbench.identification.result import PARAMETER_NAMES, Findings, Overlay, Validation
 
 #: A held-out RMSE more than this many times the noise floor means the model misses the dynamics.
@@ -147,10 +148,9 @@ def start_fitted_run(model, psi, columns, fit_samples: int | None = None, fit_of
         S, names = S[:, :-1], names[:-1]
     if not np.all(np.isfinite(S)):
         return base, start
-    norm = np.linalg.norm(S, axis=0)
-    norm[norm == 0] = 1.0
     rows = slice(0, psi.size if fit_samples is None else int(fit_samples))
-    coef = np.linalg.lstsq(S[rows] / norm, (psi - base)[rows], rcond=None)[0] / norm
+    # scaled normal equations with a refinement step: a few start columns over the whole record
+    coef = lstsq_normal(S[rows], (psi - base)[rows])[0]
     fitted = base + S @ coef
     moved = dict(zip(names, coef))
     d0 = float(getattr(model, "rudder_offset", 0.0) or 0.0)
