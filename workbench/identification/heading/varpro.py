@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
+from scipy.linalg.lapack import dpotrf as _potrf, dpotrs as _potrs
 from scipy.signal import lfilter
 from scipy.special import expit
 
@@ -46,9 +47,11 @@ class HeadingProblem:
     @staticmethod
     def unpack(u, cap: float = np.inf):
         # a non-finite trial (a wild Levenberg–Marquardt step) maps to the range's edge, not NaN
-        u = np.nan_to_num(np.asarray(u, dtype=float), nan=0.0, posinf=30.0, neginf=-30.0)
-        T2 = float(np.exp(np.clip(u[0], -30.0, 30.0)))
-        gap = float(np.exp(np.clip(u[1], -30.0, 30.0)))
+        u = np.asarray(u, dtype=float)
+        if not np.isfinite(u).all():
+            u = np.nan_to_num(u, nan=0.0, posinf=30.0, neginf=-30.0)
+        T2 = float(np.exp(min(max(u[0], -30.0), 30.0)))
+        gap = float(np.exp(min(max(u[1], -30.0), 30.0)))
         if np.isfinite(cap):
             gap = -cap * float(np.expm1(-gap / cap))  # ≈ gap below the cap, never above it
         T1 = T2 + max(gap, GAP_FLOOR * T2)  # partial fractions need T1 ≠ T2
@@ -136,19 +139,21 @@ def lstsq_normal(A, y, keep=None):
     """
     G = A.T @ A
     b = A.T @ y
-    idx = np.arange(A.shape[1]) if keep is None else np.asarray(keep)
-    scale = np.sqrt(np.diag(G)[idx])
+    idx = slice(None) if keep is None else np.asarray(keep)
+    Gk = G if keep is None else G[np.ix_(idx, idx)]
+    scale = np.sqrt(np.diag(Gk))
     scale[~(scale > 0)] = 1.0
     beta = np.zeros(A.shape[1])
-    try:
-        factor = cho_factor(G[np.ix_(idx, idx)] / np.outer(scale, scale), check_finite=False)
-    except (np.linalg.LinAlgError, ValueError):
+    # LAPACK's Cholesky factor and solve (what cho_factor and cho_solve call), without their
+    # argument checks: a search calls this some three hundred times
+    factor, info = _potrf(Gk / (scale[:, None] * scale[None, :]), lower=False, clean=False)
+    if info != 0:
         beta[idx] = np.linalg.lstsq(A[:, idx] / scale, y, rcond=1e-13)[0] / scale
         return beta, y - A @ beta
-    z = cho_solve(factor, b[idx] / scale, check_finite=False)
+    z = _potrs(factor, b[idx] / scale, lower=False)[0]
     beta[idx] = z / scale
     r = y - A @ beta
-    z = z + cho_solve(factor, (A.T @ r)[idx] / scale, check_finite=False)
+    z = z + _potrs(factor, (A.T @ r)[idx] / scale, lower=False)[0]
     beta[idx] = z / scale
     return beta, y - A @ beta
 

@@ -149,8 +149,10 @@ def start_fitted_run(model, psi, columns, fit_samples: int | None = None, fit_of
     if not np.all(np.isfinite(S)):
         return base, start
     rows = slice(0, psi.size if fit_samples is None else int(fit_samples))
-    # scaled normal equations with a refinement step: a few start columns over the whole record
-    coef = lstsq_normal(S[rows], (psi - base)[rows])[0]
+    # scaled normal equations with a refinement step: a few start columns over the whole record,
+    # copied so that every caller's columns are summed alike (a strided view of them would take
+    # another BLAS kernel, and the held-out fit alone would differ from validate's in the last bits)
+    coef = lstsq_normal(np.array(S[rows], order="C"), (psi - base)[rows])[0]
     fitted = base + S @ coef
     moved = dict(zip(names, coef))
     d0 = float(getattr(model, "rudder_offset", 0.0) or 0.0)
