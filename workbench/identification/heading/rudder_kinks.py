@@ -22,10 +22,9 @@ straight line through its two neighbours on one side.
 from __future__ import annotations
 
 import numpy as np
-from scipy.ndimage import median_filter
 
 from workbench.identification.heading.gear_limits import kink_corrected
-from workbench.identification.quality.noise import hampel, mad_sigma
+from workbench.identification.quality.noise import hampel_with_sigma
 
 #: Rudder noise below this share of the rudder's spread counts as none (a real indicator's noise
 #: is 1e-3 of it or more; a simulated or 12-digit log's, 1e-10 or less).
@@ -43,7 +42,8 @@ def rudder_spikes(delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(cleaned copy, mask of replaced samples): :func:`~workbench.identification.quality.noise.hampel`,
     less the samples at a corner of the rudder (each lies on its left or its right neighbours' line)."""
     delta = np.asarray(delta, dtype=float)
-    cleaned, bad = hampel(delta)
+    # the running median's window and mirroring are hampel's defaults, so its σ is the one wanted below
+    cleaned, bad, sigma = hampel_with_sigma(delta)
     n = delta.size
     k = np.flatnonzero(bad)
     if k.size and n >= 3:
@@ -53,7 +53,7 @@ def rudder_spikes(delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         left = np.where(k >= 2, np.abs(delta[k] - (2.0 * delta[lo] - delta[lo - 1])), np.inf)
         right = np.where(k <= n - 3, np.abs(delta[k] - (2.0 * delta[hi] - delta[hi + 1])), np.inf)
         # only where the corner stands far above the noise: a spike on a noisy rudder stays a spike
-        clear = med_dev >= CLEAR_OF_NOISE * mad_sigma(delta - median_filter(delta, size=5, mode="mirror"))
+        clear = med_dev >= CLEAR_OF_NOISE * sigma
         bad[k[(np.minimum(left, right) <= ON_LINE_SHARE * med_dev) & clear]] = False
     out = delta.copy()
     out[bad] = cleaned[bad]

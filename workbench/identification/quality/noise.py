@@ -90,12 +90,19 @@ def quantisation_sigma(x: np.ndarray) -> float:
 
 def hampel(x: np.ndarray, window: int = 5, n_sigma: float = 6.0, floor: float = OUTLIER_FLOOR):
     """(cleaned copy, mask of replaced samples): isolated spikes replaced by the running median."""
+    out, bad, _ = hampel_with_sigma(x, window, n_sigma, floor)
+    return out, bad
+
+
+def hampel_with_sigma(x: np.ndarray, window: int = 5, n_sigma: float = 6.0, floor: float = OUTLIER_FLOOR):
+    """:func:`hampel` and the robust σ of the deviations from the running median it judged them by."""
     med = median_filter(x, size=window, mode="mirror")  # "nearest" would triple a spike at the ends
     dev = x - med
-    bad = np.abs(dev) > max(n_sigma * mad_sigma(dev), floor)
+    sigma = mad_sigma(dev)
+    bad = np.abs(dev) > max(n_sigma * sigma, floor)
     out = x.copy()
     out[bad] = med[bad]
-    return out, bad
+    return out, bad, sigma
 
 
 def noise_pole(sigma_heading: float, sigma_rudder: float, K: float, h: float) -> float:
