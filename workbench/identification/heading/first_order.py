@@ -83,8 +83,9 @@ POLISH_SPACING = 1e-3
 #: Most parabola steps of the polish from a guess.
 POLISH_STEPS = 4
 #: The polish stops once its spacing and its step are both below this share of a: the next step's
-#: error (their squares over a) lies below 1e-8·a, where the cost no longer resolves a.
-POLISH_DONE = 1e-4
+#: error (their squares over a) lies below 1e-10·a, beneath what the cost resolves (the Norrbin fit
+#: started from this one moved by 4e-5 on a measured zigzag at 1e-4, by 4e-8 from here on).
+POLISH_DONE = 1e-5
 #: Rise of the cost, as a share of itself, that a parabola's spacing must give (rounding stays
 #: far below it).
 POLISH_RISE = 1e-8

@@ -63,10 +63,10 @@ def pole_filter(u: np.ndarray, a: float, h: float) -> np.ndarray:
         E2 = (np.expm1(x) - x) / (x * x)
     b_new = h * E2          # weight of u[k+1]
     b_old = h * (E1 - E2)   # weight of u[k]
-    # lfilter would start with y_0 = b_new·u_0; the response from rest has y_0 = 0, which its
-    # initial state −b_new·u_0 gives (cheaper than subtracting b_new·u_0·φ^k afterwards)
-    y, _ = lfilter([b_new, b_old], [1.0, -phi], u, zi=[-b_new * u[0]])
-    return y
+    # lfilter starts with y_0 = b_new·u_0; the response from rest has y_0 = 0, so remove that start
+    y = lfilter([b_new, b_old], [1.0, -phi], u)
+    with np.errstate(over="ignore"):
+        return y - b_new * u[0] * phi ** np.arange(u.size)
 
 
 def hold_corrected(delta: np.ndarray) -> np.ndarray:
@@ -165,17 +165,16 @@ def first_order_columns(delta: np.ndarray, h: float, a: float) -> np.ndarray:
     n = delta.size
     t = h * np.arange(n)
     r_per_g = pole_filter(np.asarray(delta, dtype=float), a, h)
+    r_per_c = pole_filter(np.ones(n), a, h)
     x = -a * t
     cols = np.empty((n, 4))
-    # ∫0^t e^{−aτ} dτ = t·expm1(x)/x: the r0 column, and also the yaw rate per unit g·δ0 (the
-    # response of 1/(s + a) to a constant 1 from rest, exact, so no filter is run for it)
-    small = np.abs(x) < 1e-8
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        r_per_c = np.where(small, t * (1.0 + x / 2.0), t * np.expm1(x) / np.where(small, 1.0, x))
     cols[:, 0] = integral(r_per_g, h)
     cols[:, 1] = integral(r_per_c, h)
     cols[:, 2] = 1.0
-    cols[:, 3] = r_per_c
+    # ∫0^t e^{−aτ} dτ = t·expm1(x)/x
+    small = np.abs(x) < 1e-8
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        cols[:, 3] = np.where(small, t * (1.0 + x / 2.0), t * np.expm1(x) / np.where(small, 1.0, x))
     return cols
 
 
