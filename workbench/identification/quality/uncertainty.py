@@ -150,17 +150,25 @@ def _sensitivities(delta, h, K, T1, T2, T3, delta0, linear):
     return D, cols
 
 
-def _param_cov(Dw, scale2):
+def _scaled_gram(Dw):
+    """(the column norms of Dw, the Gram matrix of its columns scaled to unit norm)."""
+    norm = np.linalg.norm(Dw, axis=0)
+    norm[norm == 0] = 1.0
+    A = Dw / norm
+    return norm, A.T @ A
+
+
+def _param_cov(Dw, scale2, gram=None):
     """scale2·(DwᵀDw)⁻¹ restricted to K, T1, T2, T3 (columns scaled for conditioning).
+
+    ``gram``: :func:`_scaled_gram` of Dw when the caller has it already.
 
     A (near-)singular information matrix means directions the data do not
     determine; their eigenvalues are floored at 1e-15 of the largest, so
     those variances come out huge instead of being dropped (as a
     pseudo-inverse would) and the interval shows the non-identifiability.
     """
-    norm = np.linalg.norm(Dw, axis=0)
-    norm[norm == 0] = 1.0
-    G = (Dw / norm).T @ (Dw / norm)
+    norm, G = _scaled_gram(Dw) if gram is None else gram
     if not np.all(np.isfinite(G)):
         return np.full((4, 4), np.inf)
     lam, V = np.linalg.eigh(G)
@@ -187,7 +195,7 @@ def crb_output_error(K, T1, T2, T3, delta, h, sigma_heading, sigma_rudder, delta
     return {k: float(np.sqrt(max(cov[i, i], 0.0))) for i, k in enumerate(NAMES)}
 
 
-def _input_covariance(Dw, c, input_term, K, T3, T1, T2, h):
+def _input_covariance(Dw, c, input_term, K, T3, T1, T2, h, gram=None):
     """4×4 covariance of K, T1, T2, T3 caused by an uncertain parameter of the model's input.
 
     ``input_term`` = (∂δ/∂p over the training samples, σ_p), e.g. p = the
@@ -198,12 +206,10 @@ def _input_covariance(Dw, c, input_term, K, T3, T1, T2, h):
     d_delta, sigma_p = input_term
     cols = heading_columns(np.asarray(d_delta, dtype=float), h, T1, T2)
     d_psi = whiten(K * (cols[:, 0] + T3 * cols[:, 1]), c)
-    norm = np.linalg.norm(Dw, axis=0)
-    norm[norm == 0] = 1.0
-    A = Dw / norm
-    lam, V = np.linalg.eigh(A.T @ A)
+    norm, G = _scaled_gram(Dw) if gram is None else gram
+    lam, V = np.linalg.eigh(G)
     lam = np.maximum(lam, max(lam[-1], 1e-300) * 1e-15)
-    g = ((V / lam) @ V.T @ (A.T @ d_psi)) / norm
+    g = ((V / lam) @ V.T @ ((Dw.T @ d_psi) / norm)) / norm
     return np.outer(g[:4], g[:4]) * sigma_p ** 2
 
 
@@ -226,7 +232,8 @@ def output_error_intervals(model, prob, beta, T1, T2, c, sigma_heading, sigma_ru
     resid = whiten(prob.psi, c) - whiten(cols, c) @ beta
     dof = max(resid.size - D.shape[1], 1)
     s2 = float(resid @ resid) / dof
-    cov = _param_cov(Dw, s2)
+    gram = _scaled_gram(Dw)  # shared by the covariance, the input term and (at the same c) the bound
+    cov = _param_cov(Dw, s2, gram)
     _, p_white = ljung_box(resid[:: max(1, resid.size // 5000)])
     settings["covariance"] = f"Gauss–Newton (white innovations, Ljung–Box p = {p_white:.2g})"
     if p_white < 0.01:
@@ -239,7 +246,7 @@ def output_error_intervals(model, prob, beta, T1, T2, c, sigma_heading, sigma_ru
                                          f"Ljung–Box p = {p_white:.2g})")
     cov_input = np.zeros((4, 4))
     if input_term is not None:
-        cov_input = _input_covariance(Dw, c, input_term, K, T3, T1, T2, prob.h)
+        cov_input = _input_covariance(Dw, c, input_term, K, T3, T1, T2, prob.h, gram)
         cov = cov + cov_input
     stderr, ci95 = intervals(values, cov)
     warnings.extend(identifiability_warnings(values, ci95))
@@ -264,7 +271,8 @@ def output_error_intervals(model, prob, beta, T1, T2, c, sigma_heading, sigma_ru
     settings["residual_std"] = float(np.sqrt(s2))
     if sigma_heading > 0 or sigma_rudder > 0:
         c_nom, lam = innovation_variance(sigma_heading, sigma_rudder, K, prob.h)
-        crb = _param_cov(whiten(D, c_nom), lam) + cov_input
+        D_nom = whiten(D, c_nom)
+        crb = _param_cov(D_nom, lam, gram if D_nom is Dw else None) + cov_input
         settings["crb_std"] = {k: float(np.sqrt(max(crb[i, i], 0.0))) for i, k in enumerate(NAMES)}
     else:
         settings["crb_std"] = {k: 0.0 for k in NAMES}
