@@ -46,11 +46,12 @@ def lag(u: np.ndarray, T: float, h: float) -> np.ndarray:
     return lfilter([beta, 1.0 - a - beta], [1.0, -a], u - u[0])
 
 
-def pole_filter(u: np.ndarray, a: float, h: float) -> np.ndarray:
+def pole_filter(u: np.ndarray, a: float, h: float, powers: np.ndarray | None = None) -> np.ndarray:
     """Exact first-order-hold response of 1/(s + a) to ``u`` from rest (y(0) = 0), any real a.
 
     Regular at a = 0 (the integral) and for a < 0: the coefficients are
-    written with expm1 so that a·h → 0 loses no digits.
+    written with expm1 so that a·h → 0 loses no digits. ``powers``: :func:`pole_powers` of
+    the same a, h and length, when the caller filters several signals with one pole.
     """
     x = -a * h
     phi = np.exp(x)
@@ -65,8 +66,15 @@ def pole_filter(u: np.ndarray, a: float, h: float) -> np.ndarray:
     b_old = h * (E1 - E2)   # weight of u[k]
     # lfilter starts with y_0 = b_new·u_0; the response from rest has y_0 = 0, so remove that start
     y = lfilter([b_new, b_old], [1.0, -phi], u)
+    if powers is None:
+        powers = pole_powers(a, h, u.size)
+    return y - b_new * u[0] * powers
+
+
+def pole_powers(a: float, h: float, n: int) -> np.ndarray:
+    """φ^k, k = 0 … n − 1, of :func:`pole_filter`'s pole φ = e^(−a·h) (how its start from rest decays)."""
     with np.errstate(over="ignore"):
-        return y - b_new * u[0] * phi ** np.arange(u.size)
+        return np.exp(-a * h) ** np.arange(n)
 
 
 def hold_corrected(delta: np.ndarray) -> np.ndarray:
@@ -164,8 +172,9 @@ def first_order_columns(delta: np.ndarray, h: float, a: float) -> np.ndarray:
     """
     n = delta.size
     t = h * np.arange(n)
-    r_per_g = pole_filter(np.asarray(delta, dtype=float), a, h)
-    r_per_c = pole_filter(np.ones(n), a, h)
+    powers = pole_powers(a, h, n)  # one pole for both signals: its powers once
+    r_per_g = pole_filter(np.asarray(delta, dtype=float), a, h, powers)
+    r_per_c = pole_filter(np.ones(n), a, h, powers)
     x = -a * t
     cols = np.empty((n, 4))
     cols[:, 0] = integral(r_per_g, h)
