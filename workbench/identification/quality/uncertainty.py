@@ -42,7 +42,7 @@ from __future__ import annotations
 import numpy as np
 
 from workbench.identification.quality.noise import innovation_variance, ljung_box
-from workbench.identification.models.response import heading_columns, whiten
+from workbench.identification.models.response import heading_columns, integral, lag, separated, whiten
 from workbench.identification.result import Intervals
 
 NAMES = ("K", "T1", "T2", "T3")
@@ -111,34 +111,64 @@ def excitation_rank(delta, h: float, sigma: float = 0.0) -> tuple[int, float]:
 
 
 def _sensitivities(delta, h, K, T1, T2, T3, delta0, linear):
-    """∂ψ/∂[K, T1, T2, T3, δ0, ψ0, e1, e2] of the rudder-driven heading model (unwhitened)."""
+    """(∂ψ/∂[K, T1, T2, T3, δ0, ψ0, e1, e2] of the rudder-driven heading model (unwhitened),
+    the heading columns at T1, T2).
+
+    ∂/∂T1 and ∂/∂T2 are central differences of the heading; a step in one time constant
+    leaves the other's lag and decay as they are, so each step filters the rudder once.
+    """
     cols = heading_columns(delta, h, T1, T2)
     psi0, e1, e2 = linear
     beta = np.array([K, K * T3, K * delta0, psi0, e1, e2])
+    t = h * np.arange(delta.size)
+    parts = {}
+
+    def lag_and_decay(T):
+        if T not in parts:
+            parts[T] = (lag(delta, T, h), np.exp(-t / T))
+        return parts[T]
+
+    def heading(a, b):
+        # heading_columns(delta, h, a, b) @ beta, with the rudder's integral and t computed once
+        a, b = separated(a, b)
+        (m1, x1), (m2, x2) = lag_and_decay(a), lag_and_decay(b)
+        gap = a - b
+        return (beta[0] * (rudder_integral - (a * a * m1 - b * b * m2) / gap) + beta[1] * ((a * m1 - b * m2) / gap)
+                + beta[2] * t + beta[3] + beta[4] * x1 + beta[5] * x2)
+
+    rudder_integral = integral(delta, h)
     D = np.empty((delta.size, 8))
     D[:, 0] = cols[:, 0] + T3 * cols[:, 1] + delta0 * cols[:, 2]
     for j, (a, b) in ((1, (T1, T2)), (2, (T1, T2))):
         step = _STEP * (a if j == 1 else b)
         plus = (a + step, b) if j == 1 else (a, b + step)
         minus = (a - step, b) if j == 1 else (a, b - step)
-        D[:, j] = (heading_columns(delta, h, *plus) @ beta - heading_columns(delta, h, *minus) @ beta) / (2 * step)
+        D[:, j] = (heading(*plus) - heading(*minus)) / (2 * step)
     D[:, 3] = K * cols[:, 1]
     D[:, 4] = K * cols[:, 2]
     D[:, 5:] = cols[:, 3:]
-    return D
+    return D, cols
 
 
-def _param_cov(Dw, scale2):
+def _scaled_gram(Dw):
+    """(the column norms of Dw, the Gram matrix of its columns scaled to unit norm)."""
+    norm = np.linalg.norm(Dw, axis=0)
+    norm[norm == 0] = 1.0
+    A = Dw / norm
+    return norm, A.T @ A
+
+
+def _param_cov(Dw, scale2, gram=None):
     """scale2·(DwᵀDw)⁻¹ restricted to K, T1, T2, T3 (columns scaled for conditioning).
+
+    ``gram``: :func:`_scaled_gram` of Dw when the caller has it already.
 
     A (near-)singular information matrix means directions the data do not
     determine; their eigenvalues are floored at 1e-15 of the largest, so
     those variances come out huge instead of being dropped (as a
     pseudo-inverse would) and the interval shows the non-identifiability.
     """
-    norm = np.linalg.norm(Dw, axis=0)
-    norm[norm == 0] = 1.0
-    G = (Dw / norm).T @ (Dw / norm)
+    norm, G = _scaled_gram(Dw) if gram is None else gram
     if not np.all(np.isfinite(G)):
         return np.full((4, 4), np.inf)
     lam, V = np.linalg.eigh(G)
@@ -160,12 +190,12 @@ def crb_output_error(K, T1, T2, T3, delta, h, sigma_heading, sigma_rudder, delta
     if sigma_heading <= 0 and sigma_rudder <= 0:
         return {k: 0.0 for k in NAMES}
     c, lam = innovation_variance(sigma_heading, sigma_rudder, K, h)
-    D = _sensitivities(delta, h, K, T1, T2, T3, delta0, linear)
+    D, _ = _sensitivities(delta, h, K, T1, T2, T3, delta0, linear)
     cov = _param_cov(whiten(D, c), lam)
     return {k: float(np.sqrt(max(cov[i, i], 0.0))) for i, k in enumerate(NAMES)}
 
 
-def _input_covariance(Dw, c, input_term, K, T3, T1, T2, h):
+def _input_covariance(Dw, c, input_term, K, T3, T1, T2, h, gram=None):
     """4×4 covariance of K, T1, T2, T3 caused by an uncertain parameter of the model's input.
 
     ``input_term`` = (∂δ/∂p over the training samples, σ_p), e.g. p = the
@@ -176,12 +206,10 @@ def _input_covariance(Dw, c, input_term, K, T3, T1, T2, h):
     d_delta, sigma_p = input_term
     cols = heading_columns(np.asarray(d_delta, dtype=float), h, T1, T2)
     d_psi = whiten(K * (cols[:, 0] + T3 * cols[:, 1]), c)
-    norm = np.linalg.norm(Dw, axis=0)
-    norm[norm == 0] = 1.0
-    A = Dw / norm
-    lam, V = np.linalg.eigh(A.T @ A)
+    norm, G = _scaled_gram(Dw) if gram is None else gram
+    lam, V = np.linalg.eigh(G)
     lam = np.maximum(lam, max(lam[-1], 1e-300) * 1e-15)
-    g = ((V / lam) @ V.T @ (A.T @ d_psi)) / norm
+    g = ((V / lam) @ V.T @ ((Dw.T @ d_psi) / norm)) / norm
     return np.outer(g[:4], g[:4]) * sigma_p ** 2
 
 
@@ -199,12 +227,13 @@ def output_error_intervals(model, prob, beta, T1, T2, c, sigma_heading, sigma_ru
     values = model.params()
     K, T3, delta0 = values["K"], values["T3"], model.rudder_offset
     settings, warnings = {}, []
-    D = _sensitivities(prob.delta, prob.h, K, T1, T2, T3, delta0, beta[3:])
+    D, cols = _sensitivities(prob.delta, prob.h, K, T1, T2, T3, delta0, beta[3:])
     Dw = whiten(D, c)
-    resid = whiten(prob.psi, c) - whiten(heading_columns(prob.delta, prob.h, T1, T2), c) @ beta
+    resid = whiten(prob.psi, c) - whiten(cols, c) @ beta
     dof = max(resid.size - D.shape[1], 1)
     s2 = float(resid @ resid) / dof
-    cov = _param_cov(Dw, s2)
+    gram = _scaled_gram(Dw)  # shared by the covariance, the input term and (at the same c) the bound
+    cov = _param_cov(Dw, s2, gram)
     _, p_white = ljung_box(resid[:: max(1, resid.size // 5000)])
     settings["covariance"] = f"Gauss–Newton (white innovations, Ljung–Box p = {p_white:.2g})"
     if p_white < 0.01:
@@ -217,7 +246,7 @@ def output_error_intervals(model, prob, beta, T1, T2, c, sigma_heading, sigma_ru
                                          f"Ljung–Box p = {p_white:.2g})")
     cov_input = np.zeros((4, 4))
     if input_term is not None:
-        cov_input = _input_covariance(Dw, c, input_term, K, T3, T1, T2, prob.h)
+        cov_input = _input_covariance(Dw, c, input_term, K, T3, T1, T2, prob.h, gram)
         cov = cov + cov_input
     stderr, ci95 = intervals(values, cov)
     warnings.extend(identifiability_warnings(values, ci95))
@@ -242,7 +271,8 @@ def output_error_intervals(model, prob, beta, T1, T2, c, sigma_heading, sigma_ru
     settings["residual_std"] = float(np.sqrt(s2))
     if sigma_heading > 0 or sigma_rudder > 0:
         c_nom, lam = innovation_variance(sigma_heading, sigma_rudder, K, prob.h)
-        crb = _param_cov(whiten(D, c_nom), lam) + cov_input
+        D_nom = whiten(D, c_nom)
+        crb = _param_cov(D_nom, lam, gram if D_nom is Dw else None) + cov_input
         settings["crb_std"] = {k: float(np.sqrt(max(crb[i, i], 0.0))) for i, k in enumerate(NAMES)}
     else:
         settings["crb_std"] = {k: 0.0 for k in NAMES}
