@@ -157,7 +157,7 @@ def test_speed_column_gives_nondimensional_k_t_and_the_speed_drop(tmp_path):
     text = path.read_text().splitlines()
     header = [i for i, line in enumerate(text) if line.startswith("time_s")][0]
     text[header] += ",speed_mps"
-    for i in range(header + 1, len(text)):
+    for i in range(header + 1, header + 1 + len(log.t)):  # the rows (the metadata line after them stays)
         text[i] += f",{log.speed[i - header - 1]:.4f}"
     path.write_text("\n".join(text) + "\n")
     back = read_log_csv(path)
