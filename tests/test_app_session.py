@@ -202,6 +202,28 @@ def test_a_job_that_ends_while_a_tick_pushes_working_still_ends_on_done(session)
     assert not session.controls.identify.disabled and not session.controls.progress.visible
 
 
+def test_the_working_line_changes_twice_a_second_not_on_every_tick(session):
+    """Each new "Working" line is a markdown render in the browser, on the cores the job needs: over
+    1.6 s of a job the line and the bar change at most at each half second (0, 0.5, 1, 1.5 s)."""
+    run_ticks(session, 20)
+    release = threading.Event()
+    session.job.start(jobs.request_for(session.live, session.settings, None),
+                      work=lambda request: release.wait(10) and {"error": "**Identification failed:** forced end"})
+    shown, values = [], []
+    try:
+        end = time.monotonic() + 1.6
+        while time.monotonic() < end:
+            run_ticks(session, 1)
+            for seen, now in ((shown, session.controls.identify_status.content), (values, session.controls.progress.value)):
+                if not seen or seen[-1] != now:
+                    seen.append(now)
+            time.sleep(1 / 30)
+    finally:
+        release.set()
+    assert 2 <= len(shown) <= 4 and len(values) == len(shown), shown
+    assert [re.search(r"([\d.]+) s$", line).group(1) for line in shown] == ["0.0", "0.5", "1.0", "1.5"][:len(shown)]
+
+
 def test_the_loop_reads_settings_not_handles(session):
     run_ticks(session, 2)
     session.controls.warp._impl.value = 1e6  # a handle changed behind the callbacks' back

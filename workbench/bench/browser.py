@@ -217,7 +217,7 @@ def _identify_overlay_s(page, session) -> tuple[float, int]:
           const ups = window.__viserTestpoints.uplots;
           const fresh = Object.keys(ups).filter(k => !known.has(k) && ups[k].chart && ups[k].chart.data[0].length > 10);
           if (start !== null && fresh.length >= 1) { resolve((performance.now() - start) / 1000); return; }
-          setTimeout(check, 5);
+          setTimeout(check, 16);  // a frame: polling faster would take CPU from the job it times
         };
         check();
       })})""", [count])

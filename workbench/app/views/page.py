@@ -8,6 +8,8 @@ it shows can be overwritten by a stale value from another thread.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import viser
 
@@ -49,6 +51,7 @@ class Page:
         self.tuning = Omega0CurveView(client.gui, tabs[ESTIMATES])  # the ω0 sweep, beside the estimates
         self._vessel = vessel
         self._warning = ""
+        self._working_shown = None  # the elapsed time the "Working" line last showed, s
         self._teach = None  # (params, vessel) the teaching views should show next
         self._layout = None  # a Layout the page's size asks for, applied by the next push
         self._shown_tabs = None  # the chart panel's tab the page shows (None: not reported, all count)
@@ -163,10 +166,15 @@ class Page:
             return None
         if frame.job[0] == "working":
             _, request, elapsed = frame.job
-            self.controls.progress.visible = True
-            self.controls.progress.value = float(100 * (1 - np.exp(-elapsed / 1.0)))
-            self.controls.identify_status.content = f"**Working:** {job_text(request)} {elapsed:.1f} s"
+            # twice a second: each new line is a markdown render in the browser, on the cores the job needs
+            shown = math.floor(2.0 * elapsed) / 2.0
+            if shown != self._working_shown or not self.controls.progress.visible:
+                self._working_shown = shown
+                self.controls.progress.visible = True
+                self.controls.progress.value = float(100 * (1 - np.exp(-shown / 1.0)))
+                self.controls.identify_status.content = f"**Working:** {job_text(request)} {shown:.1f} s"
             return None
+        self._working_shown = None
         outcome = frame.job[1]
         self.show_outcome(outcome)
         return outcome
