@@ -46,3 +46,61 @@ def test_a_page_that_never_reports_gets_its_charts_after_the_fallback(staged, mo
     wait_for(lambda: staged.ticks > 2, 20)
     assert not staged.staging.drawn
     assert staged.page.plots.charts["heading"].uuid is not None
+
+
+@pytest.fixture
+def sent(server, monkeypatch):
+    """Every message the server's GUI hands to its connection, in order (recorded, then passed on)."""
+    connection = server.gui._websock_interface
+    messages, send = [], connection.queue_message
+
+    def record(message):
+        messages.append(message)
+        send(message)
+
+    monkeypatch.setattr(connection, "queue_message", record)
+    return messages
+
+
+def created(messages) -> list:
+    """The uuids of the GUI elements ``messages`` create, in order."""
+    return [m.uuid for m in messages if hasattr(m, "container_uuid")]
+
+
+def test_the_other_tabs_reach_the_page_after_the_run_tab_in_the_order_they_were_built(server, sent):
+    s = Session(FakeClient(server), "cargo", staged=True)
+    try:
+        c = s.controls
+        first = created(sent)
+        assert c.reset._impl.uuid in first and c.warp._impl.uuid in first  # the Run tab at once
+        sliders = [h._impl.uuid for h in c.vessel.values()]
+        assert not set(sliders) & set(first)  # the Vessel tab's sliders are held
+        assert s.later.holding > 0 and server.gui._websock_interface is s.later
+        del sent[:]
+        assert s.later.release() > len(sliders)
+        later = created(sent)
+        assert [u for u in later if u in sliders] == sliders  # all of them, in the panel's order
+        # the chart panel's tabs come with them (the Loop tab's pole-zero map), after the controls
+        assert s.page.loop_view.map._impl.uuid in later and s.page.loop_view.map._impl.uuid not in first
+        assert later.index(s.page.loop_view.map._impl.uuid) > later.index(sliders[-1])
+        assert server.gui._websock_interface is not s.later  # the holder is out of the way
+        assert s.later.holding == 0
+        del sent[:]
+        c.vessel["K"].value = c.vessel["K"].value * 1.01  # a change now goes out at once
+        assert sliders[0] in [getattr(m, "uuid", None) for m in sent]
+    finally:
+        s.stop()
+        server.gui.reset()
+        server.scene.reset()
+
+
+def test_a_session_stopped_before_its_second_stage_takes_the_holder_with_it(server):
+    connection = server.gui._websock_interface
+    s = Session(FakeClient(server), "cargo", staged=True)
+    assert server.gui._websock_interface is s.later
+    s.stop()
+    try:
+        assert server.gui._websock_interface is connection and s.later.holding == 0
+    finally:
+        server.gui.reset()
+        server.scene.reset()

@@ -233,7 +233,10 @@ class Tabs:
             return
         session = None
         try:
-            session = Session(client, vessel, **{"staged": True, **session_options})
+            # One batch: a message each would wake viser's sender each (about half the build's
+            # time), and the page gets its first tab in as few windows as viser sends.
+            with client.atomic():
+                session = Session(client, vessel, **{"staged": True, **session_options})
         finally:
             with self.lock:
                 self.building.discard(cid)

@@ -48,7 +48,7 @@ from workbench.ship.fleet import Vessel, vessel_named
 from workbench.app.controls.speed import show_speed_text
 from workbench.app.state.speed import speed_mps
 from workbench.app.controls.evidence import Evidence
-from workbench.app.controls.staging import DrawnSignal
+from workbench.app.controls.staging import DrawnSignal, LaterMessages
 
 
 
@@ -72,7 +72,8 @@ class Session:
         older samples are spilled to a temporary file)
     scenario : scenario preset whose sensors, excitation and observer the tab starts with
         (:data:`~workbench.app.state.scenarios.DEFAULT_SCENARIO`; None: noise-free defaults)
-    staged : send the control panel first, and the charts and 3D view once the page has drawn it
+    staged : send the control panel's first tab first, and its other tabs, the chart panel's tabs,
+        the charts and the 3D view once the page has drawn it
         (:mod:`~workbench.app.controls.staging`; the server's tabs are staged)
     """
 
@@ -88,7 +89,10 @@ class Session:
         self.lock = threading.RLock()
         self.vessel = vessel_named(vessel)  # the ship chosen; self.params are its constants now
         self.params = self.vessel.params
-        self.controls = build_controls(self.gui, self.vessel, scene_hz)
+        # what is built inside the tabs not shown at first reaches a staged page after the Run tab
+        self.later = LaterMessages(self.gui) if staged else None
+        hold = self.later.hold if staged else None
+        self.controls = build_controls(self.gui, self.vessel, scene_hz, later=hold)
         self.observer_detail = False
         self.manoeuvre = None  # (name, start t, excitation key) of a manoeuvre being measured
         if scenario is not None:  # what a new tab starts with (None: the controls' plain defaults)
@@ -99,7 +103,7 @@ class Session:
         self.running = True
         self.held: str | None = None
         self.notice: str | None = None  # the last refused change, shown until the next one succeeds
-        self.page = Page(client, self.controls, self.vessel, self.settings.window_s, scene=not staged)
+        self.page = Page(client, self.controls, self.vessel, self.settings.window_s, scene=not staged, later=hold)
         self.uploaded = None
         self.result = None
         self.result_payload = None
@@ -133,6 +137,8 @@ class Session:
         """Stop the loop (an identification job still running finishes on its own, silently)."""
         self._stop.set()
         self._wake.set()
+        if self.later is not None:
+            self.later.drop()  # (after a release: nothing held, nothing to drop)
         self.job.cancel()
         self.evidence.cancel()
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
@@ -157,7 +163,9 @@ class Session:
 
     def _loop(self) -> None:
         if self.staging is not None:
-            self.staging.wait()  # the second stage (charts, scene) once the controls are on screen
+            # the second stage (the other tabs, charts, scene) once the controls are on screen
+            self.staging.wait()
+            self.later.release()
         next_tick = time.monotonic()
         while not self._stop.is_set():
             try:

@@ -186,8 +186,14 @@ class Controls:
 
 
 def build_controls(gui: viser.GuiApi, ship: Vessel, scene_hz: float = 10.0,
-                   omega0: float = 45.0) -> Controls:
-    """Add the whole panel to ``gui`` for a session that starts with ``ship``."""
+                   omega0: float = 45.0, later=None) -> Controls:
+    """Add the whole panel to ``gui`` for a session that starts with ``ship``.
+
+    ``later``: called with each tab after the first (Run) as it is made, before anything is put in
+    it; a staged session holds back their contents until the Run tab is drawn
+    (:class:`~workbench.app.controls.staging.LaterMessages`).
+    """
+    later = later or (lambda _tab: None)
     params = ship.params
     warp0, window0 = pace(ship.key)
     status = gui.add_markdown("Starting…")
@@ -216,6 +222,7 @@ def build_controls(gui: viser.GuiApi, ship: Vessel, scene_hz: float = 10.0,
         scene_rate = gui.add_slider("3D view updates per second (lower it without a GPU)", min=1, max=25, step=1,
                                     initial_value=scene_hz)
     vessel_tab = tabs.add_tab("Vessel")
+    later(vessel_tab)
     with vessel_tab:
         preset = gui.add_dropdown("Vessel preset", options=tuple(FLEET), initial_value=ship.key)
         reset_vessel = gui.add_button("Reset K … n3 to the preset", icon=viser.Icon.ARROW_BACK_UP,
@@ -228,6 +235,7 @@ def build_controls(gui: viser.GuiApi, ship: Vessel, scene_hz: float = 10.0,
         poles = gui.add_markdown("")
         speed = build_speed_controls(gui, ship)
     sea_tab = tabs.add_tab("Sensors")
+    later(sea_tab)
     with sea_tab:
         heading_noise = gui.add_slider("Heading noise σ (deg)", *LIMITS["heading_noise_deg"], step=0.01,
                                        initial_value=0.0)
@@ -237,7 +245,9 @@ def build_controls(gui: viser.GuiApi, ship: Vessel, scene_hz: float = 10.0,
                                   step=0.1, initial_value=0.0)
 
     physics = build_physics_controls(gui, ship, vessel_tab, sea_tab)
-    with tabs.add_tab("Observer"):
+    observer_tab = tabs.add_tab("Observer")
+    later(observer_tab)
+    with observer_tab:
         omega0_slider = gui.add_slider(
             "ESO bandwidth, log10(ω0 in rad/s)", min=LOG_OMEGA0[0], max=LOG_OMEGA0[1], step=0.01,
             initial_value=round(math.log10(omega0), 2),
@@ -257,7 +267,9 @@ def build_controls(gui: viser.GuiApi, ship: Vessel, scene_hz: float = 10.0,
                                           initial_value="tustin")
         eso_gains = gui.add_markdown("")
         ekf = gui.add_checkbox("Show EKF estimate (known model)", initial_value=False)
-    with tabs.add_tab("Identify"):
+    identify_tab = tabs.add_tab("Identify")
+    later(identify_tab)
+    with identify_tab:
         names = tuple(methods())
         method = gui.add_dropdown("Identification method", options=names,
                                   initial_value=DEFAULT_METHOD if DEFAULT_METHOD in names else names[0])

@@ -153,9 +153,12 @@ class ChartPanel:
         return True
 
 
-def configure_page(client: viser.ClientHandle) -> ChartPanel:
+def configure_page(client: viser.ClientHandle, later=None) -> ChartPanel:
     """Theme, control panel on the right, chart panel with its tabs on the left (and the
-    number boxes' minus-sign fix, :mod:`workbench.app.views.inputs`)."""
+    number boxes' minus-sign fix, :mod:`workbench.app.views.inputs`).
+
+    ``later``: called with each chart tab before anything is put in it (a staged session holds
+    back their contents until the control panel is drawn)."""
     gui = client.gui
     keep_minus_sign(client)  # number boxes keep the sign of −0.5 while it is typed
     gui.configure_theme(control_width="medium", dark_mode=False, show_logo=False)
@@ -165,6 +168,8 @@ def configure_page(client: viser.ClientHandle) -> ChartPanel:
     shown = gui.add_text("shown tabs", initial_value="", visible=False)
     panel = gui.add_panel()
     tabs = {name: panel.add_tab(name) for name in CHART_TABS}
+    for tab in tabs.values() if later is not None else ():
+        later(tab)
     panel.dock_left()
     panel.set_width(CHART_PANEL_PX)
     run_script(client, VIEWPORT_JS.replace("UUID", viewport._impl.uuid))

@@ -31,13 +31,14 @@ class Page:
     """Controls, plots and scene of one client, and how frames and outcomes reach them."""
 
     def __init__(self, client: viser.ClientHandle, controls, vessel: Vessel, window_s: float,
-                 scene: bool = True):
+                 scene: bool = True, later=None):
         self.client = client
         self.controls = controls
         # scene=False: the 3D view is built by the first push_scene (the page's second stage,
         # :mod:`workbench.app.controls.staging`)
         self.scene = VesselScene(client.scene, vessel, client.camera) if scene else None
-        self.layout = configure_page(client)
+        # later: given each chart tab, whose contents a staged page gets once its controls are drawn
+        self.layout = configure_page(client, later)
         tabs = self.layout.tabs
         self.plots = LivePlots(client.gui, tabs["Motion"], window_s)
         self.observer = ObserverView(client.gui, tabs["Estimates"], window_s)
