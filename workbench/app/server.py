@@ -57,6 +57,22 @@ DEFAULT_MAX_SESSIONS = 32
 REFUSED_TABS_KEPT = 8
 
 
+#: Every icon the page shows (buttons, their Run/Pause swap). viser reads an icon from its zip of
+#: 5000 icons the first time it is used, parsing the zip's whole index each time (about 0.1 s an
+#: icon here, 1.5 s for a first tab's fifteen); it keeps the last 32 it read.
+PAGE_ICONS = ("ARROW_BACK_UP", "CAMERA", "CHART_DOTS", "CHART_LINE", "CHECK", "DOWNLOAD", "LIST_SEARCH",
+              "LOCK_OPEN", "PIN", "PLAYER_PAUSE", "PLAYER_PLAY", "REFRESH", "REFRESH_DOT", "REPEAT", "SEARCH",
+              "SEND", "TRASH", "UPLOAD")
+
+
+def read_page_icons() -> None:
+    """Have viser read :data:`PAGE_ICONS` now (in the background at start), not while a tab is built."""
+    from viser._icons import svg_from_icon
+
+    for name in PAGE_ICONS:
+        svg_from_icon(getattr(viser.Icon, name))
+
+
 def save_recording(session: Session, directory: Path | None) -> Path | None:
     """Write a stopped session's whole recording as a CSV log; its path, or None if empty.
 
@@ -115,6 +131,8 @@ def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", bloc
     """
     vessel_named(vessel)  # an unknown name fails here, before a server starts
     pin_mmap_threshold()
+    # while the server starts and the first browser loads viser's page
+    threading.Thread(target=read_page_icons, daemon=True, name="workbench-icons").start()
     if int(max_sessions) < 1:
         raise ValueError(f"max_sessions must be at least 1, got {max_sessions!r}")
     recordings = None if recordings is None else Path(recordings)
@@ -233,10 +251,7 @@ class Tabs:
             return
         session = None
         try:
-            # One batch: a message each would wake viser's sender each (about half the build's
-            # time), and the page gets its first tab in as few windows as viser sends.
-            with client.atomic():
-                session = Session(client, vessel, **{"staged": True, **session_options})
+            session = Session(client, vessel, **{"staged": True, **session_options})
         finally:
             with self.lock:
                 self.building.discard(cid)

@@ -89,21 +89,28 @@ class Session:
         self.lock = threading.RLock()
         self.vessel = vessel_named(vessel)  # the ship chosen; self.params are its constants now
         self.params = self.vessel.params
-        # what is built inside the tabs not shown at first reaches a staged page after the Run tab
-        self.later = LaterMessages(self.gui) if staged else None
-        hold = self.later.hold if staged else None
-        self.controls = build_controls(self.gui, self.vessel, scene_hz, later=hold)
         self.observer_detail = False
         self.manoeuvre = None  # (name, start t, excitation key) of a manoeuvre being measured
-        if scenario is not None:  # what a new tab starts with (None: the controls' plain defaults)
-            lessons.scenario_controls(self, SCENARIOS[scenario], keep_vessel=True)
-        self.settings = read_settings(self.controls, self.vessel)
+        # The page's first stage (the panels, their tab rows, the Run tab) leaves as one batch
+        # (a message each would wake viser's sender each, about half the build's time), before
+        # the simulation is set up; what is built inside the other tabs reaches a staged page
+        # once it has drawn that (:mod:`~workbench.app.controls.staging`).
+        self.later = LaterMessages(self.gui) if staged else None
+        hold = self.later.hold if staged else None
+        with client.atomic():
+            self.controls = build_controls(self.gui, self.vessel, scene_hz, later=hold)
+            if scenario is not None:  # what a new tab starts with (None: the controls' plain defaults)
+                lessons.scenario_controls(self, SCENARIOS[scenario], keep_vessel=True)
+            self.settings = read_settings(self.controls, self.vessel)
+            self.page = Page(client, self.controls, self.vessel, self.settings.window_s, scene=not staged,
+                             later=hold)
+            # Last of the first stage: the page reports once it has drawn everything sent so far.
+            self.staging = DrawnSignal(client) if staged else None
         self.live = LiveLoop(self.params, self.vessel, self.settings, self.dt, record_samples)
         self.job = IdentifyJob(f"workbench-identify-{client.client_id}")
         self.running = True
         self.held: str | None = None
         self.notice: str | None = None  # the last refused change, shown until the next one succeeds
-        self.page = Page(client, self.controls, self.vessel, self.settings.window_s, scene=not staged, later=hold)
         self.uploaded = None
         self.result = None
         self.result_payload = None
@@ -124,8 +131,6 @@ class Session:
         self._show_eso()
         self._wire()
         self.evidence = Evidence(self)  # the Validation tab's coverage check and model quality
-        # Last of the first stage: the page reports once it has drawn everything sent so far.
-        self.staging = DrawnSignal(client) if staged else None
 
     # ------------------------------------------------------------------ life cycle
 
