@@ -224,8 +224,6 @@ class Tabs:
         return self.server is None or client_id in self.server.get_clients()
 
     def connect(self, client: viser.ClientHandle, vessel: str, session_options: dict) -> None:
-        client.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
-        client.gui.main_panel.dock_right()
         install_input_filter(client.gui)
         cid = client.client_id
         with self.lock:
@@ -244,6 +242,10 @@ class Tabs:
             full = self.occupied() >= self.max_sessions
             (self.refused if full else self.building).add(cid)
         if full:
+            # (a session's page sets its own theme and panels in its first batch; sent here too,
+            # they would reach its page as one more change to apply before its controls)
+            client.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
+            client.gui.main_panel.dock_right()
             client.gui.add_markdown(full_message(self.max_sessions))
             with self.lock:
                 if not self._connected(cid):
