@@ -118,9 +118,10 @@ class LaterMessages:
 
     def release(self) -> int:
         """Send every held message, in order, and stop holding; how many were sent."""
-        with self._lock:
+        with self._lock, self._send.atomic():
             held, self._held = self._held, None
-            # Sent under the lock, so a message made meanwhile for a held element cannot overtake them.
+            # Sent under the lock, so a message made meanwhile for a held element cannot overtake
+            # them; as one batch, so viser's sender is woken once, not once a message.
             for message in held or ():
                 self._send.queue_message(message)
         self._restore()
@@ -133,12 +134,15 @@ class LaterMessages:
         self._restore()
 
     def _restore(self) -> None:
-        if self._gui is not None and self._gui._websock_interface is self:
-            self._gui._websock_interface = self._send
+        gui, self._gui = self._gui, None
+        if gui is not None and gui._websock_interface is self:
+            gui._websock_interface = self._send
         # (if something stood in after this, it keeps this holder, which now passes everything on)
 
     def __getattr__(self, name):
         # everything but queue_message is the connection's own (handlers, locks, atomic, flush)
+        if name == "_send":
+            raise AttributeError(name)
         return getattr(self._send, name)
 
 
