@@ -57,6 +57,22 @@ DEFAULT_MAX_SESSIONS = 32
 REFUSED_TABS_KEPT = 8
 
 
+#: Every icon the page shows (buttons, their Run/Pause swap). viser reads an icon from its zip of
+#: 5000 icons the first time it is used, parsing the zip's whole index each time (about 0.1 s an
+#: icon here, 1.5 s for a first tab's fifteen); it keeps the last 32 it read.
+PAGE_ICONS = ("ARROW_BACK_UP", "CAMERA", "CHART_DOTS", "CHART_LINE", "CHECK", "DOWNLOAD", "LIST_SEARCH",
+              "LOCK_OPEN", "PIN", "PLAYER_PAUSE", "PLAYER_PLAY", "REFRESH", "REFRESH_DOT", "REPEAT", "SEARCH",
+              "SEND", "TRASH", "UPLOAD")
+
+
+def read_page_icons() -> None:
+    """Have viser read :data:`PAGE_ICONS` now (in the background at start), not while a tab is built."""
+    from viser._icons import svg_from_icon
+
+    for name in PAGE_ICONS:
+        svg_from_icon(getattr(viser.Icon, name))
+
+
 def save_recording(session: Session, directory: Path | None) -> Path | None:
     """Write a stopped session's whole recording as a CSV log; its path, or None if empty.
 
@@ -111,6 +127,8 @@ def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", bloc
     """
     vessel_named(vessel)  # an unknown name fails here, before a server starts
     pin_mmap_threshold()
+    # while the server starts and the first browser loads viser's page
+    threading.Thread(target=read_page_icons, daemon=True, name="workbench-icons").start()
     if int(max_sessions) < 1:
         raise ValueError(f"max_sessions must be at least 1, got {max_sessions!r}")
     recordings = None if recordings is None else Path(recordings)
@@ -202,8 +220,6 @@ class Tabs:
         return self.server is None or client_id in self.server.get_clients()
 
     def connect(self, client: viser.ClientHandle, vessel: str, session_options: dict) -> None:
-        client.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
-        client.gui.main_panel.dock_right()
         install_input_filter(client.gui)
         cid = client.client_id
         with self.lock:
@@ -222,6 +238,10 @@ class Tabs:
             full = self.occupied() >= self.max_sessions
             (self.refused if full else self.building).add(cid)
         if full:
+            # (a session's page sets its own theme and panels in its first batch; sent here too,
+            # they would reach its page as one more change to apply before its controls)
+            client.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
+            client.gui.main_panel.dock_right()
             client.gui.add_markdown(full_message(self.max_sessions))
             with self.lock:
                 if not self._connected(cid):
