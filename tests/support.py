@@ -5,6 +5,7 @@
 * :func:`run_ticks`, :func:`finish_job` — drive a session deterministically;
 * :class:`RawClient` — a WebSocket client speaking viser's protocol, sending
   whatever it is told to (what a script or a foreign page can do);
+* :class:`PrintedLines` — what any thread prints while a test waits for it (none lost);
 * :func:`run_main` — the command line in this process;
 * :func:`identify_in_page` — record five minutes in a browser tab and identify them there;
 * :func:`lines_of`, :func:`wait_line`, :func:`reap` — a server in a subprocess: its output, and its end.
@@ -16,6 +17,7 @@ import io
 import queue
 import re
 import subprocess
+import sys
 import threading
 import time
 import types
@@ -79,6 +81,47 @@ class RawClient:
 
     def close(self) -> None:
         self.ws.close()
+
+
+class PrintedLines:
+    """Everything written to ``sys.stdout`` inside ``with PrintedLines() as printed:``, by any thread,
+    kept in order and passed on to the stream it replaced (so capture and the terminal still see it).
+
+    Why not poll ``capfd.readouterr()``: pytest empties its capture file with read, then
+    seek and truncate; a line another thread (the server's event loop) writes between the
+    read and the truncate is in neither this read nor the next. Polling it while a server
+    logs lost one line in a few thousand (a test that waited for two lines then timed out).
+    Reading here never empties anything, and the list is guarded by a lock.
+    """
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._parts: list[str] = []
+        self._through = None
+
+    def write(self, text: str) -> int:
+        with self._lock:
+            self._parts.append(text)
+        return self._through.write(text)
+
+    def flush(self) -> None:
+        self._through.flush()
+
+    def __getattr__(self, name):  # encoding, isatty, fileno...: the replaced stream's
+        if name.startswith("_"):
+            raise AttributeError(name)
+        return getattr(self._through, name)
+
+    def text(self) -> str:
+        with self._lock:
+            return "".join(self._parts)
+
+    def __enter__(self) -> "PrintedLines":
+        self._through, sys.stdout = sys.stdout, self
+        return self
+
+    def __exit__(self, *exc) -> None:
+        sys.stdout = self._through
 
 
 def run_main(*argv):

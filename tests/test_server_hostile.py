@@ -19,7 +19,7 @@ import viser
 from viser import _messages
 from websockets.exceptions import InvalidStatus
 
-from support import RawClient
+from support import PrintedLines, RawClient
 from workbench.app import transfer
 from workbench.app.server import give_memory_back, serve, shutdown
 from workbench.bench.browser import wait_for
@@ -132,28 +132,22 @@ def test_an_unknown_choice_keeps_the_previous_one_and_is_logged_short(tab, contr
     handle = getattr(session.controls, control)
     before, settings = handle.value, session.settings
     ticks = session.ticks
-    client.set_value(handle, "x" * 100_000)
-    client.set_value(handle, "no such " + control)
-    out, err = [], []
-
-    def both_refused():
-        captured = capfd.readouterr()
-        out.append(captured.out)
-        err.append(captured.err)
-        return "".join(out).count("not one of its values") >= 2 and session.ticks > ticks + 10
-
-    wait_for(both_refused, 30)
-    err = "".join(err)
+    with PrintedLines() as printed:
+        client.set_value(handle, "x" * 100_000)
+        client.set_value(handle, "no such " + control)
+        wait_for(lambda: printed.text().count("not one of its values") >= 2 and session.ticks > ticks + 10, 30)
+    err = capfd.readouterr().err  # read once, when the wait is over (see PrintedLines)
     assert handle.value == before and session.settings == settings and session.vessel.key == "patrol"
     assert "Traceback" not in err and "Error" not in err, err[-2000:]
     assert session.last_error is None
 
 
-def test_an_unknown_choice_log_line_is_cut_short(tab, capfd):
+def test_an_unknown_choice_log_line_is_cut_short(tab):
     client, session = tab
-    client.set_value(session.controls.preset, "y" * 100_000)
-    lines = []
-    wait_for(lambda: lines.extend(re.findall(r".*ignored a client's.*", capfd.readouterr().out)) or lines, 30)
+    with PrintedLines() as printed:
+        client.set_value(session.controls.preset, "y" * 100_000)
+        wait_for(lambda: re.search(r"ignored a client's.*\n", printed.text()), 30)
+    lines = re.findall(r".*ignored a client's.*", printed.text())
     assert len(lines[0]) <= 200 and "yyyy" in lines[0]
 
 
