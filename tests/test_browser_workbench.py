@@ -132,6 +132,11 @@ def test_identify_overlay_table_and_download_through_cli(workbench_page, tmp_pat
     type_value(page, session.controls.warp, 200)
     samples = int(600 / session.dt)  # ten minutes of noise-free data at 50 Hz
     wait_for(lambda: len(session.live.record) - session.live.record.segment_start() >= samples, 60)
+    # Pause first, as a user saving a run would: at 200× the recording (and the file) grows by
+    # 10 000 samples a second, and the simulation and its streaming compete with the fit, the page
+    # and the download. Paused here, the page identifies the very recording that is downloaded.
+    page.get_by_role("button", name="Pause").click()
+    wait_for(lambda: not session.running, 10)
     open_tab(page, "Identify")
     # The second-order fit at full rate, which also draws the jerk comparison
     # (the default auto decimates a log this long and leaves that comparison out).
@@ -151,11 +156,6 @@ def test_identify_overlay_table_and_download_through_cli(workbench_page, tmp_pat
         scale = np.max(np.abs(target))
         assert np.max(np.abs(predicted - target)) < 0.05 * scale
 
-    # Pause first, as a user saving a run would: at 200× the recording (and the file)
-    # grows by 10 000 samples a second, and the streaming competes with the download.
-    open_tab(page, "Run")
-    page.get_by_role("button", name="Pause").click()
-    wait_for(lambda: not session.running, 10)
     open_tab(page, "Identify")
     with page.expect_download(timeout=60000) as info:
         page.get_by_role("button", name="Download log CSV").click()
@@ -186,6 +186,9 @@ def test_tabs_are_independent_and_closing_one_mid_identification_is_harmless(chr
     open_tab(page_a, "Run")
     type_value(page_a, session_a.controls.warp, 200)
     wait_for(lambda: len(session_a.live.record) - session_a.live.record.segment_start() > 20_000, 60)
+    # Held at what it has (from the server: this check is not about the Pause button): at 200× each
+    # second of clicks would add 10 000 samples for the job and the save to wait on.
+    session_a.pause()
     open_tab(page_a, "Identify")
     page_a.get_by_role("button", name="Identify", exact=True).click()
     wait_for(lambda: session_a.job.running, 10)

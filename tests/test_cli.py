@@ -136,11 +136,15 @@ def test_omega0_outside_its_range_is_refused(patrol_log, value):
     assert_one_error_line(err, "argument --omega0")
 
 
-def test_identify_on_a_directory_a_missing_file_or_a_hostile_name(tmp_path):
-    for path, message in ((tmp_path, "is a directory, not a CSV log"),
-                          (tmp_path / "nope.csv", "nope.csv: cannot read it: no such file"),
-                          (tmp_path / "a\nb\x1b[2J.csv", r"a\nb\x1b[2J.csv': cannot read it: no such file")):
-        status, _, err = run_main("identify", str(path))
+def test_identify_on_a_directory_a_missing_file_or_a_hostile_name(tmp_path, monkeypatch):
+    # Names relative to tmp_path: the message quotes at most 80 characters of a path, so under a
+    # long temporary folder (pytest's basetemp) an absolute path's file name is cut off.
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "logs").mkdir()
+    for path, message in (("logs", "is a directory, not a CSV log"),
+                          ("nope.csv", "nope.csv: cannot read it: no such file"),
+                          ("a\nb\x1b[2J.csv", r"a\nb\x1b[2J.csv': cannot read it: no such file")):
+        status, _, err = run_main("identify", path)
         assert status == 2
         assert_one_error_line(err, message)
 
