@@ -60,7 +60,13 @@ def finish_job(s: "Session", timeout: float = 30.0) -> None:
 
 
 class RawClient:
-    """A WebSocket client that registers as a viser client and sends whatever it is told to."""
+    """A WebSocket client that registers as a viser client and sends whatever it is told to.
+
+    It reads the server's pushes only when a test calls ``ws.recv()``: after 16 unread ones
+    websockets stops reading its socket, so keepalive pongs go unread too and the connection
+    is closed ("keepalive ping timeout") about 40 s after it opened. A test that sends and
+    waits must be done well within that (measured: a patrol tab, closed at 40–45 s).
+    """
 
     def __init__(self, port: int, origin: str | None = "same", host: str = "127.0.0.1"):
         uri = f"ws://{host}:{port}"
