@@ -28,7 +28,21 @@ def test_every_tab_row_fits_on_one_line(page_720, size):
     width, height = size
     page.set_viewport_size({"width": width, "height": height})
     wait_for(lambda: session.page.layout.layout == layout_for(width, height), 20)
-    lists = page.evaluate(TAB_BOXES_JS)
+    # The server holds the new layout before the browser has laid the page out for it (a full run
+    # once read the tabs still where 1280 px had put them, "Run" at 918 px of 800): read the boxes
+    # once two reads a moment apart agree and every tab is inside the window; if that never comes,
+    # the checks below say which tab is where.
+    last = [None]
+
+    def laid_out() -> bool:
+        before, last[0] = last[0], page.evaluate(TAB_BOXES_JS)
+        return before == last[0] and all(t["right"] <= width + 0.5 for tab_list in last[0] for t in tab_list["tabs"])
+
+    try:
+        wait_for(laid_out, 20, interval_s=0.25)
+    except TimeoutError:
+        pass
+    lists = last[0]
     names = {t["name"] for tab_list in lists for t in tab_list["tabs"]}
     assert {"Motion", "Estimates", "Loop", "Ship", "Validation", "Run", "Identify"} <= names, names
     for tab_list in lists:
