@@ -196,3 +196,9 @@ def reap(proc: subprocess.Popen) -> None:
     if proc.poll() is None:
         proc.kill()
         proc.wait()
+
+
+def hide_notices(page) -> None:
+    """Hide the page's notices (the software-WebGL one covers the tabs and the view). Clicking their
+    close buttons can meet one mid-animation, or after it left by itself; hidden, they take no clicks."""
+    page.add_style_tag(content=".mantine-Notification-root { visibility: hidden; }")

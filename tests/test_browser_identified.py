@@ -37,7 +37,7 @@ import pytest
 from scipy import signal
 
 from conftest import VIEWPORT
-from support import identify_in_page
+from support import hide_notices, identify_in_page
 from workbench.app.views.layout import layout_for
 from workbench.bench.browser import chart_data, open_tab, open_workbench, type_value, wait_for
 from workbench.identification import identify
@@ -142,9 +142,7 @@ def test_svg_views_fill_the_chart_panel_at_each_window_size(identified):
     page, session, _, _ = identified
     open_tab(page, "Validation")
     page.locator("svg.identified-bode").first.wait_for(timeout=30_000)
-    close = page.locator(".mantine-Notification-closeButton")  # the software-WebGL notice covers the tabs
-    for i in range(close.count()):
-        close.nth(i).click(timeout=5000)
+    hide_notices(page)  # the software-WebGL notice covers the tabs
     for width, height in SIZES:
         page.set_viewport_size({"width": width, "height": height})
         expected = layout_for(width, height)

@@ -14,6 +14,8 @@ import pytest
 from workbench.app.views.layout import layout_for
 from workbench.bench.browser import open_tab, uuid_of, wait_for
 
+from support import hide_notices
+
 pytestmark = pytest.mark.browser
 
 SIZES = ((800, 500), (1280, 720), (1920, 1080))
@@ -36,9 +38,7 @@ def test_the_charts_and_their_controls_are_on_screen(page_720, size):
     page.set_viewport_size({"width": width, "height": height})
     expected = layout_for(width, height)
     wait_for(lambda: session.page.layout.layout == expected, 20)
-    close = page.locator(".mantine-Notification-closeButton")  # the software-WebGL notice covers the tabs
-    for i in range(close.count()):
-        close.nth(i).click(timeout=5000)
+    hide_notices(page)  # the software-WebGL notice covers the tabs
     open_tab(page, "Run")
     chart = session.page.plots.charts["heading"]
     wait_for(lambda: chart.handle is not None and chart.height == round(chart.base_height * expected.height_scale), 20)

@@ -13,6 +13,8 @@ import pytest
 
 from workbench.bench.browser import wait_for
 
+from support import hide_notices
+
 pytestmark = pytest.mark.browser
 
 
@@ -49,9 +51,5 @@ def test_the_rendered_ship_sails_at_the_simulated_position(page_720, shots):
     # Let the track grow for the picture: a few hundred metres more of it.
     wait_for(lambda: np.hypot(session.live.history.last("east") - here[0],
                               session.live.history.last("north") - here[1]) > 300.0, 20)
-    close = page.locator(".mantine-Notification-closeButton")  # the software-WebGL notice covers the view
-    for _ in range(5):  # each click removes one notice, and the next is then the first
-        if not close.count():
-            break
-        close.first.click(timeout=10000)
+    hide_notices(page)  # the software-WebGL notice covers the view
     page.screenshot(path=str(shots / "ship-sails.png"))
