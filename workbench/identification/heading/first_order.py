@@ -143,11 +143,11 @@ def fit_first_order(psi: np.ndarray, delta: np.ndarray, h: float, state0: tuple,
         return _trial_rss(first_order_columns(d, h, a), y)
 
     a_max = 0.5 / h
-    if a_guess is not None and _search_grid(a_guess, duration, a_max).size == NEAR_GUESS:
+    grid = _search_grid(a_guess, duration, a_max)
+    if a_guess is not None and grid.size == NEAR_GUESS:
         a = _polish(cost, a_guess)
         if a is not None:
             return _fit_at(psi, d, h, state0, a, duration)
-    grid = _search_grid(a_guess, duration, a_max)
     costs = np.array([cost(a) for a in grid])
     costs[~np.isfinite(costs)] = np.inf
     i = int(np.argmin(costs))
