@@ -18,6 +18,9 @@
 * :func:`sample_acf`; :func:`band_whiteness` — whiteness below 0.6 of the Nyquist frequency (Bartlett's
   cumulative periodogram), the test a decimated log's residual can pass (its anti-alias low-pass
   colours white noise near the Nyquist frequency, where the Ljung–Box test sees it).
+* :func:`fft_length_at_most` — the longest stretch a spectrum is taken over: an FFT of a length
+  with a large prime factor (a 2 h log's 216 616 = 2³·27 077) runs through Bluestein's algorithm,
+  25× slower than one of 216 000 = 2⁶·3³·5³.
 """
 
 from __future__ import annotations
@@ -154,6 +157,22 @@ def sample_acf(e: np.ndarray, lags: int) -> np.ndarray:
     return np.array([float(e[k:] @ e[:-k]) / den if k < e.size else 0.0 for k in range(1, lags + 1)])
 
 
+def fft_length_at_most(n: int) -> int:
+    """The largest m ≤ n (n ≥ 1) whose only prime factors are 2, 3 and 5: a length numpy's FFT
+    computes fast. For n of thousands and more it is within 2 % of n."""
+    best, p2 = 1, 1
+    while p2 <= n:
+        p23 = p2
+        while p23 <= n:
+            p235 = p23
+            while p235 * 5 <= n:
+                p235 *= 5
+            best = max(best, p235)
+            p23 *= 3
+        p2 *= 2
+    return best
+
+
 def band_whiteness(e: np.ndarray, band_share: float = 0.6) -> float:
     """p-value of Bartlett's cumulative-periodogram test that ``e`` is white below ``band_share`` of
     the Nyquist frequency.
@@ -162,11 +181,14 @@ def band_whiteness(e: np.ndarray, band_share: float = 0.6) -> float:
     by its total, stays within the Kolmogorov–Smirnov band of a straight line for white noise.
     The band leaves out what a zero-phase anti-alias low-pass (cut-off 0.8 f_N) does near f_N,
     so white noise after a decimation passes it, while a misfit (which lives at the low
-    frequencies of the dynamics) does not.
+    frequencies of the dynamics) does not. The periodogram is that of the last
+    :func:`fft_length_at_most` samples (a test on the Fourier frequencies of a record a few
+    samples shorter, instead of an FFT many times slower).
     """
     from scipy.stats import kstwobign
 
     e = np.asarray(e, dtype=float)
+    e = e[e.size - fft_length_at_most(max(e.size, 1)):]
     e = e - e.mean()
     power = np.abs(np.fft.rfft(e)) ** 2
     m = int(band_share * (power.size - 1))

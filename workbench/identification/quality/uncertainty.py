@@ -40,8 +40,9 @@ cancelling pole–zero pair, on a single steady sinusoid).
 from __future__ import annotations
 
 import numpy as np
+from scipy.fft import next_fast_len
 
-from workbench.identification.quality.noise import innovation_variance, ljung_box
+from workbench.identification.quality.noise import fft_length_at_most, innovation_variance, ljung_box
 from workbench.identification.models.response import heading_columns, integral, lag, separated, whiten
 from workbench.identification.result import Intervals
 
@@ -94,12 +95,14 @@ def excitation_rank(delta, h: float, sigma: float = 0.0) -> tuple[int, float]:
     """
     u = np.asarray(delta, dtype=float)
     u = u - u.mean()
-    spectrum = np.abs(np.fft.rfft(u))
+    # the dominant frequency from the last samples of a length the FFT computes fast
+    tail = u[u.size - fft_length_at_most(max(u.size, 1)):]
+    spectrum = np.abs(np.fft.rfft(tail - tail.mean()))
     spectrum[0] = 0.0
     k = int(np.argmax(spectrum))
     if k == 0 or not spectrum[k] > 0:
         return 0, 0.0
-    f0 = k / (u.size * h)
+    f0 = k / (tail.size * h)
     lag = max(1, int(round(1.0 / (8.0 * f0 * h))))
     m = u.size - 3 * lag
     if m < 10:
@@ -343,8 +346,11 @@ def block_length(e: np.ndarray, max_fraction: float = 0.1) -> int:
     den = float(e @ e)
     if n < 20 or den == 0.0:
         return 1
-    spec = np.fft.rfft(e, 2 * n)
-    acf = np.fft.irfft(spec * np.conj(spec))[:n] / den
+    # any length ≥ 2n − 1 gives the linear (not circular) autocorrelation; one of factors 2, 3, 5
+    # only is computed 20–40× faster than 2n when n has a large prime factor
+    size = next_fast_len(2 * n - 1, real=True)
+    spec = np.fft.rfft(e, size)
+    acf = np.fft.irfft(spec * np.conj(spec), size)[:n] / den
     below = np.flatnonzero(acf < 0.1)
     lag = int(below[0]) if below.size else n
     return int(np.clip(2 * lag, 1, max(1, int(max_fraction * n))))
