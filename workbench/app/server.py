@@ -45,7 +45,8 @@ from workbench.app.state.classroom import start_lines as classroom_start_lines
 from workbench.app.state.recording import recover_unsaved
 from workbench.app.state.recording_meta import recording_meta
 # (the pin lives beside the identification job's window, which lifts it while a job runs)
-from workbench.app.state.process_settings import pin_mmap_threshold, trim_heap
+from workbench.app.state.process_settings import (freeze_start_objects, pin_mmap_threshold, thaw_start_objects,
+                                                 trim_heap)
 from workbench.data.logio import write_log_csv
 from workbench.ship.fleet import vessel_named
 
@@ -162,6 +163,7 @@ def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", bloc
     server.workbench_recordings = recordings
     server.workbench_guard = guard
     server.workbench_classroom = tabs.classroom
+    freeze_start_objects()  # a closed tab's collection then walks only what tabs made
     if block:
         address = f"http://{'localhost' if host in ('127.0.0.1', 'localhost') else host}:{server.get_port()}"
         serve_until_signal(server, f"Nomoto Workbench: {address}  (Ctrl-C to stop)" if not classroom else
@@ -356,3 +358,4 @@ def shutdown(server: viser.ViserServer) -> None:
     if tabs is not None:
         tabs.close_all()
     server.stop()
+    thaw_start_objects()

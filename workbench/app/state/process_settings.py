@@ -1,4 +1,4 @@
-"""The server process's glibc heap and OpenBLAS settings, and the window in which an identification changes them.
+"""The server process's glibc heap, OpenBLAS and garbage-collector settings, and the window in which an identification changes them.
 
 The server pins glibc's mmap threshold at 256 KB (:func:`pin_mmap_threshold`)
 so that a closed tab's large blocks go back to the operating system. An
@@ -17,11 +17,20 @@ machine's two cores its worker threads spin beside the session loops, and the
 same job took 4.4–5.9 s wall with the default threads and 2.5–3.7 s with
 one (load ≈ 9, interleaved runs). The setting is the library's own
 ``openblas_set_num_threads`` (process-wide; the value before is restored).
+
+A closed tab's reference cycles are collected at once (the server's
+``give_memory_back``). A full collection walks every object the process
+tracks, ~140 000 after start (modules, viser, the icons), and holds every
+tab's loop while it does: 116–159 ms per closed tab, measured. What exists
+once the server has started is never garbage, so :func:`freeze_start_objects`
+leaves it out of later collections (2–3 ms per closed tab, measured);
+:func:`thaw_start_objects` puts it back when the server stops.
 """
 
 from __future__ import annotations
 
 import ctypes
+import gc
 import threading
 from contextlib import contextmanager
 
@@ -145,3 +154,15 @@ def job_window_open() -> bool:
     """Whether a job's window is open now (for tests)."""
     with _lock:
         return _jobs > 0
+
+
+def freeze_start_objects() -> None:
+    """Collect what starting left behind, then leave every object alive now out of later
+    collections (``gc.freeze``): they are the process's own, not a tab's."""
+    gc.collect()
+    gc.freeze()
+
+
+def thaw_start_objects() -> None:
+    """Let later collections see the frozen objects again (a stopped server's are garbage now)."""
+    gc.unfreeze()
