@@ -51,16 +51,20 @@ def test_the_vessel_sails_at_the_simulated_position_with_its_track(session):
     north, east = h.column("north").astype(float), h.column("east").astype(float)
     t = h.column("t") - h.column("t")[0]
     scene = session.page.scene
-    np.testing.assert_allclose(scene.vessel.position, (east[-1], north[-1], 0.0), atol=1e-6)
-    # the set-point course rides on the compass frame, which sits at the ship and never turns
-    np.testing.assert_allclose(scene.compass.position, (east[-1], north[-1], 0.0), atol=1e-6)
+    # The world moves, not the ship: the ship at the origin, the earth-fixed world at −its position
+    # (so the ship sits at the simulated position on the water), the app's position in the earth frame.
+    np.testing.assert_array_equal(scene.vessel.position, (0.0, 0.0, 0.0))
+    np.testing.assert_allclose(scene.world.position, (-east[-1], -north[-1], 0.0), atol=1e-6)
+    np.testing.assert_allclose(scene.position, (east[-1], north[-1]), atol=1e-6)
+    # the compass and the set-point course sit about the ship, at the origin, and never turn with it
+    np.testing.assert_array_equal(scene.compass.position, (0.0, 0.0, 0.0))
     np.testing.assert_allclose(scene.compass.wxyz, (1.0, 0.0, 0.0, 0.0), atol=0.0)
     np.testing.assert_allclose(scene.setpoint.position, (0.0, 0.0, 0.0), atol=0.0)
     travelled = np.hypot(east[-1] - east[0], north[-1] - north[0])
     speed = session.vessel.particulars.speed_mps
     # A multisine weaves about a mean course: the displacement is at most the path U·t, and most of it.
     assert 0.7 * speed * t[-1] < travelled <= speed * t[-1] * (1 + 1e-6)
-    trail = scene.trail.points  # segments (n, 2, 3), float32
+    trail = scene.trail.points  # segments (n, 2, 3), float32, in the earth frame (inside /world)
     head = scene.trail_head.points  # one segment from the trail's end to the ship
     np.testing.assert_allclose(head[0, 0], trail[-1, 1], atol=1e-3)
     np.testing.assert_allclose(head[0, 1, :2], (east[-1], north[-1]), rtol=1e-6, atol=1e-2)
@@ -68,8 +72,13 @@ def test_the_vessel_sails_at_the_simulated_position_with_its_track(session):
     path = np.column_stack([east, north])
     gaps = np.min(np.linalg.norm(trail[:, 0, None, :2] - path[None, ::5], axis=2), axis=1)
     assert np.max(gaps) < 5 * speed * session.dt
-    # The water grid stays under the ship, within one cell.
-    assert np.hypot(*(np.asarray(scene.water.position[:2]) - (east[-1], north[-1]))) <= scene.grid_section
+    # The water grid (inside /world) stays under the ship, within half a jump on each axis, placed
+    # on whole cells.
+    from workbench.app.views.scene import WATER_JUMP_CELLS
+
+    water = np.asarray(scene.water.position[:2])
+    assert np.max(np.abs(water - (east[-1], north[-1]))) <= WATER_JUMP_CELLS * scene.grid_section / 2 + 1e-9
+    np.testing.assert_allclose(water / scene.grid_section, np.round(water / scene.grid_section), atol=1e-9)
 
 
 def test_reset_brings_the_ship_back_to_the_origin(session):
@@ -79,7 +88,9 @@ def test_reset_brings_the_ship_back_to_the_origin(session):
     run_ticks(session, 3)
     _settle_scene(session)
     speed = session.vessel.particulars.speed_mps
-    assert np.hypot(*session.page.scene.vessel.position[:2]) <= speed * (len(session.live.history) + 1) * session.dt
+    scene = session.page.scene
+    assert np.hypot(*scene.position) <= speed * (len(session.live.history) + 1) * session.dt
+    np.testing.assert_allclose(scene.world.position[:2], -scene.position, atol=1e-9)
 
 
 def test_the_eso_disturbance_estimate_follows_a_step_disturbance(session):
@@ -162,15 +173,15 @@ def test_the_3d_view_waits_while_a_control_moves_and_the_charts_do_not(session):
     run_ticks(session, 20)
     scene, chart = session.page.scene, session.page.plots.charts["heading"]
     session.configure(heading_noise_deg=0.3)  # a control change
-    held = np.array(scene.vessel.position)
+    held = np.array(scene.world.position)
     data = chart.handle.data
     run_ticks(session, scene_hold_ticks(session.push_hz) - 1)
-    np.testing.assert_array_equal(scene.vessel.position, held)  # the ship waits ...
+    np.testing.assert_array_equal(scene.world.position, held)  # the ship (the world under it) waits ...
     assert chart.handle.data is not data  # ... the charts move
     session.running = False  # (pausing is no control change: the hold is not renewed)
     run_ticks(session, int(round(session.push_hz / session.settings.scene_hz)) + 2)
     h = session.live.history
-    np.testing.assert_allclose(scene.vessel.position[:2], (h.last("east"), h.last("north")), atol=1e-6)
+    np.testing.assert_allclose(scene.world.position[:2], (-h.last("east"), -h.last("north")), atol=1e-6)
 
 
 def test_a_paused_tab_pushes_only_what_changed(session):
@@ -178,13 +189,13 @@ def test_a_paused_tab_pushes_only_what_changed(session):
     session.pause()  # (a control change: every view is drawn once more)
     run_ticks(session, 20)
     chart, scene = session.page.plots.charts["heading"], session.page.scene
-    data, pose = chart.handle.data, np.array(scene.vessel.position)
+    data, pose = chart.handle.data, np.array(scene.world.position)
     run_ticks(session, 30)
     assert chart.handle.data is data  # nothing new to plot: nothing pushed
     session.configure(heading_noise_deg=0.4)  # a control change draws the charts again
     run_ticks(session, 1)
     assert chart.handle.data is not data
-    np.testing.assert_array_equal(scene.vessel.position, pose)
+    np.testing.assert_array_equal(scene.world.position, pose)
 
 
 def test_a_new_preset_is_drawn_at_once_despite_the_wait(session):

@@ -118,33 +118,35 @@ def test_heading_step_lesson_shows_overshoot_and_settling_time(session):
     assert f"{overshoot:.3g} %" in text and f"{settle:.3g} s" in text, (text, overshoot, settle)
 
 
-def test_the_camera_keeps_the_ship_framed_after_a_far_or_inside_report(server):
-    """Truth: geometry. Whatever orbit the client reports (a speck 40 ship lengths off, inside
-    the hull, under the water), the followed camera ends 0.8 … 4 lengths from its target, above
-    the water, looking at the ship; a sensible orbit is kept as the user left it."""
+def _cruise(view, track, steps: int, start: int = 1) -> None:
+    """Sail ``view``'s ship north (Track.follow takes north, east), 20 m a step."""
+    for step in range(start, start + steps):
+        track.follow(np.array([step * 20.0]), np.array([0.0]), 1.0)
+        view.update(0.0, 0.0, 0.0, track)
+
+
+def test_the_ship_stays_where_the_camera_looks_however_far_it_sails(server):
+    """Issue #16 defect 12 (the ship lost after long runs), now structural. Truth: geometry — the
+    ship at the scene's origin, the world at −its earth position, after 300 updates and 6 km
+    (40 ship lengths), and the user's camera (any orbit about the fixed target by the ship)
+    neither moved nor re-aimed: the camera sends nothing while the ship sails."""
     from types import SimpleNamespace
 
     from workbench.app.state.track import Track
-    from workbench.app.views.scene import CAMERA_TARGET_OFFSET, MIN_ELEVATION, VesselScene, framed_orbit
+    from workbench.app.views.scene import CAMERA_TARGET_OFFSET, VesselScene
 
     L = 150.0
-    kept = np.array([100.0, -200.0, 120.0])
-    np.testing.assert_allclose(framed_orbit(kept, L), kept)
-    for orbit in ([6000.0, 0.0, 500.0], [1.0, 0.0, 0.5], [300.0, 0.0, -50.0], [0.0, 0.0, 0.0]):
-        out = framed_orbit(np.array(orbit), L)
-        assert 0.8 * L - 1e-6 <= np.linalg.norm(out) <= 4 * L + 1e-6
-        assert np.arctan2(out[2], np.hypot(out[0], out[1])) >= MIN_ELEVATION - 1e-9
-    start = (CAMERA_TARGET_OFFSET * L, 0.0, 0.0)  # the default view's target, as the server sets it
-    camera = SimpleNamespace(update_timestamp=1.0, position=(0.0, -40 * L, 3 * L), look_at=start)
+    target = (CAMERA_TARGET_OFFSET * L, 0.0, 0.0)  # the default view's target, as the server sets it
+    user = (target[0] + 100.0, -200.0, 120.0)  # an orbit of the user's
+    camera = SimpleNamespace(position=user, look_at=target, fov=np.deg2rad(75.0), image_width=810,
+                             image_height=486)
     view = VesselScene(server.scene, FLEET["cargo"], camera)
     track = Track()
-    for step in range(1, 30):
-        track.follow(np.array([step * 20.0]), np.array([0.0]), 1.0)
-        view.update(0.0, 0.0, 0.0, track)
-    ship = np.array([*view.position, 0.0])
-    distance = np.linalg.norm(np.asarray(camera.position) - np.asarray(camera.look_at))
-    assert 0.8 * L - 1e-6 <= distance <= 4 * L + 1e-6 and camera.position[2] > 0
-    assert np.linalg.norm(np.asarray(camera.look_at)[:2] - ship[:2]) < 0.5 * L  # (it follows in 2 % steps)
+    _cruise(view, track, 300)
+    np.testing.assert_allclose(view.position, (0.0, 6000.0))  # the earth frame, as the app reads it
+    np.testing.assert_array_equal(view.vessel.position, (0.0, 0.0, 0.0))
+    np.testing.assert_allclose(view.world.position, (0.0, -6000.0, 0.0))
+    assert camera.position == user and camera.look_at == target
 
 
 def test_a_report_from_before_the_first_reset_is_not_taken_for_the_orbit(server):
@@ -157,12 +159,9 @@ def test_a_report_from_before_the_first_reset_is_not_taken_for_the_orbit(server)
     from workbench.app.views.scene import VesselScene, default_orbit
 
     L = 150.0
-    camera = SimpleNamespace(update_timestamp=1.0, position=(3.0, 3.0, 3.0), look_at=(0.0, 0.0, 0.0))
+    camera = SimpleNamespace(position=(3.0, 3.0, 3.0), look_at=(0.0, 0.0, 0.0))
     view = VesselScene(server.scene, FLEET["cargo"], camera)
-    track = Track()
-    for step in range(1, 10):
-        track.follow(np.array([step * 20.0]), np.array([0.0]), 1.0)
-        view.update(0.0, 0.0, 0.0, track)
+    _cruise(view, Track(), 9)
     np.testing.assert_allclose(np.asarray(camera.position) - np.asarray(camera.look_at), default_orbit(L), atol=1e-6)
 
 
@@ -211,34 +210,46 @@ def test_root_locus_marks_the_current_and_the_critical_gain():
         assert f"k_p = {k:.3g}" in locus_caption(CARGO, locus)
 
 
-def test_a_stale_camera_echo_does_not_grow_the_orbit(server):
-    """The client reports the new target with the previous position (a move in flight): taken as
-    the user's orbit, that would add every move to it until the ship is a speck. Truth: the
-    orbit the view started with, kept over 50 such moves; a real orbit by the user is taken."""
+def test_the_untouched_view_is_fitted_to_a_new_size_until_the_user_orbits(server):
+    """The camera reports a new size (the narrow layout's strip): the untouched default view backs
+    off to fit it, once, not per update. Once the user has orbited, a new size leaves their view;
+    Reset camera gives the fitted default view again. Truth: :func:`fitted_orbit` for the size."""
     from types import SimpleNamespace
 
     from workbench.app.state.track import Track
-    from workbench.app.views.scene import CAMERA_TARGET_OFFSET, VesselScene
+    from workbench.app.views.scene import CAMERA_TARGET_OFFSET, VesselScene, default_orbit, fitted_orbit
 
-    start = np.array([CAMERA_TARGET_OFFSET * 150.0, 0.0, 0.0])  # the default view's target
-    camera = SimpleNamespace(update_timestamp=1.0, position=tuple(start + [50.0, -160.0, 90.0]), look_at=start)
+    L, fov = 150.0, np.deg2rad(75.0)
+    target = np.array([CAMERA_TARGET_OFFSET * L, 0.0, 0.0])
+    camera = SimpleNamespace(position=tuple(target + default_orbit(L)), look_at=tuple(target), fov=fov,
+                             image_width=810, image_height=486)
     view = VesselScene(server.scene, FLEET["cargo"], camera)
     track = Track()
-    previous = None
-    for step in range(1, 50):
-        track.follow(np.array([step * 20.0]), np.array([0.0]), 1.0)
-        view.update(0.0, 0.0, 0.0, track)
-        sent = tuple(np.asarray(camera.position, dtype=float))
-        if previous is not None:
-            camera.position = previous  # the echo: last move's position, this move's target
-        previous = sent
-    orbit = np.asarray(previous) - np.asarray(camera.look_at)
-    np.testing.assert_allclose(orbit, [50.0, -160.0, 90.0], atol=1.0)
-    camera.position = tuple(np.asarray(camera.look_at) + np.array([0.0, -300.0, 200.0]))  # the user orbits
-    track.follow(np.array([1100.0]), np.array([0.0]), 1.0)
-    view.update(0.0, 0.0, 0.0, track)
-    np.testing.assert_allclose(np.asarray(camera.position) - np.asarray(camera.look_at), [0.0, -300.0, 200.0],
-                               atol=1.0)
+    _cruise(view, track, 3)
+
+    def orbit():
+        return np.asarray(camera.position) - np.asarray(camera.look_at)
+
+    np.testing.assert_allclose(orbit(), default_orbit(L))  # a wide view: the default view fits
+    camera.image_width, camera.image_height = 91, 375  # the browser reports the narrow strip
+    _cruise(view, track, 1, start=4)
+    narrow = fitted_orbit(L, fov, 91 / 375)
+    assert np.linalg.norm(narrow) > 1.5 * np.linalg.norm(default_orbit(L))
+    np.testing.assert_allclose(orbit(), narrow)
+    np.testing.assert_allclose(camera.look_at, target)
+    camera.position = (0.0, 0.0, 0.0)  # (a sentinel: a fit per update would overwrite it)
+    _cruise(view, track, 5, start=5)
+    assert camera.position == (0.0, 0.0, 0.0)
+    user = tuple(target + [0.0, -300.0, 200.0])
+    camera.position = user  # the user orbits, then the view is resized
+    camera.image_width, camera.image_height = 810, 486
+    _cruise(view, track, 2, start=10)
+    assert camera.position == user
+    view.reset_camera(SimpleNamespace(camera=camera))  # Reset camera: the default view for the size
+    np.testing.assert_allclose(orbit(), default_orbit(L))
+    camera.image_width, camera.image_height = 91, 375  # and it is fitted again
+    _cruise(view, track, 1, start=12)
+    np.testing.assert_allclose(orbit(), narrow)
 
 
 def test_the_default_view_backs_off_to_fit_a_narrow_3d_view():

@@ -7,6 +7,10 @@ vertical field of view, canvas aspect) is inside the 3D view, its length spans 0
 widths at its distance (an orientation-free measure of its apparent size: 1.0 in the default
 view of the narrow canvas at 1280×720), and the camera is outside the hull's bounding box.
 
+The ship stays at the scene's origin and the world moves under it, so this framing is
+structural: the tests also read the poses Chromium holds for ``/vessel`` (the origin) and
+``/world`` (−the simulated position) after the long run and the switches.
+
 Truths: the simulated position and heading the session holds (history), the bounding box of the
 vessel's own meshes (read with trimesh), and a pinhole projection written out here.
 """
@@ -58,14 +62,35 @@ def project(camera, point) -> tuple[float, float, float]:
 
 
 def settled(session) -> bool:
-    """The browser reports looking where the view last aimed for the ship where it now lies."""
+    """The browser reports looking at the fixed point by the ship (at the origin) for this ship."""
     from workbench.app.views.scene import camera_target
 
     length = session.vessel.look.length_m
-    history = session.live.history
-    ship = (history.last("east"), history.last("north")) if len(history) else (0.0, 0.0)
-    aim = camera_target(length, ship)
+    aim = camera_target(length)
     return np.linalg.norm(np.asarray(session.client.camera.look_at) - aim) < 0.03 * length
+
+
+#: The poses Chromium holds for scene nodes (what it draws them at), by name.
+_POSES = """(names) => names.map((n) => {
+  const d = window.__viserMutable.nodePoseData[n];
+  return d ? d.position : null;
+})"""
+
+
+def assert_ship_at_origin(page, session, when: str) -> None:
+    """The page draws the ship at the origin and the world at −the simulated position (paused:
+    the last scene update drew the newest sample; float32 transport, 1 cm)."""
+    history = session.live.history
+    ship = np.array([history.last("east"), history.last("north")])
+
+    def drawn():
+        got = page.evaluate(_POSES, ["/vessel", "/world"])
+        return None if None in got else np.array(got, dtype=float)
+
+    wait_for(lambda: drawn() is not None and np.allclose(drawn()[1][:2], -ship, atol=1e-2), 15)
+    vessel, world = drawn()
+    np.testing.assert_allclose(vessel, (0.0, 0.0, 0.0), atol=1e-9, err_msg=when)
+    np.testing.assert_allclose(world[:2], -ship, atol=1e-2, err_msg=when)
 
 
 def framing(session) -> dict:
@@ -76,7 +101,7 @@ def framing(session) -> dict:
     camera = session.client.camera
     look = session.vessel.look
     history = session.live.history
-    ship = np.array([history.last("east"), history.last("north"), 0.0]) if len(history) else np.zeros(3)
+    ship = np.zeros(3)  # where the scene draws it, whatever its position on the earth
     psi = history.last("psi") if len(history) else 0.0
     x, y, depth = project(camera, ship)
     half_width = np.tan(camera.fov / 2) * depth * camera.image_width / camera.image_height
@@ -127,6 +152,7 @@ def test_the_ship_stays_framed_through_a_limit_cycle_a_long_run_and_identify(pag
     resume(page, session)
     advance_by(session, 2000.0)
     assert_framed(session, "long run at warp 200")
+    assert_ship_at_origin(page, session, "long run at warp 200")
     # Identify while the ship sails on at warp 200.
     resume(page, session)
     open_tab(page, "Identify")
@@ -146,6 +172,7 @@ def test_the_ship_stays_framed_after_a_scenario_and_a_vessel_switch(page_720):
     wait_for(lambda: session.vessel.key == "patrol", 15)
     advance_by(session, 20.0)
     patrol = assert_framed(session, "scenario switch to the patrol boat")
+    assert_ship_at_origin(page, session, "scenario switch to the patrol boat")
     resume(page, session)
     session.configure(warp=200.0)
     advance_by(session, 600.0)
@@ -154,13 +181,14 @@ def test_the_ship_stays_framed_after_a_scenario_and_a_vessel_switch(page_720):
     resume(page, session)
     advance_by(session, 200.0)
     cargo = assert_framed(session, "vessel switch to the cargo ship")
+    assert_ship_at_origin(page, session, "vessel switch to the cargo ship")
     # Each ship is framed for its own size, not the other's: the same share of the view.
     assert cargo["length_share"] == pytest.approx(patrol["length_share"], rel=0.5), (patrol, cargo)
 
 
 def test_zooming_with_the_wheel_neither_enters_the_hull_nor_loses_the_ship(page_720):
-    """The browser's own orbit controls are bounded: a user who scrolls all the way in or out,
-    with the ship lying still (so no follow move re-frames it), still sees it framed."""
+    """The browser's own orbit controls are bounded: a user who scrolls all the way in or out
+    (nothing on the server re-frames the view) still sees the ship framed."""
     page, session = page_720
     session.pause()
     wait_for(lambda: settled(session), 15)
@@ -196,8 +224,7 @@ def test_the_ship_stays_framed_in_the_narrowest_and_the_widest_layout(page_720, 
     page.set_viewport_size({"width": size[0], "height": size[1]})
     wait_for(lambda: session.page.layout.layout == layout_for(*size), 20)
     session.configure(warp=200.0)
-    # 750 s at warp 200 (was 1500 s): the ship sails ~5.8 km, some 36 lengths, so the follow camera
-    # has had to track it well out of the view it started with.
+    # 750 s at warp 200 (was 1500 s): the ship sails ~5.8 km, some 36 lengths, from where it started.
     advance_by(session, 750.0)
     assert_framed(session, f"warp 200 at {size[0]}×{size[1]}")
     page.set_viewport_size({"width": 1280, "height": 720})

@@ -1,8 +1,10 @@
 """The 3D view's compass and set-point labels stay with the ship at warp 200 (a real session, no browser).
 
-Truth: the ship's position the server holds for the ``/vessel`` node and the set-point course it
-draws (the ``/setpoint`` node's yaw, ψ_set = π/2 − yaw), with the offsets stated here in units of
-the compass ring's radius r = 0.9 ship lengths: "N (0°)" at 1.5 r north of the ship, "E (90°)" at
+The ship stays at the scene's origin (the world moves under it), so the labels sit at their
+offsets about the origin and move only when the set-point does. Truth: the ship's position the
+server holds for the ``/vessel`` node and the set-point course it draws (the ``/setpoint`` node's
+yaw, ψ_set = π/2 − yaw), with the offsets stated here in units of the compass ring's radius
+r = 0.9 ship lengths: "N (0°)" at 1.5 r north of the ship, "E (90°)" at
 1.1 r east, "set-point course" at 1.2 r along the course, or, within 15° of north, at least 0.5 r
 clear of the north label. Exact to 1e-6 m (the positions are float arithmetic of the same numbers).
 """
@@ -29,7 +31,9 @@ def test_the_labels_sit_at_the_ships_position_plus_their_offsets_after_a_run_at_
     length = scene.look.length_m
     r = 0.9 * length
     ship = np.array(scene.vessel.position, dtype=float)
-    assert np.hypot(*ship[:2]) > 5 * length  # it sailed far from where the labels started
+    np.testing.assert_array_equal(ship, (0.0, 0.0, 0.0))  # the ship stays at the origin ...
+    assert np.hypot(*scene.position) > 5 * length  # ... and sailed far on the earth
+    np.testing.assert_allclose(np.array(scene.world.position)[:2], -scene.position, atol=1e-9)
     labels = {name: np.array(scene.labels[name].position, dtype=float) for name in ("north", "east", "setpoint")}
     np.testing.assert_allclose(labels["north"], ship + [0.0, 1.5 * r, 0.3], atol=1e-6)
     np.testing.assert_allclose(labels["east"], ship + [1.1 * r, 0.0, 0.3], atol=1e-6)
@@ -56,7 +60,8 @@ _POSES = """(names) => names.map((n) => {
 @pytest.mark.browser
 def test_the_page_holds_the_labels_beside_the_ship_after_a_run_at_warp_200(page_720, shots):
     """The same offsets in the page: the positions Chromium holds for the label nodes after a run at
-    warp 200 with the set-point 5° off north, paused (float32 transport: 1e-3 m)."""
+    warp 200 with the set-point 5° off north, paused (float32 transport: 1e-3 m), beside the ship
+    at the origin, the world at −the ship's position."""
     from workbench.bench.browser import type_value, wait_for
 
     page, session = page_720
@@ -66,20 +71,21 @@ def test_the_page_holds_the_labels_beside_the_ship_after_a_run_at_warp_200(page_
     length = scene.look.length_m
     wait_for(lambda: np.hypot(*scene.position) > 5 * length, 60)
     page.get_by_role("button", name="Pause").click()
-    names = ["/vessel", "/labels/north", "/labels/east", "/labels/setpoint"]
+    names = ["/vessel", "/labels/north", "/labels/east", "/labels/setpoint", "/world"]
 
     def held():
         got = page.evaluate(_POSES, names)
         return None if any(g is None for g in got) else np.array(got, dtype=float)
 
-    def settled():  # paused, and the page holds the ship where the server last put it
+    def settled():  # paused, and the page holds the world where the server last put it
         poses = held()
         return (not session.running and poses is not None
-                and np.allclose(poses[0], np.array(scene.vessel.position, dtype=float), atol=1e-3))
+                and np.allclose(poses[4][:2], -scene.position, atol=1e-2))
 
     wait_for(settled, 20)
-    vessel, north, east, setpoint = held()
-    assert np.hypot(*vessel[:2]) > 5 * length
+    vessel, north, east, setpoint, world = held()
+    np.testing.assert_allclose(vessel, (0.0, 0.0, 0.0), atol=1e-9)
+    assert np.hypot(*world[:2]) > 5 * length
     r = 0.9 * length
     np.testing.assert_allclose(north, vessel + [0.0, 1.5 * r, 0.3], atol=1e-3)
     np.testing.assert_allclose(east, vessel + [1.1 * r, 0.0, 0.3], atol=1e-3)

@@ -11,7 +11,8 @@ after a settling time measures over SECONDS (default 10) of wall time
   encodes and sends the messages);
 * the loop thread's CPU per tick in each phase of :meth:`~workbench.app.session.Session.tick`
   (``advance`` and its simulator, observers and records; ``frame``; ``push``, the GUI batch,
-  and its charts; ``push_scene``, the 3D batch, and its camera follow).
+  and its charts; ``push_scene``, the 3D batch, and its camera check: the untouched default
+  view fitted to a new 3D view size; the camera no longer follows the ship).
 
 A phase costs several times more in the loop, where it runs once every 1/15 s after other
 work has evicted it from the caches, than called back to back; so compare runs of this tool
@@ -82,7 +83,7 @@ def measure(seconds: float = 10.0, tab: str = "Motion", vessel: str = "cargo", s
                                (live.record, "append", "advance.record"), (live.history, "append", "advance.history"),
                                (session, "_frame", "frame"), (page, "push", "push"), (page.plots, "show", "push.motion_charts"),
                                (page.observer, "show", "push.estimates_charts"), (page, "push_scene", "push_scene"),
-                               (page.scene, "_follow_camera", "push_scene.camera"), (session, "tick", "tick")):
+                               (page.scene, "_fit_camera", "push_scene.camera"), (session, "tick", "tick")):
             _timed(phases, loop, obj, name, key)
         time.sleep(settle_s)
         phases.clear()

@@ -87,7 +87,8 @@ class Page:
         return outcome
 
     def push_scene(self, frame: Frame) -> None:
-        """Pose the ship, its marks and the camera from ``frame`` (which must carry a scene)."""
+        """Pose the ship and move the world under it from ``frame`` (which must carry a scene); a
+        vessel switch also gives the new ship's default view."""
         with self.client.atomic():
             if self.scene is None:
                 self.scene = VesselScene(self.client.scene, self._vessel, self.client.camera)

@@ -1,17 +1,33 @@
 """The 3D view of one session: the vessel on the water, its trail, the set-point and north.
 
-Frames: world x points east, y north, z up, metres. Compass heading ψ is
-measured clockwise from north, so the bow points along (sin ψ, cos ψ); the
-meshes are built bow-along-+x, hence the vessel's yaw about z is
-``π/2 − ψ``. ``/vessel`` sits at the simulated position (east, north) that
-:mod:`workbench.ship.kinematics` integrates from heading and forward speed U,
-its track is drawn behind it, and the set-point course is a line from the
-ship along ψ_set. The camera follows by moving its position and target
-together by the ship's displacement, so a user who orbits keeps the view
-they chose, at 0.8–4 ship lengths from its target (the browser's own zoom is
-bounded alike): never inside the hull, never a speck. The untouched default
-view backs off in a narrow 3D view until the ship fits. The water grid jumps
-by whole cells under the ship, so it looks endless.
+Frames: the earth's x points east, y north, z up, metres. Compass heading ψ
+is measured clockwise from north, so the bow points along (sin ψ, cos ψ);
+the meshes are built bow-along-+x, hence the vessel's yaw about z is
+``π/2 − ψ``.
+
+The world moves, not the ship. ``/vessel`` stays at the scene's origin and
+only yaws (its rudder deflects). Everything fixed to the earth (the water
+grid, the track and its head segment to the ship) hangs under ``/world``,
+placed at −(east, north) of the ship's simulated position (what
+:mod:`workbench.ship.kinematics` integrates from heading and forward speed
+U). viser pays per message on its loop thread and on its sender thread, so
+the ship's move costs one message however much is drawn on the water; the
+compass ring, north mark, set-point course and their labels, drawn about the
+ship, sit still about the origin and are sent only when the set-point
+changes. The water grid jumps by whole cells inside ``/world`` as the ship
+crosses them, so it looks endless.
+
+The camera never follows: it looks at a fixed point by the ship, and the
+user's orbit is simply the browser's camera, bounded to 0.8–4 ship lengths
+from that point (:data:`ORBIT_LENGTHS`): never inside the hull, never a
+speck. However long the run, and after a scenario or vessel switch, the ship
+is where the camera looks (Issue #16 defect 12, structural now). The
+untouched default view backs off in a narrow 3D view until the ship fits,
+when the camera reports a new size; Reset camera and a vessel switch give
+that default view again.
+
+Positions the rest of the app reads (:attr:`VesselScene.position`, the
+track) are in the earth frame.
 
 The meshes are package data (``workbench.assets``, the top-level ``assets/``
 folder, built by ``assets/make_meshes.py``), so an installed workbench
@@ -42,6 +58,10 @@ PARTS = ("hull", "superstructure", "rudder")
 RUDDER_SCALE = 2.5
 #: The camera looks this many ship lengths east of the ship (it sits left of centre between the panels).
 CAMERA_TARGET_OFFSET = -0.1
+#: The water grid jumps by this many whole cells (of half a ship length) at a time: the ship stays
+#: within a ship length of the grid's centre, 11 lengths inside its edge, and the jump (one message)
+#: comes a quarter as often as it would cell by cell.
+WATER_JUMP_CELLS = 4
 #: Least wall time between two sends of the whole trail, s.
 TRAIL_REFRESH_S = 1.0
 #: Least wall time between two sends of the rudder's text label, s: a readout, read at a few Hz.
@@ -141,21 +161,13 @@ class ChangedWrites:
 
 
 class VesselScene:
-    """Scene nodes of one client: ``/vessel`` (hull, superstructure, rudder), water, trail, markers."""
+    """Scene nodes of one client: ``/vessel`` (hull, superstructure, rudder) at the origin, the
+    compass and set-point marks about it, and ``/world`` (water, trail) moved under it."""
 
     def __init__(self, scene: viser.SceneApi, vessel: Vessel, camera=None):
         self.scene = scene
-        self.camera = camera  # the client's camera, moved along with the ship (None: left alone)
+        self.camera = camera  # the client's camera, fitted to a new view size (None: left alone)
         self.position = np.zeros(2)  # the ship's (east, north), m, as last drawn
-        self._followed = np.zeros(2)  # where the camera was last moved to follow
-        # The server resets each new tab's camera to the default view as it connects (reset_camera):
-        # start from that view's target and orbit, so a report the browser sent before the reset
-        # arrived (viser's own start-up camera, a short diagonal into the hull) is not taken
-        # for the user's orbit.
-        self._sent_target = camera_target(vessel.look.length_m)
-        self._orbit = default_orbit(vessel.look.length_m)  # camera position − target, m
-        self._sent_positions: list = [self._sent_target + self._orbit]  # their echoes are not orbits
-        self._user_orbit = False  # the user has orbited since the last reset (else: the default view)
         self._trail_revision = -1
         self.writes = ChangedWrites()
         self.rudder_text_s = RUDDER_TEXT_S  # 0: the label's text follows every update
@@ -167,10 +179,17 @@ class VesselScene:
         scene.add_light_ambient("/lights/ambient", intensity=0.7)
         scene.add_light_hemisphere("/lights/sky", sky_color=(200, 220, 255), ground_color=(60, 70, 90), intensity=1.0)
         self.vessel = scene.add_frame("/vessel", show_axes=False)
+        self.world = scene.add_frame("/world", show_axes=False)
         self.rudder = None
         self.look = None
         self._mesh_nodes = []
         self.set_vessel(vessel)
+        # The server reset this tab's camera to the default view as it connected (reset_camera); the
+        # page's panels may have resized the 3D view since: the first update checks its size.
+        self._target = camera_target(vessel.look.length_m)
+        self._sent_orbits = [default_orbit(vessel.look.length_m)]  # reports of these are echoes
+        self._fitted_size = None  # the view size the default view was last fitted to
+        self._user_orbit = False  # the user has orbited since the last reset (else: the default view)
 
     def set_vessel(self, vessel: Vessel) -> None:
         """(Re)build the vessel meshes, water and markers for the ship's look and size."""
@@ -200,18 +219,20 @@ class VesselScene:
                                                  position=(pivot[0] - 0.25 * size, 0.0, 0.1 * size))
         self._mesh_nodes.append(self.rudder_label)
         self.rudder = rudder_frame
-        # Water: grid lines only, shifted by the position modulo one cell so the grid looks
-        # endless. A shaded plane (or viser's grid shader) costs a full-screen fragment pass
-        # per frame, which halves the frame rate under software WebGL.
+        # Water: grid lines only, placed (inside /world) at the ship's position rounded to whole
+        # cells (WATER_JUMP_CELLS of them), so the grid looks endless. A shaded plane (or viser's grid shader) costs a
+        # full-screen fragment pass per frame, which halves the frame rate under software WebGL.
         self.grid_section = size / 2
         k = np.arange(-24, 25) * self.grid_section
         reach = k[-1]
         lines = [[[x, -reach, 0.0], [x, reach, 0.0]] for x in k] + [[[-reach, y, 0.0], [reach, y, 0.0]] for y in k]
-        self.water = self.scene.add_line_segments("/water", np.array(lines, dtype=np.float32),
+        self.water = self.scene.add_line_segments("/world/water", np.array(lines, dtype=np.float32),
                                                   colors=(120, 170, 215), thickness=1.0, thickness_units="screen")
         radius = 0.9 * size
         ring = np.linspace(0, 2 * np.pi, 73)
         circle = np.column_stack([radius * np.sin(ring), radius * np.cos(ring), np.full_like(ring, 0.3)])
+        # The compass, the set-point course and the labels sit about the ship, at the origin: the
+        # ship's move costs them nothing; a new set-point turns the course and moves its label.
         self.compass = self.scene.add_frame("/compass", show_axes=False)
         self.scene.add_line_segments("/compass/ring", np.stack([circle[:-1], circle[1:]], axis=1),
                                      colors=(170, 170, 185), thickness=1.5,
@@ -219,13 +240,10 @@ class VesselScene:
         self.scene.add_line_segments("/compass/north", np.array([[[0, 1.25 * radius, 0.3], [0, 1.45 * radius, 0.3]]]),
                                      colors=(220, 40, 40), thickness=4.0,
                                      thickness_units="screen")
-        # The labels are top-level nodes placed absolutely with the hull (update), not children of a
-        # moving frame: a child label is drawn where its parent was, out of place at high warp.
         self._label_radius = radius
         self.labels = {name: self.scene.add_label(f"/labels/{name}", text, position=tuple(offset))
                        for (name, text), offset in zip(LABEL_TEXTS.items(), label_offsets(0.0, radius).values())}
-        # The set-point course: a line from the ship's bow along ψ_set, three ship lengths long. It
-        # rides on the compass frame (which never turns), so the ship's move costs it no message.
+        # The set-point course: a line from the ship's bow along ψ_set, three ship lengths long.
         self.setpoint = self.scene.add_frame("/compass/setpoint", show_axes=False)
         reach_set = 3.0 * size
         self.scene.add_line_segments("/compass/setpoint/line", np.array([[[0.6 * radius, 0, 0.5], [reach_set, 0, 0.5]]]),
@@ -233,34 +251,41 @@ class VesselScene:
                                      thickness_units="screen")
         self.scene.add_icosphere("/compass/setpoint/tip", radius=0.03 * size, color=(40, 200, 90),
                                  position=(reach_set, 0.0, 0.5))
-        self.trail = self.scene.add_line_segments("/trail", np.zeros((1, 2, 3)), colors=(70, 70, 95),
+        # The track in earth coordinates, inside /world (which carries it along under the ship).
+        self.trail = self.scene.add_line_segments("/world/trail", np.zeros((1, 2, 3)), colors=(70, 70, 95),
                                                   thickness=2.5, thickness_units="screen")
-        self.trail_head = self.scene.add_line_segments("/trail_head", np.zeros((1, 2, 3)), colors=(70, 70, 95),
+        self.trail_head = self.scene.add_line_segments("/world/trail_head", np.zeros((1, 2, 3)), colors=(70, 70, 95),
                                                        thickness=2.5, thickness_units="screen")
         self._trail_revision = -1
         self._trail_sent_at = -np.inf
         self._trail_serial = None
         self._trail_end = None
         self._trail_head_sent = None  # (trail end, ship) of the head segment last sent
-        self._label_psi_set = self._label_offset_cache = None
+        self._marks_psi_set = None  # the set-point the marks were last placed for (None: not yet)
 
-    def _label_offsets(self, psi_set: float) -> dict[str, tuple]:
-        """:func:`label_offsets` as plain float tuples, recomputed only when the set-point moved
-        (a steady course keeps them; the ship's move is added per update)."""
-        if self._label_offset_cache is None or not (psi_set == self._label_psi_set or (
-                np.isnan(psi_set) and np.isnan(self._label_psi_set))):
-            self._label_psi_set = psi_set
-            self._label_offset_cache = {name: tuple(float(v) for v in offset)
-                                        for name, offset in label_offsets(psi_set, self._label_radius).items()}
-        return self._label_offset_cache
+    def _place_marks(self, psi_set: float) -> None:
+        """Turn the set-point course and place the labels (:func:`label_offsets`) for ``psi_set``:
+        only when it differs from the last one placed (NaN, no set-point, equal to NaN)."""
+        last = self._marks_psi_set
+        if last is not None and (psi_set == last or (psi_set != psi_set and last != last)):
+            return
+        self._marks_psi_set = psi_set
+        write = self.writes.write
+        shown = bool(np.isfinite(psi_set))
+        if shown:
+            write(self.setpoint, "wxyz", _yaw_wxyz(np.pi / 2 - psi_set))
+        write(self.setpoint, "visible", shown)
+        for name, offset in label_offsets(psi_set, self._label_radius).items():
+            write(self.labels[name], "position", tuple(float(v) for v in offset))
+        write(self.labels["setpoint"], "visible", shown)
 
     def update(self, psi: float, delta: float, psi_set: float, track: Track) -> None:
-        """Place and yaw the vessel, deflect the rudder, draw the set-point course and the track,
-        and move the camera with the ship."""
+        """Yaw the vessel, deflect the rudder, move the world under it (water, track), draw the
+        set-point course, and fit the untouched camera to a new view size."""
         position = np.asarray(track.position, dtype=float)
         east, north = float(position[0]), float(position[1])
         write = self.writes.write
-        write(self.vessel, "position", (east, north, 0.0))
+        write(self.world, "position", (-east, -north, 0.0))
         write(self.vessel, "wxyz", _yaw_wxyz(np.pi / 2 - psi))
         # Positive δ turns the trailing edge to starboard (−y in the vessel frame).
         write(self.rudder, "wxyz", _yaw_wxyz(delta))
@@ -268,16 +293,9 @@ class VesselScene:
         if now - self._rudder_text_at >= self.rudder_text_s:  # the blade shows δ at once; its text at a few Hz
             if write(self.rudder_label, "text", f"rudder δ {np.rad2deg(delta):+.1f}°"):
                 self._rudder_text_at = now
-        write(self.compass, "position", (east, north, 0.0))
-        if np.isfinite(psi_set):
-            write(self.setpoint, "visible", True)
-            write(self.setpoint, "wxyz", _yaw_wxyz(np.pi / 2 - psi_set))
-        else:
-            write(self.setpoint, "visible", False)
-        for name, (de, dn, up) in self._label_offsets(psi_set).items():
-            write(self.labels[name], "position", (east + de, north + dn, up))
-        write(self.labels["setpoint"], "visible", bool(np.isfinite(psi_set)))
-        cell = np.round(position / self.grid_section) * self.grid_section
+        self._place_marks(psi_set)
+        jump = WATER_JUMP_CELLS * self.grid_section
+        cell = np.round(position / jump) * jump
         write(self.water, "position", (float(cell[0]), float(cell[1]), 0.0))
         # The long trail (up to 900 segments) is resent at most once a second: each send rebuilds
         # its line in the browser, which under software WebGL slows every frame that follows.
@@ -298,51 +316,52 @@ class VesselScene:
                 write_points(self.trail_head, np.array([[[head[0], head[1], 0.2], [east, north, 0.2]]],
                                                        dtype=np.float32))
         self.position = position.copy()
-        self._follow_camera()
+        self._fit_camera()
 
-    def _follow_camera(self) -> None:
-        """Keep the camera's target on the ship and its orbit (position − target) as the user left it.
-
-        The target is set absolutely. The orbit is taken from the client's
-        report only when that report's target is the one last sent: a report
-        that crosses a move in flight (old target, or new position with old
-        target) is stale and would make the view drift. Moved in steps of 2 % of
-        the ship's length, not every frame: each move is a message that briefly
-        overrides an orbit in progress.
-        """
+    def _view_size(self) -> tuple:
+        """(vertical field of view, rad; width, height, px) the camera last reported (NaN, 0, 0: none)."""
         camera = self.camera
-        moved = self.position - self._followed
-        if camera is None or camera.update_timestamp == 0.0 or np.hypot(*moved) < 0.02 * self.look.length_m:
+        return (getattr(camera, "fov", np.nan), getattr(camera, "image_width", 0), getattr(camera, "image_height", 0))
+
+    def _fit_camera(self) -> None:
+        """When the camera reports a new view size and the user has not orbited since the last
+        reset, back the default view off to fit it (:func:`fitted_orbit`). Nothing else: the ship
+        stays where the camera looks, so the camera has nothing to follow."""
+        camera = self.camera
+        if camera is None or self._user_orbit:
             return
-        self._followed = self.position.copy()
+        size = self._view_size()
+        if size == self._fitted_size:
+            return
+        self._fitted_size = size
         reported = np.asarray(camera.look_at, dtype=float)
-        seen = np.asarray(camera.position, dtype=float)
-        tol = 0.005 * self.look.length_m
-        # A position this view sent (the echo of a move, possibly reported with the newer target)
-        # is not the user's orbit: taking it would grow the orbit by every move, until the ship
-        # is a speck on the horizon.
-        echo = bool(np.any(np.sum((np.asarray(self._sent_positions) - seen) ** 2, axis=1) < tol * tol))
-        if self._sent_target is None or (np.linalg.norm(reported - self._sent_target) < tol and not echo):
-            self._orbit = framed_orbit(seen - reported, self.look.length_m)
+        seen = np.asarray(camera.position, dtype=float) - reported
+        length = self.look.length_m
+        tol = 0.005 * length
+        # The user orbits about the fixed target; a view this scene sent (or its echo) is not theirs,
+        # nor is a report from before the reset arrived (viser's start-up view, another target).
+        if np.linalg.norm(reported - self._target) < tol and not any(
+                np.linalg.norm(seen - orbit) < tol for orbit in self._sent_orbits):
             self._user_orbit = True
-        elif not self._user_orbit:  # the default view, backed off as far as the 3D view's width asks
-            self._orbit = fitted_orbit(self.look.length_m, getattr(camera, "fov", np.nan),
-                                       getattr(camera, "image_width", 0) / max(getattr(camera, "image_height", 0), 1))
-        target = camera_target(self.look.length_m, self.position)
-        move_camera(camera, target + self._orbit, target)
-        self._sent_target = target
-        self._sent_positions = (self._sent_positions + [target + self._orbit])[-SENT_KEPT:]
+            return
+        orbit = fitted_orbit(length, size[0], size[1] / max(size[2], 1))
+        if np.linalg.norm(reported - self._target) < tol and np.linalg.norm(seen - orbit) < tol:
+            return  # already there
+        move_camera(camera, self._target + orbit, self._target)
+        self._sent_orbits = (self._sent_orbits + [orbit])[-SENT_ORBITS_KEPT:]
 
     def reset_camera(self, client: viser.ClientHandle) -> None:
-        """The default view of the preset's ship, wherever it is now."""
-        reset_camera(client, self.look, self.position)
-        target = camera_target(self.look.length_m, self.position)
-        self._followed = self.position.copy()
-        # The reset view is known here: reports of it are echoes, and reports from before it
-        # arrived carry the old target, so neither is taken for the user's orbit.
-        self._orbit = default_orbit(self.look.length_m)
-        self._sent_target = target
-        self._sent_positions = [target + self._orbit]
+        """The default view of the preset's ship, fitted to the 3D view's size (Reset camera, a
+        vessel switch)."""
+        length = self.look.length_m
+        size = self._view_size()
+        orbit = fitted_orbit(length, size[0], size[1] / max(size[2], 1))
+        reset_camera(client, self.look, orbit)
+        # Reports still in flight show the view before the reset: the size is not checked again
+        # until it changes, so none of them is taken for the user's orbit.
+        self._target = camera_target(length)
+        self._sent_orbits = [default_orbit(length), orbit]
+        self._fitted_size = size
         self._user_orbit = False
 
 
@@ -351,10 +370,9 @@ class VesselScene:
 #: at 0.8 the camera is always outside the hull; at 4 the ship still spans a third of the
 #: 3D view at 1280×720 (75° vertical field of view, the view about half as wide as tall).
 ORBIT_LENGTHS = (0.8, 4.0)
-#: Camera positions remembered as this view's own (reports of them are echoes, not the user's orbit).
-SENT_KEPT = 6
-#: Least elevation of the camera above the water, rad (below it the ship is seen edge-on or from under).
-MIN_ELEVATION = np.deg2rad(8.0)
+#: Orbits (camera position − target) remembered as this view's own since a reset: a report of
+#: one is an echo, not the user's orbit.
+SENT_ORBITS_KEPT = 4
 #: The default view: astern and above, in ship lengths from the target (1.33 lengths away; the
 #: camera 0.35 length east of the ship, the target 0.1 length west of it).
 DEFAULT_ORBIT_LENGTHS = (0.35 - CAMERA_TARGET_OFFSET, -1.1, 0.6)
@@ -382,24 +400,9 @@ def fitted_orbit(length_m: float, fov: float, aspect: float) -> np.ndarray:
     return orbit * min(max(need, distance), ORBIT_LENGTHS[1] * length_m) / distance
 
 
-def framed_orbit(orbit, length_m: float) -> np.ndarray:
-    """``orbit`` (camera position − target, m) as close to the user's as keeps the ship framed:
-    its direction, at :data:`ORBIT_LENGTHS` ship lengths and at least 8° above the water."""
-    orbit = np.asarray(orbit, dtype=float)
-    distance = float(np.linalg.norm(orbit))
-    if not np.isfinite(distance) or distance < 1e-9:
-        return default_orbit(length_m)
-    horizontal = float(np.hypot(orbit[0], orbit[1]))
-    elevation = max(float(np.arctan2(orbit[2], horizontal)), MIN_ELEVATION)
-    bearing = np.arctan2(orbit[1], orbit[0]) if horizontal > 1e-9 else -np.pi / 2
-    distance = min(max(distance, ORBIT_LENGTHS[0] * length_m), ORBIT_LENGTHS[1] * length_m)
-    return distance * np.array([np.cos(elevation) * np.cos(bearing), np.cos(elevation) * np.sin(bearing),
-                                np.sin(elevation)])
-
-
-def camera_target(length_m: float, ship=(0.0, 0.0)) -> np.ndarray:
-    """The point (x, y, z), m, the camera looks at for a ship at ``ship`` (east, north, m)."""
-    return np.array([float(ship[0]) + CAMERA_TARGET_OFFSET * length_m, float(ship[1]), 0.0])
+def camera_target(length_m: float) -> np.ndarray:
+    """The point (x, y, z), m, in the scene the camera looks at: by the ship, which stays at the origin."""
+    return np.array([CAMERA_TARGET_OFFSET * length_m, 0.0, 0.0])
 
 
 def write_points(handle, points: np.ndarray) -> None:
@@ -416,8 +419,8 @@ def write_points(handle, points: np.ndarray) -> None:
 
 def move_camera(camera, position, look_at) -> None:
     """Put ``camera`` at ``position`` looking at ``look_at`` (m): the two messages viser's setters
-    send (position, then look-at), without their work per follow step (an orientation from
-    rotation matrices, recomputed by the browser anyway, which reports the pose back).
+    send (position, then look-at), without their work (an orientation from rotation
+    matrices, recomputed by the browser anyway, which reports the pose back).
     A camera that is not viser's (no ``_state``) gets its attributes set."""
     position = tuple(float(v) for v in position)
     look_at = tuple(float(v) for v in look_at)
@@ -434,13 +437,12 @@ def move_camera(camera, position, look_at) -> None:
     state.update_timestamp = time.time()
 
 
-def reset_camera(client: viser.ClientHandle, look: Look, target=(0.0, 0.0)) -> None:
-    """Look at the vessel at ``target`` (east, north, m) from astern and above, north up-screen at
-    heading 0, the ship filling the narrow 3D view between the two panels.
+def reset_camera(client: viser.ClientHandle, look: Look, orbit=None) -> None:
+    """Look at the vessel (at the origin) from astern and above, north up-screen at heading 0:
+    from ``orbit`` (camera position − target, m), by default :func:`default_orbit`.
 
-    The browser's own orbit controls are bounded to :data:`ORBIT_LENGTHS` too, so a user who
-    zooms cannot put the camera inside the hull or lose the ship on the horizon, even while
-    the ship lies still.
+    The browser's own orbit controls are bounded to :data:`ORBIT_LENGTHS`, so a user who
+    zooms cannot put the camera inside the hull or lose the ship on the horizon.
 
     ``look``: the vessel's :class:`~workbench.ship.fleet.Look`.
     """
@@ -451,6 +453,6 @@ def reset_camera(client: viser.ClientHandle, look: Look, target=(0.0, 0.0)) -> N
     camera.min_orbit_distance = 1e-3 * size
     camera.max_orbit_distance = ORBIT_LENGTHS[1] * size
     camera.min_orbit_distance = ORBIT_LENGTHS[0] * size
-    aim = camera_target(size, target)
-    camera.position = aim + default_orbit(size)
+    aim = camera_target(size)
+    camera.position = aim + (default_orbit(size) if orbit is None else np.asarray(orbit, dtype=float))
     camera.look_at = aim
