@@ -14,8 +14,8 @@ U). viser pays per message on its loop thread and on its sender thread, so
 the ship's move costs one message however much is drawn on the water; the
 compass ring, north mark, set-point course and their labels, drawn about the
 ship, sit still about the origin and are sent only when the set-point
-changes. The water grid jumps by whole cells inside ``/world`` as the ship
-crosses them, so it looks endless.
+changes. The water grid jumps by whole cells (:data:`WATER_JUMP_CELLS` at a
+time) inside ``/world`` as the ship sails on, so it looks endless.
 
 The camera never follows: it looks at a fixed point by the ship, and the
 user's orbit is simply the browser's camera, bounded to 0.8–4 ship lengths
@@ -220,8 +220,9 @@ class VesselScene:
         self._mesh_nodes.append(self.rudder_label)
         self.rudder = rudder_frame
         # Water: grid lines only, placed (inside /world) at the ship's position rounded to whole
-        # cells (WATER_JUMP_CELLS of them), so the grid looks endless. A shaded plane (or viser's grid shader) costs a
-        # full-screen fragment pass per frame, which halves the frame rate under software WebGL.
+        # cells (WATER_JUMP_CELLS of them), so the grid looks endless. A shaded plane (or viser's
+        # grid shader) costs a full-screen fragment pass per frame, which halves the frame rate
+        # under software WebGL.
         self.grid_section = size / 2
         k = np.arange(-24, 25) * self.grid_section
         reach = k[-1]
