@@ -59,6 +59,19 @@ def finish_job(s: "Session", timeout: float = 30.0) -> None:
     s.tick()
 
 
+def payload(frame: bytes) -> bytes:
+    """The msgpack part of one viser frame (16-byte header of sizes, then zstd; see viser's infra)."""
+    import zstandard  # (a dependency of viser)
+
+    raw, packed = int.from_bytes(frame[:8], "little"), int.from_bytes(frame[8:16], "little")
+    return zstandard.ZstdDecompressor().decompress(frame[16:16 + packed], max_output_size=raw)
+
+
+def frame_messages(frame: bytes) -> list[dict]:
+    """The messages of one viser frame, as the dicts the browser decodes."""
+    return msgspec.msgpack.decode(payload(frame))["messages"]
+
+
 class RawClient:
     """A WebSocket client that registers as a viser client and sends whatever it is told to.
 

@@ -21,9 +21,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import zstandard
 
-from support import RawClient, lines_of, reap, wait_line
+from support import RawClient, lines_of, payload, reap, wait_line
 from workbench.app.server import serve, shutdown
 from workbench.bench.browser import wait_for
 from workbench.data.logio import read_log_csv
@@ -43,12 +42,6 @@ def start_server(recordings: Path) -> tuple[subprocess.Popen, int, "queue.Queue[
     except AssertionError:
         proc.kill()
         raise
-
-
-def payload(frame: bytes) -> bytes:
-    """The msgpack part of one viser frame (16-byte header of sizes, then zstd; see viser's infra)."""
-    raw, packed = int.from_bytes(frame[:8], "little"), int.from_bytes(frame[8:16], "little")
-    return zstandard.ZstdDecompressor().decompress(frame[16:16 + packed], max_output_size=raw)
 
 
 def shown_time(client: RawClient, at_least_s: float, timeout_s: float = 60.0) -> float:

@@ -230,14 +230,23 @@ class Session:
             frame = self._frame(s)
         if self._stop.is_set():
             return  # the tab is gone: nothing to push to
-        self._push(frame)
-        if frame.scene is not None:
-            # A batch of GUI updates only is applied by the browser as it arrives; one that
-            # touches the 3D scene waits for the next WebGL frame. So the scene leaves as a
-            # batch of its own, after viser's 1/60 s message window, and never holds up charts.
-            if self._stop.wait(SCENE_GAP_S):
-                return
-            self.page.push_scene(frame)
+        if frame.scene is not None and not frame.urgent:
+            # Streaming: the scene rides in the charts' batch. The browser applies a batch that
+            # touches the 3D scene at its next WebGL frame (27–30 a second here, so the charts
+            # still draw 15 times a second), and every batch costs viser's sender and the
+            # machine's wake-ups: one batch a tick, not 1.67, is 12 % of a tab's server CPU.
+            with self.client.atomic():
+                self._push(frame)
+                self.page.push_scene(frame)
+        else:
+            self._push(frame)
+            if frame.scene is not None:
+                # What a control or a newly shown tab changed must not wait for a WebGL frame:
+                # a batch of GUI updates only is applied as it arrives, so the scene follows
+                # after viser's 1/60 s message window, in a batch of its own.
+                if self._stop.wait(SCENE_GAP_S):
+                    return
+                self.page.push_scene(frame)
         self.ticks += 1
 
     def _frame(self, s: Settings) -> Frame:
