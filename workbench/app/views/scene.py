@@ -21,7 +21,7 @@ The camera never follows: it looks at a fixed point by the ship, and the
 user's orbit is simply the browser's camera, bounded to 0.8–4 ship lengths
 from that point (:data:`ORBIT_LENGTHS`): never inside the hull, never a
 speck. However long the run, and after a scenario or vessel switch, the ship
-is where the camera looks (Issue #16 defect 12, structural now). The
+is where the camera looks: it cannot be lost from the view. The
 untouched default view backs off in a narrow 3D view until the ship fits,
 when the camera reports a new size; Reset camera and a vessel switch give
 that default view again.
