@@ -47,11 +47,39 @@ BLOCK = 32
 
 @dataclass(frozen=True)
 class Modes:
-    """Eigen-decomposition M = V·diag(λ)·V⁻¹ and the modal input matrix V⁻¹·B."""
+    """Eigen-decomposition M = V·diag(λ)·V⁻¹ and the modal input matrix V⁻¹·B, with what
+    :func:`run` needs of them laid out once (it runs 15 times a second per streaming tab).
+
+    One first-order filter runs per real pole and per conjugate pair (the pair's other mode
+    is the conjugate: it contributes 2·Re(v·η)). Their outputs are stacked as real rows
+    [η | Re η, Im η]: ``forcing`` maps the inputs to those rows' forcing, ``back`` the rows
+    to states; ``filters`` lists (row, λ, mode index) per filter.
+    """
 
     lam: np.ndarray
     vecs: np.ndarray
     b_modal: np.ndarray
+    inv: np.ndarray = None
+    forcing: np.ndarray = None
+    back: np.ndarray = None
+    filters: tuple = ()
+
+    @classmethod
+    def of(cls, lam: np.ndarray, vecs: np.ndarray, b: np.ndarray) -> "Modes":
+        b_modal = np.linalg.solve(vecs, b.astype(complex))
+        forcing, back, filters = [], [], []
+        for i, pole in enumerate(lam):
+            if pole.imag < 0:
+                continue
+            filters.append((len(forcing), complex(pole), i))
+            if pole.imag == 0:
+                forcing.append(b_modal[i].real)
+                back.append(vecs[:, i].real)
+            else:
+                forcing += [b_modal[i].real, b_modal[i].imag]
+                back += [2 * vecs[:, i].real, -2 * vecs[:, i].imag]
+        return cls(lam, vecs, b_modal, np.linalg.inv(vecs), np.array(forcing), np.column_stack(back),
+                   tuple(filters))
 
 
 @dataclass(frozen=True)
@@ -94,7 +122,7 @@ def make_recursion(m: np.ndarray, b: np.ndarray, generator: np.ndarray | None = 
         poles, vecs = np.linalg.eig(generator)
         lam = np.exp(poles)
     if np.linalg.cond(vecs) < MAX_MODAL_CONDITION:
-        return Recursion(m, b, Modes(lam, vecs, np.linalg.solve(vecs, b.astype(complex))))
+        return Recursion(m, b, Modes.of(lam, vecs, b))
     return Recursion(m, b, None)
 
 
@@ -161,31 +189,22 @@ def run(rec: Recursion, u: np.ndarray, xi0: np.ndarray) -> tuple[np.ndarray, np.
         xi, xi_end = _block_recursion(rec.m, mix(rec.b, u).T, np.asarray(xi0, dtype=float))
         return xi.T, xi_end
     modes = rec.modes
-    # One first-order filter per real pole and per conjugate pair (the pair's
-    # other mode is the conjugate: it contributes 2·Re(v·η)). Modal outputs are
-    # stacked as real rows [η | Re η, Im η] and mapped back to states by one
-    # real matrix product.
-    eta0 = np.linalg.solve(modes.vecs, np.asarray(xi0, dtype=complex))
-    rows, back, end = [], [], []
-    for i, lam in enumerate(modes.lam):
-        if lam.imag < 0:
-            continue
-        vec, b_row = modes.vecs[:, i], modes.b_modal[i]
+    eta0 = modes.inv @ np.asarray(xi0, dtype=complex)
+    forcing = mix(modes.forcing, u)  # one row per real pole, two (re, im) per conjugate pair
+    rows = np.empty_like(forcing)
+    after = np.empty(len(rows))  # the rows one sample past the end: ξ[N] = back·after
+    for r, lam, i in modes.filters:
         if lam.imag == 0:
-            forcing = mix(b_row.real, u)
-            eta, _ = scipy.signal.lfilter([0.0, 1.0], [1.0, -lam.real], forcing, zi=[eta0[i].real])
-            rows.append(eta)
-            back.append(vec.real)
-            end.append(vec.real * (lam.real * eta[-1] + forcing[-1]))
+            f = forcing[r]
+            rows[r] = scipy.signal.lfilter([0.0, 1.0], [1.0, -lam.real], f, zi=[eta0[i].real])[0]
+            after[r] = lam.real * rows[r, -1] + f[-1]
         else:
-            forcing = np.empty(u.shape[1], dtype=complex)
-            forcing.real = mix(b_row.real, u)
-            forcing.imag = mix(b_row.imag, u)
-            eta, _ = scipy.signal.lfilter([0.0, 1.0], [1.0, -lam], forcing, zi=[eta0[i]])
-            rows += [eta.real, eta.imag]
-            back += [2 * vec.real, -2 * vec.imag]
-            end.append(2 * (vec * (lam * eta[-1] + forcing[-1])).real)
-    return mix(np.column_stack(back), np.vstack(rows)), np.sum(end, axis=0)
+            f = forcing[r] + 1j * forcing[r + 1]
+            eta = scipy.signal.lfilter([0.0, 1.0], [1.0, -lam], f, zi=[eta0[i]])[0]
+            rows[r], rows[r + 1] = eta.real, eta.imag
+            nxt = lam * eta[-1] + f[-1]
+            after[r], after[r + 1] = nxt.real, nxt.imag
+    return mix(modes.back, rows), modes.back @ after
 
 
 def propagate(d: FOH, u: np.ndarray, xi0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -40,8 +40,12 @@ def _uniform_step(t) -> tuple[np.ndarray, float]:
 
 def _series(name: str, value, n: int) -> np.ndarray:
     """A scalar or length-n array as a length-n float array."""
-    arr = np.broadcast_to(np.asarray(0.0 if value is None else value, dtype=float), (n,)) \
-        if np.ndim(value) == 0 else np.asarray(value, dtype=float)
+    if value is None or np.ndim(value) == 0:
+        scalar = float(np.asarray(0.0 if value is None else value, dtype=float))
+        if not np.isfinite(scalar):
+            raise InvalidParametersError(f"{name} contains NaN or infinite values")
+        return np.full(n, scalar)
+    arr = np.asarray(value, dtype=float)
     if arr.shape != (n,):
         raise InvalidParametersError(f"{name} must be a scalar or have {n} samples, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):

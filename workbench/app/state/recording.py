@@ -103,9 +103,12 @@ class Recorder:
         if n == 0:
             return
         if self._spill is not None:
-            self._spill.append(np.column_stack([np.full(n, np.nan) if chunk.get(c) is None
-                                                else np.asarray(chunk[c], self.dtypes[c]).astype(np.float64)
-                                                for c in self.columns]))
+            # rows as stored (each column through its storage type), written as float64
+            rows = np.empty((n, len(self.columns)))
+            for j, name in enumerate(self.columns):
+                value = chunk.get(name)
+                rows[:, j] = np.nan if value is None else np.asarray(value, self.dtypes[name])
+            self._spill.append(rows)
         if n > self.capacity:
             self._drop(self.size)  # everything in memory is older than this chunk
             self.dropped += n - self.capacity
