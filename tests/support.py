@@ -59,6 +59,32 @@ def finish_job(s: "Session", timeout: float = 30.0) -> None:
     s.tick()
 
 
+#: The positions Chromium holds for scene nodes (what it draws them at), by name.
+_POSES = """(names) => names.map((n) => {
+  const d = window.__viserMutable.nodePoseData[n];
+  return d ? d.position : null;
+})"""
+
+
+def wait_scene_drawn(page, session, timeout_s: float = 15.0):
+    """Wait until the page draws the paused session's newest sample: ``/world`` at −(east, north)
+    of the last history sample (1 cm); returns the drawn positions of ``/vessel`` and ``/world``.
+    (The 3D view waits a second after a control change, so a picture taken sooner can show the
+    scene from before it.)"""
+    import numpy as np
+    from workbench.bench.browser import wait_for
+
+    history = session.live.history
+    ship = np.array([history.last("east"), history.last("north")])
+
+    def drawn():
+        got = page.evaluate(_POSES, ["/vessel", "/world"])
+        return None if None in got else np.array(got, dtype=float)
+
+    wait_for(lambda: drawn() is not None and np.allclose(drawn()[1][:2], -ship, atol=1e-2), timeout_s)
+    return drawn()
+
+
 def payload(frame: bytes) -> bytes:
     """The msgpack part of one viser frame (16-byte header of sizes, then zstd; see viser's infra)."""
     import zstandard  # (a dependency of viser)

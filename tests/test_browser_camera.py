@@ -22,6 +22,7 @@ import io
 import numpy as np
 import pytest
 
+from support import wait_scene_drawn
 from workbench.bench.browser import open_tab, results_rows, type_value, wait_for
 from workbench.experiments.responses import critical_gain
 from workbench.ship.gear import gear_params
@@ -70,27 +71,13 @@ def settled(session) -> bool:
     return np.linalg.norm(np.asarray(session.client.camera.look_at) - aim) < 0.03 * length
 
 
-#: The poses Chromium holds for scene nodes (what it draws them at), by name.
-_POSES = """(names) => names.map((n) => {
-  const d = window.__viserMutable.nodePoseData[n];
-  return d ? d.position : null;
-})"""
-
-
 def assert_ship_at_origin(page, session, when: str) -> None:
     """The page draws the ship at the origin and the world at −the simulated position (paused:
     the last scene update drew the newest sample; float32 transport, 1 cm)."""
-    history = session.live.history
-    ship = np.array([history.last("east"), history.last("north")])
-
-    def drawn():
-        got = page.evaluate(_POSES, ["/vessel", "/world"])
-        return None if None in got else np.array(got, dtype=float)
-
-    wait_for(lambda: drawn() is not None and np.allclose(drawn()[1][:2], -ship, atol=1e-2), 15)
-    vessel, world = drawn()
+    vessel, world = wait_scene_drawn(page, session)
     np.testing.assert_allclose(vessel, (0.0, 0.0, 0.0), atol=1e-9, err_msg=when)
-    np.testing.assert_allclose(world[:2], -ship, atol=1e-2, err_msg=when)
+    np.testing.assert_allclose(world[:2], -np.array([session.live.history.last("east"),
+                                                     session.live.history.last("north")]), atol=1e-2, err_msg=when)
 
 
 def framing(session) -> dict:

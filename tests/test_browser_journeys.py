@@ -22,6 +22,7 @@ import re
 import numpy as np
 import pytest
 
+from support import wait_scene_drawn
 from workbench.bench.browser import chart_data, open_tab, results_rows, type_value, uuid_of, wait_for
 from workbench.experiments.responses import critical_gain
 from workbench.ship.gear import gear_params
@@ -143,4 +144,6 @@ def test_journey_3_identify_under_noise(page_720, shots):
     x, measured, predicted = (np.array(a) for a in chart_data(page, chart.uuid))
     assert len(x) > 100 and np.std(measured - predicted) < 0.5 * np.std(measured)
     assert session.page.validation.charts["r_ddot"].uuid is None  # no ψ''' comparison under noise
+    # the 3D view waits a second after the clicks: the picture shows it at the recording's end
+    wait_scene_drawn(page, session)
     page.screenshot(path=str(shots / "journey-3-identify-under-noise.png"))
