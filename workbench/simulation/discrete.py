@@ -59,10 +59,10 @@ class Modes:
     lam: np.ndarray
     vecs: np.ndarray
     b_modal: np.ndarray
-    inv: np.ndarray = None
-    forcing: np.ndarray = None
-    back: np.ndarray = None
-    filters: tuple = ()
+    inv: np.ndarray
+    forcing: np.ndarray
+    back: np.ndarray
+    filters: tuple
 
     @classmethod
     def of(cls, lam: np.ndarray, vecs: np.ndarray, b: np.ndarray) -> "Modes":
