@@ -157,9 +157,8 @@ def _wave_mode(rec) -> _WaveMode | None:
     if modes is None or np.all(modes.lam.imag == 0):
         return None
     i = int(np.argmax(modes.lam.imag))
-    inv = np.linalg.inv(modes.vecs)
     return _WaveMode(complex(modes.lam[i]), modes.b_modal[i].copy(), complex(modes.vecs[1, i]),
-                     modes.vecs[:, i].copy(), inv[i].copy())
+                     modes.vecs[:, i].copy(), modes.inv[i].copy())
 
 
 @lru_cache(maxsize=32)

@@ -284,11 +284,7 @@ def assign_data(handle, data) -> None:
     arrays themselves (a third of a streaming tab's loop); the float64 copies
     that cast ends in, and the update it queues, are made here directly.
     """
-    if handle._impl.removed:
-        raise RuntimeError("Cannot assign data to a removed uPlot chart.")
-    value = tuple(np.array(a, dtype=np.float64) for a in data)
-    handle._impl.props.data = value
-    handle._queue_update("data", value)
+    assign_rows(handle, tuple(np.array(a, dtype=np.float64) for a in data))
 
 
 def assign_rows(handle, rows: tuple) -> None:
