@@ -3,7 +3,9 @@
 ``python -m workbench bench --browser`` calls :func:`run`, which starts a
 server on an ephemeral port, opens one tab and measures
 
-* ``page_load_to_gui_ready_s``: ``goto`` until the controls are on the page,
+* ``page_load_to_gui_ready_s``: from the start of the navigation until the
+  controls are on screen, stamped by the page (``page_load_to_gui_ready_polled_s``:
+  ``goto`` until Playwright's polling finds them, see :mod:`workbench.bench.floor`),
   and ``page_load_to_first_plot_s`` until the heading chart holds data;
 * ``slider_to_plot_ms``: from the keystroke that changes the heading-noise
   σ to the first plotted sample that shows it, in the page's own clock
@@ -21,8 +23,8 @@ server on an ephemeral port, opens one tab and measures
   time while one tab streams (the browser runs in its own processes), and
   ``pushes_per_s`` as the page saw them; ``server_cpu_ms_per_tick`` is the
   same CPU per loop tick (a loaded machine ticks less often);
-* ``gui_ready_median_s`` over ``viser_floor_s``: page → GUI ready of fresh
-  tabs, interleaved with the same load of a bare viser server with one button
+* ``gui_ready_median_s`` over ``viser_floor_s``: page → GUI ready (the page's
+  stamp) of fresh tabs, interleaved with the same load of a bare viser server with one button
   in the same Chromium (viser's own floor here), and their ratio
   ``gui_ready_over_floor``; ``load_average`` before and after.
 
@@ -39,6 +41,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from workbench.bench.floor import STAMP_GUI_READY, floor_ratio, load_and_stamp
 
 CHROMIUM = "/usr/bin/chromium"
 #: Flags under which Chromium renders WebGL through SwiftShader here (viser-notes.md).
@@ -279,17 +283,15 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
     try:
         with tempfile.TemporaryDirectory() as profile, sync_playwright() as pw:
             context = launch(pw, profile, viewport)
+            context.add_init_script(STAMP_GUI_READY)
             if floor_loads:
-                from workbench.bench.floor import floor_ratio
-
                 out.update(floor_ratio(context, server.get_port(), floor_loads))
                 wait_for(lambda: not server.workbench_sessions, 10)  # the closed tabs' sessions are gone
                 say("floor")
             page = context.new_page()
             t0 = time.perf_counter()
-            page.goto(f"http://127.0.0.1:{server.get_port()}/" + (f"?{query}" if query else ""))
-            page.get_by_role("button", name="Reset simulation").wait_for(timeout=30000)
-            out["page_load_to_gui_ready_s"] = time.perf_counter() - t0
+            stamp, polled = load_and_stamp(page, f"http://127.0.0.1:{server.get_port()}/" + (f"?{query}" if query else ""))
+            out["page_load_to_gui_ready_s"], out["page_load_to_gui_ready_polled_s"] = stamp, polled
             say("gui ready")
             wait_for(lambda: len(server.workbench_sessions) == 1, 10)
             session = next(iter(server.workbench_sessions.values()))

@@ -1,4 +1,12 @@
-"""viser's own page-load floor on this machine, measured beside the workbench's.
+"""Page → GUI ready, stamped by the page itself, and viser's own floor beside it.
+
+Playwright's ``wait_for`` finds a new element by polling, at intervals that
+grow to half a second, and each poll is a round trip to the browser; on this
+machine it reported the Reset button 0.09–0.18 s after the page had put it
+on screen. So the page stamps the moment itself: :data:`STAMP_GUI_READY`
+(an init script) watches the document, and once the Reset button is visible
+it waits for the frame after the one that draws it, then records
+``performance.now()`` — time since the navigation began, as a user counts it.
 
 Page → GUI ready depends on the machine (software WebGL, other load) far
 more than on the workbench, so ``bench --browser`` also loads a bare viser
@@ -12,17 +20,46 @@ from __future__ import annotations
 import statistics
 import time
 
+BUTTON = "Reset simulation"
 
-def gui_ready_s(context, port: int) -> float:
-    """``goto`` until the Reset button is on the page, in a tab closed afterwards, s."""
+#: Init script: ``window.__guiReadyMs``, when the Reset button was first on screen (the start of
+#: the frame after the one that drew it), ms since the navigation began.
+STAMP_GUI_READY = """
+(() => {
+  const shown = () => { for (const b of document.querySelectorAll('button')) {
+    if (b.textContent.includes(%r) && b.offsetParent !== null) return true; } return false; };
+  const watch = () => {
+    const seen = new MutationObserver(() => {
+      if (!shown()) return;
+      seen.disconnect();
+      requestAnimationFrame(() => requestAnimationFrame(() => { window.__guiReadyMs = performance.now(); }));
+    });
+    seen.observe(document.documentElement, {childList: true, subtree: true, attributes: true});
+  };
+  if (document.documentElement) watch(); else document.addEventListener('DOMContentLoaded', watch);
+})();
+""" % BUTTON
+
+
+def gui_ready_s(context, port: int) -> tuple[float, float]:
+    """One load in a new tab, closed afterwards: (the page's own stamp of the Reset button on
+    screen, ``goto`` until Playwright's ``wait_for`` finds it), s. The context must carry
+    :data:`STAMP_GUI_READY`."""
     page = context.new_page()
     try:
-        t0 = time.perf_counter()
-        page.goto(f"http://127.0.0.1:{port}/")
-        page.get_by_role("button", name="Reset simulation").wait_for(timeout=30000)
-        return time.perf_counter() - t0
+        return load_and_stamp(page, f"http://127.0.0.1:{port}/")
     finally:
         page.close()
+
+
+def load_and_stamp(page, url: str) -> tuple[float, float]:
+    """Open ``url`` in ``page``; (the page's stamp, Playwright's ``goto`` → ``wait_for``), s."""
+    t0 = time.perf_counter()
+    page.goto(url)
+    page.get_by_role("button", name=BUTTON).wait_for(timeout=30000)
+    polled = time.perf_counter() - t0
+    stamp = page.wait_for_function("() => window.__guiReadyMs", timeout=30000).json_value()
+    return float(stamp) / 1000, polled
 
 
 def floor_ratio(context, port: int, loads: int) -> dict:
@@ -32,7 +69,7 @@ def floor_ratio(context, port: int, loads: int) -> dict:
 
     bare = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     bare.scene.configure_environment_map(hdri=None)  # as the workbench does under software WebGL
-    bare.on_client_connect(lambda client: client.gui.add_button("Reset simulation"))
+    bare.on_client_connect(lambda client: client.gui.add_button(BUTTON))
     ours, floor = [], []
     try:
         for _ in range(loads):
@@ -40,6 +77,8 @@ def floor_ratio(context, port: int, loads: int) -> dict:
             floor.append(gui_ready_s(context, bare.get_port()))
     finally:
         bare.stop()
-    mine, base = statistics.median(ours), statistics.median(floor)
+    mine, base = statistics.median(s for s, _ in ours), statistics.median(s for s, _ in floor)
     return {"gui_ready_median_s": mine, "viser_floor_s": base, "gui_ready_over_floor": mine / base,
-            "gui_ready_all_s": [round(x, 3) for x in ours], "viser_floor_all_s": [round(x, 3) for x in floor]}
+            "gui_ready_all_s": [round(s, 3) for s, _ in ours], "viser_floor_all_s": [round(s, 3) for s, _ in floor],
+            "gui_ready_polled_median_s": statistics.median(p for _, p in ours),
+            "viser_floor_polled_s": statistics.median(p for _, p in floor)}
