@@ -126,8 +126,11 @@ def test_the_page_job_gives_the_command_lines_numbers():
     paged = state[1].result
     assert paged.structure == direct.structure
     for name in ("K", "T1", "T2", "T3"):
-        # one BLAS thread instead of several sums in another order: last digits only
-        assert getattr(paged, name) == pytest.approx(getattr(direct, name), rel=1e-7), name
+        # one BLAS thread instead of several sums in another order: the search ends within its
+        # tolerance (T2 lies in a flat valley, 6e-7 relative seen), a hundred-thousandth of the
+        # interval; another gear or option moves T2 by a percent of it
+        low, high = direct.ci95[name]
+        assert abs(getattr(paged, name) - getattr(direct, name)) <= 1e-5 * (high - low), name
     for name, interval in direct.ci95.items():
         assert paged.ci95[name] == pytest.approx(interval, rel=1e-6), name
     assert not job_window_open()

@@ -144,3 +144,33 @@ def test_a_gear_change_starts_a_new_part_so_the_data_since_it_fit_one_gear(sessi
     assert [s["label"].split(":")[0] for s in whole["segments"]] == ["parameters", "gear"]
     assert whole["segments"][1]["t_s"] == pytest.approx(record.column("t")[before])
     assert "rudder limits" in whole["segments"][0]["label"] and "no rudder limits" in whole["segments"][1]["label"]
+
+
+def test_the_command_lines_simulated_log_states_its_gear_as_a_recording_does(tmp_path, capsys):
+    """``simulate --out`` writes the gear the run used (limits and the lag the rudder followed), so
+    ``identify`` on the file models that gear, as the page's Identify does on a recording; the same
+    file without its gear lag fits one. σδ = 0.5° makes the gear's command the model input."""
+    from workbench.cli.commands import main
+    from workbench.ship.gear import RudderLimits, gear_params
+
+    cargo = vessel_named("cargo")
+    csv = tmp_path / "cargo.csv"
+    assert main(["simulate", "--out", str(csv), "--vessel", "cargo", "--duration", "600", "--dt", "0.1",
+                 "--noise", "0.1", "--rudder-noise", "0.5", "--seed", "2"]) == 0
+    log = read_log_csv(csv)
+    gear = cargo.gear
+    limits = RudderLimits(gear.max_angle_deg, gear.max_rate_deg_s, gear.servo_lag_s)
+    assert log.meta["T_m_s"] == gear_params(cargo.params, limits).T_m
+    assert log.meta["gear_limits"] == {"max_angle_deg": gear.max_angle_deg, "max_rate_deg_s": gear.max_rate_deg_s}
+    stated = identify(log, "output-error").settings["gear"]
+    assert stated["T_m_source"] == "options" and stated["T_m"] == log.meta["T_m_s"]
+    unstated = identify(read_log_csv(stripped(csv.read_bytes())), "output-error").settings["gear"]
+    assert unstated["T_m_source"] == "fitted"
+
+    three = tmp_path / "mariner.csv"
+    assert main(["simulate", "--out", str(three), "--vessel", "mariner", "--manoeuvre", "zigzag10",
+                 "--duration", "200"]) == 0
+    capsys.readouterr()
+    mariner = vessel_named("mariner").gear
+    assert "3-DOF" in read_log_csv(three).meta["hull"]
+    assert read_log_csv(three).meta["T_m_s"] == mariner.servo_lag_s  # the 3-DOF hull's servo

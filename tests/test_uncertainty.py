@@ -95,6 +95,7 @@ def test_fitted_gear_time_constant_term_matches_refits():
     # second route: refit with T_m given at T̂m ± σ_Tm; the estimate's shift is the attached term
     exc = excitation.from_name("multisine", PATROL, seed=3)
     _, log = simulation.run(PATROL, exc, 300.0, 0.02, sensor=SensorModel(0.1, 0.1, seed=3))
+    del log.meta["T_m_s"]  # a ship's log that does not state its gear's lag: the fit finds it
     fitted = identify(log, "output-error")
     gear = fitted.settings["gear"]
     assert gear["T_m_source"] == "fitted" and gear["T_m"] == pytest.approx(PATROL.T_m, abs=4 * gear["sigma_T_m"])

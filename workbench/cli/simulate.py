@@ -17,7 +17,6 @@ from workbench.ship.fleet import vessel_named
 
 def simulate(args) -> int:
     """``simulate``: a preset (or its overrides) under an excitation or a manoeuvre, written as a CSV log."""
-    import io
     from dataclasses import replace
 
     import numpy as np
@@ -83,19 +82,8 @@ def simulate(args) -> int:
     traj, log = simulation.run(params, exc, duration, dt=args.dt, sensor=sensor, limits=limits,
                                delta_bias=float(np.deg2rad(args.rudder_offset)), autopilot=pilot,
                                environment=environment, speed=speed, allow_unstable=args.allow_unstable)
-    if args.extra_columns:
-        # The log's own columns, then the truth beside them (readers ignore unknown columns).
-        buf = io.StringIO()
-        write_log_csv(log, buf, wrap_heading=args.wrap)
-        extra = true_columns(traj)
-        rows = buf.getvalue().splitlines()
-        table = np.column_stack(list(extra.values()))
-        with open(args.out, "w", newline="") as fh:
-            fh.write(rows[0] + "," + ",".join(extra) + "\n")
-            for line, values in zip(rows[1:], table):
-                fh.write(line + "," + ",".join(f"{v:.12g}" for v in values) + "\n")
-    else:
-        write_log_csv(log, args.out, wrap_heading=args.wrap)
+    # the log's own columns, then (--extra-columns) the truth beside them
+    write_log_csv(log, args.out, wrap_heading=args.wrap, extra=true_columns(traj) if args.extra_columns else None)
     print(f"wrote {len(log)} samples ({duration:g} s at {args.dt:g} s) of {params.name} "
           f"under {exc.describe()}, {limits.describe() if limits else 'unlimited rudder'}, "
           f"{pilot.describe(params.k_p)}, {environment.describe()} to {args.out}", file=sys.stderr)
@@ -120,12 +108,11 @@ def simulate(args) -> int:
 
 def simulate_3dof(args, params) -> int:
     """``simulate --hull 3dof``: the Mariner's 3-DOF model (Chislett & Strøm-Tejsen) on a manoeuvre."""
-    import io
     from dataclasses import replace
 
     from workbench.data.logio import write_log_csv
     from workbench.errors import InvalidParametersError
-    from workbench.ship.gear import SERVO_LAG_S, RudderLimits
+    from workbench.ship.gear import SERVO_LAG_S, RudderLimits, gear_meta
     from workbench.ship.sensors import SensorModel, measure
     from workbench.simulation import hull
 
@@ -145,14 +132,10 @@ def simulate_3dof(args, params) -> int:
     sensor = SensorModel(heading_sigma_deg=args.noise, rudder_sigma_deg=args.rudder_noise,
                          outlier_fraction=args.outliers, seed=args.seed)
     log = measure(traj, sensor)
-    log = replace(log, speed=run.speed, meta={**log.meta, "hull": "3-DOF Mariner (Chislett & Strøm-Tejsen 1965)"})
-    buf = io.StringIO()
-    write_log_csv(log, buf, wrap_heading=args.wrap)
-    rows = buf.getvalue().splitlines()
-    with open(args.out, "w", newline="") as fh:  # the speed through the water beside the log (readers take it)
-        fh.write(rows[0] + ",speed_mps\n")
-        for line, speed in zip(rows[1:], run.speed):
-            fh.write(f"{line},{speed:.9g}\n")
+    log = replace(log, speed=run.speed, meta={**log.meta, **gear_meta(limits, run.lag_s),
+                                              "hull": "3-DOF Mariner (Chislett & Strøm-Tejsen 1965)"})
+    # the speed through the water beside the log (readers take it)
+    write_log_csv(log, args.out, wrap_heading=args.wrap, extra={"speed_mps": run.speed})
     print(f"wrote {len(log)} samples of the 3-DOF Mariner, {limits.describe() if limits else 'unlimited rudder'}, "
           f"to {args.out}", file=sys.stderr)
     for line in lines:

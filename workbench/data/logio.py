@@ -241,10 +241,11 @@ def csv_columns(log: Log, *, wrap_heading: bool = False) -> dict:
     return columns
 
 
-def csv_blocks(log: Log, *, wrap_heading: bool = False):
+def csv_blocks(log: Log, *, wrap_heading: bool = False, extra: dict | None = None):
     """The CSV file of ``log`` as blocks of bytes: the one writer (files and downloads), ``%.12g``,
     ending with the metadata line of :func:`~workbench.data.logmeta.metadata_line` when ``log.meta``
-    states any of the recording's keys.
+    states any of the recording's keys. ``extra``: more columns (name → one value per sample) after
+    the log's own, e.g. the true states beside a simulated log (readers ignore unknown columns).
 
     A block of rows is formatted in C by one ``%`` (about twice as fast as
     ``np.savetxt``'s per-row Python loop, with the same text), read from the
@@ -252,6 +253,10 @@ def csv_blocks(log: Log, *, wrap_heading: bool = False):
     half-million small strings to fragment the heap of a long-running server.
     """
     columns = csv_columns(log, wrap_heading=wrap_heading)
+    for name, values in (extra or {}).items():
+        if name in columns or len(values) != len(log.t):
+            raise ValueError(f"extra column {name!r}: a new name with one value per sample")
+        columns[name] = values
     row = ",".join(["%.12g"] * len(columns)) + "\n"
     yield (",".join(columns) + "\n").encode()
     for start in range(0, len(log.t), _ROWS_PER_BLOCK):
@@ -268,17 +273,17 @@ def log_to_csv_bytes(log: Log, *, wrap_heading: bool = False) -> bytes:
     return b"".join(csv_blocks(log, wrap_heading=wrap_heading))
 
 
-def write_log_csv(log: Log, target, *, wrap_heading: bool = False) -> None:
+def write_log_csv(log: Log, target, *, wrap_heading: bool = False, extra: dict | None = None) -> None:
     """Write ``log`` as :func:`csv_blocks` formats it; ``target`` is a path or a text buffer."""
     if isinstance(target, (str, os.PathLike)):
         try:
             with open(target, "wb") as fh:
-                for block in csv_blocks(log, wrap_heading=wrap_heading):
+                for block in csv_blocks(log, wrap_heading=wrap_heading, extra=extra):
                     fh.write(block)
         except IsADirectoryError:
             raise LogFileError(f"{shown_name(target)}: is a directory; give a file name") from None
         except OSError as exc:
             raise LogFileError(f"{shown_name(target)}: cannot write it: {_os_reason(exc)}") from None
     else:
-        for block in csv_blocks(log, wrap_heading=wrap_heading):
+        for block in csv_blocks(log, wrap_heading=wrap_heading, extra=extra):
             target.write(block.decode())

@@ -20,7 +20,8 @@ SOLAS II-1 Reg. 29.3.2 asks a main steering gear to go from 35° on one side
 to 30° on the other in at most 28 s (65°/28 s = 2.32°/s); the presets that
 cite it (cargo, mariner) have that rate and the servo, so they meet it with
 equality: 65°/(65°/28 s) = 28 s. Each vessel's gear is in its record
-(:data:`workbench.ship.fleet.FLEET`); :func:`gear_params` is the vessel the simulator integrates.
+(:data:`workbench.ship.fleet.FLEET`); :func:`gear_params` is the vessel the simulator integrates,
+:func:`gear_meta` what a log says of its gear.
 """
 
 from __future__ import annotations
@@ -92,6 +93,15 @@ def gear_params(params: NomotoParams, limits: RudderLimits | None) -> NomotoPara
     if limits is None or limits.servo_lag_s is None or limits.servo_lag_s == params.T_m:
         return params
     return params.with_(T_m=float(limits.servo_lag_s))
+
+
+def gear_meta(limits: RudderLimits | None, lag_s: float) -> dict:
+    """What a log states of the gear it ran (its ``meta``): the limits, in words and as numbers,
+    and the lag ``T_m_s`` the rudder followed its command with (Identify models the same gear)."""
+    return {"limits": limits.describe() if limits else "none",
+            "gear_limits": None if limits is None else {"max_angle_deg": limits.max_angle_deg,
+                                                      "max_rate_deg_s": limits.max_rate_deg_s},
+            "T_m_s": float(lag_s)}
 
 
 def swing_time(limits: RudderLimits, lag_s: float, start_deg: float = 35.0, end_deg: float = -30.0,

@@ -30,7 +30,7 @@ from workbench.errors import InvalidParametersError
 from workbench.simulation.exact import _uniform_step, plant_response, simulate_exact  # noqa: F401  (the public simulators)
 from workbench.data.records import Log, Trajectory
 from workbench.ship.sensors import SensorModel, measure
-from workbench.ship.gear import RudderLimits, gear_params
+from workbench.ship.gear import RudderLimits, gear_meta, gear_params
 from workbench.simulation.streaming import StepSimulator
 from workbench.ship.vessels import NomotoParams
 
@@ -110,10 +110,8 @@ def run(params: NomotoParams, excitation, duration_s: float, dt: float = 0.02,
                                   autopilot=autopilot, environment=environment, speed=speed,
                                   allow_unstable=allow_unstable)
     log = measure(traj, sensor, errors)
-    log.meta.update(excitation=excitation.describe(), limits=limits.describe() if limits else "none",
-                    gear_limits=None if limits is None else {"max_angle_deg": limits.max_angle_deg,
-                                                              "max_rate_deg_s": limits.max_rate_deg_s},
-                    delta_bias=float(delta_bias), closed_loop=bool(closed_loop and excitation.kind == "heading"),
+    log.meta.update(gear_meta(limits, gear_params(params, limits).T_m))
+    log.meta.update(excitation=excitation.describe(), delta_bias=float(delta_bias), closed_loop=bool(closed_loop and excitation.kind == "heading"),
                     autopilot=autopilot.describe(params.k_p), environment=environment.describe(),
                     duration_s=float(duration_s),
                     simulation="exact FOH" if exact else

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import asdict
 
-from workbench.ship.gear import gear_params
+from workbench.ship.gear import gear_meta, gear_params
 
 #: ``source`` of a recording a later server recovered from its row file.
 RECOVERED_SOURCE = "workbench recording, recovered after its server stopped"
@@ -42,8 +42,4 @@ def recording_meta(live, settings, start: int = 0) -> dict:
             "excitation": live.excitation.describe(), "sensor": asdict(sensor),
             "sensor_description": sensor.describe(), "heading_sigma_deg": settings.heading_noise_deg,
             # the gear the recording ran, as simulation.run states it: identify models the same one
-            "limits": limits.describe() if limits else "none",
-            "gear_limits": None if limits is None else {"max_angle_deg": limits.max_angle_deg,
-                                                          "max_rate_deg_s": limits.max_rate_deg_s},
-            # the gear's lag (the servo's, with the SOLAS gear): the T_m the page's Identify uses
-            "T_m_s": gear_params(params, limits).T_m, "segments": segments}
+            **gear_meta(limits, gear_params(params, limits).T_m), "segments": segments}
