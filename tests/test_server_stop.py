@@ -130,3 +130,29 @@ def test_a_second_signal_exits_at_once():
         assert proc.returncode == 128 + signal.SIGTERM
     finally:
         reap(proc)
+
+
+def test_stop_closes_a_connection_that_never_spoke_and_ends_the_servers_loop(tmp_path):
+    """A browser keeps a spare connection open to the page's server and may never use it. Stopping
+    closes it at once (the client reads the end of the stream) and viser's event loop has ended when
+    ``shutdown`` returns; before, websockets waited 10 s for its request and viser's ``stop`` gave up
+    after 6 s with the loop still running. The tab that had spoken is closed as before."""
+    import socket
+
+    server = serve(host="127.0.0.1", port=0, vessel="patrol", block=False, recordings=tmp_path)
+    tab = RawClient(server.get_port())
+    wait_for(lambda: len(server.workbench_sessions) == 1, 30)
+    spare = socket.create_connection(("127.0.0.1", server.get_port()), timeout=15)
+    try:
+        time.sleep(0.2)  # accepted, and waiting for a request line that never comes
+        loop_thread = server._websock_server._server_thread
+        shutdown(server)
+        assert not loop_thread.is_alive()
+        try:
+            assert spare.recv(1) == b""
+        except ConnectionResetError:
+            pass  # aborted: the same end, said harder
+    finally:
+        spare.close()
+        tab.close()
+    assert not server.workbench_sessions

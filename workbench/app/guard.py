@@ -15,7 +15,9 @@ viser 1.1.1 offers no hook into its handshake, so :func:`guarded_server`
 builds the ``ViserServer`` while websockets' ``serve`` is replaced by a
 subclass that puts the guard in front of viser's own ``process_request``;
 the original is restored before it returns, and servers built without a
-guard are unaffected.
+guard are unaffected. The same subclass keeps websockets' server on the
+guard, so :func:`drop_unspoken_connections` can close the connections a
+browser opened and never used before the server stops.
 
 Once connected, a client's control changes pass :func:`install_input_filter`
 before viser applies them: only a control's value, and only one the
@@ -111,6 +113,36 @@ class _GuardedServe(ws_server.serve):
                 response = inner(connection, request)
                 return await response if inspect.isawaitable(response) else response
         super().__init__(handler, *args, process_request=process_request, **kwargs)
+        if guard is not None:
+            guard.websocket_server = self.server
+
+
+def drop_unspoken_connections(guard: HandshakeGuard, loop) -> int:
+    """Abort the server's TCP connections that never sent a request; how many there were.
+
+    A browser keeps a spare connection open to a page's server, ready for its
+    next request. When the server closes, websockets waits for such a
+    connection's request until its opening timeout (10 s), while viser's
+    ``stop`` gives up after 6 s and leaves its event loop running. Nothing
+    was said on these connections, so nothing is lost by closing them first.
+    """
+    server = getattr(guard, "websocket_server", None)
+    if server is None or loop is None or loop.is_closed():
+        return 0
+    from websockets.protocol import State
+
+    async def drop() -> int:
+        unspoken = [c for c in list(server.handlers) if c.protocol.state is State.CONNECTING]
+        for connection in unspoken:
+            connection.transport.abort()
+        return len(unspoken)
+
+    import asyncio
+
+    try:
+        return asyncio.run_coroutine_threadsafe(drop(), loop).result(timeout=2.0)
+    except (RuntimeError, TimeoutError, asyncio.TimeoutError):
+        return 0  # the loop is already stopping: viser's stop waits as before
 
 
 def guarded_server(guard: HandshakeGuard, **viser_kwargs):
