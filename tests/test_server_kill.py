@@ -96,6 +96,7 @@ print(f"Nomoto Workbench: http://127.0.0.1:{srv.get_port()}", flush=True)
 while not srv.workbench_sessions:
     time.sleep(0.05)
 session = next(iter(srv.workbench_sessions.values()))
+session.configure(warp=50)  # the patrol boat's 5× would take 24 s to spill this much
 while session.live.record.spilled < 4000:
     time.sleep(0.05)
 session.pause()  # under the tab's lock: no step is taken from here on

@@ -91,6 +91,7 @@ def test_stop_saves_the_spilled_part_too(tmp_path):
         client = RawClient(srv.get_port())
         wait_for(lambda: len(srv.workbench_sessions) == 1, 30)
         session = next(iter(srv.workbench_sessions.values()))
+        session.configure(warp=50)  # the patrol boat's 5× would take 20 s to spill this much
         wait_for(lambda: session.live.record.spilled > 3000, 60)  # more on disk than in memory
     finally:
         with session.lock:
@@ -132,19 +133,21 @@ def test_a_second_signal_exits_at_once():
         reap(proc)
 
 
-def test_stop_closes_a_connection_that_never_spoke_and_ends_the_servers_loop(tmp_path):
-    """A browser keeps a spare connection open to the page's server and may never use it. Stopping
-    closes it at once (the client reads the end of the stream) and viser's event loop has ended when
-    ``shutdown`` returns; before, websockets waited 10 s for its request and viser's ``stop`` gave up
-    after 6 s with the loop still running. The tab that had spoken is closed as before."""
+def test_stop_ends_the_servers_loop_despite_a_silent_connection_and_a_client_that_stopped_reading(tmp_path):
+    """A browser keeps a spare connection open to the page's server and may never use it; a client
+    that stopped reading never answers the closing handshake. websockets waits 10 s for either and
+    viser's ``stop`` gave up after 6 s with its event loop still running. Now the silent connection is
+    closed at once (its client reads the end of the stream) and viser's loop has ended when
+    ``shutdown`` returns; the tab was closed (and saved) before, as always."""
     import socket
 
     server = serve(host="127.0.0.1", port=0, vessel="patrol", block=False, recordings=tmp_path)
-    tab = RawClient(server.get_port())
+    tab = RawClient(server.get_port())  # reads nothing: after 16 pushes its socket is not read
     wait_for(lambda: len(server.workbench_sessions) == 1, 30)
+    session = next(iter(server.workbench_sessions.values()))
     spare = socket.create_connection(("127.0.0.1", server.get_port()), timeout=15)
     try:
-        time.sleep(0.2)  # accepted, and waiting for a request line that never comes
+        wait_for(lambda: session.ticks > 40, 30)  # accepted, and waiting for a request that never comes
         loop_thread = server._websock_server._server_thread
         shutdown(server)
         assert not loop_thread.is_alive()
@@ -156,3 +159,4 @@ def test_stop_closes_a_connection_that_never_spoke_and_ends_the_servers_loop(tmp
         spare.close()
         tab.close()
     assert not server.workbench_sessions
+    assert len(list(tmp_path.glob("*.csv"))) == 1

@@ -16,8 +16,9 @@ builds the ``ViserServer`` while websockets' ``serve`` is replaced by a
 subclass that puts the guard in front of viser's own ``process_request``;
 the original is restored before it returns, and servers built without a
 guard are unaffected. The same subclass keeps websockets' server on the
-guard, so :func:`drop_unspoken_connections` can close the connections a
-browser opened and never used before the server stops.
+guard, so :func:`prepare_connections_for_stop` can close the connections a
+browser opened and never used, and bound the closing handshake, before the
+server stops.
 
 Once connected, a client's control changes pass :func:`install_input_filter`
 before viser applies them: only a control's value, and only one the
@@ -117,32 +118,42 @@ class _GuardedServe(ws_server.serve):
             guard.websocket_server = self.server
 
 
-def drop_unspoken_connections(guard: HandshakeGuard, loop) -> int:
-    """Abort the server's TCP connections that never sent a request; how many there were.
+#: How long a stopping server waits for a client to answer its closing handshake, s (websockets: 10).
+STOP_CLOSE_WAIT_S = 0.5
+
+
+def prepare_connections_for_stop(guard: HandshakeGuard, loop) -> tuple[int, int]:
+    """Make the server's connections end quickly when it stops: (aborted, open) counts.
 
     A browser keeps a spare connection open to a page's server, ready for its
-    next request. When the server closes, websockets waits for such a
-    connection's request until its opening timeout (10 s), while viser's
-    ``stop`` gives up after 6 s and leaves its event loop running. Nothing
-    was said on these connections, so nothing is lost by closing them first.
+    next request, and a client that stopped reading never answers the
+    closing handshake. websockets waits 10 s for either, while viser's
+    ``stop`` gives up after 6 s, leaving its event loop running and the tabs'
+    disconnect callbacks unrun. So the connections that never sent a request
+    are aborted (nothing was said on them), and each open one gets
+    :data:`STOP_CLOSE_WAIT_S` to answer the close. Every tab is saved before
+    this (:func:`workbench.app.server.shutdown`), so nothing is lost by it.
     """
     server = getattr(guard, "websocket_server", None)
     if server is None or loop is None or loop.is_closed():
-        return 0
-    from websockets.protocol import State
-
-    async def drop() -> int:
-        unspoken = [c for c in list(server.handlers) if c.protocol.state is State.CONNECTING]
-        for connection in unspoken:
-            connection.transport.abort()
-        return len(unspoken)
-
+        return 0, 0
     import asyncio
 
+    from websockets.protocol import State
+
+    async def prepare() -> tuple[int, int]:
+        connections = list(server.handlers)
+        unspoken = [c for c in connections if c.protocol.state is State.CONNECTING]
+        for connection in unspoken:
+            connection.transport.abort()
+        for connection in connections:
+            connection.close_timeout = min(connection.close_timeout or STOP_CLOSE_WAIT_S, STOP_CLOSE_WAIT_S)
+        return len(unspoken), len(connections) - len(unspoken)
+
     try:
-        return asyncio.run_coroutine_threadsafe(drop(), loop).result(timeout=2.0)
+        return asyncio.run_coroutine_threadsafe(prepare(), loop).result(timeout=2.0)
     except (RuntimeError, TimeoutError, asyncio.TimeoutError):
-        return 0  # the loop is already stopping: viser's stop waits as before
+        return 0, 0  # the loop is already stopping: viser's stop waits as before
 
 
 def guarded_server(guard: HandshakeGuard, **viser_kwargs):

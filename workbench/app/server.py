@@ -37,7 +37,7 @@ from pathlib import Path
 import viser
 
 from workbench.app.controls.classroom import ClassroomHub
-from workbench.app.guard import HandshakeGuard, drop_unspoken_connections, guarded_server, install_input_filter
+from workbench.app.guard import HandshakeGuard, guarded_server, install_input_filter, prepare_connections_for_stop
 from workbench.app.views.scene import reset_camera
 from workbench.app.session import Session
 from workbench.app.state import unsaved
@@ -359,6 +359,6 @@ def shutdown(server: viser.ViserServer) -> None:
         tabs.close_all()
     guard = getattr(server, "workbench_guard", None)
     if guard is not None:
-        drop_unspoken_connections(guard, server._websock_server._background_event_loop)
+        prepare_connections_for_stop(guard, server._websock_server._background_event_loop)
     server.stop()
     thaw_start_objects()
