@@ -28,7 +28,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from workbench.errors import NotIdentifiableError
-from workbench.identification.heading.varpro import lstsq_refined
+from workbench.identification.heading.varpro import lstsq_normal
 from workbench.identification.models.response import heading_columns, hold_corrected, whiten
 from workbench.identification.models.structures import NonlinearSecondOrderModel
 from workbench.identification.quality.uncertainty import (Z95, identifiability_warnings, intervals, least_squares_covariance,
@@ -45,11 +45,7 @@ def _columns(delta_held, cubic_held, h, T1, T2):
 
 
 def _solve(psi_w, delta_held, cubic_held, h, T1, T2, c):
-    A = whiten(_columns(delta_held, cubic_held, h, T1, T2), c)
-    scale = np.linalg.norm(A, axis=0)
-    scale[scale == 0] = 1.0
-    beta = lstsq_refined(A / scale, psi_w) / scale
-    return beta, psi_w - A @ beta
+    return lstsq_normal(whiten(_columns(delta_held, cubic_held, h, T1, T2), c), psi_w)
 
 
 def _model(beta, T1, T2):
