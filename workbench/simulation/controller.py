@@ -21,13 +21,17 @@ threshold, and the loop takes that step again in two parts
 (:mod:`workbench.simulation.switching`).
 
 The law is built as closures over locals, so a loop pays one call per sample
-and no attribute look-ups.
+and no attribute look-ups. :func:`digital_law_map` is the same digital law
+inside the limits written as matrices, for the vectorised stretches of
+:mod:`workbench.simulation.stretch`.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+
+import numpy as np
 
 from workbench.ship.autopilot import Autopilot
 from workbench.ship.vessels import NomotoParams
@@ -140,3 +144,36 @@ class SampledController:
     def memory(self) -> tuple[ControllerState, Zigzag | None]:
         """The autopilot's and the zigzag's memory now (the zigzag None if none was given)."""
         return self._memory()
+
+
+def digital_law_map(p: NomotoParams, h: float, autopilot: Autopilot):
+    """:class:`SampledController`'s heading law inside the limits, as a linear map.
+
+    On the loop state z = [ψ, r, r', δ, ψ̇_f, I, ψ_m,prev] and the inputs w = [ψ_set, n, δ_e, N, N̂]
+    (ψ_m = ψ + n the heading the autopilot sees; δ_e, N, N̂ only reach the plant): the command
+    δ_c = u_z·z + u_w·w, and the controller's rows of the next state, [ψ̇_f, I, ψ_m][k+1] =
+    m·z[k] + b·w[k] — the backward-Euler derivative, the forward-Euler integral (its
+    anti-windup term is zero inside the limits) and the measurement kept for the next
+    difference. Returns (m 3×7, b 3×5, u_z, u_w).
+    """
+    sign_k = math.copysign(1.0, p.K)
+    gain = sign_k * p.k_p
+    m, b = np.zeros((3, 7)), np.zeros((3, 5))
+    if autopilot.has_derivative:  # ψ̇_f' = α·ψ̇_f + β·(ψ + n − ψ_m,prev)
+        alpha, beta = autopilot.T_f / (autopilot.T_f + h), 1.0 / (autopilot.T_f + h)
+        m[0, [0, 4, 6]] = beta, alpha, -beta
+        b[0, 1] = beta
+    else:
+        m[0, 4] = 1.0
+    u_z, u_w = np.zeros(7), np.zeros(5)
+    u_z[0], u_w[0], u_w[1] = -gain, gain, -gain
+    if autopilot.has_derivative:
+        u_z -= sign_k * autopilot.k_d * m[0]
+        u_w -= sign_k * autopilot.k_d * b[0]
+    m[1, 5] = 1.0
+    if autopilot.has_integral:
+        u_z[5] = 1.0
+        step = h * sign_k * autopilot.k_i
+        m[1, 0], b[1, 0], b[1, 1] = -step, step, -step
+    m[2, 0], b[2, 1] = 1.0, 1.0
+    return m, b, u_z, u_w

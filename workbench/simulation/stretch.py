@@ -9,7 +9,9 @@ extrapolation, as in the loop's exponential AB2 step)::
 
     z[k+1] = M·z[k] + B·w[k],   δ_c[k] = u_z·z[k] + u_w·w[k]
 
-so a stretch of samples is computed without a Python loop
+(the controller's rows and the command are
+:func:`workbench.simulation.controller.digital_law_map`, the per-sample
+law written as matrices; the plant's are the held step's), so a stretch of samples is computed without a Python loop
 (:func:`workbench.simulation.discrete.run_lifted`: a few matrix products per block of samples). The
 cubic residual depends on r itself; it is found by Picard iteration on r
 over the stretch (r = r_lin + g_N ∗ N + g_N̂ ∗ N̂, convolutions with the
@@ -27,13 +29,13 @@ exactly where it would in the loop). :func:`run_digital` alternates the two.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 
 from workbench.ship.autopilot import Autopilot
+from workbench.simulation.controller import digital_law_map
 from workbench.simulation.discrete import Lifted, lift, run_lifted
 from workbench.simulation.stepping import (DELTA_MAX, PSI_MAX, R_DOT_MAX, R_MAX, Chunk, ControllerState, _step_matrices, run_chunk)
 from workbench.ship.gear import RudderLimits
@@ -84,27 +86,8 @@ _last_loop: list = []
 def _build_loop(p: NomotoParams, h: float, autopilot: Autopilot) -> _Loop:
     held = np.array(_step_matrices(p, h)[0])  # 4×8: Φ, b_cmd, b_bias, Γ0, Γ1 of the held step
     a_h, b_cmd, b_bias, m0, m1 = held[:, :4], held[:, 4], held[:, 5], held[:, 6], held[:, 7]
-    sign_k = math.copysign(1.0, p.K)
-    gain = sign_k * p.k_p
     m, b = np.zeros((7, 7)), np.zeros((7, 5))
-    # Derivative filter (backward Euler): ψ̇_f' = α·ψ̇_f + β·(ψ + n − ψ_prev).
-    if autopilot.has_derivative:
-        alpha, beta = autopilot.T_f / (autopilot.T_f + h), 1.0 / (autopilot.T_f + h)
-        m[4, [0, 4, 6]] = beta, alpha, -beta
-        b[4, 1] = beta
-    else:
-        m[4, 4] = 1.0
-    u_z, u_w = np.zeros(7), np.zeros(5)
-    u_z[0], u_w[0], u_w[1] = -gain, gain, -gain
-    if autopilot.has_derivative:
-        u_z -= sign_k * autopilot.k_d * m[4]
-        u_w -= sign_k * autopilot.k_d * b[4]
-    m[5, 5] = 1.0
-    if autopilot.has_integral:  # forward Euler; the anti-windup term is zero inside the limits
-        u_z[5] = 1.0
-        step = h * sign_k * autopilot.k_i
-        m[5, 0], b[5, 0], b[5, 1] = -step, step, -step
-    m[6, 0], b[6, 1] = 1.0, 1.0
+    m[4:], b[4:], u_z, u_w = digital_law_map(p, h, autopilot)  # the per-sample loop's own law
     m[:4, :4] = a_h
     m[:4] += np.outer(b_cmd, u_z)
     b[:4] = np.outer(b_cmd, u_w)
