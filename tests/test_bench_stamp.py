@@ -9,6 +9,7 @@ would not be the page's own.
 
 from __future__ import annotations
 
+import threading
 import time
 
 import pytest
@@ -37,5 +38,7 @@ def test_the_stamp_is_when_the_button_shows_and_before_polling_finds_it(chromium
         stamp, polled = load_and_stamp(page, f"http://127.0.0.1:{bare.get_port()}/")
     finally:
         page.close()
-        bare.stop()
+        # viser's stop waits 6 s for the browser's spare connection (the workbench's own stop closes
+        # it, see test_server_stop); nothing here needs that wait
+        threading.Thread(target=bare.stop, daemon=True).start()
     assert SHOWN_AFTER_S <= stamp <= polled + 0.01, (stamp, polled)

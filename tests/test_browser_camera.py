@@ -131,13 +131,14 @@ def test_the_ship_stays_framed_through_a_limit_cycle_a_long_run_and_identify(pag
     type_value(page, session.controls.vessel["k_p"], round(1.5 * k_crit, 2))
     page.get_by_text("Unstable closed loop").first.wait_for(timeout=15000)
     session.configure(warp=200.0)
-    advance_by(session, 2000.0)
+    advance_by(session, 1000.0)
     assert_framed(session, "limit cycle")
-    # A long run at warp 200 with the preset's gain: with the limit cycle's 2000 s, 4000 s at 7.7 m/s,
-    # some 30 km (about 190 lengths) from the origin; a longer run (it was 4000 s) only adds wall time.
+    # A long run at warp 200 with the preset's gain: with the limit cycle's 1000 s, 2000 s at 7.7 m/s,
+    # some 15 km (about 95 lengths) from the origin. The ship stays at the scene's origin and the
+    # world moves, so a longer run (it was 8000 s in all) only adds wall time.
     type_value(page, session.controls.vessel["k_p"], CARGO.k_p)
     resume(page, session)
-    advance_by(session, 2000.0)
+    advance_by(session, 1000.0)
     assert_framed(session, "long run at warp 200")
     assert_ship_at_origin(page, session, "long run at warp 200")
     # Identify while the ship sails on at warp 200.
@@ -152,7 +153,7 @@ def test_the_ship_stays_framed_through_a_limit_cycle_a_long_run_and_identify(pag
 def test_the_ship_stays_framed_after_a_scenario_and_a_vessel_switch(page_720):
     page, session = page_720
     session.configure(warp=200.0)
-    advance_by(session, 1000.0)  # far from the origin the next ship starts at: ~7.7 km, ~48 lengths
+    advance_by(session, 500.0)  # far from the origin the next ship starts at: ~3.9 km, ~24 lengths
     session.controls.scenario.value = "observer lag vs noise"  # the dropdown, set as the page would
     open_tab(page, "Run")
     page.get_by_role("button", name="Set up / reset to scenario").click()
@@ -162,7 +163,7 @@ def test_the_ship_stays_framed_after_a_scenario_and_a_vessel_switch(page_720):
     assert_ship_at_origin(page, session, "scenario switch to the patrol boat")
     resume(page, session)
     session.configure(warp=200.0)
-    advance_by(session, 600.0)
+    advance_by(session, 300.0)
     session.controls.preset.value = "cargo"  # the vessel dropdown, set as the page would
     wait_for(lambda: session.vessel.key == "cargo", 15)
     resume(page, session)

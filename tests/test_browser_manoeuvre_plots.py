@@ -65,7 +65,7 @@ def _attributes(page, selector: str, names) -> dict:
 
 def test_zigzag_and_turning_plots_annotate_the_core_measures_and_the_summary_downloads(page_720, shots):
     page, session = page_720
-    zz = _run(page, session, "10/10 zigzag", "zigzag10", 50)
+    zz = _run(page, session, "10/10 zigzag", "zigzag10", 200)
     open_tab(page, "Ship")
     shown = _attributes(page, "svg.zigzag-plot", ("first-overshoot", "second-overshoot", "second-execute",
                                                   "third-execute"))
@@ -86,7 +86,7 @@ def test_zigzag_and_turning_plots_annotate_the_core_measures_and_the_summary_dow
     open_tab(page, "Run")
     page.get_by_role("button", name="Run").click()
     wait_for(lambda: session.running, 15)
-    turn = _run(page, session, "turning circle", "turning", 100)
+    turn = _run(page, session, "turning circle", "turning", 200)
     open_tab(page, "Ship")
     shown = _attributes(page, "svg.turning-plot", ("advance-m", "transfer-m", "tactical-diameter-m", "length-m"))
     length = session.vessel.particulars.length_m
