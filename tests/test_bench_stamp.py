@@ -4,21 +4,23 @@ Truth: a bare viser page whose Reset button is sent hidden at once and shown
 only after a known delay on the server. A stamp taken before the button is on
 screen (at the page's load, at the connection, at the hidden button's
 arrival) would come before the delay; one after Playwright's polled time
-would not be the page's own.
+(beyond the frame that draws it) would not be the page's own.
 """
 
 from __future__ import annotations
 
-import threading
 import time
 
 import pytest
 
-from workbench.bench.floor import BUTTON, STAMP_GUI_READY, load_and_stamp
+from workbench.bench.floor import BUTTON, floor_ratio, load_and_stamp, stop_in_background
 
 pytestmark = pytest.mark.browser
 
 SHOWN_AFTER_S = 0.6
+#: The stamp waits for the frame that draws the button; Playwright may find it in the document
+#: before (a software-rendered frame of the workbench takes up to ~0.1 s here).
+FRAME_S = 0.1
 
 
 def test_the_stamp_is_when_the_button_shows_and_before_polling_finds_it(chromium_context):
@@ -34,11 +36,30 @@ def test_the_stamp_is_when_the_button_shows_and_before_polling_finds_it(chromium
     bare.on_client_connect(hidden_then_shown)
     page = chromium_context.new_page()
     try:
-        page.add_init_script(STAMP_GUI_READY)
         stamp, polled = load_and_stamp(page, f"http://127.0.0.1:{bare.get_port()}/")
     finally:
         page.close()
-        # viser's stop waits 6 s for the browser's spare connection (the workbench's own stop closes
-        # it, see test_server_stop); nothing here needs that wait
-        threading.Thread(target=bare.stop, daemon=True).start()
-    assert SHOWN_AFTER_S <= stamp <= polled + 0.01, (stamp, polled)
+        stop_in_background(bare)
+    assert SHOWN_AFTER_S <= stamp <= polled + FRAME_S, (stamp, polled)
+
+
+def test_the_floor_compares_stamps_and_prints_nothing(chromium_context, capsys):
+    """``bench --browser --json`` prints only its JSON: the bare viser server's banner goes to stderr.
+    The workbench is the bench's own (recordings not saved, started with its banner on stderr)."""
+    import contextlib
+    import sys
+
+    from workbench.app.server import serve, shutdown
+
+    with contextlib.redirect_stdout(sys.stderr):
+        server = serve(host="127.0.0.1", port=0, vessel="cargo", block=False, recordings=None)
+    try:
+        capsys.readouterr()
+        out = floor_ratio(chromium_context, server.get_port(), 1)
+        assert capsys.readouterr().out == ""
+    finally:
+        with contextlib.redirect_stdout(sys.stderr):
+            shutdown(server)
+    for stamped, polled in (("gui_ready_median_s", "gui_ready_polled_median_s"), ("viser_floor_s", "viser_floor_polled_s")):
+        assert 0 < out[stamped] <= out[polled] + FRAME_S, out
+    assert out["gui_ready_over_floor"] == out["gui_ready_median_s"] / out["viser_floor_s"]

@@ -42,7 +42,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from workbench.bench.floor import STAMP_GUI_READY, floor_ratio, load_and_stamp
+from workbench.bench.floor import floor_ratio, load_and_stamp
 
 CHROMIUM = "/usr/bin/chromium"
 #: Flags under which Chromium renders WebGL through SwiftShader here (viser-notes.md).
@@ -283,7 +283,6 @@ def run(vessel: str = "cargo", repetitions: int = 9, cpu_seconds: float = 10.0, 
     try:
         with tempfile.TemporaryDirectory() as profile, sync_playwright() as pw:
             context = launch(pw, profile, viewport)
-            context.add_init_script(STAMP_GUI_READY)
             if floor_loads:
                 out.update(floor_ratio(context, server.get_port(), floor_loads))
                 wait_for(lambda: not server.workbench_sessions, 10)  # the closed tabs' sessions are gone

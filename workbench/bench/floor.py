@@ -5,8 +5,10 @@ grow to half a second, and each poll is a round trip to the browser; on this
 machine it reported the Reset button 0.09–0.18 s after the page had put it
 on screen. So the page stamps the moment itself: :data:`STAMP_GUI_READY`
 (an init script) watches the document, and once the Reset button is visible
-it waits for the frame after the one that draws it, then records
-``performance.now()`` — time since the navigation began, as a user counts it.
+it waits for the frame that draws it, then records ``performance.now()`` —
+time since the navigation began, as a user counts it. (Playwright may find
+the button in the document before that frame is drawn, so its time can be
+the shorter by up to a frame.)
 
 Page → GUI ready depends on the machine (software WebGL, other load) far
 more than on the workbench, so ``bench --browser`` also loads a bare viser
@@ -17,13 +19,16 @@ ratio to that floor.
 
 from __future__ import annotations
 
+import contextlib
 import statistics
+import sys
+import threading
 import time
 
 BUTTON = "Reset simulation"
 
-#: Init script: ``window.__guiReadyMs``, when the Reset button was first on screen (the start of
-#: the frame after the one that drew it), ms since the navigation began.
+#: Init script: ``window.__guiReadyMs``, when the Reset button was first on screen (the first task
+#: after the frame that draws it), ms since the navigation began.
 STAMP_GUI_READY = """
 (() => {
   const shown = () => { for (const b of document.querySelectorAll('button')) {
@@ -32,7 +37,7 @@ STAMP_GUI_READY = """
     const seen = new MutationObserver(() => {
       if (!shown()) return;
       seen.disconnect();
-      requestAnimationFrame(() => requestAnimationFrame(() => { window.__guiReadyMs = performance.now(); }));
+      requestAnimationFrame(() => setTimeout(() => { window.__guiReadyMs = performance.now(); }, 0));
     });
     seen.observe(document.documentElement, {childList: true, subtree: true, attributes: true});
   };
@@ -43,8 +48,7 @@ STAMP_GUI_READY = """
 
 def gui_ready_s(context, port: int) -> tuple[float, float]:
     """One load in a new tab, closed afterwards: (the page's own stamp of the Reset button on
-    screen, ``goto`` until Playwright's ``wait_for`` finds it), s. The context must carry
-    :data:`STAMP_GUI_READY`."""
+    screen, ``goto`` until Playwright's ``wait_for`` finds it), s."""
     page = context.new_page()
     try:
         return load_and_stamp(page, f"http://127.0.0.1:{port}/")
@@ -53,7 +57,9 @@ def gui_ready_s(context, port: int) -> tuple[float, float]:
 
 
 def load_and_stamp(page, url: str) -> tuple[float, float]:
-    """Open ``url`` in ``page``; (the page's stamp, Playwright's ``goto`` → ``wait_for``), s."""
+    """Open ``url`` in ``page`` (a new tab: the stamp is its first load's) with
+    :data:`STAMP_GUI_READY`; (the page's stamp, Playwright's ``goto`` → ``wait_for``), s."""
+    page.add_init_script(STAMP_GUI_READY)
     t0 = time.perf_counter()
     page.goto(url)
     page.get_by_role("button", name=BUTTON).wait_for(timeout=30000)
@@ -62,12 +68,23 @@ def load_and_stamp(page, url: str) -> tuple[float, float]:
     return float(stamp) / 1000, polled
 
 
+def stop_in_background(bare) -> None:
+    """Stop a bare viser server without waiting: its ``stop`` waits 6 s for the browser's spare
+    connection (the workbench's own stop closes it, :func:`workbench.app.server.shutdown`)."""
+    def stop():
+        with contextlib.redirect_stdout(sys.stderr):
+            bare.stop()
+
+    threading.Thread(target=stop, name="bare-viser-stop", daemon=True).start()
+
+
 def floor_ratio(context, port: int, loads: int) -> dict:
     """Page → GUI ready of the workbench and of a bare viser server with one such button, loaded
     alternately in the same browser (so both see the same machine), medians and ratio."""
     import viser
 
-    bare = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    with contextlib.redirect_stdout(sys.stderr):  # viser's banner: stdout is for the result
+        bare = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     bare.scene.configure_environment_map(hdri=None)  # as the workbench does under software WebGL
     bare.on_client_connect(lambda client: client.gui.add_button(BUTTON))
     ours, floor = [], []
@@ -76,7 +93,7 @@ def floor_ratio(context, port: int, loads: int) -> dict:
             ours.append(gui_ready_s(context, port))
             floor.append(gui_ready_s(context, bare.get_port()))
     finally:
-        bare.stop()
+        stop_in_background(bare)
     mine, base = statistics.median(s for s, _ in ours), statistics.median(s for s, _ in floor)
     return {"gui_ready_median_s": mine, "viser_floor_s": base, "gui_ready_over_floor": mine / base,
             "gui_ready_all_s": [round(s, 3) for s, _ in ours], "viser_floor_all_s": [round(s, 3) for s, _ in floor],
