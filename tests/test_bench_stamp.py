@@ -13,7 +13,7 @@ import time
 
 import pytest
 
-from workbench.bench.floor import BUTTON, floor_ratio, load_and_stamp, stop_in_background
+from workbench.bench.floor import BUTTON, bare_server, floor_ratio, load_and_stamp, stop_bare
 
 pytestmark = pytest.mark.browser
 
@@ -24,9 +24,7 @@ FRAME_S = 0.1
 
 
 def test_the_stamp_is_when_the_button_shows_and_before_polling_finds_it(chromium_context):
-    import viser
-
-    bare = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    bare = bare_server(button=False)
 
     def hidden_then_shown(client):
         button = client.gui.add_button(BUTTON, visible=False)
@@ -39,7 +37,7 @@ def test_the_stamp_is_when_the_button_shows_and_before_polling_finds_it(chromium
         stamp, polled = load_and_stamp(page, f"http://127.0.0.1:{bare.get_port()}/")
     finally:
         page.close()
-        stop_in_background(bare)
+        stop_bare(bare)
     assert SHOWN_AFTER_S <= stamp <= polled + FRAME_S, (stamp, polled)
 
 

@@ -22,7 +22,6 @@ from __future__ import annotations
 import contextlib
 import statistics
 import sys
-import threading
 import time
 
 BUTTON = "Reset simulation"
@@ -68,32 +67,43 @@ def load_and_stamp(page, url: str) -> tuple[float, float]:
     return float(stamp) / 1000, polled
 
 
-def stop_in_background(bare) -> None:
-    """Stop a bare viser server without waiting: its ``stop`` waits 6 s for the browser's spare
-    connection (the workbench's own stop closes it, :func:`workbench.app.server.shutdown`)."""
-    def stop():
-        with contextlib.redirect_stdout(sys.stderr):
-            bare.stop()
+def bare_server(button: bool = True):
+    """A bare viser server (its page holds one Reset button unless ``button`` is False), banner on
+    stderr. Built through the workbench's handshake guard, letting every origin through, so that
+    :func:`stop_bare` can close the browser's spare connection: viser's own ``stop`` waits 6 s for
+    it, and its event loop prints on stdout when it ends, 10 s on."""
+    from workbench.app.guard import HandshakeGuard, guarded_server
 
-    threading.Thread(target=stop, name="bare-viser-stop", daemon=True).start()
+    guard = HandshakeGuard("127.0.0.1", ("*",))
+    with contextlib.redirect_stdout(sys.stderr):  # viser's banner: stdout is for the result
+        bare = guarded_server(guard, host="127.0.0.1", port=0, verbose=False)
+    bare.workbench_guard = guard
+    bare.scene.configure_environment_map(hdri=None)  # as the workbench does under software WebGL
+    if button:
+        bare.on_client_connect(lambda client: client.gui.add_button(BUTTON))
+    return bare
+
+
+def stop_bare(bare) -> None:
+    """Stop a :func:`bare_server` at once, its last words on stderr."""
+    from workbench.app.guard import prepare_connections_for_stop
+
+    prepare_connections_for_stop(bare.workbench_guard, bare._websock_server._background_event_loop)
+    with contextlib.redirect_stdout(sys.stderr):
+        bare.stop()
 
 
 def floor_ratio(context, port: int, loads: int) -> dict:
     """Page → GUI ready of the workbench and of a bare viser server with one such button, loaded
     alternately in the same browser (so both see the same machine), medians and ratio."""
-    import viser
-
-    with contextlib.redirect_stdout(sys.stderr):  # viser's banner: stdout is for the result
-        bare = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    bare.scene.configure_environment_map(hdri=None)  # as the workbench does under software WebGL
-    bare.on_client_connect(lambda client: client.gui.add_button(BUTTON))
+    bare = bare_server()
     ours, floor = [], []
     try:
         for _ in range(loads):
             ours.append(gui_ready_s(context, port))
             floor.append(gui_ready_s(context, bare.get_port()))
     finally:
-        stop_in_background(bare)
+        stop_bare(bare)
     mine, base = statistics.median(s for s, _ in ours), statistics.median(s for s, _ in floor)
     return {"gui_ready_median_s": mine, "viser_floor_s": base, "gui_ready_over_floor": mine / base,
             "gui_ready_all_s": [round(s, 3) for s, _ in ours], "viser_floor_all_s": [round(s, 3) for s, _ in floor],
