@@ -2,8 +2,9 @@
 
 Playwright's ``wait_for`` finds a new element by polling, at intervals that
 grow to half a second, and each poll is a round trip to the browser; on this
-machine it reported the Reset button 0.09–0.18 s after the page had put it
-on screen. So the page stamps the moment itself: :data:`STAMP_GUI_READY`
+machine it found the bare page's button 0.09 s after the frame that drew it
+(the workbench's 0.01 s after, medians of three runs). So the page stamps the
+moment itself: :data:`STAMP_GUI_READY`
 (an init script) watches the document, and once the Reset button is visible
 it waits for the frame that draws it, then records ``performance.now()`` —
 time since the navigation began, as a user counts it. (Playwright may find
