@@ -19,8 +19,9 @@ pytestmark = pytest.mark.browser
 
 SHOWN_AFTER_S = 0.6
 #: The stamp waits for the frame that draws the button; Playwright may find it in the document
-#: before (a software-rendered frame of the workbench takes up to ~0.1 s here).
-FRAME_S = 0.1
+#: before. The frame of the workbench's first render took up to 0.04 s longer than Playwright's
+#: find here; under a loaded suite a software-rendered frame can take several times that.
+FRAME_S = 0.3
 
 
 def test_the_stamp_is_when_the_button_shows_and_before_polling_finds_it(chromium_context):
