@@ -162,10 +162,11 @@ def test_the_command_lines_simulated_log_states_its_gear_as_a_recording_does(tmp
     limits = RudderLimits(gear.max_angle_deg, gear.max_rate_deg_s, gear.servo_lag_s)
     assert log.meta["T_m_s"] == gear_params(cargo.params, limits).T_m
     assert log.meta["gear_limits"] == {"max_angle_deg": gear.max_angle_deg, "max_rate_deg_s": gear.max_rate_deg_s}
-    stated = identify(log, "output-error").settings["gear"]
-    assert stated["T_m_source"] == "options" and stated["T_m"] == log.meta["T_m_s"]
-    unstated = identify(read_log_csv(stripped(csv.read_bytes())), "output-error").settings["gear"]
-    assert unstated["T_m_source"] == "fitted"
+    stated = identify(log, "output-error").settings
+    assert stated["gear"]["T_m_source"] == "options" and stated["gear"]["T_m"] == log.meta["T_m_s"]
+    assert "T_m=0.5 s, as the log states" in stated["input"]
+    unstated = identify(read_log_csv(stripped(csv.read_bytes())), "output-error").settings
+    assert unstated["gear"]["T_m_source"] == "fitted" and ", fitted," in unstated["input"]
 
     three = tmp_path / "mariner.csv"
     assert main(["simulate", "--out", str(three), "--vessel", "mariner", "--manoeuvre", "zigzag10",

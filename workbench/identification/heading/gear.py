@@ -382,7 +382,10 @@ def select_input(log: Log, delta_meas: np.ndarray, n_train: int, h: float, sigma
         if not gear_agrees(fit, sigma_rudder, delta_meas[:m])[0]:
             fit = _detected_gear(fit, log, delta_meas, cmd, h, min(m, LIMITED_SAMPLES), options, sigma_rudder)
     ok, excess = gear_agrees(fit, sigma_rudder, delta_meas[:m])
-    label = f"rudder_cmd through gear (T_m={fit.T_m:.4g} s, {fit.T_m_source}, {fit.hold} command"
+    source = fit.T_m_source
+    if source == "options" and isinstance(log.meta, dict) and log.meta.get("T_m_s") == options.T_m:
+        source = "as the log states"  # (identify takes a stated lag as its option)
+    label = f"rudder_cmd through gear (T_m={fit.T_m:.4g} s, {source}, {fit.hold} command"
     label += f"; {fit.limits.describe()})" if fit.limits is not None and fit.limits.active else ")"
     if ok:
         return fit.model_rudder(cmd, h), label, fit, []
