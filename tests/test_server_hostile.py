@@ -126,6 +126,26 @@ def tab(capped):
     client.close()
 
 
+def test_a_tab_whose_connection_closed_pushes_nothing_before_its_close_is_handled(tab):
+    """Between a page's connection closing and the server's close callback (which stops the tab's
+    loop) the loop keeps ticking; what it pushed then was never delivered and viser warned of it
+    (seen once in the suite, a tab closed mid-identification). Truth: viser's own buffer, marked
+    closed as a dropped connection leaves it, and its warning; a tick counts only what it pushed."""
+    import time
+    import warnings
+
+    _, session = tab
+    buffer = session.client._websock_connection.get_message_buffer()
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        buffer.set_done()
+        time.sleep(0.1)  # a tick under way when it closed may finish
+        ticks = session.ticks
+        time.sleep(0.6)  # some nine more ticks of the loop thread
+    assert session.ticks == ticks
+    assert not [w for w in seen if "closed connection" in str(w.message)], [str(w.message) for w in seen]
+
+
 @pytest.mark.parametrize("control", ["preset", "scenario", "excitation", "method", "source", "eso_mode"])
 def test_an_unknown_choice_keeps_the_previous_one_and_is_logged_short(tab, control, capfd):
     client, session = tab

@@ -228,7 +228,7 @@ class Session:
                     self.live.advance(n)
                     self.mark_stale()
             frame = self._frame(s)
-        if self._stop.is_set():
+        if self._stop.is_set() or self._disconnected():
             return  # the tab is gone: nothing to push to
         if frame.scene is not None and not frame.urgent:
             # Streaming: the scene rides in the charts' batch. The browser applies a batch that
@@ -248,6 +248,13 @@ class Session:
                     return
                 self.page.push_scene(frame)
         self.ticks += 1
+
+    def _disconnected(self) -> bool:
+        """The page's connection has closed, and its close callback (which stops this loop) may
+        not have run yet: what is pushed now would never be delivered (viser warns of it)."""
+        connection = getattr(self.client, "_websock_connection", None)
+        buffer = connection.get_message_buffer() if connection is not None else None
+        return bool(getattr(buffer, "done", False))
 
     def _frame(self, s: Settings) -> Frame:
         return build_frame(self, s)
