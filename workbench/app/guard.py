@@ -152,8 +152,8 @@ def prepare_connections_for_stop(guard: HandshakeGuard, loop) -> tuple[int, int]
 
     try:
         return asyncio.run_coroutine_threadsafe(prepare(), loop).result(timeout=2.0)
-    except (RuntimeError, TimeoutError, asyncio.TimeoutError):
-        return 0, 0  # the loop is already stopping: viser's stop waits as before
+    except Exception:  # the loop is already stopping, or websockets changed: viser's stop waits as before
+        return 0, 0
 
 
 def guarded_server(guard: HandshakeGuard, **viser_kwargs):
