@@ -136,13 +136,17 @@ def test_a_tab_whose_connection_closed_pushes_nothing_before_its_close_is_handle
 
     _, session = tab
     buffer = session.client._websock_connection.get_message_buffer()
+    buffer.set_done()
+    # A tick already pushing as the connection closed finishes (and may warn, once per buffer);
+    # from then on viser's warning flag says whether anything else was pushed.
+    time.sleep(0.3)
+    buffer._warned_push_after_done = False
+    ticks = session.ticks
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always")
-        buffer.set_done()
-        time.sleep(0.1)  # a tick under way when it closed may finish
-        ticks = session.ticks
-        time.sleep(0.6)  # some nine more ticks of the loop thread
+        time.sleep(0.6)  # some nine ticks of the loop thread
     assert session.ticks == ticks
+    assert not buffer._warned_push_after_done
     assert not [w for w in seen if "closed connection" in str(w.message)], [str(w.message) for w in seen]
 
 

@@ -2,8 +2,8 @@
 
 Playwright's ``wait_for`` finds a new element by polling, at intervals that
 grow to half a second, and each poll is a round trip to the browser; on this
-machine it found the bare page's button 0.09 s after the frame that drew it
-(the workbench's 0.01 s after, medians of three runs). So the page stamps the
+machine it found the bare page's button 0.01–0.10 s after the frame that drew
+it (the workbench's 0.01 s after; medians of eight runs). So the page stamps the
 moment itself: :data:`STAMP_GUI_READY`
 (an init script) watches the document, and once the Reset button is visible
 it waits for the frame that draws it, then records ``performance.now()`` —
