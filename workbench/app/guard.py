@@ -157,7 +157,8 @@ def prepare_connections_for_stop(guard: HandshakeGuard, loop) -> tuple[int, int]
 
 
 def guarded_server(guard: HandshakeGuard, **viser_kwargs):
-    """A ``viser.ViserServer(**viser_kwargs)`` whose WebSocket handshakes pass ``guard`` first."""
+    """A ``viser.ViserServer(**viser_kwargs)`` whose WebSocket handshakes pass ``guard`` first
+    (kept as its ``workbench_guard``); stop it with :func:`stop_guarded`."""
     import viser
 
     global _pending_guard
@@ -167,10 +168,18 @@ def guarded_server(guard: HandshakeGuard, **viser_kwargs):
         _pending_guard = guard
         try:
             # viser binds its socket (and so calls serve) before the constructor returns.
-            return viser.ViserServer(**viser_kwargs)
+            server = viser.ViserServer(**viser_kwargs)
         finally:
             _pending_guard = None
             ws_server.serve = original
+    server.workbench_guard = guard
+    return server
+
+
+def stop_guarded(server) -> None:
+    """Stop a :func:`guarded_server` at once: :func:`prepare_connections_for_stop`, then viser's stop."""
+    prepare_connections_for_stop(server.workbench_guard, server._websock_server._background_event_loop)
+    server.stop()
 
 
 # ------------------------------------------------------------------ what a connected client may send

@@ -37,7 +37,7 @@ from pathlib import Path
 import viser
 
 from workbench.app.controls.classroom import ClassroomHub
-from workbench.app.guard import HandshakeGuard, guarded_server, install_input_filter, prepare_connections_for_stop
+from workbench.app.guard import HandshakeGuard, guarded_server, install_input_filter, stop_guarded
 from workbench.app.views.scene import reset_camera
 from workbench.app.session import Session
 from workbench.app.state import unsaved
@@ -161,7 +161,6 @@ def serve(host: str = "127.0.0.1", port: int = 8080, vessel: str = "cargo", bloc
     server.workbench_tabs = tabs
     server.workbench_sessions = tabs.sessions
     server.workbench_recordings = recordings
-    server.workbench_guard = guard
     server.workbench_classroom = tabs.classroom
     freeze_start_objects()  # a closed tab's collection then walks only what tabs made
     if block:
@@ -357,8 +356,5 @@ def shutdown(server: viser.ViserServer) -> None:
     tabs = getattr(server, "workbench_tabs", None)
     if tabs is not None:
         tabs.close_all()
-    guard = getattr(server, "workbench_guard", None)
-    if guard is not None:
-        prepare_connections_for_stop(guard, server._websock_server._background_event_loop)
-    server.stop()
+    stop_guarded(server)
     thaw_start_objects()

@@ -78,7 +78,6 @@ def bare_server(button: bool = True):
     guard = HandshakeGuard("127.0.0.1", ("*",))
     with contextlib.redirect_stdout(sys.stderr):  # viser's banner: stdout is for the result
         bare = guarded_server(guard, host="127.0.0.1", port=0, verbose=False)
-    bare.workbench_guard = guard
     bare.scene.configure_environment_map(hdri=None)  # as the workbench does under software WebGL
     if button:
         bare.on_client_connect(lambda client: client.gui.add_button(BUTTON))
@@ -87,11 +86,10 @@ def bare_server(button: bool = True):
 
 def stop_bare(bare) -> None:
     """Stop a :func:`bare_server` at once, its last words on stderr."""
-    from workbench.app.guard import prepare_connections_for_stop
+    from workbench.app.guard import stop_guarded
 
-    prepare_connections_for_stop(bare.workbench_guard, bare._websock_server._background_event_loop)
     with contextlib.redirect_stdout(sys.stderr):
-        bare.stop()
+        stop_guarded(bare)
 
 
 def floor_ratio(context, port: int, loads: int) -> dict:

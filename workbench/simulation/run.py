@@ -110,8 +110,8 @@ def run(params: NomotoParams, excitation, duration_s: float, dt: float = 0.02,
                                   autopilot=autopilot, environment=environment, speed=speed,
                                   allow_unstable=allow_unstable)
     log = measure(traj, sensor, errors)
-    log.meta.update(gear_meta(limits, gear_params(params, limits).T_m))  # the gear identify then models
-    log.meta.update(excitation=excitation.describe(), delta_bias=float(delta_bias),
+    log.meta.update(**gear_meta(limits, gear_params(params, limits).T_m),  # the gear identify then models
+                    excitation=excitation.describe(), delta_bias=float(delta_bias),
                     closed_loop=bool(closed_loop and excitation.kind == "heading"),
                     autopilot=autopilot.describe(params.k_p), environment=environment.describe(),
                     duration_s=float(duration_s),
