@@ -28,7 +28,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from workbench.errors import NotIdentifiableError
-from workbench.identification.heading.varpro import lstsq_normal
+from workbench.identification.heading.varpro import lstsq_refined
 from workbench.identification.models.response import heading_columns, hold_corrected, whiten
 from workbench.identification.models.structures import NonlinearSecondOrderModel
 from workbench.identification.quality.uncertainty import (Z95, identifiability_warnings, intervals, least_squares_covariance,
@@ -45,7 +45,14 @@ def _columns(delta_held, cubic_held, h, T1, T2):
 
 
 def _solve(psi_w, delta_held, cubic_held, h, T1, T2, c):
-    return lstsq_normal(whiten(_columns(delta_held, cubic_held, h, T1, T2), c), psi_w)
+    A = whiten(_columns(delta_held, cubic_held, h, T1, T2), c)
+    # Not varpro.lstsq_normal, its twin: the same solve rounds differently (it scales the Gram
+    # matrix, not A), and on a measured zigzag where only K/T1 is determined that moved the
+    # search to another point of its flat valley (kvlcc2_marin_zz-10: K 12.3 → 16.7 1/s).
+    scale = np.linalg.norm(A, axis=0)
+    scale[scale == 0] = 1.0
+    beta = lstsq_refined(A / scale, psi_w) / scale
+    return beta, psi_w - A @ beta
 
 
 def _model(beta, T1, T2):

@@ -14,6 +14,7 @@ so :class:`HeadingProblem` solves those six by least squares at every trial
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import cho_factor, cho_solve
 from scipy.linalg.lapack import dpotrf as _potrf, dpotrs as _potrs
 from scipy.signal import lfilter
 from scipy.special import expit
@@ -132,8 +133,7 @@ def lstsq_normal(A, y, keep=None):
     """(β, y − A·β): least squares over the columns ``keep`` of A (all by default; β is 0 elsewhere).
 
     The normal equations of the columns scaled to unit norm, with one step of iterative
-    refinement, which recovers the accuracy of an orthogonal solve on these well-scaled
-    problems of a few columns at a fifth of the cost; the scaling is applied to the small Gram matrix,
+    refinement (as :func:`lstsq_refined`); the scaling is applied to the small Gram matrix,
     not to A, so each call reads A five times and writes nothing of its size. Falls back to
     an SVD solve of the scaled columns if their Gram matrix is singular.
     """
@@ -156,3 +156,20 @@ def lstsq_normal(A, y, keep=None):
     z = z + _potrs(factor, (A.T @ r)[idx] / scale, lower=False)[0]
     beta[idx] = z / scale
     return beta, y - A @ beta
+
+
+def lstsq_refined(A, y):
+    """Least squares by the normal equations with one step of iterative refinement.
+
+    A's columns are normalised; the refinement step recovers the accuracy of
+    an orthogonal solve on these well-scaled six-column problems at a fifth
+    of the cost. Falls back to an SVD solve if the Gram matrix is singular.
+    """
+    G = A.T @ A
+    try:
+        factor = cho_factor(G, check_finite=False)
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(A, y, rcond=1e-13)[0]
+    beta = cho_solve(factor, A.T @ y, check_finite=False)
+    r = y - A @ beta
+    return beta + cho_solve(factor, A.T @ r, check_finite=False)
